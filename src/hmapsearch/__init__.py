@@ -1,0 +1,24 @@
+"""hmapsearch: find a moving target with a team of UAVs on hospitability maps.
+
+The target's position is a density propagated by a Fokker-Planck equation and shaped by a
+hospitability map of the terrain (Kanchanavally, Ordóñez and Layne, ACC 2004).
+"""
+
+from hmapsearch.errors import HmapsearchError, StabilityError, ZeroMassError
+from hmapsearch.grid import Grid
+from hmapsearch.hmap import HospitabilityMap, RoadNetwork, cross, three_roads, time_varying
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "Grid",
+    "HmapsearchError",
+    "HospitabilityMap",
+    "RoadNetwork",
+    "StabilityError",
+    "ZeroMassError",
+    "__version__",
+    "cross",
+    "three_roads",
+    "time_varying",
+]

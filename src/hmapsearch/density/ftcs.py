@@ -1,0 +1,225 @@
+r"""Explicit FTCS propagation of the target density (paper eqs. 4-7).
+
+.. math::
+    p_{i,j}^{k+1} = p_{i,j}^k + \Delta t \Big( \tfrac{\sigma_x^2}{2\Delta x^2}
+    (p_{i,j-1} - 2p_{i,j} + p_{i,j+1}) + \tfrac{\sigma_y^2}{2\Delta y^2}
+    (p_{i-1,j} - 2p_{i,j} + p_{i+1,j}) \Big)
+
+followed, when a hospitability map is given, by the measurement of eq. 7,
+``p⁺ = p⁻ ⊙ H / Σ(p⁻ ⊙ H)``, once per step. The scheme is stable only while
+``Δt·(σx²/Δx² + σy²/Δy²) <= 1``; a larger ``dt`` is split into the fewest equal sub-steps that
+satisfy the bound (with a warning, once), or refused with ``strict=True``.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from dataclasses import dataclass
+
+import numba
+import numpy as np
+
+from hmapsearch.density import kernels
+from hmapsearch.errors import HmapsearchError, StabilityError, ZeroMassError
+from hmapsearch.hmap import HospitabilityMap, as_array
+
+BOUNDARIES = ("reflect", "absorb")
+#: A single density of at least this many cells is stepped with row blocks over the threads
+#: (bit-identical to one thread); smaller ones run on one thread, where threading costs more.
+PARALLEL_MIN_CELLS = 256 * 256
+
+
+class SubstepWarning(UserWarning):
+    """A time step above the stability bound was split into sub-steps."""
+
+
+@dataclass(frozen=True, kw_only=True, slots=True)
+class StepPlan:
+    """How one step of ``dt`` is carried out: ``nsub`` sub-steps with coefficients ``cx, cy``."""
+
+    nsub: int
+    cx: float
+    cy: float
+    courant: float
+
+
+def _pair(value: float | tuple[float, float] | list[float], name: str) -> tuple[float, float]:
+    if isinstance(value, (int, float, np.floating, np.integer)) and not isinstance(value, bool):
+        a = b = float(value)
+    else:
+        try:
+            a, b = (float(v) for v in value)  # type: ignore[union-attr]
+        except (TypeError, ValueError):
+            raise HmapsearchError(
+                f"{name} must be a number or a pair of numbers, got {value!r}"
+            ) from None
+    for v in (a, b):
+        if not math.isfinite(v) or v <= 0:
+            raise HmapsearchError(f"{name} must be finite and > 0, got {value!r}")
+    return a, b
+
+
+def courant_number(dt: float, sigma: float | tuple[float, float],
+                   spacing: tuple[float, float] = (1.0, 1.0)) -> float:
+    """``Δt·(σx²/Δx² + σy²/Δy²)``: the FTCS scheme is stable while this is ``<= 1``."""
+    sx, sy = _pair(sigma, "sigma")
+    dx, dy = _pair(spacing, "spacing")
+    return float(dt) * (sx * sx / (dx * dx) + sy * sy / (dy * dy))
+
+
+def plan_step(dt: float, sigma: float | tuple[float, float],
+              spacing: tuple[float, float] = (1.0, 1.0), *, strict: bool = False,
+              warn: bool = True) -> StepPlan:
+    """Split a step of ``dt`` into the fewest equal stable sub-steps.
+
+    Raises:
+        StabilityError: ``strict`` and ``dt`` is above the stability bound.
+        HmapsearchError: ``dt``, ``sigma`` or ``spacing`` not finite and positive.
+    """
+    if isinstance(dt, bool) or not isinstance(dt, (int, float, np.floating)) or not (
+        math.isfinite(dt) and dt > 0
+    ):
+        raise HmapsearchError(f"dt must be a finite number > 0, got {dt!r}")
+    sx, sy = _pair(sigma, "sigma")
+    dx, dy = _pair(spacing, "spacing")
+    courant = courant_number(dt, (sx, sy), (dx, dy))
+    nsub = 1
+    if courant > 1.0:
+        bound = 1.0 / (sx * sx / (dx * dx) + sy * sy / (dy * dy))
+        if strict:
+            raise StabilityError(
+                f"dt={dt!r} is unstable for sigma={(sx, sy)!r}, spacing={(dx, dy)!r}: "
+                f"dt·(σx²/Δx² + σy²/Δy²) = {courant:.6g} > 1; use dt <= {bound:.6g}"
+            )
+        nsub = math.ceil(courant - 1e-12)
+        if warn:
+            warnings.warn(
+                f"dt={dt!r} exceeds the FTCS stability bound {bound:.6g}; "
+                f"each step runs as {nsub} equal sub-steps",
+                SubstepWarning,
+                stacklevel=3,
+            )
+    sub = float(dt) / nsub
+    return StepPlan(nsub=nsub, cx=sub * sx * sx / (2 * dx * dx), cy=sub * sy * sy / (2 * dy * dy),
+                    courant=courant)
+
+
+def _check_density(p: object, name: str = "p", ndim: int = 2) -> np.ndarray:
+    arr = np.asarray(p, dtype=np.float64)
+    if arr.ndim != ndim:
+        raise HmapsearchError(f"{name} must be a {ndim}-D array, got shape {arr.shape}")
+    if min(arr.shape[-2:]) < 2:
+        raise HmapsearchError(f"{name} must have at least 2 cells on each axis, got {arr.shape}")
+    if not np.isfinite(arr).all():
+        raise HmapsearchError(f"{name} must be finite: it holds NaN or infinite values")
+    if (arr < 0).any():
+        raise HmapsearchError(f"{name} must be >= 0: min is {arr.min()!r}")
+    return arr
+
+
+def _check_steps(steps: object) -> int:
+    if isinstance(steps, bool) or not isinstance(steps, (int, np.integer)) or steps < 0:
+        raise HmapsearchError(f"steps must be an integer >= 0, got {steps!r}")
+    return int(steps)
+
+
+def _check_boundary(boundary: str) -> bool:
+    if boundary not in BOUNDARIES:
+        raise HmapsearchError(f"boundary must be one of {BOUNDARIES}, got {boundary!r}")
+    return boundary == "absorb"
+
+
+def propagate(p: np.ndarray, *, steps: int, dt: float, sigma: float | tuple[float, float],
+              spacing: tuple[float, float] = (1.0, 1.0),
+              hmap: HospitabilityMap | np.ndarray | None = None,
+              boundary: str = "reflect", strict: bool = False) -> np.ndarray:
+    """Advance a density ``steps`` time steps of ``dt`` (eq. 6, then eq. 7 once per step).
+
+    Args:
+        p: ``(ny, nx)`` density, finite and ``>= 0``. Never modified.
+        steps: Number of time steps.
+        dt: Time step.
+        sigma: ``σ`` or ``(σx, σy)``: diffusion along columns (``x1``) and rows (``x2``).
+        spacing: Cell size ``(Δx, Δy)``.
+        hmap: Hospitability map ``H`` (a plain array or :class:`HospitabilityMap`). When given,
+            each step ends with ``p ← p ⊙ H / Σ(p ⊙ H)``.
+        boundary: ``"reflect"`` (zero flux, mass conserved) or ``"absorb"``.
+        strict: Raise :class:`StabilityError` instead of splitting an unstable ``dt``.
+
+    Returns:
+        A new array holding the density after ``steps`` steps.
+
+    Raises:
+        HmapsearchError: bad input; ZeroMassError when a product ``p ⊙ H`` has no mass.
+    """
+    arr = _check_density(p)
+    steps = _check_steps(steps)
+    absorbing = _check_boundary(boundary)
+    step = plan_step(dt, sigma, spacing, strict=strict)
+    use_h = hmap is not None
+    h = as_array(hmap, arr.shape) if use_h else np.ones((1, 1))
+    out = np.empty_like(arr)
+    if steps == 0:
+        out[...] = arr
+        return out
+    work = np.empty_like(arr)
+    parallel = arr.size >= PARALLEL_MIN_CELLS and numba.get_num_threads() > 1
+    bad = kernels.propagate_into(np.ascontiguousarray(arr), np.ascontiguousarray(h), out, work,
+                                 steps, step.nsub, step.cx, step.cy, absorbing, use_h, parallel)
+    if bad >= 0:
+        raise ZeroMassError(
+            f"the density has no mass on hospitable cells at step {bad + 1}: "
+            "Σ(p ⊙ H) = 0, so it cannot be normalised (eq. 7)"
+        )
+    return out
+
+
+def propagate_batch(P: np.ndarray, *, steps: int, dt: float, sigma: float | tuple[float, float],
+                    spacing: tuple[float, float] = (1.0, 1.0),
+                    hmap: HospitabilityMap | np.ndarray | None = None,
+                    boundary: str = "reflect", strict: bool = False) -> np.ndarray:
+    """Advance many densities of one shape at once, spread over the cores.
+
+    Each thread advances whole densities (a density and its scratch copy stay in cache), which
+    is faster than stepping one 3-D array. Same arguments as :func:`propagate`, except:
+
+    Args:
+        P: ``(B, ny, nx)`` densities.
+        hmap: one ``(ny, nx)`` map shared by all, or ``(B, ny, nx)``, one per density.
+
+    Returns:
+        A new ``(B, ny, nx)`` array.
+    """
+    arr = _check_density(P, "P", ndim=3)
+    steps = _check_steps(steps)
+    absorbing = _check_boundary(boundary)
+    step = plan_step(dt, sigma, spacing, strict=strict)
+    nb, ny, nx = arr.shape
+    use_h = hmap is not None
+    shared = True
+    if not use_h:
+        h = np.ones((1, 1, 1))
+    elif isinstance(hmap, HospitabilityMap) or np.ndim(hmap) == 2:
+        h = as_array(hmap, (ny, nx))[None]
+    else:
+        h3 = np.asarray(hmap, dtype=np.float64)
+        if h3.shape != arr.shape:
+            raise HmapsearchError(f"hmap has shape {h3.shape}, expected {(ny, nx)} or {arr.shape}")
+        h = np.stack([as_array(h3[b], (ny, nx)) for b in range(nb)])
+        shared = False
+    out = np.empty_like(arr)
+    if steps == 0 or nb == 0:
+        out[...] = arr
+        return out
+    status = kernels.propagate_batch_into(np.ascontiguousarray(arr), np.ascontiguousarray(h), out,
+                                          steps, step.nsub, step.cx, step.cy, absorbing, use_h,
+                                          shared)
+    bad = np.flatnonzero(status >= 0)
+    if bad.size:
+        b = int(bad[0])
+        raise ZeroMassError(
+            f"density {b} has no mass on hospitable cells at step {int(status[b]) + 1}: "
+            "Σ(p ⊙ H) = 0, so it cannot be normalised (eq. 7)"
+        )
+    return out

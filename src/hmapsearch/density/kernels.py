@@ -1,0 +1,160 @@
+"""Numba kernels of the FTCS density step (paper eq. 6) fused with the measurement (eq. 7).
+
+Pure functions of arrays and scalars, so they can be compiled once, called from the Python
+propagator, from the batched propagator and from the compiled Monte Carlo trial alike.
+
+One fused sweep reads ``p`` and ``H``, writes the new array and accumulates its sum. The
+normalisation ``1/sum`` is not a separate pass: the step is linear, so it is folded into the
+next step's coefficients as ``scale`` and applied once at the end.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit, prange
+
+ROW_BLOCK = 32  # rows per block: partial sums are added in block order, whatever the threads
+_FAST = {"reassoc", "contract", "arcp"}
+
+
+@njit(cache=True, nogil=True, boundscheck=False, fastmath=_FAST)
+def _ftcs_rows(p, h, out, cx, cy, scale, absorbing, use_h, i0, i1):  # pragma: no cover
+    """Rows ``i0 .. i1-1`` of one FTCS step ``out = scale · stencil(p) [· h]``; returns their sum.
+
+    ``cx`` and ``cy`` are ``Δt·σ²/(2Δ²)`` along the columns (``x1``) and rows (``x2``).
+    Reflecting walls mirror the edge cell (zero flux: mass is conserved to round-off);
+    absorbing walls take zero outside the map.
+    """
+    ny, nx = p.shape
+    c0 = 1.0 - 2.0 * cx - 2.0 * cy
+    zero = np.zeros(nx)
+    total = 0.0
+    for i in range(i0, i1):
+        pc = p[i]
+        if i > 0:
+            pd = p[i - 1]
+        elif absorbing:
+            pd = zero
+        else:
+            pd = pc
+        if i < ny - 1:
+            pu = p[i + 1]
+        elif absorbing:
+            pu = zero
+        else:
+            pu = pc
+        o = out[i]
+        left = 0.0 if absorbing else pc[0]
+        v = (c0 * pc[0] + cx * (left + pc[1]) + cy * (pd[0] + pu[0])) * scale
+        if use_h:
+            v *= h[i, 0]
+        o[0] = v
+        total += v
+        if use_h:
+            hr = h[i]
+            for j in range(1, nx - 1):
+                v = (c0 * pc[j] + cx * (pc[j - 1] + pc[j + 1]) + cy * (pd[j] + pu[j])) * scale
+                v *= hr[j]
+                o[j] = v
+                total += v
+        else:
+            for j in range(1, nx - 1):
+                v = (c0 * pc[j] + cx * (pc[j - 1] + pc[j + 1]) + cy * (pd[j] + pu[j])) * scale
+                o[j] = v
+                total += v
+        j = nx - 1
+        right = 0.0 if absorbing else pc[j]
+        v = (c0 * pc[j] + cx * (pc[j - 1] + right) + cy * (pd[j] + pu[j])) * scale
+        if use_h:
+            v *= h[i, j]
+        o[j] = v
+        total += v
+    return total
+
+
+@njit(cache=True, nogil=True, boundscheck=False)
+def ftcs_step(p, h, out, cx, cy, scale, absorbing, use_h):  # pragma: no cover - compiled
+    """One FTCS step ``out = scale · stencil(p) [· h]`` on one thread; returns ``sum(out)``."""
+    ny = p.shape[0]
+    total = 0.0
+    for i0 in range(0, ny, ROW_BLOCK):
+        total += _ftcs_rows(p, h, out, cx, cy, scale, absorbing, use_h, i0,
+                            min(i0 + ROW_BLOCK, ny))
+    return total
+
+
+@njit(cache=True, parallel=True, boundscheck=False)
+def ftcs_step_parallel(p, h, out, cx, cy, scale, absorbing, use_h):  # pragma: no cover
+    """:func:`ftcs_step` with row blocks spread over the threads; the same result to the bit."""
+    ny = p.shape[0]
+    nblocks = (ny + ROW_BLOCK - 1) // ROW_BLOCK
+    partial = np.empty(nblocks)
+    for b in prange(nblocks):
+        i0 = b * ROW_BLOCK
+        partial[b] = _ftcs_rows(p, h, out, cx, cy, scale, absorbing, use_h, i0,
+                                min(i0 + ROW_BLOCK, ny))
+    total = 0.0
+    for b in range(nblocks):
+        total += partial[b]
+    return total
+
+
+@njit(cache=True, nogil=True, boundscheck=False)
+def propagate_into(p0, h, out, work, steps, nsub, cx, cy, absorbing, use_h, parallel
+                   ):  # pragma: no cover
+    """Advance ``p0`` by ``steps`` steps of ``nsub`` sub-steps each into ``out``.
+
+    With ``use_h`` the map multiplies once per step, after its sub-steps, and the density is
+    renormalised (folded into the next step). ``work`` is a scratch array of the same shape;
+    ``parallel`` steps with :func:`ftcs_step_parallel` (the same result to the bit).
+    Returns the index of the step whose product had zero mass, or ``-1`` when all went well;
+    ``p0`` is never written.
+    """
+    ny, nx = p0.shape
+    # Explicit copies: never alias the caller's arrays (a Numba parallel trap, see PERFORMANCE).
+    a = out
+    b = work
+    total_sub = steps * nsub
+    # Choose the starting buffer so that the last write lands in `out`.
+    if total_sub % 2 == 1:
+        a, b = work, out
+    for i in range(ny):
+        for j in range(nx):
+            a[i, j] = p0[i, j]
+    scale = 1.0
+    for k in range(steps):
+        for s in range(nsub):
+            last = s == nsub - 1
+            if parallel:
+                total = ftcs_step_parallel(a, h, b, cx, cy, scale, absorbing, use_h and last)
+            else:
+                total = ftcs_step(a, h, b, cx, cy, scale, absorbing, use_h and last)
+            scale = 1.0
+            if use_h and last:
+                if not total > 0.0:
+                    return k
+                scale = 1.0 / total
+            a, b = b, a
+    # `a` is the last written buffer, which is `out` by construction.
+    if use_h and scale != 1.0:
+        for i in range(ny):
+            for j in range(nx):
+                a[i, j] *= scale
+    return -1
+
+
+@njit(cache=True, parallel=True, boundscheck=False)
+def propagate_batch_into(P0, H, out, steps, nsub, cx, cy, absorbing, use_h, shared_h
+                         ):  # pragma: no cover
+    """Batched :func:`propagate_into`: each thread advances whole densities ``P0[b]``.
+
+    Returns one status per density (``-1`` ok, else the step with zero mass).
+    """
+    nb, ny, nx = P0.shape
+    status = np.empty(nb, dtype=np.int64)
+    for b in prange(nb):
+        work = np.empty((ny, nx))
+        hb = H[0] if shared_h else H[b]
+        status[b] = propagate_into(P0[b], hb, out[b], work, steps, nsub, cx, cy, absorbing, use_h,
+                                   False)
+    return status

@@ -1,0 +1,52 @@
+import numpy as np
+import pytest
+
+from hmapsearch import HmapsearchError, cross, three_roads, time_varying
+
+
+@pytest.mark.parametrize("width", [1, 2, 4])
+def test_cross_roads_are_width_cells_wide(width):
+    h = cross(40, width, c=2.0)
+    v = h.values
+    assert set(np.unique(v)) == {0.0, 2.0}
+    # away from the junction each column crosses the horizontal road in `width` cells
+    assert (v[:, 3] > 0).sum() == width
+    assert (v[3, :] > 0).sum() == width
+    np.testing.assert_array_equal(v, v.T)
+    assert h.roads.angles == (0.0, 90.0, 180.0, 270.0)
+    assert h.c == 2.0
+
+
+@pytest.mark.parametrize("width", [1, 4])
+def test_three_roads_are_4_connected(width):
+    from scipy.ndimage import label
+
+    h = three_roads(57, width)
+    _, count = label(h.values > 0)  # default structure: 4-connectivity
+    assert count == 1
+    assert len(h.roads.angles) == 6
+    assert (h.values[:, 2] > 0).sum() == width
+
+
+def test_time_varying_map_eq13():
+    h = cross(9, 1)
+    sensed = np.zeros((9, 9), bool)
+    sensed[4, 4] = True  # on road
+    sensed[0, 0] = True  # off road stays 0
+    mv = time_varying(h, sensed)
+    assert mv[4, 4] == pytest.approx(1e-3)
+    assert mv[0, 0] == 0.0
+    mask = ~sensed
+    np.testing.assert_array_equal(mv[mask], h.values[mask])
+    assert time_varying(h, sensed, eps=0.5)[4, 4] == 0.5
+    with pytest.raises(HmapsearchError, match="eps"):
+        time_varying(h, sensed, eps=0.0)
+    with pytest.raises(HmapsearchError, match="sensed mask has shape"):
+        time_varying(h, sensed[:3])
+
+
+@pytest.mark.parametrize(("n", "width", "match"), [(2, 1, "n must be"), (10, 0, "width must be"),
+                                                   (10, 11, "width must be")])
+def test_builder_bad_arguments(n, width, match):
+    with pytest.raises(HmapsearchError, match=match):
+        cross(n, width)

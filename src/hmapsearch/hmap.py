@@ -151,6 +151,15 @@ def _check_width(n: int, width: float) -> None:
         raise HmapsearchError(f"width must be a number in (0, n={n}], got {width!r}")
 
 
+def _centre(n: int, width: float) -> tuple[float, float]:
+    """The junction point: the map's centre, moved half a cell when needed so that a road of
+    whole cells lies symmetrically about its axis (a cell centre for odd ``n - width``)."""
+    c = n / 2
+    if float(width).is_integer() and (n - int(width)) % 2 == 1:
+        c += 0.5
+    return (c, c)
+
+
 def cross(n: int, width: float = 1, *, c: float = 1.0) -> HospitabilityMap:
     """Fig. 1a: two roads crossing at the centre of an ``n x n`` map, ``width`` cells wide.
 
@@ -161,7 +170,7 @@ def cross(n: int, width: float = 1, *, c: float = 1.0) -> HospitabilityMap:
     """
     _check_width(n, width)
     grid = Grid.square(n)
-    centre = (n / 2, n / 2)
+    centre = _centre(n, width)
     angles = (0.0, 90.0)
     mask = _road_mask(grid, centre, angles, width)
     roads = RoadNetwork(junction=centre, angles=(0.0, 90.0, 180.0, 270.0), width=float(width))
@@ -183,7 +192,7 @@ def three_roads(n: int, width: float = 1, *,
     if len(angles) != 3:
         raise HmapsearchError(f"three_roads takes three angles, got {angles!r}")
     grid = Grid.square(n)
-    centre = (n / 2, n / 2)
+    centre = _centre(n, width)
     mask = _road_mask(grid, centre, tuple(angles), width)
     arms = tuple(sorted({(a % 360.0) for a in angles} | {((a + 180.0) % 360.0) for a in angles}))
     roads = RoadNetwork(junction=centre, angles=arms, width=float(width))

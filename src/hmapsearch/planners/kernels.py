@@ -1,0 +1,197 @@
+"""Compiled planning kernels shared by the Python planners and the compiled trial loop.
+
+Every kernel writes one turn ``δ ∈ {-3..3}`` per planned vehicle into ``out`` and never
+returns an inadmissible one (a move off the map).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from hmapsearch.vehicle import TURNS, footprint_bounds, next_cell
+
+NTURN = 7
+
+
+@njit(cache=True, nogil=True)
+def steer(row, col, head, grow, gcol, ny, nx):  # pragma: no cover - compiled
+    """The admissible turn that brings the vehicle closest to cell ``(grow, gcol)``.
+
+    Closest in steps (Chebyshev distance, diagonal steps count one), then in straight-line
+    distance, then the smaller turn (the order of ``TURNS``).
+    """
+    best = 99
+    bd = 1 << 62
+    be = 1 << 62
+    for t in range(NTURN):
+        turn = TURNS[t]
+        r, c, h, ok = next_cell(row, col, head, turn, ny, nx)
+        if not ok:
+            continue
+        d = max(abs(r - grow), abs(c - gcol))
+        e = (r - grow) ** 2 + (c - gcol) ** 2
+        if d < bd or (d == bd and e < be):
+            bd, be, best = d, e, turn
+    return best
+
+
+@njit(cache=True, nogil=True)
+def hold(row, col, head, ny, nx):  # pragma: no cover - compiled
+    """Keep going straight, or take the smallest turn that stays on the map."""
+    for t in range(NTURN):
+        if next_cell(row, col, head, TURNS[t], ny, nx)[3]:
+            return TURNS[t]
+    return 0
+
+
+@njit(cache=True, nogil=True)
+def plan_lookahead(m, pos, head, order, horizon, r, flat_tol, share_future, blocked, seen,
+                   stamp, out):  # pragma: no cover - compiled
+    """PPP by surrogate optimisation (SPEC §8), and the greedy planner (``horizon = 1``).
+
+    Each vehicle of ``order`` in turn scores every path of ``horizon`` admissible moves by the
+    mass of ``m`` its footprints would cover, each cell counted once; the first move of the
+    best path is taken. *Present*: the cells where vehicles stand now count zero. *Predicted
+    future*: with ``share_future``, the cells of the paths chosen by earlier vehicles count
+    zero. When the best score is at most ``flat_tol`` times the map's largest value, the vehicle
+    steers toward the map's highest cell instead; on an all-zero map it holds its course.
+
+    ``blocked`` and ``seen`` are int64 scratch arrays of the map's shape; ``stamp`` a 1-element
+    int64 counter: a cell is blocked or seen while it holds the current stamp value.
+    """
+    ny, nx = m.shape
+    nv = order.shape[0]
+    if nv == 0:
+        return
+    # the map's highest cell, for the flat case
+    mmax = -1.0
+    gr = 0
+    gc = 0
+    for i in range(ny):
+        for j in range(nx):
+            if m[i, j] > mmax:
+                mmax = m[i, j]
+                gr = i
+                gc = j
+    stamp[0] += 1
+    bst = stamp[0]
+    for v in range(pos.shape[0]):  # present: every vehicle's cell
+        blocked[pos[v, 0], pos[v, 1]] = bst
+    npaths = NTURN**horizon
+    prow = np.empty(horizon, dtype=np.int64)
+    pcol = np.empty(horizon, dtype=np.int64)
+    brow = np.empty(horizon, dtype=np.int64)
+    bcol = np.empty(horizon, dtype=np.int64)
+    for oi in range(nv):
+        v = order[oi]
+        row, col, hd = pos[v, 0], pos[v, 1], head[v]
+        best = -1.0
+        bturn = 0
+        blen = 0
+        for code in range(npaths):
+            # decode: the first move is the most significant digit, so ties keep the earlier
+            # path, whose first move is the straighter one
+            rr, cc, hh = row, col, hd
+            div = npaths // NTURN
+            rem = code
+            ok = True
+            first = 0
+            for step in range(horizon):
+                digit = rem // div
+                rem = rem % div
+                div = max(div // NTURN, 1)
+                turn = TURNS[digit]
+                if step == 0:
+                    first = turn
+                rr, cc, hh, ok = next_cell(rr, cc, hh, turn, ny, nx)
+                if not ok:
+                    break
+                prow[step] = rr
+                pcol[step] = cc
+            if not ok:
+                continue
+            stamp[0] += 1
+            sst = stamp[0]
+            score = 0.0
+            for step in range(horizon):
+                r0, r1, c0, c1 = footprint_bounds(prow[step], pcol[step], r, ny, nx)
+                for i in range(r0, r1):
+                    for j in range(c0, c1):
+                        if seen[i, j] != sst and blocked[i, j] != bst:
+                            seen[i, j] = sst
+                            score += m[i, j]
+            if score > best:
+                best = score
+                bturn = first
+                blen = horizon
+                for step in range(horizon):
+                    brow[step] = prow[step]
+                    bcol[step] = pcol[step]
+        if best < 0.0:  # no admissible path of this length: fall back to one move
+            out[oi] = hold(row, col, hd, ny, nx)
+            continue
+        if mmax <= 0.0:
+            out[oi] = hold(row, col, hd, ny, nx)
+            blen = 0
+        elif best <= flat_tol * mmax:
+            out[oi] = steer(row, col, hd, gr, gc, ny, nx)
+            rr, cc, hh, ok = next_cell(row, col, hd, out[oi], ny, nx)
+            brow[0] = rr
+            bcol[0] = cc
+            blen = 1
+        else:
+            out[oi] = bturn
+        if share_future:
+            for step in range(blen):
+                r0, r1, c0, c1 = footprint_bounds(brow[step], bcol[step], r, ny, nx)
+                for i in range(r0, r1):
+                    for j in range(c0, c1):
+                        blocked[i, j] = bst
+
+
+@njit(cache=True, nogil=True)
+def plan_random(pos, head, order, ny, nx, rng, out):  # pragma: no cover - compiled
+    """A uniformly random admissible move for each vehicle: the floor of the comparison."""
+    ok = np.empty(NTURN, dtype=np.int64)
+    for oi in range(order.shape[0]):
+        v = order[oi]
+        n = 0
+        for t in range(NTURN):
+            if next_cell(pos[v, 0], pos[v, 1], head[v], TURNS[t], ny, nx)[3]:
+                ok[n] = TURNS[t]
+                n += 1
+        out[oi] = ok[rng.integers(0, n)]
+
+
+@njit(cache=True, nogil=True)
+def plan_goals(pos, head, order, goals, offsets, cursor, own_seen, r, ny, nx, out
+               ):  # pragma: no cover - compiled
+    """Follow a list of goal cells per vehicle, skipping those it has already sensed.
+
+    Vehicle ``v``'s goals are ``goals[offsets[v]:offsets[v + 1]]``; ``cursor[v]`` is its place
+    in them and ``own_seen[v]`` what it has sensed itself (vehicles do not share). When a list
+    is done, the vehicle forgets what it saw and starts it again.
+    """
+    for oi in range(order.shape[0]):
+        v = order[oi]
+        row, col = pos[v, 0], pos[v, 1]
+        r0, r1, c0, c1 = footprint_bounds(row, col, r, ny, nx)
+        for i in range(r0, r1):
+            for j in range(c0, c1):
+                own_seen[v, i, j] = True
+        start, end = offsets[v], offsets[v + 1]
+        if end == start:
+            out[oi] = hold(row, col, head[v], ny, nx)
+            continue
+        for _ in range(2):
+            while cursor[v] < end and own_seen[v, goals[cursor[v], 0], goals[cursor[v], 1]]:
+                cursor[v] += 1
+            if cursor[v] < end:
+                break
+            own_seen[v, :, :] = False  # list done: sweep again
+            cursor[v] = start
+        g = cursor[v]
+        out[oi] = steer(row, col, head[v], goals[g, 0], goals[g, 1], ny, nx)
+
+

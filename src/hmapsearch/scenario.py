@@ -1,0 +1,526 @@
+"""Scenarios: TOML files loaded into frozen, validated configs.
+
+Every parameter of the model (SPEC) is a field here with its default. An error names the field
+and the bad value. A scenario may list *variants* (a planner, a number of converging vehicles,
+any override by dotted key); Monte Carlo runs them all, ``run`` takes one.
+
+.. code-block:: toml
+
+    name = "table1"
+    [map]
+    kind = "three_roads"
+    n = 56
+    width = 1
+    [planner]
+    name = "ppp"
+    [[variants]]
+    name = "exhaustive, 1 converging"
+    planner = "exhaustive-road"
+    converging = 1
+    set = { "run.max_steps" = 200 }
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import math
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from hmapsearch.errors import HmapsearchError
+
+MAP_KINDS = ("cross", "three_roads", "array")
+CLOCKS = ("arrival", "launch")
+
+
+# ---------------------------------------------------------------------------- value checkers
+def _num(value: Any, name: str, *, lo: float | None = None, hi: float | None = None,
+         lo_open: bool = False) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise HmapsearchError(f"{name} must be a finite number, got {value!r}")
+    if lo is not None and (value <= lo if lo_open else value < lo):
+        raise HmapsearchError(f"{name} must be {'>' if lo_open else '>='} {lo:g}, got {value!r}")
+    if hi is not None and value > hi:
+        raise HmapsearchError(f"{name} must be <= {hi:g}, got {value!r}")
+    return float(value)
+
+
+def _int(value: Any, name: str, *, lo: int | None = None, hi: int | None = None) -> int:
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise HmapsearchError(f"{name} must be an integer, got {value!r}")
+    if lo is not None and value < lo:
+        raise HmapsearchError(f"{name} must be >= {lo}, got {value!r}")
+    if hi is not None and value > hi:
+        raise HmapsearchError(f"{name} must be <= {hi}, got {value!r}")
+    return value
+
+
+def _choice(value: Any, name: str, options: tuple[str, ...]) -> str:
+    if value not in options:
+        raise HmapsearchError(f"{name} must be one of {', '.join(options)}; got {value!r}")
+    return value
+
+
+def _bool(value: Any, name: str) -> bool:
+    if not isinstance(value, bool):
+        raise HmapsearchError(f"{name} must be true or false, got {value!r}")
+    return value
+
+
+def _pair(value: Any, name: str, **kw: Any) -> tuple[float, float]:
+    if isinstance(value, (list, tuple)) and len(value) == 2:
+        return (_num(value[0], f"{name}[0]", **kw), _num(value[1], f"{name}[1]", **kw))
+    raise HmapsearchError(f"{name} must be a pair [a, b] of numbers, got {value!r}")
+
+
+# ---------------------------------------------------------------------------- sections
+@dataclass(frozen=True, kw_only=True, slots=True)
+class MapConfig:
+    """The hospitability map.
+
+    Attributes:
+        kind: ``cross`` (Fig. 1a), ``three_roads`` (Fig. 1b) or ``array`` (a ``.npy`` file).
+        n: Map size in cells (synthetic maps).
+        width: Road width in cells (synthetic maps).
+        c: Hospitability on the roads (eq. 11).
+        angles: Road directions in degrees (``three_roads``).
+        file: Path of the ``.npy`` array (``array``), relative to the scenario file.
+    """
+
+    kind: str = "three_roads"
+    n: int = 56
+    width: float = 1.0
+    c: float = 1.0
+    angles: tuple[float, ...] = (0.0, 60.0, 120.0)
+    file: str | None = None
+
+    def __post_init__(self) -> None:
+        _choice(self.kind, "map.kind", MAP_KINDS)
+        _int(self.n, "map.n", lo=3, hi=100_000)
+        _num(self.width, "map.width", lo=0, lo_open=True, hi=self.n)
+        _num(self.c, "map.c", lo=0, lo_open=True)
+        if self.kind == "three_roads" and len(self.angles) != 3:
+            raise HmapsearchError(f"map.angles must hold 3 angles, got {list(self.angles)!r}")
+        if self.kind == "array" and not self.file:
+            raise HmapsearchError("map.file must name a .npy file when map.kind = 'array'")
+
+
+@dataclass(frozen=True, kw_only=True, slots=True)
+class DensityConfig:
+    """The target density (SPEC §3-4).
+
+    Attributes:
+        sigma: ``σ`` or ``(σx, σy)`` in cells per unit time.
+        dt: Density time per vehicle step.
+        sigma0: Standard deviation of the last sighting, in cells.
+        eps_rel: ``ε`` of eq. 13 as a fraction of ``c``.
+        boundary: ``reflect`` or ``absorb``.
+        strict: Refuse an unstable ``dt`` instead of splitting it into sub-steps.
+        last_known: World ``(x, y)`` of the last sighting; default the junction (or centre).
+    """
+
+    sigma: tuple[float, float] = (1.0, 1.0)
+    dt: float = 1.0
+    sigma0: float = 1.0
+    eps_rel: float = 1e-3
+    boundary: str = "reflect"
+    strict: bool = False
+    last_known: tuple[float, float] | None = None
+
+    def __post_init__(self) -> None:
+        _pair(self.sigma, "density.sigma", lo=0, lo_open=True)
+        _num(self.dt, "density.dt", lo=0, lo_open=True)
+        _num(self.sigma0, "density.sigma0", lo=0, lo_open=True)
+        _num(self.eps_rel, "density.eps_rel", lo=0, lo_open=True, hi=1.0)
+        _choice(self.boundary, "density.boundary", ("reflect", "absorb"))
+        _bool(self.strict, "density.strict")
+        if self.last_known is not None:
+            _pair(self.last_known, "density.last_known")
+
+
+@dataclass(frozen=True, kw_only=True, slots=True)
+class VehiclesConfig:
+    """The vehicles and their sensors (SPEC §6).
+
+    Attributes:
+        count: Number of vehicles.
+        converging: How many of them converge on the mobile target (the nearest to the last
+            sighting); the others drive-search for static targets.
+        starts: ``[row, col, heading]`` per vehicle (heading 0..7, 45° steps); default the
+            four corners, heading toward the centre.
+        footprint: Side ``r`` (odd) of the square sensor footprint, in cells.
+        pd: Probability of detection of a look at the target.
+        pfa: Probability that a look at an empty footprint reports a target (false alarm); a
+            false alarm is counted and that look does not lower the density.
+        drive_detects_mobile: Whether drive-search vehicles' looks can detect the mobile target
+            (the paper: they do not contribute).
+        drive_lookahead: Look-ahead ``h`` of the drive-search vehicles' PPP on the prior.
+    """
+
+    count: int = 4
+    converging: int = 1
+    starts: tuple[tuple[int, int, int], ...] | None = None
+    footprint: int = 1
+    pd: float = 1.0
+    pfa: float = 0.0
+    drive_detects_mobile: bool = False
+    drive_lookahead: int = 3
+
+    def __post_init__(self) -> None:
+        _int(self.count, "vehicles.count", lo=1, hi=64)
+        _int(self.converging, "vehicles.converging", lo=0, hi=self.count)
+        _int(self.footprint, "vehicles.footprint", lo=1, hi=99)
+        if self.footprint % 2 == 0:
+            raise HmapsearchError(f"vehicles.footprint must be odd, got {self.footprint!r}")
+        _num(self.pd, "vehicles.pd", lo=0, lo_open=True, hi=1)
+        _num(self.pfa, "vehicles.pfa", lo=0, hi=1)
+        _bool(self.drive_detects_mobile, "vehicles.drive_detects_mobile")
+        _int(self.drive_lookahead, "vehicles.drive_lookahead", lo=1, hi=6)
+        if self.starts is not None:
+            if len(self.starts) != self.count:
+                raise HmapsearchError(
+                    f"vehicles.starts lists {len(self.starts)} starts for "
+                    f"vehicles.count = {self.count}"
+                )
+            for i, s in enumerate(self.starts):
+                if not (isinstance(s, (list, tuple)) and len(s) == 3):
+                    raise HmapsearchError(f"vehicles.starts[{i}] must be [row, col, heading], "
+                                          f"got {s!r}")
+                for k, part in enumerate(("row", "col", "heading")):
+                    _int(s[k], f"vehicles.starts[{i}].{part}", lo=0)
+
+
+@dataclass(frozen=True, kw_only=True, slots=True)
+class PriorPeak:
+    """A peak of the static prior (eq. 9): world ``(x, y)``, priority ``c``, uncertainty ``v``."""
+
+    x: float
+    y: float
+    c: float = 1.0
+    v: float = 3.0
+
+    def __post_init__(self) -> None:
+        _num(self.x, "target.prior.x")
+        _num(self.y, "target.prior.y")
+        _num(self.c, "target.prior.c", lo=0, lo_open=True)
+        _num(self.v, "target.prior.v", lo=0, lo_open=True)
+
+
+@dataclass(frozen=True, kw_only=True, slots=True)
+class TargetConfig:
+    """The true targets (SPEC §7).
+
+    Attributes:
+        speed: Mobile target speed in cells per step (the paper: 1/10 of the UAVs').
+        start_radius: On maps without a road network, the radius (cells) of the start disc
+            around the last sighting.
+        static: World ``(x, y)`` of the true static targets (eq. 10).
+        prior: Peaks of the static prior (eq. 9) the drive-search vehicles plan on.
+    """
+
+    speed: float = 0.1
+    start_radius: float = 1.0
+    static: tuple[tuple[float, float], ...] = ()
+    prior: tuple[PriorPeak, ...] = ()
+
+    def __post_init__(self) -> None:
+        _num(self.speed, "target.speed", lo=0, hi=1.0)
+        _num(self.start_radius, "target.start_radius", lo=0, lo_open=True)
+        for i, s in enumerate(self.static):
+            _pair(s, f"target.static[{i}]")
+
+
+@dataclass(frozen=True, kw_only=True, slots=True)
+class PlannerConfig:
+    """The planner of the converging vehicles.
+
+    Attributes:
+        name: A registered planner (``ppp``, ``greedy``, ``exhaustive-road``, ``lawnmower``,
+            ``random``, or one of your own).
+        lookahead: PPP look-ahead ``h``.
+        flat_tol: PPP/greedy: a best score at most this fraction of the map's highest value
+            counts as flat, and the vehicle steers toward the highest cell.
+    """
+
+    name: str = "ppp"
+    lookahead: int = 3
+    flat_tol: float = 1e-9
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.name, str) or not self.name:
+            raise HmapsearchError(f"planner.name must be a planner's name, got {self.name!r}")
+        _int(self.lookahead, "planner.lookahead", lo=1, hi=6)
+        _num(self.flat_tol, "planner.flat_tol", lo=0)
+
+    def params(self) -> dict[str, Any]:
+        """Keyword arguments for the registered planner class, by its signature."""
+        import inspect
+
+        from hmapsearch.planners.base import _REGISTRY, planner_names
+
+        planner_names()
+        cls = _REGISTRY.get(self.name)
+        if cls is None:
+            return {}
+        sig = inspect.signature(cls.__init__).parameters
+        return {k: getattr(self, k) for k in ("lookahead", "flat_tol") if k in sig}
+
+
+@dataclass(frozen=True, kw_only=True, slots=True)
+class RunConfig:
+    """One trial.
+
+    Attributes:
+        max_steps: The horizon: steps on the clock before the trial ends unfound.
+        clock: ``arrival`` counts ``T`` from the first arrival of a converging vehicle at the
+            last-known position; ``launch`` from step 0.
+        seed: Root seed.
+        snapshots: Steps at which ``run`` records the density (Fig. 3).
+    """
+
+    max_steps: int = 300
+    clock: str = "arrival"
+    seed: int = 0
+    snapshots: tuple[int, ...] = (20, 40, 60, 80)
+
+    def __post_init__(self) -> None:
+        _int(self.max_steps, "run.max_steps", lo=1, hi=10_000_000)
+        _choice(self.clock, "run.clock", CLOCKS)
+        _int(self.seed, "run.seed", lo=0)
+        for i, s in enumerate(self.snapshots):
+            _int(s, f"run.snapshots[{i}]", lo=0)
+
+
+@dataclass(frozen=True, kw_only=True, slots=True)
+class Variant:
+    """A named change of the scenario: planner, converging count and dotted-key overrides."""
+
+    name: str
+    planner: str | None = None
+    converging: int | None = None
+    set: tuple[tuple[str, Any], ...] = ()
+
+
+SECTIONS: dict[str, type] = {
+    "map": MapConfig,
+    "density": DensityConfig,
+    "vehicles": VehiclesConfig,
+    "target": TargetConfig,
+    "planner": PlannerConfig,
+    "run": RunConfig,
+}
+
+
+@dataclass(frozen=True, kw_only=True, slots=True)
+class Scenario:
+    """A whole scenario: every section, and the variants to run."""
+
+    name: str = "scenario"
+    description: str = ""
+    map: MapConfig = field(default_factory=MapConfig)
+    density: DensityConfig = field(default_factory=DensityConfig)
+    vehicles: VehiclesConfig = field(default_factory=VehiclesConfig)
+    target: TargetConfig = field(default_factory=TargetConfig)
+    planner: PlannerConfig = field(default_factory=PlannerConfig)
+    run: RunConfig = field(default_factory=RunConfig)
+    variants: tuple[Variant, ...] = ()
+    base_dir: str = "."
+    variant_name: str | None = None
+
+    def to_dict(self) -> dict[str, Any]:
+        """The model's parameters as plain data (no variants, no file location)."""
+        d = {k: _plain(dataclasses.asdict(getattr(self, k))) for k in SECTIONS}
+        d["name"] = self.name
+        return d
+
+    def digest(self) -> str:
+        """A hash of the parameters: equal for equal models, whatever the file."""
+        blob = json.dumps(self.to_dict(), sort_keys=True, separators=(",", ":"))
+        return hashlib.sha256(blob.encode()).hexdigest()[:16]
+
+    def variant_names(self) -> list[str]:
+        return [v.name for v in self.variants]
+
+    def resolve(self, variant: str | None = None) -> Scenario:
+        """The scenario with one variant applied (the first when ``variant`` is None and the
+        scenario has variants; itself when it has none)."""
+        if not self.variants:
+            if variant is not None:
+                raise HmapsearchError(f"--variant: the scenario has no variants, got {variant!r}")
+            return self
+        if variant is None:
+            v = self.variants[0]
+        else:
+            found = [v for v in self.variants if v.name == variant]
+            if not found:
+                raise HmapsearchError(
+                    f"--variant: unknown variant {variant!r}; known: "
+                    + ", ".join(repr(n) for n in self.variant_names())
+                )
+            v = found[0]
+        sets: list[tuple[str, Any]] = list(v.set)
+        if v.planner is not None:
+            sets.append(("planner.name", v.planner))
+        if v.converging is not None:
+            sets.append(("vehicles.converging", v.converging))
+        out = self.override(dict(sets))
+        return dataclasses.replace(out, variants=(), variant_name=v.name)
+
+    def override(self, sets: dict[str, Any]) -> Scenario:
+        """A copy with dotted-key values replaced, e.g. ``{"planner.name": "random"}``."""
+        changes: dict[str, dict[str, Any]] = {}
+        for key, value in sets.items():
+            section, _, fld = key.partition(".")
+            if section not in SECTIONS or not fld:
+                raise HmapsearchError(f"override {key!r}: not a 'section.field' key; sections: "
+                                      + ", ".join(SECTIONS))
+            changes.setdefault(section, {})[fld] = value
+        out = self
+        for section, values in changes.items():
+            cls = SECTIONS[section]
+            current = dataclasses.asdict(getattr(out, section))
+            current.update(values)
+            out = dataclasses.replace(out, **{section: _build(cls, current, section)})
+        return out
+
+
+def _plain(x: Any) -> Any:
+    if isinstance(x, dict):
+        return {k: _plain(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_plain(v) for v in x]
+    return x
+
+
+# ---------------------------------------------------------------------------- TOML loading
+def _tuple_of(value: Any, name: str, conv) -> tuple:
+    if not isinstance(value, (list, tuple)):
+        raise HmapsearchError(f"{name} must be a list, got {value!r}")
+    return tuple(conv(v, f"{name}[{i}]") for i, v in enumerate(value))
+
+
+def _convert(section: str, key: str, value: Any) -> Any:
+    """Bring a TOML value to the field's type; a wrong type is an error naming the field."""
+    name = f"{section}.{key}"
+    if section == "density" and key == "sigma":
+        if isinstance(value, (int, float)) and not isinstance(value, bool):
+            return (float(value), float(value))
+        return _pair(value, name)
+    if section == "density" and key == "last_known":
+        return None if value is None else _pair(value, name)
+    if section == "map" and key == "angles":
+        return _tuple_of(value, name, _num)
+    if section == "vehicles" and key == "starts":
+        return None if value is None else _tuple_of(
+            value, name, lambda v, n: tuple(v) if isinstance(v, (list, tuple)) else v)
+    if section == "target" and key == "static":
+        return _tuple_of(value, name, lambda v, n: _pair(v, n))
+    if section == "target" and key == "prior":
+        def peak(v: Any, n: str) -> PriorPeak:
+            if isinstance(v, PriorPeak):
+                return v
+            if not isinstance(v, dict):
+                raise HmapsearchError(f"{n} must be a table with x, y, c, v; got {v!r}")
+            return _build(PriorPeak, v, n)
+        return _tuple_of(value, name, peak)
+    if section == "run" and key == "snapshots":
+        return _tuple_of(value, name, lambda v, n: _int(v, n, lo=0))
+    return value
+
+
+def _build(cls: type, table: dict[str, Any], section: str) -> Any:
+    if not isinstance(table, dict):
+        raise HmapsearchError(f"[{section}] must be a table, got {table!r}")
+    known = [f.name for f in dataclasses.fields(cls)]
+    for key in table:
+        if key not in known:
+            raise HmapsearchError(f"{section}: unknown key {key!r}; known: {', '.join(known)}")
+    values = {k: _convert(section, k, v) for k, v in table.items()}
+    # type checks the validators cannot make on their own
+    for f in dataclasses.fields(cls):
+        if f.name in values and f.type in ("str", "str | None"):
+            v = values[f.name]
+            if not (isinstance(v, str) or (v is None and "None" in f.type)):
+                raise HmapsearchError(f"{section}.{f.name} must be a string, got {v!r}")
+    try:
+        return cls(**values)
+    except TypeError as exc:  # pragma: no cover - guarded by the checks above
+        raise HmapsearchError(f"{section}: {exc}") from None
+
+
+def _variant(table: Any, i: int) -> Variant:
+    name = f"variants[{i}]"
+    if not isinstance(table, dict):
+        raise HmapsearchError(f"{name} must be a table, got {table!r}")
+    known = ("name", "planner", "converging", "set")
+    for key in table:
+        if key not in known:
+            raise HmapsearchError(f"{name}: unknown key {key!r}; known: {', '.join(known)}")
+    vname = table.get("name")
+    if not isinstance(vname, str) or not vname:
+        raise HmapsearchError(f"{name}.name must be a non-empty string, got {vname!r}")
+    planner = table.get("planner")
+    if planner is not None and not isinstance(planner, str):
+        raise HmapsearchError(f"{name}.planner must be a string, got {planner!r}")
+    conv = table.get("converging")
+    if conv is not None:
+        _int(conv, f"{name}.converging", lo=0)
+    sets = table.get("set", {})
+    if not isinstance(sets, dict):
+        raise HmapsearchError(f"{name}.set must be a table of dotted keys, got {sets!r}")
+    return Variant(name=vname, planner=planner, converging=conv,
+                   set=tuple(sorted((str(k), v) for k, v in sets.items())))
+
+
+def scenario_from_dict(data: dict[str, Any], base_dir: str = ".") -> Scenario:
+    """Build and validate a scenario from parsed TOML."""
+    top = ("name", "description", "variants", *SECTIONS)
+    for key in data:
+        if key not in top:
+            raise HmapsearchError(f"scenario: unknown key {key!r}; known: {', '.join(top)}")
+    kwargs: dict[str, Any] = {}
+    for key in ("name", "description"):
+        if key in data:
+            if not isinstance(data[key], str):
+                raise HmapsearchError(f"{key} must be a string, got {data[key]!r}")
+            kwargs[key] = data[key]
+    for section, cls in SECTIONS.items():
+        kwargs[section] = _build(cls, data.get(section, {}), section)
+    variants = data.get("variants", [])
+    if not isinstance(variants, list):
+        raise HmapsearchError(f"variants must be an array of tables, got {variants!r}")
+    kwargs["variants"] = tuple(_variant(v, i) for i, v in enumerate(variants))
+    names = [v.name for v in kwargs["variants"]]
+    dup = {n for n in names if names.count(n) > 1}
+    if dup:
+        raise HmapsearchError(f"variants: duplicate names {sorted(dup)!r}")
+    sc = Scenario(base_dir=base_dir, **kwargs)
+    for n in names:  # every variant must itself be valid
+        sc.resolve(n)
+    return sc
+
+
+def load_scenario(path: str | Path) -> Scenario:
+    """Load a scenario TOML file.
+
+    Raises:
+        HmapsearchError: the file is missing, not TOML, or a value is bad (the message names
+            the field and the value).
+    """
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise HmapsearchError(f"scenario {str(path)!r}: cannot read: {exc.strerror}") from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise HmapsearchError(f"scenario {str(path)!r}: not valid TOML: {exc}") from None
+    try:
+        return scenario_from_dict(data, base_dir=str(path.parent))
+    except HmapsearchError as exc:
+        raise HmapsearchError(f"{path.name}: {exc}") from None

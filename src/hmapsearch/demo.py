@@ -1,30 +1,31 @@
-"""The demo run by ``make demo``: the paper's Fig. 1 maps and Fig. 3 density snapshots."""
+"""``hmapsearch demo`` (and ``make demo``): the paper's Figs. 1-4 from its own scenarios."""
 
 from __future__ import annotations
 
+from importlib import resources
 from pathlib import Path
 
 from hmapsearch import cross, three_roads
-from hmapsearch.density import gaussian_initial, propagate
-from hmapsearch.plot import fig1_hmaps, fig3_density
+from hmapsearch.plot import fig1_hmaps
+from hmapsearch.runner import prepare, run_one, summary
+
+
+def paper_scenario(name: str) -> Path:
+    """The path of a scenario shipped with the package (``fig3``, ``table1``, ...)."""
+    path = Path(str(resources.files("hmapsearch") / "data" / "paper" / f"{name}.toml"))
+    if not path.exists():  # a source checkout without the package data link
+        path = Path(__file__).resolve().parents[2] / "scenarios" / "paper" / f"{name}.toml"
+    return path
 
 
 def run_demo(out: Path) -> int:
-    n, dt, sigma = 56, 0.5, 1.0
-    h = cross(n, 1)
-    p = gaussian_initial(h.grid, h.roads.junction, 1.0, h)
-    snaps, times, t = [], (20, 40, 60, 80), 0
-    for target in times:
-        p = propagate(p, steps=int((target - t) / dt), dt=dt, sigma=sigma, hmap=h)
-        t = target
-        snaps.append(p)
-    written = [
-        fig1_hmaps([h, three_roads(n, 1)], out / "fig1_hmaps.png"),
-        fig3_density(snaps, times, h, out / "fig3_density.png"),
-    ]
-    print(f"Fig. 1a density on a {n}x{n} cross, dt={dt}, sigma={sigma}:")
-    for ti, s in zip(times, snaps, strict=True):
-        print(f"  t={ti:>3}: mass={s.sum():.12f}, off-road mass={s[h.values == 0].sum():.1e}")
+    out.mkdir(parents=True, exist_ok=True)
+    written = [fig1_hmaps([cross(56, 1), three_roads(56, 1)], out / "fig1_hmaps.png")]
+    for name in ("fig3", "fig4"):
+        sc = prepare(paper_scenario(name))
+        setup, result, files = run_one(sc, out / name, gif=name == "fig4")
+        print(summary(sc, setup, result))
+        written += files
     for w in written:
         print(f"wrote {w}")
     return 0

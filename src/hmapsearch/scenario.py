@@ -119,6 +119,9 @@ class DensityConfig:
         sigma0: Standard deviation of the last sighting, in cells.
         eps_rel: ``ε`` of eq. 13 as a fraction of ``c``.
         boundary: ``reflect`` or ``absorb``.
+        hmap_mode: ``multiply`` (the paper's eq. 7 after every step) or ``barrier`` (a
+            mass-conserving walk that refuses moves into a cell with probability
+            ``1 - H / max H``; see :func:`hmapsearch.density.propagate`).
         strict: Refuse an unstable ``dt`` instead of splitting it into sub-steps.
         last_known: World ``(x, y)`` of the last sighting; default the junction (or centre).
     """
@@ -128,6 +131,7 @@ class DensityConfig:
     sigma0: float = 1.0
     eps_rel: float = 1e-3
     boundary: str = "reflect"
+    hmap_mode: str = "multiply"
     strict: bool = False
     last_known: tuple[float, float] | None = None
 
@@ -137,6 +141,7 @@ class DensityConfig:
         _num(self.sigma0, "density.sigma0", lo=0, lo_open=True)
         _num(self.eps_rel, "density.eps_rel", lo=0, lo_open=True, hi=1.0)
         _choice(self.boundary, "density.boundary", ("reflect", "absorb"))
+        _choice(self.hmap_mode, "density.hmap_mode", ("multiply", "barrier"))
         _bool(self.strict, "density.strict")
         if self.last_known is not None:
             _pair(self.last_known, "density.last_known")
@@ -278,18 +283,26 @@ class RunConfig:
         max_steps: The horizon: steps on the clock before the trial ends unfound.
         clock: ``arrival`` counts ``T`` from the first arrival of a converging vehicle at the
             last-known position; ``launch`` from step 0.
+        arrival_radius: A converging vehicle has arrived when the last-known cell lies within
+            this many cells (Chebyshev) of its footprint.
+        stop_on_detection: End the trial at the first detection (``false`` keeps searching,
+            for figures; the record still gives the first detection).
         seed: Root seed.
         snapshots: Steps at which ``run`` records the density (Fig. 3).
     """
 
     max_steps: int = 300
     clock: str = "arrival"
+    arrival_radius: int = 1
+    stop_on_detection: bool = True
     seed: int = 0
     snapshots: tuple[int, ...] = (20, 40, 60, 80)
 
     def __post_init__(self) -> None:
         _int(self.max_steps, "run.max_steps", lo=1, hi=10_000_000)
         _choice(self.clock, "run.clock", CLOCKS)
+        _int(self.arrival_radius, "run.arrival_radius", lo=0, hi=1000)
+        _bool(self.stop_on_detection, "run.stop_on_detection")
         _int(self.seed, "run.seed", lo=0)
         for i, s in enumerate(self.snapshots):
             _int(s, f"run.snapshots[{i}]", lo=0)

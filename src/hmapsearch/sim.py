@@ -26,7 +26,8 @@ from numba import njit
 
 from hmapsearch import target as tgt
 from hmapsearch.density import gaussian_initial, plan_step
-from hmapsearch.density.kernels import ftcs_step
+from hmapsearch.density.ftcs import barrier_weights
+from hmapsearch.density.kernels import barrier_step, ftcs_step
 from hmapsearch.errors import HmapsearchError, ZeroMassError
 from hmapsearch.grid import Grid
 from hmapsearch.hmap import HospitabilityMap, cross, three_roads, validate_hmap_array
@@ -51,6 +52,8 @@ class TrialSetup:
     hmap: np.ndarray
     p0: np.ndarray
     nsub: int
+    barrier: bool
+    weights: np.ndarray
     cx: float
     cy: float
     absorbing: bool
@@ -75,6 +78,8 @@ class TrialSetup:
     prior: np.ndarray
     static_mt: np.ndarray
     launch_clock: bool
+    stop_on_detection: bool
+    arrival_radius: int
     max_steps: int
     cap: int
     planner: Planner
@@ -163,13 +168,14 @@ def build_setup(scenario: Scenario, planner: Planner | None = None) -> TrialSetu
     cap = sc.run.max_steps if launch else sc.run.max_steps + grid.nx + grid.ny
     return TrialSetup(
         scenario=sc, hmap_obj=h, hmap=np.ascontiguousarray(h.values), p0=p0, nsub=step.nsub,
+        barrier=d.hmap_mode == "barrier", weights=barrier_weights(h.values),
         cx=step.cx, cy=step.cy, absorbing=d.boundary == "absorb", eps=d.eps_rel * h.c,
         starts=starts, converging=conv, footprint=v.footprint, pd=v.pd, pfa=v.pfa,
         drive_detects=v.drive_detects_mobile, drive_lookahead=v.drive_lookahead,
         dirs=tgt.directions(angles), junction=(jx, jy), start_half=half, start_box=box,
         jrad=jrad, roads=roads, road_angles=angles, speed=t.speed, last_known=lk,
         last_known_cell=lk_cell, prior=prior, static_mt=mt, launch_clock=launch,
-        max_steps=sc.run.max_steps, cap=cap, planner=planner, snapshots=sc.run.snapshots,
+        stop_on_detection=sc.run.stop_on_detection, arrival_radius=sc.run.arrival_radius, max_steps=sc.run.max_steps, cap=cap, planner=planner, snapshots=sc.run.snapshots,
     )
 
 
@@ -212,8 +218,8 @@ class TrialResult:
 
 # ---------------------------------------------------------------------------- compiled pieces
 @njit(cache=True, nogil=True)
-def _sense(k, pos, conv, r, pd, pfa, drive_detects, tstate, lk_r, lk_c, mp, mt, sensed, sstamp,
-           counters, rng):  # pragma: no cover - compiled
+def _sense(k, pos, conv, r, pd, pfa, drive_detects, tstate, lk_r, lk_c, arad, mp, mt, sensed,
+           sstamp, counters, rng):  # pragma: no cover - compiled
     """Step 1: the looks. Returns ``(detected, number of cells looked at without a find)``."""
     ny, nx = mp.shape
     ty = int(tstate[tgt.Y])
@@ -229,7 +235,8 @@ def _sense(k, pos, conv, r, pd, pfa, drive_detects, tstate, lk_r, lk_c, mp, mt, 
                     counters[C_STATIC] += 1
                     mt[i, j] = 0.0
                 mp[i, j] = 0.0
-        if conv[v] and counters[C_KARR] < 0 and r0 <= lk_r < r1 and c0 <= lk_c < c1:
+        if (conv[v] and counters[C_KARR] < 0 and r0 - arad <= lk_r < r1 + arad
+                and c0 - arad <= lk_c < c1 + arad):
             counters[C_KARR] = k
         if not (conv[v] or drive_detects):
             continue
@@ -254,15 +261,24 @@ def _sense(k, pos, conv, r, pd, pfa, drive_detects, tstate, lk_r, lk_c, mp, mt, 
 
 
 @njit(cache=True, nogil=True)
-def _advance_density(buf, h, ones, cx, cy, nsub, absorbing, eps, sensed, nsensed, counters
-                     ):  # pragma: no cover - compiled
-    """Step 2: ``p ← normalise(FP(p) ⊙ Mv)``; returns False when no mass is left."""
+def _advance_density(buf, h, w, barrier, ones, cx, cy, nsub, absorbing, eps, sensed, nsensed,
+                     counters):  # pragma: no cover - compiled
+    """Step 2: ``p ← normalise(FP(p) ⊙ Mv)``; returns False when no mass is left.
+
+    In barrier mode ``FP`` is the walk of :func:`barrier_step` and only the looks multiply.
+    """
     cur = counters[C_CUR]
-    for s in range(nsub - 1):
-        ftcs_step(buf[cur], ones, buf[1 - cur], cx, cy, 1.0, absorbing, False)
+    if barrier:
+        total = 0.0
+        for s in range(nsub):
+            total = barrier_step(buf[cur], w, buf[1 - cur], cx, cy, absorbing)
+            cur = 1 - cur
+    else:
+        for s in range(nsub - 1):
+            ftcs_step(buf[cur], ones, buf[1 - cur], cx, cy, 1.0, absorbing, False)
+            cur = 1 - cur
+        total = ftcs_step(buf[cur], h, buf[1 - cur], cx, cy, 1.0, absorbing, True)
         cur = 1 - cur
-    total = ftcs_step(buf[cur], h, buf[1 - cur], cx, cy, 1.0, absorbing, True)
-    cur = 1 - cur
     p = buf[cur]
     for q in range(nsensed):
         i, j = sensed[q, 0], sensed[q, 1]
@@ -306,10 +322,10 @@ def _check_on_map(pos, ny, nx):  # pragma: no cover - compiled
 
 
 @njit(cache=True, nogil=True)
-def _trial_kernel(code, h, p0, cx, cy, nsub, absorbing, eps, pos, head, conv, r, pd, pfa,
+def _trial_kernel(code, h, w, barrier, p0, cx, cy, nsub, absorbing, eps, pos, head, conv, r, pd, pfa,
                   drive_detects, drive_h, dirs, jx, jy, half, box, jrad, roads, speed, lk_r,
-                  lk_c, mp, mt, launch, max_steps, cap, lookahead, flat_tol, share_future,
-                  goals, offsets, record, paths, tpath, snap_steps, snaps, rng
+                  lk_c, arad, mp, mt, launch, stop, max_steps, cap, lookahead, flat_tol, share_future,
+                  goals, offsets, record, paths, tpath, snap_steps, snaps, trng, rng
                   ):  # pragma: no cover - compiled
     """A whole trial with a built-in planner (``code``); see the module docstring.
 
@@ -338,7 +354,7 @@ def _trial_kernel(code, h, p0, cx, cy, nsub, absorbing, eps, pos, head, conv, r,
     drive_out = np.zeros(drive_idx.shape[0], dtype=np.int64)
     turns = np.zeros(m, dtype=np.int64)
     tstate = np.zeros(tgt.N_STATE)
-    tgt.target_start(tstate, h, dirs, jx, jy, half, box, speed, rng)
+    tgt.target_start(tstate, h, dirs, jx, jy, half, box, speed, trng)
     res = np.zeros(7, dtype=np.int64)
     res[1] = -1
     nsnap = 0
@@ -359,13 +375,14 @@ def _trial_kernel(code, h, p0, cx, cy, nsub, absorbing, eps, pos, head, conv, r,
                         snaps[nsnap, i, j] = buf[cur, i, j]
                 nsnap += 1
         detected, nsensed = _sense(k, pos, conv, r, pd, pfa, drive_detects, tstate, lk_r, lk_c,
-                                   mp, mt, sensed, sstamp, counters, rng)
-        if detected:
+                                   arad, mp, mt, sensed, sstamp, counters, rng)
+        if detected and res[0] == 0:
             res[0] = 1
             res[1] = k
-            break
-        if not _advance_density(buf, h, ones, cx, cy, nsub, absorbing, eps, sensed, nsensed,
-                                counters):
+            if stop:
+                break
+        if not _advance_density(buf, h, w, barrier, ones, cx, cy, nsub, absorbing, eps, sensed,
+                                nsensed, counters):
             res[6] = 1
             break
         clock = k if launch else (k - counters[C_KARR] if counters[C_KARR] >= 0 else -1)
@@ -391,7 +408,7 @@ def _trial_kernel(code, h, p0, cx, cy, nsub, absorbing, eps, pos, head, conv, r,
         if _move(pos, head, turns) >= 0 or _check_on_map(pos, ny, nx) >= 0:
             res[6] = 2
             break
-        tgt.target_step(tstate, h, dirs, jx, jy, jrad, roads, speed, rng)
+        tgt.target_step(tstate, h, dirs, jx, jy, jrad, roads, speed, trng)
         k += 1
     res[2] = counters[C_KARR]
     res[3] = k + 1
@@ -454,44 +471,66 @@ def _finish(setup: TrialSetup, res: np.ndarray, rec: _Recording, record: bool) -
     return out
 
 
-def _kernel_args(setup: TrialSetup, pos, head, rng, rec: _Recording, record: bool, code: int):
+def _kernel_args(setup: TrialSetup, pos, head, trng, rng, rec: _Recording, record: bool,
+                 code: int):
     kw = setup.planner.kernel_args(setup)
     goals = np.asarray(kw.get("goals", np.zeros((0, 2), np.int64)), dtype=np.int64)
     offsets = np.asarray(kw.get("offsets", np.zeros(setup.n_vehicles + 1, np.int64)),
                          dtype=np.int64)
     lk_r, lk_c = setup.last_known_cell
-    return (code, setup.hmap, setup.p0, setup.cx, setup.cy, setup.nsub, setup.absorbing,
+    return (code, setup.hmap, setup.weights, setup.barrier, setup.p0, setup.cx, setup.cy, setup.nsub, setup.absorbing,
             setup.eps, pos, head, setup.converging, setup.footprint, setup.pd, setup.pfa,
             setup.drive_detects, setup.drive_lookahead, setup.dirs, setup.junction[0],
             setup.junction[1], setup.start_half, setup.start_box, setup.jrad, setup.roads,
-            setup.speed, lk_r, lk_c, setup.prior.copy(), setup.static_mt.copy(),
-            setup.launch_clock, setup.max_steps, setup.cap, int(kw.get("lookahead", 1)),
+            setup.speed, lk_r, lk_c, setup.arrival_radius, setup.prior.copy(), setup.static_mt.copy(),
+            setup.launch_clock, setup.stop_on_detection, setup.max_steps, setup.cap, int(kw.get("lookahead", 1)),
             float(kw.get("flat_tol", 1e-9)), bool(kw.get("share_future", True)), goals, offsets,
-            record, rec.paths, rec.tpath, rec.snap_steps, rec.snaps, rng)
+            record, rec.paths, rec.tpath, rec.snap_steps, rec.snaps, trng, rng)
 
 
-def run_trial(setup: TrialSetup, rng: np.random.Generator | int | None = None, *,
-              record: bool = False, engine: str = "auto") -> TrialResult:
+def trial_seed(root: int, index: int) -> np.random.SeedSequence:
+    """The seed of trial ``index`` under root seed ``root``: one child of one SeedSequence.
+
+    It depends on nothing else, so trial 17 is the same on one core or forty, and the same
+    for every variant of a scenario (the variants are compared on the same targets).
+    """
+    return np.random.SeedSequence(root, spawn_key=(index,))
+
+
+def _generators(seed) -> tuple[np.random.Generator, np.random.Generator]:
+    """Two independent streams: the true target's, and the sensors' and planners'."""
+    if isinstance(seed, np.random.SeedSequence):
+        a, b = seed.spawn(2)
+        return np.random.default_rng(a), np.random.default_rng(b)
+    g = np.random.default_rng(seed)
+    a, b = g.spawn(2)
+    return a, b
+
+
+def run_trial(setup: TrialSetup, seed: np.random.SeedSequence | np.random.Generator | int |
+              None = None, *, record: bool = False, engine: str = "auto") -> TrialResult:
     """Run one trial.
 
     Args:
         setup: From :func:`build_setup`.
-        rng: The trial's generator (or a seed for one).
+        seed: The trial's seed (see :func:`trial_seed`), or a generator. It is split into two
+            streams: one moves the true target, the other serves the sensors and planners, so
+            that every planner meets the same target motion for the same seed.
         record: Keep paths, the target's path and the density snapshots.
         engine: ``compiled`` (built-in planners only), ``python``, or ``auto`` (compiled when
             the planner has a compiled form).
     """
-    rng = np.random.default_rng(rng)
+    trng, rng = _generators(seed)
     code = setup.planner.code
     if engine not in ("auto", "compiled", "python"):
         raise HmapsearchError(f"engine must be auto, compiled or python; got {engine!r}")
     if engine == "compiled" and code is None:
         raise HmapsearchError(f"planner {setup.planner.name!r} has no compiled form")
     if engine == "python" or code is None:
-        return _run_python(setup, rng, record)
+        return _run_python(setup, trng, rng, record)
     pos, head = _initial_state(setup)
     rec = _Recording.make(setup, record)
-    res = _trial_kernel(*_kernel_args(setup, pos, head, rng, rec, record, code))
+    res = _trial_kernel(*_kernel_args(setup, pos, head, trng, rng, rec, record, code))
     return _finish(setup, res, rec, record)
 
 
@@ -501,7 +540,8 @@ def _readonly(a: np.ndarray) -> np.ndarray:
     return v
 
 
-def _run_python(setup: TrialSetup, rng: np.random.Generator, record: bool) -> TrialResult:
+def _run_python(setup: TrialSetup, trng: np.random.Generator, rng: np.random.Generator,
+                record: bool) -> TrialResult:
     """The step loop in Python around the compiled pieces, for any planner."""
     h = setup.hmap
     ny, nx = h.shape
@@ -528,7 +568,7 @@ def _run_python(setup: TrialSetup, rng: np.random.Generator, record: bool) -> Tr
     flat_tol = float(getattr(setup.planner, "flat_tol", 1e-9))
     tstate = np.zeros(tgt.N_STATE)
     tgt.target_start(tstate, h, setup.dirs, setup.junction[0], setup.junction[1],
-                     setup.start_half, setup.start_box, setup.speed, rng)
+                     setup.start_half, setup.start_box, setup.speed, trng)
     setup.planner.reset(setup, rng)
     lk_r, lk_c = setup.last_known_cell
     snap_index = {int(s): i for i, s in enumerate(rec.snap_steps)}
@@ -542,12 +582,15 @@ def _run_python(setup: TrialSetup, rng: np.random.Generator, record: bool) -> Tr
             if k in snap_index:
                 rec.snaps[snap_index[k]] = buf[counters[C_CUR]]
         detected, nsensed = _sense(k, pos, conv, r, setup.pd, setup.pfa, setup.drive_detects,
-                                   tstate, lk_r, lk_c, mp, mt, sensed, sstamp, counters, rng)
-        if detected:
+                                   tstate, lk_r, lk_c, setup.arrival_radius, mp, mt, sensed,
+                                   sstamp, counters, rng)
+        if detected and res[0] == 0:
             res[0], res[1] = 1, k
-            break
-        if not _advance_density(buf, h, ones, setup.cx, setup.cy, setup.nsub, setup.absorbing,
-                                setup.eps, sensed, nsensed, counters):
+            if setup.stop_on_detection:
+                break
+        if not _advance_density(buf, h, setup.weights, setup.barrier, ones, setup.cx, setup.cy,
+                                setup.nsub, setup.absorbing, setup.eps, sensed, nsensed,
+                                counters):
             res[6] = 1
             break
         karr = counters[C_KARR]
@@ -580,7 +623,7 @@ def _run_python(setup: TrialSetup, rng: np.random.Generator, record: bool) -> Tr
             turns[v] = t
         _move(pos, head, turns)
         tgt.target_step(tstate, h, setup.dirs, setup.junction[0], setup.junction[1], setup.jrad,
-                        setup.roads, setup.speed, rng)
+                        setup.roads, setup.speed, trng)
         k += 1
     res[2] = counters[C_KARR]
     res[3] = k + 1

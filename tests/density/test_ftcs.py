@@ -280,3 +280,55 @@ def test_parallel_row_kernel_is_bit_identical_to_serial(rng):
     q = propagate(p, steps=5, dt=0.4, sigma=1.0, hmap=h)
     r = propagate_numpy(p, steps=5, nsub=1, cx=0.2, cy=0.2, h=h)
     np.testing.assert_allclose(q, r, rtol=0, atol=1e-15)
+
+
+def test_barrier_walk_conserves_mass_and_spreads_along_a_thin_road():
+    c = 40
+    road = np.zeros((81, 81))
+    road[c] = 1.0  # one straight road, one cell wide
+    p = np.zeros(road.shape)
+    p[c, c] = 1.0
+    q = propagate(p, steps=200, dt=0.5, sigma=1.0, hmap=road, hmap_mode="barrier")
+    assert q.sum() == pytest.approx(1.0, abs=1e-12)
+    assert q[road == 0].sum() == 0.0
+    vx, _ = moments(q)
+    assert vx == pytest.approx(1.0 * 200 * 0.5, rel=0.01)  # a plain 1-D diffusion, σ²·t
+    h = cross(81, 1)
+    q = propagate(p, steps=200, dt=0.5, sigma=1.0, hmap=h, hmap_mode="barrier")
+    assert q[h.values == 0].sum() == 0.0
+    # while eq. 7 keeps most of the mass near the junction
+    m = propagate(p, steps=200, dt=0.5, sigma=1.0, hmap=h)
+    near = np.zeros(h.shape, bool)
+    near[c - 3:c + 4, c - 3:c + 4] = True
+    assert m[near].sum() > 0.7
+    assert q[near].sum() < 0.4
+
+
+@pytest.mark.parametrize("boundary", ["reflect", "absorb"])
+def test_barrier_kernel_matches_reference_and_reduces_to_ftcs(rng, boundary):
+    from hmapsearch.density import kernels
+    from hmapsearch.density.reference import barrier_step_numpy, ftcs_step_numpy
+
+    p = rng.random((13, 9))
+    w = rng.random((13, 9))
+    out = np.empty_like(p)
+    kernels.barrier_step(p, w, out, 0.2, 0.3, boundary == "absorb")
+    np.testing.assert_allclose(out, barrier_step_numpy(p, w, 0.2, 0.3, boundary == "absorb"),
+                               atol=1e-15)
+    kernels.barrier_step(p, np.ones_like(p), out, 0.2, 0.3, boundary == "absorb")
+    np.testing.assert_allclose(out, ftcs_step_numpy(p, 0.2, 0.3, boundary == "absorb"),
+                               atol=1e-15)
+
+
+def test_barrier_batch_matches_serial(rng):
+    P = rng.random((4, 10, 11))
+    H = rng.random((10, 11))
+    B = propagate_batch(P, steps=12, dt=0.3, sigma=1.0, hmap=H, hmap_mode="barrier")
+    for b in range(4):
+        np.testing.assert_array_equal(
+            B[b], propagate(P[b], steps=12, dt=0.3, sigma=1.0, hmap=H, hmap_mode="barrier"))
+    check_propagator(lambda p, n: propagate(p, steps=n, dt=0.4, sigma=1.0, hmap=H[:10, :11]
+                                            if p.shape == H.shape else np.ones(p.shape) * 0.5,
+                                            hmap_mode="barrier"))
+    with pytest.raises(HmapsearchError, match="hmap_mode must be one of"):
+        propagate(P[0], steps=1, dt=0.1, sigma=1.0, hmap=H, hmap_mode="soft")

@@ -25,6 +25,7 @@ from hmapsearch.errors import HmapsearchError, StabilityError, ZeroMassError
 from hmapsearch.hmap import HospitabilityMap, as_array
 
 BOUNDARIES = ("reflect", "absorb")
+HMAP_MODES = ("multiply", "barrier")
 #: A single density of at least this many cells is stepped with row blocks over the threads
 #: (bit-identical to one thread); smaller ones run on one thread, where threading costs more.
 PARALLEL_MIN_CELLS = 256 * 256
@@ -124,6 +125,17 @@ def _check_steps(steps: object) -> int:
     return int(steps)
 
 
+def _check_mode(mode: str) -> bool:
+    if mode not in HMAP_MODES:
+        raise HmapsearchError(f"hmap_mode must be one of {HMAP_MODES}, got {mode!r}")
+    return mode == "barrier"
+
+
+def barrier_weights(h: np.ndarray) -> np.ndarray:
+    """``w = H / max H``: the probability that a move into a cell is taken (barrier mode)."""
+    return np.ascontiguousarray(h / h.max())
+
+
 def _check_boundary(boundary: str) -> bool:
     if boundary not in BOUNDARIES:
         raise HmapsearchError(f"boundary must be one of {BOUNDARIES}, got {boundary!r}")
@@ -133,7 +145,8 @@ def _check_boundary(boundary: str) -> bool:
 def propagate(p: np.ndarray, *, steps: int, dt: float, sigma: float | tuple[float, float],
               spacing: tuple[float, float] = (1.0, 1.0),
               hmap: HospitabilityMap | np.ndarray | None = None,
-              boundary: str = "reflect", strict: bool = False) -> np.ndarray:
+              boundary: str = "reflect", strict: bool = False,
+              hmap_mode: str = "multiply") -> np.ndarray:
     """Advance a density ``steps`` time steps of ``dt`` (eq. 6, then eq. 7 once per step).
 
     Args:
@@ -146,6 +159,11 @@ def propagate(p: np.ndarray, *, steps: int, dt: float, sigma: float | tuple[floa
             each step ends with ``p ← p ⊙ H / Σ(p ⊙ H)``.
         boundary: ``"reflect"`` (zero flux, mass conserved) or ``"absorb"``.
         strict: Raise :class:`StabilityError` instead of splitting an unstable ``dt``.
+        hmap_mode: ``"multiply"``, the paper's eq. 7 after every step; or ``"barrier"``, a
+            mass-conserving walk in which a move into a cell is taken with probability
+            ``H / max H`` (see :func:`kernels.barrier_step`). On roads one cell wide, eq. 7
+            keeps the density near the junction (mass diffusing off the road is removed, less
+            so where roads meet); the barrier walk spreads it along the roads.
 
     Returns:
         A new array holding the density after ``steps`` steps.
@@ -156,6 +174,7 @@ def propagate(p: np.ndarray, *, steps: int, dt: float, sigma: float | tuple[floa
     arr = _check_density(p)
     steps = _check_steps(steps)
     absorbing = _check_boundary(boundary)
+    barrier = _check_mode(hmap_mode)
     step = plan_step(dt, sigma, spacing, strict=strict)
     use_h = hmap is not None
     h = as_array(hmap, arr.shape) if use_h else np.ones((1, 1))
@@ -164,6 +183,10 @@ def propagate(p: np.ndarray, *, steps: int, dt: float, sigma: float | tuple[floa
         out[...] = arr
         return out
     work = np.empty_like(arr)
+    if barrier and use_h:
+        kernels.barrier_into(np.ascontiguousarray(arr), barrier_weights(h), out, work,
+                             steps * step.nsub, step.cx, step.cy, absorbing)
+        return out
     parallel = arr.size >= PARALLEL_MIN_CELLS and numba.get_num_threads() > 1
     bad = kernels.propagate_into(np.ascontiguousarray(arr), np.ascontiguousarray(h), out, work,
                                  steps, step.nsub, step.cx, step.cy, absorbing, use_h, parallel)
@@ -178,7 +201,8 @@ def propagate(p: np.ndarray, *, steps: int, dt: float, sigma: float | tuple[floa
 def propagate_batch(P: np.ndarray, *, steps: int, dt: float, sigma: float | tuple[float, float],
                     spacing: tuple[float, float] = (1.0, 1.0),
                     hmap: HospitabilityMap | np.ndarray | None = None,
-                    boundary: str = "reflect", strict: bool = False) -> np.ndarray:
+                    boundary: str = "reflect", strict: bool = False,
+                    hmap_mode: str = "multiply") -> np.ndarray:
     """Advance many densities of one shape at once, spread over the cores.
 
     Each thread advances whole densities (a density and its scratch copy stay in cache), which
@@ -194,6 +218,7 @@ def propagate_batch(P: np.ndarray, *, steps: int, dt: float, sigma: float | tupl
     arr = _check_density(P, "P", ndim=3)
     steps = _check_steps(steps)
     absorbing = _check_boundary(boundary)
+    barrier = _check_mode(hmap_mode) and hmap is not None
     step = plan_step(dt, sigma, spacing, strict=strict)
     nb, ny, nx = arr.shape
     use_h = hmap is not None
@@ -208,13 +233,15 @@ def propagate_batch(P: np.ndarray, *, steps: int, dt: float, sigma: float | tupl
             raise HmapsearchError(f"hmap has shape {h3.shape}, expected {(ny, nx)} or {arr.shape}")
         h = np.stack([as_array(h3[b], (ny, nx)) for b in range(nb)])
         shared = False
+    if barrier:
+        h = np.ascontiguousarray(h / h.max(axis=(1, 2), keepdims=True))
     out = np.empty_like(arr)
     if steps == 0 or nb == 0:
         out[...] = arr
         return out
     status = kernels.propagate_batch_into(np.ascontiguousarray(arr), np.ascontiguousarray(h), out,
                                           steps, step.nsub, step.cx, step.cy, absorbing, use_h,
-                                          shared)
+                                          shared, barrier)
     bad = np.flatnonzero(status >= 0)
     if bad.size:
         b = int(bad[0])

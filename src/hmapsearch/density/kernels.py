@@ -72,6 +72,37 @@ def _ftcs_rows(p, h, out, cx, cy, scale, absorbing, use_h, i0, i1):  # pragma: n
     return total
 
 
+@njit(cache=True, nogil=True, boundscheck=False, fastmath=_FAST)
+def barrier_step(p, w, out, cx, cy, absorbing):  # pragma: no cover - compiled
+    """One step of the mass-conserving walk on the hospitable cells; returns ``sum(out)``.
+
+    A move from a cell to a neighbour is taken with the FTCS weight (``cx`` along the
+    columns, ``cy`` along the rows) times ``w`` of the neighbour (``w = H / max H`` in
+    ``[0, 1]``); a refused move leaves the mass where it was. With ``w ≡ 1`` this is exactly
+    :func:`ftcs_step`; with a binary road map mass never enters a cell with ``H = 0`` and the
+    density spreads along the roads as a plain diffusion. Off the map ``w`` is 0 (reflecting
+    walls) or the move leaves the map (absorbing).
+    """
+    ny, nx = p.shape
+    wall = 1.0 if absorbing else 0.0
+    total = 0.0
+    for i in range(ny):
+        for j in range(nx):
+            wl = w[i, j - 1] if j > 0 else wall
+            wr = w[i, j + 1] if j < nx - 1 else wall
+            wd = w[i - 1, j] if i > 0 else wall
+            wu = w[i + 1, j] if i < ny - 1 else wall
+            pl = p[i, j - 1] if j > 0 else 0.0
+            pr = p[i, j + 1] if j < nx - 1 else 0.0
+            pd = p[i - 1, j] if i > 0 else 0.0
+            pu = p[i + 1, j] if i < ny - 1 else 0.0
+            v = p[i, j] * (1.0 - cx * (wl + wr) - cy * (wd + wu)) + w[i, j] * (
+                cx * (pl + pr) + cy * (pd + pu))
+            out[i, j] = v
+            total += v
+    return total
+
+
 @njit(cache=True, nogil=True, boundscheck=False)
 def ftcs_step(p, h, out, cx, cy, scale, absorbing, use_h):  # pragma: no cover - compiled
     """One FTCS step ``out = scale · stencil(p) [· h]`` on one thread; returns ``sum(out)``."""
@@ -143,8 +174,24 @@ def propagate_into(p0, h, out, work, steps, nsub, cx, cy, absorbing, use_h, para
     return -1
 
 
+@njit(cache=True, nogil=True, boundscheck=False)
+def barrier_into(p0, w, out, work, nsteps, cx, cy, absorbing):  # pragma: no cover - compiled
+    """``nsteps`` steps of :func:`barrier_step` from ``p0`` into ``out``; ``p0`` is not written."""
+    ny, nx = p0.shape
+    a = out
+    b = work
+    if nsteps % 2 == 1:
+        a, b = work, out
+    for i in range(ny):
+        for j in range(nx):
+            a[i, j] = p0[i, j]
+    for _ in range(nsteps):
+        barrier_step(a, w, b, cx, cy, absorbing)
+        a, b = b, a
+
+
 @njit(cache=True, parallel=True, boundscheck=False)
-def propagate_batch_into(P0, H, out, steps, nsub, cx, cy, absorbing, use_h, shared_h
+def propagate_batch_into(P0, H, out, steps, nsub, cx, cy, absorbing, use_h, shared_h, barrier
                          ):  # pragma: no cover
     """Batched :func:`propagate_into`: each thread advances whole densities ``P0[b]``.
 
@@ -155,6 +202,10 @@ def propagate_batch_into(P0, H, out, steps, nsub, cx, cy, absorbing, use_h, shar
     for b in prange(nb):
         work = np.empty((ny, nx))
         hb = H[0] if shared_h else H[b]
+        if barrier:
+            barrier_into(P0[b], hb, out[b], work, steps * nsub, cx, cy, absorbing)
+            status[b] = -1
+            continue
         status[b] = propagate_into(P0[b], hb, out[b], work, steps, nsub, cx, cy, absorbing, use_h,
                                    False)
     return status

@@ -65,3 +65,14 @@ class PreallocatedNumpyStep:
         out *= h
         out *= 1.0 / out.sum()
         return out
+
+
+def barrier_step_numpy(p: np.ndarray, w: np.ndarray, cx: float, cy: float,
+                       absorbing: bool = False) -> np.ndarray:
+    """Reference of :func:`hmapsearch.density.kernels.barrier_step` by array slicing."""
+    wall = 1.0 if absorbing else 0.0
+    wp = np.pad(w, 1, mode="constant", constant_values=wall)
+    pp = np.pad(p, 1, mode="constant", constant_values=0.0)
+    out_rate = cx * (wp[1:-1, :-2] + wp[1:-1, 2:]) + cy * (wp[:-2, 1:-1] + wp[2:, 1:-1])
+    inflow = cx * (pp[1:-1, :-2] + pp[1:-1, 2:]) + cy * (pp[:-2, 1:-1] + pp[2:, 1:-1])
+    return p * (1.0 - out_rate) + w * inflow

@@ -1,0 +1,115 @@
+"""``hmapsearch run``: one trial of a scenario, its figures and its JSON record."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from pathlib import Path
+
+import numpy as np
+
+from hmapsearch.scenario import Scenario, load_scenario
+from hmapsearch.sim import TrialResult, TrialSetup, build_setup, run_trial, trial_seed
+
+GIF_FRAMES = 120
+
+
+def prepare(path: str | Path | Scenario, *, variant: str | None = None,
+            planner: str | None = None, converging: int | None = None,
+            seed: int | None = None) -> Scenario:
+    """Load a scenario, pick its variant and apply the command-line overrides."""
+    sc = path if isinstance(path, Scenario) else load_scenario(path)
+    sc = sc.resolve(variant)
+    sets: dict[str, object] = {}
+    if planner is not None:
+        sets["planner.name"] = planner
+    if converging is not None:
+        sets["vehicles.converging"] = converging
+    if seed is not None:
+        sets["run.seed"] = seed
+    return sc.override(sets) if sets else sc
+
+
+def run_one(sc: Scenario, out: Path, *, gif: bool = True, index: int = 0
+            ) -> tuple[TrialSetup, TrialResult, list[Path]]:
+    """Run trial ``index`` of a resolved scenario with recording; write figures and JSON."""
+    from hmapsearch import plot
+
+    setup = build_setup(sc)
+    frames: tuple[int, ...] = ()
+    if gif:
+        stride = max(1, setup.cap // GIF_FRAMES)
+        frames = tuple(range(0, setup.cap + 1, stride))
+    setup = dataclasses.replace(setup, snapshots=tuple(sorted(set(sc.run.snapshots) | set(frames))))
+    result = run_trial(setup, trial_seed(sc.run.seed, index), record=True)
+    out.mkdir(parents=True, exist_ok=True)
+    written = [write_record(sc, setup, result, out / "record.json", index)]
+    h = setup.hmap_obj
+    written.append(plot.fig1_hmaps([h], out / "fig1_hmap.png", titles=(f"{sc.map.kind}, width "
+                                                                      f"{sc.map.width:g}",)))
+    written.append(plot.fig2_maps(setup.prior, setup.static_mt, out / "fig2_maps.png"))
+    snaps = [(s, result.snapshots[s]) for s in sc.run.snapshots if s in result.snapshots]
+    if snaps:
+        veh = [result.paths[s] for s, _ in snaps]
+        written.append(plot.fig3_density([d for _, d in snaps], [s for s, _ in snaps], h,
+                                         out / "fig3_density.png", vehicles=veh))
+    found_at = result.k_detect if result.found else None
+    written.append(plot.fig4_paths(h, result.paths, setup.modes, out / "fig4_paths.png",
+                                   last_known=setup.last_known, target_path=result.target_path,
+                                   found_at=found_at))
+    if gif:
+        ks = [k for k in frames if k in result.snapshots]
+        written.append(plot.animate_search(h, [result.snapshots[k] for k in ks],
+                                           result.paths[ks], result.target_path[ks],
+                                           out / "search.gif"))
+    return setup, result, written
+
+
+def write_record(sc: Scenario, setup: TrialSetup, result: TrialResult, path: Path,
+                 index: int = 0) -> Path:
+    """The JSON record of a trial: parameters, result, paths. No times or dates: two runs with
+    one seed write identical files."""
+    data = {
+        "scenario": sc.name,
+        "digest": sc.digest(),
+        "variant": sc.variant_name,
+        "planner": sc.planner.name,
+        "converging": int(np.count_nonzero(setup.converging)),
+        "seed": sc.run.seed,
+        "trial": index,
+        "clock": sc.run.clock,
+        "density_substeps": setup.nsub,
+        "result": result.record(),
+        "modes": setup.modes,
+        "paths": result.paths.tolist() if result.paths is not None else None,
+        "target_path": (np.round(result.target_path, 9).tolist()
+                        if result.target_path is not None else None),
+        "parameters": sc.to_dict(),
+    }
+    path.write_text(json.dumps(data, sort_keys=True, indent=1) + "\n", encoding="utf-8")
+    return path
+
+
+def summary(sc: Scenario, setup: TrialSetup, result: TrialResult) -> str:
+    """A one-paragraph summary of a trial."""
+    g = setup.grid
+    conv = int(np.count_nonzero(setup.converging))
+    head = (f"{sc.name}{f' [{sc.variant_name}]' if sc.variant_name else ''}: "
+            f"{g.nx}x{g.ny} {sc.map.kind} map (roads {sc.map.width:g} wide), "
+            f"{setup.n_vehicles} vehicles, {conv} converging with planner {sc.planner.name!r}, "
+            f"target at {sc.target.speed:g} cells/step, seed {sc.run.seed}.")
+    arr = (f"A converging vehicle reached the last-known position at step {result.k_arrival}."
+           if result.k_arrival is not None else "No converging vehicle reached the last-known "
+           "position.")
+    if result.found:
+        res = (f"The target was found at step {result.k_detect}: T = {result.T} on the "
+               f"{sc.run.clock} clock.")
+    else:
+        res = f"The target was not found within the horizon ({result.steps} steps simulated)."
+    extra = []
+    if result.static_found:
+        extra.append(f"{result.static_found} static target(s) found")
+    if result.false_alarms:
+        extra.append(f"{result.false_alarms} false alarm(s)")
+    tail = (" " + "; ".join(extra) + ".") if extra else ""
+    return f"{head} {arr} {res}{tail}"

@@ -44,3 +44,52 @@ def check_propagator(fn: Callable[[np.ndarray, int], np.ndarray], *,
     b = np.asarray(fn(p, steps))
     if not np.array_equal(a, b):
         raise CheckError("propagator is not deterministic: two calls differ")
+
+
+def check_planner(planner: object, *, seeds: tuple[int, ...] = (0, 1, 2), steps: int = 80,
+                  n: int = 17) -> None:
+    """Check a planner (an instance or a registered name) in short searches.
+
+    The searches run on a small map of three roads with four vehicles started at the corners
+    heading off the map, so the walls are met at once, and all four converging. Checks: every
+    turn is one of the seven admissible ones and keeps the vehicle on the map; the planner
+    answers for exactly the vehicles it controls; the same seed gives the same paths; and a
+    planner with a compiled form gives the same trial compiled and in the Python loop.
+
+    Raises:
+        CheckError: naming the contract that failed.
+    """
+    from hmapsearch.errors import HmapsearchError
+    from hmapsearch.planners.base import Planner, get_planner
+    from hmapsearch.scenario import Scenario
+    from hmapsearch.sim import build_setup, run_trial, trial_seed
+
+    if isinstance(planner, str):
+        planner = get_planner(planner)
+    if not isinstance(planner, Planner):
+        raise CheckError(f"check_planner needs a Planner or a planner's name, got {planner!r}")
+    starts = [[0, 0, 5], [0, n - 1, 7], [n - 1, n - 1, 1], [n - 1, 0, 3]]
+    sc = Scenario(name="check_planner").override({
+        "map.n": n, "map.width": 1, "vehicles.converging": 4, "vehicles.starts": starts,
+        "run.max_steps": steps, "run.clock": "launch", "run.stop_on_detection": False,
+        "density.hmap_mode": "barrier",
+    })
+    setup = build_setup(sc, planner=planner)
+    for seed in seeds:
+        try:
+            a = run_trial(setup, trial_seed(seed, 0), record=True, engine="python")
+            b = run_trial(setup, trial_seed(seed, 0), record=True, engine="python")
+        except HmapsearchError as exc:
+            raise CheckError(str(exc)) from None
+        if not np.array_equal(a.paths, b.paths) or a.record() != b.record():
+            raise CheckError(f"planner {planner.name!r} is not deterministic for seed {seed}")
+        steps_taken = np.abs(np.diff(a.paths, axis=0)).max(axis=2)
+        if steps_taken.size and not (steps_taken == 1).all():
+            raise CheckError(f"planner {planner.name!r}: a vehicle did not move one cell a step")
+        if planner.code is not None:
+            c = run_trial(setup, trial_seed(seed, 0), record=True, engine="compiled")
+            if not np.array_equal(a.paths, c.paths) or a.record() != c.record():
+                raise CheckError(
+                    f"planner {planner.name!r}: the compiled trial differs from the Python loop "
+                    f"for seed {seed}"
+                )

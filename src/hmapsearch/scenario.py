@@ -249,17 +249,20 @@ class PlannerConfig:
         lookahead: PPP look-ahead ``h``.
         flat_tol: PPP/greedy: a best score at most this fraction of the map's highest value
             counts as flat, and the vehicle steers toward the highest cell.
+        map: PPP/greedy: plan on the ``search`` map of eq. 12 or on the current ``density``.
     """
 
     name: str = "ppp"
     lookahead: int = 3
     flat_tol: float = 1e-9
+    map: str = "search"
 
     def __post_init__(self) -> None:
         if not isinstance(self.name, str) or not self.name:
             raise HmapsearchError(f"planner.name must be a planner's name, got {self.name!r}")
         _int(self.lookahead, "planner.lookahead", lo=1, hi=6)
         _num(self.flat_tol, "planner.flat_tol", lo=0)
+        _choice(self.map, "planner.map", ("search", "density"))
 
     def params(self) -> dict[str, Any]:
         """Keyword arguments for the registered planner class, by its signature."""
@@ -272,7 +275,7 @@ class PlannerConfig:
         if cls is None:
             return {}
         sig = inspect.signature(cls.__init__).parameters
-        return {k: getattr(self, k) for k in ("lookahead", "flat_tol") if k in sig}
+        return {k: getattr(self, k) for k in ("lookahead", "flat_tol", "map") if k in sig}
 
 
 @dataclass(frozen=True, kw_only=True, slots=True)

@@ -47,7 +47,8 @@ def static_prior(grid: Grid, targets: Sequence[StaticTarget]) -> np.ndarray:
     m = np.zeros(grid.shape)
     for t in targets:
         grid.cell_of(t.x, t.y)
-        m += t.c * np.exp(-((x - t.x) ** 2 + (y - t.y) ** 2) / (t.v * t.v))
+        with np.errstate(under="ignore"):
+            m += t.c * np.exp(-((x - t.x) ** 2 + (y - t.y) ** 2) / (t.v * t.v))
     return m
 
 

@@ -299,6 +299,23 @@ def _advance_density(buf, h, w, barrier, ones, cx, cy, nsub, absorbing, eps, sen
 
 
 @njit(cache=True, nogil=True)
+def _update_search_map(msm, p, h, eps, cinv, sensed, nsensed):  # pragma: no cover - compiled
+    """Eq. 12 for the mobile target: ``M ← M ⊙ Ms + (1/c) p(k+1) ⊙ Mv(k)``.
+
+    ``Ms`` is 0 on the cells looked at without a find (no target there) and 1 elsewhere, so a
+    look resets a cell, which then gathers density again step by step: cells long unvisited
+    hold the most (PPP's *past*).
+    """
+    ny, nx = p.shape
+    for i in range(ny):
+        for j in range(nx):
+            msm[i, j] += p[i, j] * h[i, j] * cinv
+    for q in range(nsensed):
+        i, j = sensed[q, 0], sensed[q, 1]
+        msm[i, j] = p[i, j] * min(eps, h[i, j]) * cinv
+
+
+@njit(cache=True, nogil=True)
 def _move(pos, head, turns):  # pragma: no cover - compiled
     """Step 4 for the vehicles; returns the index of a vehicle whose turn is not admissible."""
     ny, nx = 1 << 40, 1 << 40
@@ -324,7 +341,7 @@ def _check_on_map(pos, ny, nx):  # pragma: no cover - compiled
 @njit(cache=True, nogil=True)
 def _trial_kernel(code, h, w, barrier, p0, cx, cy, nsub, absorbing, eps, pos, head, conv, r, pd, pfa,
                   drive_detects, drive_h, dirs, jx, jy, half, box, jrad, roads, speed, lk_r,
-                  lk_c, arad, mp, mt, launch, stop, max_steps, cap, lookahead, flat_tol, share_future,
+                  lk_c, arad, mp, mt, msm, cinv, plan_map, launch, stop, max_steps, cap, lookahead, flat_tol, share_future,
                   goals, offsets, record, paths, tpath, snap_steps, snaps, trng, rng
                   ):  # pragma: no cover - compiled
     """A whole trial with a built-in planner (``code``); see the module docstring.
@@ -385,11 +402,12 @@ def _trial_kernel(code, h, w, barrier, p0, cx, cy, nsub, absorbing, eps, pos, he
                                 nsensed, counters):
             res[6] = 1
             break
+        _update_search_map(msm, buf[counters[C_CUR]], h, eps, cinv, sensed, nsensed)
         clock = k if launch else (k - counters[C_KARR] if counters[C_KARR] >= 0 else -1)
         if clock >= max_steps - 1 or k >= cap - 1:
             break
         # step 3: plans
-        p = buf[counters[C_CUR]]
+        p = msm if plan_map == 0 else buf[counters[C_CUR]]
         pk.plan_lookahead(mp, pos, head, drive_idx, drive_h, r, flat_tol, True, blocked, seen,
                           stamp, drive_out)
         if code == 0 or code == 1:
@@ -483,6 +501,8 @@ def _kernel_args(setup: TrialSetup, pos, head, trng, rng, rec: _Recording, recor
             setup.drive_detects, setup.drive_lookahead, setup.dirs, setup.junction[0],
             setup.junction[1], setup.start_half, setup.start_box, setup.jrad, setup.roads,
             setup.speed, lk_r, lk_c, setup.arrival_radius, setup.prior.copy(), setup.static_mt.copy(),
+            setup.p0 * setup.hmap / setup.hmap_obj.c, 1.0 / setup.hmap_obj.c,
+            int(kw.get("plan_map", 0)),
             setup.launch_clock, setup.stop_on_detection, setup.max_steps, setup.cap, int(kw.get("lookahead", 1)),
             float(kw.get("flat_tol", 1e-9)), bool(kw.get("share_future", True)), goals, offsets,
             record, rec.paths, rec.tpath, rec.snap_steps, rec.snaps, trng, rng)
@@ -560,6 +580,8 @@ def _run_python(setup: TrialSetup, trng: np.random.Generator, rng: np.random.Gen
     seen = np.zeros((ny, nx), dtype=np.int64)
     stamp = np.zeros(1, dtype=np.int64)
     mp = setup.prior.copy()
+    cinv = 1.0 / setup.hmap_obj.c
+    msm = setup.p0 * h * cinv
     mt = setup.static_mt.copy()
     conv = setup.converging
     conv_ids = tuple(int(v) for v in np.flatnonzero(conv))
@@ -593,6 +615,7 @@ def _run_python(setup: TrialSetup, trng: np.random.Generator, rng: np.random.Gen
                                 counters):
             res[6] = 1
             break
+        _update_search_map(msm, buf[counters[C_CUR]], h, setup.eps, cinv, sensed, nsensed)
         karr = counters[C_KARR]
         clock = k if setup.launch_clock else (k - karr if karr >= 0 else -1)
         if clock >= setup.max_steps - 1 or k >= setup.cap - 1:
@@ -601,7 +624,8 @@ def _run_python(setup: TrialSetup, trng: np.random.Generator, rng: np.random.Gen
                           blocked, seen, stamp, drive_out)
         turns[:] = 0
         turns[drive_idx] = drive_out
-        state = SimState(k=k, density=_readonly(buf[counters[C_CUR]]), hmap=_readonly(h),
+        state = SimState(k=k, density=_readonly(buf[counters[C_CUR]]),
+                         search_map=_readonly(msm), hmap=_readonly(h),
                          prior=_readonly(mp), positions=_readonly(pos), headings=_readonly(head),
                          converging=_readonly(conv), controlled=conv_ids,
                          last_known=(lk_r, lk_c), footprint=r, rng=rng)

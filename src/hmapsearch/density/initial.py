@@ -30,7 +30,8 @@ def gaussian_initial(grid: Grid, centre: tuple[float, float], sigma0: float = 1.
         raise HmapsearchError(f"sigma0 must be a finite number > 0, got {sigma0!r}")
     x, y = grid.centres()
     r2 = (x - centre[0]) ** 2 + (y - centre[1]) ** 2
-    p = np.exp(-r2 / (2.0 * sigma0 * sigma0))
+    with np.errstate(under="ignore"):
+        p = np.exp(-r2 / (2.0 * sigma0 * sigma0))
     if hmap is not None:
         p = p * as_array(hmap, grid.shape)
     s = p.sum()

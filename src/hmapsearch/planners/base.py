@@ -35,6 +35,8 @@ class SimState:
     Attributes:
         k: The step.
         density: The target density ``p(k+1)`` after this step's looks (normalised).
+        search_map: The mobile-target search map of eq. 12, ``M ← M ⊙ Ms + p ⊙ Mv / c``: a
+            look resets a cell, which then gathers density again step by step.
         hmap: The hospitability map ``H``.
         prior: The static-target search map ``Mp`` (eq. 12's static part).
         positions: ``(m, 2)`` vehicle cells ``(row, col)``.
@@ -48,6 +50,7 @@ class SimState:
 
     k: int
     density: np.ndarray
+    search_map: np.ndarray
     hmap: np.ndarray
     prior: np.ndarray
     positions: np.ndarray

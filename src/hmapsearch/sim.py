@@ -455,6 +455,12 @@ class _Recording:
                    steps, np.zeros((steps.size, ny, nx)))
 
 
+def _initial_search_map(setup: TrialSetup) -> np.ndarray:
+    """``M(0) = p(0) ⊙ H / c``, the start of eq. 12's mobile part."""
+    with np.errstate(under="ignore"):
+        return setup.p0 * setup.hmap / setup.hmap_obj.c
+
+
 def _initial_state(setup: TrialSetup) -> tuple[np.ndarray, np.ndarray]:
     pos = np.array([(s.row, s.col) for s in setup.starts], dtype=np.int64).reshape(-1, 2)
     head = np.array([s.heading for s in setup.starts], dtype=np.int64)
@@ -501,7 +507,7 @@ def _kernel_args(setup: TrialSetup, pos, head, trng, rng, rec: _Recording, recor
             setup.drive_detects, setup.drive_lookahead, setup.dirs, setup.junction[0],
             setup.junction[1], setup.start_half, setup.start_box, setup.jrad, setup.roads,
             setup.speed, lk_r, lk_c, setup.arrival_radius, setup.prior.copy(), setup.static_mt.copy(),
-            setup.p0 * setup.hmap / setup.hmap_obj.c, 1.0 / setup.hmap_obj.c,
+            _initial_search_map(setup), 1.0 / setup.hmap_obj.c,
             int(kw.get("plan_map", 0)),
             setup.launch_clock, setup.stop_on_detection, setup.max_steps, setup.cap, int(kw.get("lookahead", 1)),
             float(kw.get("flat_tol", 1e-9)), bool(kw.get("share_future", True)), goals, offsets,
@@ -581,7 +587,7 @@ def _run_python(setup: TrialSetup, trng: np.random.Generator, rng: np.random.Gen
     stamp = np.zeros(1, dtype=np.int64)
     mp = setup.prior.copy()
     cinv = 1.0 / setup.hmap_obj.c
-    msm = setup.p0 * h * cinv
+    msm = _initial_search_map(setup)
     mt = setup.static_mt.copy()
     conv = setup.converging
     conv_ids = tuple(int(v) for v in np.flatnonzero(conv))

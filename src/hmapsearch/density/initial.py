@@ -30,14 +30,16 @@ def gaussian_initial(grid: Grid, centre: tuple[float, float], sigma0: float = 1.
         raise HmapsearchError(f"sigma0 must be a finite number > 0, got {sigma0!r}")
     x, y = grid.centres()
     r2 = (x - centre[0]) ** 2 + (y - centre[1]) ** 2
-    with np.errstate(under="ignore"):
+    with np.errstate(under="ignore"):  # far tails round to zero, as they should
         p = np.exp(-r2 / (2.0 * sigma0 * sigma0))
-    if hmap is not None:
-        p = p * as_array(hmap, grid.shape)
-    s = p.sum()
+        if hmap is not None:
+            p = p * as_array(hmap, grid.shape)
+        s = p.sum()
+        if s > 0:
+            p = p / s
     if not s > 0:
         raise ZeroMassError(
             f"the initial density at {centre!r} with sigma0={sigma0!r} has no mass on "
             "hospitable cells: the last sighting is too far from any cell with H > 0"
         )
-    return p / s
+    return p

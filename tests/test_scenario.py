@@ -1,0 +1,98 @@
+import subprocess
+import sys
+import textwrap
+
+import numpy as np
+import pytest
+
+from hmapsearch.demo import paper_scenario
+from hmapsearch.errors import HmapsearchError
+from hmapsearch.scenario import load_scenario
+from hmapsearch.sim import build_setup
+
+
+@pytest.mark.parametrize("name", ["fig3", "fig4", "table1", "table2"])
+def test_paper_scenarios_load_and_build(name):
+    sc = load_scenario(paper_scenario(name))
+    for v in sc.variant_names() or [None]:
+        build_setup(sc.resolve(v))
+
+
+def test_variants_and_overrides():
+    sc = load_scenario(paper_scenario("table1"))
+    assert len(sc.variant_names()) == 9
+    v = sc.resolve("exhaustive-road/2")
+    assert v.planner.name == "exhaustive-road" and v.vehicles.converging == 2
+    assert v.variant_name == "exhaustive-road/2"
+    assert sc.resolve().variant_name == "exhaustive-road/1"
+    assert v.digest() != sc.resolve("ppp/2").digest()
+    with pytest.raises(HmapsearchError, match=r"unknown variant 'ppp/9'; known: .*'ppp/3'"):
+        sc.resolve("ppp/9")
+    with pytest.raises(HmapsearchError, match="override 'nomap.n'"):
+        sc.override({"nomap.n": 3})
+
+
+def write(tmp_path, text, name="s.toml"):
+    p = tmp_path / name
+    p.write_text(textwrap.dedent(text))
+    return p
+
+
+BAD = [
+    ("[map]\nwidht = 2\n", r"map: unknown key 'widht'; known: kind, n, width"),
+    ("[map]\nn = \"56\"\n", r"map.n must be an integer, got '56'"),
+    ("[density]\nsigma = \"big\"\n", r"density.sigma must be a pair"),
+    ("[vehicles]\nstarts = [[0, 0, 1], [99, 3, 1], [0, 5, 1], [5, 0, 1]]\n",
+     r"vehicles.starts\[1\]: start \(row 99, col 3\) lies off the 56 x 56 map"),
+    ("[planner]\nname = \"nope\"\n", r"planner.name: unknown planner 'nope'; known: .*ppp"),
+    ("[run]\nclock = \"wall\"\n", r"run.clock must be one of arrival, launch; got 'wall'"),
+    ("[vehicles]\nconverging = 5\n", r"vehicles.converging must be <= 4, got 5"),
+    ("[density]\ndt = -1\n", r"density.dt must be > 0, got -1"),
+    ("speed = 3\n", r"scenario: unknown key 'speed'"),
+    ("[[variants]]\nname = \"a\"\nplanner = \"nope\"\n", r"unknown planner 'nope'"),
+    ("[map\n", r"not valid TOML"),
+]
+
+
+@pytest.mark.parametrize(("text", "match"), BAD)
+def test_malformed_scenarios_are_named(tmp_path, text, match):
+    p = write(tmp_path, text)
+    with pytest.raises(HmapsearchError, match=match):
+        build_setup(load_scenario(p).resolve())
+
+
+def test_nan_in_a_map_file_is_named(tmp_path):
+    arr = np.ones((20, 20))
+    arr[3, 4] = np.nan
+    np.save(tmp_path / "h.npy", arr)
+    p = write(tmp_path, '[map]\nkind = "array"\nfile = "h.npy"\n')
+    with pytest.raises(HmapsearchError, match=r"map.file 'h.npy' must be finite.*row 3, col 4"):
+        build_setup(load_scenario(p))
+
+
+def test_array_map_runs(tmp_path):
+    arr = np.zeros((30, 30))
+    arr[10:20, :] = 1.0
+    np.save(tmp_path / "h.npy", arr)
+    p = write(tmp_path, '[map]\nkind = "array"\nfile = "h.npy"\n[run]\nmax_steps = 40\n')
+    from hmapsearch.sim import run_trial
+
+    setup = build_setup(load_scenario(p))
+    assert setup.road_angles is None and setup.dirs.size == 16
+    run_trial(setup, 0)
+
+
+@pytest.mark.parametrize(("text", "match"), [*BAD[:5], ("[map]\nkind = \"array\"\nfile = "
+                                                       "\"missing.npy\"\n", "cannot read")])
+def test_cli_gives_one_line_and_exit_2(tmp_path, text, match):
+    import re
+
+    p = write(tmp_path, text)
+    proc = subprocess.run([sys.executable, "-m", "hmapsearch.cli", "run", str(p), "--out",
+                           str(tmp_path / "o")], capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 2
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1, proc.stderr
+    assert lines[0].startswith("hmapsearch: error: ")
+    assert re.search(match, lines[0])
+    assert "Traceback" not in proc.stderr

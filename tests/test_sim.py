@@ -1,0 +1,103 @@
+import numpy as np
+import pytest
+
+from hmapsearch.demo import paper_scenario
+from hmapsearch.errors import HmapsearchError
+from hmapsearch.runner import prepare
+from hmapsearch.scenario import Scenario
+from hmapsearch.sim import build_setup, first_arrival_share_on_roads, run_trial, trial_seed
+
+
+def test_fig4_behaviour_converging_vehicle_searches_the_roads():
+    sc = prepare(paper_scenario("fig4"))
+    setup = build_setup(sc)
+    v = int(np.flatnonzero(setup.converging)[0])
+    shares = []
+    for i in range(10):
+        r = run_trial(setup, trial_seed(sc.run.seed, i), record=True)
+        assert r.k_arrival is not None and r.k_arrival <= 40
+        shares.append(first_arrival_share_on_roads(setup, r, v))
+    # after its arrival the converging vehicle stays on the roads, not the whole map
+    # (roads are 2 of 56 rows and columns: 7 % of the map)
+    assert np.mean(shares) > 0.85
+    assert min(shares) > 0.7
+
+
+def test_ppp_beats_random_on_table1():
+    sc = prepare(paper_scenario("table1"), variant="ppp/1")
+    n = 200
+    found = {}
+    for name in ("ppp", "random"):
+        setup = build_setup(sc.override({"planner.name": name}))
+        found[name] = sum(run_trial(setup, trial_seed(sc.run.seed, i)).found for i in range(n))
+    assert found["ppp"] > found["random"] + 40, found
+
+
+def test_same_seed_same_trial_and_T_on_the_clocks():
+    sc = Scenario().override({"density.hmap_mode": "barrier", "run.max_steps": 100})
+    setup = build_setup(sc)
+    results = [run_trial(setup, trial_seed(3, i)) for i in range(30)]
+    again = [run_trial(setup, trial_seed(3, i)) for i in range(30)]
+    assert [r.record() for r in results] == [r.record() for r in again]
+    found = [r for r in results if r.found]
+    assert found, "some trial finds the target"
+    for r in found:
+        start = r.k_arrival if r.k_arrival is not None else r.k_detect  # found before arrival
+        assert r.T == max(r.k_detect - start, 0)
+        assert r.T < 100
+    launch = build_setup(sc.override({"run.clock": "launch"}))
+    for i in range(30):
+        r = run_trial(launch, trial_seed(3, i))
+        if r.found:
+            assert r.T == r.k_detect
+        else:
+            assert r.steps == 100
+
+
+def test_stop_on_detection_false_keeps_searching():
+    sc = Scenario().override({"density.hmap_mode": "barrier", "run.max_steps": 60,
+                              "run.stop_on_detection": False})
+    setup = build_setup(sc)
+    stop = build_setup(sc.override({"run.stop_on_detection": True}))
+    for i in range(20):
+        a = run_trial(setup, trial_seed(0, i))
+        b = run_trial(stop, trial_seed(0, i))
+        assert (a.found, a.T) == (b.found, b.T)
+        if a.found:
+            assert a.steps > b.steps
+
+
+def test_static_targets_are_found_by_drive_search():
+    sc = prepare(paper_scenario("fig4"))
+    r = run_trial(build_setup(sc), trial_seed(sc.run.seed, 0))
+    assert r.static_found == 2
+
+
+def test_imperfect_sensor_finds_less_and_false_alarms_are_counted():
+    base = Scenario().override({"density.hmap_mode": "barrier", "run.max_steps": 100,
+                                "vehicles.converging": 2})
+    perfect = build_setup(base)
+    weak = build_setup(base.override({"vehicles.pd": 0.3, "vehicles.pfa": 0.01}))
+    a = [run_trial(perfect, trial_seed(1, i)) for i in range(100)]
+    b = [run_trial(weak, trial_seed(1, i)) for i in range(100)]
+    assert sum(r.found for r in b) < sum(r.found for r in a)
+    assert sum(r.false_alarms for r in b) > 0
+    assert sum(r.false_alarms for r in a) == 0
+
+
+def test_larger_footprint_and_absorbing_walls_run():
+    sc = Scenario().override({"vehicles.footprint": 3, "density.boundary": "absorb",
+                              "run.max_steps": 50})
+    r = run_trial(build_setup(sc), 0, record=True)
+    assert r.paths.shape[1] == 4
+
+
+def test_last_known_off_the_map_is_named():
+    with pytest.raises(HmapsearchError, match=r"density.last_known \[70.0, 3.0\] lies off the map"):
+        build_setup(Scenario().override({"density.last_known": [70, 3]}))
+
+
+def test_last_known_far_from_roads_is_named():
+    with pytest.raises(HmapsearchError, match="no mass on hospitable cells"):
+        build_setup(Scenario().override({"density.last_known": [2.5, 50.5],
+                                         "density.sigma0": 0.1}))

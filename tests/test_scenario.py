@@ -28,7 +28,7 @@ def test_variants_and_overrides():
     assert v.digest() != sc.resolve("ppp/2").digest()
     with pytest.raises(HmapsearchError, match=r"unknown variant 'ppp/9'; known: .*'ppp/3'"):
         sc.resolve("ppp/9")
-    with pytest.raises(HmapsearchError, match="override 'nomap.n'"):
+    with pytest.raises(HmapsearchError, match=r"override 'nomap\.n'"):
         sc.override({"nomap.n": 3})
 
 

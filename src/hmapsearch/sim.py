@@ -175,7 +175,8 @@ def build_setup(scenario: Scenario, planner: Planner | None = None) -> TrialSetu
         dirs=tgt.directions(angles), junction=(jx, jy), start_half=half, start_box=box,
         jrad=jrad, roads=roads, road_angles=angles, speed=t.speed, last_known=lk,
         last_known_cell=lk_cell, prior=prior, static_mt=mt, launch_clock=launch,
-        stop_on_detection=sc.run.stop_on_detection, arrival_radius=sc.run.arrival_radius, max_steps=sc.run.max_steps, cap=cap, planner=planner, snapshots=sc.run.snapshots,
+        stop_on_detection=sc.run.stop_on_detection, arrival_radius=sc.run.arrival_radius,
+        max_steps=sc.run.max_steps, cap=cap, planner=planner, snapshots=sc.run.snapshots,
     )
 
 
@@ -270,11 +271,11 @@ def _advance_density(buf, h, w, barrier, ones, cx, cy, nsub, absorbing, eps, sen
     cur = counters[C_CUR]
     if barrier:
         total = 0.0
-        for s in range(nsub):
+        for _ in range(nsub):
             total = barrier_step(buf[cur], w, buf[1 - cur], cx, cy, absorbing)
             cur = 1 - cur
     else:
-        for s in range(nsub - 1):
+        for _ in range(nsub - 1):
             ftcs_step(buf[cur], ones, buf[1 - cur], cx, cy, 1.0, absorbing, False)
             cur = 1 - cur
         total = ftcs_step(buf[cur], h, buf[1 - cur], cx, cy, 1.0, absorbing, True)
@@ -323,7 +324,7 @@ def _move(pos, head, turns):  # pragma: no cover - compiled
         t = turns[v]
         if t < -3 or t > 3:
             return v
-        r, c, hh, ok = next_cell(pos[v, 0], pos[v, 1], head[v], t, ny, nx)
+        r, c, hh, _ = next_cell(pos[v, 0], pos[v, 1], head[v], t, ny, nx)
         pos[v, 0] = r
         pos[v, 1] = c
         head[v] = hh
@@ -339,10 +340,11 @@ def _check_on_map(pos, ny, nx):  # pragma: no cover - compiled
 
 
 @njit(cache=True, nogil=True)
-def _trial_kernel(code, h, w, barrier, p0, cx, cy, nsub, absorbing, eps, pos, head, conv, r, pd, pfa,
-                  drive_detects, drive_h, dirs, jx, jy, half, box, jrad, roads, speed, lk_r,
-                  lk_c, arad, mp, mt, msm, cinv, plan_map, launch, stop, max_steps, cap, lookahead, flat_tol, share_future,
-                  goals, offsets, record, paths, tpath, snap_steps, snaps, trng, rng
+def _trial_kernel(code, h, w, barrier, p0, cx, cy, nsub, absorbing, eps, pos, head, conv, r,
+                  pd, pfa, drive_detects, drive_h, dirs, jx, jy, half, box, jrad, roads, speed,
+                  lk_r, lk_c, arad, mp, mt, msm, cinv, plan_map, launch, stop, max_steps, cap,
+                  lookahead, flat_tol, share_future, goals, offsets, record, paths, tpath,
+                  snap_steps, snaps, trng, rng
                   ):  # pragma: no cover - compiled
     """A whole trial with a built-in planner (``code``); see the module docstring.
 
@@ -502,14 +504,15 @@ def _kernel_args(setup: TrialSetup, pos, head, trng, rng, rec: _Recording, recor
     offsets = np.asarray(kw.get("offsets", np.zeros(setup.n_vehicles + 1, np.int64)),
                          dtype=np.int64)
     lk_r, lk_c = setup.last_known_cell
-    return (code, setup.hmap, setup.weights, setup.barrier, setup.p0, setup.cx, setup.cy, setup.nsub, setup.absorbing,
-            setup.eps, pos, head, setup.converging, setup.footprint, setup.pd, setup.pfa,
+    return (code, setup.hmap, setup.weights, setup.barrier, setup.p0, setup.cx, setup.cy,
+            setup.nsub, setup.absorbing, setup.eps, pos, head, setup.converging,
+            setup.footprint, setup.pd, setup.pfa,
             setup.drive_detects, setup.drive_lookahead, setup.dirs, setup.junction[0],
             setup.junction[1], setup.start_half, setup.start_box, setup.jrad, setup.roads,
-            setup.speed, lk_r, lk_c, setup.arrival_radius, setup.prior.copy(), setup.static_mt.copy(),
-            _initial_search_map(setup), 1.0 / setup.hmap_obj.c,
-            int(kw.get("plan_map", 0)),
-            setup.launch_clock, setup.stop_on_detection, setup.max_steps, setup.cap, int(kw.get("lookahead", 1)),
+            setup.speed, lk_r, lk_c, setup.arrival_radius, setup.prior.copy(),
+            setup.static_mt.copy(), _initial_search_map(setup), 1.0 / setup.hmap_obj.c,
+            int(kw.get("plan_map", 0)), setup.launch_clock, setup.stop_on_detection,
+            setup.max_steps, setup.cap, int(kw.get("lookahead", 1)),
             float(kw.get("flat_tol", 1e-9)), bool(kw.get("share_future", True)), goals, offsets,
             record, rec.paths, rec.tpath, rec.snap_steps, rec.snaps, trng, rng)
 

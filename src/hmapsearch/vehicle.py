@@ -53,7 +53,7 @@ def footprint_bounds(row, col, r, ny, nx):  # pragma: no cover - compiled
 def heading_towards(row: int, col: int, target: tuple[float, float]) -> int:
     """The heading (0..7) closest to the direction from cell ``(row, col)`` to ``(trow, tcol)``."""
     ang = np.degrees(np.arctan2(target[0] - row, target[1] - col))
-    return int(round(ang / 45.0)) % 8
+    return round(float(ang) / 45.0) % 8
 
 
 @dataclass(frozen=True, kw_only=True, slots=True)

@@ -26,7 +26,7 @@ def test_unknown_planner_lists_the_known_ones():
 
 
 def test_bad_planner_parameters():
-    with pytest.raises(HmapsearchError, match="planner.lookahead"):
+    with pytest.raises(HmapsearchError, match=r"planner\.lookahead"):
         PPPPlanner(lookahead=0)
 
 

@@ -85,20 +85,38 @@ def barrier_step(p, w, out, cx, cy, absorbing):  # pragma: no cover - compiled
     """
     ny, nx = p.shape
     wall = 1.0 if absorbing else 0.0
+    zero = np.zeros(nx)
+    wallrow = np.full(nx, wall)
     total = 0.0
     for i in range(ny):
-        for j in range(nx):
-            wl = w[i, j - 1] if j > 0 else wall
-            wr = w[i, j + 1] if j < nx - 1 else wall
-            wd = w[i - 1, j] if i > 0 else wall
-            wu = w[i + 1, j] if i < ny - 1 else wall
-            pl = p[i, j - 1] if j > 0 else 0.0
-            pr = p[i, j + 1] if j < nx - 1 else 0.0
-            pd = p[i - 1, j] if i > 0 else 0.0
-            pu = p[i + 1, j] if i < ny - 1 else 0.0
-            v = p[i, j] * (1.0 - cx * (wl + wr) - cy * (wd + wu)) + w[i, j] * (
-                cx * (pl + pr) + cy * (pd + pu))
-            out[i, j] = v
+        pc = p[i]
+        wc = w[i]
+        if i > 0:
+            pd = p[i - 1]
+            wd = w[i - 1]
+        else:
+            pd = zero
+            wd = wallrow
+        if i < ny - 1:
+            pu = p[i + 1]
+            wu = w[i + 1]
+        else:
+            pu = zero
+            wu = wallrow
+        o = out[i]
+        for j in range(1, nx - 1):
+            v = pc[j] * (1.0 - cx * (wc[j - 1] + wc[j + 1]) - cy * (wd[j] + wu[j])) + wc[j] * (
+                cx * (pc[j - 1] + pc[j + 1]) + cy * (pd[j] + pu[j]))
+            o[j] = v
+            total += v
+        for j in (0, nx - 1):
+            wl = wc[j - 1] if j > 0 else wall
+            wr = wc[j + 1] if j < nx - 1 else wall
+            pl = pc[j - 1] if j > 0 else 0.0
+            pr = pc[j + 1] if j < nx - 1 else 0.0
+            v = pc[j] * (1.0 - cx * (wl + wr) - cy * (wd[j] + wu[j])) + wc[j] * (
+                cx * (pl + pr) + cy * (pd[j] + pu[j]))
+            o[j] = v
             total += v
     return total
 

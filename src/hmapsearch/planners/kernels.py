@@ -26,7 +26,7 @@ def steer(row, col, head, grow, gcol, ny, nx):  # pragma: no cover - compiled
     be = 1 << 62
     for t in range(NTURN):
         turn = TURNS[t]
-        r, c, h, ok = next_cell(row, col, head, turn, ny, nx)
+        r, c, _, ok = next_cell(row, col, head, turn, ny, nx)
         if not ok:
             continue
         d = max(abs(r - grow), abs(c - gcol))
@@ -86,6 +86,9 @@ def plan_lookahead(m, pos, head, order, horizon, r, flat_tol, share_future, bloc
     for oi in range(nv):
         v = order[oi]
         row, col, hd = pos[v, 0], pos[v, 1], head[v]
+        if mmax <= 0.0:  # nothing to look for: hold the course (no path can score)
+            out[oi] = hold(row, col, hd, ny, nx)
+            continue
         best = -1.0
         bturn = 0
         blen = 0
@@ -131,10 +134,7 @@ def plan_lookahead(m, pos, head, order, horizon, r, flat_tol, share_future, bloc
         if best < 0.0:  # no admissible path of this length: fall back to one move
             out[oi] = hold(row, col, hd, ny, nx)
             continue
-        if mmax <= 0.0:
-            out[oi] = hold(row, col, hd, ny, nx)
-            blen = 0
-        elif best <= flat_tol * mmax:
+        if best <= flat_tol * mmax:
             out[oi] = steer(row, col, hd, gr, gc, ny, nx)
             rr, cc, hh, ok = next_cell(row, col, hd, out[oi], ny, nx)
             brow[0] = rr

@@ -39,7 +39,9 @@ class PPPPlanner(Planner, name="ppp"):
     def __init__(self, lookahead: int = 3, flat_tol: float = 1e-9, map: str = "search") -> None:
         if isinstance(lookahead, bool) or not isinstance(lookahead, int) or not 1 <= lookahead <= 6:
             raise HmapsearchError(f"planner.lookahead must be an integer 1..6, got {lookahead!r}")
-        if not isinstance(flat_tol, (int, float)) or not (math.isfinite(flat_tol) and flat_tol >= 0):
+        if not isinstance(flat_tol, (int, float)) or not (
+            math.isfinite(flat_tol) and flat_tol >= 0
+        ):
             raise HmapsearchError(f"planner.flat_tol must be a number >= 0, got {flat_tol!r}")
         if map not in self.MAPS:
             raise HmapsearchError(f"planner.map must be one of {', '.join(self.MAPS)}; got {map!r}")

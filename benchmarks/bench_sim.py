@@ -1,0 +1,38 @@
+"""One whole trial: compiled loop vs the Python loop, on the paper's Table I and II setups."""
+
+from __future__ import annotations
+
+import statistics
+import time
+
+from common import header
+from hmapsearch.demo import paper_scenario
+from hmapsearch.runner import prepare
+from hmapsearch.sim import build_setup, run_trial, trial_seed
+
+
+def time_trials(setup, engine: str, n: int) -> tuple[float, float]:
+    """Median seconds per trial and steps simulated per second, over ``n`` trials."""
+    run_trial(setup, trial_seed(0, 0), engine=engine)  # warm-up (compile or load the cache)
+    times, steps = [], 0
+    for i in range(n):
+        t0 = time.perf_counter()
+        r = run_trial(setup, trial_seed(0, i), engine=engine)
+        times.append(time.perf_counter() - t0)
+        steps += r.steps
+    return statistics.median(times), steps / sum(times)
+
+
+def main() -> None:
+    header("One trial (after warm-up), median over trials of the scenario's seed")
+    print(f"{'scenario':<22} {'engine':<9} {'ms/trial':>9} {'steps/s':>10}")
+    for table, variant in (("table1", "ppp/1"), ("table2", "ppp/1"), ("table2", "ppp/3"),
+                           ("table2", "exhaustive-road/1")):
+        setup = build_setup(prepare(paper_scenario(table), variant=variant))
+        for engine, n in (("compiled", 40), ("python", 5)):
+            med, rate = time_trials(setup, engine, n)
+            print(f"{table + ' ' + variant:<22} {engine:<9} {med * 1e3:>9.1f} {rate:>10,.0f}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,48 @@
+import json
+import subprocess
+import sys
+
+from hmapsearch.cli import main
+from hmapsearch.demo import paper_scenario
+
+
+def test_run_writes_figures_and_identical_records(tmp_path, capsys):
+    sc = paper_scenario("fig4")
+    out1, out2 = tmp_path / "a", tmp_path / "b"
+    assert main(["run", str(sc), "--out", str(out1), "--seed", "5"]) == 0
+    text = capsys.readouterr().out
+    assert "fig4:" in text and "converging with planner 'ppp'" in text
+    assert main(["run", str(sc), "--out", str(out2), "--seed", "5", "--no-gif"]) == 0
+    for name in ("record.json", "fig1_hmap.png", "fig2_maps.png", "fig3_density.png",
+                 "fig4_paths.png"):
+        assert (out1 / name).stat().st_size > 0
+    assert (out1 / "search.gif").stat().st_size > 0
+    assert (out1 / "record.json").read_bytes() == (out2 / "record.json").read_bytes()
+    rec = json.loads((out1 / "record.json").read_text())
+    assert rec["seed"] == 5 and rec["planner"] == "ppp" and rec["converging"] == 1
+    assert len(rec["paths"]) == rec["result"]["steps"]
+
+
+def test_run_overrides_planner_and_converging(tmp_path):
+    sc = paper_scenario("table1")
+    assert main(["run", str(sc), "--variant", "ppp/2", "--planner", "greedy",
+                 "--converging", "3", "--out", str(tmp_path), "--no-gif"]) == 0
+    rec = json.loads((tmp_path / "record.json").read_text())
+    assert rec["planner"] == "greedy" and rec["converging"] == 3 and rec["variant"] == "ppp/2"
+
+
+def test_unknown_planner_on_the_command_line(tmp_path):
+    proc = subprocess.run([sys.executable, "-m", "hmapsearch.cli", "run",
+                           str(paper_scenario("fig4")), "--planner", "ppq", "--out",
+                           str(tmp_path)], capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 2
+    assert proc.stderr.count("\n") == 1
+    assert "unknown planner 'ppq'; known:" in proc.stderr
+
+
+def test_demo_writes_the_paper_figures(tmp_path):
+    assert main(["demo", "--out", str(tmp_path)]) == 0
+    assert (tmp_path / "fig1_hmaps.png").exists()
+    assert (tmp_path / "fig3" / "fig3_density.png").exists()
+    assert (tmp_path / "fig4" / "fig4_paths.png").exists()
+    assert (tmp_path / "fig4" / "search.gif").exists()

@@ -29,6 +29,62 @@ def _run(args: argparse.Namespace) -> int:
     return 0
 
 
+def _mc(args: argparse.Namespace) -> int:
+    import json
+
+    from hmapsearch.experiment import format_table, run_experiment
+    from hmapsearch.scenario import load_scenario
+
+    sc = load_scenario(args.scenario)
+    if args.seed is not None:
+        sc = sc.override({"run.seed": args.seed})
+    res = run_experiment(sc, trials=args.trials, variants=args.variant, workers=args.workers,
+                         store=args.store, dask=args.dask, progress=not args.no_progress)
+    if args.json:
+        data = {"scenario": sc.name, "variants": [v.as_dict() for v in res.variants]}
+        print(json.dumps(data, indent=1))
+    else:
+        print(format_table(res))
+        print(f"{res.ran} trial(s) run, {res.skipped} taken from the store, "
+              f"{res.wall_s:.1f} s wall")
+    if args.csv or args.parquet:
+        _export(args.store, sc, args.csv, args.parquet, args.trials)
+    return 0
+
+
+def _export(store, sc, csv_path, parquet_path, trials) -> None:
+    from hmapsearch.errors import HmapsearchError
+    from hmapsearch.experiment import store_digest
+    from hmapsearch.store import Store, export_csv, export_parquet
+
+    if store is None:
+        raise HmapsearchError("--csv and --parquet export a --store: give one")
+    db = Store(store, store_digest(sc), sc.name)
+    try:
+        if csv_path:
+            print(f"wrote {export_csv(db.rows(trials=trials), csv_path)}")
+        if parquet_path:
+            print(f"wrote {export_parquet(db.rows(trials=trials), parquet_path)}")
+    finally:
+        db.close()
+
+
+def _reproduce(args: argparse.Namespace) -> int:
+    from hmapsearch.reproduce import reproduce
+
+    if args.trials < 1:
+        from hmapsearch.errors import HmapsearchError
+
+        raise HmapsearchError(f"--trials must be an integer >= 1, got {args.trials!r}")
+    text, written = reproduce(args.which, trials=args.trials, out=Path(args.out),
+                              workers=args.workers, progress=not args.no_progress,
+                              dask=args.dask)
+    print(text)
+    for w in written:
+        print(f"wrote {w}")
+    return 0
+
+
 def _nonneg_int(text: str) -> int:
     try:
         value = int(text)
@@ -58,6 +114,30 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--converging", type=_nonneg_int, help="number of converging vehicles")
     p.add_argument("--no-gif", action="store_true", help="skip the animation")
     p.set_defaults(func=_run)
+
+    p = sub.add_parser("mc", help="Monte Carlo: run every variant N times, summarise")
+    p.add_argument("scenario", help="scenario TOML file")
+    p.add_argument("--trials", type=_nonneg_int, default=50, help="trials per variant (50)")
+    p.add_argument("--seed", type=_nonneg_int, help="root seed (default: the scenario's)")
+    p.add_argument("--workers", type=_nonneg_int, help="worker processes (default: all cores)")
+    p.add_argument("--store", help="SQLite results store: finished trials are kept and skipped")
+    p.add_argument("--dask", metavar="ADDRESS|local",
+                   help="run on a Dask scheduler, or 'local' for a LocalCluster on loopback")
+    p.add_argument("--variant", action="append", help="run only this variant (repeatable)")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--csv", help="export the store's trials to this CSV file")
+    p.add_argument("--parquet", help="export the store's trials to this Parquet file")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(func=_mc)
+
+    p = sub.add_parser("reproduce", help="the paper's Tables I and II beside ours")
+    p.add_argument("which", choices=["table1", "table2", "all"])
+    p.add_argument("--trials", type=_nonneg_int, default=50, help="trials per row (50)")
+    p.add_argument("--workers", type=_nonneg_int, help="worker processes (default: all cores)")
+    p.add_argument("--dask", metavar="ADDRESS|local", help="run on a Dask scheduler")
+    p.add_argument("--out", default="out/reproduce", help="output folder (out/reproduce)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(func=_reproduce)
     return parser
 
 

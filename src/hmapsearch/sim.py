@@ -353,6 +353,11 @@ def _trial_kernel(code, h, w, barrier, p0, cx, cy, nsub, absorbing, eps, pos, he
     """
     ny, nx = h.shape
     m = pos.shape[0]
+    pos = pos.copy()  # the caller's start state is never changed
+    head = head.copy()
+    mp = mp.copy()
+    mt = mt.copy()
+    msm = msm.copy()
     buf = np.empty((2, ny, nx))
     for i in range(ny):
         for j in range(nx):
@@ -437,6 +442,25 @@ def _trial_kernel(code, h, w, barrier, p0, cx, cy, nsub, absorbing, eps, pos, he
     return res
 
 
+@njit(cache=True, nogil=True)
+def _trial_batch_kernel(code, h, w, barrier, p0, cx, cy, nsub, absorbing, eps, pos, head, conv,
+                        r, pd, pfa, drive_detects, drive_h, dirs, jx, jy, half, box, jrad, roads,
+                        speed, lk_r, lk_c, arad, mp, mt, msm, cinv, plan_map, launch, stop,
+                        max_steps, cap, lookahead, flat_tol, share_future, goals, offsets,
+                        record, paths, tpath, snap_steps, snaps, trngs, rngs
+                        ):  # pragma: no cover - compiled
+    """:func:`_trial_kernel` for a batch of trials in one call, one generator pair each."""
+    out = np.empty((len(trngs), 7), dtype=np.int64)
+    for b in range(len(trngs)):
+        out[b] = _trial_kernel(code, h, w, barrier, p0, cx, cy, nsub, absorbing, eps, pos, head,
+                               conv, r, pd, pfa, drive_detects, drive_h, dirs, jx, jy, half, box,
+                               jrad, roads, speed, lk_r, lk_c, arad, mp, mt, msm, cinv, plan_map,
+                               launch, stop, max_steps, cap, lookahead, flat_tol, share_future,
+                               goals, offsets, record, paths, tpath, snap_steps, snaps,
+                               trngs[b], rngs[b])
+    return out
+
+
 # ---------------------------------------------------------------------------- drivers
 @dataclass
 class _Recording:
@@ -509,8 +533,8 @@ def _kernel_args(setup: TrialSetup, pos, head, trng, rng, rec: _Recording, recor
             setup.footprint, setup.pd, setup.pfa,
             setup.drive_detects, setup.drive_lookahead, setup.dirs, setup.junction[0],
             setup.junction[1], setup.start_half, setup.start_box, setup.jrad, setup.roads,
-            setup.speed, lk_r, lk_c, setup.arrival_radius, setup.prior.copy(),
-            setup.static_mt.copy(), _initial_search_map(setup), 1.0 / setup.hmap_obj.c,
+            setup.speed, lk_r, lk_c, setup.arrival_radius, setup.prior,
+            setup.static_mt, _initial_search_map(setup), 1.0 / setup.hmap_obj.c,
             int(kw.get("plan_map", 0)), setup.launch_clock, setup.stop_on_detection,
             setup.max_steps, setup.cap, int(kw.get("lookahead", 1)),
             float(kw.get("flat_tol", 1e-9)), bool(kw.get("share_future", True)), goals, offsets,
@@ -529,7 +553,9 @@ def trial_seed(root: int, index: int) -> np.random.SeedSequence:
 def _generators(seed) -> tuple[np.random.Generator, np.random.Generator]:
     """Two independent streams: the true target's, and the sensors' and planners'."""
     if isinstance(seed, np.random.SeedSequence):
-        a, b = seed.spawn(2)
+        # the children by key, not by spawn(): spawn() counts, so a reused seed would drift
+        a, b = (np.random.SeedSequence(seed.entropy, spawn_key=(*seed.spawn_key, k),
+                                       pool_size=seed.pool_size) for k in (0, 1))
         return np.random.default_rng(a), np.random.default_rng(b)
     g = np.random.default_rng(seed)
     a, b = g.spawn(2)
@@ -561,6 +587,24 @@ def run_trial(setup: TrialSetup, seed: np.random.SeedSequence | np.random.Genera
     rec = _Recording.make(setup, record)
     res = _trial_kernel(*_kernel_args(setup, pos, head, trng, rng, rec, record, code))
     return _finish(setup, res, rec, record)
+
+
+def run_trials(setup: TrialSetup, seeds: list[np.random.SeedSequence]) -> list[TrialResult]:
+    """Run several trials (no recording); with a compiled planner in one compiled call.
+
+    The results equal ``[run_trial(setup, s) for s in seeds]``.
+    """
+    code = setup.planner.code
+    if code is None:
+        return [run_trial(setup, s) for s in seeds]
+    pairs = [_generators(s) for s in seeds]
+    if not pairs:
+        return []
+    pos, head = _initial_state(setup)
+    rec = _Recording.make(setup, False)
+    args = _kernel_args(setup, pos, head, None, None, rec, False, code)[:-2]
+    res = _trial_batch_kernel(*args, [a for a, _ in pairs], [b for _, b in pairs])
+    return [_finish(setup, row, rec, False) for row in res]
 
 
 def _readonly(a: np.ndarray) -> np.ndarray:

@@ -1,0 +1,336 @@
+"""Monte Carlo experiments: a scenario, its variants and a trial count to tidy records.
+
+Trial ``i`` of every variant uses the seed :func:`hmapsearch.sim.trial_seed` ``(root, i)``, one
+child of one ``SeedSequence``: a trial's result depends only on the scenario, the variant and
+its index, never on the number of workers or the order in which they finish. Trials run in
+chunks, each chunk one compiled call (:func:`hmapsearch.sim.run_trials`), spread over a local
+process pool (one Numba thread per worker, so pools do not fight over the cores) or a Dask
+cluster. Every finished chunk is written to the results store at once.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import time
+from collections.abc import Callable, Iterator
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from hmapsearch.errors import HmapsearchError
+from hmapsearch.scenario import Scenario
+from hmapsearch.store import Store, check_store
+
+CHUNK = 8  # trials per task: small enough that an interruption loses little
+
+
+# ---------------------------------------------------------------------------- worker side
+_SETUPS: dict[tuple[str, str | None], object] = {}
+
+
+def _worker_init() -> None:
+    import numba
+
+    numba.set_num_threads(1)
+
+
+def run_chunk(scenario: Scenario, variant: str | None, indices: list[int]
+              ) -> list[dict[str, object]]:
+    """Run trials ``indices`` of one variant; the records, one per trial."""
+    from hmapsearch.sim import build_setup, run_trials, trial_seed
+
+    key = (scenario.digest() + str(scenario.variant_names()), variant)
+    setup = _SETUPS.get(key)
+    if setup is None:
+        _SETUPS.clear()  # one scenario at a time per worker
+        setup = build_setup(scenario.resolve(variant))
+        _SETUPS[key] = setup
+    t0 = time.perf_counter()
+    results = run_trials(setup, [trial_seed(scenario.run.seed, i) for i in indices])
+    each = (time.perf_counter() - t0) / max(len(indices), 1)
+    name = variant_label(scenario, variant)
+    return [{"variant": name, "trial": i, **r.record(), "seconds": each}
+            for i, r in zip(indices, results, strict=True)]
+
+
+def variant_label(scenario: Scenario, variant: str | None) -> str:
+    return variant if variant is not None else "default"
+
+
+# ---------------------------------------------------------------------------- backends
+class _LocalBackend:
+    def __init__(self, workers: int) -> None:
+        self.workers = workers
+        self.pool = ProcessPoolExecutor(max_workers=workers, initializer=_worker_init)
+
+    def submit(self, fn: Callable, *args) -> Future:
+        return self.pool.submit(fn, *args)
+
+    def close(self, cancel: bool = False) -> None:
+        self.pool.shutdown(wait=not cancel, cancel_futures=cancel)
+
+
+class _InlineBackend:
+    """Runs tasks in this process: for one worker, and for tests."""
+
+    workers = 1
+
+    def submit(self, fn: Callable, *args) -> Future:
+        fut: Future = Future()
+        try:
+            fut.set_result(fn(*args))
+        except BaseException as exc:  # noqa: BLE001 - handed to the caller through the future
+            fut.set_exception(exc)
+        return fut
+
+    def close(self, cancel: bool = False) -> None:
+        pass
+
+
+class _DaskBackend:
+    def __init__(self, address: str, workers: int | None) -> None:
+        try:
+            from distributed import Client, LocalCluster
+        except ImportError:
+            raise HmapsearchError("--dask needs the distributed package: "
+                                  "pip install 'hmapsearch[dask]'") from None
+        self.cluster = None
+        try:
+            if address == "local":
+                self.cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1,
+                                            threads_per_worker=1, processes=True,
+                                            host="127.0.0.1", dashboard_address=None,
+                                            silence_logs=50)
+                self.client = Client(self.cluster, timeout="20s")
+            else:
+                self.client = Client(address, timeout="5s")
+        except (OSError, TimeoutError) as exc:
+            if self.cluster is not None:
+                self.cluster.close()
+            raise HmapsearchError(f"--dask: cannot reach a scheduler at {address!r}: {exc}"
+                                  ) from None
+        self.client.run(_worker_init)
+        self.workers = max(len(self.client.scheduler_info().get("workers", {})), 1)
+
+    def submit(self, fn: Callable, *args):
+        return self.client.submit(fn, *args, pure=False)
+
+    def close(self, cancel: bool = False) -> None:
+        self.client.close()
+        if self.cluster is not None:
+            self.cluster.close()
+
+
+def _wait_any(pending: set, dask: bool):
+    if dask:
+        from distributed import wait as dwait
+
+        done, not_done = dwait(list(pending), return_when="FIRST_COMPLETED")
+        return set(done), set(not_done)
+    return wait(pending, return_when=FIRST_COMPLETED)
+
+
+# ---------------------------------------------------------------------------- the runner
+@dataclass(frozen=True, kw_only=True)
+class VariantSummary:
+    """Per-variant figures: ``P`` with its Wilson 95 % interval, ``T`` over found trials."""
+
+    variant: str
+    planner: str
+    converging: int
+    trials: int
+    found: int
+    P: float
+    P_ci95: tuple[float, float]
+    T_mean: float | None
+    T_median: float | None
+    T_ci95: tuple[float, float] | None
+    wall_s: float
+
+    def as_dict(self) -> dict[str, object]:
+        return {"variant": self.variant, "planner": self.planner,
+                "converging": self.converging, "trials": self.trials, "found": self.found,
+                "P": self.P, "P_ci95": list(self.P_ci95), "T_mean": self.T_mean,
+                "T_median": self.T_median,
+                "T_ci95": list(self.T_ci95) if self.T_ci95 is not None else None,
+                "wall_s": self.wall_s}
+
+
+@dataclass
+class ExperimentResult:
+    scenario: Scenario
+    variants: list[VariantSummary] = field(default_factory=list)
+    wall_s: float = 0.0
+    ran: int = 0
+    skipped: int = 0
+
+    def as_dict(self) -> dict[str, object]:
+        return {"scenario": self.scenario.name, "digest": store_digest(self.scenario),
+                "seed": self.scenario.run.seed,
+                "variants": [v.as_dict() for v in self.variants]}
+
+
+def store_digest(scenario: Scenario) -> str:
+    """The digest a store is keyed by: every parameter, the seed and the variants."""
+    import hashlib
+    import json
+
+    blob = json.dumps([scenario.to_dict(), [(v.name, v.planner, v.converging, list(v.set))
+                                            for v in scenario.variants]],
+                      sort_keys=True, default=str)
+    return hashlib.sha256(blob.encode()).hexdigest()[:16]
+
+
+def summarise(values_found: list[bool], t_values: list[int], *, variant: str, planner: str,
+              converging: int, wall_s: float) -> VariantSummary:
+    """``P`` with SciPy's Wilson interval; mean ``T`` with a t interval, median ``T``."""
+    from scipy import stats
+
+    n = len(values_found)
+    k = int(sum(values_found))
+    ci = stats.binomtest(k, n).proportion_ci(confidence_level=0.95, method="wilson")
+    t_mean = t_med = None
+    t_ci = None
+    if t_values:
+        arr = np.asarray(t_values, dtype=float)
+        t_mean = float(arr.mean())
+        t_med = float(np.median(arr))
+        if arr.size > 1 and arr.std(ddof=1) > 0:
+            lo, hi = stats.t.interval(0.95, arr.size - 1, loc=t_mean, scale=stats.sem(arr))
+            t_ci = (float(lo), float(hi))
+        else:
+            t_ci = (t_mean, t_mean)
+    return VariantSummary(variant=variant, planner=planner, converging=converging, trials=n,
+                          found=k, P=k / n if n else math.nan,
+                          P_ci95=(float(ci.low), float(ci.high)), T_mean=t_mean,
+                          T_median=t_med, T_ci95=t_ci, wall_s=round(wall_s, 3))
+
+
+def _chunks(indices: list[int], size: int) -> Iterator[list[int]]:
+    for i in range(0, len(indices), size):
+        yield indices[i:i + size]
+
+
+def run_experiment(scenario: Scenario, *, trials: int, variants: list[str] | None = None,
+                   workers: int | None = None, store: str | None = None,
+                   dask: str | None = None, progress: bool = True,
+                   chunk: int = CHUNK) -> ExperimentResult:
+    """Run ``trials`` trials of each variant (all by default) and summarise them.
+
+    Args:
+        scenario: The scenario, variants unresolved.
+        trials: Trials per variant, ``>= 1``.
+        variants: Names of the variants to run; default all (or the scenario itself).
+        workers: Local worker processes (default: all cores).
+        store: SQLite file to write each finished trial to; finished trials in it are skipped.
+        dask: ``"local"`` for a LocalCluster on loopback, or a scheduler address.
+        progress: Show a progress bar on stderr.
+
+    Raises:
+        HmapsearchError: an unknown variant, ``trials < 1``, a store of another scenario, an
+            unreachable scheduler. Nothing is written to the store then.
+    """
+    if isinstance(trials, bool) or not isinstance(trials, int) or trials < 1:
+        raise HmapsearchError(f"--trials must be an integer >= 1, got {trials!r}")
+    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int)
+                                or workers < 1):
+        raise HmapsearchError(f"--workers must be an integer >= 1, got {workers!r}")
+    names: list[str | None] = list(scenario.variant_names()) or [None]
+    if variants:
+        for v in variants:
+            if v not in scenario.variant_names():
+                raise HmapsearchError(
+                    f"--variant: unknown variant {v!r}; known: "
+                    + (", ".join(repr(n) for n in scenario.variant_names()) or "none"))
+        names = list(variants)
+    resolved = {v: scenario.resolve(v) for v in names}
+    from hmapsearch.planners.base import get_planner
+
+    for sc in resolved.values():  # an unknown planner fails here, before any work
+        get_planner(sc.planner.name, **sc.planner.params())
+    digest = store_digest(scenario)
+    if store is not None:
+        check_store(store, digest, scenario.name)
+    workers = workers or os.cpu_count() or 1
+    if dask is not None:
+        backend = _DaskBackend(dask, workers)
+    elif workers == 1:
+        backend = _InlineBackend()
+    else:
+        backend = _LocalBackend(workers)
+    db = Store(store, digest, scenario.name)
+    result = ExperimentResult(scenario=scenario)
+    t_start = time.perf_counter()
+    tasks: list[tuple[str | None, list[int]]] = []
+    for v in names:
+        done = db.done(variant_label(scenario, v))
+        todo = [i for i in range(trials) if i not in done]
+        result.skipped += trials - len(todo)
+        tasks += [(v, c) for c in _chunks(todo, chunk)]
+    total = sum(len(c) for _, c in tasks)
+    bar = None
+    if progress and total:
+        from tqdm import tqdm
+
+        bar = tqdm(total=total, unit="trial", desc=scenario.name, leave=False, smoothing=0.1)
+    window = max(2 * backend.workers, 2)
+    pending: set = set()
+    it = iter(tasks)
+    dask_mode = isinstance(backend, _DaskBackend)
+    try:
+        while True:
+            while len(pending) < window:
+                nxt = next(it, None)
+                if nxt is None:
+                    break
+                pending.add(backend.submit(run_chunk, scenario, nxt[0], nxt[1]))
+            if not pending:
+                break
+            done_set, pending = _wait_any(pending, dask_mode)
+            for fut in done_set:
+                rows = fut.result()
+                db.add(rows)
+                result.ran += len(rows)
+                if bar is not None:
+                    bar.update(len(rows))
+    except BaseException:
+        backend.close(cancel=True)
+        if bar is not None:
+            bar.close()
+        db.close()
+        raise
+    backend.close()
+    if bar is not None:
+        bar.close()
+    for v in names:
+        sc = resolved[v]
+        rows = list(db.rows(variant_label(scenario, v), trials))
+        result.variants.append(summarise(
+            [bool(r["found"]) for r in rows], [int(r["T"]) for r in rows if r["found"]],
+            variant=variant_label(scenario, v), planner=sc.planner.name,
+            converging=sc.vehicles.converging, wall_s=sum(float(r["seconds"]) for r in rows)))
+    db.close()
+    result.wall_s = time.perf_counter() - t_start
+    return result
+
+
+def format_table(result: ExperimentResult) -> str:
+    """The summary as a plain-text table."""
+    head = (f"{'variant':<22} {'planner':<16} {'conv':>4} {'trials':>6} {'found':>5} "
+            f"{'P':>6} {'P 95% CI':>15} {'T mean':>7} {'T med':>6} {'T 95% CI':>15} "
+            f"{'wall s':>7}")
+    lines = [f"{result.scenario.name}: {len(result.variants)} variant(s), seed "
+             f"{result.scenario.run.seed}", head, "-" * len(head)]
+
+    def f(x, w, d=1):
+        return f"{'-':>{w}}" if x is None else f"{x:>{w}.{d}f}"
+
+    for v in result.variants:
+        pci = f"[{v.P_ci95[0]:.2f}, {v.P_ci95[1]:.2f}]"
+        tci = "-" if v.T_ci95 is None else f"[{v.T_ci95[0]:.1f}, {v.T_ci95[1]:.1f}]"
+        lines.append(f"{v.variant:<22} {v.planner:<16} {v.converging:>4} {v.trials:>6} "
+                     f"{v.found:>5} {v.P:>6.2f} {pci:>15} {f(v.T_mean, 7)} {f(v.T_median, 6)} "
+                     f"{tci:>15} {v.wall_s:>7.2f}")
+    return "\n".join(lines)

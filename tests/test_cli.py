@@ -46,3 +46,17 @@ def test_demo_writes_the_paper_figures(tmp_path):
     assert (tmp_path / "fig3" / "fig3_density.png").exists()
     assert (tmp_path / "fig4" / "fig4_paths.png").exists()
     assert (tmp_path / "fig4" / "search.gif").exists()
+
+
+def test_reproduce_writes_tables_and_chart(tmp_path, capsys):
+    assert main(["reproduce", "table1", "--trials", "4", "--workers", "1", "--no-progress",
+                 "--out", str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    assert "Table I" in out and "65.16" in out and "48.41" in out
+    md = (tmp_path / "reproduce.md").read_text()
+    rows_md = [line for line in md.splitlines() if line[:4] in ("| 1 ", "| 2 ", "| 3 ")]
+    assert len(rows_md) == 9
+    assert sum(line.startswith(f"| {k} | ppp |") for line in rows_md for k in (1, 2, 3)) == 3
+    assert (tmp_path / "reproduce.png").stat().st_size > 0
+    rows = (tmp_path / "reproduce.csv").read_text().splitlines()
+    assert len(rows) == 1 + 9

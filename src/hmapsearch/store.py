@@ -126,6 +126,7 @@ def export_parquet(rows: Iterable[dict[str, object]], path: str | Path) -> Path:
                               ) from None
     data = list(rows)
     cols = {c: [r[c] for r in data] for c in COLUMNS}
+    cols["found"] = [bool(v) for v in cols["found"]]
     types = {"variant": pa.string(), "trial": pa.int64(), "found": pa.bool_(),
              "T": pa.int64(), "k_detect": pa.int64(), "k_arrival": pa.int64(),
              "steps": pa.int64(), "false_alarms": pa.int64(), "static_found": pa.int64(),

@@ -85,6 +85,34 @@ def _reproduce(args: argparse.Namespace) -> int:
     return 0
 
 
+def _hmap_build(args: argparse.Namespace) -> int:
+    from hmapsearch.terrain import require_geo
+
+    require_geo("hmapsearch hmap build")
+    from hmapsearch.terrain.build import build_terrain
+    from hmapsearch.terrain.config import load_layers
+    from hmapsearch.terrain.io import write_geotiff
+    from hmapsearch.terrain.preview import preview
+
+    tm = build_terrain(load_layers(args.layers))
+    out = Path(args.out)
+    write_geotiff(out, tm.hmap.values, tm, ["hospitability"])
+    png = preview(tm, out.with_suffix(".png"))
+    h = tm.hmap.values
+    ny, nx = h.shape
+    road = 100 * (tm.factors["roads"] > 0).mean()
+    print(f"{args.layers}: {nx} x {ny} cells of {tm.cell:g} m, {road:.1f} % road, "
+          f"{100 * (h > 0).mean():.1f} % hospitable, built in {tm.seconds:.2f} s")
+    print(f"wrote {out}\nwrote {png}")
+    return 0
+
+
+def _demo_geo(args: argparse.Namespace) -> int:
+    from hmapsearch.terrain.example import run_example
+
+    return run_example(Path(args.out))
+
+
 def _nonneg_int(text: str) -> int:
     try:
         value = int(text)
@@ -104,6 +132,17 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("demo", help="run the paper's Fig. 3 and Fig. 4 scenarios, write figures")
     p.add_argument("--out", default="out/demo", help="output folder (default: out/demo)")
     p.set_defaults(func=_demo)
+
+    p = sub.add_parser("demo-geo", help="the worked example on real OSM roads (geo extra)")
+    p.add_argument("--out", default="out/demo-geo", help="output folder (default: out/demo-geo)")
+    p.set_defaults(func=_demo_geo)
+
+    p = sub.add_parser("hmap", help="hospitability maps from GIS layers (geo extra)")
+    hsub = p.add_subparsers(dest="hmap_command", required=True)
+    q = hsub.add_parser("build", help="build a map from a layers TOML file, write a GeoTIFF")
+    q.add_argument("layers", help="layers TOML file")
+    q.add_argument("--out", default="hmap.tif", help="output GeoTIFF (a .png preview beside)")
+    q.set_defaults(func=_hmap_build)
 
     p = sub.add_parser("run", help="run one trial of a scenario: figures, JSON record, summary")
     p.add_argument("scenario", help="scenario TOML file")
@@ -147,6 +186,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("default")
+            warnings.simplefilter("ignore", PendingDeprecationWarning)  # third-party noise
             return int(args.func(args) or 0)
     except HmapsearchError as exc:
         print(f"hmapsearch: error: {exc}", file=sys.stderr)

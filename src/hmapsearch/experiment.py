@@ -81,7 +81,7 @@ class _InlineBackend:
         fut: Future = Future()
         try:
             fut.set_result(fn(*args))
-        except BaseException as exc:  # noqa: BLE001 - handed to the caller through the future
+        except BaseException as exc:
             fut.set_exception(exc)
         return fut
 

@@ -38,14 +38,27 @@ def _save(fig, path: str | Path) -> Path:
     return path
 
 
+def _is_binary(h: HospitabilityMap) -> bool:
+    return np.unique(h.values).size <= 2
+
+
+def _draw_map(ax, h: HospitabilityMap, alpha: float = 1.0) -> None:
+    """Binary road maps as the paper draws them (roads red on blue), others as a grey scale."""
+    if _is_binary(h):
+        ax.imshow(h.values > 0, origin="lower", cmap=_road_cmap(), extent=h.grid.extent,
+                  interpolation="nearest", vmin=0, vmax=1, alpha=alpha)
+    else:
+        ax.imshow(h.values, origin="lower", cmap="Greys_r", extent=h.grid.extent,
+                  interpolation="nearest", vmin=0, vmax=h.c, alpha=alpha)
+
+
 def fig1_hmaps(maps: Sequence[HospitabilityMap], path: str | Path,
                titles: Sequence[str] = ("a) two roads", "b) three roads")) -> Path:
     """Fig. 1: hospitability maps, roads in red on blue."""
     plt = _pyplot()
     fig, axes = plt.subplots(1, len(maps), figsize=(4 * len(maps), 4), squeeze=False)
     for ax, h, title in zip(axes[0], maps, titles, strict=False):
-        ax.imshow(h.values > 0, origin="lower", cmap=_road_cmap(), extent=h.grid.extent,
-                  interpolation="nearest", vmin=0, vmax=1)
+        _draw_map(ax, h)
         ax.set_title(title)
         ax.set_xlabel("x1")
         ax.set_ylabel("x2")
@@ -105,8 +118,7 @@ def fig4_paths(hmap: HospitabilityMap, paths: np.ndarray, modes: Sequence[str], 
     plt = _pyplot()
     g = hmap.grid
     fig, ax = plt.subplots(figsize=(5.5, 5.5))
-    ax.imshow(hmap.values > 0, origin="lower", cmap=_road_cmap(), extent=g.extent,
-              interpolation="nearest", alpha=0.55)
+    _draw_map(ax, hmap, alpha=0.55)
     colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
     for v in range(paths.shape[1]):
         xs = (paths[:, v, 1] + 0.5) * g.dx
@@ -116,7 +128,8 @@ def fig4_paths(hmap: HospitabilityMap, paths: np.ndarray, modes: Sequence[str], 
                 label=f"UAV{v + 1} ({modes[v]})")
         ax.plot(xs[0], ys[0], "o", color=colours[v % len(colours)])
     if target_path is not None:
-        ax.plot(target_path[:, 0], target_path[:, 1], "w-", lw=2, label="target")
+        ax.plot(target_path[:, 0], target_path[:, 1], "-", color="w" if _is_binary(hmap) else "m",
+                lw=2, label="target")
     if last_known is not None:
         ax.plot(*last_known, "kx", ms=10, mew=2, label="last known")
     if found_at is not None and target_path is not None:

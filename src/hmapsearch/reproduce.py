@@ -19,7 +19,8 @@ PAPER = {
                2: {"exhaustive": (188.52, 0.68), "ppp": (115.12, 0.74)},
                3: {"exhaustive": (105.3, 0.76), "ppp": (79.23, 0.88)}},
 }
-TITLES = {"table1": "Table I: roads 1 footprint wide", "table2": "Table II: roads 4 footprints wide"}
+TITLES = {"table1": "Table I: roads 1 footprint wide",
+          "table2": "Table II: roads 4 footprints wide"}
 
 
 def _paper_key(planner: str) -> str:
@@ -74,8 +75,7 @@ def bar_chart(rows: list[dict[str, object]], path: Path) -> Path:
     width = 0.18
     for c, table in enumerate(tables):
         sub = [r for r in rows if r["table"] == table]
-        for row_i, (key, pkey, label) in enumerate((("T", "paper_T", "mean T (steps)"),
-                                                    ("P", "paper_P", "P"))):
+        for row_i, (key, label) in enumerate((("T", "mean T (steps)"), ("P", "P"))):
             ax = axes[row_i, c]
             for k in (1, 2, 3):
                 for j, pl in enumerate(planners):

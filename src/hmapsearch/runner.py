@@ -57,12 +57,34 @@ def run_one(sc: Scenario, out: Path, *, gif: bool = True, index: int = 0
     written.append(plot.fig4_paths(h, result.paths, setup.modes, out / "fig4_paths.png",
                                    last_known=setup.last_known, target_path=result.target_path,
                                    found_at=found_at))
+    if sc.map.kind == "terrain":
+        written += write_geo_outputs(sc, setup, result, out)
     if gif:
         ks = [k for k in frames if k in result.snapshots]
         written.append(plot.animate_search(h, [result.snapshots[k] for k in ks],
                                            result.paths[ks], result.target_path[ks],
                                            out / "search.gif"))
     return setup, result, written
+
+
+def write_geo_outputs(sc: Scenario, setup: TrialSetup, result: TrialResult, out: Path
+                      ) -> list[Path]:
+    """GeoTIFF (map, density snapshots), NetCDF (density over time), GeoJSON (tracks)."""
+    from hmapsearch.sim import build_terrain_map
+    from hmapsearch.terrain.io import write_geojson, write_geotiff, write_netcdf
+
+    tm = build_terrain_map(sc)
+    snaps = {s: result.snapshots[s] for s in sc.run.snapshots if s in result.snapshots}
+    files = [write_geotiff(out / "hmap.tif", tm.hmap.values, tm, ["hospitability"])]
+    if snaps:
+        files.append(write_geotiff(out / "density.tif", [snaps[s] for s in sorted(snaps)], tm,
+                                   [f"step {s}" for s in sorted(snaps)]))
+        files.append(write_netcdf(out / "density.nc", snaps, tm, start_time=sc.map.start_time,
+                                  step_seconds=sc.map.step_seconds))
+    files.append(write_geojson(out / "paths.geojson", tm, result.paths, setup.modes,
+                               result.target_path, result.k_detect,
+                               start_time=sc.map.start_time, step_seconds=sc.map.step_seconds))
+    return files
 
 
 def write_record(sc: Scenario, setup: TrialSetup, result: TrialResult, path: Path,

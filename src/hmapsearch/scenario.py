@@ -33,7 +33,7 @@ from typing import Any
 
 from hmapsearch.errors import HmapsearchError
 
-MAP_KINDS = ("cross", "three_roads", "array")
+MAP_KINDS = ("cross", "three_roads", "array", "terrain")
 CLOCKS = ("arrival", "launch")
 
 
@@ -83,12 +83,18 @@ class MapConfig:
     """The hospitability map.
 
     Attributes:
-        kind: ``cross`` (Fig. 1a), ``three_roads`` (Fig. 1b) or ``array`` (a ``.npy`` file).
+        kind: ``cross`` (Fig. 1a), ``three_roads`` (Fig. 1b), ``array`` (a ``.npy`` file) or
+            ``terrain`` (GIS layers; needs the geo extra).
         n: Map size in cells (synthetic maps).
         width: Road width in cells (synthetic maps).
         c: Hospitability on the roads (eq. 11).
         angles: Road directions in degrees (``three_roads``).
         file: Path of the ``.npy`` array (``array``), relative to the scenario file.
+        layers: Path of the layers TOML file (``terrain``, see :mod:`hmapsearch.terrain`).
+        last_known_lonlat: ``terrain``: the last sighting as longitude, latitude (WGS 84).
+        last_known_xy: ``terrain``: the last sighting in the grid's CRS.
+        start_time: ``terrain``: ISO 8601 time of step 0, for the timestamps of the outputs.
+        step_seconds: ``terrain``: seconds per step, for the timestamps of the outputs.
     """
 
     kind: str = "three_roads"
@@ -97,6 +103,11 @@ class MapConfig:
     c: float = 1.0
     angles: tuple[float, ...] = (0.0, 60.0, 120.0)
     file: str | None = None
+    layers: str | None = None
+    last_known_lonlat: tuple[float, float] | None = None
+    last_known_xy: tuple[float, float] | None = None
+    start_time: str = "2004-06-30T12:00:00Z"
+    step_seconds: float = 1.0
 
     def __post_init__(self) -> None:
         _choice(self.kind, "map.kind", MAP_KINDS)
@@ -107,6 +118,18 @@ class MapConfig:
             raise HmapsearchError(f"map.angles must hold 3 angles, got {list(self.angles)!r}")
         if self.kind == "array" and not self.file:
             raise HmapsearchError("map.file must name a .npy file when map.kind = 'array'")
+        if self.kind == "terrain" and not self.layers:
+            raise HmapsearchError("map.layers must name a layers file when map.kind = 'terrain'")
+        if self.last_known_lonlat is not None:
+            lon, lat = _pair(self.last_known_lonlat, "map.last_known_lonlat")
+            if not (-180 <= lon <= 180 and -90 <= lat <= 90):
+                raise HmapsearchError(f"map.last_known_lonlat must be [lon, lat] in degrees, got "
+                                      f"{list(self.last_known_lonlat)!r}")
+        if self.last_known_xy is not None:
+            _pair(self.last_known_xy, "map.last_known_xy")
+        if not isinstance(self.start_time, str):
+            raise HmapsearchError(f"map.start_time must be a string, got {self.start_time!r}")
+        _num(self.step_seconds, "map.step_seconds", lo=0, lo_open=True)
 
 
 @dataclass(frozen=True, kw_only=True, slots=True)
@@ -430,6 +453,8 @@ def _convert(section: str, key: str, value: Any) -> Any:
         return None if value is None else _pair(value, name)
     if section == "map" and key == "angles":
         return _tuple_of(value, name, _num)
+    if section == "map" and key in ("last_known_lonlat", "last_known_xy"):
+        return None if value is None else _pair(value, name)
     if section == "vehicles" and key == "starts":
         return None if value is None else _tuple_of(
             value, name, lambda v, n: tuple(v) if isinstance(v, (list, tuple)) else v)

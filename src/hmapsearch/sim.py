@@ -107,12 +107,43 @@ def build_map(scenario: Scenario) -> HospitabilityMap:
         return three_roads(m.n, m.width, angles=tuple(m.angles), c=m.c)
     from pathlib import Path
 
+    if m.kind == "terrain":
+        return build_terrain_map(scenario).hmap
     path = Path(scenario.base_dir) / str(m.file)
     try:
         arr = np.load(path, allow_pickle=False)
     except (OSError, ValueError) as exc:
         raise HmapsearchError(f"map.file {str(path)!r}: cannot read a .npy array: {exc}") from None
     return HospitabilityMap(values=validate_hmap_array(arr, name=f"map.file {path.name!r}"))
+
+
+def build_terrain_map(scenario: Scenario):
+    """The :class:`hmapsearch.terrain.build.TerrainMap` of a ``terrain`` scenario (cached)."""
+    from pathlib import Path
+
+    from hmapsearch.terrain import require_geo
+
+    require_geo("map.kind = 'terrain'")
+    from hmapsearch.terrain.build import build_terrain_file
+
+    return build_terrain_file(Path(scenario.base_dir) / str(scenario.map.layers))
+
+
+def _terrain_last_known(scenario: Scenario, grid: Grid) -> tuple[float, float] | None:
+    m = scenario.map
+    if m.kind != "terrain" or (m.last_known_lonlat is None and m.last_known_xy is None):
+        return None
+    tm = build_terrain_map(scenario)
+    if m.last_known_lonlat is not None:
+        col, row = tm.lonlat_to_cell(*m.last_known_lonlat)
+        given = f"map.last_known_lonlat {list(m.last_known_lonlat)!r}"
+    else:
+        col, row = tm.xy_to_cell(*m.last_known_xy)
+        given = f"map.last_known_xy {list(m.last_known_xy)!r}"
+    if not grid.contains(col, row):
+        e = [round(v, 1) for v in tm.extent]
+        raise HmapsearchError(f"{given} lies outside the map's extent {e} (grid CRS)")
+    return (col, row)
 
 
 def build_setup(scenario: Scenario, planner: Planner | None = None) -> TrialSetup:
@@ -127,7 +158,10 @@ def build_setup(scenario: Scenario, planner: Planner | None = None) -> TrialSetu
     grid = h.grid
     d = sc.density
     step = plan_step(d.dt, d.sigma, grid.spacing, strict=d.strict, warn=False)
-    if d.last_known is not None:
+    terrain_lk = _terrain_last_known(sc, grid)
+    if terrain_lk is not None:
+        lk = terrain_lk
+    elif d.last_known is not None:
         lk = (float(d.last_known[0]), float(d.last_known[1]))
         if not grid.contains(*lk):
             raise HmapsearchError(

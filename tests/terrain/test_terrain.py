@@ -1,0 +1,202 @@
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+pytest.importorskip("rasterio")  # the geo extra is part of the dev install; skip without it
+
+from hmapsearch.density import gaussian_initial, propagate
+from hmapsearch.errors import HmapsearchError
+from hmapsearch.terrain.build import build_terrain
+from hmapsearch.terrain.config import load_layers
+from hmapsearch.terrain.example import junction_lonlat, osm_extract, prepare_example
+from hmapsearch.terrain.io import read_geotiff, write_geotiff
+
+
+@pytest.fixture(scope="module")
+def example(tmp_path_factory):
+    out = tmp_path_factory.mktemp("geo")
+    layers, scenario = prepare_example(out)
+    return out, layers, scenario, build_terrain(load_layers(layers))
+
+
+def test_density_stays_on_real_roads_and_follows_the_network(example):
+    _, _, _, tm = example
+    h = tm.hmap
+    off = h.values == 0
+    assert 0.05 < (~off).mean() < 0.5
+    lon, lat = junction_lonlat(osm_extract())
+    col, row = tm.lonlat_to_cell(lon, lat)
+    p = gaussian_initial(h.grid, (col, row), 1.0, h)
+    for mode in ("barrier", "multiply"):
+        q = p
+        for _ in range(20):
+            q = propagate(q, steps=20, dt=0.5, sigma=1.0, hmap=h, hmap_mode=mode)
+            assert q[off].sum() == 0.0
+        assert q.sum() == pytest.approx(1.0, abs=1e-12)
+    # the barrier walk spreads along the network from the junction: its support is a connected
+    # set of road cells of the start's road component, and it has reached far along it
+    from scipy.ndimage import label
+
+    lab, _ = label(~off)
+    comp = lab == lab[int(row), int(col)]
+    support = q > 1e-12
+    assert (support <= comp).all()
+    assert support.sum() > 300
+    rr, cc = np.nonzero(support)
+    assert max(np.ptp(rr), np.ptp(cc)) > 40  # 400 m and more along the roads
+
+
+def test_geotiff_round_trip(example, tmp_path):
+    _, _, _, tm = example
+    path = write_geotiff(tmp_path / "h.tif", tm.hmap.values, tm, ["hospitability"])
+    bands, transform, crs = read_geotiff(path)
+    np.testing.assert_array_equal(bands[0], tm.hmap.values)
+    assert transform == tm.transform
+    from pyproj import CRS
+
+    assert CRS.from_user_input(crs) == CRS.from_wkt(tm.crs)
+
+
+def test_worked_example_outputs_read_back(example):
+    out, _, scenario, _ = example
+    import geopandas as gpd
+    import rasterio
+    import xarray as xr
+
+    from hmapsearch.runner import prepare, run_one
+
+    sc = prepare(scenario).override({"run.max_steps": 60, "run.snapshots": [0, 30, 59]})
+    setup, result, _ = run_one(sc, out / "search", gif=False)
+    with rasterio.open(out / "search" / "density.tif") as src:
+        assert src.count == 3 and src.crs is not None
+        d = src.read()[..., ::-1, :]
+    np.testing.assert_allclose(d.sum(axis=(1, 2)), 1.0, atol=1e-9)
+    assert d[:, setup.hmap == 0].sum() == 0.0
+    ds = xr.open_dataset(out / "search" / "density.nc")
+    assert ds["density"].dims == ("time", "y", "x") and ds["density"].shape[0] == 3
+    assert "crs_wkt" in ds["spatial_ref"].attrs
+    with np.errstate(under="ignore"):
+        np.testing.assert_allclose(ds["density"].values, d[:, ::-1, :])
+    ds.close()
+    g = gpd.read_file(out / "search" / "paths.geojson")
+    assert g.crs.to_epsg() == 4326
+    assert (g["kind"] == "vehicle").sum() == 4 and (g["kind"] == "target").sum() == 1
+    raw = json.loads((out / "search" / "paths.geojson").read_text())
+    v = raw["features"][0]
+    assert len(v["properties"]["times"]) == len(v["geometry"]["coordinates"]) == result.steps
+    assert v["properties"]["times"][1] == "2004-06-30T12:00:02Z"
+
+
+def test_roads_from_a_geojson_file_and_a_class_raster(example, tmp_path):
+    out, _, _, tm = example
+    import rasterio
+
+    from hmapsearch.terrain.build import read_vector
+
+    roads = read_vector(osm_extract(), "roads")[["highway", "geometry"]]
+    roads.to_file(tmp_path / "roads.geojson", driver="GeoJSON")
+    # a land-cover class raster: WorldCover code 10 (trees) in the west half, 30 in the east
+    with rasterio.open(out / "dem.tif") as dem:
+        meta, shape = dem.meta.copy(), dem.shape
+    classes = np.full(shape, 30, dtype=np.float32)
+    classes[:, : shape[1] // 2] = 10
+    meta.update(dtype="float32")
+    with rasterio.open(tmp_path / "lc.tif", "w", **meta) as dst:
+        dst.write(classes[None])
+    (tmp_path / "layers.toml").write_text(
+        '[grid]\ncell = 10.0\nmargin = 50.0\n[roads]\nfile = "roads.geojson"\n'
+        '[landcover]\nfile = "lc.tif"\n[combine]\noffroad = true\noffroad_scale = 0.5\n')
+    t = build_terrain(load_layers(tmp_path / "layers.toml"))
+    np.testing.assert_array_equal(t.factors["roads"] > 0, tm.factors["roads"] > 0)
+    off = t.factors["roads"] == 0
+    vals = np.unique(np.round(t.hmap.values[off], 6))
+    assert set(vals) <= {0.15, 0.4}  # 0.5 x 0.3 (trees) and 0.5 x 0.8 (grassland)
+    assert len(vals) == 2
+
+
+def _layers(tmp_path, body):
+    p = tmp_path / "layers.toml"
+    p.write_text(body)
+    return p
+
+
+def test_bad_files_are_named(example, tmp_path):
+    import geopandas as gpd
+    from shapely.geometry import LineString
+
+    (tmp_path / "fake.tif").write_text("this is not a raster")
+    p = _layers(tmp_path, f'[roads]\nfile = "{osm_extract()}"\n[dem]\nfile = "fake.tif"\n')
+    with pytest.raises(HmapsearchError, match=r"dem.file '.*fake.tif': not a raster"):
+        build_terrain(load_layers(p))
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)  # "crs was not provided": the point here
+        gpd.GeoDataFrame({"highway": ["primary"]},
+                         geometry=[LineString([(0, 0), (100, 100)])]
+                         ).to_file(tmp_path / "nocrs.shp")
+    p = _layers(tmp_path, '[roads]\nfile = "nocrs.shp"\n')
+    with pytest.raises(HmapsearchError, match=r"roads.file '.*nocrs.shp' has no CRS"):
+        build_terrain(load_layers(p))
+    from hmapsearch.terrain.example import make_dem
+
+    make_dem(tmp_path / "far.tif", (10.0, 45.0, 10.05, 45.05))
+    p = _layers(tmp_path, f'[roads]\nfile = "{osm_extract()}"\n[dem]\nfile = "far.tif"\n')
+    with pytest.raises(HmapsearchError, match=r"dem.file '.*far.tif' does not overlap"):
+        build_terrain(load_layers(p))
+    p = _layers(tmp_path, '[roads]\nfile = "missing.geojson"\n')
+    with pytest.raises(HmapsearchError, match=r"roads.file '.*missing.geojson': no such file"):
+        build_terrain(load_layers(p))
+    p = _layers(tmp_path, '[roads]\nfile = "x.geojson"\nwidht = 3\n')
+    with pytest.raises(HmapsearchError, match=r"roads: unknown key 'widht'"):
+        load_layers(p)
+
+
+def test_last_known_outside_the_extent(example, tmp_path):
+    _, _, scenario, _ = example
+    from hmapsearch.scenario import load_scenario
+    from hmapsearch.sim import build_setup
+
+    sc = load_scenario(scenario).override({"map.last_known_lonlat": [27.5, 60.0]})
+    with pytest.raises(HmapsearchError, match=r"map.last_known_lonlat \[27.5, 60.0\] lies "
+                                              r"outside the map's extent"):
+        build_setup(sc)
+
+
+def test_cli_hmap_build_and_errors(example, tmp_path):
+    _, layers, _, _ = example
+    out = tmp_path / "m.tif"
+    ok = subprocess.run([sys.executable, "-m", "hmapsearch.cli", "hmap", "build", str(layers),
+                         "--out", str(out)], capture_output=True, text=True, timeout=300)
+    assert ok.returncode == 0, ok.stderr
+    assert out.exists() and out.with_suffix(".png").exists()
+    assert "cells of 10 m" in ok.stdout
+    (tmp_path / "fake.tif").write_text("nope")
+    bad = _layers(tmp_path, '[dem]\nfile = "fake.tif"\n')
+    proc = subprocess.run([sys.executable, "-m", "hmapsearch.cli", "hmap", "build", str(bad)],
+                          capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 2
+    assert proc.stderr.strip().count("\n") == 0 and "not a raster" in proc.stderr
+
+
+def test_core_import_does_not_need_the_geo_stack():
+    code = ("import sys, hmapsearch, hmapsearch.sim, hmapsearch.experiment;"
+            "print(any(m in sys.modules for m in ('rasterio', 'geopandas', 'xarray', 'pyproj')))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert out.stdout.strip() == "False"
+
+
+def test_missing_extra_is_named(monkeypatch):
+    import importlib.util
+
+    from hmapsearch.terrain import require_geo
+
+    real = importlib.util.find_spec
+    monkeypatch.setattr(importlib.util, "find_spec",
+                        lambda name, *a: None if name == "rasterio" else real(name, *a))
+    with pytest.raises(HmapsearchError, match=r"needs the geo extra \(rasterio missing\): "
+                                              r"pip install 'hmapsearch\[geo\]'"):
+        require_geo("map.kind = 'terrain'")

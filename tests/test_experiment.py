@@ -180,3 +180,26 @@ def test_cli_json_export_and_errors(tmp_path):
                              text=True, timeout=300)
         assert bad.returncode == 2
         assert bad.stderr.strip().count("\n") == 0 and match in bad.stderr, bad.stderr
+
+
+def test_ctrl_c_stops_cleanly_and_keeps_the_store(tmp_path):
+    st = tmp_path / "int.sqlite"
+    proc = subprocess.Popen([sys.executable, "-m", "hmapsearch.cli", "mc",
+                             str(paper_scenario("table2")), "--trials", "600", "--workers", "2",
+                             "--store", str(st), "--no-progress", "--variant", "ppp/1"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)
+    deadline = time.time() + 120
+    while time.time() < deadline and not st.exists():
+        time.sleep(0.2)
+    time.sleep(1.5)
+    os.killpg(proc.pid, signal.SIGINT)  # what Ctrl-C sends to the foreground group
+    _, err = proc.communicate(timeout=120)
+    if proc.returncode == 0:
+        pytest.skip("the run finished before the interrupt")
+    assert proc.returncode == 130
+    assert "Traceback" not in err and "interrupted" in err
+    con = sqlite3.connect(st)
+    n = con.execute("SELECT COUNT(*) FROM trials").fetchone()[0]
+    con.close()
+    assert 0 < n < 600

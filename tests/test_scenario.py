@@ -51,6 +51,7 @@ BAD = [
     ("speed = 3\n", r"scenario: unknown key 'speed'"),
     ("[[variants]]\nname = \"a\"\nplanner = \"nope\"\n", r"unknown planner 'nope'"),
     ("[map\n", r"not valid TOML"),
+    ("[[target.prior]]\nx = 3\ny = 4\nv = 0\n", r"target.prior\[0\]: static target v must be > 0"),
 ]
 
 

@@ -192,7 +192,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"hmapsearch: error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
-        print("hmapsearch: interrupted; results already written stay on disk", file=sys.stderr)
+        print("hmapsearch: interrupted; results already written stay on disk (mc with --store: "
+              "the same command resumes)", file=sys.stderr)
         return 130
 
 

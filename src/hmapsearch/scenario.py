@@ -32,6 +32,7 @@ from pathlib import Path
 from typing import Any
 
 from hmapsearch.errors import HmapsearchError
+from hmapsearch.searchmap import StaticTarget
 
 MAP_KINDS = ("cross", "three_roads", "array", "terrain")
 CLOCKS = ("arrival", "launch")
@@ -223,22 +224,6 @@ class VehiclesConfig:
 
 
 @dataclass(frozen=True, kw_only=True, slots=True)
-class PriorPeak:
-    """A peak of the static prior (eq. 9): world ``(x, y)``, priority ``c``, uncertainty ``v``."""
-
-    x: float
-    y: float
-    c: float = 1.0
-    v: float = 3.0
-
-    def __post_init__(self) -> None:
-        _num(self.x, "target.prior.x")
-        _num(self.y, "target.prior.y")
-        _num(self.c, "target.prior.c", lo=0, lo_open=True)
-        _num(self.v, "target.prior.v", lo=0, lo_open=True)
-
-
-@dataclass(frozen=True, kw_only=True, slots=True)
 class TargetConfig:
     """The true targets (SPEC §7).
 
@@ -253,7 +238,7 @@ class TargetConfig:
     speed: float = 0.1
     start_radius: float = 1.0
     static: tuple[tuple[float, float], ...] = ()
-    prior: tuple[PriorPeak, ...] = ()
+    prior: tuple[StaticTarget, ...] = ()
 
     def __post_init__(self) -> None:
         _num(self.speed, "target.speed", lo=0, hi=1.0)
@@ -461,12 +446,15 @@ def _convert(section: str, key: str, value: Any) -> Any:
     if section == "target" and key == "static":
         return _tuple_of(value, name, lambda v, n: _pair(v, n))
     if section == "target" and key == "prior":
-        def peak(v: Any, n: str) -> PriorPeak:
-            if isinstance(v, PriorPeak):
+        def peak(v: Any, n: str) -> StaticTarget:
+            if isinstance(v, StaticTarget):
                 return v
             if not isinstance(v, dict):
                 raise HmapsearchError(f"{n} must be a table with x, y, c, v; got {v!r}")
-            return _build(PriorPeak, v, n)
+            try:
+                return _build(StaticTarget, v, n)
+            except HmapsearchError as exc:
+                raise HmapsearchError(f"{n}: {exc}") from None
         return _tuple_of(value, name, peak)
     if section == "run" and key == "snapshots":
         return _tuple_of(value, name, lambda v, n: _int(v, n, lo=0))
@@ -545,6 +533,17 @@ def scenario_from_dict(data: dict[str, Any], base_dir: str = ".") -> Scenario:
     return sc
 
 
+def read_toml(path: str | Path, what: str) -> dict[str, Any]:
+    """Parse a TOML file; a missing file or bad TOML is an error naming ``what`` and the file."""
+    path = Path(path)
+    try:
+        return tomllib.loads(path.read_text(encoding="utf-8"))
+    except OSError as exc:
+        raise HmapsearchError(f"{what} {str(path)!r}: cannot read: {exc.strerror}") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise HmapsearchError(f"{what} {str(path)!r}: not valid TOML: {exc}") from None
+
+
 def load_scenario(path: str | Path) -> Scenario:
     """Load a scenario TOML file.
 
@@ -553,14 +552,7 @@ def load_scenario(path: str | Path) -> Scenario:
             the field and the value).
     """
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise HmapsearchError(f"scenario {str(path)!r}: cannot read: {exc.strerror}") from None
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise HmapsearchError(f"scenario {str(path)!r}: not valid TOML: {exc}") from None
+    data = read_toml(path, "scenario")
     try:
         return scenario_from_dict(data, base_dir=str(path.parent))
     except HmapsearchError as exc:

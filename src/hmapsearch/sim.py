@@ -34,7 +34,7 @@ from hmapsearch.hmap import HospitabilityMap, cross, three_roads, validate_hmap_
 from hmapsearch.planners import kernels as pk
 from hmapsearch.planners.base import Planner, SimState, get_planner
 from hmapsearch.scenario import Scenario
-from hmapsearch.searchmap import StaticTarget, static_prior, target_map
+from hmapsearch.searchmap import static_prior, target_map
 from hmapsearch.vehicle import VehicleStart, corner_starts, footprint_bounds, next_cell
 
 PYTHON_CODE = -1
@@ -194,7 +194,7 @@ def build_setup(scenario: Scenario, planner: Planner | None = None) -> TrialSetu
         jrad = max(h.roads.width, 1.0) / 2 + 0.5
     else:
         half, box, roads, angles, jrad = t.start_radius, False, False, None, 0.0
-    prior = static_prior(grid, [StaticTarget(x=p.x, y=p.y, c=p.c, v=p.v) for p in t.prior])
+    prior = static_prior(grid, list(t.prior))
     mt = target_map(grid, list(t.static))
     if planner is None:
         planner = get_planner(sc.planner.name, **sc.planner.params())
@@ -374,6 +374,25 @@ def _check_on_map(pos, ny, nx):  # pragma: no cover - compiled
 
 
 @njit(cache=True, nogil=True)
+def _new_state(p0, m, r):  # pragma: no cover - compiled
+    """The per-trial work arrays: density buffers (``p0`` in the first), counters, the list
+    and stamps of looked-at cells, and the planners' scratch arrays."""
+    ny, nx = p0.shape
+    buf = np.empty((2, ny, nx))
+    for i in range(ny):
+        for j in range(nx):
+            buf[0, i, j] = p0[i, j]
+    counters = np.zeros(5, dtype=np.int64)
+    counters[C_KARR] = -1
+    sensed = np.empty((m * r * r, 2), dtype=np.int64)
+    sstamp = np.zeros((ny, nx), dtype=np.int64)
+    blocked = np.zeros((ny, nx), dtype=np.int64)
+    seen = np.zeros((ny, nx), dtype=np.int64)
+    stamp = np.zeros(1, dtype=np.int64)
+    return buf, np.ones((1, 1)), counters, sensed, sstamp, blocked, seen, stamp
+
+
+@njit(cache=True, nogil=True)
 def _trial_kernel(code, h, w, barrier, p0, cx, cy, nsub, absorbing, eps, pos, head, conv, r,
                   pd, pfa, drive_detects, drive_h, dirs, jx, jy, half, box, jrad, roads, speed,
                   lk_r, lk_c, arad, mp, mt, msm, cinv, plan_map, launch, stop, max_steps, cap,
@@ -392,18 +411,7 @@ def _trial_kernel(code, h, w, barrier, p0, cx, cy, nsub, absorbing, eps, pos, he
     mp = mp.copy()
     mt = mt.copy()
     msm = msm.copy()
-    buf = np.empty((2, ny, nx))
-    for i in range(ny):
-        for j in range(nx):
-            buf[0, i, j] = p0[i, j]
-    ones = np.ones((1, 1))
-    counters = np.zeros(5, dtype=np.int64)
-    counters[C_KARR] = -1
-    sensed = np.empty((m * r * r, 2), dtype=np.int64)
-    sstamp = np.zeros((ny, nx), dtype=np.int64)
-    blocked = np.zeros((ny, nx), dtype=np.int64)
-    seen = np.zeros((ny, nx), dtype=np.int64)
-    stamp = np.zeros(1, dtype=np.int64)
+    buf, ones, counters, sensed, sstamp, blocked, seen, stamp = _new_state(p0, m, r)
     cursor = offsets[:-1].copy()
     own_seen = np.zeros((m if code >= 3 else 1, ny, nx), dtype=np.bool_)
     conv_idx = np.flatnonzero(conv)
@@ -656,16 +664,7 @@ def _run_python(setup: TrialSetup, trng: np.random.Generator, rng: np.random.Gen
     r = setup.footprint
     pos, head = _initial_state(setup)
     rec = _Recording.make(setup, record)
-    buf = np.empty((2, ny, nx))
-    buf[0] = setup.p0
-    ones = np.ones((1, 1))
-    counters = np.zeros(5, dtype=np.int64)
-    counters[C_KARR] = -1
-    sensed = np.empty((m * r * r, 2), dtype=np.int64)
-    sstamp = np.zeros((ny, nx), dtype=np.int64)
-    blocked = np.zeros((ny, nx), dtype=np.int64)
-    seen = np.zeros((ny, nx), dtype=np.int64)
-    stamp = np.zeros(1, dtype=np.int64)
+    buf, ones, counters, sensed, sstamp, blocked, seen, stamp = _new_state(setup.p0, m, r)
     mp = setup.prior.copy()
     cinv = 1.0 / setup.hmap_obj.c
     msm = _initial_search_map(setup)

@@ -23,13 +23,12 @@ parameter; the defaults and their sources are written next to them.
 
 from __future__ import annotations
 
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from hmapsearch.errors import HmapsearchError
-from hmapsearch.scenario import _bool, _num
+from hmapsearch.scenario import _bool, _num, read_toml
 
 # Road classes (OSM ``highway`` values, the classes of https://wiki.openstreetmap.org/wiki/Key:highway).
 # Weights: ours, falling with the class in that hierarchy (a faster road is more hospitable to a
@@ -202,12 +201,7 @@ def layers_from_dict(data: dict[str, Any], base_dir: str = ".") -> LayersConfig:
 def load_layers(path: str | Path) -> LayersConfig:
     """Load a layers TOML file (paths in it are relative to the file)."""
     path = Path(path)
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise HmapsearchError(f"layers {str(path)!r}: cannot read: {exc.strerror}") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise HmapsearchError(f"layers {str(path)!r}: not valid TOML: {exc}") from None
+    data = read_toml(path, "layers")
     try:
         return layers_from_dict(data, base_dir=str(path.parent))
     except HmapsearchError as exc:

@@ -97,3 +97,15 @@ def test_cli_gives_one_line_and_exit_2(tmp_path, text, match):
     assert lines[0].startswith("hmapsearch: error: ")
     assert re.search(match, lines[0])
     assert "Traceback" not in proc.stderr
+
+
+def test_cli_nan_map_one_line_exit_2(tmp_path):
+    arr = np.ones((20, 20))
+    arr[5, 6] = np.nan
+    np.save(tmp_path / "h.npy", arr)
+    p = write(tmp_path, '[map]\nkind = "array"\nfile = "h.npy"\n')
+    proc = subprocess.run([sys.executable, "-m", "hmapsearch.cli", "run", str(p), "--out",
+                           str(tmp_path / "o")], capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 2
+    assert proc.stderr.count("\n") == 1 and "must be finite" in proc.stderr
+    assert "row 5, col 6" in proc.stderr and not (tmp_path / "o").exists()

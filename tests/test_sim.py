@@ -101,3 +101,42 @@ def test_last_known_far_from_roads_is_named():
     with pytest.raises(HmapsearchError, match="no mass on hospitable cells"):
         build_setup(Scenario().override({"density.last_known": [2.5, 50.5],
                                          "density.sigma0": 0.1}))
+
+
+def test_trackers_see_the_same_trial_on_both_engines():
+    from hmapsearch.sim import DensityTracker, DetectionTracker, PathTracker, Tracker
+
+    class Counter(Tracker):
+        def start(self, setup):
+            self.steps, self.finished = 0, None
+
+        def step(self, k, positions, target, density):
+            assert k == self.steps
+            self.steps += 1
+
+        def finish(self, result):
+            self.finished = result
+
+    sc = Scenario().override({"density.hmap_mode": "barrier", "run.max_steps": 120,
+                              "vehicles.converging": 2})
+    setup = build_setup(sc)
+    seen = {}
+    for engine in ("compiled", "python"):
+        tr = [PathTracker(), DensityTracker([0, 10, 50]), DetectionTracker(), Counter()]
+        for i in range(10):
+            r = run_trial(setup, trial_seed(4, i), engine=engine, trackers=tr)
+            if r.found:
+                break
+        assert r.found, "a trial finds the target"
+        paths, dens, det, cnt = tr
+        assert cnt.steps == r.steps and cnt.finished is not None
+        assert det.k == r.k_detect and det.vehicles is not None
+        np.testing.assert_array_equal(det.position, r.target_path[r.k_detect])
+        assert set(dens.snapshots) == {s for s in (0, 10, 50) if s < r.steps}
+        for d in dens.snapshots.values():
+            assert d.sum() == pytest.approx(1.0)
+        seen[engine] = (paths.paths, dens.snapshots, det.k)
+    np.testing.assert_array_equal(seen["compiled"][0], seen["python"][0])
+    assert seen["compiled"][2] == seen["python"][2]
+    for k, d in seen["compiled"][1].items():
+        np.testing.assert_array_equal(d, seen["python"][1][k])

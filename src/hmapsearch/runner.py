@@ -2,14 +2,20 @@
 
 from __future__ import annotations
 
-import dataclasses
 import json
 from pathlib import Path
 
 import numpy as np
 
 from hmapsearch.scenario import Scenario, load_scenario
-from hmapsearch.sim import TrialResult, TrialSetup, build_setup, run_trial, trial_seed
+from hmapsearch.sim import (
+    DensityTracker,
+    TrialResult,
+    TrialSetup,
+    build_setup,
+    run_trial,
+    trial_seed,
+)
 
 GIF_FRAMES = 120
 
@@ -36,12 +42,9 @@ def run_one(sc: Scenario, out: Path, *, gif: bool = True, index: int = 0
     from hmapsearch import plot
 
     setup = build_setup(sc)
-    frames: tuple[int, ...] = ()
-    if gif:
-        stride = max(1, setup.cap // GIF_FRAMES)
-        frames = tuple(range(0, setup.cap + 1, stride))
-    setup = dataclasses.replace(setup, snapshots=tuple(sorted(set(sc.run.snapshots) | set(frames))))
-    result = run_trial(setup, trial_seed(sc.run.seed, index), record=True)
+    frames = DensityTracker(range(0, setup.cap + 1, max(1, setup.cap // GIF_FRAMES))
+                            if gif else ())
+    result = run_trial(setup, trial_seed(sc.run.seed, index), record=True, trackers=[frames])
     out.mkdir(parents=True, exist_ok=True)
     written = [write_record(sc, setup, result, out / "record.json", index)]
     h = setup.hmap_obj
@@ -60,8 +63,8 @@ def run_one(sc: Scenario, out: Path, *, gif: bool = True, index: int = 0
     if sc.map.kind == "terrain":
         written += write_geo_outputs(sc, setup, result, out)
     if gif:
-        ks = [k for k in frames if k in result.snapshots]
-        written.append(plot.animate_search(h, [result.snapshots[k] for k in ks],
+        ks = sorted(frames.snapshots)
+        written.append(plot.animate_search(h, [frames.snapshots[k] for k in ks],
                                            result.paths[ks], result.target_path[ks],
                                            out / "search.gif"))
     return setup, result, written

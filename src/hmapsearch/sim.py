@@ -19,6 +19,7 @@ gives the same result for the same seed.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -503,6 +504,82 @@ def _trial_batch_kernel(code, h, w, barrier, p0, cx, cy, nsub, absorbing, eps, p
     return out
 
 
+# ---------------------------------------------------------------------------- trackers
+class Tracker:
+    """Observes a trial, in the manner of py-pde's trackers and Mesa's DataCollector.
+
+    Give trackers to :func:`run_trial`; after the trial they are called in step order with what
+    the trial recorded, the same whichever engine ran it: :meth:`start`, then :meth:`step` for
+    every step ``k`` (with the density ``p(k)`` at the steps listed in ``density_steps``, else
+    ``None``), :meth:`detection` at the first detection, and :meth:`finish`.
+
+    Attributes:
+        density_steps: The steps at which the tracker wants the density.
+    """
+
+    density_steps: tuple[int, ...] = ()
+
+    def start(self, setup: TrialSetup) -> None:
+        """Before the first step."""
+
+    def step(self, k: int, positions: np.ndarray, target: np.ndarray,
+             density: np.ndarray | None) -> None:
+        """Step ``k``: vehicle cells ``(m, 2)``, target world ``(x, y)``, density or ``None``."""
+
+    def detection(self, k: int, target: np.ndarray) -> None:
+        """The target was first detected at step ``k``, at world ``target``."""
+
+    def finish(self, result: TrialResult) -> None:
+        """After the last step."""
+
+
+class PathTracker(Tracker):
+    """Vehicle cells and target positions at every step (``paths``, ``target_path``)."""
+
+    def start(self, setup: TrialSetup) -> None:
+        self._p: list[np.ndarray] = []
+        self._t: list[np.ndarray] = []
+
+    def step(self, k, positions, target, density) -> None:
+        self._p.append(positions.copy())
+        self._t.append(target.copy())
+
+    def finish(self, result: TrialResult) -> None:
+        self.paths = np.array(self._p, dtype=np.int64)
+        self.target_path = np.array(self._t, dtype=np.float64)
+
+
+class DensityTracker(Tracker):
+    """The density at the given steps (``snapshots``: step -> array)."""
+
+    def __init__(self, steps) -> None:
+        self.density_steps = tuple(sorted({int(s) for s in steps}))
+        self.snapshots: dict[int, np.ndarray] = {}
+
+    def start(self, setup: TrialSetup) -> None:
+        self.snapshots = {}
+
+    def step(self, k, positions, target, density) -> None:
+        if density is not None:
+            self.snapshots[k] = density
+
+
+class DetectionTracker(Tracker):
+    """The detection event: its step, the target's position and the vehicles' cells then."""
+
+    def start(self, setup: TrialSetup) -> None:
+        self.k: int | None = None
+        self.position: np.ndarray | None = None
+        self.vehicles: np.ndarray | None = None
+        self._at: dict[int, np.ndarray] = {}
+
+    def step(self, k, positions, target, density) -> None:
+        self._at[k] = positions.copy()
+
+    def detection(self, k, target) -> None:
+        self.k, self.position, self.vehicles = k, target.copy(), self._at.get(k)
+
+
 # ---------------------------------------------------------------------------- drivers
 @dataclass
 class _Recording:
@@ -512,13 +589,13 @@ class _Recording:
     snaps: np.ndarray
 
     @classmethod
-    def make(cls, setup: TrialSetup, record: bool) -> _Recording:
+    def make(cls, setup: TrialSetup, record: bool, extra_steps=()) -> _Recording:
         m = setup.n_vehicles
         ny, nx = setup.hmap.shape
         if not record:
             return cls(np.zeros((1, m, 2), np.int64), np.zeros((1, 2)),
                        np.zeros(0, np.int64), np.zeros((0, ny, nx)))
-        steps = np.array(sorted(set(setup.snapshots)), dtype=np.int64)
+        steps = np.array(sorted(set(setup.snapshots) | set(extra_steps)), dtype=np.int64)
         return cls(np.zeros((setup.cap + 1, m, 2), np.int64), np.zeros((setup.cap + 1, 2)),
                    steps, np.zeros((steps.size, ny, nx)))
 
@@ -535,7 +612,8 @@ def _initial_state(setup: TrialSetup) -> tuple[np.ndarray, np.ndarray]:
     return pos, head
 
 
-def _finish(setup: TrialSetup, res: np.ndarray, rec: _Recording, record: bool) -> TrialResult:
+def _finish(setup: TrialSetup, res: np.ndarray, rec: _Recording, record: bool,
+            trackers=()) -> TrialResult:
     if res[6] == 1:
         raise ZeroMassError("the density lost all its mass on hospitable cells during the trial")
     if res[6] == 2:
@@ -552,14 +630,28 @@ def _finish(setup: TrialSetup, res: np.ndarray, rec: _Recording, record: bool) -
     steps = int(res[3])
     out = TrialResult(found=found, T=T, k_detect=k_det, k_arrival=k_arr, steps=steps,
                       false_alarms=int(res[4]), static_found=int(res[5]))
-    if record:
-        g = setup.grid
-        tp = rec.tpath[:steps].copy()
-        tp[:, 0] *= g.dx
-        tp[:, 1] *= g.dy
-        snaps = {int(s): rec.snaps[i].copy() for i, s in enumerate(rec.snap_steps) if s < steps}
-        out = TrialResult(**{**out.record(), "paths": rec.paths[:steps].copy(),
-                             "target_path": tp, "snapshots": snaps})
+    if not record:
+        return out
+    g = setup.grid
+    tp = rec.tpath[:steps].copy()
+    tp[:, 0] *= g.dx
+    tp[:, 1] *= g.dy
+    snaps = {int(s): rec.snaps[i] for i, s in enumerate(rec.snap_steps) if s < steps}
+    paths, dens = PathTracker(), DensityTracker(setup.snapshots)
+    everyone = [paths, dens, *trackers]
+    for t in everyone:
+        t.start(setup)
+    for k in range(steps):
+        for t in everyone:
+            t.step(k, rec.paths[k], tp[k], snaps.get(k) if k in t.density_steps else None)
+        if k_det == k:
+            for t in everyone:
+                t.detection(k, tp[k])
+    out = TrialResult(**{**out.record(), "paths": rec.paths[:steps].copy(), "target_path": tp,
+                         "snapshots": {k: v.copy() for k, v in snaps.items()
+                                       if k in dens.density_steps}})
+    for t in everyone:
+        t.finish(out)
     return out
 
 
@@ -605,7 +697,8 @@ def _generators(seed) -> tuple[np.random.Generator, np.random.Generator]:
 
 
 def run_trial(setup: TrialSetup, seed: np.random.SeedSequence | np.random.Generator | int |
-              None = None, *, record: bool = False, engine: str = "auto") -> TrialResult:
+              None = None, *, record: bool = False, engine: str = "auto",
+              trackers: Sequence[Tracker] = ()) -> TrialResult:
     """Run one trial.
 
     Args:
@@ -613,7 +706,9 @@ def run_trial(setup: TrialSetup, seed: np.random.SeedSequence | np.random.Genera
         seed: The trial's seed (see :func:`trial_seed`), or a generator. It is split into two
             streams: one moves the true target, the other serves the sensors and planners, so
             that every planner meets the same target motion for the same seed.
-        record: Keep paths, the target's path and the density snapshots.
+        record: Keep paths, the target's path and the density at the scenario's snapshot steps
+            in the result (given trackers, the trial records too).
+        trackers: :class:`Tracker` objects to call with what the trial recorded.
         engine: ``compiled`` (built-in planners only), ``python``, or ``auto`` (compiled when
             the planner has a compiled form).
     """
@@ -623,12 +718,14 @@ def run_trial(setup: TrialSetup, seed: np.random.SeedSequence | np.random.Genera
         raise HmapsearchError(f"engine must be auto, compiled or python; got {engine!r}")
     if engine == "compiled" and code is None:
         raise HmapsearchError(f"planner {setup.planner.name!r} has no compiled form")
+    record = record or bool(trackers)
+    extra = sorted({s for t in trackers for s in t.density_steps})
     if engine == "python" or code is None:
-        return _run_python(setup, trng, rng, record)
+        return _run_python(setup, trng, rng, record, trackers, extra)
     pos, head = _initial_state(setup)
-    rec = _Recording.make(setup, record)
+    rec = _Recording.make(setup, record, extra)
     res = _trial_kernel(*_kernel_args(setup, pos, head, trng, rng, rec, record, code))
-    return _finish(setup, res, rec, record)
+    return _finish(setup, res, rec, record, trackers)
 
 
 def run_trials(setup: TrialSetup, seeds: list[np.random.SeedSequence]) -> list[TrialResult]:
@@ -656,14 +753,14 @@ def _readonly(a: np.ndarray) -> np.ndarray:
 
 
 def _run_python(setup: TrialSetup, trng: np.random.Generator, rng: np.random.Generator,
-                record: bool) -> TrialResult:
+                record: bool, trackers=(), extra_steps=()) -> TrialResult:
     """The step loop in Python around the compiled pieces, for any planner."""
     h = setup.hmap
     ny, nx = h.shape
     m = setup.n_vehicles
     r = setup.footprint
     pos, head = _initial_state(setup)
-    rec = _Recording.make(setup, record)
+    rec = _Recording.make(setup, record, extra_steps)
     buf, ones, counters, sensed, sstamp, blocked, seen, stamp = _new_state(setup.p0, m, r)
     mp = setup.prior.copy()
     cinv = 1.0 / setup.hmap_obj.c
@@ -739,7 +836,7 @@ def _run_python(setup: TrialSetup, trng: np.random.Generator, rng: np.random.Gen
     res[3] = k + 1
     res[4] = counters[C_FALSE]
     res[5] = counters[C_STATIC]
-    return _finish(setup, res, rec, record)
+    return _finish(setup, res, rec, record, trackers)
 
 
 def first_arrival_share_on_roads(setup: TrialSetup, result: TrialResult, vehicle: int) -> float:

@@ -70,7 +70,8 @@ def bar_chart(rows: list[dict[str, object]], path: Path) -> Path:
 
     plt = _pyplot()
     tables = sorted({r["table"] for r in rows})
-    fig, axes = plt.subplots(2, len(tables), figsize=(6 * len(tables), 7), squeeze=False)
+    fig, axes = plt.subplots(2, len(tables), figsize=(6 * len(tables), 7), squeeze=False,
+                             constrained_layout=True)
     planners = ["exhaustive-road", "lawnmower", "ppp"]
     width = 0.18
     for c, table in enumerate(tables):
@@ -89,9 +90,11 @@ def bar_chart(rows: list[dict[str, object]], path: Path) -> Path:
                     ax.bar(k + (1.5 + j) * width, ref, width, color=f"C{j + 3}", hatch="//",
                            alpha=0.6, label=f"paper {meth}" if k == 1 else None)
             ax.set_xticks([1, 2, 3])
-            ax.set_xlabel("converging UAVs")
             ax.set_ylabel(label)
-            ax.set_title(TITLES[table])
+            if row_i == 0:
+                ax.set_title(TITLES[table])
+            else:
+                ax.set_xlabel("converging UAVs")
             if row_i == 0 and c == 0:
                 ax.legend(fontsize=7)
     return _save(fig, path)

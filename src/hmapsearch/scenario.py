@@ -533,15 +533,23 @@ def scenario_from_dict(data: dict[str, Any], base_dir: str = ".") -> Scenario:
     return sc
 
 
-def read_toml(path: str | Path, what: str) -> dict[str, Any]:
-    """Parse a TOML file; a missing file or bad TOML is an error naming ``what`` and the file."""
+def load_toml(path: str | Path, what: str, build):
+    """Parse a TOML file and ``build(data, base_dir)`` from it.
+
+    A missing file or bad TOML is an error naming ``what`` and the file; an error of ``build``
+    is prefixed with the file's name.
+    """
     path = Path(path)
     try:
-        return tomllib.loads(path.read_text(encoding="utf-8"))
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
     except OSError as exc:
         raise HmapsearchError(f"{what} {str(path)!r}: cannot read: {exc.strerror}") from None
     except tomllib.TOMLDecodeError as exc:
         raise HmapsearchError(f"{what} {str(path)!r}: not valid TOML: {exc}") from None
+    try:
+        return build(data, base_dir=str(path.parent))
+    except HmapsearchError as exc:
+        raise HmapsearchError(f"{path.name}: {exc}") from None
 
 
 def load_scenario(path: str | Path) -> Scenario:
@@ -551,9 +559,4 @@ def load_scenario(path: str | Path) -> Scenario:
         HmapsearchError: the file is missing, not TOML, or a value is bad (the message names
             the field and the value).
     """
-    path = Path(path)
-    data = read_toml(path, "scenario")
-    try:
-        return scenario_from_dict(data, base_dir=str(path.parent))
-    except HmapsearchError as exc:
-        raise HmapsearchError(f"{path.name}: {exc}") from None
+    return load_toml(path, "scenario", scenario_from_dict)

@@ -28,7 +28,7 @@ from pathlib import Path
 from typing import Any
 
 from hmapsearch.errors import HmapsearchError
-from hmapsearch.scenario import _bool, _num, read_toml
+from hmapsearch.scenario import _bool, _num, load_toml
 
 # Road classes (OSM ``highway`` values, the classes of https://wiki.openstreetmap.org/wiki/Key:highway).
 # Weights: ours, falling with the class in that hierarchy (a faster road is more hospitable to a
@@ -200,9 +200,4 @@ def layers_from_dict(data: dict[str, Any], base_dir: str = ".") -> LayersConfig:
 
 def load_layers(path: str | Path) -> LayersConfig:
     """Load a layers TOML file (paths in it are relative to the file)."""
-    path = Path(path)
-    data = read_toml(path, "layers")
-    try:
-        return layers_from_dict(data, base_dir=str(path.parent))
-    except HmapsearchError as exc:
-        raise HmapsearchError(f"{path.name}: {exc}") from None
+    return load_toml(path, "layers", layers_from_dict)

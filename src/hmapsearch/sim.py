@@ -38,7 +38,6 @@ from hmapsearch.scenario import Scenario
 from hmapsearch.searchmap import static_prior, target_map
 from hmapsearch.vehicle import VehicleStart, corner_starts, footprint_bounds, next_cell
 
-PYTHON_CODE = -1
 # counters layout
 C_KARR, C_FALSE, C_STATIC, C_STAMP, C_CUR = range(5)
 
@@ -352,25 +351,18 @@ def _update_search_map(msm, p, h, eps, cinv, sensed, nsensed):  # pragma: no cov
 
 
 @njit(cache=True, nogil=True)
-def _move(pos, head, turns):  # pragma: no cover - compiled
-    """Step 4 for the vehicles; returns the index of a vehicle whose turn is not admissible."""
-    ny, nx = 1 << 40, 1 << 40
+def _move(pos, head, turns, ny, nx):  # pragma: no cover - compiled
+    """Step 4 for the vehicles. Returns the index of a vehicle whose turn is not admissible
+    (then nobody moves), or -1."""
     for v in range(pos.shape[0]):
         t = turns[v]
-        if t < -3 or t > 3:
+        if t < -3 or t > 3 or not next_cell(pos[v, 0], pos[v, 1], head[v], t, ny, nx)[3]:
             return v
-        r, c, hh, _ = next_cell(pos[v, 0], pos[v, 1], head[v], t, ny, nx)
+    for v in range(pos.shape[0]):
+        r, c, hh, _ = next_cell(pos[v, 0], pos[v, 1], head[v], turns[v], ny, nx)
         pos[v, 0] = r
         pos[v, 1] = c
         head[v] = hh
-    return -1
-
-
-@njit(cache=True, nogil=True)
-def _check_on_map(pos, ny, nx):  # pragma: no cover - compiled
-    for v in range(pos.shape[0]):
-        if not (0 <= pos[v, 0] < ny and 0 <= pos[v, 1] < nx):
-            return v
     return -1
 
 
@@ -473,7 +465,7 @@ def _trial_kernel(code, h, w, barrier, p0, cx, cy, nsub, absorbing, eps, pos, he
         for q in range(conv_idx.shape[0]):
             turns[conv_idx[q]] = conv_out[q]
         # step 4: moves
-        if _move(pos, head, turns) >= 0 or _check_on_map(pos, ny, nx) >= 0:
+        if _move(pos, head, turns, ny, nx) >= 0:
             res[6] = 2
             break
         tgt.target_step(tstate, h, dirs, jx, jy, jrad, roads, speed, trng)
@@ -828,7 +820,7 @@ def _run_python(setup: TrialSetup, trng: np.random.Generator, rng: np.random.Gen
                     f"(row {pos[v, 0]}, col {pos[v, 1]}, heading {head[v]}): not admissible"
                 )
             turns[v] = t
-        _move(pos, head, turns)
+        _move(pos, head, turns, ny, nx)
         tgt.target_step(tstate, h, setup.dirs, setup.junction[0], setup.junction[1], setup.jrad,
                         setup.roads, setup.speed, trng)
         k += 1

@@ -297,10 +297,14 @@ def _sense(k, pos, conv, r, pd, pfa, drive_detects, tstate, lk_r, lk_c, arad, mp
 
 @njit(cache=True, nogil=True)
 def _advance_density(buf, h, w, barrier, ones, cx, cy, nsub, absorbing, eps, sensed, nsensed,
-                     counters):  # pragma: no cover - compiled
+                     counters, msm, cinv):  # pragma: no cover - compiled
     """Step 2: ``p ← normalise(FP(p) ⊙ Mv)``; returns False when no mass is left.
 
     In barrier mode ``FP`` is the walk of :func:`barrier_step` and only the looks multiply.
+    The normalising pass also updates the mobile-target search map of eq. 12,
+    ``M ← M ⊙ Ms + (1/c) p(k+1) ⊙ Mv(k)``: ``Ms`` is 0 on the cells looked at without a find
+    and 1 elsewhere, so a look resets a cell, which then gathers density again step by step;
+    cells long unvisited hold the most (PPP's *past*).
     """
     cur = counters[C_CUR]
     if barrier:
@@ -328,26 +332,17 @@ def _advance_density(buf, h, w, barrier, ones, cx, cy, nsub, absorbing, eps, sen
     inv = 1.0 / total
     ny, nx = p.shape
     for i in range(ny):
+        pr = p[i]
+        hr = h[i]
+        mr = msm[i]
         for j in range(nx):
-            p[i, j] *= inv
-    return True
-
-
-@njit(cache=True, nogil=True)
-def _update_search_map(msm, p, h, eps, cinv, sensed, nsensed):  # pragma: no cover - compiled
-    """Eq. 12 for the mobile target: ``M ← M ⊙ Ms + (1/c) p(k+1) ⊙ Mv(k)``.
-
-    ``Ms`` is 0 on the cells looked at without a find (no target there) and 1 elsewhere, so a
-    look resets a cell, which then gathers density again step by step: cells long unvisited
-    hold the most (PPP's *past*).
-    """
-    ny, nx = p.shape
-    for i in range(ny):
-        for j in range(nx):
-            msm[i, j] += p[i, j] * h[i, j] * cinv
+            v = pr[j] * inv
+            pr[j] = v
+            mr[j] += v * hr[j] * cinv
     for q in range(nsensed):
         i, j = sensed[q, 0], sensed[q, 1]
         msm[i, j] = p[i, j] * min(eps, h[i, j]) * cinv
+    return True
 
 
 @njit(cache=True, nogil=True)
@@ -441,10 +436,9 @@ def _trial_kernel(code, h, w, barrier, p0, cx, cy, nsub, absorbing, eps, pos, he
             if stop:
                 break
         if not _advance_density(buf, h, w, barrier, ones, cx, cy, nsub, absorbing, eps, sensed,
-                                nsensed, counters):
+                                nsensed, counters, msm, cinv):
             res[6] = 1
             break
-        _update_search_map(msm, buf[counters[C_CUR]], h, eps, cinv, sensed, nsensed)
         clock = k if launch else (k - counters[C_KARR] if counters[C_KARR] >= 0 else -1)
         if clock >= max_steps - 1 or k >= cap - 1:
             break
@@ -787,10 +781,9 @@ def _run_python(setup: TrialSetup, trng: np.random.Generator, rng: np.random.Gen
                 break
         if not _advance_density(buf, h, setup.weights, setup.barrier, ones, setup.cx, setup.cy,
                                 setup.nsub, setup.absorbing, setup.eps, sensed, nsensed,
-                                counters):
+                                counters, msm, cinv):
             res[6] = 1
             break
-        _update_search_map(msm, buf[counters[C_CUR]], h, setup.eps, cinv, sensed, nsensed)
         karr = counters[C_KARR]
         clock = k if setup.launch_clock else (k - karr if karr >= 0 else -1)
         if clock >= setup.max_steps - 1 or k >= setup.cap - 1:

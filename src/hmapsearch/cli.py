@@ -189,7 +189,11 @@ def main(argv: list[str] | None = None) -> int:
             warnings.simplefilter("ignore", PendingDeprecationWarning)  # third-party noise
             return int(args.func(args) or 0)
     except HmapsearchError as exc:
-        print(f"hmapsearch: error: {exc}", file=sys.stderr)
+        msg = str(exc)
+        source = getattr(args, "scenario", None)
+        if source is not None and not msg.startswith(Path(source).name):
+            msg = f"{Path(source).name}: {msg}"  # name the file the bad value came from
+        print(f"hmapsearch: error: {msg}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("hmapsearch: interrupted; results already written stay on disk (mc with --store: "

@@ -200,3 +200,24 @@ def test_missing_extra_is_named(monkeypatch):
     with pytest.raises(HmapsearchError, match=r"needs the geo extra \(rasterio missing\): "
                                               r"pip install 'hmapsearch\[geo\]'"):
         require_geo("map.kind = 'terrain'")
+
+
+def test_last_known_in_the_grid_crs_and_cli_names_the_file(example, tmp_path):
+    _, _, scenario, tm = example
+    from hmapsearch.scenario import load_scenario
+    from hmapsearch.sim import build_setup
+
+    lon, lat = junction_lonlat(osm_extract())
+    col, row = tm.lonlat_to_cell(lon, lat)
+    x, y = tm.cell_to_xy(col, row)
+    base = load_scenario(scenario).override({"map.last_known_lonlat": None})
+    a = build_setup(base.override({"map.last_known_xy": [float(x), float(y)]}))
+    b = build_setup(load_scenario(scenario))
+    assert a.last_known_cell == b.last_known_cell
+    bad = scenario.parent / "far.toml"
+    bad.write_text(scenario.read_text().replace(f"last_known_lonlat = [{lon:.7f}, {lat:.7f}]",
+                                                "last_known_lonlat = [27.5, 60.0]"))
+    proc = subprocess.run([sys.executable, "-m", "hmapsearch.cli", "run", str(bad), "--out",
+                           str(tmp_path / "o")], capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 2 and proc.stderr.count("\n") == 1
+    assert "far.toml: map.last_known_lonlat [27.5, 60.0] lies outside" in proc.stderr

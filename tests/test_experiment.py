@@ -203,3 +203,17 @@ def test_ctrl_c_stops_cleanly_and_keeps_the_store(tmp_path):
     n = con.execute("SELECT COUNT(*) FROM trials").fetchone()[0]
     con.close()
     assert 0 < n < 600
+
+
+def test_dask_scheduler_address_and_a_scenario_without_variants(table1):
+    from distributed import LocalCluster
+
+    fig4 = load_scenario(paper_scenario("fig4")).override({"run.stop_on_detection": True})
+    local = run_experiment(fig4, trials=12, workers=1, progress=False)
+    assert [v.variant for v in local.variants] == ["default"]
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
+                      dashboard_address=None) as cluster:
+        remote = run_experiment(fig4, trials=12, dask=cluster.scheduler_address, progress=False)
+    strip = [{k: v for k, v in d.as_dict().items() if k != "wall_s"} for d in local.variants]
+    assert strip == [{k: v for k, v in d.as_dict().items() if k != "wall_s"}
+                     for d in remote.variants]

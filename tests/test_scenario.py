@@ -109,3 +109,14 @@ def test_cli_nan_map_one_line_exit_2(tmp_path):
     assert proc.returncode == 2
     assert proc.stderr.count("\n") == 1 and "must be finite" in proc.stderr
     assert "row 5, col 6" in proc.stderr and not (tmp_path / "o").exists()
+
+
+def test_target_start_area_without_hospitable_cells(tmp_path):
+    arr = np.zeros((30, 30))
+    arr[:, 0:3] = 1.0
+    np.save(tmp_path / "h.npy", arr)
+    p = write(tmp_path, '[map]\nkind = "array"\nfile = "h.npy"\n'
+                        '[density]\nlast_known = [8.5, 15.5]\nsigma0 = 4.0\n')
+    with pytest.raises(HmapsearchError, match=r"target.start_radius = 1: no hospitable cell"):
+        build_setup(load_scenario(p))
+    build_setup(load_scenario(p).override({"target.start_radius": 7.0}))

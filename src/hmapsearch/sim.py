@@ -194,6 +194,13 @@ def build_setup(scenario: Scenario, planner: Planner | None = None) -> TrialSetu
         jrad = max(h.roads.width, 1.0) / 2 + 0.5
     else:
         half, box, roads, angles, jrad = t.start_radius, False, False, None, 0.0
+        x, y = grid.centres()
+        near = np.hypot(x / grid.dx - jx, y / grid.dy - jy) <= half + 0.5
+        if not (h.values[near] > 0).any():
+            raise HmapsearchError(
+                f"target.start_radius = {half:g}: no hospitable cell lies within it of the last "
+                f"sighting {[round(v, 2) for v in lk]}; the target could not start there"
+            )
     prior = static_prior(grid, list(t.prior))
     mt = target_map(grid, list(t.static))
     if planner is None:

@@ -60,3 +60,12 @@ def test_reproduce_writes_tables_and_chart(tmp_path, capsys):
     assert (tmp_path / "reproduce.png").stat().st_size > 0
     rows = (tmp_path / "reproduce.csv").read_text().splitlines()
     assert len(rows) == 1 + 9
+
+
+def test_argument_errors_are_one_line(tmp_path):
+    for argv in (["mc", str(paper_scenario("table1")), "--trials", "abc"], ["nope"],
+                 ["reproduce", "table3"], ["run"]):
+        proc = subprocess.run([sys.executable, "-m", "hmapsearch.cli", *argv],
+                              capture_output=True, text=True, timeout=120)
+        assert proc.returncode == 2
+        assert proc.stderr.count("\n") == 1 and proc.stderr.startswith("hmapsearch: error: ")

@@ -123,12 +123,19 @@ def _nonneg_int(text: str) -> int:
     return value
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse with one-line errors (no usage block), exit code 2."""
+
+    def error(self, message: str):  # type: ignore[override]
+        self.exit(2, f"hmapsearch: error: {message} (see {self.prog} --help)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="hmapsearch",
         description="Search for a moving target with UAVs on hospitability maps.",
     )
-    sub = parser.add_subparsers(dest="command", required=True)
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     p = sub.add_parser("demo", help="run the paper's Fig. 3 and Fig. 4 scenarios, write figures")
     p.add_argument("--out", default="out/demo", help="output folder (default: out/demo)")
     p.set_defaults(func=_demo)
@@ -138,7 +145,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=_demo_geo)
 
     p = sub.add_parser("hmap", help="hospitability maps from GIS layers (geo extra)")
-    hsub = p.add_subparsers(dest="hmap_command", required=True)
+    hsub = p.add_subparsers(dest="hmap_command", required=True, parser_class=_Parser)
     q = hsub.add_parser("build", help="build a map from a layers TOML file, write a GeoTIFF")
     q.add_argument("layers", help="layers TOML file")
     q.add_argument("--out", default="hmap.tif", help="output GeoTIFF (a .png preview beside)")

@@ -50,7 +50,8 @@ def test_demo_writes_the_paper_figures(tmp_path):
 
 def test_reproduce_writes_tables_and_chart(tmp_path, capsys):
     assert main(["reproduce", "table1", "--trials", "4", "--workers", "1", "--no-progress",
-                 "--out", str(tmp_path)]) == 0
+                 "--out", str(tmp_path), "--store-dir", str(tmp_path / "stores")]) == 0
+    assert (tmp_path / "stores" / "table1.sqlite").exists()
     out = capsys.readouterr().out
     assert "Table I" in out and "65.16" in out and "48.41" in out
     md = (tmp_path / "reproduce.md").read_text()

@@ -78,7 +78,8 @@ def _reproduce(args: argparse.Namespace) -> int:
         raise HmapsearchError(f"--trials must be an integer >= 1, got {args.trials!r}")
     text, written = reproduce(args.which, trials=args.trials, out=Path(args.out),
                               workers=args.workers, progress=not args.no_progress,
-                              dask=args.dask)
+                              dask=args.dask,
+                              store_dir=Path(args.store_dir) if args.store_dir else None)
     print(text)
     for w in written:
         print(f"wrote {w}")
@@ -182,6 +183,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--workers", type=_nonneg_int, help="worker processes (default: all cores)")
     p.add_argument("--dask", metavar="ADDRESS|local", help="run on a Dask scheduler")
     p.add_argument("--out", default="out/reproduce", help="output folder (out/reproduce)")
+    p.add_argument("--store-dir", help="keep each table's trials in DIR/<table>.sqlite, resumable")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=_reproduce)
     return parser

@@ -101,15 +101,22 @@ def bar_chart(rows: list[dict[str, object]], path: Path) -> Path:
 
 
 def reproduce(which: str, *, trials: int = 50, out: Path, workers: int | None = None,
-              progress: bool = True, dask: str | None = None) -> tuple[str, list[Path]]:
-    """Run the paper's configurations; write Markdown, CSV and a bar chart; return the text."""
+              progress: bool = True, dask: str | None = None,
+              store_dir: Path | None = None) -> tuple[str, list[Path]]:
+    """Run the paper's configurations; write Markdown, CSV and a bar chart; return the text.
+
+    With ``store_dir`` every trial goes to ``store_dir/<table>.sqlite`` as it finishes, so an
+    interrupted reproduction resumes.
+    """
     tables = ["table1", "table2"] if which == "all" else [which]
     out.mkdir(parents=True, exist_ok=True)
     all_rows: list[dict[str, object]] = []
     texts, md = [], []
     for t in tables:
         sc = load_scenario(paper_scenario(t))
-        res = run_experiment(sc, trials=trials, workers=workers, progress=progress, dask=dask)
+        store = None if store_dir is None else str(Path(store_dir) / f"{t}.sqlite")
+        res = run_experiment(sc, trials=trials, workers=workers, progress=progress, dask=dask,
+                             store=store)
         rows = rows_of(t, res)
         all_rows += rows
         texts.append(text(t, rows) + f"\n({res.wall_s:.1f} s wall, {trials} trials per row)")

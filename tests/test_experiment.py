@@ -72,7 +72,7 @@ def test_resume_skips_finished_trials(tmp_path, table1):
 def test_killed_run_resumes_to_the_uninterrupted_records(tmp_path, table1):
     st = tmp_path / "killed.sqlite"
     cmd = [sys.executable, "-m", "hmapsearch.cli", "mc", str(paper_scenario("table2")),
-           "--trials", "40", "--workers", "2", "--store", str(st), "--no-progress",
+           "--trials", "100", "--workers", "2", "--store", str(st), "--no-progress",
            "--variant", "ppp/1", "--variant", "exhaustive-road/1"]
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
                             start_new_session=True)
@@ -91,18 +91,18 @@ def test_killed_run_resumes_to_the_uninterrupted_records(tmp_path, table1):
                 break
     os.killpg(proc.pid, signal.SIGKILL)  # kill -9, workers too
     proc.wait()
-    assert 0 < n < 80, n
+    assert 0 < n < 200, n
     partial = len(records(st, load_scenario(paper_scenario("table2"))))
-    assert partial < 80
+    assert partial < 200
     rc = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
     assert rc.returncode == 0, rc.stderr
     sc2 = load_scenario(paper_scenario("table2"))
     resumed = records(st, sc2)
     ref = tmp_path / "ref.sqlite"
-    run_experiment(sc2, trials=40, variants=["ppp/1", "exhaustive-road/1"], workers=2,
+    run_experiment(sc2, trials=100, variants=["ppp/1", "exhaustive-road/1"], workers=2,
                    store=str(ref), progress=False)
     assert resumed == records(ref, sc2)
-    assert len(resumed) == 80 == len(set((r[0], r[1]) for r in resumed))
+    assert len(resumed) == 200 == len(set((r[0], r[1]) for r in resumed))
 
 
 @pytest.mark.parametrize(("kwargs", "match"), [

@@ -120,3 +120,40 @@ def test_target_start_area_without_hospitable_cells(tmp_path):
     with pytest.raises(HmapsearchError, match=r"target.start_radius = 1: no hospitable cell"):
         build_setup(load_scenario(p))
     build_setup(load_scenario(p).override({"target.start_radius": 7.0}))
+
+
+def test_sweep_makes_every_combination(tmp_path):
+    p = write(tmp_path, '[sweep]\n"vehicles.converging" = [1, 2]\n'
+                        '"planner.name" = ["ppp", "random", "greedy"]\n')
+    sc = load_scenario(p)
+    names = sc.variant_names()
+    assert len(names) == 6 and names[0] == "vehicles.converging=1,planner.name=ppp"
+    v = sc.resolve("vehicles.converging=2,planner.name=greedy")
+    assert v.vehicles.converging == 2 and v.planner.name == "greedy"
+    with pytest.raises(HmapsearchError, match=r"sweep.run.seed must be a non-empty list"):
+        load_scenario(write(tmp_path, '[sweep]\n"run.seed" = 3\n', "b.toml"))
+    with pytest.raises(HmapsearchError, match=r"vehicles.converging must be <= 4, got 9"):
+        load_scenario(write(tmp_path, '[sweep]\n"vehicles.converging" = [1, 9]\n', "c.toml"))
+
+
+def test_planner_module_registers_your_planner(tmp_path):
+    from pathlib import Path
+
+    from hmapsearch.sim import run_trial
+
+    example = Path(__file__).parents[1] / "scenarios" / "examples" / "custom_planner.toml"
+    setup = build_setup(load_scenario(example))
+    assert setup.planner.name == "density-climber" and setup.planner.code is None
+    a, b = run_trial(setup, 3), run_trial(setup, 3)
+    assert a.record() == b.record()
+    from hmapsearch.checks import check_planner
+
+    check_planner(setup.planner)
+    (tmp_path / "broken.py").write_text("raise RuntimeError('boom')\n")
+    p = write(tmp_path, '[planner]\nname = "x"\nmodule = "broken.py"\n')
+    with pytest.raises(HmapsearchError, match=r"planner.module 'broken.py': cannot import: "
+                                              r"RuntimeError: boom"):
+        build_setup(load_scenario(p))
+    p = write(tmp_path, '[planner]\nname = "x"\nmodule = "nowhere.py"\n', "n.toml")
+    with pytest.raises(HmapsearchError, match=r"planner.module 'nowhere.py': no such file"):
+        build_setup(load_scenario(p))

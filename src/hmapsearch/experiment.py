@@ -185,7 +185,7 @@ def store_digest(scenario: Scenario) -> str:
 
 def summarise(values_found: list[bool], t_values: list[int], *, variant: str, planner: str,
               converging: int, wall_s: float) -> VariantSummary:
-    """``P`` with SciPy's Wilson interval; mean ``T`` with a t interval, median ``T``."""
+    """``P`` with SciPy's Wilson interval; mean ``T`` with a t interval (cut at 0), median."""
     from scipy import stats
 
     n = len(values_found)
@@ -199,7 +199,7 @@ def summarise(values_found: list[bool], t_values: list[int], *, variant: str, pl
         t_med = float(np.median(arr))
         if arr.size > 1 and arr.std(ddof=1) > 0:
             lo, hi = stats.t.interval(0.95, arr.size - 1, loc=t_mean, scale=stats.sem(arr))
-            t_ci = (float(lo), float(hi))
+            t_ci = (max(float(lo), 0.0), float(hi))  # T >= 0: the interval cut at zero
         else:
             t_ci = (t_mean, t_mean)
     return VariantSummary(variant=variant, planner=planner, converging=converging, trials=n,
@@ -246,10 +246,8 @@ def run_experiment(scenario: Scenario, *, trials: int, variants: list[str] | Non
                     + (", ".join(repr(n) for n in scenario.variant_names()) or "none"))
         names = list(variants)
     resolved = {v: scenario.resolve(v) for v in names}
-    from hmapsearch.planners.base import get_planner
-
     for sc in resolved.values():  # an unknown planner fails here, before any work
-        get_planner(sc.planner.name, **sc.planner.params())
+        sc.planner.make(sc.base_dir)
     digest = store_digest(scenario)
     if store is not None:
         check_store(store, digest, scenario.name)
@@ -318,7 +316,9 @@ def run_experiment(scenario: Scenario, *, trials: int, variants: list[str] | Non
 
 def format_table(result: ExperimentResult) -> str:
     """The summary as a plain-text table."""
-    head = (f"{'variant':<22} {'planner':<16} {'conv':>4} {'trials':>6} {'found':>5} "
+    wv = max([22, *(len(v.variant) for v in result.variants)])
+    wp = max([16, *(len(v.planner) for v in result.variants)])
+    head = (f"{'variant':<{wv}} {'planner':<{wp}} {'conv':>4} {'trials':>6} {'found':>5} "
             f"{'P':>6} {'P 95% CI':>15} {'T mean':>7} {'T med':>6} {'T 95% CI':>15} "
             f"{'wall s':>7}")
     lines = [f"{result.scenario.name}: {len(result.variants)} variant(s), seed "
@@ -330,7 +330,7 @@ def format_table(result: ExperimentResult) -> str:
     for v in result.variants:
         pci = f"[{v.P_ci95[0]:.2f}, {v.P_ci95[1]:.2f}]"
         tci = "-" if v.T_ci95 is None else f"[{v.T_ci95[0]:.1f}, {v.T_ci95[1]:.1f}]"
-        lines.append(f"{v.variant:<22} {v.planner:<16} {v.converging:>4} {v.trials:>6} "
+        lines.append(f"{v.variant:<{wv}} {v.planner:<{wp}} {v.converging:>4} {v.trials:>6} "
                      f"{v.found:>5} {v.P:>6.2f} {pci:>15} {f(v.T_mean, 7)} {f(v.T_median, 6)} "
                      f"{tci:>15} {v.wall_s:>7.2f}")
     return "\n".join(lines)

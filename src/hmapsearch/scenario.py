@@ -258,12 +258,15 @@ class PlannerConfig:
         flat_tol: PPP/greedy: a best score at most this fraction of the map's highest value
             counts as flat, and the vehicle steers toward the highest cell.
         map: PPP/greedy: plan on the ``search`` map of eq. 12 or on the current ``density``.
+        module: Your own planners: a module (dotted name) or a ``.py`` file (relative to the
+            scenario) imported before the planner is looked up, so that it can register them.
     """
 
     name: str = "ppp"
     lookahead: int = 3
     flat_tol: float = 1e-9
     map: str = "search"
+    module: str | None = None
 
     def __post_init__(self) -> None:
         if not isinstance(self.name, str) or not self.name:
@@ -271,6 +274,17 @@ class PlannerConfig:
         _int(self.lookahead, "planner.lookahead", lo=1, hi=6)
         _num(self.flat_tol, "planner.flat_tol", lo=0)
         _choice(self.map, "planner.map", ("search", "density"))
+        if self.module is not None and (not isinstance(self.module, str) or not self.module):
+            raise HmapsearchError(f"planner.module must name a module or a .py file, got "
+                                  f"{self.module!r}")
+
+    def make(self, base_dir: str = "."):
+        """The planner: ``module`` imported first, then the registered class by ``name``."""
+        from hmapsearch.planners.base import get_planner, import_planners
+
+        if self.module is not None:
+            import_planners(self.module, base_dir)
+        return get_planner(self.name, **self.params())
 
     def params(self) -> dict[str, Any]:
         """Keyword arguments for the registered planner class, by its signature."""
@@ -505,9 +519,30 @@ def _variant(table: Any, i: int) -> Variant:
                    set=tuple(sorted((str(k), v) for k, v in sets.items())))
 
 
+def _sweep(table: Any) -> tuple[Variant, ...]:
+    """Variants for every combination of the values listed per dotted key in ``[sweep]``."""
+    import itertools
+
+    if table is None:
+        return ()
+    if not isinstance(table, dict) or not table:
+        raise HmapsearchError(f"[sweep] must be a table of 'section.field' = [values], got "
+                              f"{table!r}")
+    keys = list(table)
+    for k in keys:
+        vals = table[k]
+        if not isinstance(vals, list) or not vals:
+            raise HmapsearchError(f"sweep.{k} must be a non-empty list of values, got {vals!r}")
+    out = []
+    for combo in itertools.product(*(table[k] for k in keys)):
+        name = ",".join(f"{k}={v}" for k, v in zip(keys, combo, strict=True))
+        out.append(Variant(name=name, set=tuple(sorted(zip(keys, combo, strict=True)))))
+    return tuple(out)
+
+
 def scenario_from_dict(data: dict[str, Any], base_dir: str = ".") -> Scenario:
     """Build and validate a scenario from parsed TOML."""
-    top = ("name", "description", "variants", *SECTIONS)
+    top = ("name", "description", "variants", "sweep", *SECTIONS)
     for key in data:
         if key not in top:
             raise HmapsearchError(f"scenario: unknown key {key!r}; known: {', '.join(top)}")
@@ -523,6 +558,7 @@ def scenario_from_dict(data: dict[str, Any], base_dir: str = ".") -> Scenario:
     if not isinstance(variants, list):
         raise HmapsearchError(f"variants must be an array of tables, got {variants!r}")
     kwargs["variants"] = tuple(_variant(v, i) for i, v in enumerate(variants))
+    kwargs["variants"] += _sweep(data.get("sweep"))
     names = [v.name for v in kwargs["variants"]]
     dup = {n for n in names if names.count(n) > 1}
     if dup:

@@ -33,7 +33,7 @@ from hmapsearch.errors import HmapsearchError, ZeroMassError
 from hmapsearch.grid import Grid
 from hmapsearch.hmap import HospitabilityMap, cross, three_roads, validate_hmap_array
 from hmapsearch.planners import kernels as pk
-from hmapsearch.planners.base import Planner, SimState, get_planner
+from hmapsearch.planners.base import Planner, SimState
 from hmapsearch.scenario import Scenario
 from hmapsearch.searchmap import static_prior, target_map
 from hmapsearch.vehicle import VehicleStart, corner_starts, footprint_bounds, next_cell
@@ -204,7 +204,7 @@ def build_setup(scenario: Scenario, planner: Planner | None = None) -> TrialSetu
     prior = static_prior(grid, list(t.prior))
     mt = target_map(grid, list(t.static))
     if planner is None:
-        planner = get_planner(sc.planner.name, **sc.planner.params())
+        planner = sc.planner.make(sc.base_dir)
     launch = sc.run.clock == "launch"
     cap = sc.run.max_steps if launch else sc.run.max_steps + grid.nx + grid.ny
     return TrialSetup(

@@ -96,6 +96,42 @@ class Planner:
         return f"{type(self).__name__}()"
 
 
+_IMPORTED: dict[str, object] = {}
+
+
+def import_planners(module: str, base_dir: str = ".") -> object:
+    """Import a module (dotted name) or a ``.py`` file that registers planners; once each.
+
+    Raises:
+        HmapsearchError: the module cannot be imported (the message names it and why).
+    """
+    import importlib
+    import importlib.util
+    from pathlib import Path
+
+    is_file = module.endswith(".py")
+    key = str((Path(base_dir) / module).resolve()) if is_file else module
+    if key in _IMPORTED:
+        return _IMPORTED[key]
+    try:
+        if is_file:
+            path = Path(key)
+            if not path.exists():
+                raise HmapsearchError(f"planner.module {module!r}: no such file {str(path)!r}")
+            spec = importlib.util.spec_from_file_location(f"hmapsearch_user_{path.stem}", path)
+            mod = importlib.util.module_from_spec(spec)
+            spec.loader.exec_module(mod)  # type: ignore[union-attr]
+        else:
+            mod = importlib.import_module(module)
+    except HmapsearchError:
+        raise
+    except Exception as exc:
+        raise HmapsearchError(f"planner.module {module!r}: cannot import: "
+                              f"{type(exc).__name__}: {exc}") from None
+    _IMPORTED[key] = mod
+    return mod
+
+
 def planner_names() -> list[str]:
     """The names of the registered planners."""
     from hmapsearch import planners  # noqa: F401  (registers the built-ins)

@@ -14,6 +14,42 @@ from hmapsearch.vehicle import TURNS, footprint_bounds, next_cell
 NTURN = 7
 
 
+@njit(cache=True, nogil=True, fastmath={"nnan", "ninf", "nsz"})
+def map_max(m):  # pragma: no cover - compiled
+    """The largest value of ``m`` (finite maps only). Eight running maxima break the
+    dependency chain, so the loop vectorises: about 5 x a plain scan."""
+    ny, nx = m.shape
+    a0 = a1 = a2 = a3 = a4 = a5 = a6 = a7 = -np.inf
+    for i in range(ny):
+        r = m[i]
+        j = 0
+        while j + 8 <= nx:
+            a0 = max(a0, r[j])
+            a1 = max(a1, r[j + 1])
+            a2 = max(a2, r[j + 2])
+            a3 = max(a3, r[j + 3])
+            a4 = max(a4, r[j + 4])
+            a5 = max(a5, r[j + 5])
+            a6 = max(a6, r[j + 6])
+            a7 = max(a7, r[j + 7])
+            j += 8
+        while j < nx:
+            a0 = max(a0, r[j])
+            j += 1
+    return max(max(max(a0, a1), max(a2, a3)), max(max(a4, a5), max(a6, a7)))
+
+
+@njit(cache=True, nogil=True)
+def first_at(m, value):  # pragma: no cover - compiled
+    """``(row, col)`` of the first cell (in row order) that holds ``value``."""
+    ny, nx = m.shape
+    for i in range(ny):
+        for j in range(nx):
+            if m[i, j] == value:
+                return i, j
+    return 0, 0
+
+
 @njit(cache=True, nogil=True)
 def steer(row, col, head, grow, gcol, ny, nx):  # pragma: no cover - compiled
     """The admissible turn that brings the vehicle closest to cell ``(grow, gcol)``.
@@ -64,16 +100,10 @@ def plan_lookahead(m, pos, head, order, horizon, r, flat_tol, share_future, bloc
     nv = order.shape[0]
     if nv == 0:
         return
-    # the map's highest cell, for the flat case
-    mmax = -1.0
-    gr = 0
-    gc = 0
-    for i in range(ny):
-        for j in range(nx):
-            if m[i, j] > mmax:
-                mmax = m[i, j]
-                gr = i
-                gc = j
+    # the map's highest value; its cell is looked up only when a vehicle needs it
+    mmax = map_max(m)
+    gr = -1
+    gc = -1
     stamp[0] += 1
     bst = stamp[0]
     for v in range(pos.shape[0]):  # present: every vehicle's cell
@@ -135,6 +165,8 @@ def plan_lookahead(m, pos, head, order, horizon, r, flat_tol, share_future, bloc
             out[oi] = hold(row, col, hd, ny, nx)
             continue
         if best <= flat_tol * mmax:
+            if gr < 0:
+                gr, gc = first_at(m, mmax)
             out[oi] = steer(row, col, hd, gr, gc, ny, nx)
             rr, cc, hh, ok = next_cell(row, col, hd, out[oi], ny, nx)
             brow[0] = rr

@@ -4,9 +4,13 @@ The target's position is a density propagated by a Fokker-Planck equation and sh
 hospitability map of the terrain (Kanchanavally, Ordóñez and Layne, ACC 2004).
 """
 
-from hmapsearch.errors import HmapsearchError, StabilityError, ZeroMassError
-from hmapsearch.grid import Grid
-from hmapsearch.hmap import HospitabilityMap, RoadNetwork, cross, three_roads, time_varying
+from hmapsearch import _jitcache
+
+_jitcache.configure()  # before any kernel is compiled
+
+from hmapsearch.errors import HmapsearchError, StabilityError, ZeroMassError  # noqa: E402
+from hmapsearch.grid import Grid  # noqa: E402
+from hmapsearch.hmap import HospitabilityMap, RoadNetwork, cross, three_roads, time_varying  # noqa: E402
 
 __version__ = "0.1.0"
 

@@ -41,7 +41,7 @@ def run_chunk(scenario: Scenario, variant: str | None, indices: list[int]
     """Run trials ``indices`` of one variant; the records, one per trial."""
     from hmapsearch.sim import build_setup, run_trials, trial_seed
 
-    key = (scenario.digest() + str(scenario.variant_names()), variant)
+    key = (store_digest(scenario), variant)
     setup = _SETUPS.get(key)
     if setup is None:
         _SETUPS.clear()  # one scenario at a time per worker

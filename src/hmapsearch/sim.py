@@ -630,20 +630,18 @@ def _finish(setup: TrialSetup, res: np.ndarray, rec: _Recording, record: bool,
     tp[:, 0] *= g.dx
     tp[:, 1] *= g.dy
     snaps = {int(s): rec.snaps[i] for i, s in enumerate(rec.snap_steps) if s < steps}
-    paths, dens = PathTracker(), DensityTracker(setup.snapshots)
-    everyone = [paths, dens, *trackers]
-    for t in everyone:
+    wanted = set(setup.snapshots)
+    out = TrialResult(**{**out.record(), "paths": rec.paths[:steps].copy(), "target_path": tp,
+                         "snapshots": {k: v.copy() for k, v in snaps.items() if k in wanted}})
+    for t in trackers:  # replay what was recorded, in step order
         t.start(setup)
     for k in range(steps):
-        for t in everyone:
+        for t in trackers:
             t.step(k, rec.paths[k], tp[k], snaps.get(k) if k in t.density_steps else None)
         if k_det == k:
-            for t in everyone:
+            for t in trackers:
                 t.detection(k, tp[k])
-    out = TrialResult(**{**out.record(), "paths": rec.paths[:steps].copy(), "target_path": tp,
-                         "snapshots": {k: v.copy() for k, v in snaps.items()
-                                       if k in dens.density_steps}})
-    for t in everyone:
+    for t in trackers:
         t.finish(out)
     return out
 

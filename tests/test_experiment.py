@@ -170,7 +170,8 @@ def test_cli_json_export_and_errors(tmp_path):
 
     import pyarrow.parquet as pq
 
-    rows = list(csv.DictReader((tmp_path / "t.csv").open()))
+    with (tmp_path / "t.csv").open() as fh:
+        rows = list(csv.DictReader(fh))
     assert len(rows) == 6
     assert pq.read_table(tmp_path / "t.parquet").num_rows == 6
     for extra, match in ((["--trials", "0"], "--trials must be an integer >= 1"),

@@ -72,10 +72,6 @@ def _export(store, sc, csv_path, parquet_path, trials) -> None:
 def _reproduce(args: argparse.Namespace) -> int:
     from hmapsearch.reproduce import reproduce
 
-    if args.trials < 1:
-        from hmapsearch.errors import HmapsearchError
-
-        raise HmapsearchError(f"--trials must be an integer >= 1, got {args.trials!r}")
     text, written = reproduce(args.which, trials=args.trials, out=Path(args.out),
                               workers=args.workers, progress=not args.no_progress,
                               dask=args.dask,

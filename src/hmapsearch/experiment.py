@@ -50,12 +50,13 @@ def run_chunk(scenario: Scenario, variant: str | None, indices: list[int]
     t0 = time.perf_counter()
     results = run_trials(setup, [trial_seed(scenario.run.seed, i) for i in indices])
     each = (time.perf_counter() - t0) / max(len(indices), 1)
-    name = variant_label(scenario, variant)
+    name = variant_label(variant)
     return [{"variant": name, "trial": i, **r.record(), "seconds": each}
             for i, r in zip(indices, results, strict=True)]
 
 
-def variant_label(scenario: Scenario, variant: str | None) -> str:
+def variant_label(variant: str | None) -> str:
+    """The name a variant is stored under (``default`` for a scenario without variants)."""
     return variant if variant is not None else "default"
 
 
@@ -166,10 +167,6 @@ class ExperimentResult:
     ran: int = 0
     skipped: int = 0
 
-    def as_dict(self) -> dict[str, object]:
-        return {"scenario": self.scenario.name, "digest": store_digest(self.scenario),
-                "seed": self.scenario.run.seed,
-                "variants": [v.as_dict() for v in self.variants]}
 
 
 def store_digest(scenario: Scenario) -> str:
@@ -263,7 +260,7 @@ def run_experiment(scenario: Scenario, *, trials: int, variants: list[str] | Non
     t_start = time.perf_counter()
     tasks: list[tuple[str | None, list[int]]] = []
     for v in names:
-        done = db.done(variant_label(scenario, v))
+        done = db.done(variant_label(v))
         todo = [i for i in range(trials) if i not in done]
         result.skipped += trials - len(todo)
         tasks += [(v, c) for c in _chunks(todo, chunk)]
@@ -304,10 +301,10 @@ def run_experiment(scenario: Scenario, *, trials: int, variants: list[str] | Non
         bar.close()
     for v in names:
         sc = resolved[v]
-        rows = list(db.rows(variant_label(scenario, v), trials))
+        rows = list(db.rows(variant_label(v), trials))
         result.variants.append(summarise(
             [bool(r["found"]) for r in rows], [int(r["T"]) for r in rows if r["found"]],
-            variant=variant_label(scenario, v), planner=sc.planner.name,
+            variant=variant_label(v), planner=sc.planner.name,
             converging=sc.vehicles.converging, wall_s=sum(float(r["seconds"]) for r in rows)))
     db.close()
     result.wall_s = time.perf_counter() - t_start

@@ -98,14 +98,6 @@ class HospitabilityMap:
         """The magnitude of hospitability: the largest value of the map (eq. 11's ``c``)."""
         return self._c
 
-    @property
-    def hospitable(self) -> np.ndarray:
-        """Boolean mask of the cells with ``H > 0``."""
-        return self.values > 0
-
-    def default_eps(self) -> float:
-        """The default ``ε`` of eq. 13: ``1e-3 · c``."""
-        return 1e-3 * self.c
 
 
 def as_array(hmap: HospitabilityMap | np.ndarray, shape: tuple[int, int] | None = None

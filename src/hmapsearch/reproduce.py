@@ -109,7 +109,6 @@ def reproduce(which: str, *, trials: int = 50, out: Path, workers: int | None = 
     interrupted reproduction resumes.
     """
     tables = ["table1", "table2"] if which == "all" else [which]
-    out.mkdir(parents=True, exist_ok=True)
     all_rows: list[dict[str, object]] = []
     texts, md = [], []
     for t in tables:
@@ -121,6 +120,7 @@ def reproduce(which: str, *, trials: int = 50, out: Path, workers: int | None = 
         all_rows += rows
         texts.append(text(t, rows) + f"\n({res.wall_s:.1f} s wall, {trials} trials per row)")
         md.append(markdown(t, rows))
+    out.mkdir(parents=True, exist_ok=True)
     written = []
     p = out / "reproduce.md"
     p.write_text(f"# Reproduction of the paper's tables ({trials} trials per row)\n\n"

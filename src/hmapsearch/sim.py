@@ -39,7 +39,7 @@ from hmapsearch.searchmap import static_prior, target_map
 from hmapsearch.vehicle import VehicleStart, corner_starts, footprint_bounds, next_cell
 
 # counters layout
-C_KARR, C_FALSE, C_STATIC, C_STAMP, C_CUR = range(5)
+C_KARR, C_FALSE, C_STATIC, C_CUR = range(4)
 
 
 # ---------------------------------------------------------------------------- setup
@@ -68,7 +68,6 @@ class TrialSetup:
     dirs: np.ndarray
     junction: tuple[float, float]  # cell units (x, y)
     start_half: float
-    start_box: bool
     jrad: float
     roads: bool
     road_angles: tuple[float, ...] | None
@@ -189,11 +188,11 @@ def build_setup(scenario: Scenario, planner: Planner | None = None) -> TrialSetu
     t = sc.target
     jx, jy = lk[0] / grid.dx, lk[1] / grid.dy
     if h.roads is not None:
-        half, box, roads = max(h.roads.width, 1.0) / 2, True, True
+        half, roads = max(h.roads.width, 1.0) / 2, True
         angles = h.roads.angles
         jrad = max(h.roads.width, 1.0) / 2 + 0.5
     else:
-        half, box, roads, angles, jrad = t.start_radius, False, False, None, 0.0
+        half, roads, angles, jrad = t.start_radius, False, None, 0.0
         x, y = grid.centres()
         near = np.hypot(x / grid.dx - jx, y / grid.dy - jy) <= half + 0.5
         if not (h.values[near] > 0).any():
@@ -213,7 +212,7 @@ def build_setup(scenario: Scenario, planner: Planner | None = None) -> TrialSetu
         cx=step.cx, cy=step.cy, absorbing=d.boundary == "absorb", eps=d.eps_rel * h.c,
         starts=starts, converging=conv, footprint=v.footprint, pd=v.pd, pfa=v.pfa,
         drive_detects=v.drive_detects_mobile, drive_lookahead=v.drive_lookahead,
-        dirs=tgt.directions(angles), junction=(jx, jy), start_half=half, start_box=box,
+        dirs=tgt.directions(angles), junction=(jx, jy), start_half=half,
         jrad=jrad, roads=roads, road_angles=angles, speed=t.speed, last_known=lk,
         last_known_cell=lk_cell, prior=prior, static_mt=mt, launch_clock=launch,
         stop_on_detection=sc.run.stop_on_detection, arrival_radius=sc.run.arrival_radius,
@@ -377,7 +376,7 @@ def _new_state(p0, m, r):  # pragma: no cover - compiled
     for i in range(ny):
         for j in range(nx):
             buf[0, i, j] = p0[i, j]
-    counters = np.zeros(5, dtype=np.int64)
+    counters = np.zeros(4, dtype=np.int64)
     counters[C_KARR] = -1
     sensed = np.empty((m * r * r, 2), dtype=np.int64)
     sstamp = np.zeros((ny, nx), dtype=np.int64)
@@ -389,7 +388,7 @@ def _new_state(p0, m, r):  # pragma: no cover - compiled
 
 @njit(cache=True, nogil=True)
 def _trial_kernel(code, h, w, barrier, p0, cx, cy, nsub, absorbing, eps, pos, head, conv, r,
-                  pd, pfa, drive_detects, drive_h, dirs, jx, jy, half, box, jrad, roads, speed,
+                  pd, pfa, drive_detects, drive_h, dirs, jx, jy, half, jrad, roads, speed,
                   lk_r, lk_c, arad, mp, mt, msm, cinv, plan_map, launch, stop, max_steps, cap,
                   lookahead, flat_tol, share_future, goals, offsets, record, paths, tpath,
                   snap_steps, snaps, trng, rng
@@ -415,7 +414,7 @@ def _trial_kernel(code, h, w, barrier, p0, cx, cy, nsub, absorbing, eps, pos, he
     drive_out = np.zeros(drive_idx.shape[0], dtype=np.int64)
     turns = np.zeros(m, dtype=np.int64)
     tstate = np.zeros(tgt.N_STATE)
-    tgt.target_start(tstate, h, dirs, jx, jy, half, box, speed, trng)
+    tgt.target_start(tstate, h, dirs, jx, jy, half, roads, speed, trng)  # a square on roads
     res = np.zeros(7, dtype=np.int64)
     res[1] = -1
     nsnap = 0
@@ -480,7 +479,7 @@ def _trial_kernel(code, h, w, barrier, p0, cx, cy, nsub, absorbing, eps, pos, he
 
 @njit(cache=True, nogil=True)
 def _trial_batch_kernel(code, h, w, barrier, p0, cx, cy, nsub, absorbing, eps, pos, head, conv,
-                        r, pd, pfa, drive_detects, drive_h, dirs, jx, jy, half, box, jrad, roads,
+                        r, pd, pfa, drive_detects, drive_h, dirs, jx, jy, half, jrad, roads,
                         speed, lk_r, lk_c, arad, mp, mt, msm, cinv, plan_map, launch, stop,
                         max_steps, cap, lookahead, flat_tol, share_future, goals, offsets,
                         record, paths, tpath, snap_steps, snaps, trngs, rngs
@@ -489,7 +488,7 @@ def _trial_batch_kernel(code, h, w, barrier, p0, cx, cy, nsub, absorbing, eps, p
     out = np.empty((len(trngs), 7), dtype=np.int64)
     for b in range(len(trngs)):
         out[b] = _trial_kernel(code, h, w, barrier, p0, cx, cy, nsub, absorbing, eps, pos, head,
-                               conv, r, pd, pfa, drive_detects, drive_h, dirs, jx, jy, half, box,
+                               conv, r, pd, pfa, drive_detects, drive_h, dirs, jx, jy, half,
                                jrad, roads, speed, lk_r, lk_c, arad, mp, mt, msm, cinv, plan_map,
                                launch, stop, max_steps, cap, lookahead, flat_tol, share_future,
                                goals, offsets, record, paths, tpath, snap_steps, snaps,
@@ -657,7 +656,7 @@ def _kernel_args(setup: TrialSetup, pos, head, trng, rng, rec: _Recording, recor
             setup.nsub, setup.absorbing, setup.eps, pos, head, setup.converging,
             setup.footprint, setup.pd, setup.pfa,
             setup.drive_detects, setup.drive_lookahead, setup.dirs, setup.junction[0],
-            setup.junction[1], setup.start_half, setup.start_box, setup.jrad, setup.roads,
+            setup.junction[1], setup.start_half, setup.jrad, setup.roads,
             setup.speed, lk_r, lk_c, setup.arrival_radius, setup.prior,
             setup.static_mt, _initial_search_map(setup), 1.0 / setup.hmap_obj.c,
             int(kw.get("plan_map", 0)), setup.launch_clock, setup.stop_on_detection,
@@ -764,7 +763,7 @@ def _run_python(setup: TrialSetup, trng: np.random.Generator, rng: np.random.Gen
     flat_tol = float(getattr(setup.planner, "flat_tol", 1e-9))
     tstate = np.zeros(tgt.N_STATE)
     tgt.target_start(tstate, h, setup.dirs, setup.junction[0], setup.junction[1],
-                     setup.start_half, setup.start_box, setup.speed, trng)
+                     setup.start_half, setup.roads, setup.speed, trng)
     setup.planner.reset(setup, rng)
     lk_r, lk_c = setup.last_known_cell
     snap_index = {int(s): i for i, s in enumerate(rec.snap_steps)}

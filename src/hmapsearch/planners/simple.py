@@ -29,14 +29,23 @@ class _GoalPlanner(Planner):
     def goal_lists(self, setup) -> list[np.ndarray]:
         raise NotImplementedError
 
-    def reset(self, setup, rng) -> None:
+    _built_for: object = None
+
+    def _build(self, setup) -> None:
+        """The goal lists of a setup, built once per setup (not once per trial)."""
+        if self._built_for is setup:
+            return
         lists = self.goal_lists(setup)
         self._offsets = np.zeros(len(lists) + 1, dtype=np.int64)
         self._offsets[1:] = np.cumsum([len(g) for g in lists])
         self._goals = (np.concatenate(lists).astype(np.int64) if self._offsets[-1]
                        else np.zeros((0, 2), dtype=np.int64))
+        self._built_for = setup
+
+    def reset(self, setup, rng) -> None:
+        self._build(setup)
         self._cursor = self._offsets[:-1].copy()
-        self._own_seen = np.zeros((len(lists), *setup.hmap.shape), dtype=np.bool_)
+        self._own_seen = np.zeros((len(self._offsets) - 1, *setup.hmap.shape), dtype=np.bool_)
 
     def plan(self, state: SimState) -> dict[int, int]:
         order = np.asarray(state.controlled, dtype=np.int64)
@@ -47,7 +56,7 @@ class _GoalPlanner(Planner):
         return {int(v): int(t) for v, t in zip(order, out, strict=True)}
 
     def kernel_args(self, setup) -> dict[str, object]:
-        self.reset(setup, None)
+        self._build(setup)
         return {"goals": self._goals, "offsets": self._offsets}
 
 

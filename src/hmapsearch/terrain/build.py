@@ -49,9 +49,6 @@ class TerrainMap:
         """South-up (package) array to north-up (raster) order; works on a stack too."""
         return np.asarray(arr)[..., ::-1, :]
 
-    def from_raster(self, arr: np.ndarray) -> np.ndarray:
-        return np.asarray(arr)[..., ::-1, :]
-
     def xy_to_cell(self, x: float, y: float) -> tuple[float, float]:
         """Grid-CRS ``(x, y)`` to continuous cell coordinates ``(col, row)`` from the SW corner."""
         return ((x - self.extent[0]) / self.cell, (y - self.extent[1]) / self.cell)

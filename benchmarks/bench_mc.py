@@ -10,12 +10,13 @@ import time
 from pathlib import Path
 
 from common import header
+from hmapsearch.assemble import build_setup
 from hmapsearch.demo import paper_scenario
 from hmapsearch.experiment import run_experiment
 from hmapsearch.reproduce import reproduce
 from hmapsearch.runner import prepare
 from hmapsearch.scenario import load_scenario
-from hmapsearch.sim import build_setup, run_trial, run_trials, trial_seed
+from hmapsearch.sim import run_trial, run_trials, trial_seed
 
 
 def engines() -> None:

@@ -6,9 +6,10 @@ import statistics
 import time
 
 from common import header
+from hmapsearch.assemble import build_setup
 from hmapsearch.demo import paper_scenario
 from hmapsearch.runner import prepare
-from hmapsearch.sim import build_setup, run_trial, trial_seed
+from hmapsearch.sim import run_trial, trial_seed
 
 
 def time_trials(setup, engine: str, n: int) -> tuple[float, float]:

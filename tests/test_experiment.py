@@ -9,11 +9,12 @@ import time
 import numpy as np
 import pytest
 
+from hmapsearch.assemble import build_setup
 from hmapsearch.demo import paper_scenario
 from hmapsearch.errors import HmapsearchError
 from hmapsearch.experiment import run_experiment, store_digest, summarise
 from hmapsearch.scenario import load_scenario
-from hmapsearch.sim import build_setup, run_trial, run_trials, trial_seed
+from hmapsearch.sim import run_trial, run_trials, trial_seed
 from hmapsearch.store import COLUMNS, Store
 
 VARIANTS = ["ppp/1", "exhaustive-road/2"]

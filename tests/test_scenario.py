@@ -5,10 +5,11 @@ import textwrap
 import numpy as np
 import pytest
 
+from hmapsearch.assemble import build_setup
 from hmapsearch.demo import paper_scenario
 from hmapsearch.errors import HmapsearchError
+from hmapsearch.planners import compiled_kind
 from hmapsearch.scenario import load_scenario
-from hmapsearch.sim import build_setup
 
 
 @pytest.mark.parametrize("name", ["fig3", "fig4", "table1", "table2"])
@@ -143,7 +144,7 @@ def test_planner_module_registers_your_planner(tmp_path):
 
     example = Path(__file__).parents[1] / "scenarios" / "examples" / "custom_planner.toml"
     setup = build_setup(load_scenario(example))
-    assert setup.planner.name == "density-climber" and setup.planner.code is None
+    assert setup.planner.name == "density-climber" and compiled_kind(setup.planner) is None
     a, b = run_trial(setup, 3), run_trial(setup, 3)
     assert a.record() == b.record()
     from hmapsearch.checks import check_planner

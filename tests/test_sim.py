@@ -1,11 +1,12 @@
 import numpy as np
 import pytest
 
+from hmapsearch.assemble import build_setup
 from hmapsearch.demo import paper_scenario
 from hmapsearch.errors import HmapsearchError
 from hmapsearch.runner import prepare
 from hmapsearch.scenario import Scenario
-from hmapsearch.sim import build_setup, first_arrival_share_on_roads, run_trial, trial_seed
+from hmapsearch.sim import first_arrival_share_on_roads, run_trial, trial_seed
 
 
 def test_fig4_behaviour_converging_vehicle_searches_the_roads():

@@ -59,10 +59,11 @@ def check_planner(planner: object, *, seeds: tuple[int, ...] = (0, 1, 2), steps:
     Raises:
         CheckError: naming the contract that failed.
     """
+    from hmapsearch.assemble import build_setup
     from hmapsearch.errors import HmapsearchError
-    from hmapsearch.planners.base import Planner, get_planner
+    from hmapsearch.planners import Planner, compiled_kind, get_planner
     from hmapsearch.scenario import Scenario
-    from hmapsearch.sim import build_setup, run_trial, trial_seed
+    from hmapsearch.sim import run_trial, trial_seed
 
     if isinstance(planner, str):
         planner = get_planner(planner)
@@ -86,7 +87,7 @@ def check_planner(planner: object, *, seeds: tuple[int, ...] = (0, 1, 2), steps:
         steps_taken = np.abs(np.diff(a.paths, axis=0)).max(axis=2)
         if steps_taken.size and not (steps_taken == 1).all():
             raise CheckError(f"planner {planner.name!r}: a vehicle did not move one cell a step")
-        if planner.code is not None:
+        if compiled_kind(planner) is not None:
             c = run_trial(setup, trial_seed(seed, 0), record=True, engine="compiled")
             if not np.array_equal(a.paths, c.paths) or a.record() != c.record():
                 raise CheckError(

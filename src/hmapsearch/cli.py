@@ -105,7 +105,7 @@ def _hmap_build(args: argparse.Namespace) -> int:
 
 
 def _demo_geo(args: argparse.Namespace) -> int:
-    from hmapsearch.terrain.example import run_example
+    from hmapsearch.demo_geo import run_example
 
     return run_example(Path(args.out))
 

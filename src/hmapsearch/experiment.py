@@ -39,7 +39,8 @@ def _worker_init() -> None:
 def run_chunk(scenario: Scenario, variant: str | None, indices: list[int]
               ) -> list[dict[str, object]]:
     """Run trials ``indices`` of one variant; the records, one per trial."""
-    from hmapsearch.sim import build_setup, run_trials, trial_seed
+    from hmapsearch.assemble import build_setup
+    from hmapsearch.sim import run_trials, trial_seed
 
     key = (store_digest(scenario), variant)
     setup = _SETUPS.get(key)

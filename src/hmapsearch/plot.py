@@ -14,7 +14,7 @@ import numpy as np
 from hmapsearch.hmap import HospitabilityMap
 
 
-def _pyplot():
+def pyplot():
     import matplotlib
 
     if matplotlib.get_backend().lower() not in ("agg", "pdf", "svg", "cairo"):
@@ -30,11 +30,11 @@ def _road_cmap():
     return ListedColormap(["#2b5aa8", "#d62728"])  # blue off-road, red road, as the paper
 
 
-def _save(fig, path: str | Path) -> Path:
+def save_figure(fig, path: str | Path) -> Path:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=110, bbox_inches="tight", metadata={"Software": None})
-    _pyplot().close(fig)
+    pyplot().close(fig)
     return path
 
 
@@ -55,32 +55,32 @@ def _draw_map(ax, h: HospitabilityMap, alpha: float = 1.0) -> None:
 def fig1_hmaps(maps: Sequence[HospitabilityMap], path: str | Path,
                titles: Sequence[str] = ("a) two roads", "b) three roads")) -> Path:
     """Fig. 1: hospitability maps, roads in red on blue."""
-    plt = _pyplot()
+    plt = pyplot()
     fig, axes = plt.subplots(1, len(maps), figsize=(4 * len(maps), 4), squeeze=False)
     for ax, h, title in zip(axes[0], maps, titles, strict=False):
         _draw_map(ax, h)
         ax.set_title(title)
         ax.set_xlabel("x1")
         ax.set_ylabel("x2")
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def fig2_maps(prior: np.ndarray, real: np.ndarray, path: str | Path) -> Path:
     """Fig. 2: (a) the static prior map ``Mp`` of eq. 9, (b) the real target map ``Mt``."""
-    plt = _pyplot()
+    plt = pyplot()
     fig, axes = plt.subplots(1, 2, figsize=(9, 4))
     im = axes[0].imshow(prior, origin="lower", cmap="viridis")
     fig.colorbar(im, ax=axes[0], shrink=0.8)
     axes[0].set_title("a) prior information map Mp")
     axes[1].imshow(real, origin="lower", cmap="gray_r", interpolation="nearest")
     axes[1].set_title("b) real target map Mt")
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def fig3_density(snapshots: Sequence[np.ndarray], times: Sequence[float], hmap: HospitabilityMap,
                  path: str | Path, vehicles: Sequence[np.ndarray] | None = None) -> Path:
     """Fig. 3: the density at several times over the road map (log colour scale)."""
-    plt = _pyplot()
+    plt = pyplot()
     from matplotlib.colors import LogNorm
 
     n = len(snapshots)
@@ -102,7 +102,7 @@ def fig3_density(snapshots: Sequence[np.ndarray], times: Sequence[float], hmap: 
         ax.set_xticks([])
         ax.set_yticks([])
     fig.colorbar(im, ax=list(axes[0]), shrink=0.8, label="p (log)")
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def fig4_paths(hmap: HospitabilityMap, paths: np.ndarray, modes: Sequence[str], path: str | Path,
@@ -115,7 +115,7 @@ def fig4_paths(hmap: HospitabilityMap, paths: np.ndarray, modes: Sequence[str], 
         modes: Mode of each vehicle (``"converging"`` or ``"drive"``).
         target_path: ``(steps + 1, 2)`` world ``(x, y)`` of the true target.
     """
-    plt = _pyplot()
+    plt = pyplot()
     g = hmap.grid
     fig, ax = plt.subplots(figsize=(5.5, 5.5))
     _draw_map(ax, hmap, alpha=0.55)
@@ -140,13 +140,13 @@ def fig4_paths(hmap: HospitabilityMap, paths: np.ndarray, modes: Sequence[str], 
     ax.set_ylabel("x2")
     ax.legend(loc="upper right", fontsize=7, framealpha=0.8)
     ax.set_title("Paths of the UAVs")
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def animate_search(hmap: HospitabilityMap, densities: Sequence[np.ndarray], paths: np.ndarray,
                    target_path: np.ndarray, path: str | Path, fps: int = 10) -> Path:
     """An animated GIF of a search: density, vehicles and target at every recorded step."""
-    plt = _pyplot()
+    plt = pyplot()
     from matplotlib.animation import FuncAnimation, PillowWriter
 
     g = hmap.grid

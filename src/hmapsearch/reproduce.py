@@ -66,9 +66,9 @@ def text(table: str, rows: list[dict[str, object]]) -> str:
 
 
 def bar_chart(rows: list[dict[str, object]], path: Path) -> Path:
-    from hmapsearch.plot import _pyplot, _save
+    from hmapsearch.plot import pyplot, save_figure
 
-    plt = _pyplot()
+    plt = pyplot()
     tables = sorted({r["table"] for r in rows})
     fig, axes = plt.subplots(2, len(tables), figsize=(6 * len(tables), 7), squeeze=False,
                              constrained_layout=True)
@@ -97,7 +97,7 @@ def bar_chart(rows: list[dict[str, object]], path: Path) -> Path:
                 ax.set_xlabel("converging UAVs")
             if row_i == 0 and c == 0:
                 ax.legend(fontsize=7)
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def reproduce(which: str, *, trials: int = 50, out: Path, workers: int | None = None,

@@ -7,15 +7,9 @@ from pathlib import Path
 
 import numpy as np
 
+from hmapsearch.assemble import build_setup
 from hmapsearch.scenario import Scenario, load_scenario
-from hmapsearch.sim import (
-    DensityTracker,
-    TrialResult,
-    TrialSetup,
-    build_setup,
-    run_trial,
-    trial_seed,
-)
+from hmapsearch.sim import DensityTracker, TrialResult, TrialSetup, run_trial, trial_seed
 
 GIF_FRAMES = 120
 
@@ -73,7 +67,7 @@ def run_one(sc: Scenario, out: Path, *, gif: bool = True, index: int = 0
 def write_geo_outputs(sc: Scenario, setup: TrialSetup, result: TrialResult, out: Path
                       ) -> list[Path]:
     """GeoTIFF (map, density snapshots), NetCDF (density over time), GeoJSON (tracks)."""
-    from hmapsearch.sim import build_terrain_map
+    from hmapsearch.assemble import build_terrain_map
     from hmapsearch.terrain.io import write_geojson, write_geotiff, write_netcdf
 
     tm = build_terrain_map(sc)

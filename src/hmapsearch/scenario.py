@@ -25,57 +25,18 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import json
-import math
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from hmapsearch.density.ftcs import BOUNDARIES, HMAP_MODES
 from hmapsearch.errors import HmapsearchError
+from hmapsearch.planners.registry import get_planner, import_planners, planner_class
 from hmapsearch.searchmap import StaticTarget
+from hmapsearch.validate import boolean, choice, integer, load_toml, number, pair
 
 MAP_KINDS = ("cross", "three_roads", "array", "terrain")
 CLOCKS = ("arrival", "launch")
-
-
-# ---------------------------------------------------------------------------- value checkers
-def _num(value: Any, name: str, *, lo: float | None = None, hi: float | None = None,
-         lo_open: bool = False) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise HmapsearchError(f"{name} must be a finite number, got {value!r}")
-    if lo is not None and (value <= lo if lo_open else value < lo):
-        raise HmapsearchError(f"{name} must be {'>' if lo_open else '>='} {lo:g}, got {value!r}")
-    if hi is not None and value > hi:
-        raise HmapsearchError(f"{name} must be <= {hi:g}, got {value!r}")
-    return float(value)
-
-
-def _int(value: Any, name: str, *, lo: int | None = None, hi: int | None = None) -> int:
-    if isinstance(value, bool) or not isinstance(value, int):
-        raise HmapsearchError(f"{name} must be an integer, got {value!r}")
-    if lo is not None and value < lo:
-        raise HmapsearchError(f"{name} must be >= {lo}, got {value!r}")
-    if hi is not None and value > hi:
-        raise HmapsearchError(f"{name} must be <= {hi}, got {value!r}")
-    return value
-
-
-def _choice(value: Any, name: str, options: tuple[str, ...]) -> str:
-    if value not in options:
-        raise HmapsearchError(f"{name} must be one of {', '.join(options)}; got {value!r}")
-    return value
-
-
-def _bool(value: Any, name: str) -> bool:
-    if not isinstance(value, bool):
-        raise HmapsearchError(f"{name} must be true or false, got {value!r}")
-    return value
-
-
-def _pair(value: Any, name: str, **kw: Any) -> tuple[float, float]:
-    if isinstance(value, (list, tuple)) and len(value) == 2:
-        return (_num(value[0], f"{name}[0]", **kw), _num(value[1], f"{name}[1]", **kw))
-    raise HmapsearchError(f"{name} must be a pair [a, b] of numbers, got {value!r}")
 
 
 # ---------------------------------------------------------------------------- sections
@@ -111,10 +72,10 @@ class MapConfig:
     step_seconds: float = 1.0
 
     def __post_init__(self) -> None:
-        _choice(self.kind, "map.kind", MAP_KINDS)
-        _int(self.n, "map.n", lo=3, hi=100_000)
-        _num(self.width, "map.width", lo=0, lo_open=True, hi=self.n)
-        _num(self.c, "map.c", lo=0, lo_open=True)
+        choice(self.kind, "map.kind", MAP_KINDS)
+        integer(self.n, "map.n", lo=3, hi=100_000)
+        number(self.width, "map.width", lo=0, lo_open=True, hi=self.n)
+        number(self.c, "map.c", lo=0, lo_open=True)
         if self.kind == "three_roads" and len(self.angles) != 3:
             raise HmapsearchError(f"map.angles must hold 3 angles, got {list(self.angles)!r}")
         if self.kind == "array" and not self.file:
@@ -122,15 +83,15 @@ class MapConfig:
         if self.kind == "terrain" and not self.layers:
             raise HmapsearchError("map.layers must name a layers file when map.kind = 'terrain'")
         if self.last_known_lonlat is not None:
-            lon, lat = _pair(self.last_known_lonlat, "map.last_known_lonlat")
+            lon, lat = pair(self.last_known_lonlat, "map.last_known_lonlat")
             if not (-180 <= lon <= 180 and -90 <= lat <= 90):
                 raise HmapsearchError(f"map.last_known_lonlat must be [lon, lat] in degrees, got "
                                       f"{list(self.last_known_lonlat)!r}")
         if self.last_known_xy is not None:
-            _pair(self.last_known_xy, "map.last_known_xy")
+            pair(self.last_known_xy, "map.last_known_xy")
         if not isinstance(self.start_time, str):
             raise HmapsearchError(f"map.start_time must be a string, got {self.start_time!r}")
-        _num(self.step_seconds, "map.step_seconds", lo=0, lo_open=True)
+        number(self.step_seconds, "map.step_seconds", lo=0, lo_open=True)
 
 
 @dataclass(frozen=True, kw_only=True, slots=True)
@@ -160,15 +121,15 @@ class DensityConfig:
     last_known: tuple[float, float] | None = None
 
     def __post_init__(self) -> None:
-        _pair(self.sigma, "density.sigma", lo=0, lo_open=True)
-        _num(self.dt, "density.dt", lo=0, lo_open=True)
-        _num(self.sigma0, "density.sigma0", lo=0, lo_open=True)
-        _num(self.eps_rel, "density.eps_rel", lo=0, lo_open=True, hi=1.0)
-        _choice(self.boundary, "density.boundary", ("reflect", "absorb"))
-        _choice(self.hmap_mode, "density.hmap_mode", ("multiply", "barrier"))
-        _bool(self.strict, "density.strict")
+        pair(self.sigma, "density.sigma", lo=0, lo_open=True)
+        number(self.dt, "density.dt", lo=0, lo_open=True)
+        number(self.sigma0, "density.sigma0", lo=0, lo_open=True)
+        number(self.eps_rel, "density.eps_rel", lo=0, lo_open=True, hi=1.0)
+        choice(self.boundary, "density.boundary", BOUNDARIES)
+        choice(self.hmap_mode, "density.hmap_mode", HMAP_MODES)
+        boolean(self.strict, "density.strict")
         if self.last_known is not None:
-            _pair(self.last_known, "density.last_known")
+            pair(self.last_known, "density.last_known")
 
 
 @dataclass(frozen=True, kw_only=True, slots=True)
@@ -200,15 +161,15 @@ class VehiclesConfig:
     drive_lookahead: int = 3
 
     def __post_init__(self) -> None:
-        _int(self.count, "vehicles.count", lo=1, hi=64)
-        _int(self.converging, "vehicles.converging", lo=0, hi=self.count)
-        _int(self.footprint, "vehicles.footprint", lo=1, hi=99)
+        integer(self.count, "vehicles.count", lo=1, hi=64)
+        integer(self.converging, "vehicles.converging", lo=0, hi=self.count)
+        integer(self.footprint, "vehicles.footprint", lo=1, hi=99)
         if self.footprint % 2 == 0:
             raise HmapsearchError(f"vehicles.footprint must be odd, got {self.footprint!r}")
-        _num(self.pd, "vehicles.pd", lo=0, lo_open=True, hi=1)
-        _num(self.pfa, "vehicles.pfa", lo=0, hi=1)
-        _bool(self.drive_detects_mobile, "vehicles.drive_detects_mobile")
-        _int(self.drive_lookahead, "vehicles.drive_lookahead", lo=1, hi=6)
+        number(self.pd, "vehicles.pd", lo=0, lo_open=True, hi=1)
+        number(self.pfa, "vehicles.pfa", lo=0, hi=1)
+        boolean(self.drive_detects_mobile, "vehicles.drive_detects_mobile")
+        integer(self.drive_lookahead, "vehicles.drive_lookahead", lo=1, hi=6)
         if self.starts is not None:
             if len(self.starts) != self.count:
                 raise HmapsearchError(
@@ -220,7 +181,7 @@ class VehiclesConfig:
                     raise HmapsearchError(f"vehicles.starts[{i}] must be [row, col, heading], "
                                           f"got {s!r}")
                 for k, part in enumerate(("row", "col", "heading")):
-                    _int(s[k], f"vehicles.starts[{i}].{part}", lo=0)
+                    integer(s[k], f"vehicles.starts[{i}].{part}", lo=0)
 
 
 @dataclass(frozen=True, kw_only=True, slots=True)
@@ -241,15 +202,16 @@ class TargetConfig:
     prior: tuple[StaticTarget, ...] = ()
 
     def __post_init__(self) -> None:
-        _num(self.speed, "target.speed", lo=0, hi=1.0)
-        _num(self.start_radius, "target.start_radius", lo=0, lo_open=True)
+        number(self.speed, "target.speed", lo=0, hi=1.0)
+        number(self.start_radius, "target.start_radius", lo=0, lo_open=True)
         for i, s in enumerate(self.static):
-            _pair(s, f"target.static[{i}]")
+            pair(s, f"target.static[{i}]")
 
 
 @dataclass(frozen=True, kw_only=True, slots=True)
 class PlannerConfig:
-    """The planner of the converging vehicles.
+    """The planner of the converging vehicles. Its parameters are checked by the planner class
+    itself (:mod:`hmapsearch.planners`), once, when the class is known.
 
     Attributes:
         name: A registered planner (``ppp``, ``greedy``, ``exhaustive-road``, ``lawnmower``,
@@ -260,6 +222,8 @@ class PlannerConfig:
         map: PPP/greedy: plan on the ``search`` map of eq. 12 or on the current ``density``.
         module: Your own planners: a module (dotted name) or a ``.py`` file (relative to the
             scenario) imported before the planner is looked up, so that it can register them.
+        params: Further keyword arguments of the planner class (``[planner.params]``), for
+            planners of your own.
     """
 
     name: str = "ppp"
@@ -267,37 +231,43 @@ class PlannerConfig:
     flat_tol: float = 1e-9
     map: str = "search"
     module: str | None = None
+    params: tuple[tuple[str, Any], ...] = ()
 
     def __post_init__(self) -> None:
         if not isinstance(self.name, str) or not self.name:
             raise HmapsearchError(f"planner.name must be a planner's name, got {self.name!r}")
-        _int(self.lookahead, "planner.lookahead", lo=1, hi=6)
-        _num(self.flat_tol, "planner.flat_tol", lo=0)
-        _choice(self.map, "planner.map", ("search", "density"))
         if self.module is not None and (not isinstance(self.module, str) or not self.module):
             raise HmapsearchError(f"planner.module must name a module or a .py file, got "
                                   f"{self.module!r}")
+        cls = planner_class(self.name)
+        if cls is not None:  # a known class checks its own parameters now
+            self._instantiate(cls)
 
     def make(self, base_dir: str = "."):
         """The planner: ``module`` imported first, then the registered class by ``name``."""
-        from hmapsearch.planners.base import get_planner, import_planners
-
         if self.module is not None:
             import_planners(self.module, base_dir)
-        return get_planner(self.name, **self.params())
+        cls = planner_class(self.name)
+        if cls is None:
+            get_planner(self.name)  # the error that lists the known names
+        return self._instantiate(cls)
 
-    def params(self) -> dict[str, Any]:
-        """Keyword arguments for the registered planner class, by its signature."""
+    def kwargs(self, cls: type) -> dict[str, Any]:
+        """Keyword arguments for planner class ``cls``: the fields its signature takes, then
+        ``params``."""
         import inspect
 
-        from hmapsearch.planners.base import _REGISTRY, planner_names
-
-        planner_names()
-        cls = _REGISTRY.get(self.name)
-        if cls is None:
-            return {}
         sig = inspect.signature(cls.__init__).parameters
-        return {k: getattr(self, k) for k in ("lookahead", "flat_tol", "map") if k in sig}
+        out = {k: getattr(self, k) for k in ("lookahead", "flat_tol", "map") if k in sig}
+        out.update(dict(self.params))
+        return out
+
+    def _instantiate(self, cls: type):
+        try:
+            return cls(**self.kwargs(cls))
+        except TypeError as exc:
+            raise HmapsearchError(f"planner {self.name!r}: {exc} (planner.params "
+                                  f"{dict(self.params)!r})") from None
 
 
 @dataclass(frozen=True, kw_only=True, slots=True)
@@ -324,13 +294,13 @@ class RunConfig:
     snapshots: tuple[int, ...] = (20, 40, 60, 80)
 
     def __post_init__(self) -> None:
-        _int(self.max_steps, "run.max_steps", lo=1, hi=10_000_000)
-        _choice(self.clock, "run.clock", CLOCKS)
-        _int(self.arrival_radius, "run.arrival_radius", lo=0, hi=1000)
-        _bool(self.stop_on_detection, "run.stop_on_detection")
-        _int(self.seed, "run.seed", lo=0)
+        integer(self.max_steps, "run.max_steps", lo=1, hi=10_000_000)
+        choice(self.clock, "run.clock", CLOCKS)
+        integer(self.arrival_radius, "run.arrival_radius", lo=0, hi=1000)
+        boolean(self.stop_on_detection, "run.stop_on_detection")
+        integer(self.seed, "run.seed", lo=0)
         for i, s in enumerate(self.snapshots):
-            _int(s, f"run.snapshots[{i}]", lo=0)
+            integer(s, f"run.snapshots[{i}]", lo=0)
 
 
 @dataclass(frozen=True, kw_only=True, slots=True)
@@ -372,6 +342,8 @@ class Scenario:
     def to_dict(self) -> dict[str, Any]:
         """The model's parameters as plain data (no variants, no file location)."""
         d = {k: _plain(dataclasses.asdict(getattr(self, k))) for k in SECTIONS}
+        if not d["planner"]["params"]:  # absent when empty: digests of older scenarios stay
+            del d["planner"]["params"]
         d["name"] = self.name
         return d
 
@@ -447,18 +419,18 @@ def _convert(section: str, key: str, value: Any) -> Any:
     if section == "density" and key == "sigma":
         if isinstance(value, (int, float)) and not isinstance(value, bool):
             return (float(value), float(value))
-        return _pair(value, name)
+        return pair(value, name)
     if section == "density" and key == "last_known":
-        return None if value is None else _pair(value, name)
+        return None if value is None else pair(value, name)
     if section == "map" and key == "angles":
-        return _tuple_of(value, name, _num)
+        return _tuple_of(value, name, number)
     if section == "map" and key in ("last_known_lonlat", "last_known_xy"):
-        return None if value is None else _pair(value, name)
+        return None if value is None else pair(value, name)
     if section == "vehicles" and key == "starts":
         return None if value is None else _tuple_of(
             value, name, lambda v, n: tuple(v) if isinstance(v, (list, tuple)) else v)
     if section == "target" and key == "static":
-        return _tuple_of(value, name, lambda v, n: _pair(v, n))
+        return _tuple_of(value, name, lambda v, n: pair(v, n))
     if section == "target" and key == "prior":
         def peak(v: Any, n: str) -> StaticTarget:
             if isinstance(v, StaticTarget):
@@ -470,8 +442,12 @@ def _convert(section: str, key: str, value: Any) -> Any:
             except HmapsearchError as exc:
                 raise HmapsearchError(f"{n}: {exc}") from None
         return _tuple_of(value, name, peak)
+    if section == "planner" and key == "params":
+        if not isinstance(value, (dict, tuple)):
+            raise HmapsearchError(f"{name} must be a table of keyword arguments, got {value!r}")
+        return tuple(sorted(dict(value).items()))
     if section == "run" and key == "snapshots":
-        return _tuple_of(value, name, lambda v, n: _int(v, n, lo=0))
+        return _tuple_of(value, name, lambda v, n: integer(v, n, lo=0))
     return value
 
 
@@ -511,7 +487,7 @@ def _variant(table: Any, i: int) -> Variant:
         raise HmapsearchError(f"{name}.planner must be a string, got {planner!r}")
     conv = table.get("converging")
     if conv is not None:
-        _int(conv, f"{name}.converging", lo=0)
+        integer(conv, f"{name}.converging", lo=0)
     sets = table.get("set", {})
     if not isinstance(sets, dict):
         raise HmapsearchError(f"{name}.set must be a table of dotted keys, got {sets!r}")
@@ -567,25 +543,6 @@ def scenario_from_dict(data: dict[str, Any], base_dir: str = ".") -> Scenario:
     for n in names:  # every variant must itself be valid
         sc.resolve(n)
     return sc
-
-
-def load_toml(path: str | Path, what: str, build):
-    """Parse a TOML file and ``build(data, base_dir)`` from it.
-
-    A missing file or bad TOML is an error naming ``what`` and the file; an error of ``build``
-    is prefixed with the file's name.
-    """
-    path = Path(path)
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise HmapsearchError(f"{what} {str(path)!r}: cannot read: {exc.strerror}") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise HmapsearchError(f"{what} {str(path)!r}: not valid TOML: {exc}") from None
-    try:
-        return build(data, base_dir=str(path.parent))
-    except HmapsearchError as exc:
-        raise HmapsearchError(f"{path.name}: {exc}") from None
 
 
 def load_scenario(path: str | Path) -> Scenario:

@@ -1,11 +1,12 @@
 import numpy as np
 import pytest
 
+from hmapsearch.assemble import build_setup
 from hmapsearch.checks import CheckError, check_planner
 from hmapsearch.errors import HmapsearchError
 from hmapsearch.planners import Planner, PPPPlanner, get_planner, planner_names
 from hmapsearch.scenario import Scenario
-from hmapsearch.sim import build_setup, run_trial, trial_seed
+from hmapsearch.sim import run_trial, trial_seed
 from hmapsearch.vehicle import next_cell
 
 BUILT_IN = ["exhaustive-road", "greedy", "lawnmower", "ppp", "random"]

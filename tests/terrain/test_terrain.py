@@ -7,11 +7,11 @@ import pytest
 
 pytest.importorskip("rasterio")  # the geo extra is part of the dev install; skip without it
 
+from hmapsearch.demo_geo import junction_lonlat, osm_extract, prepare_example
 from hmapsearch.density import gaussian_initial, propagate
 from hmapsearch.errors import HmapsearchError
 from hmapsearch.terrain.build import build_terrain
 from hmapsearch.terrain.config import load_layers
-from hmapsearch.terrain.example import junction_lonlat, osm_extract, prepare_example
 from hmapsearch.terrain.io import read_geotiff, write_geotiff
 
 
@@ -141,7 +141,7 @@ def test_bad_files_are_named(example, tmp_path):
     p = _layers(tmp_path, '[roads]\nfile = "nocrs.shp"\n')
     with pytest.raises(HmapsearchError, match=r"roads.file '.*nocrs.shp' has no CRS"):
         build_terrain(load_layers(p))
-    from hmapsearch.terrain.example import make_dem
+    from hmapsearch.demo_geo import make_dem
 
     make_dem(tmp_path / "far.tif", (10.0, 45.0, 10.05, 45.05))
     p = _layers(tmp_path, f'[roads]\nfile = "{osm_extract()}"\n[dem]\nfile = "far.tif"\n')
@@ -157,8 +157,8 @@ def test_bad_files_are_named(example, tmp_path):
 
 def test_last_known_outside_the_extent(example, tmp_path):
     _, _, scenario, _ = example
+    from hmapsearch.assemble import build_setup
     from hmapsearch.scenario import load_scenario
-    from hmapsearch.sim import build_setup
 
     sc = load_scenario(scenario).override({"map.last_known_lonlat": [27.5, 60.0]})
     with pytest.raises(HmapsearchError, match=r"map.last_known_lonlat \[27.5, 60.0\] lies "
@@ -204,8 +204,8 @@ def test_missing_extra_is_named(monkeypatch):
 
 def test_last_known_in_the_grid_crs_and_cli_names_the_file(example, tmp_path):
     _, _, scenario, tm = example
+    from hmapsearch.assemble import build_setup
     from hmapsearch.scenario import load_scenario
-    from hmapsearch.sim import build_setup
 
     lon, lat = junction_lonlat(osm_extract())
     col, row = tm.lonlat_to_cell(lon, lat)

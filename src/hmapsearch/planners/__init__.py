@@ -1,7 +1,13 @@
 """Planners: the interface, the registry by name and the built-in planners."""
 
-from hmapsearch.planners.base import Planner, SimState, get_planner, planner_names
+from hmapsearch.planners.base import Planner, SimState, compiled_kind
 from hmapsearch.planners.lookahead import GreedyPlanner, PPPPlanner
+from hmapsearch.planners.registry import (
+    get_planner,
+    import_planners,
+    planner_class,
+    planner_names,
+)
 from hmapsearch.planners.simple import ExhaustiveRoadPlanner, LawnmowerPlanner, RandomPlanner
 
 __all__ = [
@@ -12,6 +18,9 @@ __all__ = [
     "Planner",
     "RandomPlanner",
     "SimState",
+    "compiled_kind",
     "get_planner",
+    "import_planners",
+    "planner_class",
     "planner_names",
 ]

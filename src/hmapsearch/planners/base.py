@@ -8,22 +8,20 @@ units of 45° (see :mod:`hmapsearch.vehicle`). Subclasses register themselves by
         def plan(self, state):
             return {v: 0 for v in state.controlled}
 
-Built-in planners also have a compiled form (``code``), which lets a whole trial run in one
-compiled loop; a planner without one runs in the Python loop, step by step, with the same
-results for the same seed.
+Built-in planners also have a compiled form (``compiled``, one of the kinds of
+:mod:`hmapsearch.planners.kernels`), which lets a whole trial run in one compiled loop; a
+planner without one runs in the Python loop, step by step, with the same results for the same
+seed. Only a class that declares ``compiled`` itself runs compiled: a subclass of a built-in
+that does not runs in the Python loop, so an overridden :meth:`Planner.plan` is always called.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, ClassVar
+from types import MappingProxyType
+from typing import Any, ClassVar
 
 import numpy as np
-
-from hmapsearch.errors import HmapsearchError
-
-if TYPE_CHECKING:
-    from hmapsearch.sim import TrialSetup
 
 _REGISTRY: dict[str, type[Planner]] = {}
 
@@ -67,11 +65,13 @@ class Planner:
 
     Attributes:
         name: The registry name.
-        code: The compiled planner's number, or ``None`` for a Python-only planner.
+        compiled: The compiled planner kind (:mod:`hmapsearch.planners.kernels`), or ``None``
+            for a Python-only planner. Read through :func:`compiled_kind`, which honours it
+            only on the class that declares it.
     """
 
     name: ClassVar[str] = ""
-    code: ClassVar[int | None] = None
+    compiled: ClassVar[int | None] = None
 
     def __init_subclass__(cls, name: str | None = None, **kwargs: object) -> None:
         super().__init_subclass__(**kwargs)
@@ -81,14 +81,15 @@ class Planner:
             cls.name = name
             _REGISTRY[name] = cls
 
-    def reset(self, setup: TrialSetup, rng: np.random.Generator) -> None:
-        """Called once before a trial; override to precompute (for example goal lists)."""
+    def reset(self, setup: Any, rng: np.random.Generator) -> None:
+        """Called once before a trial with its :class:`~hmapsearch.sim.TrialSetup`; override to
+        precompute (for example goal lists)."""
 
     def plan(self, state: SimState) -> dict[int, int]:
         """The turn of each vehicle in ``state.controlled``."""
         raise NotImplementedError
 
-    def kernel_args(self, setup: TrialSetup) -> dict[str, object]:
+    def kernel_args(self, setup: Any) -> dict[str, object]:
         """Arrays and numbers the compiled trial loop needs (compiled planners only)."""
         return {}
 
@@ -96,59 +97,14 @@ class Planner:
         return f"{type(self).__name__}()"
 
 
-_IMPORTED: dict[str, object] = {}
+def compiled_kind(planner: Planner) -> int | None:
+    """The compiled kind of ``planner``: declared by its own class, else ``None`` (the Python
+    loop). A subclass of a built-in that does not declare ``compiled`` again inherits nothing,
+    so its own :meth:`Planner.plan` runs."""
+    return type(planner).__dict__.get("compiled")
 
 
-def import_planners(module: str, base_dir: str = ".") -> object:
-    """Import a module (dotted name) or a ``.py`` file that registers planners; once each.
-
-    Raises:
-        HmapsearchError: the module cannot be imported (the message names it and why).
-    """
-    import importlib
-    import importlib.util
-    from pathlib import Path
-
-    is_file = module.endswith(".py")
-    key = str((Path(base_dir) / module).resolve()) if is_file else module
-    if key in _IMPORTED:
-        return _IMPORTED[key]
-    try:
-        if is_file:
-            path = Path(key)
-            if not path.exists():
-                raise HmapsearchError(f"planner.module {module!r}: no such file {str(path)!r}")
-            spec = importlib.util.spec_from_file_location(f"hmapsearch_user_{path.stem}", path)
-            mod = importlib.util.module_from_spec(spec)
-            spec.loader.exec_module(mod)  # type: ignore[union-attr]
-        else:
-            mod = importlib.import_module(module)
-    except HmapsearchError:
-        raise
-    except Exception as exc:
-        raise HmapsearchError(f"planner.module {module!r}: cannot import: "
-                              f"{type(exc).__name__}: {exc}") from None
-    _IMPORTED[key] = mod
-    return mod
-
-
-def planner_names() -> list[str]:
-    """The names of the registered planners."""
-    from hmapsearch import planners  # noqa: F401  (registers the built-ins)
-
-    return sorted(_REGISTRY)
-
-
-def get_planner(name: str, **params: object) -> Planner:
-    """A new planner by registry name.
-
-    Raises:
-        HmapsearchError: unknown name (the message lists the known ones), or bad parameters.
-    """
-    names = planner_names()
-    if name not in _REGISTRY:
-        raise HmapsearchError(f"planner.name: unknown planner {name!r}; known: {', '.join(names)}")
-    try:
-        return _REGISTRY[name](**params)
-    except TypeError as exc:
-        raise HmapsearchError(f"planner {name!r}: {exc}") from None
+def registered_planners() -> MappingProxyType[str, type[Planner]]:
+    """The registered planner classes by name (read-only; built-ins are registered when
+    :mod:`hmapsearch.planners` is imported)."""
+    return MappingProxyType(_REGISTRY)

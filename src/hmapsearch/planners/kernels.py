@@ -13,6 +13,12 @@ from hmapsearch.vehicle import TURNS, footprint_bounds, next_cell
 
 NTURN = 7
 
+# The compiled planner kinds a planner class may declare (``Planner.compiled``); the compiled
+# trial loop dispatches on them.
+LOOKAHEAD = 0  # plan_lookahead on the search map or the density (PPP, greedy)
+RANDOM = 1  # plan_random
+GOALS = 2  # plan_goals on per-vehicle goal lists (exhaustive-road, lawnmower)
+
 
 @njit(cache=True, nogil=True, fastmath={"nnan", "ninf", "nsz"})
 def map_max(m):  # pragma: no cover - compiled
@@ -108,7 +114,6 @@ def plan_lookahead(m, pos, head, order, horizon, r, flat_tol, share_future, bloc
     bst = stamp[0]
     for v in range(pos.shape[0]):  # present: every vehicle's cell
         blocked[pos[v, 0], pos[v, 1]] = bst
-    npaths = NTURN**horizon
     prow = np.empty(horizon, dtype=np.int64)
     pcol = np.empty(horizon, dtype=np.int64)
     brow = np.empty(horizon, dtype=np.int64)
@@ -119,48 +124,9 @@ def plan_lookahead(m, pos, head, order, horizon, r, flat_tol, share_future, bloc
         if mmax <= 0.0:  # nothing to look for: hold the course (no path can score)
             out[oi] = hold(row, col, hd, ny, nx)
             continue
-        best = -1.0
-        bturn = 0
-        blen = 0
-        for code in range(npaths):
-            # decode: the first move is the most significant digit, so ties keep the earlier
-            # path, whose first move is the straighter one
-            rr, cc, hh = row, col, hd
-            div = npaths // NTURN
-            rem = code
-            ok = True
-            first = 0
-            for step in range(horizon):
-                digit = rem // div
-                rem = rem % div
-                div = max(div // NTURN, 1)
-                turn = TURNS[digit]
-                if step == 0:
-                    first = turn
-                rr, cc, hh, ok = next_cell(rr, cc, hh, turn, ny, nx)
-                if not ok:
-                    break
-                prow[step] = rr
-                pcol[step] = cc
-            if not ok:
-                continue
-            stamp[0] += 1
-            sst = stamp[0]
-            score = 0.0
-            for step in range(horizon):
-                r0, r1, c0, c1 = footprint_bounds(prow[step], pcol[step], r, ny, nx)
-                for i in range(r0, r1):
-                    for j in range(c0, c1):
-                        if seen[i, j] != sst and blocked[i, j] != bst:
-                            seen[i, j] = sst
-                            score += m[i, j]
-            if score > best:
-                best = score
-                bturn = first
-                blen = horizon
-                for step in range(horizon):
-                    brow[step] = prow[step]
-                    bcol[step] = pcol[step]
+        best, bturn = _best_path(m, row, col, hd, horizon, r, blocked, bst, seen, stamp,
+                                 prow, pcol, brow, bcol)
+        blen = horizon
         if best < 0.0:  # no admissible path of this length: fall back to one move
             out[oi] = hold(row, col, hd, ny, nx)
             continue
@@ -168,7 +134,7 @@ def plan_lookahead(m, pos, head, order, horizon, r, flat_tol, share_future, bloc
             if gr < 0:
                 gr, gc = first_at(m, mmax)
             out[oi] = steer(row, col, hd, gr, gc, ny, nx)
-            rr, cc, hh, ok = next_cell(row, col, hd, out[oi], ny, nx)
+            rr, cc, _, _ = next_cell(row, col, hd, out[oi], ny, nx)
             brow[0] = rr
             bcol[0] = cc
             blen = 1
@@ -180,6 +146,60 @@ def plan_lookahead(m, pos, head, order, horizon, r, flat_tol, share_future, bloc
                 for i in range(r0, r1):
                     for j in range(c0, c1):
                         blocked[i, j] = bst
+
+
+@njit(cache=True, nogil=True)
+def _best_path(m, row, col, hd, horizon, r, blocked, bst, seen, stamp, prow, pcol, brow, bcol
+               ):  # pragma: no cover - compiled
+    """The best of the ``7**horizon`` paths from ``(row, col, hd)``: ``(score, first turn)``,
+    its cells in ``brow, bcol``; score -1 when no path of that length stays on the map.
+
+    A path scores the mass of ``m`` under its footprints, each cell once (``seen`` holds the
+    path's stamp), cells holding ``bst`` in ``blocked`` excluded.
+    """
+    ny, nx = m.shape
+    npaths = NTURN**horizon
+    best = -1.0
+    bturn = 0
+    for code in range(npaths):
+        # decode: the first move is the most significant digit, so ties keep the earlier
+        # path, whose first move is the straighter one
+        rr, cc, hh = row, col, hd
+        div = npaths // NTURN
+        rem = code
+        ok = True
+        first = 0
+        for step in range(horizon):
+            digit = rem // div
+            rem = rem % div
+            div = max(div // NTURN, 1)
+            turn = TURNS[digit]
+            if step == 0:
+                first = turn
+            rr, cc, hh, ok = next_cell(rr, cc, hh, turn, ny, nx)
+            if not ok:
+                break
+            prow[step] = rr
+            pcol[step] = cc
+        if not ok:
+            continue
+        stamp[0] += 1
+        sst = stamp[0]
+        score = 0.0
+        for step in range(horizon):
+            r0, r1, c0, c1 = footprint_bounds(prow[step], pcol[step], r, ny, nx)
+            for i in range(r0, r1):
+                for j in range(c0, c1):
+                    if seen[i, j] != sst and blocked[i, j] != bst:
+                        seen[i, j] = sst
+                        score += m[i, j]
+        if score > best:
+            best = score
+            bturn = first
+            for step in range(horizon):
+                brow[step] = prow[step]
+                bcol[step] = pcol[step]
+    return best, bturn
 
 
 @njit(cache=True, nogil=True)

@@ -31,7 +31,7 @@ class PPPPlanner(Planner, name="ppp"):
             gathers density again: PPP's *past*); ``"density"`` on the current density alone.
     """
 
-    code = 0
+    compiled = kernels.LOOKAHEAD
     share_future = True
 
     MAPS = ("search", "density")
@@ -78,7 +78,7 @@ class GreedyPlanner(PPPPlanner, name="greedy"):
     """One-step greedy: the move whose next footprint holds the most density; vehicles only
     avoid each other's present cells (no shared future)."""
 
-    code = 1
+    compiled = kernels.LOOKAHEAD
     share_future = False
 
     def __init__(self, flat_tol: float = 1e-9, map: str = "search") -> None:

@@ -13,7 +13,7 @@ from hmapsearch.planners.base import Planner, SimState
 class RandomPlanner(Planner, name="random"):
     """A uniformly random admissible move each step: the floor any planner must beat."""
 
-    code = 2
+    compiled = kernels.RANDOM
 
     def plan(self, state: SimState) -> dict[int, int]:
         order = np.asarray(state.controlled, dtype=np.int64)
@@ -115,7 +115,7 @@ class ExhaustiveRoadPlanner(_GoalPlanner, name="exhaustive-road"):
     hospitable cells outward along the roads. Arms are dealt to the converging vehicles
     round-robin; each vehicle skips only what it has sensed itself."""
 
-    code = 3
+    compiled = kernels.GOALS
 
     def goal_lists(self, setup) -> list[np.ndarray]:
         conv = [v for v in range(setup.n_vehicles) if setup.converging[v]]
@@ -132,7 +132,7 @@ class LawnmowerPlanner(_GoalPlanner, name="lawnmower"):
     """The paper's baseline, second reading: the classical boustrophedon sweep of the whole
     map, one horizontal strip per converging vehicle, lanes ``r`` cells apart."""
 
-    code = 4
+    compiled = kernels.GOALS
 
     def goal_lists(self, setup) -> list[np.ndarray]:
         ny, nx = setup.hmap.shape

@@ -28,7 +28,7 @@ from pathlib import Path
 from typing import Any
 
 from hmapsearch.errors import HmapsearchError
-from hmapsearch.scenario import _bool, _num, load_toml
+from hmapsearch.validate import boolean, load_toml, number
 
 # Road classes (OSM ``highway`` values, the classes of https://wiki.openstreetmap.org/wiki/Key:highway).
 # Weights: ours, falling with the class in that hierarchy (a faster road is more hospitable to a
@@ -142,7 +142,7 @@ def _weights(t: dict[str, Any], key: str, name: str, base: dict[str, float]) -> 
         raise HmapsearchError(f"{name}.{key} must be a table of class = weight, got {table!r}")
     out = dict(base)
     for k, v in table.items():
-        out[str(k)] = _num(v, f"{name}.{key}.{k}", lo=0)
+        out[str(k)] = number(v, f"{name}.{key}.{k}", lo=0)
     return out
 
 
@@ -156,33 +156,33 @@ def layers_from_dict(data: dict[str, Any], base_dir: str = ".") -> LayersConfig:
     if extent is not None:
         if not (isinstance(extent, list) and len(extent) == 4):
             raise HmapsearchError(f"grid.extent must be [xmin, ymin, xmax, ymax], got {extent!r}")
-        extent = tuple(_num(v, f"grid.extent[{i}]") for i, v in enumerate(extent))
+        extent = tuple(number(v, f"grid.extent[{i}]") for i, v in enumerate(extent))
         if not (extent[0] < extent[2] and extent[1] < extent[3]):
             raise HmapsearchError(f"grid.extent must have xmin < xmax and ymin < ymax: {extent!r}")
     crs = g.get("crs", "auto")
     if not isinstance(crs, str):
         raise HmapsearchError(f"grid.crs must be a string such as 'EPSG:32635', got {crs!r}")
-    grid = GridSpec(crs=crs, cell=_num(g.get("cell", 10.0), "grid.cell", lo=0, lo_open=True),
-                    extent=extent, margin=_num(g.get("margin", 0.0), "grid.margin", lo=0))
+    grid = GridSpec(crs=crs, cell=number(g.get("cell", 10.0), "grid.cell", lo=0, lo_open=True),
+                    extent=extent, margin=number(g.get("margin", 0.0), "grid.margin", lo=0))
     roads = landcover = dem = water = None
     if (t := _table(data, "roads", ("file", "class_field", "weights", "widths",
                                     "default_weight", "default_width"))) is not None:
         roads = RoadsSpec(file=t["file"], class_field=str(t.get("class_field", "highway")),
                           weights=_weights(t, "weights", "roads", ROAD_WEIGHTS),
                           widths=_weights(t, "widths", "roads", ROAD_WIDTHS),
-                          default_weight=_num(t.get("default_weight", 0.6),
+                          default_weight=number(t.get("default_weight", 0.6),
                                               "roads.default_weight", lo=0),
-                          default_width=_num(t.get("default_width", 7.0),
+                          default_width=number(t.get("default_width", 7.0),
                                              "roads.default_width", lo=0, lo_open=True))
     if (t := _table(data, "landcover", ("file", "weights", "default"))) is not None:
         landcover = LandcoverSpec(file=t["file"],
                                   weights=_weights(t, "weights", "landcover", LANDCOVER_WEIGHTS),
-                                  default=_num(t.get("default", 0.7), "landcover.default", lo=0))
+                                  default=number(t.get("default", 0.7), "landcover.default", lo=0))
     if (t := _table(data, "dem", ("file", "slope_max"))) is not None:
-        dem = DemSpec(file=t["file"], slope_max=_num(t.get("slope_max", 30.0), "dem.slope_max",
+        dem = DemSpec(file=t["file"], slope_max=number(t.get("slope_max", 30.0), "dem.slope_max",
                                                      lo=0, lo_open=True, hi=90))
     if (t := _table(data, "water", ("file", "bridges"))) is not None:
-        water = WaterSpec(file=t["file"], bridges=_bool(t.get("bridges", True), "water.bridges"))
+        water = WaterSpec(file=t["file"], bridges=boolean(t.get("bridges", True), "water.bridges"))
     c = data.get("combine", {})
     if not isinstance(c, dict):
         raise HmapsearchError(f"[combine] must be a table, got {c!r}")
@@ -192,8 +192,8 @@ def layers_from_dict(data: dict[str, Any], base_dir: str = ".") -> LayersConfig:
     if roads is None and landcover is None and dem is None:
         raise HmapsearchError("layers: give at least one of [roads], [landcover], [dem]")
     return LayersConfig(grid=grid, roads=roads, landcover=landcover, dem=dem, water=water,
-                        offroad=_bool(c.get("offroad", True), "combine.offroad"),
-                        offroad_scale=_num(c.get("offroad_scale", 0.2), "combine.offroad_scale",
+                        offroad=boolean(c.get("offroad", True), "combine.offroad"),
+                        offroad_scale=number(c.get("offroad_scale", 0.2), "combine.offroad_scale",
                                            lo=0, hi=1),
                         base_dir=base_dir)
 

@@ -8,9 +8,9 @@ from hmapsearch.terrain.build import TerrainMap
 
 
 def preview(tm: TerrainMap, path: str | Path) -> Path:
-    from hmapsearch.plot import _pyplot, _save
+    from hmapsearch.plot import pyplot, save_figure
 
-    plt = _pyplot()
+    plt = pyplot()
     layers = [("H", tm.hmap.values, "viridis")]
     for key, cmap in (("roads", "Reds"), ("w_landcover", "YlGn"), ("slope_deg", "magma"),
                       ("water", "Blues")):
@@ -25,4 +25,4 @@ def preview(tm: TerrainMap, path: str | Path) -> Path:
         ax.set_xticks([])
         ax.set_yticks([])
         fig.colorbar(im, ax=ax, shrink=0.7)
-    return _save(fig, path)
+    return save_figure(fig, path)

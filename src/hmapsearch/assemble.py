@@ -1,0 +1,160 @@
+"""From a resolved :class:`~hmapsearch.scenario.Scenario` to a trial's
+:class:`~hmapsearch.sim.TrialSetup`: the map, the last sighting, the density model, the
+vehicles, the target, the clock and the planner.
+
+This is the one module that knows both the scenario layer and the model's parts (planners,
+terrain, density); the engine (:mod:`hmapsearch.sim`) knows no scenario.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from hmapsearch import target as tgt
+from hmapsearch.density import gaussian_initial, plan_step
+from hmapsearch.density.model import density_model
+from hmapsearch.errors import HmapsearchError
+from hmapsearch.grid import Grid
+from hmapsearch.hmap import HospitabilityMap, cross, three_roads, validate_hmap_array
+from hmapsearch.planners.base import Planner
+from hmapsearch.scenario import Scenario
+from hmapsearch.searchmap import static_prior, target_map
+from hmapsearch.sim.setup import TrialSetup
+from hmapsearch.vehicle import VehicleStart, corner_starts
+
+
+def build_map(scenario: Scenario) -> HospitabilityMap:
+    """The scenario's hospitability map."""
+    m = scenario.map
+    if m.kind == "cross":
+        return cross(m.n, m.width, c=m.c)
+    if m.kind == "three_roads":
+        return three_roads(m.n, m.width, angles=tuple(m.angles), c=m.c)
+    if m.kind == "terrain":
+        return build_terrain_map(scenario).hmap
+    path = Path(scenario.base_dir) / str(m.file)
+    try:
+        arr = np.load(path, allow_pickle=False)
+    except (OSError, ValueError) as exc:
+        raise HmapsearchError(f"map.file {str(path)!r}: cannot read a .npy array: {exc}") from None
+    return HospitabilityMap(values=validate_hmap_array(arr, name=f"map.file {path.name!r}"))
+
+
+def build_terrain_map(scenario: Scenario):
+    """The :class:`hmapsearch.terrain.build.TerrainMap` of a ``terrain`` scenario (cached)."""
+    from hmapsearch.terrain import require_geo
+
+    require_geo("map.kind = 'terrain'")
+    from hmapsearch.terrain.build import build_terrain_file
+
+    return build_terrain_file(Path(scenario.base_dir) / str(scenario.map.layers))
+
+
+def terrain_last_known(scenario: Scenario, grid: Grid) -> tuple[float, float] | None:
+    """The last sighting given in lon/lat or the grid CRS on a terrain map, in world units."""
+    m = scenario.map
+    if m.kind != "terrain" or (m.last_known_lonlat is None and m.last_known_xy is None):
+        return None
+    tm = build_terrain_map(scenario)
+    if m.last_known_lonlat is not None:
+        col, row = tm.lonlat_to_cell(*m.last_known_lonlat)
+        given = f"map.last_known_lonlat {list(m.last_known_lonlat)!r}"
+    else:
+        col, row = tm.xy_to_cell(*m.last_known_xy)
+        given = f"map.last_known_xy {list(m.last_known_xy)!r}"
+    if not grid.contains(col, row):
+        e = [round(v, 1) for v in tm.extent]
+        raise HmapsearchError(f"{given} lies outside the map's extent {e} (grid CRS)")
+    return (col, row)
+
+
+def _last_known(sc: Scenario, h: HospitabilityMap) -> tuple[float, float]:
+    grid = h.grid
+    lk = terrain_last_known(sc, grid)
+    if lk is not None:
+        return lk
+    d = sc.density
+    if d.last_known is not None:
+        lk = (float(d.last_known[0]), float(d.last_known[1]))
+        if not grid.contains(*lk):
+            raise HmapsearchError(
+                f"density.last_known {list(lk)!r} lies off the map (x in [0, "
+                f"{grid.extent[1]:g}), y in [0, {grid.extent[3]:g}))"
+            )
+        return lk
+    if h.roads is not None:
+        return h.roads.junction
+    return (grid.extent[1] / 2, grid.extent[3] / 2)
+
+
+def _vehicles(sc: Scenario, grid: Grid, lk_cell: tuple[int, int]):
+    """The vehicles' starts and the converging mask (the ones nearest the last sighting,
+    ties to the lower index)."""
+    v = sc.vehicles
+    if v.starts is None:
+        starts = tuple(corner_starts(grid, v.count))
+    else:
+        starts = tuple(VehicleStart(row=s[0], col=s[1], heading=s[2]) for s in v.starts)
+    for i, s in enumerate(starts):
+        s.check(grid, f"vehicles.starts[{i}]")
+    dist = [max(abs(s.row - lk_cell[0]), abs(s.col - lk_cell[1])) for s in starts]
+    order = sorted(range(len(starts)), key=lambda i: (dist[i], i))
+    conv = np.zeros(len(starts), dtype=np.bool_)
+    conv[order[: v.converging]] = True
+    return starts, conv
+
+
+def _target_start(sc: Scenario, h: HospitabilityMap, lk: tuple[float, float]):
+    """``(half, roads, angles, jrad)`` of the true target's start area and motion."""
+    grid = h.grid
+    if h.roads is not None:
+        half = max(h.roads.width, 1.0) / 2
+        return half, True, h.roads.angles, half + 0.5
+    half = sc.target.start_radius
+    x, y = grid.centres()
+    near = np.hypot(x / grid.dx - lk[0] / grid.dx, y / grid.dy - lk[1] / grid.dy) <= half + 0.5
+    if not (h.values[near] > 0).any():
+        raise HmapsearchError(
+            f"target.start_radius = {half:g}: no hospitable cell lies within it of the last "
+            f"sighting {[round(v, 2) for v in lk]}; the target could not start there"
+        )
+    return half, False, None, 0.0
+
+
+def build_setup(scenario: Scenario, planner: Planner | None = None) -> TrialSetup:
+    """Derive a :class:`TrialSetup` from a scenario with its variant resolved.
+
+    Raises:
+        HmapsearchError: a value that only the assembled model can check (a start off the map,
+            a last sighting off the map or far from any hospitable cell, an unknown planner).
+    """
+    sc = scenario
+    h = build_map(sc)
+    grid = h.grid
+    d = sc.density
+    step = plan_step(d.dt, d.sigma, grid.spacing, strict=d.strict, warn=False)
+    lk = _last_known(sc, h)
+    lk_cell = grid.cell_of(*lk)
+    starts, conv = _vehicles(sc, grid, lk_cell)
+    half, roads, angles, jrad = _target_start(sc, h, lk)
+    if planner is None:
+        planner = sc.planner.make(sc.base_dir)
+    launch = sc.run.clock == "launch"
+    v, t = sc.vehicles, sc.target
+    return TrialSetup(
+        scenario=sc, hmap_obj=h, hmap=np.ascontiguousarray(h.values),
+        p0=gaussian_initial(grid, lk, d.sigma0 * grid.dx, h), model=density_model(d.hmap_mode),
+        nsub=step.nsub, cx=step.cx, cy=step.cy, absorbing=d.boundary == "absorb",
+        eps=d.eps_rel * h.c, starts=starts, converging=conv, footprint=v.footprint, pd=v.pd,
+        pfa=v.pfa, drive_detects=v.drive_detects_mobile, drive_lookahead=v.drive_lookahead,
+        dirs=tgt.directions(angles), junction=(lk[0] / grid.dx, lk[1] / grid.dy),
+        start_half=half, jrad=jrad, roads=roads, road_angles=angles, speed=t.speed,
+        last_known=lk, last_known_cell=lk_cell, prior=static_prior(grid, list(t.prior)),
+        static_mt=target_map(grid, list(t.static)), launch_clock=launch,
+        stop_on_detection=sc.run.stop_on_detection, arrival_radius=sc.run.arrival_radius,
+        max_steps=sc.run.max_steps,
+        cap=sc.run.max_steps if launch else sc.run.max_steps + grid.nx + grid.ny,
+        planner=planner, snapshots=sc.run.snapshots,
+    )

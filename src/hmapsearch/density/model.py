@@ -1,0 +1,199 @@
+r"""The density-model seam: how a trial advances the target density, one step at a time.
+
+A trial calls one compiled function, :func:`advance`, once per step; it dispatches on the
+model's ``kind``. Every model does the same three things in that call:
+
+1. moves the density one vehicle step forward (its own motion model);
+2. applies the step's looks: the cells looked at without a detection are multiplied by
+   ``min(ε, H) / H`` (eq. 13's ``Mv(k)``);
+3. normalises, and updates the mobile-target search map of eq. 12,
+   :math:`M \leftarrow M \odot M_s + \tfrac1c\, p(k+1) \odot M_v(k)`
+   (:func:`look_normalise_accumulate`, shared by every model).
+
+The models of the paper's diffusion are :class:`MultiplyDiffusion` (FTCS, then eq. 7's
+``p ⊙ H``) and :class:`BarrierDiffusion` (the mass-conserving walk). A new model adds a kind, a
+compiled step, a branch of :func:`advance`, and a :class:`DensityModel` subclass that builds its
+parameters; the trial loop stays as it is. Its state lives in :class:`DensityState`: the grid
+density every planner and tracker sees (``buf[cur]``), plus ``extra`` and ``stats`` arrays for
+model state that is not a grid (for example particles and a re-seed count).
+"""
+
+from __future__ import annotations
+
+from collections import namedtuple
+from typing import ClassVar
+
+import numpy as np
+from numba import njit
+
+from hmapsearch.density.ftcs import barrier_weights
+from hmapsearch.density.kernels import barrier_step, ftcs_step
+
+# the compiled model kinds
+MULTIPLY = 0
+BARRIER = 1
+
+#: What a compiled model needs, built once per setup. ``h`` the map, ``w = H / max H``,
+#: ``ones`` a 1 x 1 stand-in map, ``cx, cy, nsub`` the FTCS step plan, ``eps`` the ε of eq. 13,
+#: ``cinv = 1 / c``.
+DensityParams = namedtuple(
+    "DensityParams", ["kind", "h", "w", "ones", "cx", "cy", "nsub", "absorbing", "eps", "cinv"])
+
+#: A trial's density: ``buf[cur[0]]`` is the current ``p``; ``extra`` and ``stats`` belong to
+#: the model (empty for the diffusions).
+DensityState = namedtuple("DensityState", ["buf", "cur", "extra", "stats"])
+
+
+@njit(cache=True, nogil=True)
+def new_density_state(p0):  # pragma: no cover - compiled
+    """A fresh :class:`DensityState` holding a copy of ``p0``."""
+    ny, nx = p0.shape
+    buf = np.empty((2, ny, nx))
+    for i in range(ny):
+        for j in range(nx):
+            buf[0, i, j] = p0[i, j]
+    return DensityState(buf, np.zeros(1, dtype=np.int64), np.zeros((0, 0)),
+                        np.zeros(1, dtype=np.int64))
+
+
+@njit(cache=True, nogil=True)
+def look_normalise_accumulate(p, total, h, eps, cinv, sensed, nsensed, msm
+                              ):  # pragma: no cover - compiled
+    """Steps 2-3 of every model: eq. 13's looks, normalising, eq. 12's search map.
+
+    ``total`` is the mass of ``p`` before the looks. Returns False when no mass is left.
+    ``Ms`` is 0 on the cells looked at without a find and 1 elsewhere, so a look resets a cell
+    of ``msm``, which then gathers density again step by step (PPP's *past*).
+    """
+    for q in range(nsensed):
+        i, j = sensed[q, 0], sensed[q, 1]
+        hv = h[i, j]
+        if hv > eps:  # Mv = min(ε, H) on the cells looked at (eq. 13)
+            old = p[i, j]
+            p[i, j] = old * (eps / hv)
+            total -= old - p[i, j]
+    if not total > 0.0:
+        return False
+    inv = 1.0 / total
+    ny, nx = p.shape
+    for i in range(ny):
+        pr = p[i]
+        hr = h[i]
+        mr = msm[i]
+        for j in range(nx):
+            v = pr[j] * inv
+            pr[j] = v
+            mr[j] += v * hr[j] * cinv
+    for q in range(nsensed):
+        i, j = sensed[q, 0], sensed[q, 1]
+        msm[i, j] = p[i, j] * min(eps, h[i, j]) * cinv
+    return True
+
+
+@njit(cache=True, nogil=True)
+def _step_multiply(dp, ds):  # pragma: no cover - compiled
+    """FTCS sub-steps, eq. 7's ``⊙ H`` fused into the last. Returns the mass."""
+    cur = ds.cur[0]
+    buf = ds.buf
+    for _ in range(dp.nsub - 1):
+        ftcs_step(buf[cur], dp.ones, buf[1 - cur], dp.cx, dp.cy, 1.0, dp.absorbing, False)
+        cur = 1 - cur
+    total = ftcs_step(buf[cur], dp.h, buf[1 - cur], dp.cx, dp.cy, 1.0, dp.absorbing, True)
+    ds.cur[0] = 1 - cur
+    return total
+
+
+@njit(cache=True, nogil=True)
+def _step_barrier(dp, ds):  # pragma: no cover - compiled
+    """The barrier walk's sub-steps (moves into a cell taken with probability ``H / max H``).
+    Returns the mass."""
+    cur = ds.cur[0]
+    total = 0.0
+    for _ in range(dp.nsub):
+        total = barrier_step(ds.buf[cur], dp.w, ds.buf[1 - cur], dp.cx, dp.cy, dp.absorbing)
+        cur = 1 - cur
+    ds.cur[0] = cur
+    return total
+
+
+@njit(cache=True, nogil=True)
+def advance(dp, ds, sensed, nsensed, msm, rng):  # pragma: no cover - compiled
+    """One step of the density model ``dp.kind`` (see the module docstring).
+
+    ``sensed[:nsensed]`` are the ``(row, col)`` cells looked at without a find; ``rng`` the
+    trial's sensor/planner stream, for models that draw. Returns False when no mass is left.
+    """
+    if dp.kind == BARRIER:
+        total = _step_barrier(dp, ds)
+    else:
+        total = _step_multiply(dp, ds)
+    return look_normalise_accumulate(ds.buf[ds.cur[0]], total, dp.h, dp.eps, dp.cinv, sensed,
+                                     nsensed, msm)
+
+
+class DensityModel:
+    """A density model as the trial sees it: a compiled kind and the parameters it needs.
+
+    Attributes:
+        name: The model's name (``density.hmap_mode`` for the diffusions).
+        kind: Its compiled kind (:data:`MULTIPLY`, :data:`BARRIER`, ...).
+    """
+
+    name: ClassVar[str] = ""
+    kind: ClassVar[int] = -1
+
+    def params(self, h: np.ndarray, *, cx: float, cy: float, nsub: int, absorbing: bool,
+               eps: float, c: float) -> DensityParams:
+        """The compiled parameters for map ``h`` and an FTCS step plan."""
+        h = np.ascontiguousarray(h, dtype=np.float64)
+        return DensityParams(self.kind, h, barrier_weights(h), np.ones((1, 1)), float(cx),
+                             float(cy), int(nsub), bool(absorbing), float(eps), 1.0 / float(c))
+
+    def step(self, dp: DensityParams, p: np.ndarray, sensed: np.ndarray | None = None,
+             search_map: np.ndarray | None = None,
+             rng: np.random.Generator | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """One step from ``p`` outside a trial: ``(p(k+1), search map)`` (inputs unchanged).
+
+        Raises:
+            ZeroMassError: no mass is left.
+        """
+        from hmapsearch.errors import ZeroMassError
+
+        ds = new_density_state(np.ascontiguousarray(p, dtype=np.float64))
+        looks = np.zeros((0, 2), np.int64) if sensed is None else np.asarray(sensed, np.int64)
+        msm = (np.zeros_like(ds.buf[0]) if search_map is None
+               else np.array(search_map, dtype=np.float64))
+        rng = np.random.default_rng(0) if rng is None else rng
+        if not advance(dp, ds, looks.reshape(-1, 2), looks.size // 2, msm, rng):
+            raise ZeroMassError("the density lost all its mass on hospitable cells")
+        return ds.buf[ds.cur[0]].copy(), msm
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}()"
+
+
+class MultiplyDiffusion(DensityModel):
+    """The paper's diffusion: FTCS (eq. 6), then eq. 7's ``p ⊙ H`` once per step."""
+
+    name = "multiply"
+    kind = MULTIPLY
+
+
+class BarrierDiffusion(DensityModel):
+    """The mass-conserving barrier walk (a move into a cell taken with probability
+    ``H / max H``); see :func:`hmapsearch.density.propagate`."""
+
+    name = "barrier"
+    kind = BARRIER
+
+
+MODELS: dict[str, type[DensityModel]] = {m.name: m for m in (MultiplyDiffusion, BarrierDiffusion)}
+
+
+def density_model(name: str) -> DensityModel:
+    """The density model of ``density.hmap_mode = name``."""
+    from hmapsearch.errors import HmapsearchError
+
+    if name not in MODELS:
+        raise HmapsearchError(f"density model must be one of {', '.join(MODELS)}; got {name!r}")
+    return MODELS[name]()

@@ -1,0 +1,239 @@
+"""Running trials: :class:`Trial` (resumable, with live trackers), :func:`run_trial` and
+:func:`run_trials`.
+
+Two engines run the same step (:mod:`hmapsearch.sim.steps`): ``compiled`` plans the
+converging vehicles inside the compiled loop (planners whose own class declares a compiled
+kind), ``python`` asks the planner object each step and checks its answer. The same seed gives
+the same trial on both.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from hmapsearch.errors import HmapsearchError, ZeroMassError
+from hmapsearch.planners.base import SimState, compiled_kind
+from hmapsearch.sim import steps as st
+from hmapsearch.sim.result import TrialResult
+from hmapsearch.sim.seeds import generators
+from hmapsearch.sim.setup import TrialSetup, trial_params
+from hmapsearch.sim.trackers import DensityTracker, PathTracker, Tracker
+from hmapsearch.vehicle import next_cell
+
+ENGINES = ("auto", "compiled", "python")
+_FOREVER = np.iinfo(np.int64).max
+
+
+def _readonly(a: np.ndarray) -> np.ndarray:
+    v = a.view()
+    v.flags.writeable = False
+    return v
+
+
+def _engine_kind(setup: TrialSetup, engine: str) -> int:
+    """The compiled planner kind to run, or -1 for the Python loop."""
+    if engine not in ENGINES:
+        raise HmapsearchError(f"engine must be one of {', '.join(ENGINES)}; got {engine!r}")
+    kind = compiled_kind(setup.planner)
+    if engine == "compiled" and kind is None:
+        raise HmapsearchError(f"planner {setup.planner.name!r} has no compiled form (its class "
+                              f"{type(setup.planner).__name__} declares none)")
+    return -1 if engine == "python" or kind is None else int(kind)
+
+
+class Trial:
+    """One trial, run step by step or to the end (py-pde's controller pattern).
+
+    Args:
+        setup: From :func:`hmapsearch.assemble.build_setup`.
+        seed: The trial's seed (:func:`hmapsearch.sim.trial_seed`) or a generator, split into
+            the target's stream and the sensors' and planners' stream.
+        engine: ``auto`` (compiled when the planner's class declares a compiled kind),
+            ``compiled`` or ``python``.
+        trackers: Observers called live at every step (:class:`Tracker`).
+    """
+
+    def __init__(self, setup: TrialSetup, seed=None, *, engine: str = "auto",
+                 trackers: Sequence[Tracker] = ()) -> None:
+        self.setup = setup
+        self.kind = _engine_kind(setup, engine)
+        self.trackers = tuple(trackers)
+        self._trng, self._rng = generators(seed)
+        self._P = trial_params(setup, self.kind)
+        self._S = st.new_state(self._P, self._trng)
+        self._conv_ids = tuple(int(v) for v in np.flatnonzero(setup.converging))
+        self._reported = False
+        self._stopped = False
+        if self.kind < 0:
+            setup.planner.reset(setup, self._rng)
+        for t in self.trackers:
+            t.start(setup)
+
+    # ------------------------------------------------------------------ state
+    @property
+    def k(self) -> int:
+        """The step about to run."""
+        return int(self._S.counters[st.K])
+
+    @property
+    def done(self) -> bool:
+        return bool(self._S.counters[st.DONE])
+
+    @property
+    def positions(self) -> np.ndarray:
+        return _readonly(self._S.pos)
+
+    @property
+    def headings(self) -> np.ndarray:
+        return _readonly(self._S.head)
+
+    @property
+    def density(self) -> np.ndarray:
+        """The current density ``p(k)`` (read-only)."""
+        ds = self._S.ds
+        return _readonly(ds.buf[ds.cur[0]])
+
+    @property
+    def search_map(self) -> np.ndarray:
+        return _readonly(self._S.msm)
+
+    @property
+    def target(self) -> np.ndarray:
+        """The true target's world ``(x, y)``."""
+        g = self.setup.grid
+        return np.array([self._S.tstate[0] * g.dx, self._S.tstate[1] * g.dy])
+
+    # ------------------------------------------------------------------ running
+    def run_until(self, k: int) -> bool:
+        """Run whole steps until step ``k`` is next (or the trial ends); True when it ended."""
+        if self.trackers:
+            while not self.done and self.k < k:
+                self._observe_and_step()
+        elif self.kind >= 0:
+            st.run_steps(self._P, self._S, k, self._trng, self._rng)
+        else:
+            while not self.done and self.k < k:
+                self._python_step()
+        return self.done
+
+    def run(self) -> TrialResult:
+        """Run to the end; the result."""
+        self.run_until(_FOREVER)
+        return self.result()
+
+    def _observe_and_step(self) -> None:
+        k = self.k
+        dens = self.density
+        where = self.target
+        stop = False
+        for t in self.trackers:
+            want = t.density_steps is None or k in t.density_steps
+            stop |= bool(t.step(k, self.positions, where, dens if want else None))
+        if stop:
+            self._stopped = True
+            st._end(self._S, st.STOPPED, k)
+            return
+        if self.kind >= 0:
+            st.run_steps(self._P, self._S, k + 1, self._trng, self._rng)
+        else:
+            self._python_step()
+        c = self._S.counters
+        if c[st.FOUND] and not self._reported:
+            self._reported = True
+            for t in self.trackers:
+                t.detection(int(c[st.KDET]), where)
+
+    def _python_step(self) -> None:
+        P, S = self._P, self._S
+        if not st.sense_advance(P, S, self._rng):
+            return
+        st.plan_drive(P, S)
+        s = self.setup
+        state = SimState(k=self.k, density=self.density, search_map=self.search_map,
+                         hmap=_readonly(s.hmap), prior=_readonly(S.mp), positions=self.positions,
+                         headings=self.headings, converging=_readonly(s.converging),
+                         controlled=self._conv_ids, last_known=s.last_known_cell,
+                         footprint=s.footprint, rng=self._rng)
+        self._check_moves(s.planner.plan(state))
+        st.move_target(P, S, self._trng)
+
+    def _check_moves(self, moves) -> None:
+        """Write a Python planner's turns into the state, or refuse them in one line."""
+        S, name = self._S, self.setup.planner.name
+        if not isinstance(moves, dict) or set(moves) != set(self._conv_ids):
+            got = sorted(moves) if isinstance(moves, dict) else moves
+            raise HmapsearchError(f"planner {name!r} must return a turn for vehicles "
+                                  f"{sorted(self._conv_ids)}, got {got!r}")
+        ny, nx = self.setup.hmap.shape
+        for v, t in moves.items():
+            t = int(t)
+            if t not in range(-3, 4) or not next_cell(S.pos[v, 0], S.pos[v, 1], S.head[v], t,
+                                                      ny, nx)[3]:
+                raise HmapsearchError(
+                    f"planner {name!r} returned turn {t!r} for vehicle {v} at "
+                    f"(row {S.pos[v, 0]}, col {S.pos[v, 1]}, heading {S.head[v]}): not admissible"
+                )
+            S.turns[v] = t
+
+    def result(self) -> TrialResult:
+        """The record so far (complete once :attr:`done`); trackers finish with it."""
+        out = _result(self.setup, st.outcome(self._S), stopped=self._stopped)
+        for t in self.trackers:
+            t.finish(out)
+        return out
+
+
+def _result(setup: TrialSetup, res: np.ndarray, *, stopped: bool = False) -> TrialResult:
+    if res[6] == st.NO_MASS:
+        raise ZeroMassError("the density lost all its mass on hospitable cells during the trial")
+    if res[6] == st.BAD_MOVE:
+        raise HmapsearchError(f"planner {setup.planner.name!r} returned a move off the map")
+    found = bool(res[0])
+    k_det = int(res[1]) if found else None
+    k_arr = int(res[2]) if res[2] >= 0 else None
+    T = None
+    if found:
+        T = k_det if setup.launch_clock else max(k_det - (k_arr if k_arr is not None
+                                                          else k_det), 0)
+    return TrialResult(found=found, T=T, k_detect=k_det, k_arrival=k_arr, steps=int(res[3]),
+                       false_alarms=int(res[4]), static_found=int(res[5]), stopped=stopped)
+
+
+def run_trial(setup: TrialSetup, seed: np.random.SeedSequence | np.random.Generator | int |
+              None = None, *, record: bool = False, engine: str = "auto",
+              trackers: Sequence[Tracker] = ()) -> TrialResult:
+    """Run one trial.
+
+    Args:
+        setup: From :func:`hmapsearch.assemble.build_setup`.
+        seed: The trial's seed (see :func:`hmapsearch.sim.trial_seed`), or a generator. It is
+            split into two streams: one moves the true target, the other serves the sensors and
+            planners, so that every planner meets the same target motion for the same seed.
+        record: Keep paths, the target's path and the density at the scenario's snapshot steps
+            in the result (given trackers, the trial records too).
+        engine: ``compiled`` (built-in planners only), ``python``, or ``auto``.
+        trackers: :class:`Tracker` objects called live at every step.
+    """
+    if not (record or trackers):
+        return Trial(setup, seed, engine=engine, trackers=trackers).run()
+    paths, dens = PathTracker(), DensityTracker(setup.snapshots)
+    out = Trial(setup, seed, engine=engine, trackers=(paths, dens, *trackers)).run()
+    return TrialResult(**out.record(), stopped=out.stopped, paths=paths.paths,
+                       target_path=paths.target_path, snapshots=dens.snapshots)
+
+
+def run_trials(setup: TrialSetup, seeds: list[np.random.SeedSequence]) -> list[TrialResult]:
+    """Run several trials (no recording); with a compiled planner in one compiled call.
+
+    The results equal ``[run_trial(setup, s) for s in seeds]``.
+    """
+    kind = _engine_kind(setup, "auto")
+    if kind < 0:
+        return [run_trial(setup, s) for s in seeds]
+    if not seeds:
+        return []
+    pairs = [generators(s) for s in seeds]
+    rows = st.run_batch(trial_params(setup, kind), [a for a, _ in pairs], [b for _, b in pairs])
+    return [_result(setup, row) for row in rows]

@@ -1,0 +1,134 @@
+"""What one trial needs, derived once from a scenario (:func:`hmapsearch.assemble.build_setup`),
+and the named parameter bundles the compiled loop takes (built once per setup)."""
+
+from __future__ import annotations
+
+from collections import namedtuple
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from hmapsearch.density.model import DensityModel, DensityParams
+from hmapsearch.grid import Grid
+from hmapsearch.hmap import HospitabilityMap
+from hmapsearch.planners.base import Planner
+from hmapsearch.vehicle import VehicleStart
+
+#: Sensors: footprint side ``r``, ``pd``, ``pfa``, whether drive-search vehicles detect the
+#: mobile target, and the converging mask.
+SensingParams = namedtuple("SensingParams", ["r", "pd", "pfa", "drive_detects", "conv"])
+#: The true target's motion (:mod:`hmapsearch.target`).
+TargetParams = namedtuple("TargetParams",
+                          ["dirs", "jx", "jy", "half", "jrad", "roads", "speed", "present"])
+#: The clock: the last-known cell, the arrival radius, the clock kind, the horizon and the cap.
+ClockParams = namedtuple("ClockParams",
+                         ["lk_r", "lk_c", "arad", "launch", "stop", "max_steps", "cap"])
+#: The planners: the converging planner's compiled kind and settings, goal lists, and the
+#: drive-search vehicles' look-ahead and flat threshold.
+PlannerParams = namedtuple(
+    "PlannerParams", ["kind", "plan_map", "lookahead", "flat_tol", "share_future", "goals",
+                      "offsets", "drive_h", "drive_tol", "conv_idx", "drive_idx"])
+#: The start of every trial: vehicle cells and headings, the static prior ``Mp``, the static
+#: target map ``Mt``, the initial search map and density.
+StartParams = namedtuple("StartParams", ["pos", "head", "mp", "mt", "msm", "p0"])
+#: Everything the compiled loop reads; never written.
+TrialParams = namedtuple("TrialParams",
+                         ["density", "sensing", "target", "clock", "planner", "start"])
+
+
+@dataclass(frozen=True, kw_only=True)
+class TrialSetup:
+    """Everything one trial needs, derived once from a (resolved) scenario."""
+
+    scenario: Any
+    hmap_obj: HospitabilityMap
+    hmap: np.ndarray
+    p0: np.ndarray
+    model: DensityModel
+    nsub: int
+    cx: float
+    cy: float
+    absorbing: bool
+    eps: float
+    starts: tuple[VehicleStart, ...]
+    converging: np.ndarray
+    footprint: int
+    pd: float
+    pfa: float
+    drive_detects: bool
+    drive_lookahead: int
+    dirs: np.ndarray
+    junction: tuple[float, float]  # cell units (x, y)
+    start_half: float
+    jrad: float
+    roads: bool
+    road_angles: tuple[float, ...] | None
+    speed: float
+    last_known: tuple[float, float]  # world
+    last_known_cell: tuple[int, int]
+    prior: np.ndarray
+    static_mt: np.ndarray
+    launch_clock: bool
+    stop_on_detection: bool
+    arrival_radius: int
+    max_steps: int
+    cap: int
+    planner: Planner
+    snapshots: tuple[int, ...] = field(default=())
+    target_present: bool = True
+
+    @property
+    def grid(self) -> Grid:
+        return self.hmap_obj.grid
+
+    @property
+    def n_vehicles(self) -> int:
+        return len(self.starts)
+
+    @property
+    def modes(self) -> list[str]:
+        return ["converging" if c else "drive" for c in self.converging]
+
+    def initial_search_map(self) -> np.ndarray:
+        """``M(0) = p(0) ⊙ H / c``, the start of eq. 12's mobile part."""
+        with np.errstate(under="ignore"):
+            return self.p0 * self.hmap / self.hmap_obj.c
+
+    def start_cells(self) -> tuple[np.ndarray, np.ndarray]:
+        """The vehicles' start cells ``(m, 2)`` and headings ``(m,)``."""
+        pos = np.array([(s.row, s.col) for s in self.starts], dtype=np.int64).reshape(-1, 2)
+        head = np.array([s.heading for s in self.starts], dtype=np.int64)
+        return pos, head
+
+    def density_params(self) -> DensityParams:
+        return self.model.params(self.hmap, cx=self.cx, cy=self.cy, nsub=self.nsub,
+                                 absorbing=self.absorbing, eps=self.eps, c=self.hmap_obj.c)
+
+
+def trial_params(setup: TrialSetup, kind: int) -> TrialParams:
+    """The bundles of ``setup`` for the compiled loop, the converging planner run as compiled
+    ``kind`` (``-1``: planned in Python)."""
+    kw = setup.planner.kernel_args(setup) if kind >= 0 else {}
+    goals = np.asarray(kw.get("goals", np.zeros((0, 2), np.int64)), dtype=np.int64)
+    offsets = np.asarray(kw.get("offsets", np.zeros(setup.n_vehicles + 1, np.int64)),
+                         dtype=np.int64)
+    conv = np.ascontiguousarray(setup.converging, dtype=np.bool_)
+    lk_r, lk_c = setup.last_known_cell
+    pos, head = setup.start_cells()
+    return TrialParams(
+        density=setup.density_params(),
+        sensing=SensingParams(setup.footprint, setup.pd, setup.pfa, setup.drive_detects, conv),
+        target=TargetParams(setup.dirs, setup.junction[0], setup.junction[1], setup.start_half,
+                            setup.jrad, setup.roads, setup.speed, setup.target_present),
+        clock=ClockParams(lk_r, lk_c, setup.arrival_radius, setup.launch_clock,
+                          setup.stop_on_detection, setup.max_steps, setup.cap),
+        planner=PlannerParams(int(kind), int(kw.get("plan_map", 0)), int(kw.get("lookahead", 1)),
+                              float(kw.get("flat_tol", 1e-9)), bool(kw.get("share_future", True)),
+                              goals, offsets, setup.drive_lookahead,
+                              float(getattr(setup.planner, "flat_tol", 1e-9)),
+                              np.flatnonzero(conv).astype(np.int64),
+                              np.flatnonzero(~conv).astype(np.int64)),
+        start=StartParams(pos, head, setup.prior, setup.static_mt, setup.initial_search_map(),
+                          setup.p0),
+    )

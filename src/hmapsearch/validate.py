@@ -1,0 +1,71 @@
+"""Value checks shared by every configuration file (scenarios, layers, missions) and the
+TOML loader they use. Each check returns the value, converted, or raises
+:class:`~hmapsearch.errors.HmapsearchError` with a message that names the field and the value.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from pathlib import Path
+from typing import Any
+
+from hmapsearch.errors import HmapsearchError
+
+
+def number(value: Any, name: str, *, lo: float | None = None, hi: float | None = None,
+         lo_open: bool = False) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise HmapsearchError(f"{name} must be a finite number, got {value!r}")
+    if lo is not None and (value <= lo if lo_open else value < lo):
+        raise HmapsearchError(f"{name} must be {'>' if lo_open else '>='} {lo:g}, got {value!r}")
+    if hi is not None and value > hi:
+        raise HmapsearchError(f"{name} must be <= {hi:g}, got {value!r}")
+    return float(value)
+
+
+def integer(value: Any, name: str, *, lo: int | None = None, hi: int | None = None) -> int:
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise HmapsearchError(f"{name} must be an integer, got {value!r}")
+    if lo is not None and value < lo:
+        raise HmapsearchError(f"{name} must be >= {lo}, got {value!r}")
+    if hi is not None and value > hi:
+        raise HmapsearchError(f"{name} must be <= {hi}, got {value!r}")
+    return value
+
+
+def choice(value: Any, name: str, options: tuple[str, ...]) -> str:
+    if value not in options:
+        raise HmapsearchError(f"{name} must be one of {', '.join(options)}; got {value!r}")
+    return value
+
+
+def boolean(value: Any, name: str) -> bool:
+    if not isinstance(value, bool):
+        raise HmapsearchError(f"{name} must be true or false, got {value!r}")
+    return value
+
+
+def pair(value: Any, name: str, **kw: Any) -> tuple[float, float]:
+    if isinstance(value, (list, tuple)) and len(value) == 2:
+        return (number(value[0], f"{name}[0]", **kw), number(value[1], f"{name}[1]", **kw))
+    raise HmapsearchError(f"{name} must be a pair [a, b] of numbers, got {value!r}")
+
+
+def load_toml(path: str | Path, what: str, build):
+    """Parse a TOML file and ``build(data, base_dir)`` from it.
+
+    A missing file or bad TOML is an error naming ``what`` and the file; an error of ``build``
+    is prefixed with the file's name.
+    """
+    path = Path(path)
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
+    except OSError as exc:
+        raise HmapsearchError(f"{what} {str(path)!r}: cannot read: {exc.strerror}") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise HmapsearchError(f"{what} {str(path)!r}: not valid TOML: {exc}") from None
+    try:
+        return build(data, base_dir=str(path.parent))
+    except HmapsearchError as exc:
+        raise HmapsearchError(f"{path.name}: {exc}") from None

@@ -70,6 +70,24 @@ def test_resume_skips_finished_trials(tmp_path, table1):
         "wall_s": 0}
 
 
+def _wait_for_rows(st, n: int, proc, timeout: float) -> int:
+    """Poll the store until it holds ``n`` trials (or the process ended, or time is up)."""
+    deadline = time.monotonic() + timeout
+    rows = 0
+    while time.monotonic() < deadline and proc.poll() is None:
+        if st.exists():
+            try:
+                con = sqlite3.connect(f"file:{st}?mode=ro", uri=True, timeout=1)
+                rows = con.execute("SELECT COUNT(*) FROM trials").fetchone()[0]
+                con.close()
+            except sqlite3.OperationalError:
+                rows = 0
+            if rows >= n:
+                return rows
+        time.sleep(0.05)
+    return rows
+
+
 def test_killed_run_resumes_to_the_uninterrupted_records(tmp_path, table1):
     st = tmp_path / "killed.sqlite"
     cmd = [sys.executable, "-m", "hmapsearch.cli", "mc", str(paper_scenario("table2")),
@@ -77,19 +95,7 @@ def test_killed_run_resumes_to_the_uninterrupted_records(tmp_path, table1):
            "--variant", "ppp/1", "--variant", "exhaustive-road/1"]
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
                             start_new_session=True)
-    deadline = time.time() + 240
-    n = 0
-    while time.time() < deadline:
-        time.sleep(0.2)
-        if st.exists():
-            try:
-                con = sqlite3.connect(f"file:{st}?mode=ro", uri=True, timeout=1)
-                n = con.execute("SELECT COUNT(*) FROM trials").fetchone()[0]
-                con.close()
-            except sqlite3.OperationalError:
-                continue
-            if n >= 16:
-                break
+    n = _wait_for_rows(st, 16, proc, timeout=240)
     os.killpg(proc.pid, signal.SIGKILL)  # kill -9, workers too
     proc.wait()
     assert 0 < n < 200, n
@@ -191,15 +197,10 @@ def test_ctrl_c_stops_cleanly_and_keeps_the_store(tmp_path):
                              "--store", str(st), "--no-progress", "--variant", "ppp/1"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             start_new_session=True)
-    deadline = time.time() + 120
-    while time.time() < deadline and not st.exists():
-        time.sleep(0.2)
-    time.sleep(1.5)
+    assert _wait_for_rows(st, 4, proc, timeout=240) >= 4  # trials are being stored
     os.killpg(proc.pid, signal.SIGINT)  # what Ctrl-C sends to the foreground group
     _, err = proc.communicate(timeout=120)
-    if proc.returncode == 0:
-        pytest.skip("the run finished before the interrupt")
-    assert proc.returncode == 130
+    assert proc.returncode == 130, err
     assert "Traceback" not in err and "interrupted" in err
     con = sqlite3.connect(st)
     n = con.execute("SELECT COUNT(*) FROM trials").fetchone()[0]

@@ -5,8 +5,6 @@ In the manner of Gymnasium's ``check_env``: call them in your own tests.
 
 from __future__ import annotations
 
-from collections.abc import Callable
-
 import numpy as np
 
 
@@ -14,18 +12,24 @@ class CheckError(AssertionError):
     """A shipped check found a broken contract; the message says which."""
 
 
-def check_propagator(fn: Callable[[np.ndarray, int], np.ndarray], *,
-                     shape: tuple[int, int] = (24, 20), steps: int = 200,
+def check_propagator(fn, *, shape: tuple[int, int] = (24, 20), steps: int = 200,
                      rng: np.random.Generator | int | None = 0, atol: float = 1e-12) -> None:
-    """Check a propagator ``fn(p, steps) -> new p`` with reflecting walls.
+    """Check a propagator ``fn(p, steps) -> new p``, or a trial's density model (a
+    :class:`hmapsearch.density.model.DensityModel`, stepped on an all-hospitable map).
 
     Checks: the total mass is conserved within ``atol``; no value is negative; two calls give
-    identical results; the input array is not modified; the result has the input's shape.
+    identical results; the input array is not modified; the result has the input's shape. A
+    density model must also apply a look (eq. 13): a looked-at cell loses mass, the others
+    gain it, and the result is normalised.
 
     Raises:
         CheckError: naming the contract that failed.
     """
+    from hmapsearch.density.model import DensityModel
+
     rng = np.random.default_rng(rng)
+    if isinstance(fn, DensityModel):
+        fn = _model_propagator(fn, shape)
     p = rng.random(shape)
     p[rng.random(shape) < 0.5] = 0.0
     p /= p.sum()
@@ -44,6 +48,34 @@ def check_propagator(fn: Callable[[np.ndarray, int], np.ndarray], *,
     b = np.asarray(fn(p, steps))
     if not np.array_equal(a, b):
         raise CheckError("propagator is not deterministic: two calls differ")
+    looks = getattr(fn, "look", None)
+    if looks is not None:
+        looks(p)
+
+
+def _model_propagator(model, shape: tuple[int, int]):
+    """``fn(p, steps)`` stepping ``model`` with no looks; ``fn.look(p)`` checks one look."""
+    h = np.ones(shape)
+    dp = model.params(h, cx=0.2, cy=0.2, nsub=1, absorbing=False, eps=1e-3, c=1.0)
+
+    def fn(p: np.ndarray, steps: int) -> np.ndarray:
+        q = p
+        for k in range(steps):
+            q = model.step(dp, q, rng=np.random.default_rng(k))[0]
+        return q
+
+    def look(p: np.ndarray) -> None:
+        cell = np.unravel_index(int(np.argmax(p)), p.shape)
+        free = model.step(dp, p, rng=np.random.default_rng(0))[0]
+        seen = model.step(dp, p, np.array([cell]), rng=np.random.default_rng(0))[0]
+        if not seen[cell] < free[cell]:
+            raise CheckError(f"a look at cell {cell} did not lower its density")
+        if abs(seen.sum() - 1.0) > 1e-12 or not (np.delete(seen, np.ravel_multi_index(
+                cell, p.shape)) >= np.delete(free, np.ravel_multi_index(cell, p.shape))).all():
+            raise CheckError("after a look the density is not renormalised onto the other cells")
+
+    fn.look = look  # type: ignore[attr-defined]
+    return fn
 
 
 def check_planner(planner: object, *, seeds: tuple[int, ...] = (0, 1, 2), steps: int = 80,

@@ -93,20 +93,50 @@ def test_compiled_trial_equals_python_loop(name, width):
         np.testing.assert_array_equal(a.target_path, b.target_path)
 
 
-def test_ppp_avoids_cells_claimed_by_earlier_vehicles():
-    from hmapsearch.planners import kernels
+class _MyPPP(PPPPlanner, name="test-my-ppp"):
+    """A subclass of a built-in that overrides plan: it must run, not the compiled PPP."""
 
-    m = np.zeros((9, 9))
-    m[4, 5:] = 1.0  # one row of mass to the east
-    pos = np.array([[4, 4], [4, 3]], dtype=np.int64)
-    head = np.array([0, 0], dtype=np.int64)
-    order = np.array([0, 1], dtype=np.int64)
-    out = np.zeros(2, dtype=np.int64)
-    scratch = [np.zeros((9, 9), np.int64), np.zeros((9, 9), np.int64), np.zeros(1, np.int64)]
-    kernels.plan_lookahead(m, pos, head, order, 3, 1, 1e-9, True, *scratch, out)
-    assert out[0] == 0  # the first takes the row
-    # the second finds it claimed: nothing left to score, so it steers to the highest cell,
-    # which is claimed too; without sharing it would follow straight behind
-    out2 = np.zeros(2, dtype=np.int64)
-    kernels.plan_lookahead(m, pos, head, order, 3, 1, 1e-9, False, *scratch, out2)
-    assert out2[1] == 0
+    calls = 0
+
+    def plan(self, state):
+        type(self).calls += 1
+        return {v: 0 if next_cell(*state.positions[v], state.headings[v], 0,
+                                  *state.density.shape)[3] else 1 for v in state.controlled}
+
+
+def test_a_subclass_of_a_built_in_runs_its_own_plan():
+    from hmapsearch.planners import compiled_kind
+
+    sc = Scenario().override({"planner.name": "test-my-ppp", "run.max_steps": 30})
+    setup = build_setup(sc)
+    assert compiled_kind(setup.planner) is None
+    _MyPPP.calls = 0
+    r = run_trial(setup, trial_seed(1, 0))
+    assert _MyPPP.calls == r.steps - 1 > 0  # asked at every step but the last
+    with pytest.raises(HmapsearchError, match="has no compiled form"):
+        run_trial(setup, trial_seed(1, 0), engine="compiled")
+
+
+class _Tunable(Planner, name="test-tunable"):
+    def __init__(self, turn: int = 0, lookahead: int = 3) -> None:
+        if turn not in (-1, 0, 1):
+            raise HmapsearchError(f"planner.params.turn must be -1, 0 or 1, got {turn!r}")
+        self.turn, self.lookahead = turn, lookahead
+
+    def plan(self, state):
+        return {v: self.turn for v in state.controlled}
+
+
+def test_planner_params_reach_your_planner_and_are_checked_by_its_class():
+    from hmapsearch.scenario import scenario_from_dict
+
+    sc = scenario_from_dict({"planner": {"name": "test-tunable", "lookahead": 5,
+                                         "params": {"turn": 1}}})
+    p = build_setup(sc).planner
+    assert (p.turn, p.lookahead) == (1, 5)
+    with pytest.raises(HmapsearchError, match=r"planner\.params\.turn must be -1, 0 or 1, got 7"):
+        scenario_from_dict({"planner": {"name": "test-tunable", "params": {"turn": 7}}})
+    with pytest.raises(HmapsearchError, match=r"'speed'.*planner\.params"):
+        scenario_from_dict({"planner": {"name": "test-tunable", "params": {"speed": 7}}})
+    with pytest.raises(HmapsearchError, match=r"planner\.lookahead must be an integer 1\.\.6"):
+        scenario_from_dict({"planner": {"name": "ppp", "lookahead": 9}})

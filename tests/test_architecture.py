@@ -1,0 +1,115 @@
+"""The shape of the package: layers, no import circles, no private imports, small kernels."""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+import pytest
+
+SRC = Path(__file__).resolve().parents[1] / "src" / "hmapsearch"
+# the model: knows no scenario file and no assembly
+MODEL = ("hmapsearch.sim", "hmapsearch.density", "hmapsearch.planners", "hmapsearch.terrain",
+         "hmapsearch.hmap", "hmapsearch.grid", "hmapsearch.searchmap", "hmapsearch.vehicle",
+         "hmapsearch.target")
+# the applications on top of everything
+APPS = ("hmapsearch.cli", "hmapsearch.runner", "hmapsearch.demo", "hmapsearch.demo_geo",
+        "hmapsearch.reproduce", "hmapsearch.experiment", "hmapsearch.checks")
+
+
+def _modules() -> dict[str, Path]:
+    out = {}
+    for p in SRC.rglob("*.py"):
+        parts = p.relative_to(SRC.parent).with_suffix("").parts
+        name = ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
+        out[name] = p
+    return out
+
+
+def _imports(name: str, path: Path, known: set[str]) -> list[tuple[str, list[str]]]:
+    """``(module, imported names)`` for every import in the file, at any depth (function
+    bodies and ``TYPE_CHECKING`` blocks count)."""
+    pkg = name if path.name == "__init__.py" else name.rpartition(".")[0]
+    out = []
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.Import):
+            out += [(a.name, []) for a in node.names]
+        elif isinstance(node, ast.ImportFrom):
+            base = node.module or ""
+            if node.level:
+                up = pkg.split(".")[: len(pkg.split(".")) - node.level + 1]
+                base = ".".join([*up, base] if base else up)
+            names = [a.name for a in node.names]
+            subs = [f"{base}.{n}" for n in names if f"{base}.{n}" in known]
+            out += [(s, []) for s in subs]
+            rest = [n for n in names if f"{base}.{n}" not in known]
+            if rest or not subs:
+                out.append((base, rest))
+    return [(m, n) for m, n in out if m.split(".")[0] == "hmapsearch"]
+
+
+@pytest.fixture(scope="module")
+def graph():
+    mods = _modules()
+    return {m: _imports(m, p, set(mods)) for m, p in mods.items()}
+
+
+def _in(mod: str, prefixes) -> bool:
+    return any(mod == p or mod.startswith(p + ".") for p in prefixes)
+
+
+def test_no_import_circles(graph):
+    edges = {m: {t for t, _ in imps if t in graph and t != m} for m, imps in graph.items()}
+    state: dict[str, int] = {}
+    stack: list[str] = []
+
+    def visit(m: str) -> None:
+        state[m] = 1
+        stack.append(m)
+        for t in sorted(edges[m]):
+            if state.get(t) == 1:
+                cycle = stack[stack.index(t):] + [t]
+                pytest.fail("import circle: " + " -> ".join(cycle))
+            if t not in state:
+                visit(t)
+        stack.pop()
+        state[m] = 2
+
+    for m in sorted(edges):
+        if m not in state:
+            visit(m)
+
+
+def test_no_module_imports_another_modules_private_names(graph):
+    bad = [(m, t, n) for m, imps in graph.items() for t, names in imps for n in names
+           if n.startswith("_") and t != m]
+    assert not bad, f"private names imported across modules: {bad}"
+
+
+def test_the_model_knows_no_scenario_and_only_assemble_bridges_them(graph):
+    for m, imps in graph.items():
+        targets = {t for t, _ in imps}
+        if _in(m, MODEL):
+            wrong = {t for t in targets if _in(t, ("hmapsearch.scenario", "hmapsearch.assemble"))}
+            assert not wrong, f"{m} (model layer) imports {sorted(wrong)}"
+    bridges = [m for m, imps in graph.items() if not _in(m, APPS)
+               and any(_in(t, ("hmapsearch.scenario",)) for t, _ in imps)
+               and any(_in(t, ("hmapsearch.sim", "hmapsearch.terrain")) for t, _ in imps)]
+    assert bridges == ["hmapsearch.assemble"]
+
+
+def _is_njit(dec: ast.expr) -> bool:
+    f = dec.func if isinstance(dec, ast.Call) else dec
+    return getattr(f, "id", getattr(f, "attr", "")) in ("njit", "jit")
+
+
+def test_no_compiled_function_takes_more_than_16_parameters():
+    wide = []
+    for p in SRC.rglob("*.py"):
+        for node in ast.walk(ast.parse(p.read_text())):
+            if isinstance(node, ast.FunctionDef) and any(_is_njit(d) for d in
+                                                         node.decorator_list):
+                n = len(node.args.args)
+                if n > 16:
+                    wide.append((p.name, node.name, n))
+    assert not wide, f"compiled functions with more than 16 parameters: {wide}"

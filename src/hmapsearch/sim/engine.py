@@ -18,7 +18,7 @@ from hmapsearch.planners.base import SimState, compiled_kind
 from hmapsearch.sim import steps as st
 from hmapsearch.sim.result import TrialResult
 from hmapsearch.sim.seeds import generators
-from hmapsearch.sim.setup import TrialSetup, trial_params
+from hmapsearch.sim.setup import TrialSetup
 from hmapsearch.sim.trackers import DensityTracker, PathTracker, Tracker
 from hmapsearch.vehicle import next_cell
 
@@ -61,7 +61,7 @@ class Trial:
         self.kind = _engine_kind(setup, engine)
         self.trackers = tuple(trackers)
         self._trng, self._rng = generators(seed)
-        self._P = trial_params(setup, self.kind)
+        self._P = setup.params_for(self.kind)
         self._S = st.new_state(self._P, self._trng)
         self._conv_ids = tuple(int(v) for v in np.flatnonzero(setup.converging))
         self._reported = False
@@ -235,5 +235,5 @@ def run_trials(setup: TrialSetup, seeds: list[np.random.SeedSequence]) -> list[T
     if not seeds:
         return []
     pairs = [generators(s) for s in seeds]
-    rows = st.run_batch(trial_params(setup, kind), [a for a, _ in pairs], [b for _, b in pairs])
+    rows = st.run_batch(setup.params_for(kind), [a for a, _ in pairs], [b for _, b in pairs])
     return [_result(setup, row) for row in rows]

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from collections import namedtuple
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import Any
 
 import numpy as np
@@ -100,6 +101,18 @@ class TrialSetup:
         pos = np.array([(s.row, s.col) for s in self.starts], dtype=np.int64).reshape(-1, 2)
         head = np.array([s.heading for s in self.starts], dtype=np.int64)
         return pos, head
+
+    @cached_property
+    def _bundles(self) -> dict[int, TrialParams]:
+        return {}
+
+    def params_for(self, kind: int) -> TrialParams:
+        """:func:`trial_params` of this setup, built once per compiled ``kind`` (the bundles
+        are only read by the compiled loop)."""
+        cache = self._bundles
+        if kind not in cache:
+            cache[kind] = trial_params(self, kind)
+        return cache[kind]
 
     def density_params(self) -> DensityParams:
         return self.model.params(self.hmap, cx=self.cx, cy=self.cy, nsub=self.nsub,

@@ -82,7 +82,7 @@ def new_state(P, trng):  # pragma: no cover - compiled
     return S
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def sense(P, S, rng):  # pragma: no cover - compiled
     """Step 1: the looks. Returns ``(detected, number of cells looked at without a find)``."""
     sn = P.sensing
@@ -126,14 +126,14 @@ def sense(P, S, rng):  # pragma: no cover - compiled
     return detected, n
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def _end(S, status, steps):  # pragma: no cover - compiled
     S.counters[STATUS] = status
     S.counters[STEPS] = steps
     S.counters[DONE] = 1
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def sense_advance(P, S, rng):  # pragma: no cover - compiled
     """Steps 1-2 and the clock. Returns False when the trial ends within this step."""
     c = S.counters
@@ -156,7 +156,7 @@ def sense_advance(P, S, rng):  # pragma: no cover - compiled
     return True
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def plan_drive(P, S):  # pragma: no cover - compiled
     """Step 3 for the drive-search vehicles: PPP on the static prior ``Mp``."""
     pl = P.planner
@@ -166,7 +166,7 @@ def plan_drive(P, S):  # pragma: no cover - compiled
         S.turns[pl.drive_idx[q]] = S.drive_out[q]
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def plan_builtin(P, S, rng):  # pragma: no cover - compiled
     """Step 3 for the converging vehicles, with the compiled planner ``P.planner.kind``."""
     pl = P.planner
@@ -184,7 +184,7 @@ def plan_builtin(P, S, rng):  # pragma: no cover - compiled
         S.turns[pl.conv_idx[q]] = S.conv_out[q]
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def move_target(P, S, trng):  # pragma: no cover - compiled
     """Step 4: the vehicles take ``S.turns``, the target moves on, the step count advances.
     Returns False (nobody moves, the trial ends) when a turn is not admissible."""

@@ -77,11 +77,11 @@ class DetectionTracker(Tracker):
         self.k: int | None = None
         self.position: np.ndarray | None = None
         self.vehicles: np.ndarray | None = None
-        self._at: dict[int, np.ndarray] = {}
+        self._last: np.ndarray | None = None
 
     def step(self, k, positions, target, density) -> None:
-        self._at[k] = positions.copy()
+        self._last = positions.copy()  # detection() follows the step it happened in
 
     def detection(self, k, target) -> None:
-        self.k, self.position, self.vehicles = k, target.copy(), self._at.get(k)
+        self.k, self.position, self.vehicles = k, target.copy(), self._last
 

@@ -1,0 +1,73 @@
+"""The compiled trial against an earlier commit of the package, in one run.
+
+The earlier sources are exported with ``git archive`` into a temporary folder; each side times
+the same trials (table2 ``ppp/1`` and table1 ``ppp/1``) in its own process, alternately, and
+the ratio is printed. ``HMAPSEARCH_BENCH_BASELINE`` names the commit (default: the last one
+before the trial engine was split into ``sim/``).
+"""
+
+from __future__ import annotations
+
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+from common import header
+
+ROOT = Path(__file__).resolve().parents[1]
+DEFAULT = "8ecba85"
+SCRIPT = r"""
+import sys, time, statistics
+from hmapsearch.demo import paper_scenario
+from hmapsearch.runner import prepare
+try:
+    from hmapsearch.assemble import build_setup
+except ImportError:
+    from hmapsearch.sim import build_setup
+from hmapsearch.sim import run_trial, trial_seed
+table, variant, n = sys.argv[1], sys.argv[2], int(sys.argv[3])
+setup = build_setup(prepare(paper_scenario(table), variant=variant))
+run_trial(setup, trial_seed(0, 0), engine="compiled")
+ts = []
+for i in range(n):
+    t0 = time.perf_counter()
+    run_trial(setup, trial_seed(0, i), engine="compiled")
+    ts.append(time.perf_counter() - t0)
+print(statistics.median(ts))
+"""
+
+
+def _time(src: Path, table: str, variant: str, n: int) -> float:
+    env = {**os.environ, "PYTHONPATH": str(src)}
+    out = subprocess.run([sys.executable, "-c", SCRIPT, table, variant, str(n)], env=env,
+                         capture_output=True, text=True, check=True)
+    return float(out.stdout.strip().splitlines()[-1])
+
+
+def main() -> None:
+    rev = os.environ.get("HMAPSEARCH_BENCH_BASELINE", DEFAULT)
+    header(f"Compiled trial: this tree against commit {rev} (same run, alternating)")
+    try:
+        arch = subprocess.run(["git", "-C", str(ROOT), "archive", rev, "src", "scenarios"],
+                              capture_output=True, check=True).stdout
+    except (OSError, subprocess.CalledProcessError):
+        print(f"(skipped: commit {rev} is not in this clone's history)")
+        return
+    with tempfile.TemporaryDirectory() as tmp:
+        subprocess.run(["tar", "-x", "-C", tmp], input=arch, check=True)
+        old = Path(tmp) / "src"
+        print(f"{'scenario':<16} {'before ms':>10} {'now ms':>8} {'now/before':>11}")
+        for table, variant, n in (("table2", "ppp/1", 60), ("table1", "ppp/1", 200)):
+            before, now = [], []
+            for _ in range(3):
+                before.append(_time(old, table, variant, n))
+                now.append(_time(ROOT / "src", table, variant, n))
+            b, a = statistics.median(before), statistics.median(now)
+            print(f"{table + ' ' + variant:<16} {b * 1e3:>10.2f} {a * 1e3:>8.2f} {a / b:>11.2f}")
+
+
+if __name__ == "__main__":
+    main()

@@ -141,3 +141,34 @@ def test_trackers_see_the_same_trial_on_both_engines():
     assert seen["compiled"][2] == seen["python"][2]
     for k, d in seen["compiled"][1].items():
         np.testing.assert_array_equal(d, seen["python"][1][k])
+
+
+@pytest.mark.parametrize("engine", ["compiled", "python"])
+def test_run_until_resumes_to_the_same_trial(engine):
+    from hmapsearch.sim import Trial
+
+    setup = build_setup(Scenario().override({"density.hmap_mode": "barrier",
+                                             "run.max_steps": 150, "vehicles.converging": 2}))
+    whole = run_trial(setup, trial_seed(5, 2), engine=engine, record=True)
+    assert whole.steps > 41
+    t = Trial(setup, trial_seed(5, 2), engine=engine)
+    assert t.run_until(40) is False and t.k == 40
+    assert t.density.sum() == pytest.approx(1.0)
+    np.testing.assert_array_equal(t.positions, whole.paths[40])
+    t.run_until(41)
+    assert t.k == 41
+    rest = t.run()
+    assert rest.record() == whole.record()
+
+
+def test_a_tracker_may_stop_the_trial():
+    from hmapsearch.sim import Tracker
+
+    class StopAt(Tracker):
+        def step(self, k, positions, target, density):
+            return k == 12
+
+    setup = build_setup(Scenario().override({"run.max_steps": 150}))
+    for engine in ("compiled", "python"):
+        r = run_trial(setup, trial_seed(5, 2), engine=engine, trackers=[StopAt()])
+        assert r.stopped and r.steps == 12 and len(r.paths) == 13

@@ -23,8 +23,9 @@ class TrialResult:
         steps: Steps simulated.
         false_alarms: Looks that reported a target where there was none.
         static_found: Static targets found by any vehicle.
-        paths: ``(steps + 1, m, 2)`` vehicle cells, when recorded.
-        target_path: ``(steps + 1, 2)`` world ``(x, y)`` of the target, when recorded.
+        paths: ``(steps, m, 2)`` vehicle cells at the start of every step, when recorded (one
+            row more when a tracker stopped the trial: the state it stopped at).
+        target_path: ``(steps, 2)`` world ``(x, y)`` of the target, likewise.
         snapshots: ``{step: density}`` at the scenario's snapshot steps, when recorded.
         stopped: A tracker ended the trial early.
     """

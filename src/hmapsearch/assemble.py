@@ -123,6 +123,25 @@ def _target_start(sc: Scenario, h: HospitabilityMap, lk: tuple[float, float]):
     return half, False, None, 0.0
 
 
+def reach_step(starts, conv, lk_cell: tuple[int, int], footprint: int, arad: int) -> int:
+    """The first step at which a converging vehicle could cover the last-known cell within the
+    arrival radius: one cell a step, diagonals counted as one (the ``reach`` clock's start)."""
+    d = [max(abs(s.row - lk_cell[0]), abs(s.col - lk_cell[1])) for s, c in
+         zip(starts, conv, strict=True) if c]
+    return max(min(d) - footprint // 2 - arad, 0) if d else 0
+
+
+def _cap(sc: Scenario, grid: Grid, starts, conv, lk_cell) -> int:
+    """The last step any trial may run to: the horizon on the clock, plus, for ``arrival``,
+    time to arrive (vehicles that never arrive stop there)."""
+    if sc.run.clock == "launch":
+        return sc.run.max_steps
+    if sc.run.clock == "reach":
+        return reach_step(starts, conv, lk_cell, sc.vehicles.footprint,
+                          sc.run.arrival_radius) + sc.run.max_steps
+    return sc.run.max_steps + grid.nx + grid.ny
+
+
 def build_setup(scenario: Scenario, planner: Planner | None = None) -> TrialSetup:
     """Derive a :class:`TrialSetup` from a scenario with its variant resolved.
 
@@ -141,7 +160,7 @@ def build_setup(scenario: Scenario, planner: Planner | None = None) -> TrialSetu
     half, roads, angles, jrad = _target_start(sc, h, lk)
     if planner is None:
         planner = sc.planner.make(sc.base_dir)
-    launch = sc.run.clock == "launch"
+    clock = sc.run.clock
     v, t = sc.vehicles, sc.target
     return TrialSetup(
         scenario=sc, hmap_obj=h, hmap=np.ascontiguousarray(h.values),
@@ -152,9 +171,10 @@ def build_setup(scenario: Scenario, planner: Planner | None = None) -> TrialSetu
         dirs=tgt.directions(angles), junction=(lk[0] / grid.dx, lk[1] / grid.dy),
         start_half=half, jrad=jrad, roads=roads, road_angles=angles, speed=t.speed,
         last_known=lk, last_known_cell=lk_cell, prior=static_prior(grid, list(t.prior)),
-        static_mt=target_map(grid, list(t.static)), launch_clock=launch,
+        static_mt=target_map(grid, list(t.static)), clock=clock,
+        k0=reach_step(starts, conv, lk_cell, v.footprint, sc.run.arrival_radius),
         stop_on_detection=sc.run.stop_on_detection, arrival_radius=sc.run.arrival_radius,
         max_steps=sc.run.max_steps,
-        cap=sc.run.max_steps if launch else sc.run.max_steps + grid.nx + grid.ny,
+        cap=_cap(sc, grid, starts, conv, lk_cell),
         planner=planner, snapshots=sc.run.snapshots,
     )

@@ -33,10 +33,10 @@ from hmapsearch.density.ftcs import BOUNDARIES, HMAP_MODES
 from hmapsearch.errors import HmapsearchError
 from hmapsearch.planners.registry import get_planner, import_planners, planner_class
 from hmapsearch.searchmap import StaticTarget
+from hmapsearch.sim.setup import CLOCKS
 from hmapsearch.validate import boolean, choice, integer, load_toml, number, pair
 
 MAP_KINDS = ("cross", "three_roads", "array", "terrain")
-CLOCKS = ("arrival", "launch")
 
 
 # ---------------------------------------------------------------------------- sections
@@ -277,7 +277,10 @@ class RunConfig:
     Attributes:
         max_steps: The horizon: steps on the clock before the trial ends unfound.
         clock: ``arrival`` counts ``T`` from the first arrival of a converging vehicle at the
-            last-known position; ``launch`` from step 0.
+            last-known position; ``launch`` from step 0; ``reach`` from the first step at
+            which the nearest converging vehicle could reach it (its Chebyshev distance, less
+            the footprint's half-width and the arrival radius): the same step for every
+            planner, and so is the horizon.
         arrival_radius: A converging vehicle has arrived when the last-known cell lies within
             this many cells (Chebyshev) of its footprint.
         stop_on_detection: End the trial at the first detection (``false`` keeps searching,

@@ -172,3 +172,37 @@ def test_a_tracker_may_stop_the_trial():
     for engine in ("compiled", "python"):
         r = run_trial(setup, trial_seed(5, 2), engine=engine, trackers=[StopAt()])
         assert r.stopped and r.steps == 12 and len(r.paths) == 13
+
+
+def test_the_reach_clock_is_the_same_for_every_planner():
+    from hmapsearch.assemble import reach_step
+
+    sc = Scenario().override({"run.clock": "reach", "run.max_steps": 60,
+                              "run.stop_on_detection": False, "vehicles.converging": 1})
+    setups = {p: build_setup(sc.override({"planner.name": p})) for p in
+              ("ppp", "lawnmower", "random")}
+    k0 = {s.k0 for s in setups.values()}
+    assert len(k0) == 1
+    s = setups["ppp"]
+    # corner starts on a 56 x 56 map, the junction near the centre: ~27 steps away, less the
+    # arrival radius
+    conv = s.starts[int(np.flatnonzero(s.converging)[0])]
+    d = max(abs(conv.row - s.last_known_cell[0]), abs(conv.col - s.last_known_cell[1]))
+    assert s.k0 == d - 1 == reach_step(s.starts, s.converging, s.last_known_cell, 1, 1)
+    for p, st in setups.items():
+        r = run_trial(st, trial_seed(3, 0))
+        assert r.steps == s.k0 + 60, p  # one horizon for all
+        if r.found:
+            assert r.T == r.k_detect - s.k0
+
+
+def test_a_planner_that_never_arrives_is_not_credited_t_zero():
+    # the lawnmower sweeps the map strip by strip and need not pass the last-known cell
+    for clock, zero_ok in (("arrival", True), ("reach", False)):
+        sc = Scenario().override({"run.clock": clock, "planner.name": "lawnmower",
+                                  "vehicles.converging": 3, "run.max_steps": 150})
+        setup = build_setup(sc)
+        ts = [r.T for r in (run_trial(setup, trial_seed(9, i)) for i in range(30)) if r.found]
+        assert ts, "the lawnmower finds the target in some trials"
+        if not zero_ok:
+            assert min(ts) > 0

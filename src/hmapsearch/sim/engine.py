@@ -195,8 +195,12 @@ def _result(setup: TrialSetup, res: np.ndarray, *, stopped: bool = False) -> Tri
     k_arr = int(res[2]) if res[2] >= 0 else None
     T = None
     if found:
-        T = k_det if setup.launch_clock else max(k_det - (k_arr if k_arr is not None
-                                                          else k_det), 0)
+        if setup.clock == "launch":
+            T = k_det
+        elif setup.clock == "reach":
+            T = max(k_det - setup.k0, 0)  # only a drive-search look can find it before k0
+        else:
+            T = max(k_det - (k_arr if k_arr is not None else k_det), 0)
     return TrialResult(found=found, T=T, k_detect=k_det, k_arrival=k_arr, steps=int(res[3]),
                        false_alarms=int(res[4]), static_found=int(res[5]), stopped=stopped)
 

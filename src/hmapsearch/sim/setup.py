@@ -22,9 +22,16 @@ SensingParams = namedtuple("SensingParams", ["r", "pd", "pfa", "drive_detects", 
 #: The true target's motion (:mod:`hmapsearch.target`).
 TargetParams = namedtuple("TargetParams",
                           ["dirs", "jx", "jy", "half", "jrad", "roads", "speed", "present"])
-#: The clock: the last-known cell, the arrival radius, the clock kind, the horizon and the cap.
+#: The clocks ``T`` may count on (``run.clock``): from step 0; from the first arrival of a
+#: converging vehicle at the last-known position; or from the first step at which the nearest
+#: converging vehicle *could* reach it, which no planner can move.
+CLOCKS = ("arrival", "launch", "reach")
+CLOCK_ARRIVAL, CLOCK_LAUNCH, CLOCK_REACH = range(3)
+
+#: The clock: the last-known cell, the arrival radius, the clock kind, its start ``k0`` (the
+#: reach clock), the horizon and the cap.
 ClockParams = namedtuple("ClockParams",
-                         ["lk_r", "lk_c", "arad", "launch", "stop", "max_steps", "cap"])
+                         ["lk_r", "lk_c", "arad", "kind", "k0", "stop", "max_steps", "cap"])
 #: The planners: the converging planner's compiled kind and settings, goal lists, and the
 #: drive-search vehicles' look-ahead and flat threshold.
 PlannerParams = namedtuple(
@@ -70,7 +77,8 @@ class TrialSetup:
     last_known_cell: tuple[int, int]
     prior: np.ndarray
     static_mt: np.ndarray
-    launch_clock: bool
+    clock: str
+    k0: int
     stop_on_detection: bool
     arrival_radius: int
     max_steps: int
@@ -86,6 +94,10 @@ class TrialSetup:
     @property
     def n_vehicles(self) -> int:
         return len(self.starts)
+
+    @property
+    def launch_clock(self) -> bool:
+        return self.clock == "launch"
 
     @property
     def modes(self) -> list[str]:
@@ -134,7 +146,7 @@ def trial_params(setup: TrialSetup, kind: int) -> TrialParams:
         sensing=SensingParams(setup.footprint, setup.pd, setup.pfa, setup.drive_detects, conv),
         target=TargetParams(setup.dirs, setup.junction[0], setup.junction[1], setup.start_half,
                             setup.jrad, setup.roads, setup.speed, setup.target_present),
-        clock=ClockParams(lk_r, lk_c, setup.arrival_radius, setup.launch_clock,
+        clock=ClockParams(lk_r, lk_c, setup.arrival_radius, CLOCKS.index(setup.clock), setup.k0,
                           setup.stop_on_detection, setup.max_steps, setup.cap),
         planner=PlannerParams(int(kind), int(kw.get("plan_map", 0)), int(kw.get("lookahead", 1)),
                               float(kw.get("flat_tol", 1e-9)), bool(kw.get("share_future", True)),

@@ -27,6 +27,7 @@ from numba import njit
 from hmapsearch import target as tgt
 from hmapsearch.density.model import advance, new_density_state
 from hmapsearch.planners import kernels as pk
+from hmapsearch.sim.setup import CLOCK_LAUNCH, CLOCK_REACH
 from hmapsearch.vehicle import footprint_bounds, next_cell
 
 # counter slots of TrialState.counters
@@ -149,7 +150,12 @@ def sense_advance(P, S, rng):  # pragma: no cover - compiled
         _end(S, NO_MASS, k + 1)
         return False
     ck = P.clock
-    clock = k if ck.launch else (k - c[KARR] if c[KARR] >= 0 else -1)
+    if ck.kind == CLOCK_LAUNCH:
+        clock = k
+    elif ck.kind == CLOCK_REACH:
+        clock = k - ck.k0
+    else:
+        clock = k - c[KARR] if c[KARR] >= 0 else -1
     if clock >= ck.max_steps - 1 or k >= ck.cap - 1:
         _end(S, OK, k + 1)
         return False

@@ -252,8 +252,8 @@ class PlannerConfig:
     """The planner of the converging vehicles.
 
     Attributes:
-        name: A registered planner (``ppp``, ``greedy``, ``exhaustive-road``, ``lawnmower``,
-            ``random``, or one of your own).
+        name: A registered planner (``ppp``, ``greedy``, ``exhaustive-road``,
+            ``exhaustive-expanding``, ``lawnmower``, ``random``, or one of your own).
         lookahead: PPP look-ahead ``h``.
         flat_tol: PPP/greedy: a best score at most this fraction of the map's highest value
             counts as flat, and the vehicle steers toward the highest cell.

@@ -1,3 +1,5 @@
+import itertools
+
 import numpy as np
 import pytest
 
@@ -8,7 +10,7 @@ from hmapsearch.scenario import Scenario
 from hmapsearch.sim import build_setup, run_trial, trial_seed
 from hmapsearch.vehicle import next_cell
 
-BUILT_IN = ["exhaustive-road", "greedy", "lawnmower", "ppp", "random"]
+BUILT_IN = ["exhaustive-expanding", "exhaustive-road", "greedy", "lawnmower", "ppp", "random"]
 
 
 def test_registry_has_the_built_ins():
@@ -109,3 +111,82 @@ def test_ppp_avoids_cells_claimed_by_earlier_vehicles():
     out2 = np.zeros(2, dtype=np.int64)
     kernels.plan_lookahead(m, pos, head, order, 3, 1, 1e-9, False, *scratch, out2)
     assert out2[1] == 0
+
+
+def _expanding_run(width, max_steps):
+    sc = Scenario().override({"planner.name": "exhaustive-expanding", "vehicles.converging": 1,
+                              "map.n": 80, "map.width": width, "run.max_steps": max_steps,
+                              "run.stop_on_detection": False, "target.speed": 0.0})
+    setup = build_setup(sc)
+    res = run_trial(setup, trial_seed(3, 0), record=True)
+    v = int(np.flatnonzero(setup.converging)[0])
+    lr, lc = setup.last_known_cell
+    path = res.paths[res.k_arrival:, v]
+    return setup, np.hypot(path[:, 0] - lr, path[:, 1] - lc), path
+
+
+def test_expanding_rings_double_from_four_footprints_until_all_is_covered():
+    from hmapsearch.planners.simple import expanding_rings
+
+    for footprint in (1, 3):
+        sc = Scenario().override({"map.n": 80, "map.width": 4, "vehicles.footprint": footprint})
+        setup = build_setup(sc)
+        lr, lc = setup.last_known_cell
+        rings = expanding_rings(setup)
+        outer = [float(np.hypot(r[:, 0] - lr, r[:, 1] - lc).max()) for r in rings]
+        for i, d in enumerate(outer):
+            radius = 4 * footprint * 2**i
+            assert radius / 2 < d <= radius  # ring i reaches past ring i - 1, not past its own
+        on_road = {tuple(c) for c in np.argwhere(setup.hmap > 0)}
+        assert {tuple(c) for c in rings[-1]} == on_road
+        assert all(len({tuple(c) for c in r}) == len(r) for r in rings)  # no cell twice
+
+
+def test_expanding_goal_lists_return_to_the_centre_and_forget_between_rings():
+    from hmapsearch.planners import get_planner, kernels
+
+    sc = Scenario().override({"planner.name": "exhaustive-expanding", "vehicles.converging": 2})
+    setup = build_setup(sc)
+    lists = get_planner("exhaustive-expanding").goal_lists(setup)
+    conv = np.flatnonzero(setup.converging)
+    # uncoordinated: every converging vehicle has the whole pattern, the others none
+    np.testing.assert_array_equal(lists[conv[0]], lists[conv[1]])
+    assert all(len(lists[v]) == 0 for v in range(setup.n_vehicles) if v not in conv)
+    g = lists[conv[0]]
+    marks = np.flatnonzero(g[:, 0] < 0)
+    assert len(marks) == 4  # 56 x 56 map: rings of 4, 8, 16, 32 and 64 cells
+    np.testing.assert_array_equal(g[marks], [kernels.FORGET] * 4)
+    for i in (0, *(marks + 1)):
+        assert tuple(g[i]) == setup.last_known_cell
+
+
+def test_expanding_search_flies_out_to_each_radius_in_turn():
+    # roads one cell wide: the vehicle comes back through the centre after every arm pair, so
+    # the farthest point of each excursion from the centre is the ring's radius
+    _, d, _ = _expanding_run(1, 420)
+    visits = np.flatnonzero(d == 0)
+    reach = [float(d[a:b].max()) for a, b in itertools.pairwise(visits)]
+    radii = [min((4, 8, 16, 32), key=lambda r: abs(r - x)) for x in reach]
+    assert all(abs(x - r) <= 1.5 for x, r in zip(reach, radii, strict=True))
+    assert radii == sorted(radii)  # never back to a smaller ring
+    assert [radii.count(r) for r in (4, 8, 16)] == [3, 3, 3]  # three arm pairs a ring
+
+
+def test_expanding_search_returns_to_the_last_known_cell_before_each_wider_ring():
+    # roads four cells wide: a ring's sweep ends off the centre, so only the return puts it
+    # there; after the return it sweeps the inner cells again
+    from hmapsearch.planners.simple import expanding_rings
+
+    setup, d, path = _expanding_run(4, 1200)
+    rings = expanding_rings(setup)
+    returns = []
+    for radius in (4, 8, 16):
+        beyond = int(np.flatnonzero(d > radius + 1.5)[0])  # first step on the next ring's ground
+        climb = int(np.flatnonzero(d[:beyond] <= 2)[-1])  # where that trip out began
+        end = int(np.flatnonzero(d[:climb] >= radius - 1.5)[-1])  # this ring's last far point
+        back = np.flatnonzero(d[end:climb + 1] == 0)
+        assert back.size, f"no return to the last-known cell after the ring of radius {radius}"
+        returns.append((end, end + int(back[-1])))
+    for i in (0, 1):  # from a ring's end to the next return: the ring's cells looked at again
+        seen = {tuple(c) for c in path[returns[i][0]:returns[i + 1][1] + 1]}
+        assert {tuple(c) for c in rings[i]} <= seen

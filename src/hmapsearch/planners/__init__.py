@@ -2,9 +2,15 @@
 
 from hmapsearch.planners.base import Planner, SimState, get_planner, planner_names
 from hmapsearch.planners.lookahead import GreedyPlanner, PPPPlanner
-from hmapsearch.planners.simple import ExhaustiveRoadPlanner, LawnmowerPlanner, RandomPlanner
+from hmapsearch.planners.simple import (
+    ExhaustiveExpandingPlanner,
+    ExhaustiveRoadPlanner,
+    LawnmowerPlanner,
+    RandomPlanner,
+)
 
 __all__ = [
+    "ExhaustiveExpandingPlanner",
     "ExhaustiveRoadPlanner",
     "GreedyPlanner",
     "LawnmowerPlanner",

@@ -12,6 +12,8 @@ from numba import njit
 from hmapsearch.vehicle import TURNS, footprint_bounds, next_cell
 
 NTURN = 7
+#: A goal-list entry that is no goal: the vehicle forgets what it has seen (:func:`plan_goals`).
+FORGET = (-1, -1)
 
 
 @njit(cache=True, nogil=True, fastmath={"nnan", "ninf", "nsz"})
@@ -197,33 +199,47 @@ def plan_random(pos, head, order, ny, nx, rng, out):  # pragma: no cover - compi
 
 
 @njit(cache=True, nogil=True)
+def _mark_footprint(seen, row, col, r, ny, nx):  # pragma: no cover - compiled
+    r0, r1, c0, c1 = footprint_bounds(row, col, r, ny, nx)
+    for i in range(r0, r1):
+        for j in range(c0, c1):
+            seen[i, j] = True
+
+
+@njit(cache=True, nogil=True)
 def plan_goals(pos, head, order, goals, offsets, cursor, own_seen, r, ny, nx, out
                ):  # pragma: no cover - compiled
     """Follow a list of goal cells per vehicle, skipping those it has already sensed.
 
     Vehicle ``v``'s goals are ``goals[offsets[v]:offsets[v + 1]]``; ``cursor[v]`` is its place
-    in them and ``own_seen[v]`` what it has sensed itself (vehicles do not share). When a list
-    is done, the vehicle forgets what it saw and starts it again.
+    in them and ``own_seen[v]`` what it has sensed itself (vehicles do not share). An entry
+    :data:`FORGET` (a negative row) is no goal: the vehicle forgets what it saw, all but the
+    cells under it now, and goes on with the list (so that a later pattern may look at the
+    same cells again). When a list is done, the vehicle forgets what it saw and starts it again.
     """
     for oi in range(order.shape[0]):
         v = order[oi]
         row, col = pos[v, 0], pos[v, 1]
-        r0, r1, c0, c1 = footprint_bounds(row, col, r, ny, nx)
-        for i in range(r0, r1):
-            for j in range(c0, c1):
-                own_seen[v, i, j] = True
+        _mark_footprint(own_seen[v], row, col, r, ny, nx)
         start, end = offsets[v], offsets[v + 1]
         if end == start:
             out[oi] = hold(row, col, head[v], ny, nx)
             continue
         for _ in range(2):
-            while cursor[v] < end and own_seen[v, goals[cursor[v], 0], goals[cursor[v], 1]]:
+            while cursor[v] < end:
+                gr, gc = goals[cursor[v], 0], goals[cursor[v], 1]
+                if gr < 0:  # FORGET
+                    own_seen[v, :, :] = False
+                    _mark_footprint(own_seen[v], row, col, r, ny, nx)
+                elif not own_seen[v, gr, gc]:
+                    break
                 cursor[v] += 1
             if cursor[v] < end:
                 break
             own_seen[v, :, :] = False  # list done: sweep again
             cursor[v] = start
         g = cursor[v]
+        if g >= end:  # nothing but markers and the cells under it: hold the course
+            out[oi] = hold(row, col, head[v], ny, nx)
+            continue
         out[oi] = steer(row, col, head[v], goals[g, 0], goals[g, 1], ny, nx)
-
-

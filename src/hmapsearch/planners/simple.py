@@ -128,6 +128,52 @@ class ExhaustiveRoadPlanner(_GoalPlanner, name="exhaustive-road"):
         return lists
 
 
+def expanding_rings(setup, arms: list[np.ndarray] | None = None) -> list[np.ndarray]:
+    """The rings of the expanding search: each ring the arms' cells within radius ``R``.
+
+    ``R`` is 4, 8, 16, ... footprints (straight-line distance of a cell's centre from the
+    last-known cell, in cells), doubled until a ring holds every hospitable cell. Each ring
+    keeps the arms' sweep order (:func:`road_arms`): out along one arm's lanes to ``R``, across
+    the junction into the opposite arm, and so on.
+    """
+    arms = road_arms(setup) if arms is None else arms
+    if not arms:
+        return []
+    jr, jc = setup.last_known_cell
+    dist = [np.hypot(a[:, 0] - jr, a[:, 1] - jc) for a in arms]
+    far = max(float(d.max()) for d in dist)
+    radius = 4.0 * max(setup.footprint, 1)
+    rings = []
+    while True:
+        rings.append(np.concatenate([a[d <= radius] for a, d in zip(arms, dist, strict=True)]))
+        if radius >= far:
+            return rings
+        radius *= 2.0
+
+
+class ExhaustiveExpandingPlanner(_GoalPlanner, name="exhaustive-expanding"):
+    """The paper's baseline, a second reading: an expanding search, uncoordinated.
+
+    Every converging vehicle does the whole pattern on its own, sharing nothing: fly to the
+    last-known position, sweep every road arm out to radius 4 footprints
+    (:func:`expanding_rings`), come back to the last-known position, sweep out to 8, then 16,
+    ... footprints. Before each return it forgets what it has seen (:data:`kernels.FORGET`), so
+    every ring sweeps its inner part again: the target may have driven back into it.
+    """
+
+    code = 5
+
+    def goal_lists(self, setup) -> list[np.ndarray]:
+        start = np.array([setup.last_known_cell], dtype=np.int64)
+        forget = np.array([kernels.FORGET], dtype=np.int64)
+        parts: list[np.ndarray] = []
+        for i, ring in enumerate(expanding_rings(setup)):
+            parts += ([forget] if i else []) + [start, ring.astype(np.int64)]
+        pattern = np.concatenate(parts) if parts else start
+        return [pattern if setup.converging[v] else np.zeros((0, 2), dtype=np.int64)
+                for v in range(setup.n_vehicles)]
+
+
 class LawnmowerPlanner(_GoalPlanner, name="lawnmower"):
     """The paper's baseline, second reading: the classical boustrophedon sweep of the whole
     map, one horizontal strip per converging vehicle, lanes ``r`` cells apart."""

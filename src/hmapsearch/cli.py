@@ -41,7 +41,8 @@ def _mc(args: argparse.Namespace) -> int:
     res = run_experiment(sc, trials=args.trials, variants=args.variant, workers=args.workers,
                          store=args.store, dask=args.dask, progress=not args.no_progress)
     if args.json:
-        data = {"scenario": sc.name, "variants": [v.as_dict() for v in res.variants]}
+        data = {"scenario": sc.name, "variants": [v.as_dict() for v in res.variants],
+                "comparisons": [c.as_dict() for c in res.comparisons]}
         print(json.dumps(data, indent=1))
     else:
         print(format_table(res))

@@ -21,6 +21,7 @@ import numpy as np
 
 from hmapsearch.errors import HmapsearchError
 from hmapsearch.scenario import Scenario
+from hmapsearch.stats import PairedComparison, compare
 from hmapsearch.store import Store, check_store
 
 CHUNK = 8  # trials per task: small enough that an interruption loses little
@@ -161,11 +162,60 @@ class VariantSummary:
 
 @dataclass
 class ExperimentResult:
+    """What :func:`run_experiment` returns.
+
+    Attributes:
+        scenario: The scenario, variants unresolved.
+        variants: One summary per variant, in the scenario's order.
+        comparisons: Paired comparisons of the variants that differ in the planner only
+            (:func:`paired_comparisons`).
+        records: The per-trial records of each variant (by variant label), in trial order.
+    """
+
     scenario: Scenario
     variants: list[VariantSummary] = field(default_factory=list)
+    comparisons: list[PairedComparison] = field(default_factory=list)
+    records: dict[str, list[dict[str, object]]] = field(default_factory=dict)
     wall_s: float = 0.0
     ran: int = 0
     skipped: int = 0
+
+
+def _pair_key(scenario: Scenario) -> str:
+    """A resolved variant's parameters but the planner's: equal keys, comparable variants."""
+    import json
+
+    d = scenario.to_dict()
+    d.pop("planner", None)
+    return json.dumps(d, sort_keys=True, default=str)
+
+
+def paired_comparisons(summaries: list[VariantSummary],
+                       records: dict[str, list[dict[str, object]]],
+                       keys: dict[str, str]) -> list[PairedComparison]:
+    """Compare, trial by trial, every two variants whose parameters differ only in the
+    planner (in the paper's tables: each pair of planners at one converging count).
+
+    Args:
+        summaries: The variants, in the scenario's order.
+        records: Per-trial records by variant label.
+        keys: Variants with equal keys are compared (:func:`_pair_key`).
+
+    Returns:
+        For every such pair, the later variant in the scenario's order as ``a``, the earlier as
+        ``b`` (the differences are later minus earlier).
+    """
+    out = []
+    for j, va in enumerate(summaries):
+        for vb in summaries[:j]:
+            if keys[va.variant] != keys[vb.variant]:
+                continue
+            out.append(compare(records[va.variant], records[vb.variant],
+                               variant_a=va.variant, variant_b=vb.variant,
+                               planner_a=va.planner, planner_b=vb.planner,
+                               converging=va.converging))
+    out.sort(key=lambda c: c.converging)  # stable: the scenario's order within a count
+    return out
 
 
 
@@ -302,11 +352,14 @@ def run_experiment(scenario: Scenario, *, trials: int, variants: list[str] | Non
     for v in names:
         sc = resolved[v]
         rows = list(db.rows(variant_label(v), trials))
+        result.records[variant_label(v)] = rows
         result.variants.append(summarise(
             [bool(r["found"]) for r in rows], [int(r["T"]) for r in rows if r["found"]],
             variant=variant_label(v), planner=sc.planner.name,
             converging=sc.vehicles.converging, wall_s=sum(float(r["seconds"]) for r in rows)))
     db.close()
+    result.comparisons = paired_comparisons(
+        result.variants, result.records, {variant_label(v): _pair_key(resolved[v]) for v in names})
     result.wall_s = time.perf_counter() - t_start
     return result
 
@@ -330,4 +383,25 @@ def format_table(result: ExperimentResult) -> str:
         lines.append(f"{v.variant:<{wv}} {v.planner:<{wp}} {v.converging:>4} {v.trials:>6} "
                      f"{v.found:>5} {v.P:>6.2f} {pci:>15} {f(v.T_mean, 7)} {f(v.T_median, 6)} "
                      f"{tci:>15} {v.wall_s:>7.2f}")
+    if result.comparisons:
+        lines += ["", format_comparisons(result.comparisons)]
+    return "\n".join(lines)
+
+
+def format_comparisons(comparisons: list[PairedComparison]) -> str:
+    """The paired comparisons as a plain-text table (differences ``a - b``)."""
+    wv = max([18, *(len(c.variant_a) for c in comparisons),
+              *(len(c.variant_b) for c in comparisons)])
+    head = (f"{'a':<{wv}} {'b':<{wv}} {'pairs':>5} {'a only':>6} {'b only':>6} "
+            f"{'McNemar p':>9} {'P a-b':>6} {'95% CI':>15} {'both':>5} {'T a-b':>7} "
+            f"{'95% CI':>15}")
+    lines = ["paired comparisons (trial i of every variant meets the same target; "
+             "T over the trials both found):", head, "-" * len(head)]
+    for c in comparisons:
+        pci = f"[{c.dP_ci95[0]:+.2f}, {c.dP_ci95[1]:+.2f}]"
+        dt = "-" if c.dT_mean is None else f"{c.dT_mean:+.1f}"
+        tci = "-" if c.dT_ci95 is None else f"[{c.dT_ci95[0]:+.1f}, {c.dT_ci95[1]:+.1f}]"
+        lines.append(f"{c.variant_a:<{wv}} {c.variant_b:<{wv}} {c.n:>5} {c.b:>6} {c.c:>6} "
+                     f"{c.p_mcnemar:>9.3g} {c.dP:>+6.2f} {pci:>15} {c.dT_n:>5} {dt:>7} "
+                     f"{tci:>15}")
     return "\n".join(lines)

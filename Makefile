@@ -4,7 +4,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: demo demo-geo test bench lint clean
+.PHONY: demo demo-geo test bench lint results results-check clean
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -22,6 +22,14 @@ test: $(STAMP)
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/run.py
+
+# the committed results: per-trial records, summaries, Markdown tables and the chart
+TRIALS ?= 1000
+results: $(STAMP)
+	$(BIN)/hmapsearch reproduce all --trials $(TRIALS) --out results --store-dir results/stores
+
+results-check: $(STAMP)
+	$(BIN)/hmapsearch results check results
 
 lint: $(STAMP)
 	$(BIN)/ruff check src tests benchmarks scenarios

@@ -55,12 +55,20 @@ def test_reproduce_writes_tables_and_chart(tmp_path, capsys):
     out = capsys.readouterr().out
     assert "Table I" in out and "65.16" in out and "48.41" in out
     md = (tmp_path / "reproduce.md").read_text()
-    rows_md = [line for line in md.splitlines() if line[:4] in ("| 1 ", "| 2 ", "| 3 ")]
-    assert len(rows_md) == 9
+    summary_md, pairs_md = md.split("Paired comparisons")
+    rows_md = [line for line in summary_md.splitlines() if line[:4] in ("| 1 ", "| 2 ", "| 3 ")]
+    assert len(rows_md) == 12
     assert sum(line.startswith(f"| {k} | ppp |") for line in rows_md for k in (1, 2, 3)) == 3
+    # the paper's figures beside the planners it has (both exhaustive readings), none beside
+    # the lawnmower
+    assert all(line.endswith("| 65.16 | 52% |") for line in rows_md
+               if line.startswith(("| 1 | exhaustive-road |", "| 1 | exhaustive-expanding |")))
+    assert all(line.endswith("| — | — |") for line in rows_md if "| lawnmower |" in line)
+    assert sum(line.startswith("| 2 | ppp | exhaustive-road |")
+               for line in pairs_md.splitlines()) == 1
     assert (tmp_path / "reproduce.png").stat().st_size > 0
     rows = (tmp_path / "reproduce.csv").read_text().splitlines()
-    assert len(rows) == 1 + 9
+    assert len(rows) == 1 + 12
 
 
 def test_argument_errors_are_one_line(tmp_path):

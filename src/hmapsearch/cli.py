@@ -1,4 +1,4 @@
-"""The command line: ``hmapsearch demo | run | mc | reproduce``. No logic of its own."""
+"""The command line: ``hmapsearch demo | run | mc | reproduce | results``. No logic of its own."""
 
 from __future__ import annotations
 
@@ -22,8 +22,8 @@ def _run(args: argparse.Namespace) -> int:
     sc = prepare(args.scenario, variant=args.variant, planner=args.planner,
                  converging=args.converging, seed=args.seed)
     out = Path(args.out) if args.out else Path("out") / sc.name
-    setup, result, written = run_one(sc, out, gif=not args.no_gif)
-    print(summary(sc, setup, result))
+    setup, result, written = run_one(sc, out, gif=not args.no_gif, index=args.trial)
+    print(summary(sc, setup, result, index=args.trial))
     for w in written:
         print(f"wrote {w}")
     return 0
@@ -81,6 +81,20 @@ def _reproduce(args: argparse.Namespace) -> int:
     for w in written:
         print(f"wrote {w}")
     return 0
+
+
+def _results_check(args: argparse.Namespace) -> int:
+    from hmapsearch.results import check_results
+
+    report = check_results(args.folder, sample=args.sample, seed=args.seed)
+    for line in report.differences:
+        print(line)
+    verdict = ("all match" if report.ok
+               else f"{len(report.differences)} difference(s): the code no longer gives these "
+               "results")
+    print(f"{args.folder}: re-ran {report.checked} of {report.total} stored trials (written by "
+          f"hmapsearch {report.version or '?'}): {verdict}")
+    return 0 if report.ok else 1
 
 
 def _hmap_build(args: argparse.Namespace) -> int:
@@ -156,6 +170,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--variant", help="the variant to run (default: the first)")
     p.add_argument("--planner", help="override the planner by name")
     p.add_argument("--converging", type=_nonneg_int, help="number of converging vehicles")
+    p.add_argument("--trial", type=_nonneg_int, default=0,
+                   help="replay trial I of a Monte Carlo run (its seed: trial_seed(seed, I))")
     p.add_argument("--no-gif", action="store_true", help="skip the animation")
     p.set_defaults(func=_run)
 
@@ -179,10 +195,21 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--trials", type=_nonneg_int, default=50, help="trials per row (50)")
     p.add_argument("--workers", type=_nonneg_int, help="worker processes (default: all cores)")
     p.add_argument("--dask", metavar="ADDRESS|local", help="run on a Dask scheduler")
-    p.add_argument("--out", default="out/reproduce", help="output folder (out/reproduce)")
+    p.add_argument("--out", default="out/reproduce",
+                   help="output folder (out/reproduce): records, summaries, tables, chart")
     p.add_argument("--store-dir", help="keep each table's trials in DIR/<table>.sqlite, resumable")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=_reproduce)
+
+    p = sub.add_parser("results", help="results folders written by reproduce --out")
+    rsub = p.add_subparsers(dest="results_command", required=True, parser_class=_Parser)
+    q = rsub.add_parser("check", help="re-run a random sample of the stored trials; exit 1 "
+                        "when any record differs")
+    q.add_argument("folder", help="a folder written by reproduce --out")
+    q.add_argument("--sample", type=_nonneg_int, default=50,
+                   help="trials to re-run, across all variants (50)")
+    q.add_argument("--seed", type=_nonneg_int, default=0, help="seed of the sample (0)")
+    q.set_defaults(func=_results_check)
     return parser
 
 

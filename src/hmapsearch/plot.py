@@ -176,3 +176,78 @@ def animate_search(hmap: HospitabilityMap, densities: Sequence[np.ndarray], path
     anim.save(path, writer=PillowWriter(fps=fps))
     plt.close(fig)
     return path
+
+
+#: Bars of the reproduction chart in their order within a group: our planner, or the paper's
+#: figure (``("paper", method)``) drawn beside the planners that read it.
+_CHART_BARS = (("exhaustive-road", "C0"), ("exhaustive-expanding", "C9"),
+               (("paper", "exhaustive"), "#7f7f7f"), ("ppp", "C3"), (("paper", "ppp"), "#e8a0a0"),
+               ("lawnmower", "C2"))
+
+
+def reproduce_chart(rows: Sequence[dict], paper: dict, titles: dict, path: str | Path) -> Path:
+    """The reproduction of Tables I and II as bars with 95 % intervals.
+
+    Our mean ``T`` with its t interval and ``P`` with its Wilson interval, per converging count;
+    the paper's figures (hatched, no interval: the paper gives none) only beside the planners
+    that read the paper's two (both exhaustive readings, PPP).
+
+    Args:
+        rows: Summary rows of :func:`hmapsearch.reproduce.rows_of`.
+        paper: The paper's ``{table: {converging: {method: (T, P)}}}``.
+        titles: A title per table.
+    """
+    plt = _pyplot()
+    from matplotlib.patches import Patch
+
+    tables = sorted({r["table"] for r in rows})
+    fig, axes = plt.subplots(2, len(tables), figsize=(6.5 * len(tables), 7.5), squeeze=False,
+                             constrained_layout=True)
+    present = {r["planner"] for r in rows}
+    bars = [(b, c) for b, c in _CHART_BARS if isinstance(b, tuple) or b in present]
+    bars += [(p, f"C{4 + i}") for i, p in enumerate(sorted(present - {b for b, _ in bars}))]
+    width = 0.8 / len(bars)
+    for col, table in enumerate(tables):
+        sub = [r for r in rows if r["table"] == table]
+        counts = sorted({r["converging"] for r in sub})
+        trials = sorted({r["trials"] for r in sub})
+        for row_i, key in enumerate(("T", "P")):
+            ax = axes[row_i, col]
+            for k in counts:
+                for j, (bar, colour) in enumerate(bars):
+                    x = k + (j - (len(bars) - 1) / 2) * width
+                    if isinstance(bar, tuple):
+                        ref = paper[table].get(k, {}).get(bar[1])
+                        if ref is not None:
+                            ax.bar(x, ref[0 if key == "T" else 1], width, color=colour,
+                                   hatch="//", edgecolor="k", linewidth=0.3)
+                        continue
+                    r = next((x_ for x_ in sub if x_["converging"] == k and x_["planner"] == bar),
+                             None)
+                    if r is None:
+                        continue
+                    if r[key] is None:  # no trial found the target: no T to draw
+                        ax.plot(x, 0, "x", color=colour, ms=6, mew=1.5, clip_on=False)
+                        continue
+                    lo, hi = (r["T_lo"], r["T_hi"]) if key == "T" else (r["P_lo"], r["P_hi"])
+                    err = None if lo is None else [[r[key] - lo], [hi - r[key]]]
+                    ax.bar(x, r[key], width, color=colour, yerr=err, capsize=2,
+                           error_kw={"lw": 0.8})
+            ax.set_xticks(counts)
+            if key == "P":
+                ax.set_ylim(0, 1.05)
+                ax.set_ylabel("P (Wilson 95 % CI)")
+                ax.set_xlabel("converging UAVs")
+            else:
+                ax.set_ylabel("mean T over found trials (t 95 % CI)")
+                n = "/".join(str(t) for t in trials)
+                ax.set_title(f"{titles.get(table, table)}\nours: N = {n} trials per bar; "
+                             "paper: N = 50", fontsize=10)
+    from matplotlib.lines import Line2D
+
+    handles = [Patch(color=c, label=b) for b, c in bars if not isinstance(b, tuple)]
+    handles += [Patch(facecolor=c, hatch="//", edgecolor="k", label=f"paper {b[1]}")
+                for b, c in bars if isinstance(b, tuple)]
+    handles.append(Line2D([], [], ls="", marker="x", color="k", label="T: none found"))
+    fig.legend(handles=handles, loc="outside lower center", ncol=len(handles), fontsize=8)
+    return _save(fig, path)

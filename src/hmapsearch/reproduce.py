@@ -1,4 +1,10 @@
-"""``hmapsearch reproduce``: the paper's Tables I and II beside ours."""
+"""``hmapsearch reproduce``: the paper's Tables I and II beside ours, with the records behind them.
+
+The output folder gets the per-trial records (``records.csv``), the summaries and paired
+comparisons (``reproduce.json``, with the package version and each scenario's digest; and
+``reproduce.csv``), the Markdown tables (``reproduce.md``) and a chart (``reproduce.png``).
+``hmapsearch results check`` re-runs a sample of the records against the code.
+"""
 
 from __future__ import annotations
 
@@ -7,8 +13,10 @@ import json
 from pathlib import Path
 
 from hmapsearch.demo import paper_scenario
-from hmapsearch.experiment import ExperimentResult, run_experiment
+from hmapsearch.experiment import ExperimentResult, format_comparisons, run_experiment, store_digest
+from hmapsearch.results import RECORDS, SUMMARY, record_rows, write_records
 from hmapsearch.scenario import load_scenario
+from hmapsearch.stats import PairedComparison
 
 #: The paper's numbers: {table: {converging: {"exhaustive": (T, P), "ppp": (T, P)}}}.
 PAPER = {
@@ -21,21 +29,24 @@ PAPER = {
 }
 TITLES = {"table1": "Table I: roads 1 footprint wide",
           "table2": "Table II: roads 4 footprints wide"}
-
-
-def _paper_key(planner: str) -> str:
-    return "ppp" if planner == "ppp" else "exhaustive"
+#: Our planners that read a planner of the paper; the others have no paper column.
+PAPER_METHOD = {"ppp": "ppp", "exhaustive-road": "exhaustive",
+                "exhaustive-expanding": "exhaustive"}
 
 
 def rows_of(table: str, result: ExperimentResult) -> list[dict[str, object]]:
+    """One summary row per variant; the paper's figures only beside the planners it has."""
     rows = []
     for v in result.variants:
-        pt, pp = PAPER[table][v.converging][_paper_key(v.planner)]
+        meth = PAPER_METHOD.get(v.planner)
+        pt, pp = PAPER[table][v.converging][meth] if meth else (None, None)
+        t_lo, t_hi = v.T_ci95 if v.T_ci95 is not None else (None, None)
         rows.append({"table": table, "converging": v.converging, "planner": v.planner,
-                     "trials": v.trials, "T": v.T_mean, "P": v.P, "P_lo": v.P_ci95[0],
-                     "P_hi": v.P_ci95[1], "T_median": v.T_median,
-                     "paper_method": _paper_key(v.planner), "paper_T": pt, "paper_P": pp})
-    rows.sort(key=lambda r: (r["converging"], r["planner"]))
+                     "trials": v.trials, "found": v.found, "T": v.T_mean, "T_lo": t_lo,
+                     "T_hi": t_hi, "T_median": v.T_median, "P": v.P, "P_lo": v.P_ci95[0],
+                     "P_hi": v.P_ci95[1], "paper_method": meth, "paper_T": pt,
+                     "paper_P": pp})
+    rows.sort(key=lambda r: r["converging"])  # stable: the scenario's order within a count
     return rows
 
 
@@ -43,97 +54,114 @@ def _fmt_t(t: float | None) -> str:
     return "-" if t is None else f"{t:.1f}"
 
 
-def markdown(table: str, rows: list[dict[str, object]]) -> str:
+def _t_ci(r: dict[str, object]) -> str:
+    return "" if r["T_lo"] is None else f" ({r['T_lo']:.1f}-{r['T_hi']:.1f})"
+
+
+def _paper(r: dict[str, object], md: bool = False) -> tuple[str, str]:
+    if r["paper_method"] is None:
+        return ("—", "—") if md else ("-", "-")
+    return f"{r['paper_T']:g}", f"{r['paper_P']:.0%}"
+
+
+def markdown(table: str, rows: list[dict[str, object]], comparisons: list[PairedComparison],
+             clock: str) -> str:
+    """One table's summaries and paired comparisons as Markdown."""
     out = [f"### {TITLES[table]}", "",
-           "| converging | planner | ours T | ours P (95 % CI) | paper | paper T | paper P |",
-           "|---|---|---|---|---|---|---|"]
+           f"T in steps on the `{clock}` clock, over the trials that found the target.", "",
+           "| converging | planner | ours T (95 % CI) | ours P (95 % CI) | paper T | paper P |",
+           "|---|---|---|---|---|---|"]
     for r in rows:
-        out.append(f"| {r['converging']} | {r['planner']} | {_fmt_t(r['T'])} | "
-                   f"{r['P']:.0%} ({r['P_lo']:.0%}-{r['P_hi']:.0%}) | {r['paper_method']} | "
-                   f"{r['paper_T']:g} | {r['paper_P']:.0%} |")
+        pt, pp = _paper(r, md=True)
+        out.append(f"| {r['converging']} | {r['planner']} | {_fmt_t(r['T'])}{_t_ci(r)} | "
+                   f"{r['P']:.0%} ({r['P_lo']:.0%}-{r['P_hi']:.0%}) | {pt} | {pp} |")
+    if comparisons:
+        out += ["", "Paired comparisons (trial i of every planner meets the same target; "
+                "differences a − b; T over the trials both found):", "",
+                "| converging | a | b | a only | b only | McNemar p | P a − b (95 % CI) | "
+                "both found | T a − b (95 % CI) |", "|---|---|---|---|---|---|---|---|---|"]
+        for c in comparisons:
+            dt = "—" if c.dT_mean is None else f"{c.dT_mean:+.1f}"
+            if c.dT_ci95 is not None:
+                dt += f" ({c.dT_ci95[0]:+.1f} to {c.dT_ci95[1]:+.1f})"
+            out.append(f"| {c.converging} | {c.planner_a} | {c.planner_b} | {c.b} | {c.c} | "
+                       f"{c.p_mcnemar:.3g} | {c.dP:+.0%} ({c.dP_ci95[0]:+.0%} to "
+                       f"{c.dP_ci95[1]:+.0%}) | {c.dT_n} | {dt} |")
     return "\n".join(out) + "\n"
 
 
 def text(table: str, rows: list[dict[str, object]]) -> str:
-    head = (f"{'conv':>4} {'planner':<16} {'ours T':>7} {'ours P':>7} {'P 95% CI':>12}   "
-            f"{'paper':<10} {'T':>7} {'P':>5}")
+    head = (f"{'conv':>4} {'planner':<20} {'ours T':>7} {'T 95% CI':>13} {'ours P':>7} "
+            f"{'P 95% CI':>11}   {'paper':<10} {'T':>7} {'P':>5}")
     lines = [TITLES[table], head]
     for r in rows:
-        lines.append(f"{r['converging']:>4} {r['planner']:<16} {_fmt_t(r['T']):>7} "
-                     f"{r['P']:>7.0%} {r['P_lo']:>5.0%}-{r['P_hi']:<5.0%}  "
-                     f"{r['paper_method']:<10} {r['paper_T']:>7g} {r['paper_P']:>5.0%}")
+        tci = "-" if r["T_lo"] is None else f"{r['T_lo']:.1f}-{r['T_hi']:.1f}"
+        pt, pp = _paper(r)
+        lines.append(f"{r['converging']:>4} {r['planner']:<20} {_fmt_t(r['T']):>7} "
+                     f"{tci:>13} {r['P']:>7.0%} {r['P_lo']:>5.0%}-{r['P_hi']:<5.0%}  "
+                     f"{r['paper_method'] or '-':<10} {pt:>7} {pp:>5}")
     return "\n".join(lines)
 
 
-def bar_chart(rows: list[dict[str, object]], path: Path) -> Path:
-    from hmapsearch.plot import _pyplot, _save
+def _summary_json(trials: int, done: dict[str, tuple[object, ExperimentResult]],
+                  rows: list[dict[str, object]]) -> dict[str, object]:
+    from hmapsearch import __version__
 
-    plt = _pyplot()
-    tables = sorted({r["table"] for r in rows})
-    fig, axes = plt.subplots(2, len(tables), figsize=(6 * len(tables), 7), squeeze=False,
-                             constrained_layout=True)
-    planners = ["exhaustive-road", "lawnmower", "ppp"]
-    width = 0.18
-    for c, table in enumerate(tables):
-        sub = [r for r in rows if r["table"] == table]
-        for row_i, (key, label) in enumerate((("T", "mean T (steps)"), ("P", "P"))):
-            ax = axes[row_i, c]
-            for k in (1, 2, 3):
-                for j, pl in enumerate(planners):
-                    r = next((x for x in sub if x["converging"] == k and x["planner"] == pl), None)
-                    if r is None:
-                        continue
-                    ax.bar(k + (j - 1.5) * width, r[key] or 0, width, color=f"C{j}",
-                           label=pl if k == 1 else None)
-                for j, meth in enumerate(("exhaustive", "ppp")):
-                    ref = PAPER[table][k][meth][0 if key == "T" else 1]
-                    ax.bar(k + (1.5 + j) * width, ref, width, color=f"C{j + 3}", hatch="//",
-                           alpha=0.6, label=f"paper {meth}" if k == 1 else None)
-            ax.set_xticks([1, 2, 3])
-            ax.set_ylabel(label)
-            if row_i == 0:
-                ax.set_title(TITLES[table])
-            else:
-                ax.set_xlabel("converging UAVs")
-            if row_i == 0 and c == 0:
-                ax.legend(fontsize=7)
-    return _save(fig, path)
+    tables = {}
+    for t, (sc, res) in done.items():
+        tables[t] = {"scenario": sc.name, "digest": store_digest(sc), "seed": sc.run.seed,
+                     "clock": sc.run.clock, "max_steps": sc.run.max_steps,
+                     "summaries": [r for r in rows if r["table"] == t],
+                     "comparisons": [c.as_dict() for c in res.comparisons]}
+    return {"version": __version__, "trials": trials, "tables": tables}
 
 
 def reproduce(which: str, *, trials: int = 50, out: Path, workers: int | None = None,
               progress: bool = True, dask: str | None = None,
               store_dir: Path | None = None) -> tuple[str, list[Path]]:
-    """Run the paper's configurations; write Markdown, CSV and a bar chart; return the text.
+    """Run the paper's configurations; write records, summaries, Markdown and a chart.
 
     With ``store_dir`` every trial goes to ``store_dir/<table>.sqlite`` as it finishes, so an
     interrupted reproduction resumes.
+
+    Returns:
+        The text to print and the files written.
     """
+    from hmapsearch.plot import reproduce_chart
+
     tables = ["table1", "table2"] if which == "all" else [which]
     all_rows: list[dict[str, object]] = []
+    records: list[dict[str, object]] = []
+    done: dict[str, tuple[object, ExperimentResult]] = {}
     texts, md = [], []
     for t in tables:
         sc = load_scenario(paper_scenario(t))
         store = None if store_dir is None else str(Path(store_dir) / f"{t}.sqlite")
         res = run_experiment(sc, trials=trials, workers=workers, progress=progress, dask=dask,
                              store=store)
+        done[t] = (sc, res)
         rows = rows_of(t, res)
         all_rows += rows
-        texts.append(text(t, rows) + f"\n({res.wall_s:.1f} s wall, {trials} trials per row)")
-        md.append(markdown(t, rows))
+        records += record_rows(t, res)
+        texts.append(text(t, rows) + f"\n({res.wall_s:.1f} s wall, {trials} trials per row, "
+                     f"T on the {sc.run.clock} clock)\n\n" + format_comparisons(res.comparisons))
+        md.append(markdown(t, rows, res.comparisons, sc.run.clock))
     out.mkdir(parents=True, exist_ok=True)
     written = []
     p = out / "reproduce.md"
-    p.write_text(f"# Reproduction of the paper's tables ({trials} trials per row)\n\n"
+    p.write_text(f"## Reproduction of the paper's tables ({trials} trials per row)\n\n"
                  + "\n".join(md), encoding="utf-8")
     written.append(p)
     p = out / "reproduce.csv"
     with p.open("w", newline="", encoding="utf-8") as fh:
-        w = csv.DictWriter(fh, fieldnames=list(all_rows[0]))
+        w = csv.DictWriter(fh, fieldnames=list(all_rows[0]), lineterminator="\n")
         w.writeheader()
         w.writerows(all_rows)
     written.append(p)
-    p = out / "reproduce.json"
-    p.write_text(json.dumps(all_rows, indent=1) + "\n", encoding="utf-8")
+    p = out / SUMMARY
+    p.write_text(json.dumps(_summary_json(trials, done, all_rows), indent=1) + "\n",
+                 encoding="utf-8")
     written.append(p)
-    written.append(bar_chart(all_rows, out / "reproduce.png"))
+    written.append(write_records(records, out / RECORDS))
+    written.append(reproduce_chart(all_rows, PAPER, TITLES, out / "reproduce.png"))
     return "\n\n".join(texts), written

@@ -115,14 +115,14 @@ def write_record(sc: Scenario, setup: TrialSetup, result: TrialResult, path: Pat
     return path
 
 
-def summary(sc: Scenario, setup: TrialSetup, result: TrialResult) -> str:
-    """A one-paragraph summary of a trial."""
+def summary(sc: Scenario, setup: TrialSetup, result: TrialResult, index: int = 0) -> str:
+    """A one-paragraph summary of trial ``index``."""
     g = setup.grid
     conv = int(np.count_nonzero(setup.converging))
     head = (f"{sc.name}{f' [{sc.variant_name}]' if sc.variant_name else ''}: "
             f"{g.nx}x{g.ny} {sc.map.kind} map (roads {sc.map.width:g} wide), "
             f"{setup.n_vehicles} vehicles, {conv} converging with planner {sc.planner.name!r}, "
-            f"target at {sc.target.speed:g} cells/step, seed {sc.run.seed}.")
+            f"target at {sc.target.speed:g} cells/step, seed {sc.run.seed}, trial {index}.")
     arr = (f"A converging vehicle reached the last-known position at step {result.k_arrival}."
            if result.k_arrival is not None else "No converging vehicle reached the last-known "
            "position.")

@@ -1,0 +1,164 @@
+"""Results made from committed code: per-trial records on disk, and a check that they still hold.
+
+``hmapsearch reproduce ... --out DIR`` writes ``DIR/records.csv`` (one row per trial of every
+variant) beside the summaries (``reproduce.json``, with the package version and each scenario's
+digest) and the Markdown tables. ``hmapsearch results check DIR`` re-runs a random sample of
+the stored trials (seeded, so a check is repeatable) and reports every record that differs: the
+behaviour of the code has drifted from the committed results.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+from collections.abc import Iterable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from hmapsearch.errors import HmapsearchError
+
+RECORDS = "records.csv"
+SUMMARY = "reproduce.json"
+FIELDS = ("scenario", "seed", "variant", "planner", "converging", "trial", "found", "T",
+          "steps")
+COMPARED = ("found", "T", "steps")
+
+
+def record_rows(scenario_name: str, result) -> list[dict[str, object]]:
+    """The per-trial records of an :class:`hmapsearch.experiment.ExperimentResult`."""
+    rows = []
+    seed = result.scenario.run.seed
+    for v in result.variants:
+        for r in result.records[v.variant]:
+            rows.append({"scenario": scenario_name, "seed": seed, "variant": v.variant,
+                         "planner": v.planner, "converging": v.converging,
+                         "trial": int(r["trial"]), "found": int(bool(r["found"])),
+                         "T": None if r["T"] is None else int(r["T"]), "steps": int(r["steps"])})
+    return rows
+
+
+def write_records(rows: Iterable[dict[str, object]], path: Path) -> Path:
+    """Write records as CSV (``T`` empty when not found)."""
+    with path.open("w", newline="", encoding="utf-8") as fh:
+        w = csv.DictWriter(fh, fieldnames=list(FIELDS), lineterminator="\n")
+        w.writeheader()
+        w.writerows(rows)
+    return path
+
+
+def read_records(path: Path) -> list[dict[str, object]]:
+    """Read a records CSV back (integers as integers, ``T`` ``None`` when empty).
+
+    Raises:
+        HmapsearchError: a missing file, a missing column or a value that is not an integer.
+    """
+    try:
+        with path.open(newline="", encoding="utf-8") as fh:
+            reader = csv.DictReader(fh)
+            missing = set(FIELDS) - set(reader.fieldnames or ())
+            if missing:
+                raise HmapsearchError(f"{str(path)!r}: no column(s) {', '.join(sorted(missing))}")
+            rows = list(reader)
+    except OSError as exc:
+        raise HmapsearchError(f"{str(path)!r}: cannot read: {exc.strerror}") from None
+    out = []
+    for line, r in enumerate(rows, start=2):
+        try:
+            out.append({"scenario": r["scenario"], "seed": int(r["seed"]),
+                        "variant": r["variant"], "planner": r["planner"],
+                        "converging": int(r["converging"]), "trial": int(r["trial"]),
+                        "found": int(r["found"]), "T": int(r["T"]) if r["T"] != "" else None,
+                        "steps": int(r["steps"])})
+        except (TypeError, ValueError):
+            raise HmapsearchError(f"{str(path)!r} line {line}: not a trial record: "
+                                  f"{dict(r)!r}") from None
+    return out
+
+
+@dataclass
+class CheckReport:
+    """What :func:`check_results` found.
+
+    Attributes:
+        checked: Records re-run.
+        total: Records stored.
+        differences: One line per record that differs, and per scenario that has changed.
+        version: The package version that wrote the results.
+    """
+
+    checked: int = 0
+    total: int = 0
+    differences: list[str] = field(default_factory=list)
+    version: str = ""
+
+    @property
+    def ok(self) -> bool:
+        return not self.differences
+
+
+def _fmt(r: dict[str, object]) -> str:
+    return " ".join(f"{k}={'-' if r[k] is None else r[k]}" for k in COMPARED)
+
+
+def check_results(folder: str | Path, *, sample: int = 50, seed: int = 0) -> CheckReport:
+    """Re-run a random sample of the trials stored in a results folder; report differences.
+
+    Args:
+        folder: A folder written by ``hmapsearch reproduce --out``.
+        sample: Records to re-run (all when there are fewer), drawn across every variant.
+        seed: Seed of the draw.
+
+    Raises:
+        HmapsearchError: a folder without records or summaries, or an unknown scenario.
+    """
+    from hmapsearch.demo import paper_scenario
+    from hmapsearch.experiment import store_digest
+    from hmapsearch.scenario import load_scenario
+    from hmapsearch.sim import build_setup, run_trials, trial_seed
+
+    if isinstance(sample, bool) or not isinstance(sample, int) or sample < 1:
+        raise HmapsearchError(f"--sample must be an integer >= 1, got {sample!r}")
+    folder = Path(folder)
+    rows = read_records(folder / RECORDS)
+    try:
+        meta = json.loads((folder / SUMMARY).read_text(encoding="utf-8"))
+    except OSError as exc:
+        raise HmapsearchError(f"{str(folder / SUMMARY)!r}: cannot read: {exc.strerror}"
+                              ) from None
+    except json.JSONDecodeError as exc:
+        raise HmapsearchError(f"{str(folder / SUMMARY)!r}: not JSON: {exc}") from None
+    report = CheckReport(total=len(rows), version=str(meta.get("version", "")))
+    tables = meta.get("tables", {})
+    scenarios = {}
+    for name in sorted({str(r["scenario"]) for r in rows}):
+        path = paper_scenario(name)
+        if not path.exists():
+            raise HmapsearchError(f"{str(folder / RECORDS)!r}: unknown scenario {name!r}")
+        sc = load_scenario(path)
+        scenarios[name] = sc
+        stored = tables.get(name, {}).get("digest")
+        if stored != store_digest(sc):
+            report.differences.append(f"{name}: the scenario has changed since the results were "
+                                      f"written (digest {stored}, now {store_digest(sc)})")
+    rng = np.random.default_rng(seed)
+    picked = sorted(rng.choice(len(rows), size=min(sample, len(rows)), replace=False))
+    groups: dict[tuple[str, str, int], list[dict[str, object]]] = {}
+    for i in picked:
+        r = rows[i]
+        groups.setdefault((str(r["scenario"]), str(r["variant"]), int(r["seed"])), []).append(r)
+    for (name, variant, root), stored in groups.items():
+        sc = scenarios[name]
+        if variant not in sc.variant_names():
+            report.differences.append(f"{name}: no variant {variant!r} any more")
+            continue
+        setup = build_setup(sc.resolve(variant))
+        now = run_trials(setup, [trial_seed(root, int(r["trial"])) for r in stored])
+        for r, res in zip(stored, now, strict=True):
+            fresh = {"found": int(res.found), "T": res.T, "steps": res.steps}
+            report.checked += 1
+            if any(fresh[k] != r[k] for k in COMPARED):
+                report.differences.append(f"{name} {variant} trial {r['trial']}: stored "
+                                          f"{_fmt(r)}, now {_fmt(fresh)}")
+    return report

@@ -1,0 +1,110 @@
+import csv
+import json
+import shutil
+import subprocess
+import sys
+
+import pytest
+
+from hmapsearch import __version__
+from hmapsearch.cli import main
+from hmapsearch.demo import paper_scenario
+from hmapsearch.experiment import store_digest
+from hmapsearch.results import FIELDS, check_results, read_records
+from hmapsearch.scenario import load_scenario
+
+TRIALS = 2
+
+
+@pytest.fixture(scope="module")
+def results(tmp_path_factory):
+    out = tmp_path_factory.mktemp("results")
+    assert main(["reproduce", "table1", "--trials", str(TRIALS), "--workers", "1",
+                 "--no-progress", "--out", str(out)]) == 0
+    return out
+
+
+def _copy(results, tmp_path):
+    dst = tmp_path / "copy"
+    shutil.copytree(results, dst)
+    return dst
+
+
+def test_results_folder_holds_records_summaries_and_tables(results):
+    rows = read_records(results / "records.csv")
+    sc = load_scenario(paper_scenario("table1"))
+    assert len(rows) == TRIALS * len(sc.variant_names())
+    with (results / "records.csv").open() as fh:
+        assert tuple(next(csv.reader(fh))) == FIELDS
+    assert {(r["variant"], r["trial"]) for r in rows} == {
+        (v, i) for v in sc.variant_names() for i in range(TRIALS)}
+    assert all(r["seed"] == sc.run.seed and r["scenario"] == "table1" for r in rows)
+    assert all((r["T"] is None) == (r["found"] == 0) for r in rows)
+    meta = json.loads((results / "reproduce.json").read_text())
+    assert meta["version"] == __version__ and meta["trials"] == TRIALS
+    t1 = meta["tables"]["table1"]
+    assert t1["digest"] == store_digest(sc) and t1["clock"] == sc.run.clock
+    assert len(t1["summaries"]) == 12 and len(t1["comparisons"]) == 18
+    assert "### Table I" in (results / "reproduce.md").read_text()
+
+
+def test_results_check_passes_on_fresh_results(results, capsys):
+    assert main(["results", "check", str(results), "--sample", "8"]) == 0
+    out = capsys.readouterr().out
+    assert "re-ran 8 of 24 stored trials" in out and "all match" in out
+
+
+def test_results_check_reports_a_tampered_record(results, tmp_path, capsys):
+    folder = _copy(results, tmp_path)
+    path = folder / "records.csv"
+    rows = read_records(path)
+    victim = next(r for r in rows if r["variant"] == "ppp/2" and r["trial"] == 1)
+    victim["steps"] += 1
+    if victim["found"]:
+        victim["T"] += 1
+    with path.open("w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=list(FIELDS))
+        w.writeheader()
+        w.writerows(rows)
+    assert main(["results", "check", str(folder), "--sample", "100"]) == 1
+    out = capsys.readouterr().out.splitlines()
+    assert [line for line in out if line.startswith("table1 ")] == [
+        line for line in out if line.startswith("table1 ppp/2 trial 1: stored ")]
+    assert len([line for line in out if line.startswith("table1 ")]) == 1
+    assert "1 difference(s)" in out[-1]
+    # a sample drawn by its seed: the same seed, the same sample
+    a = check_results(folder, sample=5, seed=3)
+    b = check_results(folder, sample=5, seed=3)
+    assert a.checked == b.checked == 5 and a.differences == b.differences
+
+
+def test_results_check_reports_a_changed_scenario(results, tmp_path):
+    folder = _copy(results, tmp_path)
+    meta = json.loads((folder / "reproduce.json").read_text())
+    meta["tables"]["table1"]["digest"] = "0" * 16
+    (folder / "reproduce.json").write_text(json.dumps(meta))
+    report = check_results(folder, sample=2)
+    assert not report.ok and "table1: the scenario has changed" in report.differences[0]
+
+
+def test_run_replays_a_stored_trial_exactly(results, tmp_path):
+    rows = read_records(results / "records.csv")
+    for variant, trial in (("ppp/2", 1), ("exhaustive-expanding/1", 0)):
+        out = tmp_path / variant.replace("/", "_")
+        assert main(["run", str(paper_scenario("table1")), "--variant", variant, "--trial",
+                     str(trial), "--no-gif", "--out", str(out)]) == 0
+        rec = json.loads((out / "record.json").read_text())
+        stored = next(r for r in rows if r["variant"] == variant and r["trial"] == trial)
+        assert rec["trial"] == trial and rec["variant"] == variant
+        assert {k: rec["result"][k] for k in ("T", "steps")} == {
+            "T": stored["T"], "steps": stored["steps"]}
+        assert int(rec["result"]["found"]) == stored["found"]
+
+
+def test_results_check_bad_input_is_one_line(tmp_path):
+    for argv in (["results", "check", str(tmp_path)],
+                 ["results", "check", str(tmp_path), "--sample", "0"]):
+        proc = subprocess.run([sys.executable, "-m", "hmapsearch.cli", *argv],
+                              capture_output=True, text=True, timeout=120)
+        assert proc.returncode == 2, proc.stderr
+        assert proc.stderr.count("\n") == 1 and proc.stderr.startswith("hmapsearch: error: ")

@@ -55,19 +55,38 @@ def run_one(sc: Scenario, out: Path, *, gif: bool = True, index: int = 0
     if snaps:
         veh = [result.paths[s] for s, _ in snaps]
         written.append(plot.fig3_density([d for _, d in snaps], [s for s, _ in snaps], h,
-                                         out / "fig3_density.png", vehicles=veh))
+                                         out / "fig3_density.png", vehicles=veh,
+                                         modes=setup.modes,
+                                         looked=[looked_cells(setup, result.paths, s)
+                                                 for s, _ in snaps]))
     found_at = result.k_detect if result.found else None
     written.append(plot.fig4_paths(h, result.paths, setup.modes, out / "fig4_paths.png",
                                    last_known=setup.last_known, target_path=result.target_path,
-                                   found_at=found_at))
+                                   found_at=found_at, static=sc.target.static))
     if sc.map.kind == "terrain":
         written += write_geo_outputs(sc, setup, result, out)
     if gif:
         ks = sorted(frames.snapshots)
+        detection = (None if found_at is None
+                     else (found_at, tuple(float(c) for c in result.target_path[found_at])))
         written.append(plot.animate_search(h, [frames.snapshots[k] for k in ks],
                                            result.paths[ks], result.target_path[ks],
-                                           out / "search.gif"))
+                                           out / "search.gif", steps=ks, modes=setup.modes,
+                                           detection=detection))
     return setup, result, written
+
+
+def looked_cells(setup: TrialSetup, paths: np.ndarray, step: int) -> np.ndarray:
+    """The cells looked at before ``step`` by the vehicles whose looks lower the density
+    (eq. 13: the converging ones, and the drive-search ones when they detect the mobile
+    target), as a boolean map: what the density at ``step`` has been lowered by."""
+    ny, nx = setup.hmap.shape
+    mask = np.zeros((ny, nx), dtype=bool)
+    lower = setup.converging | setup.drive_detects
+    half = setup.footprint // 2
+    for row, col in paths[:step, lower].reshape(-1, 2):
+        mask[max(row - half, 0):row + half + 1, max(col - half, 0):col + half + 1] = True
+    return mask
 
 
 def write_geo_outputs(sc: Scenario, setup: TrialSetup, result: TrialResult, out: Path

@@ -2,10 +2,11 @@ import numpy as np
 import pytest
 
 from hmapsearch import cross, plot
+from hmapsearch.assemble import build_setup
 from hmapsearch.reproduce import PAPER, TITLES
 from hmapsearch.runner import looked_cells
 from hmapsearch.scenario import Scenario
-from hmapsearch.sim import build_setup, run_trial, trial_seed
+from hmapsearch.sim import run_trial, trial_seed
 
 
 @pytest.fixture
@@ -17,10 +18,10 @@ def figures(monkeypatch):
         kept.append(fig)
         return path
 
-    monkeypatch.setattr(plot, "_save", keep)
+    monkeypatch.setattr(plot, "save_figure", keep)
     yield kept
     for fig in kept:
-        plot._pyplot().close(fig)
+        plot.pyplot().close(fig)
 
 
 def test_fig2_has_no_colour_bar_over_an_all_zero_map(figures, tmp_path):
@@ -113,7 +114,7 @@ def test_animation_titles_give_the_true_step_on_one_colour_scale(tmp_path):
     assert "detected at step 16" in seen[2][0]
     assert len(fig.axes) == 2  # the colour bar
     assert {line.get_marker() for line in ax.lines} >= {"^", "s"}
-    plot._pyplot().close(fig)
+    plot.pyplot().close(fig)
 
 
 def test_reproduce_chart_has_intervals_and_paper_bars_only_beside_its_planners(figures, tmp_path):

@@ -14,7 +14,7 @@ import numpy as np
 from hmapsearch.hmap import HospitabilityMap
 
 
-def _pyplot():
+def pyplot():
     import matplotlib
 
     if matplotlib.get_backend().lower() not in ("agg", "pdf", "svg", "cairo"):
@@ -30,11 +30,11 @@ def _road_cmap():
     return ListedColormap(["#2b5aa8", "#d62728"])  # blue off-road, red road, as the paper
 
 
-def _save(fig, path: str | Path) -> Path:
+def save_figure(fig, path: str | Path) -> Path:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=110, bbox_inches="tight", metadata={"Software": None})
-    _pyplot().close(fig)
+    pyplot().close(fig)
     return path
 
 
@@ -55,14 +55,14 @@ def _draw_map(ax, h: HospitabilityMap, alpha: float = 1.0) -> None:
 def fig1_hmaps(maps: Sequence[HospitabilityMap], path: str | Path,
                titles: Sequence[str] = ("a) two roads", "b) three roads")) -> Path:
     """Fig. 1: hospitability maps, roads in red on blue."""
-    plt = _pyplot()
+    plt = pyplot()
     fig, axes = plt.subplots(1, len(maps), figsize=(4 * len(maps), 4), squeeze=False)
     for ax, h, title in zip(axes[0], maps, titles, strict=False):
         _draw_map(ax, h)
         ax.set_title(title)
         ax.set_xlabel("x1")
         ax.set_ylabel("x2")
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 #: How each mode's vehicles are drawn (markers in Fig. 3 and the animation, lines in Fig. 4).
@@ -91,7 +91,7 @@ def fig2_maps(prior: np.ndarray, real: np.ndarray, path: str | Path) -> Path:
     An all-zero map (a scenario without static targets) is drawn empty and says so, without a
     colour bar that would scale nothing.
     """
-    plt = _pyplot()
+    plt = pyplot()
     fig, axes = plt.subplots(1, 2, figsize=(9, 4))
     if float(np.max(prior, initial=0.0)) > 0:
         im = axes[0].imshow(prior, origin="lower", cmap="viridis")
@@ -104,7 +104,7 @@ def fig2_maps(prior: np.ndarray, real: np.ndarray, path: str | Path) -> Path:
     else:
         _empty_note(axes[1], real, "Mt = 0 everywhere:\nno static targets")
     axes[1].set_title("b) real target map Mt")
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def _mode_handles(modes: Sequence[str], lines: bool = False) -> list:
@@ -131,7 +131,7 @@ def fig3_density(snapshots: Sequence[np.ndarray], times: Sequence[float], hmap: 
         looked: Per snapshot, a boolean map of the cells looked at before it whose looks lower
             the density (eq. 13), drawn over it.
     """
-    plt = _pyplot()
+    plt = pyplot()
     from matplotlib.colors import ListedColormap, LogNorm
     from matplotlib.patches import Patch
 
@@ -166,7 +166,7 @@ def fig3_density(snapshots: Sequence[np.ndarray], times: Sequence[float], hmap: 
                              label="cells looked at so far (p lowered there, eq. 13)"))
     if handles:
         fig.legend(handles=handles, loc="outside lower center", ncol=len(handles), fontsize=8)
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def _split_at(xs: np.ndarray, ys: np.ndarray, k: int | None):
@@ -193,7 +193,7 @@ def fig4_paths(hmap: HospitabilityMap, paths: np.ndarray, modes: Sequence[str], 
         found_at: Step of the detection.
         static: World ``(x, y)`` of the static targets.
     """
-    plt = _pyplot()
+    plt = pyplot()
     import matplotlib.patheffects as pe
     from matplotlib.lines import Line2D
 
@@ -246,7 +246,7 @@ def fig4_paths(hmap: HospitabilityMap, paths: np.ndarray, modes: Sequence[str], 
               fontsize=8, title="paths offset by up to 0.3 cell,\nconverging ones nested "
               "wide to\nthin: shared lanes stay visible", title_fontsize=7)
     ax.set_title("Paths of the UAVs")
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def search_animation(hmap: HospitabilityMap, densities: Sequence[np.ndarray], paths: np.ndarray,
@@ -267,7 +267,7 @@ def search_animation(hmap: HospitabilityMap, densities: Sequence[np.ndarray], pa
         modes: Each vehicle's mode (default: all converging).
         detection: The detection's step and world ``(x, y)``.
     """
-    plt = _pyplot()
+    plt = pyplot()
     from matplotlib.colors import LogNorm
     from matplotlib.lines import Line2D
 
@@ -328,7 +328,7 @@ def animate_search(hmap: HospitabilityMap, densities: Sequence[np.ndarray], path
                    steps: Sequence[int] | None = None, modes: Sequence[str] | None = None,
                    detection: tuple[int, tuple[float, float]] | None = None) -> Path:
     """An animated GIF of a search (see :func:`search_animation` for what it shows)."""
-    plt = _pyplot()
+    plt = pyplot()
     from matplotlib.animation import FuncAnimation, PillowWriter
 
     fig, update = search_animation(hmap, densities, paths, target_path, steps=steps,
@@ -360,7 +360,7 @@ def reproduce_chart(rows: Sequence[dict], paper: dict, titles: dict, path: str |
         paper: The paper's ``{table: {converging: {method: (T, P)}}}``.
         titles: A title per table.
     """
-    plt = _pyplot()
+    plt = pyplot()
     from matplotlib.patches import Patch
 
     tables = sorted({r["table"] for r in rows})
@@ -413,4 +413,4 @@ def reproduce_chart(rows: Sequence[dict], paper: dict, titles: dict, path: str |
                 for b, c in bars if isinstance(b, tuple)]
     handles.append(Line2D([], [], ls="", marker="x", color="k", label="T: none found"))
     fig.legend(handles=handles, loc="outside lower center", ncol=len(handles), fontsize=8)
-    return _save(fig, path)
+    return save_figure(fig, path)

@@ -114,9 +114,8 @@ def check_results(folder: str | Path, *, sample: int = 50, seed: int = 0) -> Che
         HmapsearchError: a folder without records or summaries, or an unknown scenario.
     """
     from hmapsearch.demo import paper_scenario
-    from hmapsearch.experiment import store_digest
+    from hmapsearch.experiment import run_chunk, store_digest
     from hmapsearch.scenario import load_scenario
-    from hmapsearch.sim import build_setup, run_trials, trial_seed
 
     if isinstance(sample, bool) or not isinstance(sample, int) or sample < 1:
         raise HmapsearchError(f"--sample must be an integer >= 1, got {sample!r}")
@@ -153,10 +152,11 @@ def check_results(folder: str | Path, *, sample: int = 50, seed: int = 0) -> Che
         if variant not in sc.variant_names():
             report.differences.append(f"{name}: no variant {variant!r} any more")
             continue
-        setup = build_setup(sc.resolve(variant))
-        now = run_trials(setup, [trial_seed(root, int(r["trial"])) for r in stored])
+        if root != sc.run.seed:
+            sc = sc.override({"run.seed": root})
+        now = run_chunk(sc, variant, [int(r["trial"]) for r in stored])  # as mc runs them
         for r, res in zip(stored, now, strict=True):
-            fresh = {"found": int(res.found), "T": res.T, "steps": res.steps}
+            fresh = {"found": int(bool(res["found"])), "T": res["T"], "steps": res["steps"]}
             report.checked += 1
             if any(fresh[k] != r[k] for k in COMPARED):
                 report.differences.append(f"{name} {variant} trial {r['trial']}: stored "

@@ -105,7 +105,7 @@ def text(table: str, rows: list[dict[str, object]]) -> str:
 
 def _summary_json(trials: int, done: dict[str, tuple[object, ExperimentResult]],
                   rows: list[dict[str, object]]) -> dict[str, object]:
-    from hmapsearch import __version__
+    import hmapsearch
 
     tables = {}
     for t, (sc, res) in done.items():
@@ -113,7 +113,7 @@ def _summary_json(trials: int, done: dict[str, tuple[object, ExperimentResult]],
                      "clock": sc.run.clock, "max_steps": sc.run.max_steps,
                      "summaries": [r for r in rows if r["table"] == t],
                      "comparisons": [c.as_dict() for c in res.comparisons]}
-    return {"version": __version__, "trials": trials, "tables": tables}
+    return {"version": hmapsearch.__version__, "trials": trials, "tables": tables}
 
 
 def reproduce(which: str, *, trials: int = 50, out: Path, workers: int | None = None,

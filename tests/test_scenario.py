@@ -21,7 +21,7 @@ def test_paper_scenarios_load_and_build(name):
 
 def test_variants_and_overrides():
     sc = load_scenario(paper_scenario("table1"))
-    assert len(sc.variant_names()) == 9
+    assert len(sc.variant_names()) == 12  # 4 planners x 3 converging counts
     v = sc.resolve("exhaustive-road/2")
     assert v.planner.name == "exhaustive-road" and v.vehicles.converging == 2
     assert v.variant_name == "exhaustive-road/2"

@@ -49,19 +49,38 @@ def run_one(sc: Scenario, out: Path, *, gif: bool = True, index: int = 0
     if snaps:
         veh = [result.paths[s] for s, _ in snaps]
         written.append(plot.fig3_density([d for _, d in snaps], [s for s, _ in snaps], h,
-                                         out / "fig3_density.png", vehicles=veh))
+                                         out / "fig3_density.png", vehicles=veh,
+                                         modes=setup.modes,
+                                         looked=[looked_cells(setup, result.paths, s)
+                                                 for s, _ in snaps]))
     found_at = result.k_detect if result.found else None
     written.append(plot.fig4_paths(h, result.paths, setup.modes, out / "fig4_paths.png",
                                    last_known=setup.last_known, target_path=result.target_path,
-                                   found_at=found_at))
+                                   found_at=found_at, static=sc.target.static))
     if sc.map.kind == "terrain":
         written += write_geo_outputs(sc, setup, result, out)
     if gif:
         ks = sorted(frames.snapshots)
+        detection = (None if found_at is None
+                     else (found_at, tuple(float(c) for c in result.target_path[found_at])))
         written.append(plot.animate_search(h, [frames.snapshots[k] for k in ks],
                                            result.paths[ks], result.target_path[ks],
-                                           out / "search.gif"))
+                                           out / "search.gif", steps=ks, modes=setup.modes,
+                                           detection=detection))
     return setup, result, written
+
+
+def looked_cells(setup: TrialSetup, paths: np.ndarray, step: int) -> np.ndarray:
+    """The cells looked at before ``step`` by the vehicles whose looks lower the density
+    (eq. 13: the converging ones, and the drive-search ones when they detect the mobile
+    target), as a boolean map: what the density at ``step`` has been lowered by."""
+    ny, nx = setup.hmap.shape
+    mask = np.zeros((ny, nx), dtype=bool)
+    lower = setup.converging | setup.drive_detects
+    half = setup.footprint // 2
+    for row, col in paths[:step, lower].reshape(-1, 2):
+        mask[max(row - half, 0):row + half + 1, max(col - half, 0):col + half + 1] = True
+    return mask
 
 
 def write_geo_outputs(sc: Scenario, setup: TrialSetup, result: TrialResult, out: Path
@@ -109,14 +128,14 @@ def write_record(sc: Scenario, setup: TrialSetup, result: TrialResult, path: Pat
     return path
 
 
-def summary(sc: Scenario, setup: TrialSetup, result: TrialResult) -> str:
-    """A one-paragraph summary of a trial."""
+def summary(sc: Scenario, setup: TrialSetup, result: TrialResult, index: int = 0) -> str:
+    """A one-paragraph summary of trial ``index``."""
     g = setup.grid
     conv = int(np.count_nonzero(setup.converging))
     head = (f"{sc.name}{f' [{sc.variant_name}]' if sc.variant_name else ''}: "
             f"{g.nx}x{g.ny} {sc.map.kind} map (roads {sc.map.width:g} wide), "
             f"{setup.n_vehicles} vehicles, {conv} converging with planner {sc.planner.name!r}, "
-            f"target at {sc.target.speed:g} cells/step, seed {sc.run.seed}.")
+            f"target at {sc.target.speed:g} cells/step, seed {sc.run.seed}, trial {index}.")
     arr = (f"A converging vehicle reached the last-known position at step {result.k_arrival}."
            if result.k_arrival is not None else "No converging vehicle reached the last-known "
            "position.")

@@ -1,5 +1,6 @@
-"""Every trial of the paper scenarios equals the records committed before the engine was split
-(``tests/data/golden_records.json``: tables I and II, every variant, trials 0-199, seed 2004).
+"""Every trial of the paper scenarios, as they stood when the engine was split
+(``tests/data/golden/table1.toml``, ``table2.toml``), equals the records committed before the
+split (``tests/data/golden/records.json``: every variant, trials 0-199, seed 2004).
 
 The suite checks a part of them on both engines; ``python tests/sim/test_golden.py`` checks all
 200 trials of every variant on both engines.
@@ -18,7 +19,8 @@ from hmapsearch.scenario import load_scenario
 from hmapsearch.sim import run_trial, run_trials, trial_seed
 
 ROOT = Path(__file__).resolve().parents[2]
-GOLDEN = json.loads((ROOT / "tests" / "data" / "golden_records.json").read_text())
+DATA = ROOT / "tests" / "data" / "golden"
+GOLDEN = json.loads((DATA / "records.json").read_text())
 
 
 def _row(r) -> list:
@@ -26,7 +28,7 @@ def _row(r) -> list:
 
 
 def _check(table: str, variant: str, n: int, engine: str) -> None:
-    sc = load_scenario(ROOT / "scenarios" / "paper" / f"{table}.toml")
+    sc = load_scenario(DATA / f"{table}.toml")
     setup = build_setup(sc.resolve(variant))
     seeds = [trial_seed(sc.run.seed, i) for i in range(n)]
     if engine == "batch":

@@ -33,3 +33,12 @@ def configure() -> None:
     except ImportError:  # pragma: no cover - numba is a dependency
         return
     config.CACHE_DIR = str(folder)
+
+
+def is_cold() -> bool:
+    """Whether the kernel cache holds no compiled kernel yet (the next run compiles them)."""
+    folder = os.environ.get("NUMBA_CACHE_DIR")
+    if not folder:
+        return False  # Numba's default cache beside the sources: not ours to inspect
+    path = Path(folder)
+    return not (path.is_dir() and any(path.rglob("*.nbi")))

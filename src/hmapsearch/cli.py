@@ -1,4 +1,5 @@
-"""The command line: ``hmapsearch demo | run | mc | reproduce``. No logic of its own."""
+"""The command line: ``hmapsearch demo | run | mc | reproduce | plan | scenarios | ...``. No
+logic of its own."""
 
 from __future__ import annotations
 
@@ -17,11 +18,12 @@ def _demo(args: argparse.Namespace) -> int:
 
 
 def _run(args: argparse.Namespace) -> int:
+    from hmapsearch.catalog import resolve
     from hmapsearch.runner import prepare, run_one, summary
 
-    sc = prepare(args.scenario, variant=args.variant, planner=args.planner,
+    sc = prepare(resolve(args.scenario), variant=args.variant, planner=args.planner,
                  converging=args.converging, seed=args.seed)
-    out = Path(args.out) if args.out else Path("out") / sc.name
+    out = Path(args.out) if args.out else _default_out(sc.name, sc.variant_name)
     setup, result, written = run_one(sc, out, gif=not args.no_gif)
     print(summary(sc, setup, result))
     for w in written:
@@ -29,13 +31,24 @@ def _run(args: argparse.Namespace) -> int:
     return 0
 
 
+def _default_out(name: str, variant: str | None) -> Path:
+    """``out/<scenario>``, and ``out/<scenario>/<variant>`` for a scenario with variants."""
+    import re
+
+    out = Path("out") / name
+    if variant:
+        out = out / (re.sub(r"[^A-Za-z0-9._=-]+", "_", variant).strip("_") or "variant")
+    return out
+
+
 def _mc(args: argparse.Namespace) -> int:
     import json
 
+    from hmapsearch.catalog import resolve
     from hmapsearch.experiment import format_table, run_experiment
     from hmapsearch.scenario import load_scenario
 
-    sc = load_scenario(args.scenario)
+    sc = load_scenario(resolve(args.scenario))
     if args.seed is not None:
         sc = sc.override({"run.seed": args.seed})
     res = run_experiment(sc, trials=args.trials, variants=args.variant, workers=args.workers,
@@ -110,6 +123,61 @@ def _demo_geo(args: argparse.Namespace) -> int:
     return run_example(Path(args.out))
 
 
+def _plan(args: argparse.Namespace) -> int:
+    from hmapsearch.catalog import resolve
+    from hmapsearch.field.mission import load_mission
+    from hmapsearch.field.outputs import write_outputs
+    from hmapsearch.field.plan import plan_mission, summary
+
+    mission = load_mission(resolve(args.mission, what="mission")) if args.mission else None
+    if args.from_dir is not None:
+        from hmapsearch.field.replan import replan
+
+        if args.flown is None or args.not_found_at is None:
+            raise HmapsearchError("--from needs --flown TRACKS.geojson and --not-found-at TIME")
+        plan = replan(args.from_dir, args.flown, args.not_found_at, mission)
+    else:
+        if mission is None:
+            raise HmapsearchError("plan: give a MISSION file (or --from a previous plan's "
+                                  "output folder)")
+        if args.flown is not None or args.not_found_at is not None:
+            raise HmapsearchError("--flown and --not-found-at go with --from PREVIOUS_OUTPUT")
+        plan = plan_mission(mission)
+    out = Path(args.out) if args.out else Path("out") / f"plan-{plan.mission.name}"
+    print(summary(plan))
+    for w in write_outputs(plan, out, replanned_from=args.from_dir):
+        print(f"wrote {w}")
+    return 0
+
+
+def _demo_field(args: argparse.Namespace) -> int:
+    from hmapsearch.field.example import run_example
+
+    return run_example(Path(args.out))
+
+
+def _scenarios_list(args: argparse.Namespace) -> int:
+    from hmapsearch.catalog import entries
+
+    es = entries()
+    width = max(len(e.name) for e in es)
+    for e in es:
+        print(f"{e.name:<{width}}  {e.kind:<8}  {e.description}")
+    return 0
+
+
+def _scenarios_copy(args: argparse.Namespace) -> int:
+    from hmapsearch.catalog import copy
+
+    for w in copy(args.name, args.dest, force=args.force):
+        print(f"wrote {w}")
+    return 0
+
+
+#: Commands that run compiled kernels (the first run compiles them).
+COMPILING = ("demo", "demo-geo", "demo-field", "run", "mc", "reproduce", "plan")
+
+
 def _nonneg_int(text: str) -> int:
     try:
         value = int(text)
@@ -128,10 +196,13 @@ class _Parser(argparse.ArgumentParser):
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from hmapsearch import __version__
+
     parser = _Parser(
         prog="hmapsearch",
         description="Search for a moving target with UAVs on hospitability maps.",
     )
+    parser.add_argument("--version", action="version", version=f"hmapsearch {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     p = sub.add_parser("demo", help="run the paper's Fig. 3 and Fig. 4 scenarios, write figures")
     p.add_argument("--out", default="out/demo", help="output folder (default: out/demo)")
@@ -148,10 +219,39 @@ def build_parser() -> argparse.ArgumentParser:
     q.add_argument("--out", default="hmap.tif", help="output GeoTIFF (a .png preview beside)")
     q.set_defaults(func=_hmap_build)
 
+    p = sub.add_parser("demo-field", help="the worked field plan on real OSM roads: 1-3 UAVs, "
+                       "ground-station files, re-plan (geo and field extras)")
+    p.add_argument("--out", default="out/demo-field",
+                   help="output folder (default: out/demo-field)")
+    p.set_defaults(func=_demo_field)
+
+    p = sub.add_parser("plan", help="plan a sortie from a mission in physical units: waypoints "
+                       "(GeoJSON, KML, QGroundControl .plan), success over time, density")
+    p.add_argument("mission", nargs="?", help="mission TOML file (or a shipped name); with "
+                   "--from, default the previous plan's mission")
+    p.add_argument("--out", help="output folder (default: out/plan-<mission name>)")
+    p.add_argument("--from", dest="from_dir", metavar="PREVIOUS",
+                   help="re-plan: a previous plan's output folder")
+    p.add_argument("--flown", metavar="TRACKS", help="with --from: GeoJSON of the tracks "
+                   "flown since, a time per vertex")
+    p.add_argument("--not-found-at", metavar="TIME", help="with --from: the target was still "
+                   "not found at this ISO 8601 time (or 'now'); the next sortie launches then")
+    p.set_defaults(func=_plan)
+
+    p = sub.add_parser("scenarios", help="the shipped scenarios and missions, by name")
+    ssub = p.add_subparsers(dest="scenarios_command", required=True, parser_class=_Parser)
+    q = ssub.add_parser("list", help="list them")
+    q.set_defaults(func=_scenarios_list)
+    q = ssub.add_parser("copy", help="copy one (and the files it names) into a folder")
+    q.add_argument("name", help="e.g. paper/table1")
+    q.add_argument("dest", help="folder")
+    q.add_argument("--force", action="store_true", help="overwrite files there")
+    q.set_defaults(func=_scenarios_copy)
+
     p = sub.add_parser("run", help="run one trial of a scenario: figures, JSON record, summary")
-    p.add_argument("scenario", help="scenario TOML file")
+    p.add_argument("scenario", help="scenario TOML file, or a shipped name (paper/fig4)")
     p.add_argument("--seed", type=_nonneg_int, help="root seed (default: the scenario's)")
-    p.add_argument("--out", help="output folder (default: out/<scenario name>)")
+    p.add_argument("--out", help="output folder (default: out/<scenario name>[/<variant>])")
     p.add_argument("--variant", help="the variant to run (default: the first)")
     p.add_argument("--planner", help="override the planner by name")
     p.add_argument("--converging", type=_nonneg_int, help="number of converging vehicles")
@@ -159,7 +259,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=_run)
 
     p = sub.add_parser("mc", help="Monte Carlo: run every variant N times, summarise")
-    p.add_argument("scenario", help="scenario TOML file")
+    p.add_argument("scenario", help="scenario TOML file, or a shipped name (paper/table1)")
     p.add_argument("--trials", type=_nonneg_int, default=50, help="trials per variant (50)")
     p.add_argument("--seed", type=_nonneg_int, help="root seed (default: the scenario's)")
     p.add_argument("--workers", type=_nonneg_int, help="worker processes (default: all cores)")
@@ -188,6 +288,11 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    if args.command in COMPILING:
+        from hmapsearch import _jitcache
+
+        if _jitcache.is_cold():
+            print("hmapsearch: compiling kernels (first run only)", file=sys.stderr, flush=True)
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("default")
@@ -195,7 +300,7 @@ def main(argv: list[str] | None = None) -> int:
             return int(args.func(args) or 0)
     except HmapsearchError as exc:
         msg = str(exc)
-        source = getattr(args, "scenario", None)
+        source = getattr(args, "scenario", None) or getattr(args, "mission", None)
         if source is not None and not msg.startswith(Path(source).name):
             msg = f"{Path(source).name}: {msg}"  # name the file the bad value came from
         print(f"hmapsearch: error: {msg}", file=sys.stderr)

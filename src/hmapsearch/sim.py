@@ -83,6 +83,8 @@ class TrialSetup:
     cap: int
     planner: Planner
     snapshots: tuple[int, ...] = field(default=())
+    #: False: no true target (a field plan); every look is negative information.
+    target_present: bool = True
 
     @property
     def grid(self) -> Grid:
@@ -368,6 +370,14 @@ def _move(pos, head, turns, ny, nx):  # pragma: no cover - compiled
 
 
 @njit(cache=True, nogil=True)
+def _no_target(tstate):  # pragma: no cover - compiled
+    """No true target: off the map (no look covers it) with a NaN heading (it never moves)."""
+    tstate[tgt.X] = -1.0
+    tstate[tgt.Y] = -1.0
+    tstate[tgt.THETA] = math.nan
+
+
+@njit(cache=True, nogil=True)
 def _new_state(p0, m, r):  # pragma: no cover - compiled
     """The per-trial work arrays: density buffers (``p0`` in the first), counters, the list
     and stamps of looked-at cells, and the planners' scratch arrays."""
@@ -391,7 +401,7 @@ def _trial_kernel(code, h, w, barrier, p0, cx, cy, nsub, absorbing, eps, pos, he
                   pd, pfa, drive_detects, drive_h, dirs, jx, jy, half, jrad, roads, speed,
                   lk_r, lk_c, arad, mp, mt, msm, cinv, plan_map, launch, stop, max_steps, cap,
                   lookahead, flat_tol, share_future, goals, offsets, record, paths, tpath,
-                  snap_steps, snaps, trng, rng
+                  snap_steps, snaps, trng, rng, present=True
                   ):  # pragma: no cover - compiled
     """A whole trial with a built-in planner (``code``); see the module docstring.
 
@@ -414,7 +424,10 @@ def _trial_kernel(code, h, w, barrier, p0, cx, cy, nsub, absorbing, eps, pos, he
     drive_out = np.zeros(drive_idx.shape[0], dtype=np.int64)
     turns = np.zeros(m, dtype=np.int64)
     tstate = np.zeros(tgt.N_STATE)
-    tgt.target_start(tstate, h, dirs, jx, jy, half, roads, speed, trng)  # a square on roads
+    if present:
+        tgt.target_start(tstate, h, dirs, jx, jy, half, roads, speed, trng)  # a square on roads
+    else:
+        _no_target(tstate)
     res = np.zeros(7, dtype=np.int64)
     res[1] = -1
     nsnap = 0
@@ -482,7 +495,7 @@ def _trial_batch_kernel(code, h, w, barrier, p0, cx, cy, nsub, absorbing, eps, p
                         r, pd, pfa, drive_detects, drive_h, dirs, jx, jy, half, jrad, roads,
                         speed, lk_r, lk_c, arad, mp, mt, msm, cinv, plan_map, launch, stop,
                         max_steps, cap, lookahead, flat_tol, share_future, goals, offsets,
-                        record, paths, tpath, snap_steps, snaps, trngs, rngs
+                        record, paths, tpath, snap_steps, snaps, trngs, rngs, present=True
                         ):  # pragma: no cover - compiled
     """:func:`_trial_kernel` for a batch of trials in one call, one generator pair each."""
     out = np.empty((len(trngs), 7), dtype=np.int64)
@@ -492,7 +505,7 @@ def _trial_batch_kernel(code, h, w, barrier, p0, cx, cy, nsub, absorbing, eps, p
                                jrad, roads, speed, lk_r, lk_c, arad, mp, mt, msm, cinv, plan_map,
                                launch, stop, max_steps, cap, lookahead, flat_tol, share_future,
                                goals, offsets, record, paths, tpath, snap_steps, snaps,
-                               trngs[b], rngs[b])
+                               trngs[b], rngs[b], present)
     return out
 
 
@@ -662,7 +675,8 @@ def _kernel_args(setup: TrialSetup, pos, head, trng, rng, rec: _Recording, recor
             int(kw.get("plan_map", 0)), setup.launch_clock, setup.stop_on_detection,
             setup.max_steps, setup.cap, int(kw.get("lookahead", 1)),
             float(kw.get("flat_tol", 1e-9)), bool(kw.get("share_future", True)), goals, offsets,
-            record, rec.paths, rec.tpath, rec.snap_steps, rec.snaps, trng, rng)
+            record, rec.paths, rec.tpath, rec.snap_steps, rec.snaps, trng, rng,
+            setup.target_present)
 
 
 def trial_seed(root: int, index: int) -> np.random.SeedSequence:
@@ -731,8 +745,9 @@ def run_trials(setup: TrialSetup, seeds: list[np.random.SeedSequence]) -> list[T
         return []
     pos, head = _initial_state(setup)
     rec = _Recording.make(setup, False)
-    args = _kernel_args(setup, pos, head, None, None, rec, False, code)[:-2]
-    res = _trial_batch_kernel(*args, [a for a, _ in pairs], [b for _, b in pairs])
+    args = _kernel_args(setup, pos, head, None, None, rec, False, code)[:-3]
+    res = _trial_batch_kernel(*args, [a for a, _ in pairs], [b for _, b in pairs],
+                              setup.target_present)
     return [_finish(setup, row, rec, False) for row in res]
 
 
@@ -762,8 +777,11 @@ def _run_python(setup: TrialSetup, trng: np.random.Generator, rng: np.random.Gen
     drive_out = np.zeros(drive_idx.size, dtype=np.int64)
     flat_tol = float(getattr(setup.planner, "flat_tol", 1e-9))
     tstate = np.zeros(tgt.N_STATE)
-    tgt.target_start(tstate, h, setup.dirs, setup.junction[0], setup.junction[1],
-                     setup.start_half, setup.roads, setup.speed, trng)
+    if setup.target_present:
+        tgt.target_start(tstate, h, setup.dirs, setup.junction[0], setup.junction[1],
+                         setup.start_half, setup.roads, setup.speed, trng)
+    else:
+        _no_target(tstate)
     setup.planner.reset(setup, rng)
     lk_r, lk_c = setup.last_known_cell
     snap_index = {int(s): i for i, s in enumerate(rec.snap_steps)}

@@ -1,0 +1,1 @@
+"""Mission files for ground stations and GIS: QGroundControl ``.plan`` (JSON) and KML."""

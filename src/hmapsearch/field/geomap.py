@@ -1,0 +1,164 @@
+"""The map of a mission: a georeferenced hospitability map whose cell is one UAV footprint.
+
+From a layers file the map is built with the grid cell replaced by the footprint; a
+scenario's map (``cross``, ``three_roads``, ``array``) is placed with its south-west corner at
+``map.origin_lonlat``, in the UTM zone of that point, one cell a footprint.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from hmapsearch.errors import HmapsearchError
+from hmapsearch.field.mission import Mission
+from hmapsearch.hmap import HospitabilityMap
+from hmapsearch.terrain.build import TerrainMap
+
+
+@dataclass(frozen=True, kw_only=True)
+class FieldMap:
+    """The map a plan runs on.
+
+    Attributes:
+        tm: The georeferenced map (cell = footprint); with ``target.motion = "road"`` cut to
+            the road cells.
+        roads: Road cells (bool, package orientation), for the figure.
+        dem: The DEM file of the layers, if any (for the launch points' elevation).
+        source: What the map was made from, for the summary.
+    """
+
+    tm: TerrainMap
+    roads: np.ndarray
+    dem: Path | None
+    source: str
+
+    @property
+    def cell(self) -> float:
+        return self.tm.cell
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        return self.tm.shape
+
+    def cell_of(self, lonlat: tuple[float, float], name: str) -> tuple[int, int]:
+        """The ``(row, col)`` holding a point.
+
+        Raises:
+            HmapsearchError: the point lies outside the map (the message names ``name``).
+        """
+        col, row = self.tm.lonlat_to_cell(*lonlat)
+        ny, nx = self.shape
+        if not (0 <= col < nx and 0 <= row < ny):
+            (w, e), (s, n) = self.tm.cell_to_lonlat(np.array([0, nx]), np.array([0, ny]))
+            raise HmapsearchError(
+                f"{name} {list(lonlat)!r} lies outside the map (lon {w:.5f}..{e:.5f}, lat "
+                f"{s:.5f}..{n:.5f})")
+        return int(row), int(col)
+
+    def elevation(self, lonlat: tuple[float, float]) -> float | None:
+        """The DEM's elevation at a point (metres), or ``None`` without a DEM covering it."""
+        if self.dem is None:
+            return None
+        import rasterio
+        from pyproj import Transformer
+
+        with rasterio.open(self.dem) as src:
+            x, y = Transformer.from_crs("EPSG:4326", src.crs, always_xy=True).transform(*lonlat)
+            r, c = src.index(x, y)
+            if not (0 <= r < src.height and 0 <= c < src.width):
+                return None
+            v = float(src.read(1, window=((r, r + 1), (c, c + 1)))[0, 0])
+            return None if (src.nodata is not None and v == src.nodata) or not math.isfinite(
+                v) else v
+
+
+def dem_cell_m(path: Path) -> float:
+    """The larger side of a DEM's cell, in metres (degrees converted at the DEM's centre)."""
+    import rasterio
+
+    with rasterio.open(path) as src:
+        dx, dy = abs(src.transform.a), abs(src.transform.e)
+        if src.crs is not None and src.crs.is_geographic:
+            lat = src.transform.f + src.transform.e * src.height / 2
+            dx *= 111_320.0 * math.cos(math.radians(lat))
+            dy *= 110_540.0
+    return max(dx, dy)
+
+
+def _from_layers(path: Path, cell: float) -> FieldMap:
+    from hmapsearch.terrain.build import build_terrain
+    from hmapsearch.terrain.config import load_layers
+
+    cfg = load_layers(path)
+    dem = None
+    if cfg.dem is not None:
+        dem = cfg.path(cfg.dem.file)
+        if dem.exists():
+            res = dem_cell_m(dem)
+            if cell < res * (1 - 1e-9):
+                raise HmapsearchError(
+                    f"uavs.footprint_m: the footprint ({cell:g} m) is smaller than a cell of "
+                    f"the DEM ({dem.name}: {res:.1f} m); the map cannot be finer than its "
+                    "elevation data: give a larger footprint or a finer DEM")
+    cfg = dataclasses.replace(cfg, grid=dataclasses.replace(cfg.grid, cell=float(cell)))
+    tm = build_terrain(cfg)
+    return FieldMap(tm=tm, roads=tm.factors.get("roads", np.zeros(tm.shape)) > 0, dem=dem,
+                    source=f"layers {path.name}")
+
+
+def _placed(h: HospitabilityMap, origin: tuple[float, float], cell: float) -> TerrainMap:
+    from pyproj import CRS, Transformer
+    from rasterio.transform import from_origin
+
+    from hmapsearch.terrain.build import _utm_for
+
+    crs = CRS.from_user_input(_utm_for(*origin))
+    x0, y0 = Transformer.from_crs("EPSG:4326", crs, always_xy=True).transform(*origin)
+    ny, nx = h.shape
+    extent = (float(x0), float(y0), float(x0 + nx * cell), float(y0 + ny * cell))
+    return TerrainMap(hmap=HospitabilityMap(values=h.values), crs=crs.to_wkt(),
+                      transform=from_origin(x0, extent[3], cell, cell), cell=float(cell),
+                      extent=extent, factors={"roads": h.values.copy()})
+
+
+def _from_scenario(name: str, mission: Mission, cell: float) -> FieldMap:
+    from hmapsearch import catalog
+    from hmapsearch.scenario import load_scenario
+    from hmapsearch.sim import build_map
+
+    path = catalog.resolve(name, mission.base_dir, what="map.scenario")
+    sc = load_scenario(path).resolve()
+    if sc.map.kind == "terrain":
+        return _from_layers(Path(sc.base_dir) / str(sc.map.layers), cell)
+    h = build_map(sc)
+    return FieldMap(tm=_placed(h, mission.map.origin_lonlat, cell), roads=h.values > 0,
+                    dem=None, source=f"{sc.map.kind} map of {path.stem}")
+
+
+def field_map(mission: Mission) -> FieldMap:
+    """The map of a mission, one cell a footprint; cut to the roads for ``motion = "road"``.
+
+    Raises:
+        HmapsearchError: bad layers, a footprint finer than the DEM, no road for a road target.
+    """
+    from hmapsearch.terrain import require_geo
+
+    require_geo("hmapsearch plan")
+    cell = mission.uavs.footprint
+    if mission.map.layers is not None:
+        fm = _from_layers(mission.path(mission.map.layers), cell)
+    else:
+        fm = _from_scenario(mission.map.scenario, mission, cell)
+    if mission.target.motion == "road":
+        if not fm.roads.any():
+            raise HmapsearchError("target.motion = 'road', but the map has no road cell at a "
+                                  f"{cell:g} m cell")
+        h = np.where(fm.roads, fm.tm.hmap.values, 0.0)
+        fm = dataclasses.replace(fm, tm=dataclasses.replace(
+            fm.tm, hmap=HospitabilityMap(values=h)))
+    return fm

@@ -1,0 +1,418 @@
+"""The mission file: a search in physical units (TOML) loaded into frozen, validated configs.
+
+.. code-block:: toml
+
+    name = "hiker"
+    [sighting]
+    lonlat = [27.10, 61.68]           # where the target was last seen (WGS 84)
+    time = "2024-06-01T09:20:00Z"     # or minutes_ago = 40 (before uavs.launch_time)
+    sigma_m = 30                      # uncertainty of that position (1 sd)
+    [target]
+    speed_kmh = [2, 5]                # a range, or one number
+    motion = "random-heading"         # or "road": it stays on the road network
+    [map]
+    layers = "layers.toml"            # or scenario = "paper/table1" and origin_lonlat
+    [uavs]
+    launch = [[27.09, 61.67], [27.12, 61.69]]
+    speed_ms = 18
+    altitude_m = 100
+    footprint_m = 120                 # or fov_deg = 62: footprint = 2 altitude tan(fov / 2)
+    endurance_min = 45
+    launch_time = "2024-06-01T10:00:00Z"   # default: now
+    [planner]
+    name = "ppp"
+
+Each field carries its unit and the paper's equation in its metadata, for the key reference
+(:mod:`hmapsearch.keyref`). An error names the field and the bad value.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import MISSING, dataclass, field
+from datetime import UTC, datetime, timedelta
+from pathlib import Path
+from typing import Any
+
+from hmapsearch.errors import HmapsearchError
+from hmapsearch.scenario import PlannerConfig, _choice, _int, _num, _pair, load_toml
+
+MOTIONS = ("random-heading", "road")
+FIRMWARE = ("px4", "ardupilot")
+VEHICLES = ("multirotor", "fixedwing")
+
+
+def _f(default: Any = MISSING, *, unit: str = "", eq: str = "") -> Any:
+    """A dataclass field with its unit and paper equation in the metadata."""
+    meta = {"unit": unit, "eq": eq}
+    if isinstance(default, (list, dict)):
+        return field(default_factory=lambda: type(default)(default), metadata=meta)
+    return field(default=default, metadata=meta)
+
+
+def _set(obj: object, name: str, value: Any) -> None:
+    object.__setattr__(obj, name, value)
+
+
+def _str(value: Any, name: str, *, optional: bool = False) -> None:
+    if (value is None and optional) or (isinstance(value, str) and value):
+        return
+    raise HmapsearchError(f"{name} must be a non-empty string, got {value!r}")
+
+
+def _lonlat(value: Any, name: str) -> tuple[float, float]:
+    lon, lat = _pair(value, name)
+    if not (-180.0 <= lon <= 180.0 and -90.0 <= lat <= 90.0):
+        raise HmapsearchError(f"{name} must be [lon, lat] in degrees, got {list(value)!r}")
+    return (lon, lat)
+
+
+def parse_time(text: Any, name: str) -> datetime:
+    """An ISO 8601 time with a zone (``Z`` or ``+hh:mm``), or ``now``, as an aware datetime."""
+    if text == "now":
+        return datetime.now(UTC).replace(microsecond=0)
+    if not isinstance(text, str):
+        raise HmapsearchError(f"{name} must be an ISO 8601 time such as "
+                              f"'2024-06-01T10:00:00Z', got {text!r}")
+    try:
+        t = datetime.fromisoformat(text.replace("Z", "+00:00"))
+    except ValueError:
+        raise HmapsearchError(f"{name} must be an ISO 8601 time such as "
+                              f"'2024-06-01T10:00:00Z', got {text!r}") from None
+    if t.tzinfo is None:
+        raise HmapsearchError(f"{name} {text!r} has no time zone: add 'Z' for UTC or '+hh:mm'")
+    return t.astimezone(UTC)
+
+
+def iso(t: datetime) -> str:
+    """``t`` as ISO 8601 UTC with a ``Z``."""
+    return t.astimezone(UTC).isoformat().replace("+00:00", "Z")
+
+
+# ---------------------------------------------------------------------------- sections
+@dataclass(frozen=True, kw_only=True, slots=True)
+class SightingConfig:
+    """The last sighting of the target.
+
+    Attributes:
+        lonlat: Where the target was last seen, ``[lon, lat]`` in degrees (WGS 84).
+        time: When it was seen (ISO 8601 with a zone); give this or ``minutes_ago``.
+        minutes_ago: How long before the launch it was seen.
+        sigma_m: Standard deviation of the sighting's position.
+    """
+
+    lonlat: tuple[float, float] = _f(unit="degrees", eq="§3: centre of p(0)")
+    time: str | None = _f(None, unit="ISO 8601")
+    minutes_ago: float | None = _f(None, unit="min")
+    sigma_m: float = _f(30.0, unit="m", eq="§3: sigma0")
+
+    def __post_init__(self) -> None:
+        _set(self, "lonlat", _lonlat(self.lonlat, "sighting.lonlat"))
+        if (self.time is None) == (self.minutes_ago is None):
+            raise HmapsearchError("sighting: give one of time or minutes_ago, got "
+                                  f"time = {self.time!r}, minutes_ago = {self.minutes_ago!r}")
+        if self.time is not None:
+            parse_time(self.time, "sighting.time")
+        if self.minutes_ago is not None:
+            _num(self.minutes_ago, "sighting.minutes_ago", lo=0)
+        _num(self.sigma_m, "sighting.sigma_m", lo=0, lo_open=True)
+
+
+@dataclass(frozen=True, kw_only=True, slots=True)
+class TargetSpec:
+    """What is known of the target's motion.
+
+    Attributes:
+        speed_kmh: Its speed, ``[min, max]`` (or one number): the density spreads at the
+            root-mean-square speed of a uniform draw from the range.
+        motion: ``random-heading``: it moves over all hospitable ground, in any direction;
+            ``road``: it stays on the road network of the map (the map is cut to the roads).
+    """
+
+    speed_kmh: tuple[float, float] = _f((0.0, 5.0), unit="km/h", eq="§3: sigma (derived)")
+    motion: str = _f("random-heading", eq="§7: the target's reading")
+
+    def __post_init__(self) -> None:
+        v = self.speed_kmh
+        if isinstance(v, (int, float)) and not isinstance(v, bool):
+            v = (v, v)
+        lo, hi = _pair(v, "target.speed_kmh", lo=0, hi=400)
+        if lo > hi:
+            raise HmapsearchError(f"target.speed_kmh must be [min, max] with min <= max, got "
+                                  f"{list(v)!r}")
+        _set(self, "speed_kmh", (lo, hi))
+        _choice(self.motion, "target.motion", MOTIONS)
+
+    @property
+    def rms_ms(self) -> float:
+        """Root-mean-square speed in m/s of a uniform draw from the range."""
+        a, b = (s / 3.6 for s in self.speed_kmh)
+        return math.sqrt((a * a + a * b + b * b) / 3.0)
+
+
+@dataclass(frozen=True, kw_only=True, slots=True)
+class MapSpec:
+    """The area: a layers file, or a scenario's map placed on the globe.
+
+    Attributes:
+        layers: A layers file (see ``hmapsearch hmap build``), relative to the mission; its
+            grid cell is replaced by the UAVs' footprint.
+        scenario: A scenario's map instead (a file, or a shipped one by name such as
+            ``paper/table1``); one cell is one footprint.
+        origin_lonlat: With ``scenario``: the map's south-west corner, ``[lon, lat]``.
+    """
+
+    layers: str | None = _f(None)
+    scenario: str | None = _f(None)
+    origin_lonlat: tuple[float, float] | None = _f(None, unit="degrees")
+
+    def __post_init__(self) -> None:
+        _str(self.layers, "map.layers", optional=True)
+        _str(self.scenario, "map.scenario", optional=True)
+        if (self.layers is None) == (self.scenario is None):
+            raise HmapsearchError("map: give one of layers or scenario, got layers = "
+                                  f"{self.layers!r}, scenario = {self.scenario!r}")
+        if self.layers is not None and self.origin_lonlat is not None:
+            raise HmapsearchError("map.origin_lonlat applies to map.scenario only (the layers "
+                                  f"file places its map); got {list(self.origin_lonlat)!r}")
+        if self.scenario is not None:
+            if self.origin_lonlat is None:
+                raise HmapsearchError("map.origin_lonlat is required with map.scenario: the "
+                                      "[lon, lat] of the map's south-west corner")
+            _set(self, "origin_lonlat", _lonlat(self.origin_lonlat, "map.origin_lonlat"))
+
+
+@dataclass(frozen=True, kw_only=True, slots=True)
+class UavsConfig:
+    """The UAVs: one type, several launch points.
+
+    Attributes:
+        launch: Launch point of each UAV, ``[[lon, lat], ...]``.
+        speed_ms: Ground speed; one step of the plan is one footprint at this speed.
+        altitude_m: Flight altitude above the launch point (the waypoints' altitude).
+        footprint_m: Side of the square the sensor sees; one map cell.
+        fov_deg: Instead of ``footprint_m``: the sensor's field of view, footprint
+            ``2 altitude tan(fov / 2)``.
+        endurance_min: Flight time of the sortie, from launch.
+        pd: Probability that a look at the target detects it.
+        launch_time: When the UAVs take off (ISO 8601 with a zone, or ``now``); the target has
+            not been found until then.
+        firmware: ``px4`` or ``ardupilot`` (the ``.plan`` files' firmware type).
+        vehicle: ``multirotor`` or ``fixedwing`` (the ``.plan`` files' vehicle type).
+    """
+
+    launch: tuple[tuple[float, float], ...] = _f(unit="degrees", eq="eq. 8: start cells")
+    speed_ms: float = _f(unit="m/s", eq="eq. 8: one cell per step")
+    altitude_m: float = _f(unit="m")
+    footprint_m: float | None = _f(None, unit="m", eq="§6: one cell = one footprint")
+    fov_deg: float | None = _f(None, unit="degrees")
+    endurance_min: float = _f(unit="min", eq="§9: horizon")
+    pd: float = _f(1.0, unit="1", eq="§6: Pd")
+    launch_time: str = _f("now", unit="ISO 8601")
+    firmware: str = _f("px4")
+    vehicle: str = _f("multirotor")
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.launch, (list, tuple)) or not self.launch:
+            raise HmapsearchError(f"uavs.launch must list [lon, lat] per UAV, got "
+                                  f"{self.launch!r}")
+        if len(self.launch) > 64:
+            raise HmapsearchError(f"uavs.launch lists {len(self.launch)} UAVs; at most 64")
+        _set(self, "launch", tuple(_lonlat(p, f"uavs.launch[{i}]")
+                                   for i, p in enumerate(self.launch)))
+        _num(self.speed_ms, "uavs.speed_ms", lo=0, lo_open=True, hi=300)
+        _num(self.altitude_m, "uavs.altitude_m", lo=0, lo_open=True, hi=10_000)
+        if (self.footprint_m is None) == (self.fov_deg is None):
+            raise HmapsearchError("uavs: give one of footprint_m or fov_deg, got footprint_m = "
+                                  f"{self.footprint_m!r}, fov_deg = {self.fov_deg!r}")
+        if self.footprint_m is not None:
+            _num(self.footprint_m, "uavs.footprint_m", lo=0, lo_open=True)
+        else:
+            _num(self.fov_deg, "uavs.fov_deg", lo=0, lo_open=True, hi=170)
+        _num(self.endurance_min, "uavs.endurance_min", lo=0, lo_open=True)
+        _num(self.pd, "uavs.pd", lo=0, lo_open=True, hi=1)
+        parse_time(self.launch_time, "uavs.launch_time")
+        _choice(self.firmware, "uavs.firmware", FIRMWARE)
+        _choice(self.vehicle, "uavs.vehicle", VEHICLES)
+
+    @property
+    def footprint(self) -> float:
+        """The footprint side in metres (given, or from the altitude and field of view)."""
+        if self.footprint_m is not None:
+            return float(self.footprint_m)
+        return 2.0 * self.altitude_m * math.tan(math.radians(self.fov_deg) / 2.0)
+
+
+@dataclass(frozen=True, kw_only=True, slots=True)
+class DensitySpec:
+    """How the density is propagated (SPEC §3-4).
+
+    Attributes:
+        hmap_mode: ``barrier`` (the mass-conserving walk) or ``multiply`` (eq. 7).
+        eps_rel: ``ε`` of eq. 13 as a fraction of ``c``; default ``1 - pd`` when ``pd < 1``,
+            else ``1e-3``: a look with no find keeps that share of the density.
+        boundary: ``reflect`` (the target is inside the map) or ``absorb``.
+    """
+
+    hmap_mode: str = _f("barrier", eq="eq. 7")
+    eps_rel: float | None = _f(None, unit="1", eq="eq. 13")
+    boundary: str = _f("reflect", eq="eq. 6")
+
+    def __post_init__(self) -> None:
+        _choice(self.hmap_mode, "density.hmap_mode", ("multiply", "barrier"))
+        if self.eps_rel is not None:
+            _num(self.eps_rel, "density.eps_rel", lo=0, lo_open=True, hi=1)
+        _choice(self.boundary, "density.boundary", ("reflect", "absorb"))
+
+
+@dataclass(frozen=True, kw_only=True, slots=True)
+class OutputSpec:
+    """What the plan writes.
+
+    Attributes:
+        snapshots_min: Minutes after launch at which the density is written (GeoTIFF bands,
+            NetCDF times); default launch, each quarter of the sortie, and its end.
+    """
+
+    snapshots_min: tuple[float, ...] = _f((), unit="min")
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.snapshots_min, (list, tuple)):
+            raise HmapsearchError(f"output.snapshots_min must be a list of minutes, got "
+                                  f"{self.snapshots_min!r}")
+        _set(self, "snapshots_min", tuple(_num(v, f"output.snapshots_min[{i}]", lo=0)
+                                          for i, v in enumerate(self.snapshots_min)))
+
+
+SECTIONS: dict[str, type] = {
+    "sighting": SightingConfig,
+    "target": TargetSpec,
+    "map": MapSpec,
+    "uavs": UavsConfig,
+    "planner": PlannerConfig,
+    "density": DensitySpec,
+    "output": OutputSpec,
+}
+REQUIRED = ("sighting", "map", "uavs")
+
+
+@dataclass(frozen=True, kw_only=True, slots=True)
+class Mission:
+    """A whole mission (see the module docstring)."""
+
+    name: str = "mission"
+    description: str = ""
+    sighting: SightingConfig
+    target: TargetSpec = field(default_factory=TargetSpec)
+    map: MapSpec
+    uavs: UavsConfig
+    planner: PlannerConfig = field(default_factory=PlannerConfig)
+    density: DensitySpec = field(default_factory=DensitySpec)
+    output: OutputSpec = field(default_factory=OutputSpec)
+    base_dir: str = "."
+
+    def path(self, name: str) -> Path:
+        """A path of the mission file, relative to its folder."""
+        return Path(self.base_dir) / name
+
+    def times(self) -> tuple[datetime, datetime]:
+        """``(sighting, launch)`` as aware UTC datetimes; the launch is pinned when ``now``."""
+        launch = parse_time(self.uavs.launch_time, "uavs.launch_time")
+        if self.sighting.time is not None:
+            seen = parse_time(self.sighting.time, "sighting.time")
+        else:
+            seen = launch - timedelta(minutes=float(self.sighting.minutes_ago))
+        if seen > launch:
+            raise HmapsearchError(f"sighting.time {iso(seen)!r} is after uavs.launch_time "
+                                  f"{iso(launch)!r}")
+        return seen, launch
+
+    def with_launch(self, launch: datetime, count: int | None = None) -> Mission:
+        """A copy launching at ``launch`` (the sighting pinned to a time), optionally with only
+        the first ``count`` UAVs."""
+        seen, _ = self.times()
+        sighting = dataclasses.replace(self.sighting, time=iso(seen), minutes_ago=None)
+        launches = self.uavs.launch if count is None else self.uavs.launch[:count]
+        uavs = dataclasses.replace(self.uavs, launch_time=iso(launch), launch=launches)
+        return dataclasses.replace(self, sighting=sighting, uavs=uavs)
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain data that :func:`mission_from_dict` reads back from any folder: file paths
+        made absolute; the launch time is kept as given (pin it first with ``with_launch``)."""
+        out: dict[str, Any] = {"name": self.name, "description": self.description}
+        for key in SECTIONS:
+            d = {k: v for k, v in dataclasses.asdict(getattr(self, key)).items()
+                 if v is not None}
+            out[key] = _plain(d)
+        m = out["map"]
+        if "layers" in m:
+            m["layers"] = str(self.path(m["layers"]).resolve())
+        if "scenario" in m and self.path(m["scenario"]).exists():
+            m["scenario"] = str(self.path(m["scenario"]).resolve())
+        if "module" in out["planner"] and out["planner"]["module"].endswith(".py"):
+            out["planner"]["module"] = str(self.path(out["planner"]["module"]).resolve())
+        return out
+
+
+def _plain(x: Any) -> Any:
+    if isinstance(x, dict):
+        return {k: _plain(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_plain(v) for v in x]
+    return x
+
+
+def _section(cls: type, table: Any, name: str) -> Any:
+    if not isinstance(table, dict):
+        raise HmapsearchError(f"[{name}] must be a table, got {table!r}")
+    fields = dataclasses.fields(cls)
+    known = [f.name for f in fields]
+    for key in table:
+        if key not in known:
+            raise HmapsearchError(f"{name}: unknown key {key!r}; known: {', '.join(known)}")
+    for f in fields:
+        if f.default is MISSING and f.default_factory is MISSING and f.name not in table:
+            raise HmapsearchError(f"{name}.{f.name} is required")
+    if cls is PlannerConfig:
+        for key in ("name", "map", "module"):
+            if key in table and not isinstance(table[key], str):
+                raise HmapsearchError(f"planner.{key} must be a string, got {table[key]!r}")
+    return cls(**table)
+
+
+def mission_from_dict(data: dict[str, Any], base_dir: str = ".") -> Mission:
+    """Build and validate a mission from parsed TOML."""
+    top = ("name", "description", *SECTIONS)
+    for key in data:
+        if key not in top:
+            raise HmapsearchError(f"mission: unknown key {key!r}; known: {', '.join(top)}")
+    kwargs: dict[str, Any] = {}
+    for key in ("name", "description"):
+        if key in data:
+            if not isinstance(data[key], str):
+                raise HmapsearchError(f"{key} must be a string, got {data[key]!r}")
+            kwargs[key] = data[key]
+    for key, cls in SECTIONS.items():
+        if key in data:
+            kwargs[key] = _section(cls, data[key], key)
+        elif key in REQUIRED:
+            raise HmapsearchError(f"mission: the [{key}] table is required")
+    mission = Mission(base_dir=base_dir, **kwargs)
+    mission.times()  # the sighting must not come after the launch
+    return mission
+
+
+def load_mission(path: str | Path) -> Mission:
+    """Load a mission TOML file.
+
+    Raises:
+        HmapsearchError: the file is missing, not TOML, or a value is bad (the message names
+            the field and the value).
+    """
+    return load_toml(path, "mission", mission_from_dict)
+
+
+def check_count(n: int, name: str = "--uavs") -> int:
+    """A number of UAVs for :meth:`Mission.with_launch`."""
+    return _int(n, name, lo=1, hi=64)

@@ -4,7 +4,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: demo demo-geo test bench lint clean
+.PHONY: demo demo-geo demo-field keys test bench lint clean
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -16,6 +16,12 @@ demo: $(STAMP)
 
 demo-geo: $(STAMP)
 	$(BIN)/hmapsearch demo-geo
+
+demo-field: $(STAMP)
+	$(BIN)/hmapsearch demo-field
+
+keys: $(STAMP)
+	$(BIN)/python -m hmapsearch.keyref docs/keys.md
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q

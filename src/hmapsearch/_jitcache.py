@@ -35,10 +35,55 @@ def configure() -> None:
     config.CACHE_DIR = str(folder)
 
 
-def is_cold() -> bool:
-    """Whether the kernel cache holds no compiled kernel yet (the next run compiles them)."""
+
+MESSAGE = "hmapsearch: compiling kernels (first run only)"
+_MARKER = "announced"
+_registered: list[object] = []
+
+
+def _claim() -> bool:
+    """True for the first process of a cache folder to ask (a marker file, made atomically)."""
     folder = os.environ.get("NUMBA_CACHE_DIR")
     if not folder:
-        return False  # Numba's default cache beside the sources: not ours to inspect
-    path = Path(folder)
-    return not (path.is_dir() and any(path.rglob("*.nbi")))
+        return True
+    try:
+        os.close(os.open(Path(folder) / _MARKER, os.O_CREAT | os.O_EXCL | os.O_WRONLY))
+    except FileExistsError:
+        return False
+    except OSError:
+        return True
+    return True
+
+
+def announce_compiles(stream=None) -> None:
+    """Print :data:`MESSAGE` once, when a kernel of this package is first compiled rather than
+    loaded from the cache (a Numba ``numba:compile`` event: a cache miss). Worker processes
+    forked from here inherit the listener; the marker file in the cache folder lets only the
+    first of them print."""
+    import sys
+
+    from numba.core import event
+
+    if _registered:
+        return
+
+    class _Announce(event.Listener):
+        done = False
+
+        def on_start(self, ev) -> None:
+            if self.done:
+                return
+            disp = (ev.data or {}).get("dispatcher")
+            module = getattr(getattr(disp, "py_func", None), "__module__", "") or ""
+            if not module.startswith("hmapsearch"):
+                return
+            self.done = True
+            if _claim():
+                print(MESSAGE, file=stream or sys.stderr, flush=True)
+
+        def on_end(self, ev) -> None:
+            pass
+
+    listener = _Announce()
+    event.register("numba:compile", listener)
+    _registered.append(listener)

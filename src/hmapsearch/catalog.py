@@ -75,8 +75,8 @@ def resolve(arg: str | Path, base_dir: str | Path = ".", what: str = "scenario")
     for e in entries():
         if e.name == name:
             return e.path
-    raise HmapsearchError(f"{what} {str(arg)!r}: no such file, and not a shipped name; "
-                          f"shipped: {', '.join(names())}")
+    raise HmapsearchError(f"{Path(arg).name}: no such {what} file ({str(arg)!r}), and not a "
+                          f"shipped name; shipped: {', '.join(names())}")
 
 
 def _companions(path: Path) -> list[str]:

@@ -174,10 +174,6 @@ def _scenarios_copy(args: argparse.Namespace) -> int:
     return 0
 
 
-#: Commands that run compiled kernels (the first run compiles them).
-COMPILING = ("demo", "demo-geo", "demo-field", "run", "mc", "reproduce", "plan")
-
-
 def _nonneg_int(text: str) -> int:
     try:
         value = int(text)
@@ -288,11 +284,9 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
-    if args.command in COMPILING:
-        from hmapsearch import _jitcache
+    from hmapsearch import _jitcache
 
-        if _jitcache.is_cold():
-            print("hmapsearch: compiling kernels (first run only)", file=sys.stderr, flush=True)
+    _jitcache.announce_compiles()
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("default")

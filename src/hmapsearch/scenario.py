@@ -36,6 +36,21 @@ from hmapsearch.searchmap import StaticTarget
 
 MAP_KINDS = ("cross", "three_roads", "array", "terrain")
 CLOCKS = ("arrival", "launch")
+#: Keys that only some map kinds read (every other key applies to every kind). A scenario file
+#: that gives one for another kind is refused, not ignored.
+KIND_ONLY: dict[str, tuple[str, ...]] = {
+    "map.n": ("cross", "three_roads"),
+    "map.width": ("cross", "three_roads"),
+    "map.c": ("cross", "three_roads"),
+    "map.angles": ("three_roads",),
+    "map.file": ("array",),
+    "map.layers": ("terrain",),
+    "map.last_known_lonlat": ("terrain",),
+    "map.last_known_xy": ("terrain",),
+    "map.start_time": ("terrain",),
+    "map.step_seconds": ("terrain",),
+    "target.start_radius": ("array", "terrain"),  # maps with a road network start on it
+}
 
 
 # ---------------------------------------------------------------------------- value checkers
@@ -564,9 +579,27 @@ def scenario_from_dict(data: dict[str, Any], base_dir: str = ".") -> Scenario:
     if dup:
         raise HmapsearchError(f"variants: duplicate names {sorted(dup)!r}")
     sc = Scenario(base_dir=base_dir, **kwargs)
-    for n in names:  # every variant must itself be valid
-        sc.resolve(n)
+    given = {f"{sec}.{k}" for sec in SECTIONS if isinstance(data.get(sec), dict)
+             for k in data[sec]}
+    if not names:
+        check_kind_keys(given, sc.map.kind)
+    for v in kwargs["variants"]:  # every variant must itself be valid
+        check_kind_keys(given | {k for k, _ in v.set}, sc.resolve(v.name).map.kind,
+                        f" (variant {v.name!r})")
     return sc
+
+
+def check_kind_keys(keys, kind: str, where: str = "") -> None:
+    """Refuse the keys of ``keys`` (dotted) that map kind ``kind`` does not read.
+
+    Raises:
+        HmapsearchError: naming the first such key, the kind, and the kinds that read it.
+    """
+    for key in sorted(keys):
+        kinds = KIND_ONLY.get(key)
+        if kinds is not None and kind not in kinds:
+            raise HmapsearchError(f"{key} does not apply to map.kind = {kind!r}{where} (only "
+                                  f"to {', '.join(kinds)}): remove it")
 
 
 def load_toml(path: str | Path, what: str, build):

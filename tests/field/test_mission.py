@@ -1,0 +1,136 @@
+import subprocess
+import sys
+
+import pytest
+from field_helpers import LAUNCH_TIME, ROAD_E, ROAD_LAT, ROAD_W, road_mission
+
+from hmapsearch.errors import HmapsearchError
+from hmapsearch.field.mission import load_mission, mission_from_dict
+from hmapsearch.field.plan import plan_mission
+
+
+def _with_dem(folder):
+    from hmapsearch.terrain.example import make_dem
+
+    make_dem(folder / "dem.tif", (ROAD_W - 0.01, ROAD_LAT - 0.005, ROAD_E + 0.01,
+                                  ROAD_LAT + 0.005))  # 0.0002 deg cells: 22 m north-south
+    layers = folder / "layers.toml"
+    layers.write_text(layers.read_text() + '[dem]\nfile = "dem.tif"\n', encoding="utf-8")
+
+
+def _cli(*argv, cwd):
+    return subprocess.run([sys.executable, "-m", "hmapsearch.cli", *argv], cwd=cwd,
+                          capture_output=True, text=True, timeout=300)
+
+
+@pytest.mark.parametrize(("change", "expected"), [
+    ({"uavs": f"launch = [[{ROAD_E + 0.05}, {ROAD_LAT}]]"},
+     "uavs.launch[0] [25.062, 61.0] lies outside the map"),
+    ({"extra": "", "dem": True, "footprint": 15},
+     "uavs.footprint_m: the footprint (15 m) is smaller than a cell of the DEM (dem.tif: 22.1 m)"),
+    ({"speed": -3}, "uavs.speed_ms must be > 0, got -3"),
+    ({"endurance": 0}, "uavs.endurance_min must be > 0, got 0"),
+    ({"target": "speed_kmh = [-1, 3]"}, "target.speed_kmh[0] must be >= 0, got -1"),
+])
+def test_bad_missions_get_one_line_errors(tmp_path, change, expected):
+    path = road_mission(tmp_path, uavs=change.get("uavs", ""), target=change.get("target", ""))
+    text = path.read_text()
+    if "speed" in change:
+        text = text.replace("speed_ms = 10", f"speed_ms = {change['speed']}")
+    if "endurance" in change:
+        text = text.replace("endurance_min = 4", f"endurance_min = {change['endurance']}")
+    if "footprint" in change:
+        text = text.replace("footprint_m = 25", f"footprint_m = {change['footprint']}")
+    path.write_text(text)
+    if change.get("dem"):
+        _with_dem(tmp_path)
+    proc = _cli("plan", "mission.toml", "--out", "out", cwd=tmp_path)
+    assert proc.returncode == 2, proc.stderr
+    assert proc.stderr.count("\n") == 1, proc.stderr  # one line, no traceback
+    assert proc.stderr.startswith("hmapsearch: error: mission.toml: ")
+    assert expected in proc.stderr
+    assert not (tmp_path / "out").exists()
+
+
+def test_a_footprint_at_the_dem_resolution_is_fine(tmp_path):
+    road_mission(tmp_path)  # 25 m footprint, 22 m DEM cells
+    _with_dem(tmp_path)
+    plan = plan_mission(load_mission(tmp_path / "mission.toml"))
+    assert plan.fmap.dem is not None and plan.fmap.cell == 25.0
+
+
+BASE = {
+    "sighting": {"lonlat": [25.0, 61.0], "minutes_ago": 10},
+    "map": {"scenario": "paper/table1", "origin_lonlat": [24.9, 60.9]},
+    "uavs": {"launch": [[25.0, 61.0]], "speed_ms": 10, "altitude_m": 50, "footprint_m": 50,
+             "endurance_min": 10, "launch_time": LAUNCH_TIME},
+}
+
+
+def _mission(**sections):
+    data = {k: dict(v) for k, v in BASE.items()}
+    for key, value in sections.items():
+        section, _, fld = key.partition("__")
+        if value is None:
+            data[section].pop(fld, None)
+        else:
+            data.setdefault(section, {})[fld] = value
+    return mission_from_dict(data)
+
+
+@pytest.mark.parametrize(("sections", "message"), [
+    ({"sighting__time": LAUNCH_TIME}, "sighting: give one of time or minutes_ago"),
+    ({"sighting__minutes_ago": None, "sighting__time": "2024-06-01T11:00:00Z"},
+     "sighting.time '2024-06-01T11:00:00Z' is after uavs.launch_time"),
+    ({"uavs__launch_time": "2024-06-01T10:00:00"}, "has no time zone"),
+    ({"uavs__launch_time": "tomorrow"}, "uavs.launch_time must be an ISO 8601 time"),
+    ({"uavs__fov_deg": 60}, "uavs: give one of footprint_m or fov_deg"),
+    ({"uavs__launch": []}, "uavs.launch must list [lon, lat] per UAV"),
+    ({"uavs__launch": [[200, 61]]}, "uavs.launch[0] must be [lon, lat] in degrees"),
+    ({"uavs__pd": 0}, "uavs.pd must be > 0, got 0"),
+    ({"uavs__firmware": "inav"}, "uavs.firmware must be one of px4, ardupilot; got 'inav'"),
+    ({"uavs__colour": "red"}, "uavs: unknown key 'colour'"),
+    ({"uavs__speed_ms": None}, "uavs.speed_ms is required"),
+    ({"map__layers": "layers.toml"}, "map: give one of layers or scenario"),
+    ({"map__origin_lonlat": None}, "map.origin_lonlat is required with map.scenario"),
+    ({"target__motion": "teleport"}, "target.motion must be one of random-heading, road"),
+    ({"target__speed_kmh": [5, 2]}, "target.speed_kmh must be [min, max] with min <= max"),
+    ({"planner__lookahead": 9}, "planner.lookahead must be <= 6, got 9"),
+    ({"density__hmap_mode": "x"}, "density.hmap_mode must be one of multiply, barrier"),
+])
+def test_mission_values_are_checked(sections, message):
+    with pytest.raises(HmapsearchError) as err:
+        _mission(**sections)
+    assert message in str(err.value)
+    assert "\n" not in str(err.value)
+
+
+def test_origin_refused_with_a_layers_file():
+    data = {k: dict(v) for k, v in BASE.items()}
+    data["map"] = {"layers": "layers.toml", "origin_lonlat": [25.0, 61.0]}
+    with pytest.raises(HmapsearchError, match=r"map\.origin_lonlat applies to map\.scenario only"):
+        mission_from_dict(data)
+
+
+def test_footprint_from_altitude_and_field_of_view():
+    m = _mission(uavs__footprint_m=None, uavs__fov_deg=90.0)
+    assert m.uavs.footprint == pytest.approx(100.0)  # 2 x 50 m x tan(45 deg)
+    seen, launch = m.times()
+    assert (launch - seen).total_seconds() == 600
+
+
+def test_endurance_shorter_than_a_step(tmp_path):
+    path = road_mission(tmp_path)
+    path.write_text(path.read_text().replace("endurance_min = 4", "endurance_min = 0.01"))
+    with pytest.raises(HmapsearchError, match=r"uavs.endurance_min = 0.01 is shorter than one "
+                                              r"step \(2.5 s"):
+        plan_mission(load_mission(path))
+
+
+def test_sighting_far_from_the_road_is_refused(tmp_path):
+    path = road_mission(tmp_path)
+    path.write_text(path.read_text().replace(f"lonlat = [{(ROAD_W + ROAD_E) / 2}, {ROAD_LAT}]",
+                                             f"lonlat = [{ROAD_W + 0.006}, {ROAD_LAT + 0.0015}]"))
+    with pytest.raises(HmapsearchError, match=r"sighting.lonlat .* lies 1\d\d m from the nearest "
+                                              "hospitable cell"):
+        plan_mission(load_mission(path))

@@ -79,7 +79,9 @@ variant per combination.
 
 def attributes(cls: type) -> dict[str, str]:
     """The ``Attributes:`` section of a Google-style class docstring, name -> one-line text."""
-    doc = cls.__doc__ or ""
+    import inspect
+
+    doc = inspect.cleandoc(cls.__doc__ or "")
     out: dict[str, str] = {}
     inside, current = False, None
     for line in doc.splitlines():
@@ -91,8 +93,8 @@ def attributes(cls: type) -> dict[str, str]:
         if not line.strip():
             current = None
             continue
-        m = re.match(r"^\s{4,8}(\w+): (.*)$", line)
-        if m and (current is None or len(line) - len(line.lstrip()) <= 8):
+        m = re.match(r"^ {4}(\w+): (.*)$", line)
+        if m:
             current = m.group(1)
             out[current] = m.group(2).strip()
         elif current is not None:

@@ -33,10 +33,17 @@ def test_geojson_tracks_have_a_time_per_vertex(synth_plan):
         assert np.all((-180 <= coords[:, 0]) & (coords[:, 0] <= 180))
         assert np.all((60.9 < coords[:, 1]) & (coords[:, 1] < 61.1))  # WGS 84 lon, lat
         assert np.all(coords[:, 2] == 120.0)
-        for s, t in zip(steps, times, strict=True):  # the time of a vertex is its step's
-            assert datetime.fromisoformat(t.replace("Z", "+00:00")) == t0 + timedelta(
-                seconds=s * plan.timing.step_s)
+        # the time of a vertex: when the UAV gets there at 20 m/s along the route (a diagonal
+        # move is 1.41 footprints of 100 m)
+        d = np.abs(np.diff(plan.paths[:, v], axis=0)).sum(axis=1)
+        flown = np.r_[0.0, np.cumsum(np.where(d == 2, np.sqrt(2), 1.0))] * 100.0 / 20.0
+        for s, t in zip(steps, times, strict=True):
+            got = datetime.fromisoformat(t.replace("Z", "+00:00"))
+            assert abs((got - t0 - timedelta(seconds=flown[s])).total_seconds()) < 1e-3
         assert steps[0] == 0 and steps[-1] == plan.timing.steps - 1
+        # the pace makes every route fit the endurance (8 min) at the mission's speed
+        assert flown[-1] <= 8 * 60 * 1.01
+        assert flown[-1] / (plan.timing.steps - 1) <= plan.timing.step_s * 1.01
         # the vertices are the route's turns: between two of them it flies straight
         cells = plan.paths[:, v]
         for a, b in itertools.pairwise(steps):
@@ -121,7 +128,8 @@ def test_success_csv_and_density_rasters(synth_plan):
     if t50 is not None:
         k = round(t50 / plan.timing.step_s)
         assert s[k] >= 0.5 and (k == 0 or s[k - 1] < 0.5)
-    assert meta["cell_m"] == 100.0 and meta["step_s"] == 5.0
+    assert meta["cell_m"] == 100.0 and meta["pace"] >= 1.0
+    assert meta["step_s"] == pytest.approx(5.0 * meta["pace"])
     with rasterio.open(out / "density.tif") as src:
         bands = src.read()[..., ::-1, :]
         assert src.count == len(plan.densities) == 5 and src.crs is not None

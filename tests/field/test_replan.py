@@ -29,20 +29,21 @@ def test_replan_from_flown_tracks(synth_plan, tmp_path, capsys):
     nf = "2024-06-01T10:06:00Z"
     again = replan(out, flown, nf)
     assert again.timing.launch.isoformat().startswith("2024-06-01T10:06:00")
-    assert again.timing.elapsed_steps == pytest.approx(16 * 60 / 5)  # seen 09:50
+    assert again.timing.elapsed_steps == pytest.approx(16 * 60 / again.timing.step_s)
     # the flown looks lowered the density where the UAVs flew, against no looks at all
     from hmapsearch.field.plan import spread
 
     t = plan.timing
+    n4, n6 = round(240 / t.step_s), 360 / t.step_s  # steps in 4 and 6 minutes
     blind = spread(plan.p_launch, plan.fmap, plan.mission,
-                   t.tau(t.elapsed_steps, t.elapsed_steps + 72), 72)
-    flown_cells = np.unique(plan.paths[:48].reshape(-1, 2), axis=0)
+                   t.tau(t.elapsed_steps, t.elapsed_steps + n6), n6)
+    flown_cells = np.unique(plan.paths[:n4].reshape(-1, 2), axis=0)
     on = again.p_launch[flown_cells[:, 0], flown_cells[:, 1]].sum()
     assert on < 0.85 * blind[flown_cells[:, 0], flown_cells[:, 1]].sum()
     assert again.p_launch.sum() == pytest.approx(1.0)
     assert "would have found the target with probability" in again.notes[0]
     p_flown = float(again.notes[0].split("probability ")[1].split(" %")[0]) / 100
-    assert p_flown == pytest.approx(plan.success[47], abs=0.05)  # 4 min = 48 steps of 5 s
+    assert p_flown == pytest.approx(plan.success[n4 - 1], abs=0.05)
     # the command line writes the next sortie and names where it came from
     out2 = tmp_path / "next"
     assert main(["plan", "--from", str(out), "--flown", str(flown), "--not-found-at", nf,

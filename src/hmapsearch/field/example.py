@@ -23,7 +23,7 @@ LAYERS = """\
 [grid]
 crs = "auto"
 cell = 25.0
-margin = 600.0    # metres around the roads: room for a walker to leave them
+margin = 700.0    # metres around the roads: room for a walker to leave them
 
 [roads]
 file = "{pbf}"
@@ -122,15 +122,15 @@ def cut_tracks(src: Path, dst: Path, until: str) -> Path:
 
 def _curve_table(plans) -> str:
     step_min = 2.5
-    end = max(p.timing.steps * p.timing.step_s / 60 for p in plans)
-    marks = np.arange(step_min, end + 1e-9, step_min)
+    end = min(p.timing.steps * p.timing.step_s / 60 for p in plans)
+    marks = [*np.arange(step_min, end - 0.5, step_min), end]
     head = "UAVs | " + " | ".join(f"{m:4.1f} min" for m in marks) + " | 50 % at | 90 % at"
     rows = [head, "-" * len(head)]
     for p in plans:
         t = p.timing
         vals = []
         for m in marks:
-            k = min(round(m * 60 / t.step_s) - 1, t.steps - 1)
+            k = min(max(round(m * 60 / t.step_s) - 1, 0), t.steps - 1)
             vals.append(f"{100 * p.success[k]:6.1f} %")
 
         def at(level, p=p):

@@ -12,12 +12,13 @@ from __future__ import annotations
 import csv
 import json
 from dataclasses import dataclass
+from datetime import timedelta
 from pathlib import Path
 
 import numpy as np
 
 from hmapsearch.field.mission import iso
-from hmapsearch.field.plan import Plan
+from hmapsearch.field.plan import Plan, move_lengths
 
 STATE = "state.npz"
 META = "plan.json"
@@ -48,16 +49,28 @@ def turn_steps(cells: np.ndarray) -> np.ndarray:
     return np.unique(np.r_[0, turn, n - 1])
 
 
-def waypoints(plan: Plan, v: int) -> Waypoints:
+def flight_seconds(plan: Plan) -> np.ndarray:
+    """``(steps, m)`` seconds after launch at which each UAV, flying its route at the
+    mission's speed, reaches the cell of each step (a diagonal move is √2 footprints)."""
+    lengths = move_lengths(plan.paths) * plan.fmap.cell / plan.mission.uavs.speed_ms
+    return np.vstack([np.zeros((1, plan.paths.shape[1])), np.cumsum(lengths, axis=0)])
+
+
+def waypoints(plan: Plan, v: int, seconds: np.ndarray | None = None) -> Waypoints:
+    """UAV ``v``'s turn points, with their times at the mission's speed."""
     cells = plan.paths[:, v]
     ks = turn_steps(cells)
     lon, lat = plan.fmap.tm.cell_to_lonlat(cells[ks, 1] + 0.5, cells[ks, 0] + 0.5)
+    secs = flight_seconds(plan)[:, v] if seconds is None else seconds[:, v]
+    launch = plan.timing.launch
     return Waypoints(steps=ks, lonlat=np.c_[lon, lat],
-                     times=[iso(plan.timing.at(k)) for k in ks])
+                     times=[iso(launch + timedelta(seconds=round(float(secs[k]), 3)))
+                            for k in ks])
 
 
 def write_tracks_geojson(path: Path, plan: Plan, wps: list[Waypoints]) -> Path:
-    """Planned routes (LineStrings with ``times`` per vertex), the sighting, the launches."""
+    """Planned routes (LineStrings with ``times`` per vertex: when the UAV, at the mission's
+    speed, gets there), the sighting, the launches."""
     m = plan.mission
     alt = m.uavs.altitude_m
     feats = []
@@ -96,7 +109,7 @@ def _meta(plan: Plan, files: list[str], replanned_from: str | None) -> dict:
     return {
         "mission": plan.mission.to_dict(),
         "sighting_time": iso(t.sighting), "launch_time": iso(t.launch),
-        "cell_m": t.cell_m, "step_s": t.step_s, "steps": t.steps,
+        "cell_m": t.cell_m, "step_s": t.step_s, "steps": t.steps, "pace": t.pace,
         "target_cells_per_step": list(t.v_cells), "sigma_cells_per_sqrt_step": t.sigma,
         "grid": {"shape": list(fm.shape), "extent": list(fm.tm.extent), "crs": fm.tm.crs},
         "success": {"t50_s": plan.time_to(0.5), "t90_s": plan.time_to(0.9),
@@ -115,7 +128,8 @@ def write_outputs(plan: Plan, out: Path, *, replanned_from: str | None = None) -
 
     out.mkdir(parents=True, exist_ok=True)
     m, t, fm = plan.mission, plan.timing, plan.fmap
-    wps = [waypoints(plan, v) for v in range(plan.paths.shape[1])]
+    secs = flight_seconds(plan)
+    wps = [waypoints(plan, v, secs) for v in range(plan.paths.shape[1])]
     written = [write_tracks_geojson(out / "tracks.geojson", plan, wps)]
     routes = [Route(name=f"UAV {v + 1}", lonlat=[tuple(x) for x in w.lonlat], times=w.times,
                     altitude=m.uavs.altitude_m) for v, w in enumerate(wps)]

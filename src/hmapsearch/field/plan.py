@@ -17,6 +17,13 @@ density is propagated with the integrated variance
 :math:`\sigma^2 = \tau / T` over the sortie, which is exact at its end and wider in between.
 The speed is the speed on the most hospitable cells; the barrier walk slows it elsewhere.
 
+**The pace [choice].** The planners count a diagonal move as one step (SPEC §6), but a UAV at a
+constant speed needs √2 times as long for it. So a step lasts ``pace · footprint / speed``
+seconds, ``pace`` the longest route's mean flight length per move in footprints: the plan is
+made with ``pace = 1``, then again with the measured pace until it holds (to 1 %), so that every
+route fits the endurance when flown at the mission's speed, and the density's clock keeps up
+with the UAVs' on average. The waypoints' times are the times at that speed along the route.
+
 **The probability of success.** With :math:`p_k` the density at step ``k`` (conditioned on all
 earlier looks) and :math:`L_k` the cells looked at, the chance of a detection at step ``k``,
 not before, is :math:`q_k = P_d \sum_{L_k} p_k`, and the plan succeeds by step ``K`` with
@@ -46,6 +53,8 @@ from hmapsearch.vehicle import footprint_bounds, heading_towards
 MAX_RECORD_BYTES = 2 * 1024**3
 #: A static target (speed 0) still gets this diffusion (cells per sqrt(step)), as σ must be > 0.
 SIGMA_FLOOR = 1e-6
+#: Plans made at most to settle the pace, and the pace's tolerance.
+PACE_ROUNDS, PACE_TOL = 4, 0.01
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -54,13 +63,14 @@ class Timing:
 
     Attributes:
         cell_m: Cell side (the footprint), metres.
-        step_s: Seconds per step (one footprint at the UAVs' speed).
+        step_s: Seconds per step (``pace`` footprints at the UAVs' speed).
         steps: Steps of the sortie (the endurance).
         sighting: When the target was seen.
         launch: When the UAVs take off.
         v_cells: The target's speed range in cells per step.
         v_rms: Its root-mean-square speed in cells per step.
         kappa: 1 in the plane, 2 on roads (see the module docstring).
+        pace: Footprints of flight per step (1 to √2; see the module docstring).
     """
 
     cell_m: float
@@ -71,6 +81,7 @@ class Timing:
     v_cells: tuple[float, float]
     v_rms: float
     kappa: float
+    pace: float = 1.0
 
     @property
     def elapsed_steps(self) -> float:
@@ -93,15 +104,15 @@ class Timing:
         return self.launch + timedelta(seconds=float(k) * self.step_s)
 
 
-def timing(mission: Mission, fm: FieldMap) -> Timing:
-    """The :class:`Timing` of a mission on its map.
+def timing(mission: Mission, fm: FieldMap, pace: float = 1.0) -> Timing:
+    """The :class:`Timing` of a mission on its map, a step lasting ``pace`` footprints.
 
     Raises:
         HmapsearchError: an endurance shorter than one step.
     """
     seen, launch = mission.times()
     u = mission.uavs
-    step = fm.cell / u.speed_ms
+    step = pace * fm.cell / u.speed_ms
     steps = math.floor(u.endurance_min * 60.0 / step + 1e-9)
     if steps < 1:
         raise HmapsearchError(f"uavs.endurance_min = {u.endurance_min!r} is shorter than one "
@@ -111,7 +122,20 @@ def timing(mission: Mission, fm: FieldMap) -> Timing:
     lo, hi = mission.target.speed_kmh
     return Timing(cell_m=fm.cell, step_s=step, steps=steps, sighting=seen, launch=launch,
                   v_cells=(lo * per, hi * per), v_rms=mission.target.rms_ms * step / fm.cell,
-                  kappa=2.0 if mission.target.motion == "road" else 1.0)
+                  kappa=2.0 if mission.target.motion == "road" else 1.0, pace=pace)
+
+
+def move_lengths(paths: np.ndarray) -> np.ndarray:
+    """``(steps - 1, m)`` flight length of each move in footprints (1, or √2 diagonally)."""
+    d = np.abs(np.diff(paths, axis=0)).sum(axis=2)
+    return np.where(d == 2, math.sqrt(2.0), d.astype(np.float64))
+
+
+def route_pace(paths: np.ndarray) -> float:
+    """The longest route's mean flight length per move, in footprints."""
+    if paths.shape[0] < 2:
+        return 1.0
+    return float(move_lengths(paths).mean(axis=0).max())
 
 
 def spread(p: np.ndarray, fm: FieldMap, mission: Mission, tau: float, steps: float
@@ -313,10 +337,33 @@ def plan_mission(mission: Mission, *, fmap: FieldMap | None = None,
     _, launch = mission.times()
     mission = mission.with_launch(launch)  # pin "now"
     fm = fmap if fmap is not None else field_map(mission)
-    t = timing(mission, fm)
-    if p_launch is None:
-        p_launch = spread(sighting_density(mission, fm), fm, mission,
-                          t.tau(0.0, t.elapsed_steps), t.elapsed_steps)
+    timing(mission, fm)  # the checks first: endurance, launch points, sighting
+    _starts(mission, fm)
+    seen = sighting_density(mission, fm) if p_launch is None else None
+    pace = 1.0
+    for _ in range(PACE_ROUNDS):
+        t = timing(mission, fm, pace)
+        p0 = p_launch if seen is None else spread(seen, fm, mission,
+                                                  t.tau(0.0, t.elapsed_steps), t.elapsed_steps)
+        paths, tracker = _sortie(mission, fm, t, p0)
+        measured = route_pace(paths)
+        if measured <= pace * (1.0 + PACE_TOL):
+            break
+        pace = measured
+    else:
+        notes = (*notes, f"note: the routes' pace did not settle ({measured:.3f} footprints "
+                         f"per step against {t.pace:.3f} planned): the longest route takes "
+                         f"{100 * (measured / t.pace - 1):.1f} % longer than the endurance")
+    note = _reach_note(mission, fm, t)
+    return Plan(mission=mission, fmap=fm, timing=t, paths=paths, q=tracker.q,
+                success=success_curve(tracker.q), densities=dict(tracker.kept),
+                p_launch=p0, seconds=time.perf_counter() - t0,
+                notes=tuple(notes) + ((note,) if note else ()), flown=flown)
+
+
+def _sortie(mission: Mission, fm: FieldMap, t: Timing, p0: np.ndarray
+            ) -> tuple[np.ndarray, LookTracker]:
+    """Run the plan's trial: the UAVs' cells per step and the tracker of their looks."""
     ny, nx = fm.shape
     need = t.steps * ny * nx * 8
     if need > MAX_RECORD_BYTES:
@@ -324,15 +371,10 @@ def plan_mission(mission: Mission, *, fmap: FieldMap | None = None,
             f"the plan would record {need / 1024**3:.1f} GB of density ({t.steps} steps of a "
             f"{nx} x {ny} map): give a larger uavs.footprint_m or a shorter "
             "uavs.endurance_min")
-    setup = plan_setup(mission, fm, t, p_launch)
-    keep = snapshot_steps(mission, t)
-    tracker = LookTracker(t.steps, keep, mission.uavs.pd)
+    setup = plan_setup(mission, fm, t, p0)
+    tracker = LookTracker(t.steps, snapshot_steps(mission, t), mission.uavs.pd)
     result = run_trial(setup, 0, trackers=[tracker])
-    note = _reach_note(mission, fm, t)
-    return Plan(mission=mission, fmap=fm, timing=t, paths=result.paths, q=tracker.q,
-                success=success_curve(tracker.q), densities=dict(tracker.kept),
-                p_launch=p_launch, seconds=time.perf_counter() - t0,
-                notes=tuple(notes) + ((note,) if note else ()), flown=flown)
+    return result.paths, tracker
 
 
 def _minutes(s: float | None) -> str:
@@ -348,11 +390,13 @@ def summary(plan: Plan) -> str:
     elapsed = (t.launch - t.sighting).total_seconds()
     lines = [
         f"mission {m.name!r}: {len(u.launch)} UAV(s) at {u.speed_ms:g} m/s, footprint "
-        f"{fm.cell:g} m, {u.endurance_min:g} min endurance, planner {m.planner.name!r}, "
+        f"{fm.cell:.4g} m, {u.endurance_min:g} min endurance, planner {m.planner.name!r}, "
         f"launch {iso(t.launch)}",
-        f"map: {nx} x {ny} cells of {fm.cell:g} m ({fm.source}), "
-        f"{100 * (fm.tm.hmap.values > 0).mean():.1f} % hospitable",
-        f"step: {t.step_s:.3g} s (one {fm.cell:g} m footprint at {u.speed_ms:g} m/s); the "
+        f"map: {nx} x {ny} cells of {fm.cell:.4g} m ({fm.source}), "
+        f"{100 * (fm.tm.hmap.values > 0).mean():.1f} % hospitable, "
+        f"{100 * fm.roads.mean():.1f} % road",
+        f"step: {t.step_s:.3g} s ({t.pace:.3f} footprints of {fm.cell:.4g} m at "
+        f"{u.speed_ms:g} m/s: the routes' mean flight per move, diagonals being 1.41); the "
         f"sortie: {t.steps} steps",
         f"target: {lo:g}-{hi:g} km/h = {t.v_cells[0]:.3g}-{t.v_cells[1]:.3g} cells/step, "
         f"{m.target.motion}; seen {elapsed / 60:.1f} min before launch "

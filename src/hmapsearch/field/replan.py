@@ -171,7 +171,7 @@ def replan(prev: str | Path, flown: str | Path, not_found_at: str | datetime,
                               f"{fm.shape[0]} cells of {fm.cell:g} m) differs from the previous "
                               f"plan's ({hmap.shape[1]} x {hmap.shape[0]} cells of "
                               f"{meta['cell_m']:g} m); keep its map, footprint and target")
-    t = timing(old, fm)
+    t = timing(old, fm, float(meta.get("pace", 1.0)))
     nf = not_found_at if isinstance(not_found_at, datetime) else parse_time(
         not_found_at, "--not-found-at")
     if nf < t.launch:

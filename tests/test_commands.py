@@ -1,0 +1,46 @@
+import io
+import subprocess
+import sys
+
+from numba import njit
+
+from hmapsearch import __version__, _jitcache
+
+
+def test_version():
+    proc = subprocess.run([sys.executable, "-m", "hmapsearch.cli", "--version"],
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0 and proc.stdout.strip() == f"hmapsearch {__version__}"
+
+
+def test_compiling_is_announced_once(tmp_path, monkeypatch):
+    # a cache miss of one of the package's kernels prints one line, once per cache folder
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path))
+    monkeypatch.setattr(_jitcache, "_registered", [])
+    err = io.StringIO()
+    _jitcache.announce_compiles(err)
+    try:
+        def probe(x):
+            return x + 1
+
+        probe.__module__ = "hmapsearch.probe"
+        assert njit(probe)(1) == 2  # compiled now: no cache
+        assert njit(probe)(2.5) == 3.5
+        assert err.getvalue() == _jitcache.MESSAGE + "\n"
+        assert (tmp_path / "announced").exists()
+
+        def other(x):  # not the package's: no message
+            return x * 2
+
+        monkeypatch.setattr(_jitcache, "_registered", [])
+        err2 = io.StringIO()
+        _jitcache.announce_compiles(err2)
+        assert njit(other)(2) == 4
+        assert err2.getvalue() == ""
+        assert njit(probe)(3.0 + 1j) == 4.0 + 1j  # the package's, but announced already
+        assert err2.getvalue() == ""
+    finally:
+        from numba.core import event
+
+        for listener in _jitcache._registered:
+            event.unregister("numba:compile", listener)

@@ -60,7 +60,9 @@ def test_copy_writes_the_file_and_what_it_names(tmp_path, capsys):
     assert main(["scenarios", "copy", "paper/table1", str(tmp_path), "--force"]) == 0
     written = catalog.copy("examples/custom_planner", tmp_path / "cp")
     assert sorted(p.name for p in written) == ["custom_planner.toml", "my_planner.py"]
-    load_scenario(tmp_path / "cp" / "custom_planner.toml").planner.make(str(tmp_path / "cp"))
+    sc = load_scenario(tmp_path / "cp" / "custom_planner.toml")
+    assert (tmp_path / "cp" / sc.planner.module).read_bytes() == (
+        catalog.resolve("examples/custom_planner").parent / "my_planner.py").read_bytes()
 
 
 def test_list_and_run_by_name(tmp_path, monkeypatch, capsys):

@@ -125,10 +125,12 @@ def _demo_geo(args: argparse.Namespace) -> int:
 
 def _plan(args: argparse.Namespace) -> int:
     from hmapsearch.catalog import resolve
+    from hmapsearch.export.kml import require_kml
     from hmapsearch.field.mission import load_mission
     from hmapsearch.field.outputs import write_outputs
     from hmapsearch.field.plan import plan_mission, summary
 
+    require_kml()  # before any work: the outputs need it
     mission = load_mission(resolve(args.mission, what="mission")) if args.mission else None
     if args.from_dir is not None:
         from hmapsearch.field.replan import replan

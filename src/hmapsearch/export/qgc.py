@@ -35,7 +35,7 @@ def waypoint_item(seq: int, lat: float, lon: float, alt: float, *, hold: float =
         "command": MAV_CMD_NAV_WAYPOINT,
         "doJumpId": seq,
         "frame": MAV_FRAME_GLOBAL_RELATIVE_ALT,
-        "params": [hold, acceptance, 0, None, round(lat, 8), round(lon, 8), alt],
+        "params": [hold, acceptance, 0.0, None, round(lat, 8), round(lon, 8), alt],
         "type": "SimpleItem",
     }
 

@@ -36,7 +36,7 @@ from pathlib import Path
 from typing import Any
 
 from hmapsearch.errors import HmapsearchError
-from hmapsearch.scenario import PlannerConfig, _choice, _int, _num, _pair, load_toml
+from hmapsearch.scenario import PlannerConfig, _choice, _num, _pair, load_toml
 
 MOTIONS = ("random-heading", "road")
 FIRMWARE = ("px4", "ardupilot")
@@ -412,7 +412,3 @@ def load_mission(path: str | Path) -> Mission:
     """
     return load_toml(path, "mission", mission_from_dict)
 
-
-def check_count(n: int, name: str = "--uavs") -> int:
-    """A number of UAVs for :meth:`Mission.with_launch`."""
-    return _int(n, name, lo=1, hi=64)

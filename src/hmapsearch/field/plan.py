@@ -183,7 +183,7 @@ class LookTracker(Tracker):
     detection at step ``k`` given none before; and the density at the steps in ``keep``."""
 
     def __init__(self, steps: int, keep, pd: float) -> None:
-        self.density_steps = tuple(range(steps))
+        self.density_steps = range(steps)  # every step (a range: O(1) membership)
         self.keep = {int(k) for k in keep}
         self.pd = float(pd)
 

@@ -14,7 +14,8 @@ MODEL = ("hmapsearch.sim", "hmapsearch.density", "hmapsearch.planners", "hmapsea
          "hmapsearch.target")
 # the applications on top of everything
 APPS = ("hmapsearch.cli", "hmapsearch.runner", "hmapsearch.demo", "hmapsearch.demo_geo",
-        "hmapsearch.reproduce", "hmapsearch.experiment", "hmapsearch.checks")
+        "hmapsearch.reproduce", "hmapsearch.experiment", "hmapsearch.checks", "hmapsearch.field",
+        "hmapsearch.results")
 
 
 def _modules() -> dict[str, Path]:
@@ -82,7 +83,7 @@ def test_no_import_circles(graph):
 
 def test_no_module_imports_another_modules_private_names(graph):
     bad = [(m, t, n) for m, imps in graph.items() for t, names in imps for n in names
-           if n.startswith("_") and t != m]
+           if n.startswith("_") and not n.startswith("__") and t != m]
     assert not bad, f"private names imported across modules: {bad}"
 
 

@@ -46,7 +46,7 @@ BAD = [
     ("[vehicles]\nstarts = [[0, 0, 1], [99, 3, 1], [0, 5, 1], [5, 0, 1]]\n",
      r"vehicles.starts\[1\]: start \(row 99, col 3\) lies off the 56 x 56 map"),
     ("[planner]\nname = \"nope\"\n", r"planner.name: unknown planner 'nope'; known: .*ppp"),
-    ("[run]\nclock = \"wall\"\n", r"run.clock must be one of arrival, launch; got 'wall'"),
+    ("[run]\nclock = \"wall\"\n", r"run.clock must be one of arrival, launch, reach; got 'wall'"),
     ("[vehicles]\nconverging = 5\n", r"vehicles.converging must be <= 4, got 5"),
     ("[density]\ndt = -1\n", r"density.dt must be > 0, got -1"),
     ("speed = 3\n", r"scenario: unknown key 'speed'"),

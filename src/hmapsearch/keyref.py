@@ -54,6 +54,7 @@ SCENARIO_META: dict[str, tuple[str, str]] = {
     "planner.flat_tol": ("1 (times the map's max)", "§8: PPP"),
     "planner.map": ("", "eq. 12"),
     "planner.module": ("", ""),
+    "planner.params": ("", ""),
     "run.max_steps": ("steps", "§9"),
     "run.clock": ("", "§9"),
     "run.arrival_radius": ("cells", "§9"),

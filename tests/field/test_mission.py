@@ -95,7 +95,7 @@ def _mission(**sections):
     ({"map__origin_lonlat": None}, "map.origin_lonlat is required with map.scenario"),
     ({"target__motion": "teleport"}, "target.motion must be one of random-heading, road"),
     ({"target__speed_kmh": [5, 2]}, "target.speed_kmh must be [min, max] with min <= max"),
-    ({"planner__lookahead": 9}, "planner.lookahead must be <= 6, got 9"),
+    ({"planner__lookahead": 9}, "planner.lookahead must be an integer 1..6, got 9"),
     ({"density__hmap_mode": "x"}, "density.hmap_mode must be one of multiply, barrier"),
 ])
 def test_mission_values_are_checked(sections, message):

@@ -102,8 +102,10 @@ class Trial:
     @property
     def target(self) -> np.ndarray:
         """The true target's world ``(x, y)``."""
-        g = self.setup.grid
-        return np.array([self._S.tstate[0] * g.dx, self._S.tstate[1] * g.dy])
+        g, ts = self.setup.grid, self._S.tstate
+        if not self.setup.target_present:
+            return np.array([ts[0], ts[1]])  # (-1, -1): no target
+        return np.array([ts[0] * g.dx, ts[1] * g.dy])
 
     # ------------------------------------------------------------------ running
     def run_until(self, k: int) -> bool:

@@ -78,8 +78,13 @@ def new_state(P, trng):  # pragma: no cover - compiled
         np.zeros(P.planner.drive_idx.shape[0], dtype=np.int64),
         st.mp.copy(), st.mt.copy(), st.msm.copy(), tstate)
     tp = P.target
-    tgt.target_start(tstate, P.density.h, tp.dirs, tp.jx, tp.jy, tp.half, tp.roads, tp.speed,
-                     trng)  # a square on roads
+    if tp.present:
+        tgt.target_start(tstate, P.density.h, tp.dirs, tp.jx, tp.jy, tp.half, tp.roads,
+                         tp.speed, trng)  # a square on roads
+    else:  # no target (a field plan): off the map, boxed in, so no look covers it
+        tstate[tgt.X] = -1.0
+        tstate[tgt.Y] = -1.0
+        tstate[tgt.THETA] = np.nan
     return S
 
 
@@ -110,7 +115,7 @@ def sense(P, S, rng):  # pragma: no cover - compiled
             counters[KARR] = k
         if not (sn.conv[v] or sn.drive_detects):
             continue
-        covers = P.target.present and r0 <= ty < r1 and c0 <= tx < c1
+        covers = r0 <= ty < r1 and c0 <= tx < c1
         if covers:
             if sn.pd >= 1.0 or rng.random() < sn.pd:
                 detected = True

@@ -223,7 +223,10 @@ def run_trial(setup: TrialSetup, seed: np.random.SeedSequence | np.random.Genera
         trackers: :class:`Tracker` objects called live at every step.
     """
     if not (record or trackers):
-        return Trial(setup, seed, engine=engine, trackers=trackers).run()
+        kind = _engine_kind(setup, engine)
+        if kind >= 0:  # the whole trial in one compiled call
+            return _result(setup, st.run_whole(setup.params_for(kind), *generators(seed)))
+        return Trial(setup, seed, engine=engine).run()
     paths, dens = PathTracker(), DensityTracker(setup.snapshots)
     out = Trial(setup, seed, engine=engine, trackers=(paths, dens, *trackers)).run()
     return TrialResult(**out.record(), stopped=out.stopped, paths=paths.paths,

@@ -248,11 +248,17 @@ def outcome(S):  # pragma: no cover - compiled
 
 
 @njit(cache=True, nogil=True)
+def run_whole(P, trng, rng):  # pragma: no cover - compiled
+    """One whole trial from a fresh state: its :func:`outcome`."""
+    S = new_state(P, trng)
+    run_steps(P, S, np.iinfo(np.int64).max, trng, rng)
+    return outcome(S)
+
+
+@njit(cache=True, nogil=True)
 def run_batch(P, trngs, rngs):  # pragma: no cover - compiled
     """Whole trials, one generator pair each: one :func:`outcome` row per trial."""
     out = np.empty((len(trngs), 7), dtype=np.int64)
     for b in range(len(trngs)):
-        S = new_state(P, trngs[b])
-        run_steps(P, S, np.iinfo(np.int64).max, trngs[b], rngs[b])
-        out[b] = outcome(S)
+        out[b] = run_whole(P, trngs[b], rngs[b])
     return out

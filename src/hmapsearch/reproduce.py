@@ -12,11 +12,10 @@ import csv
 import json
 from pathlib import Path
 
-from hmapsearch.demo import paper_scenario
 from hmapsearch.experiment import ExperimentResult, format_comparisons, run_experiment, store_digest
 from hmapsearch.results import RECORDS, SUMMARY, record_rows, write_records
-from hmapsearch.scenario import load_scenario
 from hmapsearch.stats import PairedComparison
+from hmapsearch.studies import READINGS, SWEEP_SPEEDS, SWEEP_VARIANTS, study_name, study_scenario
 
 #: The paper's numbers: {table: {converging: {"exhaustive": (T, P), "ppp": (T, P)}}}.
 PAPER = {
@@ -65,9 +64,10 @@ def _paper(r: dict[str, object], md: bool = False) -> tuple[str, str]:
 
 
 def markdown(table: str, rows: list[dict[str, object]], comparisons: list[PairedComparison],
-             clock: str) -> str:
+             clock: str, reading: str = "") -> str:
     """One table's summaries and paired comparisons as Markdown."""
-    out = [f"### {TITLES[table]}", "",
+    head = f"### {TITLES[table]}" + (f" — target `{reading}`" if reading else "")
+    out = [head, "",
            f"T in steps on the `{clock}` clock, over the trials that found the target.", "",
            "| converging | planner | ours T (95 % CI) | ours P (95 % CI) | paper T | paper P |",
            "|---|---|---|---|---|---|"]
@@ -103,25 +103,66 @@ def text(table: str, rows: list[dict[str, object]]) -> str:
     return "\n".join(lines)
 
 
+def _studies(tables: list[str]) -> list[tuple[str, str, float | None, list[str] | None]]:
+    """``(table, reading, swept speed or None, variants or None)`` to run, in order."""
+    out = [(t, r, None, None) for r in READINGS for t in tables]
+    out += [(t, r, s, list(SWEEP_VARIANTS)) for r in READINGS for t in tables
+            for s in SWEEP_SPEEDS]
+    return out
+
+
 def _summary_json(trials: int, done: dict[str, tuple[object, ExperimentResult]],
-                  rows: list[dict[str, object]]) -> dict[str, object]:
+                  rows: list[dict[str, object]], trends) -> dict[str, object]:
     import hmapsearch
 
     tables = {}
-    for t, (sc, res) in done.items():
-        tables[t] = {"scenario": sc.name, "digest": store_digest(sc), "seed": sc.run.seed,
-                     "clock": sc.run.clock, "max_steps": sc.run.max_steps,
-                     "summaries": [r for r in rows if r["table"] == t],
-                     "comparisons": [c.as_dict() for c in res.comparisons]}
-    return {"version": hmapsearch.__version__, "trials": trials, "tables": tables}
+    for name, (sc, res) in done.items():
+        tables[name] = {"scenario": sc.name, "digest": store_digest(sc), "seed": sc.run.seed,
+                        "clock": sc.run.clock, "max_steps": sc.run.max_steps,
+                        "target_motion": sc.target.motion, "target_speed": sc.target.speed,
+                        "summaries": [r for r in rows if r["study"] == name],
+                        "comparisons": [c.as_dict() for c in res.comparisons]}
+    return {"version": hmapsearch.__version__, "trials": trials, "tables": tables,
+            "trends": [{"number": t.number, "claim": t.claim, "reading": t.reading,
+                        "holds": t.holds, "figures": t.figures} for t in trends]}
+
+
+def _run_studies(tables, trials, *, workers, progress, dask, store_dir):
+    """Every study's experiment: ``{name: (scenario, result)}`` and the tagged summary rows."""
+    done: dict[str, tuple[object, ExperimentResult]] = {}
+    rows: list[dict[str, object]] = []
+    for table, reading, speed, variants in _studies(tables):
+        name = study_name(table, reading, speed)
+        sc = study_scenario(name)
+        store = None if store_dir is None else str(Path(store_dir) / f"{name}.sqlite")
+        res = run_experiment(sc, trials=trials, variants=variants, workers=workers,
+                             progress=progress, dask=dask, store=store)
+        done[name] = (sc, res)
+        for r in rows_of(table, res):
+            rows.append({"study": name, "reading": reading, "speed": sc.target.speed, **r})
+    return done, rows
+
+
+def _trends(done, rows):
+    from hmapsearch.trends import evaluate
+
+    main = [r for r in rows if "@speed=" not in r["study"]]
+    comps = [{**c.as_dict(), "table": name.split("@")[0], "reading": sc.target.motion}
+             for name, (sc, res) in done.items() if "@speed=" not in name
+             for c in res.comparisons]
+    speeds = sorted({*SWEEP_SPEEDS, *(r["speed"] for r in main)})
+    sweep = [r for r in rows if r["planner"] in {v.split("/")[0] for v in SWEEP_VARIANTS}
+             and r["converging"] == 1]
+    return evaluate(main, comps, sweep, speeds, READINGS)
 
 
 def reproduce(which: str, *, trials: int = 50, out: Path, workers: int | None = None,
               progress: bool = True, dask: str | None = None,
               store_dir: Path | None = None) -> tuple[str, list[Path]]:
-    """Run the paper's configurations; write records, summaries, Markdown and a chart.
+    """Run the paper's configurations for both target readings and the speed sweep; write
+    records, summaries, Markdown, the trends and a chart per reading.
 
-    With ``store_dir`` every trial goes to ``store_dir/<table>.sqlite`` as it finishes, so an
+    With ``store_dir`` every trial goes to ``store_dir/<study>.sqlite`` as it finishes, so an
     interrupted reproduction resumes.
 
     Returns:
@@ -130,38 +171,38 @@ def reproduce(which: str, *, trials: int = 50, out: Path, workers: int | None = 
     from hmapsearch.plot import reproduce_chart
 
     tables = ["table1", "table2"] if which == "all" else [which]
-    all_rows: list[dict[str, object]] = []
-    records: list[dict[str, object]] = []
-    done: dict[str, tuple[object, ExperimentResult]] = {}
-    texts, md = [], []
-    for t in tables:
-        sc = load_scenario(paper_scenario(t))
-        store = None if store_dir is None else str(Path(store_dir) / f"{t}.sqlite")
-        res = run_experiment(sc, trials=trials, workers=workers, progress=progress, dask=dask,
-                             store=store)
-        done[t] = (sc, res)
-        rows = rows_of(t, res)
-        all_rows += rows
-        records += record_rows(t, res)
-        texts.append(text(t, rows) + f"\n({res.wall_s:.1f} s wall, {trials} trials per row, "
-                     f"T on the {sc.run.clock} clock)\n\n" + format_comparisons(res.comparisons))
-        md.append(markdown(t, rows, res.comparisons, sc.run.clock))
+    done, all_rows = _run_studies(tables, trials, workers=workers, progress=progress,
+                                  dask=dask, store_dir=store_dir)
+    trends = _trends(done, all_rows) if which == "all" else []
+    texts, md, records = [], [], []
+    for name, (sc, res) in done.items():
+        rows = [r for r in all_rows if r["study"] == name]
+        records += record_rows(name, res)
+        if "@speed=" in name:
+            continue
+        label = f" — target reading {sc.target.motion!r}"
+        texts.append(text(rows[0]["table"], rows) + label + f"\n({res.wall_s:.1f} s wall, "
+                     f"{trials} trials per row, T on the {sc.run.clock} clock)\n\n"
+                     + format_comparisons(res.comparisons))
+        md.append(markdown(rows[0]["table"], rows, res.comparisons, sc.run.clock,
+                           reading=sc.target.motion))
+    if trends:
+        texts.append("The paper's conclusions:\n" + "\n".join(t.line() for t in trends))
+        md.append("### The paper's conclusions\n\n" + "\n".join(f"- {t.line()}"
+                                                                 for t in trends) + "\n")
     out.mkdir(parents=True, exist_ok=True)
-    written = []
-    p = out / "reproduce.md"
-    p.write_text(f"## Reproduction of the paper's tables ({trials} trials per row)\n\n"
-                 + "\n".join(md), encoding="utf-8")
-    written.append(p)
-    p = out / "reproduce.csv"
-    with p.open("w", newline="", encoding="utf-8") as fh:
+    written = [out / "reproduce.md", out / "reproduce.csv", out / SUMMARY]
+    written[0].write_text(f"## Reproduction of the paper's tables ({trials} trials per row)\n\n"
+                          + "\n".join(md), encoding="utf-8")
+    with written[1].open("w", newline="", encoding="utf-8") as fh:
         w = csv.DictWriter(fh, fieldnames=list(all_rows[0]), lineterminator="\n")
         w.writeheader()
         w.writerows(all_rows)
-    written.append(p)
-    p = out / SUMMARY
-    p.write_text(json.dumps(_summary_json(trials, done, all_rows), indent=1) + "\n",
-                 encoding="utf-8")
-    written.append(p)
+    written[2].write_text(json.dumps(_summary_json(trials, done, all_rows, trends), indent=1)
+                          + "\n", encoding="utf-8")
     written.append(write_records(records, out / RECORDS))
-    written.append(reproduce_chart(all_rows, PAPER, TITLES, out / "reproduce.png"))
+    for reading in READINGS:
+        rows = [r for r in all_rows if r["reading"] == reading and "@speed=" not in r["study"]]
+        suffix = "" if reading == READINGS[0] else f"-{reading}"
+        written.append(reproduce_chart(rows, PAPER, TITLES, out / f"reproduce{suffix}.png"))
     return "\n\n".join(texts), written

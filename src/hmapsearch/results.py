@@ -113,9 +113,8 @@ def check_results(folder: str | Path, *, sample: int = 50, seed: int = 0) -> Che
     Raises:
         HmapsearchError: a folder without records or summaries, or an unknown scenario.
     """
-    from hmapsearch.demo import paper_scenario
     from hmapsearch.experiment import run_chunk, store_digest
-    from hmapsearch.scenario import load_scenario
+    from hmapsearch.studies import study_scenario
 
     if isinstance(sample, bool) or not isinstance(sample, int) or sample < 1:
         raise HmapsearchError(f"--sample must be an integer >= 1, got {sample!r}")
@@ -132,10 +131,10 @@ def check_results(folder: str | Path, *, sample: int = 50, seed: int = 0) -> Che
     tables = meta.get("tables", {})
     scenarios = {}
     for name in sorted({str(r["scenario"]) for r in rows}):
-        path = paper_scenario(name)
-        if not path.exists():
-            raise HmapsearchError(f"{str(folder / RECORDS)!r}: unknown scenario {name!r}")
-        sc = load_scenario(path)
+        try:
+            sc = study_scenario(name)
+        except HmapsearchError as exc:
+            raise HmapsearchError(f"{str(folder / RECORDS)!r}: {exc}") from None
         scenarios[name] = sc
         stored = tables.get(name, {}).get("digest")
         if stored != store_digest(sc):

@@ -63,3 +63,117 @@ def test_target_start_is_random_and_deterministic_per_seed():
 def test_directions_default_to_sixteen():
     d = tgt.directions(None)
     assert d.size == 16 and math.isclose(d[1], math.radians(22.5))
+
+
+# ---------------------------------------------------------------------------- random heading
+def wander(h, seed, steps=3000, speed=0.1, half=1.0):
+    """A random-heading target started at the map's junction (or centre)."""
+    values = h.values
+    if h.roads is not None:
+        (jx, jy), box = h.roads.junction, True
+        half = max(h.roads.width, 1.0) / 2
+    else:
+        jx, jy, box = values.shape[1] / 2, values.shape[0] / 2, False
+    rng = np.random.default_rng(seed)
+    dirs = tgt.directions(None)
+    state = np.zeros(tgt.N_STATE)
+    tgt.target_start(state, values, dirs, jx, jy, half, box, speed, rng, tgt.RANDOM_HEADING)
+    out = [state.copy()]
+    for _ in range(steps):
+        tgt.target_step(state, values, dirs, jx, jy, 0.0, False, speed, rng, tgt.RANDOM_HEADING)
+        out.append(state.copy())
+    return np.array(out)
+
+
+def blotchy_map():
+    from hmapsearch.hmap import HospitabilityMap
+
+    v = (np.random.default_rng(7).random((30, 30)) > 0.35).astype(float)
+    v[15, 15] = 1.0
+    return HospitabilityMap(values=v)
+
+
+@pytest.mark.parametrize("make", [lambda: cross(41, 1), lambda: three_roads(56, 1),
+                                  lambda: three_roads(56, 4), blotchy_map])
+def test_random_heading_target_never_leaves_h_and_keeps_its_speed(make):
+    h = make()
+    for seed in range(4):
+        tr = wander(h, seed, speed=0.3 if h.roads is None else 0.1)
+        rows, cols = tr[:, 1].astype(int), tr[:, 0].astype(int)
+        assert (h.values[rows, cols] > 0).all()
+        step = np.hypot(np.diff(tr[:, 0]), np.diff(tr[:, 1]))
+        assert np.allclose(step, 0.3 if h.roads is None else 0.1, atol=1e-12)
+        np.testing.assert_allclose(tr[:, tgt.COS], np.cos(tr[:, tgt.THETA]), atol=1e-15)
+        np.testing.assert_allclose(tr[:, tgt.SIN], np.sin(tr[:, tgt.THETA]), atol=1e-15)
+        turns = np.count_nonzero(np.diff(tr[:, tgt.THETA]))
+        assert turns > 10  # it bounces off the road edges, with new headings
+
+
+def test_random_heading_start_headings_are_uniform():
+    from scipy.stats import kstest
+
+    h = np.ones((20, 20))
+    rng = np.random.default_rng(11)
+    state = np.zeros(tgt.N_STATE)
+    theta = np.empty(4000)
+    for i in range(theta.size):
+        tgt.target_start(state, h, tgt.directions(None), 10.0, 10.0, 2.0, False, 0.1, rng,
+                         tgt.RANDOM_HEADING)
+        theta[i] = state[tgt.THETA]
+    assert kstest(theta / (2 * np.pi), "uniform").pvalue > 0.01
+
+
+def test_random_heading_new_heading_is_uniform_over_the_open_ones():
+    from scipy.stats import kstest
+
+    h = np.ones((20, 20))
+    h[:, :10] = 0.0  # a wall at x = 10; the target stands 0.05 to its right, heading into it
+    rng = np.random.default_rng(12)
+    state = np.zeros(tgt.N_STATE)
+    theta = np.empty(4000)
+    for i in range(theta.size):
+        state[tgt.X], state[tgt.Y] = 10.05, 10.5
+        tgt.set_heading(state, np.pi)
+        tgt.heading_step(state, h, 0.1, rng)
+        theta[i] = (state[tgt.THETA] + np.pi) % (2 * np.pi) - np.pi
+    # open: 10.05 + 0.1 cos(theta) >= 10, i.e. |theta| <= 2 pi / 3
+    assert np.abs(theta).max() <= 2 * np.pi / 3
+    assert kstest((theta + 2 * np.pi / 3) / (4 * np.pi / 3), "uniform").pvalue > 0.01
+
+
+def test_random_heading_is_deterministic_per_seed():
+    h = three_roads(56, 4)
+    a, b, c = wander(h, 3, 200), wander(h, 3, 200), wander(h, 4, 200)
+    np.testing.assert_array_equal(a, b)
+    assert not np.array_equal(a, c)
+
+
+def test_road_is_the_default_motion():
+    h = three_roads(56, 1)
+    dirs = tgt.directions(h.roads.angles)
+    jx, jy = h.roads.junction
+    paths = []
+    for motion in ((), (tgt.ROAD,)):
+        rng = np.random.default_rng(5)
+        s = np.zeros(tgt.N_STATE)
+        tgt.target_start(s, h.values, dirs, jx, jy, 0.5, True, 0.1, rng, *motion)
+        path = [s.copy()]
+        for _ in range(500):
+            tgt.target_step(s, h.values, dirs, jx, jy, 1.0, True, 0.1, rng, *motion)
+            path.append(s.copy())
+        paths.append(np.array(path))
+    np.testing.assert_array_equal(*paths)
+
+
+def test_motion_names():
+    from hmapsearch.errors import HmapsearchError
+    from hmapsearch.scenario import TARGET_MOTIONS, TargetConfig
+
+    assert TARGET_MOTIONS == tgt.MOTIONS
+    assert [tgt.motion_code(m) for m in tgt.MOTIONS] == [tgt.ROAD, tgt.RANDOM_HEADING]
+    assert TargetConfig().motion == "road"
+    with pytest.raises(HmapsearchError, match=r"target.motion must be one of road, "
+                                              r"random-heading; got 'walk'"):
+        TargetConfig(motion="walk")
+    with pytest.raises(HmapsearchError, match=r"target.motion must be one of"):
+        tgt.motion_code("walk")

@@ -36,6 +36,7 @@ from hmapsearch.searchmap import StaticTarget
 
 MAP_KINDS = ("cross", "three_roads", "array", "terrain")
 CLOCKS = ("arrival", "launch")
+TARGET_MOTIONS = ("road", "random-heading")  # hmapsearch.target.MOTIONS
 
 
 # ---------------------------------------------------------------------------- value checkers
@@ -229,6 +230,9 @@ class TargetConfig:
 
     Attributes:
         speed: Mobile target speed in cells per step (the paper: 1/10 of the UAVs').
+        motion: ``road`` (drives along a road, a new road at the junction, never straight
+            back) or ``random-heading`` (a uniform heading, a new one whenever the next
+            position would leave ``H > 0``); see :mod:`hmapsearch.target`.
         start_radius: On maps without a road network, the radius (cells) of the start disc
             around the last sighting.
         static: World ``(x, y)`` of the true static targets (eq. 10).
@@ -236,12 +240,14 @@ class TargetConfig:
     """
 
     speed: float = 0.1
+    motion: str = "road"
     start_radius: float = 1.0
     static: tuple[tuple[float, float], ...] = ()
     prior: tuple[StaticTarget, ...] = ()
 
     def __post_init__(self) -> None:
         _num(self.speed, "target.speed", lo=0, hi=1.0)
+        _choice(self.motion, "target.motion", TARGET_MOTIONS)
         _num(self.start_radius, "target.start_radius", lo=0, lo_open=True)
         for i, s in enumerate(self.static):
             _pair(s, f"target.static[{i}]")

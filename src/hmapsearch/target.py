@@ -1,13 +1,21 @@
 """The true target for simulation (SPEC §7), as compiled kernels and their settings.
 
-The target starts at a uniformly random point of the junction area, picks a random road
-direction, and drives on at ``speed`` cells per step. At the junction and at a road's end it
-picks a new admissible direction at random. It never leaves ``H > 0``. Positions are continuous,
-in cell units: ``x`` along the columns, ``y`` along the rows.
+Two motion models (``target.motion``), both continuous at ``speed`` cells per step and never
+leaving ``H > 0``. Positions are in cell units: ``x`` along the columns, ``y`` along the rows.
 
-On a map without a road network the directions are 16 evenly spaced ones, the start area is a
-disc of ``start_radius`` cells around the last sighting, and the target only turns where it is
-blocked.
+- ``road``: the target starts at a uniformly random point of the junction area, picks a random
+  road direction, and drives on. At the junction and at a road's end it picks a new admissible
+  direction at random, never straight back while another one is open. On a map without a road
+  network the directions are 16 evenly spaced ones, the start area is a disc of
+  ``start_radius`` cells around the last sighting, and the target only turns where it is
+  blocked.
+- ``random-heading``: the same start area; a uniform random heading, kept until the next
+  position would leave ``H > 0``, when a new uniform heading is drawn (the paper's "moves in a
+  random direction but the motion is continuous").
+
+The kernels are functions of a small state vector (:data:`N_STATE` values), the map, a few
+parameters and a generator, so that a particle density can move every particle with them
+(:mod:`hmapsearch.density.particles`).
 """
 
 from __future__ import annotations
@@ -17,10 +25,27 @@ import math
 import numpy as np
 from numba import njit
 
-# state vector layout: x, y (cell units) and heading theta (radians; NaN when boxed in)
-X, Y, THETA = 0, 1, 2
-N_STATE = 3
+from hmapsearch.errors import HmapsearchError
+
+# state vector layout: x, y (cell units), heading theta (radians; NaN when boxed in) and its
+# cosine and sine (kept with theta, so that a step needs no trigonometry)
+X, Y, THETA, COS, SIN = 0, 1, 2, 3, 4
+N_STATE = 5
 PROBES = (1.0, 0.5)  # cells ahead that must be hospitable for a direction to be admissible
+MOTIONS = ("road", "random-heading")
+ROAD, RANDOM_HEADING = 0, 1
+HEADING_TRIES = 64  # uniform headings drawn per step before a blocked target waits a step
+
+
+def motion_code(name: str, field: str = "target.motion") -> int:
+    """The kernels' code of a motion model's name (``road`` 0, ``random-heading`` 1).
+
+    Raises:
+        HmapsearchError: an unknown name (the message names ``field`` and the value).
+    """
+    if name not in MOTIONS:
+        raise HmapsearchError(f"{field} must be one of {', '.join(MOTIONS)}; got {name!r}")
+    return MOTIONS.index(name)
 
 
 @njit(cache=True, nogil=True)
@@ -29,6 +54,14 @@ def on_hospitable(h, x, y):  # pragma: no cover - compiled
     if not (0.0 <= x < nx and 0.0 <= y < ny):
         return False
     return h[int(y), int(x)] > 0.0
+
+
+@njit(cache=True, nogil=True)
+def set_heading(state, theta):  # pragma: no cover - compiled
+    """Set the heading and its cosine and sine (NaN for NaN)."""
+    state[THETA] = theta
+    state[COS] = math.cos(theta)
+    state[SIN] = math.sin(theta)
 
 
 @njit(cache=True, nogil=True)
@@ -49,7 +82,7 @@ def _same_angle(a, b):  # pragma: no cover - compiled
 
 
 @njit(cache=True, nogil=True)
-def _pick_direction(h, x, y, dirs, speed, exclude, rng):  # pragma: no cover - compiled
+def pick_direction(h, x, y, dirs, speed, exclude, rng):  # pragma: no cover - compiled
     """A random admissible direction from ``dirs``; ``exclude`` (an angle or NaN) is left out
     unless it is the only one. Falls back to directions that only need the next position."""
     n = dirs.shape[0]
@@ -84,7 +117,19 @@ def _pick_direction(h, x, y, dirs, speed, exclude, rng):  # pragma: no cover - c
 
 
 @njit(cache=True, nogil=True)
-def target_start(state, h, dirs, jx, jy, half, box, speed, rng):  # pragma: no cover
+def uniform_heading(state, h, speed, rng):  # pragma: no cover - compiled
+    """Draw uniform headings until the next position lies on ``H > 0`` (at most
+    :data:`HEADING_TRIES`); returns whether one did. The last draw is kept either way."""
+    x, y = state[X], state[Y]
+    for _ in range(HEADING_TRIES):
+        set_heading(state, 2.0 * math.pi * rng.random())
+        if on_hospitable(h, x + speed * state[COS], y + speed * state[SIN]):
+            return True
+    return False
+
+
+@njit(cache=True, nogil=True)
+def start_point(state, h, jx, jy, half, box, rng):  # pragma: no cover - compiled
     """Sample the start: uniform in the junction square (``box``) or disc, on ``H > 0``."""
     x, y = jx, jy
     for _ in range(10000):
@@ -98,24 +143,24 @@ def target_start(state, h, dirs, jx, jy, half, box, speed, rng):  # pragma: no c
             break
     state[X] = x
     state[Y] = y
-    theta = _pick_direction(h, x, y, dirs, speed, math.nan, rng)
-    state[THETA] = theta
 
 
 @njit(cache=True, nogil=True)
-def target_step(state, h, dirs, jx, jy, jrad, roads, speed, rng):  # pragma: no cover
-    """Move the target one step; new directions at the junction and where it is blocked."""
+def road_step(state, h, dirs, jx, jy, jrad, roads, speed, rng):  # pragma: no cover
+    """Move a road driver one step; new directions at the junction and where it is blocked."""
     theta = state[THETA]
     if theta != theta:  # boxed in: stays
         return
     x, y = state[X], state[Y]
-    c, s = math.cos(theta), math.sin(theta)
+    c, s = state[COS], state[SIN]
+    turned = False
     nxp, nyp = x + speed * c, y + speed * s
     if not on_hospitable(h, nxp, nyp):
-        theta = _pick_direction(h, x, y, dirs, speed, math.nan, rng)
+        theta = pick_direction(h, x, y, dirs, speed, math.nan, rng)
         if theta != theta:
-            state[THETA] = theta
+            set_heading(state, theta)
             return
+        turned = True
         c, s = math.cos(theta), math.sin(theta)
         nxp, nyp = x + speed * c, y + speed * s
         if not on_hospitable(h, nxp, nyp):
@@ -127,12 +172,48 @@ def target_step(state, h, dirs, jx, jy, jrad, roads, speed, rng):  # pragma: no 
         if prev > 0.0 and along <= 0.0 and perp <= jrad:
             # crossing the junction: a new road at random, never straight back
             back = math.atan2(-s, -c)
-            new = _pick_direction(h, nxp, nyp, dirs, speed, back, rng)
+            new = pick_direction(h, nxp, nyp, dirs, speed, back, rng)
             if new == new:
                 theta = new
+                turned = True
     state[X] = nxp
     state[Y] = nyp
-    state[THETA] = theta
+    if turned:
+        set_heading(state, theta)
+
+
+@njit(cache=True, nogil=True)
+def heading_step(state, h, speed, rng):  # pragma: no cover - compiled
+    """Move a random-heading target one step: on along its heading, or, when the next
+    position would leave ``H > 0``, along a new uniform heading (it waits a step when
+    :data:`HEADING_TRIES` draws all fail)."""
+    x, y = state[X], state[Y]
+    nxp, nyp = x + speed * state[COS], y + speed * state[SIN]
+    if not on_hospitable(h, nxp, nyp):
+        if not uniform_heading(state, h, speed, rng):
+            return
+        nxp, nyp = x + speed * state[COS], y + speed * state[SIN]
+    state[X] = nxp
+    state[Y] = nyp
+
+
+@njit(cache=True, nogil=True)
+def target_start(state, h, dirs, jx, jy, half, box, speed, rng, motion=ROAD):  # pragma: no cover
+    """Sample the start point (:func:`start_point`) and the first heading of ``motion``."""
+    start_point(state, h, jx, jy, half, box, rng)
+    if motion == RANDOM_HEADING:
+        uniform_heading(state, h, speed, rng)
+    else:
+        set_heading(state, pick_direction(h, state[X], state[Y], dirs, speed, math.nan, rng))
+
+
+@njit(cache=True, nogil=True)
+def target_step(state, h, dirs, jx, jy, jrad, roads, speed, rng, motion=ROAD):  # pragma: no cover
+    """Move the target one step by ``motion`` (:data:`ROAD` or :data:`RANDOM_HEADING`)."""
+    if motion == RANDOM_HEADING:
+        heading_step(state, h, speed, rng)
+    else:
+        road_step(state, h, dirs, jx, jy, jrad, roads, speed, rng)
 
 
 def directions(angles_deg: tuple[float, ...] | None) -> np.ndarray:

@@ -8,7 +8,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).parent))
 
-MODULES = ["bench_density", "bench_sim", "bench_mc"]
+MODULES = ["bench_density", "bench_particles", "bench_sim", "bench_mc"]
 
 if __name__ == "__main__":
     only = sys.argv[1:]

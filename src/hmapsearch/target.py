@@ -24,6 +24,7 @@ import math
 
 import numpy as np
 from numba import njit
+from numba.extending import overload
 
 from hmapsearch.errors import HmapsearchError
 
@@ -50,8 +51,10 @@ def motion_code(name: str, field: str = "target.motion") -> int:
 
 @njit(cache=True, nogil=True)
 def on_hospitable(h, x, y):  # pragma: no cover - compiled
+    """Whether ``(x, y)`` lies on the map on a cell with ``H > 0`` (False for NaN)."""
     ny, nx = h.shape
-    if not (0.0 <= x < nx and 0.0 <= y < ny):
+    # four plain comparisons: Numba compiles the chained form much slower
+    if not (x >= 0.0 and y >= 0.0 and x < nx and y < ny):
         return False
     return h[int(y), int(x)] > 0.0
 
@@ -65,55 +68,94 @@ def set_heading(state, theta):  # pragma: no cover - compiled
 
 
 @njit(cache=True, nogil=True)
-def _admissible(h, x, y, theta, speed):  # pragma: no cover - compiled
-    c, s = math.cos(theta), math.sin(theta)
-    if not on_hospitable(h, x + speed * c, y + speed * s):
-        return False
-    for d in PROBES:
-        if not on_hospitable(h, x + d * c, y + d * s):
-            return False
-    return True
+def _same_angle(a, b):  # pragma: no cover - compiled
+    d = a - b
+    d -= 2.0 * math.pi * math.floor(d / (2.0 * math.pi))  # Python's float modulo, faster
+    return d < 1e-6 or d > 2.0 * math.pi - 1e-6
+
+
+def _as_table(dirs):  # pragma: no cover - compiled only (see the overload below)
+    """The ``(n, 3)`` direction table (angle, cosine, sine) of angles or of a table."""
+    raise NotImplementedError
+
+
+@overload(_as_table, jit_options={"cache": True})
+def _as_table_impl(dirs):  # pragma: no cover - compiled
+    if dirs.ndim == 2:
+        return lambda dirs: dirs
+
+    def impl(dirs):
+        t = np.empty((dirs.shape[0], 3))
+        for i in range(dirs.shape[0]):
+            t[i, 0] = dirs[i]
+            t[i, 1] = math.cos(dirs[i])
+            t[i, 2] = math.sin(dirs[i])
+        return t
+
+    return impl
 
 
 @njit(cache=True, nogil=True)
-def _same_angle(a, b):  # pragma: no cover - compiled
-    d = (a - b) % (2.0 * math.pi)
-    return d < 1e-6 or d > 2.0 * math.pi - 1e-6
+def _pick(h, x, y, tab, speed, exclude, rng):  # pragma: no cover - compiled
+    """The row of :func:`pick_direction`'s draw in the direction table ``tab``, or -1."""
+    n = min(tab.shape[0], 64)
+    # three tiers of open directions, as bits: admissible and not excluded; admissible; only
+    # the next position open
+    strict, ok, loose = np.uint64(0), np.uint64(0), np.uint64(0)
+    for i in range(n):
+        c, s = tab[i, 1], tab[i, 2]
+        bit = np.uint64(1) << np.uint64(i)
+        if not on_hospitable(h, x + speed * c, y + speed * s):
+            continue
+        loose |= bit
+        # admissible: the probes ahead are open too
+        if (on_hospitable(h, x + PROBES[0] * c, y + PROBES[0] * s)
+                and on_hospitable(h, x + PROBES[1] * c, y + PROBES[1] * s)):
+            ok |= bit
+            if not (exclude == exclude and _same_angle(tab[i, 0], exclude)):
+                strict |= bit
+    bits = strict if strict else (ok if ok else loose)
+    count = 0
+    for i in range(n):
+        if bits & (np.uint64(1) << np.uint64(i)):
+            count += 1
+    if count == 0:
+        return -1
+    pick = rng.integers(0, count)
+    for i in range(n):
+        if bits & (np.uint64(1) << np.uint64(i)):
+            if pick == 0:
+                return i
+            pick -= 1
+    return -1
 
 
 @njit(cache=True, nogil=True)
 def pick_direction(h, x, y, dirs, speed, exclude, rng):  # pragma: no cover - compiled
-    """A random admissible direction from ``dirs``; ``exclude`` (an angle or NaN) is left out
-    unless it is the only one. Falls back to directions that only need the next position."""
-    n = dirs.shape[0]
-    ok = np.zeros(n, dtype=np.bool_)
-    count = 0
-    for i in range(n):
-        if _admissible(h, x, y, dirs[i], speed) and not (
-            exclude == exclude and _same_angle(dirs[i], exclude)
-        ):
-            ok[i] = True
-            count += 1
-    if count == 0:
-        for i in range(n):
-            if _admissible(h, x, y, dirs[i], speed):
-                ok[i] = True
-                count += 1
-    if count == 0:
-        for i in range(n):
-            c, s = math.cos(dirs[i]), math.sin(dirs[i])
-            if on_hospitable(h, x + speed * c, y + speed * s):
-                ok[i] = True
-                count += 1
-    if count == 0:
-        return math.nan
-    pick = rng.integers(0, count)
-    for i in range(n):
-        if ok[i]:
-            if pick == 0:
-                return dirs[i]
-            pick -= 1
-    return math.nan
+    """A random admissible direction from ``dirs`` (at most 64), NaN when none is open.
+
+    ``exclude`` (an angle or NaN) is left out unless it is the only one; when no direction is
+    admissible (the next position and the probes ahead on ``H > 0``), one whose next position
+    is open. ``dirs`` holds angles in radians or is a :func:`direction_table` (no
+    trigonometry then).
+    """
+    tab = _as_table(dirs)
+    k = _pick(h, x, y, tab, speed, exclude, rng)
+    return tab[k, 0] if k >= 0 else math.nan
+
+
+@njit(cache=True, nogil=True)
+def turn_to(state, h, dirs, speed, exclude, rng):  # pragma: no cover - compiled
+    """Set the heading to :func:`pick_direction`'s draw; returns False (heading unchanged)
+    when none is open."""
+    tab = _as_table(dirs)
+    k = _pick(h, state[X], state[Y], tab, speed, exclude, rng)
+    if k < 0:
+        return False
+    state[THETA] = tab[k, 0]
+    state[COS] = tab[k, 1]
+    state[SIN] = tab[k, 2]
+    return True
 
 
 @njit(cache=True, nogil=True)
@@ -147,39 +189,31 @@ def start_point(state, h, jx, jy, half, box, rng):  # pragma: no cover - compile
 
 @njit(cache=True, nogil=True)
 def road_step(state, h, dirs, jx, jy, jrad, roads, speed, rng):  # pragma: no cover
-    """Move a road driver one step; new directions at the junction and where it is blocked."""
-    theta = state[THETA]
-    if theta != theta:  # boxed in: stays
+    """Move a road driver one step; new directions at the junction and where it is blocked.
+
+    ``dirs`` holds angles or is a :func:`direction_table`.
+    """
+    if state[THETA] != state[THETA]:  # boxed in: stays
         return
     x, y = state[X], state[Y]
-    c, s = state[COS], state[SIN]
-    turned = False
-    nxp, nyp = x + speed * c, y + speed * s
+    nxp, nyp = x + speed * state[COS], y + speed * state[SIN]
     if not on_hospitable(h, nxp, nyp):
-        theta = pick_direction(h, x, y, dirs, speed, math.nan, rng)
-        if theta != theta:
-            set_heading(state, theta)
+        if not turn_to(state, h, dirs, speed, math.nan, rng):
+            set_heading(state, math.nan)
             return
-        turned = True
-        c, s = math.cos(theta), math.sin(theta)
-        nxp, nyp = x + speed * c, y + speed * s
+        nxp, nyp = x + speed * state[COS], y + speed * state[SIN]
         if not on_hospitable(h, nxp, nyp):
             nxp, nyp = x, y
     if roads:
+        c, s = state[COS], state[SIN]
         along = (jx - nxp) * c + (jy - nyp) * s
         prev = (jx - x) * c + (jy - y) * s
         perp = abs(-(jx - nxp) * s + (jy - nyp) * c)
         if prev > 0.0 and along <= 0.0 and perp <= jrad:
             # crossing the junction: a new road at random, never straight back
-            back = math.atan2(-s, -c)
-            new = pick_direction(h, nxp, nyp, dirs, speed, back, rng)
-            if new == new:
-                theta = new
-                turned = True
+            turn_to(state, h, dirs, speed, math.atan2(-s, -c), rng)
     state[X] = nxp
     state[Y] = nyp
-    if turned:
-        set_heading(state, theta)
 
 
 @njit(cache=True, nogil=True)
@@ -204,7 +238,8 @@ def target_start(state, h, dirs, jx, jy, half, box, speed, rng, motion=ROAD):  #
     if motion == RANDOM_HEADING:
         uniform_heading(state, h, speed, rng)
     else:
-        set_heading(state, pick_direction(h, state[X], state[Y], dirs, speed, math.nan, rng))
+        if not turn_to(state, h, dirs, speed, math.nan, rng):
+            set_heading(state, math.nan)
 
 
 @njit(cache=True, nogil=True)
@@ -221,3 +256,11 @@ def directions(angles_deg: tuple[float, ...] | None) -> np.ndarray:
     if not angles_deg:
         return np.radians(np.arange(16) * 22.5)
     return np.radians(np.asarray(angles_deg, dtype=np.float64))
+
+
+def direction_table(dirs: np.ndarray) -> np.ndarray:
+    """``(n, 3)``: each direction's angle (radians), cosine and sine, for the kernels that
+    take ``dirs`` (the same results as the angles, without their trigonometry)."""
+    # math's cosine and sine, as the compiled kernels use: the same values to the bit
+    return np.array([(a, math.cos(a), math.sin(a)) for a in np.asarray(dirs, np.float64)],
+                    dtype=np.float64).reshape(-1, 3)

@@ -1,0 +1,76 @@
+"""Particle density kernels: particle-steps per second on one core, and the cost of a look,
+a binning and a prediction (2000 particles, 100 x 100 maps)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from common import header, median_time
+from hmapsearch import HospitabilityMap, three_roads
+from hmapsearch.density import gaussian_initial
+from hmapsearch.density import particles as pt
+
+N = 2000
+STEPS = 400  # one Table II trial's horizon
+
+
+def maps() -> dict[str, HospitabilityMap]:
+    return {"three_roads 100, width 4": three_roads(100, 4),
+            "three_roads 100, width 1": three_roads(100, 1),
+            "open 100 x 100": HospitabilityMap(values=np.ones((100, 100)))}
+
+
+def cloud(h: HospitabilityMap, model: pt.ParticleModel, seed: int = 1) -> pt.ParticleDensity:
+    centre = h.roads.junction if h.roads is not None else (50.0, 50.0)
+    p0 = gaussian_initial(h.grid, centre, 1.0, h)
+    return pt.ParticleDensity.start(model, h, p0, np.random.default_rng(seed))
+
+
+def steps_per_second(h: HospitabilityMap, model: pt.ParticleModel) -> float:
+    """Particle-steps/s of ``STEPS`` steps from the initial cloud (a trial's worth)."""
+    d = cloud(h, model)
+    start = d.state.copy()
+    rng = np.random.default_rng(2)
+
+    def run() -> None:
+        d.state[:] = start
+        d.step(rng, STEPS)
+
+    return N * STEPS / median_time(run, repeat=5)
+
+
+def per_call(h: HospitabilityMap) -> dict[str, float]:
+    """Microseconds per look (update), binning and 3-step prediction, mid-trial."""
+    d = cloud(h, pt.ParticleModel(particles=N))
+    rng = np.random.default_rng(3)
+    d.step(rng, 100)
+    ny, nx = h.shape
+    cells = np.array([[ny // 2, nx // 2 + k] for k in range(4)], dtype=np.int64)
+    out = np.empty(h.shape)
+    return {"look": median_time(lambda: d.look(cells, 0.9, rng), number=200) * 1e6,
+            "bin": median_time(lambda: d.density(out), number=200) * 1e6,
+            "predict3": median_time(lambda: d.predict(3, rng), number=50) * 1e6}
+
+
+def main() -> None:
+    header(f"Particle density: {N} particles, {STEPS} steps from the last sighting, one core "
+           "(M particle-steps/s, median of 5)")
+    models = {"road": pt.ParticleModel(particles=N, motion="road"),
+              "random-heading": pt.ParticleModel(particles=N, motion="random-heading"),
+              "mixed": pt.ParticleModel(particles=N, motion="mixed"),
+              "road, turn 0.01": pt.ParticleModel(particles=N, motion="road", turn_prob=0.01),
+              "mixed, turn 0.01": pt.ParticleModel(particles=N, motion="mixed",
+                                                   turn_prob=0.01)}
+    hs = maps()
+    print(f"{'motion':<18}" + "".join(f"{name:>26}" for name in hs))
+    for label, model in models.items():
+        rates = [steps_per_second(h, model) / 1e6 for h in hs.values()]
+        print(f"{label:<18}" + "".join(f"{r:>26.1f}" for r in rates))
+    h = hs["three_roads 100, width 4"]
+    c = per_call(h)
+    print(f"three_roads 100, width 4, mid-trial: look + update {c['look']:.1f} us, binning "
+          f"{c['bin']:.1f} us, 3-step prediction {c['predict3']:.1f} us")
+
+
+if __name__ == "__main__":
+    main()

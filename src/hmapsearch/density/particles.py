@@ -1,0 +1,509 @@
+r"""A particle density on the hospitability map (SPEC §11): a target density that knows the
+target moves.
+
+Each particle is a hypothetical target: a continuous position (cell units, ``x`` along the
+columns, ``y`` along the rows), a heading, a speed drawn once from the prior ``[lo, hi]`` cells
+per step, a motion model, and a weight. Particles move by the true target's own kernels
+(:mod:`hmapsearch.target`): ``road`` drivers, ``random-heading`` walkers, or a ``mixed`` cloud of
+both, with an optional per-step probability of a random turn (a reversal, on a plain road).
+The map shapes them by the barrier rule: a particle never enters ``H = 0``, and a move into
+another cell is taken with probability ``H / max H``; a refused move stays where it was.
+
+A look is negative information: the weight of a particle in a looked-at cell is multiplied by
+``1 - Pd``. When the effective sample size falls below ``ess · N`` the cloud is resampled
+(systematic resampling, then a small jitter that stays on ``H > 0``); when a look leaves almost
+no weight, the cloud is drawn afresh from the motion model (the initial density advanced to the
+current step) and the re-seed is counted. Binning the weights onto the grid gives the density
+that planners and figures see.
+
+Everything lives in plain arrays so that the kernels can run inside a compiled trial loop:
+
+- ``state``: ``(N, N_PSTATE)`` float64, one row per particle: the target's state vector
+  (``x, y, theta, cos theta, sin theta``; see :data:`hmapsearch.target.N_STATE`) then the
+  particle's speed and motion code (:data:`hmapsearch.target.ROAD` or ``RANDOM_HEADING``);
+- ``weights``: ``(N,)`` float64;
+- ``counters``: ``(3,)`` int64: steps taken, resamplings, re-seeds;
+- ``w``: ``(ny, nx)`` float64, ``H / max H`` (the acceptance of a move into each cell);
+- ``cdf``: ``(ny * nx,)`` float64, the cumulative initial density on ``H > 0`` (row-major);
+- ``dirs``: the road directions as a :func:`hmapsearch.target.direction_table`;
+- ``params``: ``(N_PARAMS,)`` float64, see the ``P_*`` indices and :meth:`ParticleModel.params`.
+
+:class:`ParticleDensity` holds one cloud with its work arrays and calls the kernels.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+from hmapsearch import target as tgt
+from hmapsearch.errors import HmapsearchError, ZeroMassError
+
+# particle row: the target's state, then the speed and the motion code
+SPEED = tgt.N_STATE
+MOTION = tgt.N_STATE + 1
+N_PSTATE = tgt.N_STATE + 2
+# params vector
+(P_JX, P_JY, P_JRAD, P_ROADS, P_LO, P_HI, P_TURN, P_ROAD_SHARE, P_ESS, P_JITTER,
+ P_SPEED_JITTER, P_RESEED) = range(12)
+N_PARAMS = 12
+# counters
+C_STEPS, C_RESAMPLES, C_RESEEDS = range(3)
+N_COUNTERS = 3
+# what update() did
+KEPT, RESAMPLED, RESEEDED = 0, 1, 2
+MOTIONS = ("road", "random-heading", "mixed")
+
+
+# ---------------------------------------------------------------------------- draws
+@njit(cache=True, nogil=True)
+def _skip(p, n, rng):  # pragma: no cover - compiled
+    """Failures before the next success of a Bernoulli(``p``) sequence, capped at ``n``: one
+    draw per event instead of one per particle."""
+    if p <= 0.0:
+        return n
+    if p >= 1.0:
+        return 0
+    g = math.log(1.0 - rng.random()) / math.log1p(-p)
+    return n if g >= n else int(g)
+
+
+@njit(cache=True, nogil=True)
+def _draw_particle(row, road, cdf, w, dirs, params, rng):  # pragma: no cover - compiled
+    """One particle (a road driver or a walker) from the initial density: a cell by ``cdf``,
+    uniform inside it; its speed from the prior; its first heading."""
+    nx = w.shape[1]
+    k = min(np.searchsorted(cdf, rng.random() * cdf[-1], side="right"), cdf.shape[0] - 1)
+    while k > 0 and cdf[k] <= cdf[k - 1]:  # u rounded up to the total: the last cell with mass
+        k -= 1
+    i, j = k // nx, k % nx
+    # uniform inside the cell (j + u may round up to j + 1 in floating point: kept inside)
+    row[tgt.X] = min(j + rng.random(), j + 1.0 - 1e-9)
+    row[tgt.Y] = min(i + rng.random(), i + 1.0 - 1e-9)
+    lo, hi = params[P_LO], params[P_HI]
+    speed = lo + (hi - lo) * rng.random() if hi > lo else lo
+    row[SPEED] = speed
+    if road:
+        row[MOTION] = tgt.ROAD
+        if not tgt.turn_to(row, w, dirs, speed, math.nan, rng):
+            tgt.set_heading(row, math.nan)  # boxed in
+    else:
+        row[MOTION] = tgt.RANDOM_HEADING
+        tgt.uniform_heading(row, w, speed, rng)
+
+
+@njit(cache=True, nogil=True)
+def init_particles(state, weights, cdf, w, dirs, params, rng):  # pragma: no cover - compiled
+    """Fill ``state`` with particles drawn from the initial density, weights ``1 / N``.
+
+    The first ``round(road_share · N)`` are road drivers, the others walkers (kept in two
+    blocks, which resampling preserves, so the step's branch on the motion is predictable).
+    """
+    n = state.shape[0]
+    n_road = int(params[P_ROAD_SHARE] * n + 0.5)
+    for i in range(n):
+        _draw_particle(state[i], i < n_road, cdf, w, dirs, params, rng)
+        weights[i] = 1.0 / n
+
+
+# ---------------------------------------------------------------------------- motion
+@njit(cache=True, nogil=True)
+def _turn(row, w, dirs, road, rng):  # pragma: no cover - compiled
+    """A random turn: another admissible road direction (straight back on a plain road), or a
+    new uniform heading."""
+    if road:
+        tgt.turn_to(row, w, dirs, row[SPEED], row[tgt.THETA], rng)
+    else:
+        tgt.uniform_heading(row, w, row[SPEED], rng)
+
+
+@njit(cache=True, nogil=True, boundscheck=False)
+def move_particles(state, w, dirs, params, rng):  # pragma: no cover - compiled
+    """Move every particle one step by its motion model, then apply the barrier rule.
+
+    The common case (the next position lies on ``H > 0`` and a road driver does not cross the
+    junction) is done inline; every other case goes to the target's own kernel
+    (:func:`hmapsearch.target.road_step`, :func:`hmapsearch.target.heading_step`), which gives
+    the same result in the common case too.
+    """
+    n = state.shape[0]
+    ny, nx = w.shape
+    jx, jy, jrad = params[P_JX], params[P_JY], params[P_JRAD]
+    roads = params[P_ROADS] != 0.0
+    pturn = params[P_TURN]
+    turn_at = _skip(pturn, n, rng)
+    for i in range(n):
+        x0, y0 = state[i, tgt.X], state[i, tgt.Y]
+        speed = state[i, SPEED]
+        road = state[i, MOTION] == tgt.ROAD
+        if i == turn_at:
+            _turn(state[i], w, dirs, road, rng)
+            turn_at = min(n, i + 1 + _skip(pturn, n, rng))
+        c, s = state[i, tgt.COS], state[i, tgt.SIN]
+        x1, y1 = x0 + speed * c, y0 + speed * s
+        a = 0.0  # w of the next cell: on the map, > 0 is the common case (tgt.on_hospitable)
+        if x1 >= 0.0 and y1 >= 0.0 and x1 < nx and y1 < ny:
+            a = w[int(y1), int(x1)]
+        fast = a > 0.0
+        if fast and road and roads:
+            prev = (jx - x0) * c + (jy - y0) * s
+            along = (jx - x1) * c + (jy - y1) * s
+            fast = not (prev > 0.0 and along <= 0.0 and abs(-(jx - x1) * s + (jy - y1) * c)
+                        <= jrad)
+        if fast:
+            state[i, tgt.X] = x1
+            state[i, tgt.Y] = y1
+        else:
+            if road:
+                tgt.road_step(state[i], w, dirs, jx, jy, jrad, roads, speed, rng)
+            else:
+                tgt.heading_step(state[i], w, speed, rng)
+            x1, y1 = state[i, tgt.X], state[i, tgt.Y]
+            a = w[int(y1), int(x1)]
+        # the barrier rule: a move into another cell is taken with probability w; refused
+        # moves stay (w < 1 only on graded maps: a binary map never draws here)
+        if a < 1.0 and (int(x1) != int(x0) or int(y1) != int(y0)) and rng.random() >= a:
+            state[i, tgt.X] = x0
+            state[i, tgt.Y] = y0
+
+
+@njit(cache=True, nogil=True)
+def advance(state, counters, w, dirs, params, steps, rng):  # pragma: no cover - compiled
+    """``steps`` steps of :func:`move_particles`, counted in ``counters``."""
+    for _ in range(steps):
+        move_particles(state, w, dirs, params, rng)
+    counters[C_STEPS] += steps
+
+
+# ---------------------------------------------------------------------------- looks
+@njit(cache=True, nogil=True, boundscheck=False)
+def look(state, weights, sensed, nsensed, pd, mark):  # pragma: no cover - compiled
+    """Negative information: the weight of every particle in one of the cells
+    ``sensed[:nsensed]`` (``(row, col)`` pairs) is multiplied by ``1 - pd``.
+
+    ``mark`` is a ``(ny, nx)`` bool scratch array, all False before and after. Returns the
+    weight removed.
+    """
+    for q in range(nsensed):
+        mark[sensed[q, 0], sensed[q, 1]] = True
+    keep = 1.0 - pd
+    removed = 0.0
+    for i in range(state.shape[0]):
+        if mark[int(state[i, tgt.Y]), int(state[i, tgt.X])]:
+            old = weights[i]
+            new = old * keep
+            weights[i] = new
+            removed += old - new
+    for q in range(nsensed):
+        mark[sensed[q, 0], sensed[q, 1]] = False
+    return removed
+
+
+@njit(cache=True, nogil=True)
+def ess(weights):  # pragma: no cover - compiled
+    """The effective sample size ``(Σw)² / Σw²`` (0 when no weight is left)."""
+    s = 0.0
+    s2 = 0.0
+    for v in weights:
+        s += v
+        s2 += v * v
+    return s * s / s2 if s2 > 0.0 else 0.0
+
+
+@njit(cache=True, nogil=True)
+def _jitter(row, w, params, rng):  # pragma: no cover - compiled
+    """Move a resampled copy by up to ``jitter`` cells each way (only onto ``H > 0``) and its
+    speed by up to ``speed_jitter · (hi - lo)``, within ``[lo, hi]``."""
+    d = params[P_JITTER]
+    if d > 0.0:
+        x = row[tgt.X] + d * (2.0 * rng.random() - 1.0)
+        y = row[tgt.Y] + d * (2.0 * rng.random() - 1.0)
+        if tgt.on_hospitable(w, x, y):
+            row[tgt.X] = x
+            row[tgt.Y] = y
+    lo, hi = params[P_LO], params[P_HI]
+    ds = params[P_SPEED_JITTER] * (hi - lo)
+    if ds > 0.0:
+        row[SPEED] = min(hi, max(lo, row[SPEED] + ds * (2.0 * rng.random() - 1.0)))
+
+
+@njit(cache=True, nogil=True, boundscheck=False)
+def resample(state, weights, scratch, w, params, rng):  # pragma: no cover - compiled
+    """Systematic resampling: ``N`` copies at ``u + i/N`` of the cumulative weight, weights
+    ``1 / N``, each copy jittered (:func:`_jitter`). ``scratch`` is a work array like
+    ``state``."""
+    n = state.shape[0]
+    total = 0.0
+    for v in weights:
+        total += v
+    step = total / n
+    u = rng.random() * step
+    j = 0
+    c = weights[0]
+    for i in range(n):
+        t = u + i * step
+        while c < t and j < n - 1:
+            j += 1
+            c += weights[j]
+        scratch[i, :] = state[j, :]
+    for i in range(n):
+        state[i, :] = scratch[i, :]
+        weights[i] = 1.0 / n
+        _jitter(state[i], w, params, rng)
+
+
+@njit(cache=True, nogil=True)
+def reseed(state, weights, counters, cdf, w, dirs, params, rng):  # pragma: no cover
+    """Draw the cloud afresh from the motion model: the initial density advanced as many steps
+    as the cloud has taken, weights ``1 / N``; counted in ``counters``."""
+    init_particles(state, weights, cdf, w, dirs, params, rng)
+    for _ in range(counters[C_STEPS]):
+        move_particles(state, w, dirs, params, rng)
+    counters[C_RESEEDS] += 1
+
+
+@njit(cache=True, nogil=True)
+def update(state, weights, counters, sensed, nsensed, pd, mark, scratch, cdf, w, dirs, params,
+           rng):  # pragma: no cover - compiled
+    """A look and what follows it: the weights lowered (:func:`look`) and normalised to sum 1;
+    a re-seed when the look left at most ``reseed`` of the weight (the fresh cloud takes the
+    same look; if that too leaves nothing, its weights stay uniform); a resampling when the
+    effective sample size is below ``ess · N``.
+
+    Returns :data:`KEPT`, :data:`RESAMPLED` or :data:`RESEEDED`.
+    """
+    before = 0.0
+    for v in weights:
+        before += v
+    left = before - look(state, weights, sensed, nsensed, pd, mark)
+    out = KEPT
+    if not left > params[P_RESEED] * before:
+        reseed(state, weights, counters, cdf, w, dirs, params, rng)
+        left = 1.0 - look(state, weights, sensed, nsensed, pd, mark)
+        if not left > params[P_RESEED]:
+            weights[:] = 1.0 / state.shape[0]
+            left = 1.0
+        out = RESEEDED
+    inv = 1.0 / left
+    for i in range(weights.shape[0]):
+        weights[i] *= inv
+    if ess(weights) < params[P_ESS] * state.shape[0]:
+        resample(state, weights, scratch, w, params, rng)
+        counters[C_RESAMPLES] += 1
+        if out == KEPT:
+            out = RESAMPLED
+    return out
+
+
+# ---------------------------------------------------------------------------- binning
+@njit(cache=True, nogil=True, boundscheck=False)
+def bin_density(state, weights, out):  # pragma: no cover - compiled
+    """The cloud binned onto the grid: ``out[i, j]`` = share of the weight in cell ``(i, j)``
+    (sums to 1). Returns the total weight (0: ``out`` is left all zero)."""
+    ny, nx = out.shape
+    for i in range(ny):
+        for j in range(nx):
+            out[i, j] = 0.0
+    total = 0.0
+    for q in range(state.shape[0]):
+        v = weights[q]
+        out[int(state[q, tgt.Y]), int(state[q, tgt.X])] += v
+        total += v
+    if total > 0.0:
+        inv = 1.0 / total
+        for i in range(ny):
+            for j in range(nx):
+                out[i, j] *= inv
+    return total
+
+
+@njit(cache=True, nogil=True)
+def predict(state, weights, scratch, w, dirs, params, rng, out):  # pragma: no cover
+    """The densities predicted ``1 .. h`` steps ahead without looks (``h = out.shape[0]``):
+    a copy of the cloud (in ``scratch``) advanced step by step, binned into ``out[j - 1]``.
+    The cloud itself is not changed."""
+    scratch[:, :] = state
+    for j in range(out.shape[0]):
+        move_particles(scratch, w, dirs, params, rng)
+        bin_density(scratch, weights, out[j])
+
+
+# ---------------------------------------------------------------------------- settings and state
+@dataclass(frozen=True, kw_only=True, slots=True)
+class ParticleModel:
+    """The particle density's settings (the ``density.*`` keys of the particle model).
+
+    Attributes:
+        particles: Number of particles ``N``.
+        motion: ``road``, ``random-heading`` or ``mixed`` (each particle one of the two).
+        speed: The speed prior ``[lo, hi]``, cells per step, drawn once per particle.
+        turn_prob: Per-step probability that a particle turns at random (another admissible
+            road direction, a reversal on a plain road; a new heading for a walker).
+        road_share: ``mixed``: the share of road drivers (the rest walk at random headings).
+        ess: Resample when the effective sample size falls below ``ess · N``.
+        jitter: Half-width (cells) of the uniform jitter of a resampled copy's position (a
+            jitter that would leave ``H > 0`` is not taken).
+        speed_jitter: Half-width of the jitter of a resampled copy's speed, as a share of
+            ``hi - lo``.
+        reseed_below: Re-seed the cloud when a look leaves at most this share of the weight.
+    """
+
+    particles: int = 2000
+    motion: str = "road"
+    speed: tuple[float, float] = (0.05, 0.15)
+    turn_prob: float = 0.0
+    road_share: float = 0.5
+    ess: float = 0.5
+    jitter: float = 0.2
+    speed_jitter: float = 0.05
+    reseed_below: float = 1e-3
+
+    def __post_init__(self) -> None:
+        from hmapsearch.scenario import _choice, _int, _num, _pair
+
+        _int(self.particles, "density.particles", lo=1, hi=10_000_000)
+        _choice(self.motion, "density.motion", MOTIONS)
+        lo, hi = _pair(self.speed, "density.speed", lo=0, hi=1.0)
+        if lo > hi:
+            raise HmapsearchError(f"density.speed must be [lo, hi] with lo <= hi, got "
+                                  f"{list(self.speed)!r}")
+        _num(self.turn_prob, "density.turn_prob", lo=0, hi=1)
+        _num(self.road_share, "density.road_share", lo=0, hi=1)
+        _num(self.ess, "density.ess", lo=0, hi=1)
+        _num(self.jitter, "density.jitter", lo=0, hi=1)
+        _num(self.speed_jitter, "density.speed_jitter", lo=0, hi=1)
+        _num(self.reseed_below, "density.reseed_below", lo=0, hi=1)
+
+    def params(self, *, junction: tuple[float, float] = (0.0, 0.0), jrad: float = 0.0,
+               roads: bool = False) -> np.ndarray:
+        """The kernels' ``params`` vector.
+
+        Args:
+            junction: The road junction ``(x, y)`` in cell units (road drivers turn there).
+            jrad: Distance (cells) from the junction's axis within which a crossing counts.
+            roads: Whether the map has a road network (else drivers turn only when blocked).
+        """
+        p = np.zeros(N_PARAMS)
+        p[P_JX], p[P_JY] = junction
+        p[P_JRAD] = jrad
+        p[P_ROADS] = 1.0 if roads else 0.0
+        p[P_LO], p[P_HI] = self.speed
+        p[P_TURN] = self.turn_prob
+        p[P_ROAD_SHARE] = {"road": 1.0, "random-heading": 0.0}.get(self.motion, self.road_share)
+        p[P_ESS] = self.ess
+        p[P_JITTER] = self.jitter
+        p[P_SPEED_JITTER] = self.speed_jitter
+        p[P_RESEED] = self.reseed_below
+        return p
+
+
+def initial_cdf(p0: np.ndarray, h: np.ndarray) -> np.ndarray:
+    """The cumulative initial density over the cells (row-major), on ``H > 0`` only.
+
+    Raises:
+        ZeroMassError: ``p0`` has no mass on a cell with ``H > 0``.
+    """
+    p = np.where(np.asarray(h) > 0.0, np.asarray(p0, dtype=np.float64), 0.0)
+    if p.shape != np.shape(h) or not np.isfinite(p).all() or (p < 0).any():
+        raise HmapsearchError(f"p0 must be a finite array >= 0 of the map's shape {np.shape(h)}")
+    cdf = np.cumsum(p.ravel())
+    if not cdf[-1] > 0.0:
+        raise ZeroMassError("the initial density has no mass on a cell with H > 0: no particle "
+                            "can be drawn")
+    return cdf
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class ParticleDensity:
+    """One particle cloud and the arrays its kernels need (see the module docstring).
+
+    The arrays change in place; the container does not. Build one with :meth:`start`.
+    """
+
+    state: np.ndarray
+    weights: np.ndarray
+    counters: np.ndarray
+    w: np.ndarray
+    cdf: np.ndarray
+    dirs: np.ndarray
+    params: np.ndarray
+    mark: np.ndarray
+    scratch: np.ndarray
+
+    @classmethod
+    def start(cls, model: ParticleModel, hmap, p0: np.ndarray, rng: np.random.Generator, *,
+              dirs: np.ndarray | None = None, junction: tuple[float, float] | None = None,
+              jrad: float | None = None, roads: bool | None = None) -> ParticleDensity:
+        """A cloud of ``model.particles`` particles drawn from the initial density ``p0``.
+
+        Args:
+            model: The settings.
+            hmap: A :class:`~hmapsearch.hmap.HospitabilityMap` or a plain array ``H``.
+            p0: The initial density (e.g. :func:`~hmapsearch.density.gaussian_initial`).
+            rng: The generator of every draw.
+            dirs, junction, jrad, roads: The road network as the true target sees it
+                (junction in cell units); by default taken from the map's roads, as the
+                simulation does, or none.
+        """
+        from hmapsearch.density.ftcs import barrier_weights
+        from hmapsearch.hmap import HospitabilityMap, as_array
+
+        h = as_array(hmap)
+        net = hmap.roads if isinstance(hmap, HospitabilityMap) else None
+        if net is not None:
+            dx, dy = hmap.grid.dx, hmap.grid.dy
+            junction = junction or (net.junction[0] / dx, net.junction[1] / dy)
+            jrad = max(net.width, 1.0) / 2 + 0.5 if jrad is None else jrad
+            dirs = tgt.directions(net.angles) if dirs is None else dirs
+            roads = True if roads is None else roads
+        w = barrier_weights(h)
+        n = model.particles
+        out = cls(state=np.zeros((n, N_PSTATE)), weights=np.zeros(n),
+                  counters=np.zeros(N_COUNTERS, dtype=np.int64), w=w, cdf=initial_cdf(p0, h),
+                  dirs=tgt.direction_table(tgt.directions(None) if dirs is None else dirs),
+                  params=model.params(junction=junction or (0.0, 0.0), jrad=jrad or 0.0,
+                                      roads=bool(roads)),
+                  mark=np.zeros(h.shape, dtype=np.bool_), scratch=np.zeros((n, N_PSTATE)))
+        init_particles(out.state, out.weights, out.cdf, out.w, out.dirs, out.params, rng)
+        return out
+
+    @property
+    def steps(self) -> int:
+        return int(self.counters[C_STEPS])
+
+    @property
+    def resamples(self) -> int:
+        return int(self.counters[C_RESAMPLES])
+
+    @property
+    def reseeds(self) -> int:
+        return int(self.counters[C_RESEEDS])
+
+    def step(self, rng: np.random.Generator, steps: int = 1) -> None:
+        """Move the cloud ``steps`` steps."""
+        advance(self.state, self.counters, self.w, self.dirs, self.params, steps, rng)
+
+    def look(self, sensed: np.ndarray, pd: float, rng: np.random.Generator) -> int:
+        """The looks at the ``(row, col)`` cells ``sensed`` found nothing (:func:`update`).
+
+        Returns :data:`KEPT`, :data:`RESAMPLED` or :data:`RESEEDED`.
+        """
+        cells = np.ascontiguousarray(np.asarray(sensed, dtype=np.int64).reshape(-1, 2))
+        return int(update(self.state, self.weights, self.counters, cells, cells.shape[0],
+                          float(pd), self.mark, self.scratch, self.cdf, self.w, self.dirs,
+                          self.params, rng))
+
+    def density(self, out: np.ndarray | None = None) -> np.ndarray:
+        """The cloud binned onto the grid (sums to 1)."""
+        out = np.empty(self.w.shape) if out is None else out
+        bin_density(self.state, self.weights, out)
+        return out
+
+    def predict(self, horizon: int, rng: np.random.Generator) -> np.ndarray:
+        """``(horizon, ny, nx)``: the densities predicted ``1 .. horizon`` steps ahead."""
+        out = np.empty((horizon, *self.w.shape))
+        predict(self.state, self.weights, self.scratch, self.w, self.dirs, self.params, rng, out)
+        return out

@@ -3,6 +3,8 @@ a binning and a prediction (2000 particles, 100 x 100 maps)."""
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 
 from common import header, median_time
@@ -26,7 +28,8 @@ def cloud(h: HospitabilityMap, model: pt.ParticleModel, seed: int = 1) -> pt.Par
     return pt.ParticleDensity.start(model, h, p0, np.random.default_rng(seed))
 
 
-def steps_per_second(h: HospitabilityMap, model: pt.ParticleModel) -> float:
+def steps_per_second(h: HospitabilityMap, model: pt.ParticleModel,
+                     clock=time.process_time) -> float:
     """Particle-steps/s of ``STEPS`` steps from the initial cloud (a trial's worth)."""
     d = cloud(h, model)
     start = d.state.copy()
@@ -36,25 +39,37 @@ def steps_per_second(h: HospitabilityMap, model: pt.ParticleModel) -> float:
         d.state[:] = start
         d.step(rng, STEPS)
 
-    return N * STEPS / median_time(run, repeat=5)
+    return N * STEPS / median_time(run, repeat=5, clock=clock)
 
 
 def per_call(h: HospitabilityMap) -> dict[str, float]:
-    """Microseconds per look (update), binning and 3-step prediction, mid-trial."""
+    """Microseconds per kernel call mid-trial (preallocated arrays, as in a compiled loop):
+    a look at 4 cells with its update, a binning, a 3-step prediction."""
     d = cloud(h, pt.ParticleModel(particles=N))
     rng = np.random.default_rng(3)
     d.step(rng, 100)
     ny, nx = h.shape
     cells = np.array([[ny // 2, nx // 2 + k] for k in range(4)], dtype=np.int64)
     out = np.empty(h.shape)
-    return {"look": median_time(lambda: d.look(cells, 0.9, rng), number=200) * 1e6,
-            "bin": median_time(lambda: d.density(out), number=200) * 1e6,
-            "predict3": median_time(lambda: d.predict(3, rng), number=50) * 1e6}
+    ahead = np.empty((3, *h.shape))
+
+    def look() -> None:
+        pt.update(d.state, d.weights, d.counters, cells, 4, 0.9, d.mark, d.scratch, d.cdf, d.w,
+                  d.dirs, d.params, rng)
+
+    def predict() -> None:
+        pt.predict(d.state, d.weights, d.scratch, d.w, d.dirs, d.params, rng, ahead)
+
+    clock = time.process_time
+    return {"look": median_time(look, number=200, clock=clock) * 1e6,
+            "bin": median_time(lambda: pt.bin_density(d.state, d.weights, out), number=200,
+                               clock=clock) * 1e6,
+            "predict3": median_time(predict, number=50, clock=clock) * 1e6}
 
 
 def main() -> None:
     header(f"Particle density: {N} particles, {STEPS} steps from the last sighting, one core "
-           "(M particle-steps/s, median of 5)")
+           "(M particle-steps/s per CPU second, median of 5)")
     models = {"road": pt.ParticleModel(particles=N, motion="road"),
               "random-heading": pt.ParticleModel(particles=N, motion="random-heading"),
               "mixed": pt.ParticleModel(particles=N, motion="mixed"),
@@ -67,6 +82,8 @@ def main() -> None:
         rates = [steps_per_second(h, model) / 1e6 for h in hs.values()]
         print(f"{label:<18}" + "".join(f"{r:>26.1f}" for r in rates))
     h = hs["three_roads 100, width 4"]
+    wall = steps_per_second(h, models["road"], clock=time.perf_counter) / 1e6
+    print(f"road on three_roads 100, width 4, by the wall clock: {wall:.1f} M particle-steps/s")
     c = per_call(h)
     print(f"three_roads 100, width 4, mid-trial: look + update {c['look']:.1f} us, binning "
           f"{c['bin']:.1f} us, 3-step prediction {c['predict3']:.1f} us")

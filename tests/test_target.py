@@ -177,3 +177,24 @@ def test_motion_names():
         TargetConfig(motion="walk")
     with pytest.raises(HmapsearchError, match=r"target.motion must be one of"):
         tgt.motion_code("walk")
+
+
+def test_a_direction_table_drives_the_same_target():
+    h = three_roads(56, 1)
+    jx, jy = h.roads.junction
+    angles = tgt.directions(h.roads.angles)
+    table = tgt.direction_table(angles)
+    assert table.shape == (6, 3)
+    np.testing.assert_array_equal(table[:, 0], angles)
+    paths = []
+    for dirs in (angles, table):
+        rng = np.random.default_rng(21)
+        s = np.zeros(tgt.N_STATE)
+        tgt.target_start(s, h.values, dirs, jx, jy, 0.5, True, 0.1, rng)
+        path = [s.copy()]
+        for _ in range(2000):
+            tgt.target_step(s, h.values, dirs, jx, jy, 1.0, True, 0.1, rng)
+            path.append(s.copy())
+        paths.append(np.array(path))
+    np.testing.assert_array_equal(*paths)
+    assert len(set(np.round(paths[0][:, tgt.THETA], 9))) > 2  # it turned on the way

@@ -267,6 +267,7 @@ def test_binned_density_sums_to_one_and_is_the_weighted_histogram():
         d.step(rng)
         if k % 10 == 0:
             d.look(np.array([[28, 28 + k // 10]]), 0.8, rng)
+    d.weights[:] *= 3.7  # binning normalises whatever the total
     p = d.density()
     assert p.sum() == pytest.approx(1.0, abs=1e-12)
     assert (p >= 0).all() and p[h.values == 0].sum() == 0.0

@@ -1,4 +1,5 @@
-"""Target density: Fokker-Planck propagation and the hospitability measurement update."""
+"""Target density: Fokker-Planck propagation and the hospitability measurement update; a
+particle density (:mod:`hmapsearch.density.particles`)."""
 
 from hmapsearch.density.ftcs import (
     StepPlan,
@@ -9,8 +10,11 @@ from hmapsearch.density.ftcs import (
     propagate_batch,
 )
 from hmapsearch.density.initial import gaussian_initial
+from hmapsearch.density.particles import ParticleDensity, ParticleModel
 
 __all__ = [
+    "ParticleDensity",
+    "ParticleModel",
     "StepPlan",
     "SubstepWarning",
     "courant_number",

@@ -9,7 +9,7 @@ import numpy as np
 
 from common import header, median_time
 from hmapsearch import HospitabilityMap, three_roads
-from hmapsearch.density import gaussian_initial
+from hmapsearch.density import ParticleDensity, ParticleModel, gaussian_initial
 from hmapsearch.density import particles as pt
 
 N = 2000
@@ -22,13 +22,13 @@ def maps() -> dict[str, HospitabilityMap]:
             "open 100 x 100": HospitabilityMap(values=np.ones((100, 100)))}
 
 
-def cloud(h: HospitabilityMap, model: pt.ParticleModel, seed: int = 1) -> pt.ParticleDensity:
+def cloud(h: HospitabilityMap, model: ParticleModel, seed: int = 1) -> ParticleDensity:
     centre = h.roads.junction if h.roads is not None else (50.0, 50.0)
     p0 = gaussian_initial(h.grid, centre, 1.0, h)
-    return pt.ParticleDensity.start(model, h, p0, np.random.default_rng(seed))
+    return ParticleDensity.start(model, h, p0, np.random.default_rng(seed))
 
 
-def steps_per_second(h: HospitabilityMap, model: pt.ParticleModel,
+def steps_per_second(h: HospitabilityMap, model: ParticleModel,
                      clock=time.process_time) -> float:
     """Particle-steps/s of ``STEPS`` steps from the initial cloud (a trial's worth)."""
     d = cloud(h, model)
@@ -45,7 +45,7 @@ def steps_per_second(h: HospitabilityMap, model: pt.ParticleModel,
 def per_call(h: HospitabilityMap) -> dict[str, float]:
     """Microseconds per kernel call mid-trial (preallocated arrays, as in a compiled loop):
     a look at 4 cells with its update, a binning, a 3-step prediction."""
-    d = cloud(h, pt.ParticleModel(particles=N))
+    d = cloud(h, ParticleModel(particles=N))
     rng = np.random.default_rng(3)
     d.step(rng, 100)
     ny, nx = h.shape
@@ -70,11 +70,11 @@ def per_call(h: HospitabilityMap) -> dict[str, float]:
 def main() -> None:
     header(f"Particle density: {N} particles, {STEPS} steps from the last sighting, one core "
            "(M particle-steps/s per CPU second, median of 5)")
-    models = {"road": pt.ParticleModel(particles=N, motion="road"),
-              "random-heading": pt.ParticleModel(particles=N, motion="random-heading"),
-              "mixed": pt.ParticleModel(particles=N, motion="mixed"),
-              "road, turn 0.01": pt.ParticleModel(particles=N, motion="road", turn_prob=0.01),
-              "mixed, turn 0.01": pt.ParticleModel(particles=N, motion="mixed",
+    models = {"road": ParticleModel(particles=N, motion="road"),
+              "random-heading": ParticleModel(particles=N, motion="random-heading"),
+              "mixed": ParticleModel(particles=N, motion="mixed"),
+              "road, turn 0.01": ParticleModel(particles=N, motion="road", turn_prob=0.01),
+              "mixed, turn 0.01": ParticleModel(particles=N, motion="mixed",
                                                    turn_prob=0.01)}
     hs = maps()
     print(f"{'motion':<18}" + "".join(f"{name:>26}" for name in hs))

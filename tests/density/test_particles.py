@@ -5,8 +5,9 @@ import pytest
 
 from hmapsearch import HospitabilityMap, ZeroMassError, cross, three_roads
 from hmapsearch import target as tgt
-from hmapsearch.density import gaussian_initial
+from hmapsearch.density import ParticleDensity, ParticleModel, gaussian_initial
 from hmapsearch.density import particles as pt
+from hmapsearch.density.cloud import initial_cdf
 from hmapsearch.errors import HmapsearchError
 
 
@@ -14,8 +15,8 @@ def start(h, model=None, seed=1, centre=None, sigma0=1.0, **kw):
     if centre is None:
         centre = h.roads.junction if h.roads is not None else (h.shape[1] / 2, h.shape[0] / 2)
     p0 = gaussian_initial(h.grid, centre, sigma0, h)
-    model = model or pt.ParticleModel(**kw)
-    return pt.ParticleDensity.start(model, h, p0, np.random.default_rng(seed))
+    model = model or ParticleModel(**kw)
+    return ParticleDensity.start(model, h, p0, np.random.default_rng(seed))
 
 
 def cells_of(d):
@@ -57,9 +58,9 @@ def test_initial_cdf_needs_mass_on_hospitable_cells():
     p0 = np.zeros(h.shape)
     p0[0, 0] = 1.0  # off the roads
     with pytest.raises(ZeroMassError, match="no mass on a cell with H > 0"):
-        pt.initial_cdf(p0, h.values)
+        initial_cdf(p0, h.values)
     with pytest.raises(HmapsearchError, match="p0 must be a finite array"):
-        pt.initial_cdf(np.full(h.shape, np.nan), h.values)
+        initial_cdf(np.full(h.shape, np.nan), h.values)
 
 
 # ---------------------------------------------------------------------------- motion
@@ -330,14 +331,14 @@ def test_same_seed_same_result():
 ])
 def test_bad_settings_are_named(kw, match):
     with pytest.raises(HmapsearchError, match=match):
-        pt.ParticleModel(**kw)
+        ParticleModel(**kw)
 
 
 def test_params_vector():
-    m = pt.ParticleModel(motion="mixed", speed=(0.1, 0.2), road_share=0.25, turn_prob=0.01)
+    m = ParticleModel(motion="mixed", speed=(0.1, 0.2), road_share=0.25, turn_prob=0.01)
     p = m.params(junction=(3.0, 4.0), jrad=2.5, roads=True)
     assert p.shape == (pt.N_PARAMS,)
     assert (p[pt.P_JX], p[pt.P_JY], p[pt.P_JRAD], p[pt.P_ROADS]) == (3.0, 4.0, 2.5, 1.0)
     assert (p[pt.P_LO], p[pt.P_HI], p[pt.P_TURN], p[pt.P_ROAD_SHARE]) == (0.1, 0.2, 0.01, 0.25)
-    assert pt.ParticleModel(motion="road").params()[pt.P_ROAD_SHARE] == 1.0
-    assert pt.ParticleModel(motion="random-heading").params()[pt.P_ROAD_SHARE] == 0.0
+    assert ParticleModel(motion="road").params()[pt.P_ROAD_SHARE] == 1.0
+    assert ParticleModel(motion="random-heading").params()[pt.P_ROAD_SHARE] == 0.0

@@ -1,6 +1,7 @@
 """Target density: Fokker-Planck propagation and the hospitability measurement update; a
 particle density (:mod:`hmapsearch.density.particles`)."""
 
+from hmapsearch.density.cloud import ParticleDensity, ParticleModel
 from hmapsearch.density.ftcs import (
     StepPlan,
     SubstepWarning,
@@ -10,7 +11,6 @@ from hmapsearch.density.ftcs import (
     propagate_batch,
 )
 from hmapsearch.density.initial import gaussian_initial
-from hmapsearch.density.particles import ParticleDensity, ParticleModel
 
 __all__ = [
     "ParticleDensity",

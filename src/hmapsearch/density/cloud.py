@@ -1,0 +1,216 @@
+"""The particle density's settings and state: :class:`ParticleModel` (validated settings, the
+kernels' ``params`` vector) and :class:`ParticleDensity` (one cloud, its work arrays, and thin
+calls of the kernels of :mod:`hmapsearch.density.particles`)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from hmapsearch import target as tgt
+from hmapsearch.density.particles import (
+    C_RESAMPLES,
+    C_RESEEDS,
+    C_STEPS,
+    N_COUNTERS,
+    N_PARAMS,
+    N_PSTATE,
+    P_ESS,
+    P_HI,
+    P_JITTER,
+    P_JRAD,
+    P_JX,
+    P_JY,
+    P_LO,
+    P_RESEED,
+    P_ROAD_SHARE,
+    P_ROADS,
+    P_SPEED_JITTER,
+    P_TURN,
+    advance,
+    bin_density,
+    init_particles,
+    predict,
+    update,
+)
+from hmapsearch.errors import HmapsearchError, ZeroMassError
+
+MOTIONS = ("road", "random-heading", "mixed")
+
+
+@dataclass(frozen=True, kw_only=True, slots=True)
+class ParticleModel:
+    """The particle density's settings (the ``density.*`` keys of the particle model).
+
+    Attributes:
+        particles: Number of particles ``N``.
+        motion: ``road``, ``random-heading`` or ``mixed`` (each particle one of the two).
+        speed: The speed prior ``[lo, hi]``, cells per step, drawn once per particle.
+        turn_prob: Per-step probability that a particle turns at random (another admissible
+            road direction, a reversal on a plain road; a new heading for a walker).
+        road_share: ``mixed``: the share of road drivers (the rest walk at random headings).
+        ess: Resample when the effective sample size falls below ``ess · N``.
+        jitter: Half-width (cells) of the uniform jitter of a resampled copy's position (a
+            jitter that would leave ``H > 0`` is not taken).
+        speed_jitter: Half-width of the jitter of a resampled copy's speed, as a share of
+            ``hi - lo``.
+        reseed_below: Re-seed the cloud when a look leaves at most this share of the weight.
+    """
+
+    particles: int = 2000
+    motion: str = "road"
+    speed: tuple[float, float] = (0.05, 0.15)
+    turn_prob: float = 0.0
+    road_share: float = 0.5
+    ess: float = 0.5
+    jitter: float = 0.2
+    speed_jitter: float = 0.05
+    reseed_below: float = 1e-3
+
+    def __post_init__(self) -> None:
+        from hmapsearch.scenario import _choice, _int, _num, _pair
+
+        _int(self.particles, "density.particles", lo=1, hi=10_000_000)
+        _choice(self.motion, "density.motion", MOTIONS)
+        lo, hi = _pair(self.speed, "density.speed", lo=0, hi=1.0)
+        if lo > hi:
+            raise HmapsearchError(f"density.speed must be [lo, hi] with lo <= hi, got "
+                                  f"{list(self.speed)!r}")
+        _num(self.turn_prob, "density.turn_prob", lo=0, hi=1)
+        _num(self.road_share, "density.road_share", lo=0, hi=1)
+        _num(self.ess, "density.ess", lo=0, hi=1)
+        _num(self.jitter, "density.jitter", lo=0, hi=1)
+        _num(self.speed_jitter, "density.speed_jitter", lo=0, hi=1)
+        _num(self.reseed_below, "density.reseed_below", lo=0, hi=1)
+
+    def params(self, *, junction: tuple[float, float] = (0.0, 0.0), jrad: float = 0.0,
+               roads: bool = False) -> np.ndarray:
+        """The kernels' ``params`` vector.
+
+        Args:
+            junction: The road junction ``(x, y)`` in cell units (road drivers turn there).
+            jrad: Distance (cells) from the junction's axis within which a crossing counts.
+            roads: Whether the map has a road network (else drivers turn only when blocked).
+        """
+        p = np.zeros(N_PARAMS)
+        p[P_JX], p[P_JY] = junction
+        p[P_JRAD] = jrad
+        p[P_ROADS] = 1.0 if roads else 0.0
+        p[P_LO], p[P_HI] = self.speed
+        p[P_TURN] = self.turn_prob
+        p[P_ROAD_SHARE] = {"road": 1.0, "random-heading": 0.0}.get(self.motion, self.road_share)
+        p[P_ESS] = self.ess
+        p[P_JITTER] = self.jitter
+        p[P_SPEED_JITTER] = self.speed_jitter
+        p[P_RESEED] = self.reseed_below
+        return p
+
+
+def initial_cdf(p0: np.ndarray, h: np.ndarray) -> np.ndarray:
+    """The cumulative initial density over the cells (row-major), on ``H > 0`` only.
+
+    Raises:
+        ZeroMassError: ``p0`` has no mass on a cell with ``H > 0``.
+    """
+    p = np.where(np.asarray(h) > 0.0, np.asarray(p0, dtype=np.float64), 0.0)
+    if p.shape != np.shape(h) or not np.isfinite(p).all() or (p < 0).any():
+        raise HmapsearchError(f"p0 must be a finite array >= 0 of the map's shape {np.shape(h)}")
+    cdf = np.cumsum(p.ravel())
+    if not cdf[-1] > 0.0:
+        raise ZeroMassError("the initial density has no mass on a cell with H > 0: no particle "
+                            "can be drawn")
+    return cdf
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class ParticleDensity:
+    """One particle cloud and the arrays its kernels need (see the module docstring).
+
+    The arrays change in place; the container does not. Build one with :meth:`start`.
+    """
+
+    state: np.ndarray
+    weights: np.ndarray
+    counters: np.ndarray
+    w: np.ndarray
+    cdf: np.ndarray
+    dirs: np.ndarray
+    params: np.ndarray
+    mark: np.ndarray
+    scratch: np.ndarray
+
+    @classmethod
+    def start(cls, model: ParticleModel, hmap, p0: np.ndarray, rng: np.random.Generator, *,
+              dirs: np.ndarray | None = None, junction: tuple[float, float] | None = None,
+              jrad: float | None = None, roads: bool | None = None) -> ParticleDensity:
+        """A cloud of ``model.particles`` particles drawn from the initial density ``p0``.
+
+        Args:
+            model: The settings.
+            hmap: A :class:`~hmapsearch.hmap.HospitabilityMap` or a plain array ``H``.
+            p0: The initial density (e.g. :func:`~hmapsearch.density.gaussian_initial`).
+            rng: The generator of every draw.
+            dirs, junction, jrad, roads: The road network as the true target sees it
+                (junction in cell units); by default taken from the map's roads, as the
+                simulation does, or none.
+        """
+        from hmapsearch.density.ftcs import barrier_weights
+        from hmapsearch.hmap import HospitabilityMap, as_array
+
+        h = as_array(hmap)
+        net = hmap.roads if isinstance(hmap, HospitabilityMap) else None
+        if net is not None:
+            dx, dy = hmap.grid.dx, hmap.grid.dy
+            junction = junction or (net.junction[0] / dx, net.junction[1] / dy)
+            jrad = max(net.width, 1.0) / 2 + 0.5 if jrad is None else jrad
+            dirs = tgt.directions(net.angles) if dirs is None else dirs
+            roads = True if roads is None else roads
+        w = barrier_weights(h)
+        n = model.particles
+        out = cls(state=np.zeros((n, N_PSTATE)), weights=np.zeros(n),
+                  counters=np.zeros(N_COUNTERS, dtype=np.int64), w=w, cdf=initial_cdf(p0, h),
+                  dirs=tgt.direction_table(tgt.directions(None) if dirs is None else dirs),
+                  params=model.params(junction=junction or (0.0, 0.0), jrad=jrad or 0.0,
+                                      roads=bool(roads)),
+                  mark=np.zeros(h.shape, dtype=np.bool_), scratch=np.zeros((n, N_PSTATE)))
+        init_particles(out.state, out.weights, out.cdf, out.w, out.dirs, out.params, rng)
+        return out
+
+    @property
+    def steps(self) -> int:
+        return int(self.counters[C_STEPS])
+
+    @property
+    def resamples(self) -> int:
+        return int(self.counters[C_RESAMPLES])
+
+    @property
+    def reseeds(self) -> int:
+        return int(self.counters[C_RESEEDS])
+
+    def step(self, rng: np.random.Generator, steps: int = 1) -> None:
+        """Move the cloud ``steps`` steps."""
+        advance(self.state, self.counters, self.w, self.dirs, self.params, steps, rng)
+
+    def look(self, sensed: np.ndarray, pd: float, rng: np.random.Generator) -> int:
+        """The looks at the ``(row, col)`` cells ``sensed`` found nothing (:func:`update`).
+
+        Returns ``particles.KEPT``, ``RESAMPLED`` or ``RESEEDED``.
+        """
+        cells = np.ascontiguousarray(np.asarray(sensed, dtype=np.int64).reshape(-1, 2))
+        return int(update(self.state, self.weights, self.counters, cells, cells.shape[0],
+                          float(pd), self.mark, self.scratch, self.cdf, self.w, self.dirs,
+                          self.params, rng))
+
+    def density(self, out: np.ndarray | None = None) -> np.ndarray:
+        """The cloud binned onto the grid (sums to 1)."""
+        out = np.empty(self.w.shape) if out is None else out
+        bin_density(self.state, self.weights, out)
+        return out
+
+    def predict(self, horizon: int, rng: np.random.Generator) -> np.ndarray:
+        """``(horizon, ny, nx)``: the densities predicted ``1 .. horizon`` steps ahead."""
+        out = np.empty((horizon, *self.w.shape))
+        predict(self.state, self.weights, self.scratch, self.w, self.dirs, self.params, rng, out)
+        return out

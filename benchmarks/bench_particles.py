@@ -4,6 +4,7 @@ a binning and a prediction (2000 particles, 100 x 100 maps)."""
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 
 import numpy as np
 
@@ -29,7 +30,7 @@ def cloud(h: HospitabilityMap, model: ParticleModel, seed: int = 1) -> ParticleD
 
 
 def steps_per_second(h: HospitabilityMap, model: ParticleModel,
-                     clock=time.process_time) -> float:
+                     clock: Callable[[], float] = time.process_time) -> float:
     """Particle-steps/s of ``STEPS`` steps from the initial cloud (a trial's worth)."""
     d = cloud(h, model)
     start = d.state.copy()
@@ -67,6 +68,31 @@ def per_call(h: HospitabilityMap) -> dict[str, float]:
             "predict3": median_time(predict, number=50, clock=clock) * 1e6}
 
 
+def accuracy(h: HospitabilityMap, sizes: tuple[int, ...] = (250, 500, 1000, 2000, 4000, 8000),
+             at: tuple[int, ...] = (50, 200, 400), ref: int = 400_000) -> dict[int, list[float]]:
+    """L1 distance of the binned cloud of ``N`` particles to a ``ref``-particle cloud at the
+    steps ``at`` (no looks): how far the density planners see is from the model's own, by N.
+    Mean over 4 seeds."""
+    model = ParticleModel(particles=ref, motion="mixed")
+    exact = []
+    d = cloud(h, model, seed=100)
+    rng = np.random.default_rng(101)
+    for k in np.diff((0, *at)):
+        d.step(rng, int(k))
+        exact.append(d.density())
+    out: dict[int, list[float]] = {}
+    for n in sizes:
+        errs = np.zeros(len(at))
+        for seed in range(4):
+            d = cloud(h, ParticleModel(particles=n, motion="mixed"), seed=seed)
+            rng = np.random.default_rng(seed + 10)
+            for q, k in enumerate(np.diff((0, *at))):
+                d.step(rng, int(k))
+                errs[q] += np.abs(d.density() - exact[q]).sum() / 4
+        out[n] = list(errs)
+    return out
+
+
 def main() -> None:
     header(f"Particle density: {N} particles, {STEPS} steps from the last sighting, one core "
            "(M particle-steps/s per CPU second, median of 5)")
@@ -87,6 +113,12 @@ def main() -> None:
     c = per_call(h)
     print(f"three_roads 100, width 4, mid-trial: look + update {c['look']:.1f} us, binning "
           f"{c['bin']:.1f} us, 3-step prediction {c['predict3']:.1f} us")
+    at = (50, 200, 400)
+    header("Particle density: L1 distance of the binned cloud to a 400 000-particle cloud "
+           "(three_roads 100, width 4, mixed motion, no looks; mean of 4 seeds)")
+    print(f"{'particles':>9}" + "".join(f"{'step ' + str(k):>10}" for k in at))
+    for n, errs in accuracy(h, at=at).items():
+        print(f"{n:>9}" + "".join(f"{e:>10.3f}" for e in errs))
 
 
 if __name__ == "__main__":

@@ -35,6 +35,7 @@ from hmapsearch.density.particles import (
     update,
 )
 from hmapsearch.errors import HmapsearchError, ZeroMassError
+from hmapsearch.hmap import HospitabilityMap, as_array
 
 MOTIONS = ("road", "random-heading", "mixed")
 
@@ -141,7 +142,8 @@ class ParticleDensity:
     scratch: np.ndarray
 
     @classmethod
-    def start(cls, model: ParticleModel, hmap, p0: np.ndarray, rng: np.random.Generator, *,
+    def start(cls, model: ParticleModel, hmap: HospitabilityMap | np.ndarray, p0: np.ndarray,
+              rng: np.random.Generator, *,
               dirs: np.ndarray | None = None, junction: tuple[float, float] | None = None,
               jrad: float | None = None, roads: bool | None = None) -> ParticleDensity:
         """A cloud of ``model.particles`` particles drawn from the initial density ``p0``.
@@ -156,7 +158,6 @@ class ParticleDensity:
                 simulation does, or none.
         """
         from hmapsearch.density.ftcs import barrier_weights
-        from hmapsearch.hmap import HospitabilityMap, as_array
 
         h = as_array(hmap)
         net = hmap.roads if isinstance(hmap, HospitabilityMap) else None

@@ -198,3 +198,69 @@ def test_a_direction_table_drives_the_same_target():
         paths.append(np.array(path))
     np.testing.assert_array_equal(*paths)
     assert len(set(np.round(paths[0][:, tgt.THETA], 9))) > 2  # it turned on the way
+
+
+# ---------------------------------------------------------------- the road driver, pinned
+def _py_on(h, x, y):
+    ny, nx = h.shape
+    return 0.0 <= x < nx and 0.0 <= y < ny and h[int(y), int(x)] > 0.0
+
+
+def _py_pick(h, x, y, dirs, speed, exclude, rng):
+    def admissible(t):
+        c, s = math.cos(t), math.sin(t)
+        return all(_py_on(h, x + d * c, y + d * s) for d in (speed, 1.0, 0.5))
+
+    def same(a, b):
+        d = (a - b) % (2 * math.pi)
+        return d < 1e-6 or d > 2 * math.pi - 1e-6
+
+    tiers = ([t for t in dirs if admissible(t) and not (exclude == exclude and same(t, exclude))],
+             [t for t in dirs if admissible(t)],
+             [t for t in dirs if _py_on(h, x + speed * math.cos(t), y + speed * math.sin(t))])
+    for ok in tiers:
+        if ok:
+            return ok[rng.integers(0, len(ok))]
+    return math.nan
+
+
+def _py_drive(h, seed, speed, steps):
+    """The road driver's rules in plain Python, as they were before the kernels were reworked
+    for particles (same generator calls, in the same order)."""
+    values, dirs = h.values, list(tgt.directions(h.roads.angles))
+    (jx, jy), half = h.roads.junction, max(h.roads.width, 1.0) / 2
+    rng = np.random.default_rng(seed)
+    x, y = jx, jy
+    for _ in range(10000):
+        u, v = rng.random() * 2 - 1, rng.random() * 2 - 1
+        if _py_on(values, jx + u * half, jy + v * half):
+            x, y = jx + u * half, jy + v * half
+            break
+    th = _py_pick(values, x, y, dirs, speed, math.nan, rng)
+    out = [(x, y, th)]
+    for _ in range(steps):
+        if th == th:
+            c, s = math.cos(th), math.sin(th)
+            nx_, ny_ = x + speed * c, y + speed * s
+            if not _py_on(values, nx_, ny_):
+                th = _py_pick(values, x, y, dirs, speed, math.nan, rng)
+                c, s = math.cos(th), math.sin(th)
+                nx_, ny_ = x + speed * c, y + speed * s
+                if th != th or not _py_on(values, nx_, ny_):
+                    nx_, ny_ = x, y
+            prev, along = (jx - x) * c + (jy - y) * s, (jx - nx_) * c + (jy - ny_) * s
+            if prev > 0 and along <= 0 and abs(-(jx - nx_) * s + (jy - ny_) * c) <= half + 0.5:
+                new = _py_pick(values, nx_, ny_, dirs, speed, math.atan2(-s, -c), rng)
+                th = new if new == new else th
+            x, y = nx_, ny_
+        out.append((x, y, th))
+    return np.array(out)
+
+
+@pytest.mark.parametrize("make", [lambda: cross(41, 1), lambda: three_roads(56, 1)])
+@pytest.mark.parametrize("speed", [0.1, 0.35, 0.6, 1.0])
+def test_road_driver_follows_its_rules_draw_for_draw(make, speed):
+    h = make()
+    for seed in range(6):
+        np.testing.assert_array_equal(drive(h, seed, 1500, speed)[:, :3],
+                                      _py_drive(h, seed, speed, 1500))

@@ -204,16 +204,17 @@ def road_step(state, h, dirs, jx, jy, jrad, roads, speed, rng):  # pragma: no co
         nxp, nyp = x + speed * state[COS], y + speed * state[SIN]
         if not on_hospitable(h, nxp, nyp):
             nxp, nyp = x, y
+    state[X] = nxp
+    state[Y] = nyp
     if roads:
         c, s = state[COS], state[SIN]
         along = (jx - nxp) * c + (jy - nyp) * s
         prev = (jx - x) * c + (jy - y) * s
         perp = abs(-(jx - nxp) * s + (jy - nyp) * c)
         if prev > 0.0 and along <= 0.0 and perp <= jrad:
-            # crossing the junction: a new road at random, never straight back
+            # crossing the junction: a new road at random (picked at the new position), never
+            # straight back
             turn_to(state, h, dirs, speed, math.atan2(-s, -c), rng)
-    state[X] = nxp
-    state[Y] = nyp
 
 
 @njit(cache=True, nogil=True)

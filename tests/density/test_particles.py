@@ -342,3 +342,10 @@ def test_params_vector():
     assert (p[pt.P_LO], p[pt.P_HI], p[pt.P_TURN], p[pt.P_ROAD_SHARE]) == (0.1, 0.2, 0.01, 0.25)
     assert ParticleModel(motion="road").params()[pt.P_ROAD_SHARE] == 1.0
     assert ParticleModel(motion="random-heading").params()[pt.P_ROAD_SHARE] == 0.0
+
+
+def test_a_look_off_the_map_is_named():
+    d = start(cross(30, 1), particles=10)
+    with pytest.raises(HmapsearchError, match=r"sensed cell \(row, col\) = \(3, 30\) lies off "
+                                              r"the 30 x 30 map"):
+        d.look(np.array([[1, 1], [3, 30]]), 1.0, np.random.default_rng(0))

@@ -200,6 +200,12 @@ class ParticleDensity:
         Returns ``particles.KEPT``, ``RESAMPLED`` or ``RESEEDED``.
         """
         cells = np.ascontiguousarray(np.asarray(sensed, dtype=np.int64).reshape(-1, 2))
+        ny, nx = self.w.shape
+        off = (cells[:, 0] < 0) | (cells[:, 0] >= ny) | (cells[:, 1] < 0) | (cells[:, 1] >= nx)
+        if off.any():
+            r, c = cells[off][0].tolist()
+            raise HmapsearchError(f"sensed cell (row, col) = ({r}, {c}) lies off the {ny} x {nx} "
+                                  "map")
         return int(update(self.state, self.weights, self.counters, cells, cells.shape[0],
                           float(pd), self.mark, self.scratch, self.cdf, self.w, self.dirs,
                           self.params, rng))

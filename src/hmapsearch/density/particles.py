@@ -247,7 +247,10 @@ def resample(state, weights, scratch, w, params, rng):  # pragma: no cover - com
         while c < t and j < n - 1:
             j += 1
             c += weights[j]
-        scratch[i, :] = state[j, :]
+        k = j
+        while weights[k] <= 0.0 and k > 0:  # t rounded past the total: the last live particle
+            k -= 1
+        scratch[i, :] = state[k, :]
     for i in range(n):
         state[i, :] = scratch[i, :]
         weights[i] = 1.0 / n
@@ -268,7 +271,7 @@ def reseed(state, weights, counters, cdf, w, dirs, params, rng):  # pragma: no c
 def update(state, weights, counters, sensed, nsensed, pd, mark, scratch, cdf, w, dirs, params,
            rng):  # pragma: no cover - compiled
     """A look and what follows it: the weights lowered (:func:`look`) and normalised to sum 1;
-    a re-seed when the look left at most ``reseed`` of the weight (the fresh cloud takes the
+    a re-seed when the look left at most ``reseed_below`` of the weight (the fresh cloud takes the
     same look; if that too leaves nothing, its weights stay uniform); a resampling when the
     effective sample size is below ``ess · N``.
 

@@ -305,20 +305,14 @@ def update(state, weights, counters, sensed, nsensed, pd, mark, scratch, cdf, w,
 def bin_density(state, weights, out):  # pragma: no cover - compiled
     """The cloud binned onto the grid: ``out[i, j]`` = share of the weight in cell ``(i, j)``
     (sums to 1). Returns the total weight (0: ``out`` is left all zero)."""
-    ny, nx = out.shape
-    for i in range(ny):
-        for j in range(nx):
-            out[i, j] = 0.0
+    out[:, :] = 0.0
     total = 0.0
-    for q in range(state.shape[0]):
-        v = weights[q]
-        out[int(state[q, tgt.Y]), int(state[q, tgt.X])] += v
+    for v in weights:
         total += v
     if total > 0.0:
-        inv = 1.0 / total
-        for i in range(ny):
-            for j in range(nx):
-                out[i, j] *= inv
+        inv = 1.0 / total  # normalised as it is binned: no second pass over the grid
+        for q in range(state.shape[0]):
+            out[int(state[q, tgt.Y]), int(state[q, tgt.X])] += weights[q] * inv
     return total
 
 

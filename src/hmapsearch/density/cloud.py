@@ -36,6 +36,7 @@ from hmapsearch.density.particles import (
 )
 from hmapsearch.errors import HmapsearchError, ZeroMassError
 from hmapsearch.hmap import HospitabilityMap, as_array
+from hmapsearch.validate import choice, integer, number, pair
 
 MOTIONS = ("road", "random-heading", "mixed")
 
@@ -70,20 +71,18 @@ class ParticleModel:
     reseed_below: float = 1e-3
 
     def __post_init__(self) -> None:
-        from hmapsearch.scenario import _choice, _int, _num, _pair
-
-        _int(self.particles, "density.particles", lo=1, hi=10_000_000)
-        _choice(self.motion, "density.motion", MOTIONS)
-        lo, hi = _pair(self.speed, "density.speed", lo=0, hi=1.0)
+        integer(self.particles, "density.particles", lo=1, hi=10_000_000)
+        choice(self.motion, "density.motion", MOTIONS)
+        lo, hi = pair(self.speed, "density.speed", lo=0, hi=1.0)
         if lo > hi:
             raise HmapsearchError(f"density.speed must be [lo, hi] with lo <= hi, got "
                                   f"{list(self.speed)!r}")
-        _num(self.turn_prob, "density.turn_prob", lo=0, hi=1)
-        _num(self.road_share, "density.road_share", lo=0, hi=1)
-        _num(self.ess, "density.ess", lo=0, hi=1)
-        _num(self.jitter, "density.jitter", lo=0, hi=1)
-        _num(self.speed_jitter, "density.speed_jitter", lo=0, hi=1)
-        _num(self.reseed_below, "density.reseed_below", lo=0, hi=1)
+        number(self.turn_prob, "density.turn_prob", lo=0, hi=1)
+        number(self.road_share, "density.road_share", lo=0, hi=1)
+        number(self.ess, "density.ess", lo=0, hi=1)
+        number(self.jitter, "density.jitter", lo=0, hi=1)
+        number(self.speed_jitter, "density.speed_jitter", lo=0, hi=1)
+        number(self.reseed_below, "density.reseed_below", lo=0, hi=1)
 
     def params(self, *, junction: tuple[float, float] = (0.0, 0.0), jrad: float = 0.0,
                roads: bool = False) -> np.ndarray:

@@ -1,10 +1,22 @@
 """Planners: the interface, the registry by name and the built-in planners."""
 
-from hmapsearch.planners.base import Planner, SimState, get_planner, planner_names
+from hmapsearch.planners.base import Planner, SimState, compiled_kind
 from hmapsearch.planners.lookahead import GreedyPlanner, PPPPlanner
-from hmapsearch.planners.simple import ExhaustiveRoadPlanner, LawnmowerPlanner, RandomPlanner
+from hmapsearch.planners.registry import (
+    get_planner,
+    import_planners,
+    planner_class,
+    planner_names,
+)
+from hmapsearch.planners.simple import (
+    ExhaustiveExpandingPlanner,
+    ExhaustiveRoadPlanner,
+    LawnmowerPlanner,
+    RandomPlanner,
+)
 
 __all__ = [
+    "ExhaustiveExpandingPlanner",
     "ExhaustiveRoadPlanner",
     "GreedyPlanner",
     "LawnmowerPlanner",
@@ -12,6 +24,9 @@ __all__ = [
     "Planner",
     "RandomPlanner",
     "SimState",
+    "compiled_kind",
     "get_planner",
+    "import_planners",
+    "planner_class",
     "planner_names",
 ]

@@ -172,7 +172,7 @@ def read_raster(path: Path, what: str):
 
 
 # ---------------------------------------------------------------------------- the grid
-def _utm_for(lon: float, lat: float) -> str:
+def utm_for(lon: float, lat: float) -> str:
     zone = math.floor((lon + 180.0) / 6.0) + 1
     return f"EPSG:{32600 + zone if lat >= 0 else 32700 + zone}"
 
@@ -215,7 +215,7 @@ def _make_grid(cfg: LayersConfig, loaded: dict):
     crs = cfg.grid.crs
     if crs == "auto":
         b = _bounds_in(first[2], first[3], "EPSG:4326")
-        crs = _utm_for((b[0] + b[2]) / 2, (b[1] + b[3]) / 2)
+        crs = utm_for((b[0] + b[2]) / 2, (b[1] + b[3]) / 2)
     try:
         from pyproj import CRS
 

@@ -1,11 +1,12 @@
 import numpy as np
 import pytest
 
+from hmapsearch.assemble import build_setup
 from hmapsearch.demo import paper_scenario
 from hmapsearch.errors import HmapsearchError
 from hmapsearch.runner import prepare
 from hmapsearch.scenario import Scenario
-from hmapsearch.sim import build_setup, first_arrival_share_on_roads, run_trial, trial_seed
+from hmapsearch.sim import first_arrival_share_on_roads, run_trial, trial_seed
 
 
 def test_fig4_behaviour_converging_vehicle_searches_the_roads():
@@ -140,3 +141,68 @@ def test_trackers_see_the_same_trial_on_both_engines():
     assert seen["compiled"][2] == seen["python"][2]
     for k, d in seen["compiled"][1].items():
         np.testing.assert_array_equal(d, seen["python"][1][k])
+
+
+@pytest.mark.parametrize("engine", ["compiled", "python"])
+def test_run_until_resumes_to_the_same_trial(engine):
+    from hmapsearch.sim import Trial
+
+    setup = build_setup(Scenario().override({"density.hmap_mode": "barrier",
+                                             "run.max_steps": 150, "vehicles.converging": 2}))
+    whole = run_trial(setup, trial_seed(5, 2), engine=engine, record=True)
+    assert whole.steps > 41
+    t = Trial(setup, trial_seed(5, 2), engine=engine)
+    assert t.run_until(40) is False and t.k == 40
+    assert t.density.sum() == pytest.approx(1.0)
+    np.testing.assert_array_equal(t.positions, whole.paths[40])
+    t.run_until(41)
+    assert t.k == 41
+    rest = t.run()
+    assert rest.record() == whole.record()
+
+
+def test_a_tracker_may_stop_the_trial():
+    from hmapsearch.sim import Tracker
+
+    class StopAt(Tracker):
+        def step(self, k, positions, target, density):
+            return k == 12
+
+    setup = build_setup(Scenario().override({"run.max_steps": 150}))
+    for engine in ("compiled", "python"):
+        r = run_trial(setup, trial_seed(5, 2), engine=engine, trackers=[StopAt()])
+        assert r.stopped and r.steps == 12 and len(r.paths) == 13
+
+
+def test_the_reach_clock_is_the_same_for_every_planner():
+    from hmapsearch.assemble import reach_step
+
+    sc = Scenario().override({"run.clock": "reach", "run.max_steps": 60,
+                              "run.stop_on_detection": False, "vehicles.converging": 1})
+    setups = {p: build_setup(sc.override({"planner.name": p})) for p in
+              ("ppp", "lawnmower", "random")}
+    k0 = {s.k0 for s in setups.values()}
+    assert len(k0) == 1
+    s = setups["ppp"]
+    # corner starts on a 56 x 56 map, the junction near the centre: ~27 steps away, less the
+    # arrival radius
+    conv = s.starts[int(np.flatnonzero(s.converging)[0])]
+    d = max(abs(conv.row - s.last_known_cell[0]), abs(conv.col - s.last_known_cell[1]))
+    assert s.k0 == d - 1 == reach_step(s.starts, s.converging, s.last_known_cell, 1, 1)
+    for p, st in setups.items():
+        r = run_trial(st, trial_seed(3, 0))
+        assert r.steps == s.k0 + 60, p  # one horizon for all
+        if r.found:
+            assert r.T == r.k_detect - s.k0
+
+
+def test_a_planner_that_never_arrives_is_not_credited_t_zero():
+    # the lawnmower sweeps the map strip by strip and need not pass the last-known cell
+    for clock, zero_ok in (("arrival", True), ("reach", False)):
+        sc = Scenario().override({"run.clock": clock, "planner.name": "lawnmower",
+                                  "vehicles.converging": 3, "run.max_steps": 150})
+        setup = build_setup(sc)
+        ts = [r.T for r in (run_trial(setup, trial_seed(9, i)) for i in range(30)) if r.found]
+        assert ts, "the lawnmower finds the target in some trials"
+        if not zero_ok:
+            assert min(ts) > 0

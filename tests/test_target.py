@@ -172,6 +172,12 @@ def test_motion_names():
     assert TARGET_MOTIONS == tgt.MOTIONS
     assert [tgt.motion_code(m) for m in tgt.MOTIONS] == [tgt.ROAD, tgt.RANDOM_HEADING]
     assert TargetConfig().motion == "road"
+    from hmapsearch.scenario import Scenario
+
+    road, walk = Scenario(), Scenario().override({"target.motion": "random-heading"})
+    assert "motion" not in road.to_dict()["target"]  # digests of scenarios before the key stay
+    assert walk.to_dict()["target"]["motion"] == "random-heading"
+    assert road.digest() != walk.digest()
     with pytest.raises(HmapsearchError, match=r"target.motion must be one of road, "
                                               r"random-heading; got 'walk'"):
         TargetConfig(motion="walk")

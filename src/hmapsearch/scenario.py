@@ -368,6 +368,8 @@ class Scenario:
         d = {k: _plain(dataclasses.asdict(getattr(self, k))) for k in SECTIONS}
         if not d["planner"]["params"]:  # absent when empty: digests of older scenarios stay
             del d["planner"]["params"]
+        if d["target"]["motion"] == "road":  # the motion before there was a choice: likewise
+            del d["target"]["motion"]
         d["name"] = self.name
         return d
 

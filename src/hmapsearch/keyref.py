@@ -46,6 +46,7 @@ SCENARIO_META: dict[str, tuple[str, str]] = {
     "vehicles.drive_detects_mobile": ("", "§8: drive-search mode"),
     "vehicles.drive_lookahead": ("steps", "§8"),
     "target.speed": ("cells / step", "§7"),
+    "target.motion": ("", "§7: the target's reading"),
     "target.start_radius": ("cells", "§7"),
     "target.static": ("cells", "eq. 10"),
     "target.prior": ("cells", "eq. 9"),

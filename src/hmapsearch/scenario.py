@@ -34,6 +34,7 @@ from hmapsearch.errors import HmapsearchError
 from hmapsearch.planners.registry import get_planner, import_planners, planner_class
 from hmapsearch.searchmap import StaticTarget
 from hmapsearch.sim.setup import CLOCKS
+from hmapsearch.target import MOTIONS as TARGET_MOTIONS
 from hmapsearch.validate import boolean, choice, integer, load_toml, number, pair
 
 MAP_KINDS = ("cross", "three_roads", "array", "terrain")
@@ -205,6 +206,9 @@ class TargetConfig:
 
     Attributes:
         speed: Mobile target speed in cells per step (the paper: 1/10 of the UAVs').
+        motion: ``road`` (drives along a road, a new road at the junction, never straight
+            back) or ``random-heading`` (a uniform heading, a new one whenever the next
+            position would leave ``H > 0``); see :mod:`hmapsearch.target`.
         start_radius: On maps without a road network, the radius (cells) of the start disc
             around the last sighting.
         static: World ``(x, y)`` of the true static targets (eq. 10).
@@ -212,12 +216,14 @@ class TargetConfig:
     """
 
     speed: float = 0.1
+    motion: str = "road"
     start_radius: float = 1.0
     static: tuple[tuple[float, float], ...] = ()
     prior: tuple[StaticTarget, ...] = ()
 
     def __post_init__(self) -> None:
         number(self.speed, "target.speed", lo=0, hi=1.0)
+        choice(self.motion, "target.motion", TARGET_MOTIONS)
         number(self.start_radius, "target.start_radius", lo=0, lo_open=True)
         for i, s in enumerate(self.static):
             pair(s, f"target.static[{i}]")
@@ -362,6 +368,8 @@ class Scenario:
         d = {k: _plain(dataclasses.asdict(getattr(self, k))) for k in SECTIONS}
         if not d["planner"]["params"]:  # absent when empty: digests of older scenarios stay
             del d["planner"]["params"]
+        if d["target"]["motion"] == "road":  # the motion before there was a choice: likewise
+            del d["target"]["motion"]
         d["name"] = self.name
         return d
 

@@ -1,5 +1,7 @@
-"""Target density: Fokker-Planck propagation and the hospitability measurement update."""
+"""Target density: Fokker-Planck propagation and the hospitability measurement update; a
+particle density (:mod:`hmapsearch.density.particles`)."""
 
+from hmapsearch.density.cloud import ParticleDensity, ParticleModel
 from hmapsearch.density.ftcs import (
     StepPlan,
     SubstepWarning,
@@ -11,6 +13,8 @@ from hmapsearch.density.ftcs import (
 from hmapsearch.density.initial import gaussian_initial
 
 __all__ = [
+    "ParticleDensity",
+    "ParticleModel",
     "StepPlan",
     "SubstepWarning",
     "courant_number",

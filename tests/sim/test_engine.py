@@ -206,3 +206,20 @@ def test_a_planner_that_never_arrives_is_not_credited_t_zero():
         assert ts, "the lawnmower finds the target in some trials"
         if not zero_ok:
             assert min(ts) > 0
+
+
+def test_the_trial_target_follows_target_motion():
+    paths = {}
+    for motion in ("road", "random-heading"):
+        setup = build_setup(Scenario().override({"target.motion": motion, "map.width": 4,
+                                                 "run.max_steps": 200,
+                                                 "run.stop_on_detection": False}))
+        for engine in ("compiled", "python"):
+            r = run_trial(setup, trial_seed(1, 3), record=True, engine=engine)
+            cells = np.floor(r.target_path).astype(int)
+            assert (setup.hmap[cells[:, 1], cells[:, 0]] > 0).all()
+            paths[motion, engine] = r.target_path
+    np.testing.assert_array_equal(paths["road", "compiled"], paths["road", "python"])
+    np.testing.assert_array_equal(paths["random-heading", "compiled"],
+                                  paths["random-heading", "python"])
+    assert not np.array_equal(paths["road", "compiled"], paths["random-heading", "compiled"])

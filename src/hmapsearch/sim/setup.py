@@ -20,8 +20,8 @@ from hmapsearch.vehicle import VehicleStart
 #: mobile target, and the converging mask.
 SensingParams = namedtuple("SensingParams", ["r", "pd", "pfa", "drive_detects", "conv"])
 #: The true target's motion (:mod:`hmapsearch.target`).
-TargetParams = namedtuple("TargetParams",
-                          ["dirs", "jx", "jy", "half", "jrad", "roads", "speed", "present"])
+TargetParams = namedtuple("TargetParams", ["dirs", "jx", "jy", "half", "jrad", "roads", "speed",
+                                           "present", "motion"])
 #: The clocks ``T`` may count on (``run.clock``): from step 0; from the first arrival of a
 #: converging vehicle at the last-known position; or from the first step at which the nearest
 #: converging vehicle *could* reach it, which no planner can move.
@@ -73,6 +73,7 @@ class TrialSetup:
     roads: bool
     road_angles: tuple[float, ...] | None
     speed: float
+    motion: int  # the true target's motion (hmapsearch.target.ROAD / RANDOM_HEADING)
     last_known: tuple[float, float]  # world
     last_known_cell: tuple[int, int]
     prior: np.ndarray
@@ -145,7 +146,8 @@ def trial_params(setup: TrialSetup, kind: int) -> TrialParams:
         density=setup.density_params(),
         sensing=SensingParams(setup.footprint, setup.pd, setup.pfa, setup.drive_detects, conv),
         target=TargetParams(setup.dirs, setup.junction[0], setup.junction[1], setup.start_half,
-                            setup.jrad, setup.roads, setup.speed, setup.target_present),
+                            setup.jrad, setup.roads, setup.speed, setup.target_present,
+                            setup.motion),
         clock=ClockParams(lk_r, lk_c, setup.arrival_radius, CLOCKS.index(setup.clock), setup.k0,
                           setup.stop_on_detection, setup.max_steps, setup.cap),
         planner=PlannerParams(int(kind), int(kw.get("plan_map", 0)), int(kw.get("lookahead", 1)),

@@ -80,7 +80,7 @@ def new_state(P, trng):  # pragma: no cover - compiled
     tp = P.target
     if tp.present:
         tgt.target_start(tstate, P.density.h, tp.dirs, tp.jx, tp.jy, tp.half, tp.roads,
-                         tp.speed, trng)  # a square on roads
+                         tp.speed, trng, tp.motion)  # a square on roads
     else:  # no target (a field plan): off the map, boxed in, so no look covers it
         tstate[tgt.X] = -1.0
         tstate[tgt.Y] = -1.0
@@ -213,7 +213,7 @@ def move_target(P, S, trng):  # pragma: no cover - compiled
         head[v] = hh
     tp = P.target
     tgt.target_step(S.tstate, P.density.h, tp.dirs, tp.jx, tp.jy, tp.jrad, tp.roads, tp.speed,
-                    trng)
+                    trng, tp.motion)
     S.counters[K] += 1
     return True
 

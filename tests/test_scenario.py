@@ -136,11 +136,12 @@ def test_sweep_makes_every_combination(tmp_path):
         load_scenario(write(tmp_path, '[sweep]\n"vehicles.converging" = [1, 9]\n', "c.toml"))
 
 
-def test_planner_module_registers_your_planner(tmp_path):
+def test_planner_module_registers_your_planner(tmp_path, monkeypatch):
     from pathlib import Path
 
     from hmapsearch.sim import run_trial
 
+    monkeypatch.setenv("HMAPSEARCH_ALLOW_CODE", "1")  # running the module needs consent
     example = Path(__file__).parents[1] / "scenarios" / "examples" / "custom_planner.toml"
     setup = build_setup(load_scenario(example))
     assert setup.planner.name == "density-climber" and setup.planner.code is None

@@ -98,7 +98,7 @@ def test_last_known_off_the_map_is_named():
 
 
 def test_last_known_far_from_roads_is_named():
-    with pytest.raises(HmapsearchError, match="no mass on hospitable cells"):
+    with pytest.raises(HmapsearchError, match=r"\[2.5, 50.5\] lies on a cell with H = 0"):
         build_setup(Scenario().override({"density.last_known": [2.5, 50.5],
                                          "density.sigma0": 0.1}))
 

@@ -4,16 +4,22 @@ Numba's own cache checks only the file that defines a function. A compiled trial
 inlines kernels from other modules would survive a change to those modules and run stale code.
 Keying the cache folder by the hash of every source file of the package makes any change start
 a fresh cache. A ``NUMBA_CACHE_DIR`` set by the user is left alone.
+
+The cache is trusted: Numba unpickles its files. A damaged one is reported with the folder to
+delete (:func:`guard`).
 """
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import os
+from collections.abc import Iterator
 from pathlib import Path
 
 
 def configure() -> None:
+    """Point Numba's cache at the folder keyed by this package's sources."""
     if os.environ.get("NUMBA_CACHE_DIR"):
         return
     root = Path(__file__).resolve().parent
@@ -33,3 +39,50 @@ def configure() -> None:
     except ImportError:  # pragma: no cover - numba is a dependency
         return
     config.CACHE_DIR = str(folder)
+
+
+def cache_dir() -> str:
+    """The folder Numba keeps the compiled kernels in."""
+    try:
+        from numba.core import config
+
+        folder = config.CACHE_DIR
+    except ImportError:  # pragma: no cover - numba is a dependency
+        folder = ""
+    return folder or os.environ.get("NUMBA_CACHE_DIR") or str(
+        Path(__file__).resolve().parent / "**" / "__pycache__")
+
+
+def is_cache_error(exc: BaseException) -> bool:
+    """Whether ``exc`` (or an exception it arose from) was raised in Numba's cache code."""
+    seen: set[int] = set()
+    e: BaseException | None = exc
+    while e is not None and id(e) not in seen:
+        seen.add(id(e))
+        tb = e.__traceback__
+        while tb is not None:
+            if Path(tb.tb_frame.f_code.co_filename).as_posix().endswith("numba/core/caching.py"):
+                return True
+            tb = tb.tb_next
+        e = e.__cause__ or e.__context__
+    return False
+
+
+@contextlib.contextmanager
+def guard() -> Iterator[None]:
+    """Turn a failure inside Numba's cache (a damaged or truncated cache file, a full disk)
+    into one line that says which folder to delete."""
+    from hmapsearch.errors import HmapsearchError
+
+    try:
+        yield
+    except HmapsearchError:
+        raise
+    except Exception as exc:
+        if not is_cache_error(exc):
+            raise
+        folder = cache_dir()
+        raise HmapsearchError(
+            f"the Numba cache of compiled kernels in {folder!r} cannot be used "
+            f"({type(exc).__name__}: {exc}): delete that folder and run again (it is rebuilt "
+            "on the next run), or set NUMBA_CACHE_DIR to another folder") from None

@@ -1,27 +1,58 @@
-"""The command line: ``hmapsearch demo | run | mc | reproduce``. No logic of its own."""
+"""The command line: ``hmapsearch demo | run | mc | reproduce``. No logic of its own.
+
+Whatever goes wrong, the user gets one ``hmapsearch: error: ...`` line and exit code 2: bad
+input, an OS error (a full disk, a file-size limit, a read-only folder, a closed pipe), a
+damaged Numba cache. SIGTERM and SIGHUP stop a run as Ctrl-C does. Output options are checked
+before any trial runs.
+"""
 
 from __future__ import annotations
 
 import argparse
+import contextlib
+import os
+import signal
 import sys
+import threading
 import warnings
+from collections.abc import Iterator
 from pathlib import Path
 
 from hmapsearch.errors import HmapsearchError
 
 
+class _Terminated(KeyboardInterrupt):
+    """SIGTERM or SIGHUP: handled like Ctrl-C, with the signal's exit code."""
+
+    def __init__(self, signum: int) -> None:
+        super().__init__(signum)
+        self.signum = signum
+
+
+def _consent(args: argparse.Namespace) -> None:
+    if getattr(args, "allow_code", False):
+        from hmapsearch.planners.base import allow_code
+
+        allow_code(True)
+
+
 def _demo(args: argparse.Namespace) -> int:
     from hmapsearch import demo
+    from hmapsearch.outputs import check_output_dir
 
+    check_output_dir(args.out, "--out")
     return demo.run_demo(Path(args.out))
 
 
 def _run(args: argparse.Namespace) -> int:
+    from hmapsearch.outputs import check_output_dir
     from hmapsearch.runner import prepare, run_one, summary
 
+    _consent(args)
     sc = prepare(args.scenario, variant=args.variant, planner=args.planner,
                  converging=args.converging, seed=args.seed)
     out = Path(args.out) if args.out else Path("out") / sc.name
+    check_output_dir(out, "--out")
     setup, result, written = run_one(sc, out, gif=not args.no_gif)
     print(summary(sc, setup, result))
     for w in written:
@@ -35,6 +66,8 @@ def _mc(args: argparse.Namespace) -> int:
     from hmapsearch.experiment import format_table, run_experiment
     from hmapsearch.scenario import load_scenario
 
+    _consent(args)
+    _check_mc_outputs(args)
     sc = load_scenario(args.scenario)
     if args.seed is not None:
         sc = sc.override({"run.seed": args.seed})
@@ -52,13 +85,28 @@ def _mc(args: argparse.Namespace) -> int:
     return 0
 
 
+def _check_mc_outputs(args: argparse.Namespace) -> None:
+    """Before any trial: the export options make sense and their files can be written."""
+    from hmapsearch.outputs import check_output_file
+
+    if (args.csv or args.parquet) and args.store is None:
+        raise HmapsearchError("--csv and --parquet export a --store: give one")
+    if args.store is not None and not Path(args.store).is_file():
+        check_output_file(args.store, "--store")
+    for flag, path in (("--csv", args.csv), ("--parquet", args.parquet)):
+        if path:
+            check_output_file(path, flag)
+    if args.parquet:
+        import importlib.util
+
+        if importlib.util.find_spec("pyarrow") is None:
+            raise HmapsearchError("--parquet needs pyarrow: pip install 'hmapsearch[parquet]'")
+
+
 def _export(store, sc, csv_path, parquet_path, trials) -> None:
-    from hmapsearch.errors import HmapsearchError
     from hmapsearch.experiment import store_digest
     from hmapsearch.store import Store, export_csv, export_parquet
 
-    if store is None:
-        raise HmapsearchError("--csv and --parquet export a --store: give one")
     db = Store(store, store_digest(sc), sc.name)
     try:
         if csv_path:
@@ -70,8 +118,12 @@ def _export(store, sc, csv_path, parquet_path, trials) -> None:
 
 
 def _reproduce(args: argparse.Namespace) -> int:
+    from hmapsearch.outputs import check_output_dir
     from hmapsearch.reproduce import reproduce
 
+    check_output_dir(args.out, "--out")
+    if args.store_dir:
+        check_output_dir(args.store_dir, "--store-dir")
     text, written = reproduce(args.which, trials=args.trials, out=Path(args.out),
                               workers=args.workers, progress=not args.no_progress,
                               dask=args.dask,
@@ -86,13 +138,15 @@ def _hmap_build(args: argparse.Namespace) -> int:
     from hmapsearch.terrain import require_geo
 
     require_geo("hmapsearch hmap build")
+    from hmapsearch.outputs import check_output_file
     from hmapsearch.terrain.build import build_terrain
     from hmapsearch.terrain.config import load_layers
     from hmapsearch.terrain.io import write_geotiff
     from hmapsearch.terrain.preview import preview
 
-    tm = build_terrain(load_layers(args.layers))
     out = Path(args.out)
+    check_output_file(out, "--out")
+    tm = build_terrain(load_layers(args.layers))
     write_geotiff(out, tm.hmap.values, tm, ["hospitability"])
     png = preview(tm, out.with_suffix(".png"))
     h = tm.hmap.values
@@ -105,8 +159,10 @@ def _hmap_build(args: argparse.Namespace) -> int:
 
 
 def _demo_geo(args: argparse.Namespace) -> int:
+    from hmapsearch.outputs import check_output_dir
     from hmapsearch.terrain.example import run_example
 
+    check_output_dir(args.out, "--out")
     return run_example(Path(args.out))
 
 
@@ -125,6 +181,12 @@ class _Parser(argparse.ArgumentParser):
 
     def error(self, message: str):  # type: ignore[override]
         self.exit(2, f"hmapsearch: error: {message} (see {self.prog} --help)\n")
+
+
+def _allow_code_flag(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--allow-code", action="store_true",
+                   help="let the scenario import the planner module it names (runs its code; "
+                        "HMAPSEARCH_ALLOW_CODE=1 does the same)")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -156,6 +218,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--planner", help="override the planner by name")
     p.add_argument("--converging", type=_nonneg_int, help="number of converging vehicles")
     p.add_argument("--no-gif", action="store_true", help="skip the animation")
+    _allow_code_flag(p)
     p.set_defaults(func=_run)
 
     p = sub.add_parser("mc", help="Monte Carlo: run every variant N times, summarise")
@@ -171,6 +234,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--csv", help="export the store's trials to this CSV file")
     p.add_argument("--parquet", help="export the store's trials to this Parquet file")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    _allow_code_flag(p)
     p.set_defaults(func=_mc)
 
     p = sub.add_parser("reproduce", help="the paper's Tables I and II beside ours")
@@ -185,25 +249,79 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+@contextlib.contextmanager
+def _stop_signals() -> Iterator[None]:
+    """SIGTERM and SIGHUP raise :class:`_Terminated` (once), so a run stops as on Ctrl-C."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    sigs = [signal.SIGTERM] + ([signal.SIGHUP] if hasattr(signal, "SIGHUP") else [])
+
+    def stop(signum, frame):
+        for s in sigs:  # one stop is enough; the cleanup must not be interrupted again
+            signal.signal(s, signal.SIG_IGN)
+        raise _Terminated(signum)
+
+    old = {s: signal.signal(s, stop) for s in sigs}
+    try:
+        yield
+    finally:
+        for s, h in old.items():
+            signal.signal(s, h)
+
+
+def _error(msg: str) -> int:
+    with contextlib.suppress(OSError, ValueError):
+        print(f"hmapsearch: error: {msg}", file=sys.stderr)
+    return 2
+
+
+def _os_error(exc: OSError) -> str:
+    what = exc.strerror or str(exc) or type(exc).__name__
+    return f"{exc.filename}: {what}" if exc.filename else what
+
+
+def _detach_stdout() -> None:
+    """After a broken pipe: point stdout at /dev/null so the exit flush stays quiet."""
+    with contextlib.suppress(OSError, ValueError, AttributeError):
+        fd = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(fd, sys.stdout.fileno())
+        os.close(fd)
+
+
 def main(argv: list[str] | None = None) -> int:
+    from hmapsearch import _jitcache
+
     parser = build_parser()
     args = parser.parse_args(argv)
+    source = getattr(args, "scenario", None)
     try:
-        with warnings.catch_warnings():
+        with _stop_signals(), warnings.catch_warnings(), _jitcache.guard():
             warnings.simplefilter("default")
             warnings.simplefilter("ignore", PendingDeprecationWarning)  # third-party noise
-            return int(args.func(args) or 0)
+            code = int(args.func(args) or 0)
+            sys.stdout.flush()
+            return code
     except HmapsearchError as exc:
         msg = str(exc)
-        source = getattr(args, "scenario", None)
-        if source is not None and not msg.startswith(Path(source).name):
+        if source is not None and not msg.startswith((Path(source).name, "-")):
             msg = f"{Path(source).name}: {msg}"  # name the file the bad value came from
-        print(f"hmapsearch: error: {msg}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        print("hmapsearch: interrupted; results already written stay on disk (mc with --store: "
-              "the same command resumes)", file=sys.stderr)
-        return 130
+        return _error(msg)
+    except KeyboardInterrupt as exc:
+        how = (f"stopped by {signal.Signals(exc.signum).name}"
+               if isinstance(exc, _Terminated) else "interrupted")
+        with contextlib.suppress(OSError, ValueError):
+            print(f"hmapsearch: {how}; results already written stay on disk (mc with --store: "
+                  "the same command resumes)", file=sys.stderr)
+        return 128 + exc.signum if isinstance(exc, _Terminated) else 130
+    except BrokenPipeError:
+        _detach_stdout()
+        return _error("the output was closed before all of it was written (broken pipe)")
+    except OSError as exc:
+        return _error(_os_error(exc))
+    except MemoryError as exc:
+        return _error(f"out of memory ({exc or 'an allocation failed'}); the limits and how "
+                      "to change them: the README's 'Trust and safety'")
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -10,18 +10,22 @@ cluster. Every finished chunk is written to the results store at once.
 
 from __future__ import annotations
 
+import hashlib
+import json
 import math
 import os
 import time
-from collections.abc import Callable, Iterator
-from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from collections.abc import Iterator
+from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 
+from hmapsearch.backends import DaskBackend, InlineBackend, LocalBackend, wait_any
 from hmapsearch.errors import HmapsearchError
 from hmapsearch.scenario import Scenario
-from hmapsearch.store import Store, check_store
+from hmapsearch.store import Store
 
 CHUNK = 8  # trials per task: small enough that an interruption loses little
 
@@ -30,25 +34,31 @@ CHUNK = 8  # trials per task: small enough that an interruption loses little
 _SETUPS: dict[tuple[str, str | None], object] = {}
 
 
-def _worker_init() -> None:
-    import numba
-
-    numba.set_num_threads(1)
-
-
-def run_chunk(scenario: Scenario, variant: str | None, indices: list[int]
+def run_chunk(scenario: Scenario, variant: str | None, indices: list[int],
+              digest: str | None = None, allow_code: bool = False
               ) -> list[dict[str, object]]:
-    """Run trials ``indices`` of one variant; the records, one per trial."""
+    """Run trials ``indices`` of one variant; the records, one per trial.
+
+    Args:
+        digest: The scenario's :func:`store_digest` (computed here when not given).
+        allow_code: The user's consent to import the scenario's planner module (given in the
+            process that started the run).
+    """
+    from hmapsearch import _jitcache
+    from hmapsearch.planners.base import allow_code as _allow
     from hmapsearch.sim import build_setup, run_trials, trial_seed
 
-    key = (store_digest(scenario), variant)
-    setup = _SETUPS.get(key)
-    if setup is None:
-        _SETUPS.clear()  # one scenario at a time per worker
-        setup = build_setup(scenario.resolve(variant))
-        _SETUPS[key] = setup
-    t0 = time.perf_counter()
-    results = run_trials(setup, [trial_seed(scenario.run.seed, i) for i in indices])
+    if allow_code:
+        _allow(True)
+    key = (digest or store_digest(scenario), variant)
+    with _jitcache.guard():
+        setup = _SETUPS.get(key)
+        if setup is None:
+            _SETUPS.clear()  # one scenario at a time per worker
+            setup = build_setup(scenario.resolve(variant))
+            _SETUPS[key] = setup
+        t0 = time.perf_counter()
+        results = run_trials(setup, [trial_seed(scenario.run.seed, i) for i in indices])
     each = (time.perf_counter() - t0) / max(len(indices), 1)
     name = variant_label(variant)
     return [{"variant": name, "trial": i, **r.record(), "seconds": each}
@@ -58,79 +68,6 @@ def run_chunk(scenario: Scenario, variant: str | None, indices: list[int]
 def variant_label(variant: str | None) -> str:
     """The name a variant is stored under (``default`` for a scenario without variants)."""
     return variant if variant is not None else "default"
-
-
-# ---------------------------------------------------------------------------- backends
-class _LocalBackend:
-    def __init__(self, workers: int) -> None:
-        self.workers = workers
-        self.pool = ProcessPoolExecutor(max_workers=workers, initializer=_worker_init)
-
-    def submit(self, fn: Callable, *args) -> Future:
-        return self.pool.submit(fn, *args)
-
-    def close(self, cancel: bool = False) -> None:
-        self.pool.shutdown(wait=not cancel, cancel_futures=cancel)
-
-
-class _InlineBackend:
-    """Runs tasks in this process: for one worker, and for tests."""
-
-    workers = 1
-
-    def submit(self, fn: Callable, *args) -> Future:
-        fut: Future = Future()
-        try:
-            fut.set_result(fn(*args))
-        except BaseException as exc:
-            fut.set_exception(exc)
-        return fut
-
-    def close(self, cancel: bool = False) -> None:
-        pass
-
-
-class _DaskBackend:
-    def __init__(self, address: str, workers: int | None) -> None:
-        try:
-            from distributed import Client, LocalCluster
-        except ImportError:
-            raise HmapsearchError("--dask needs the distributed package: "
-                                  "pip install 'hmapsearch[dask]'") from None
-        self.cluster = None
-        try:
-            if address == "local":
-                self.cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1,
-                                            threads_per_worker=1, processes=True,
-                                            host="127.0.0.1", dashboard_address=None,
-                                            silence_logs=50)
-                self.client = Client(self.cluster, timeout="20s")
-            else:
-                self.client = Client(address, timeout="5s")
-        except (OSError, TimeoutError) as exc:
-            if self.cluster is not None:
-                self.cluster.close()
-            raise HmapsearchError(f"--dask: cannot reach a scheduler at {address!r}: {exc}"
-                                  ) from None
-        self.client.run(_worker_init)
-        self.workers = max(len(self.client.scheduler_info().get("workers", {})), 1)
-
-    def submit(self, fn: Callable, *args):
-        return self.client.submit(fn, *args, pure=False)
-
-    def close(self, cancel: bool = False) -> None:
-        self.client.close()
-        if self.cluster is not None:
-            self.cluster.close()
-
-
-def _wait_any(pending: set, dask: bool):
-    if dask:
-        from distributed import wait as dwait
-
-        done, not_done = dwait(list(pending), return_when="FIRST_COMPLETED")
-        return set(done), set(not_done)
-    return wait(pending, return_when=FIRST_COMPLETED)
 
 
 # ---------------------------------------------------------------------------- the runner
@@ -169,13 +106,69 @@ class ExperimentResult:
 
 
 
-def store_digest(scenario: Scenario) -> str:
-    """The digest a store is keyed by: every parameter, the seed and the variants."""
-    import hashlib
-    import json
+_HASHES: dict[tuple[str, int, int], str] = {}
 
+
+def _file_hash(path: Path) -> str | None:
+    """SHA-256 of a file's contents (cached by path, size and modification time)."""
+    try:
+        st = path.stat()
+    except OSError:
+        return None
+    key = (str(path), st.st_size, st.st_mtime_ns)
+    if key not in _HASHES:
+        h = hashlib.sha256()
+        try:
+            with open(path, "rb") as fh:
+                for block in iter(lambda: fh.read(1 << 20), b""):
+                    h.update(block)
+        except OSError:
+            return None
+        _HASHES[key] = h.hexdigest()
+    return _HASHES[key]
+
+
+def _input_files(sc: Scenario) -> Iterator[tuple[str, Path]]:
+    """``(label, path)`` of every file a resolved scenario reads: the map's array or layers
+    file and the files it names, the planner module. Labels are the values as written, so
+    the digest does not depend on where the scenario folder lies."""
+    base = Path(sc.base_dir)
+    if sc.map.kind == "array" and sc.map.file:
+        yield f"map.file={sc.map.file}", base / sc.map.file
+    if sc.map.kind == "terrain" and sc.map.layers:
+        layers = base / sc.map.layers
+        yield f"map.layers={sc.map.layers}", layers
+        if layers.is_file():
+            from hmapsearch.terrain.config import load_layers
+
+            cfg = load_layers(layers)
+            for what in ("roads", "landcover", "dem", "water"):
+                spec = getattr(cfg, what)
+                if spec is not None:
+                    yield f"{what}.file={spec.file}", cfg.path(spec.file)
+    if sc.planner.module:
+        from hmapsearch.planners.base import module_file
+
+        f = module_file(sc.planner.module, sc.base_dir)
+        if f is not None:
+            yield f"planner.module={sc.planner.module}", f
+
+
+_FILE_KEYS = ("map.kind", "map.file", "map.layers", "planner.module")
+
+
+def store_digest(scenario: Scenario) -> str:
+    """The digest a store is keyed by: every parameter, the seed, the variants, the contents
+    of every file the scenario and its variants read (map array, layers and GIS files, planner
+    module) and the package's version: all that determines a trial's result."""
+    from hmapsearch import __version__
+
+    scs = [scenario] + [scenario.apply_variant(v) for v in scenario.variants
+                        if any(k in _FILE_KEYS for k, _ in v.set)]
+    files = {label: _file_hash(path) for sc in scs for label, path in _input_files(sc)}
     blob = json.dumps([scenario.to_dict(), [(v.name, v.planner, v.converging, list(v.set))
-                                            for v in scenario.variants]],
+                                            for v in scenario.variants],
+                       {"version": __version__, "files": files}],
                       sort_keys=True, default=str)
     return hashlib.sha256(blob.encode()).hexdigest()[:16]
 
@@ -205,9 +198,64 @@ def summarise(values_found: list[bool], t_values: list[int], *, variant: str, pl
                           T_median=t_med, T_ci95=t_ci, wall_s=round(wall_s, 3))
 
 
-def _chunks(indices: list[int], size: int) -> Iterator[list[int]]:
-    for i in range(0, len(indices), size):
-        yield indices[i:i + size]
+def _chunks(indices: Iterator[int], size: int) -> Iterator[list[int]]:
+    chunk: list[int] = []
+    for i in indices:
+        chunk.append(i)
+        if len(chunk) == size:
+            yield chunk
+            chunk = []
+    if chunk:
+        yield chunk
+
+
+def _variant_names(scenario: Scenario, variants: list[str] | None) -> list[str | None]:
+    """The variants to run, in order, each once (all by default); an unknown one is an error."""
+    known = scenario.variant_names()
+    if not variants:
+        return list(known) or [None]
+    index = set(known)
+    for v in variants:
+        if v not in index:
+            raise HmapsearchError(f"--variant: unknown variant {v!r}; known: "
+                                  + (", ".join(repr(n) for n in known) or "none"))
+    return list(dict.fromkeys(variants))
+
+
+def _resolve(scenario: Scenario, names: list[str | None]) -> dict[str | None, Scenario]:
+    if names == [None]:
+        return {None: scenario.resolve(None)}
+    index = {v.name: v for v in scenario.variants}
+    return {n: scenario.apply_variant(index[n]) for n in names}
+
+
+def _per_worker_bytes(resolved: dict[str | None, Scenario]) -> int:
+    """The largest trial of the variants, by map size and vehicle count."""
+    from hmapsearch import guards
+
+    sizes = {}
+    for sc in resolved.values():
+        key = (sc.map.kind, sc.map.n, sc.map.file, sc.vehicles.count)
+        if key not in sizes:
+            shape = guards.map_shape(sc)
+            sizes[key] = 0 if shape is None else guards.trial_bytes(*shape, sc.vehicles.count)
+    return max(sizes.values(), default=0)
+
+
+def _backend(dask: str | None, workers: int, tasks: int, per_worker: int):
+    from hmapsearch import guards
+
+    if dask is not None:
+        if dask == "local":
+            workers = guards.check_workers(workers, tasks, per_worker, "--workers (Dask local)")
+        return DaskBackend(dask, workers)
+    workers = guards.check_workers(workers, tasks, per_worker)
+    return InlineBackend() if workers == 1 else LocalBackend(workers)
+
+
+def _todo(db: Store, names: list[str | None], trials: int) -> dict[str | None, set[int]]:
+    """The trials already stored, per variant (those below ``trials``)."""
+    return {v: {i for i in db.done(variant_label(v)) if i < trials} for v in names}
 
 
 def run_experiment(scenario: Scenario, *, trials: int, variants: list[str] | None = None,
@@ -219,73 +267,117 @@ def run_experiment(scenario: Scenario, *, trials: int, variants: list[str] | Non
     Args:
         scenario: The scenario, variants unresolved.
         trials: Trials per variant, ``>= 1``.
-        variants: Names of the variants to run; default all (or the scenario itself).
-        workers: Local worker processes (default: all cores).
+        variants: Names of the variants to run (each once); default all (or the scenario).
+        workers: Local worker processes (default: all cores), never more than there are
+            chunks of trials to run.
         store: SQLite file to write each finished trial to; finished trials in it are skipped.
+            A store being written by another run is refused, unless nothing is left to run.
         dask: ``"local"`` for a LocalCluster on loopback, or a scheduler address.
         progress: Show a progress bar on stderr.
 
     Raises:
-        HmapsearchError: an unknown variant, ``trials < 1``, a store of another scenario, an
-            unreachable scheduler. Nothing is written to the store then.
+        HmapsearchError: an unknown variant, ``trials < 1``, a store of another scenario, in
+            use or read-only with trials left to run, an unreachable scheduler, a run that
+            would not fit in memory. Nothing is written to the store then.
     """
+    from hmapsearch import guards
+    from hmapsearch.planners.base import code_allowed
+
     if isinstance(trials, bool) or not isinstance(trials, int) or trials < 1:
         raise HmapsearchError(f"--trials must be an integer >= 1, got {trials!r}")
     if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int)
                                 or workers < 1):
         raise HmapsearchError(f"--workers must be an integer >= 1, got {workers!r}")
-    names: list[str | None] = list(scenario.variant_names()) or [None]
-    if variants:
-        for v in variants:
-            if v not in scenario.variant_names():
-                raise HmapsearchError(
-                    f"--variant: unknown variant {v!r}; known: "
-                    + (", ".join(repr(n) for n in scenario.variant_names()) or "none"))
-        names = list(variants)
-    resolved = {v: scenario.resolve(v) for v in names}
-    for sc in resolved.values():  # an unknown planner fails here, before any work
+    names = _variant_names(scenario, variants)
+    guards.check_runs(trials, len(names))
+    resolved = _resolve(scenario, names)
+    for sc in resolved.values():  # an unknown planner, or code without consent, fails here
         sc.planner.make(sc.base_dir)
     digest = store_digest(scenario)
-    if store is not None:
-        check_store(store, digest, scenario.name)
-    workers = workers or os.cpu_count() or 1
-    if dask is not None:
-        backend = _DaskBackend(dask, workers)
-    elif workers == 1:
-        backend = _InlineBackend()
-    else:
-        backend = _LocalBackend(workers)
     db = Store(store, digest, scenario.name)
+    try:
+        result = _run(scenario, db, names, resolved, trials=trials, workers=workers,
+                      dask=dask, progress=progress, chunk=chunk, digest=digest,
+                      allow=code_allowed())
+    finally:
+        db.close()
+    return result
+
+
+def _run(scenario: Scenario, db: Store, names: list[str | None],
+         resolved: dict[str | None, Scenario], *, trials: int, workers: int | None,
+         dask: str | None, progress: bool, chunk: int, digest: str, allow: bool
+         ) -> ExperimentResult:
     result = ExperimentResult(scenario=scenario)
     t_start = time.perf_counter()
-    tasks: list[tuple[str | None, list[int]]] = []
+    done = _todo(db, names, trials)
+    if any(len(d) < trials for d in done.values()):
+        if db.readonly:
+            left = sum(trials - len(d) for d in done.values())
+            raise HmapsearchError(f"--store {str(db.path)!r} is read-only, and {left} trial(s) "
+                                  "are still to run: make it writable, or use another store")
+        if not db.lock():
+            raise HmapsearchError(f"--store {str(db.path)!r} is in use by another run: wait "
+                                  "for it to finish (then this command resumes), or use "
+                                  "another store file")
+        done = _todo(db, names, trials)  # what that run may have added meanwhile
+    result.skipped = sum(len(d) for d in done.values())
+    total = len(names) * trials - result.skipped
+    tasks = ((v, c) for v in names
+             for c in _chunks((i for i in range(trials) if i not in done[v]), chunk))
+    if total:
+        ntasks = sum(math.ceil((trials - len(d)) / chunk) for d in done.values())
+        backend = _backend(dask, workers or os.cpu_count() or 1, ntasks,
+                           _per_worker_bytes(resolved))
+        _drive(backend, tasks, db, result, scenario, total=total, progress=progress,
+               digest=digest, allow=allow)
     for v in names:
-        done = db.done(variant_label(v))
-        todo = [i for i in range(trials) if i not in done]
-        result.skipped += trials - len(todo)
-        tasks += [(v, c) for c in _chunks(todo, chunk)]
-    total = sum(len(c) for _, c in tasks)
+        sc = resolved[v]
+        found: list[bool] = []
+        t_found: list[int] = []
+        seconds = 0.0
+        for r in db.rows(variant_label(v), trials):
+            found.append(bool(r["found"]))
+            if r["found"]:
+                t_found.append(int(r["T"]))
+            seconds += float(r["seconds"])
+        result.variants.append(summarise(found, t_found, variant=variant_label(v),
+                                         planner=sc.planner.name,
+                                         converging=sc.vehicles.converging, wall_s=seconds))
+    result.wall_s = time.perf_counter() - t_start
+    return result
+
+
+def _drive(backend, tasks: Iterator[tuple[str | None, list[int]]], db: Store,
+           result: ExperimentResult, scenario: Scenario, *, total: int, progress: bool,
+           digest: str, allow: bool) -> None:
+    """Keep the backend busy with chunks; store each finished chunk at once."""
     bar = None
-    if progress and total:
+    if progress:
         from tqdm import tqdm
 
         bar = tqdm(total=total, unit="trial", desc=scenario.name, leave=False, smoothing=0.1)
     window = max(2 * backend.workers, 2)
     pending: set = set()
-    it = iter(tasks)
-    dask_mode = isinstance(backend, _DaskBackend)
+    dask_mode = isinstance(backend, DaskBackend)
     try:
         while True:
             while len(pending) < window:
-                nxt = next(it, None)
+                nxt = next(tasks, None)
                 if nxt is None:
                     break
-                pending.add(backend.submit(run_chunk, scenario, nxt[0], nxt[1]))
+                pending.add(backend.submit(run_chunk, scenario, nxt[0], nxt[1], digest,
+                                           allow))
             if not pending:
                 break
-            done_set, pending = _wait_any(pending, dask_mode)
+            done_set, pending = wait_any(pending, dask_mode)
             for fut in done_set:
-                rows = fut.result()
+                try:
+                    rows = fut.result()
+                except BrokenProcessPool:
+                    raise HmapsearchError(
+                        "a worker process died (killed, or out of memory); the trials "
+                        "finished before stay in the store: the same command resumes") from None
                 db.add(rows)
                 result.ran += len(rows)
                 if bar is not None:
@@ -294,21 +386,10 @@ def run_experiment(scenario: Scenario, *, trials: int, variants: list[str] | Non
         backend.close(cancel=True)
         if bar is not None:
             bar.close()
-        db.close()
         raise
     backend.close()
     if bar is not None:
         bar.close()
-    for v in names:
-        sc = resolved[v]
-        rows = list(db.rows(variant_label(v), trials))
-        result.variants.append(summarise(
-            [bool(r["found"]) for r in rows], [int(r["T"]) for r in rows if r["found"]],
-            variant=variant_label(v), planner=sc.planner.name,
-            converging=sc.vehicles.converging, wall_s=sum(float(r["seconds"]) for r in rows)))
-    db.close()
-    result.wall_s = time.perf_counter() - t_start
-    return result
 
 
 def format_table(result: ExperimentResult) -> str:

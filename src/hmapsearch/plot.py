@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from hmapsearch.hmap import HospitabilityMap
+from hmapsearch.outputs import atomic_path
 
 
 def _pyplot():
@@ -32,9 +33,11 @@ def _road_cmap():
 
 def _save(fig, path: str | Path) -> Path:
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110, bbox_inches="tight", metadata={"Software": None})
-    _pyplot().close(fig)
+    try:
+        with atomic_path(path) as tmp:
+            fig.savefig(tmp, dpi=110, bbox_inches="tight", metadata={"Software": None})
+    finally:
+        _pyplot().close(fig)
     return path
 
 
@@ -172,7 +175,9 @@ def animate_search(hmap: HospitabilityMap, densities: Sequence[np.ndarray], path
 
     anim = FuncAnimation(fig, frame, frames=len(densities), blit=False)
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    anim.save(path, writer=PillowWriter(fps=fps))
-    plt.close(fig)
+    try:
+        with atomic_path(path) as tmp:
+            anim.save(tmp, writer=PillowWriter(fps=fps))
+    finally:
+        plt.close(fig)
     return path

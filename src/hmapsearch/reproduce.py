@@ -8,6 +8,7 @@ from pathlib import Path
 
 from hmapsearch.demo import paper_scenario
 from hmapsearch.experiment import ExperimentResult, run_experiment
+from hmapsearch.outputs import atomic_path, write_text
 from hmapsearch.scenario import load_scenario
 
 #: The paper's numbers: {table: {converging: {"exhaustive": (T, P), "ppp": (T, P)}}}.
@@ -122,18 +123,14 @@ def reproduce(which: str, *, trials: int = 50, out: Path, workers: int | None = 
         md.append(markdown(t, rows))
     out.mkdir(parents=True, exist_ok=True)
     written = []
-    p = out / "reproduce.md"
-    p.write_text(f"# Reproduction of the paper's tables ({trials} trials per row)\n\n"
-                 + "\n".join(md), encoding="utf-8")
-    written.append(p)
+    written.append(write_text(out / "reproduce.md", "# Reproduction of the paper's tables "
+                              f"({trials} trials per row)\n\n" + "\n".join(md)))
     p = out / "reproduce.csv"
-    with p.open("w", newline="", encoding="utf-8") as fh:
+    with atomic_path(p) as tmp, tmp.open("w", newline="", encoding="utf-8") as fh:
         w = csv.DictWriter(fh, fieldnames=list(all_rows[0]))
         w.writeheader()
         w.writerows(all_rows)
     written.append(p)
-    p = out / "reproduce.json"
-    p.write_text(json.dumps(all_rows, indent=1) + "\n", encoding="utf-8")
-    written.append(p)
+    written.append(write_text(out / "reproduce.json", json.dumps(all_rows, indent=1) + "\n"))
     written.append(bar_chart(all_rows, out / "reproduce.png"))
     return "\n\n".join(texts), written

@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
+from hmapsearch.outputs import write_text
 from hmapsearch.scenario import Scenario, load_scenario
 from hmapsearch.sim import (
     DensityTracker,
@@ -111,8 +112,7 @@ def write_record(sc: Scenario, setup: TrialSetup, result: TrialResult, path: Pat
                         if result.target_path is not None else None),
         "parameters": sc.to_dict(),
     }
-    path.write_text(json.dumps(data, sort_keys=True, indent=1) + "\n", encoding="utf-8")
-    return path
+    return write_text(path, json.dumps(data, sort_keys=True, indent=1) + "\n")
 
 
 def summary(sc: Scenario, setup: TrialSetup, result: TrialResult) -> str:

@@ -22,6 +22,7 @@ any override by dotted key); Monte Carlo runs them all, ``run`` takes one.
 
 from __future__ import annotations
 
+import collections
 import dataclasses
 import hashlib
 import json
@@ -128,6 +129,14 @@ class MapConfig:
                                       f"{list(self.last_known_lonlat)!r}")
         if self.last_known_xy is not None:
             _pair(self.last_known_xy, "map.last_known_xy")
+            if self.last_known_lonlat is not None:
+                raise HmapsearchError("map.last_known_lonlat and map.last_known_xy both give the "
+                                      "last sighting: give one of them")
+        for key in ("last_known_lonlat", "last_known_xy"):
+            if getattr(self, key) is not None and self.kind != "terrain":
+                raise HmapsearchError(
+                    f"map.{key} is for map.kind = 'terrain', not {self.kind!r}: on this map "
+                    "give the last sighting as density.last_known = [x, y] in cells")
         if not isinstance(self.start_time, str):
             raise HmapsearchError(f"map.start_time must be a string, got {self.start_time!r}")
         _num(self.step_seconds, "map.step_seconds", lo=0, lo_open=True)
@@ -279,10 +288,12 @@ class PlannerConfig:
                                   f"{self.module!r}")
 
     def make(self, base_dir: str = "."):
-        """The planner: ``module`` imported first, then the registered class by ``name``."""
-        from hmapsearch.planners.base import get_planner, import_planners
+        """The planner: the registered class by ``name``, ``module`` imported first when the
+        name is not registered yet (importing runs code: it needs the user's consent, see
+        :func:`hmapsearch.planners.base.allow_code`)."""
+        from hmapsearch.planners.base import get_planner, import_planners, planner_names
 
-        if self.module is not None:
+        if self.module is not None and self.name not in planner_names():
             import_planners(self.module, base_dir)
         return get_planner(self.name, **self.params())
 
@@ -369,6 +380,14 @@ class Scenario:
     base_dir: str = "."
     variant_name: str | None = None
 
+    def __post_init__(self) -> None:
+        m = self.map
+        if (m.last_known_lonlat is not None or m.last_known_xy is not None) and (
+                self.density.last_known is not None):
+            key = "last_known_lonlat" if m.last_known_lonlat is not None else "last_known_xy"
+            raise HmapsearchError(f"map.{key} and density.last_known both give the last "
+                                  "sighting: give one of them")
+
     def to_dict(self) -> dict[str, Any]:
         """The model's parameters as plain data (no variants, no file location)."""
         d = {k: _plain(dataclasses.asdict(getattr(self, k))) for k in SECTIONS}
@@ -393,13 +412,16 @@ class Scenario:
         if variant is None:
             v = self.variants[0]
         else:
-            found = [v for v in self.variants if v.name == variant]
-            if not found:
+            v = next((v for v in self.variants if v.name == variant), None)
+            if v is None:
                 raise HmapsearchError(
                     f"--variant: unknown variant {variant!r}; known: "
                     + ", ".join(repr(n) for n in self.variant_names())
                 )
-            v = found[0]
+        return self.apply_variant(v)
+
+    def apply_variant(self, v: Variant) -> Scenario:
+        """The scenario with variant ``v`` applied (``v`` one of its variants)."""
         sets: list[tuple[str, Any]] = list(v.set)
         if v.planner is not None:
             sets.append(("planner.name", v.planner))
@@ -533,6 +555,9 @@ def _sweep(table: Any) -> tuple[Variant, ...]:
         vals = table[k]
         if not isinstance(vals, list) or not vals:
             raise HmapsearchError(f"sweep.{k} must be a non-empty list of values, got {vals!r}")
+    from hmapsearch.guards import check_sweep
+
+    check_sweep(math.prod(len(table[k]) for k in keys), keys)
     out = []
     for combo in itertools.product(*(table[k] for k in keys)):
         name = ",".join(f"{k}={v}" for k, v in zip(keys, combo, strict=True))
@@ -560,12 +585,15 @@ def scenario_from_dict(data: dict[str, Any], base_dir: str = ".") -> Scenario:
     kwargs["variants"] = tuple(_variant(v, i) for i, v in enumerate(variants))
     kwargs["variants"] += _sweep(data.get("sweep"))
     names = [v.name for v in kwargs["variants"]]
-    dup = {n for n in names if names.count(n) > 1}
+    dup = {n for n, count in collections.Counter(names).items() if count > 1}
     if dup:
         raise HmapsearchError(f"variants: duplicate names {sorted(dup)!r}")
     sc = Scenario(base_dir=base_dir, **kwargs)
-    for n in names:  # every variant must itself be valid
-        sc.resolve(n)
+    for v in sc.variants:  # every variant must itself be valid (linear in their number)
+        try:
+            sc.apply_variant(v)
+        except HmapsearchError as exc:
+            raise HmapsearchError(f"variant {v.name!r}: {exc}") from None
     return sc
 
 
@@ -580,6 +608,10 @@ def load_toml(path: str | Path, what: str, build):
         data = tomllib.loads(path.read_text(encoding="utf-8"))
     except OSError as exc:
         raise HmapsearchError(f"{what} {str(path)!r}: cannot read: {exc.strerror}") from None
+    except UnicodeDecodeError as exc:
+        raise HmapsearchError(f"{what} {str(path)!r}: not UTF-8 text (byte "
+                              f"{exc.object[exc.start]:#04x} at offset {exc.start}); TOML files "
+                              "are UTF-8") from None
     except tomllib.TOMLDecodeError as exc:
         raise HmapsearchError(f"{what} {str(path)!r}: not valid TOML: {exc}") from None
     try:

@@ -25,6 +25,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numba import njit
 
+from hmapsearch import guards
 from hmapsearch import target as tgt
 from hmapsearch.density import gaussian_initial, plan_step
 from hmapsearch.density.ftcs import barrier_weights
@@ -99,6 +100,7 @@ class TrialSetup:
 
 def build_map(scenario: Scenario) -> HospitabilityMap:
     """The scenario's hospitability map."""
+    guards.check_map(scenario)  # before anything is allocated
     m = scenario.map
     if m.kind == "cross":
         return cross(m.n, m.width, c=m.c)
@@ -172,6 +174,8 @@ def build_setup(scenario: Scenario, planner: Planner | None = None) -> TrialSetu
     else:
         lk = (grid.extent[1] / 2, grid.extent[3] / 2)
     lk_cell = grid.cell_of(*lk)
+    if h.roads is not None and d.last_known is not None:
+        guards.check_last_known(h.values, lk_cell, lk, "density.last_known")
     p0 = gaussian_initial(grid, lk, d.sigma0 * grid.dx, h)
     v = sc.vehicles
     if v.starts is None:
@@ -587,7 +591,9 @@ class _Recording:
         if not record:
             return cls(np.zeros((1, m, 2), np.int64), np.zeros((1, 2)),
                        np.zeros(0, np.int64), np.zeros((0, ny, nx)))
-        steps = np.array(sorted(set(setup.snapshots) | set(extra_steps)), dtype=np.int64)
+        steps = np.array(sorted(s for s in set(setup.snapshots) | set(extra_steps)
+                                if s <= setup.cap), dtype=np.int64)  # later ones never come
+        guards.check_recording(ny, nx, m, setup.cap, steps.size)
         return cls(np.zeros((setup.cap + 1, m, 2), np.int64), np.zeros((setup.cap + 1, 2)),
                    steps, np.zeros((steps.size, ny, nx)))
 
@@ -801,21 +807,9 @@ def _run_python(setup: TrialSetup, trng: np.random.Generator, rng: np.random.Gen
                          prior=_readonly(mp), positions=_readonly(pos), headings=_readonly(head),
                          converging=_readonly(conv), controlled=conv_ids,
                          last_known=(lk_r, lk_c), footprint=r, rng=rng)
-        moves = setup.planner.plan(state)
-        missing = set(conv_ids) - set(moves)
-        if missing or set(moves) - set(conv_ids):
-            raise HmapsearchError(
-                f"planner {setup.planner.name!r} must return a turn for vehicles "
-                f"{sorted(conv_ids)}, got {sorted(moves)}"
-            )
-        for v, t in moves.items():
-            t = int(t)
-            if t not in range(-3, 4) or not next_cell(pos[v, 0], pos[v, 1], head[v], t, ny,
-                                                      nx)[3]:
-                raise HmapsearchError(
-                    f"planner {setup.planner.name!r} returned turn {t!r} for vehicle {v} at "
-                    f"(row {pos[v, 0]}, col {pos[v, 1]}, heading {head[v]}): not admissible"
-                )
+        moves = guards.call_planner(setup.planner, state)
+        for v, t in guards.planner_turns(setup.planner.name, moves, conv_ids, pos, head, ny,
+                                         nx).items():
             turns[v] = t
         _move(pos, head, turns, ny, nx)
         tgt.target_step(tstate, h, setup.dirs, setup.junction[0], setup.junction[1], setup.jrad,

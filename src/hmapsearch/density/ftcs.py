@@ -22,6 +22,7 @@ import numpy as np
 
 from hmapsearch.density import kernels
 from hmapsearch.errors import HmapsearchError, StabilityError, ZeroMassError
+from hmapsearch.guards import SUBSTEPS_ENV, substep_limit
 from hmapsearch.hmap import HospitabilityMap, as_array
 
 BOUNDARIES = ("reflect", "absorb")
@@ -71,12 +72,19 @@ def courant_number(dt: float, sigma: float | tuple[float, float],
 
 def plan_step(dt: float, sigma: float | tuple[float, float],
               spacing: tuple[float, float] = (1.0, 1.0), *, strict: bool = False,
-              warn: bool = True) -> StepPlan:
+              warn: bool = True, max_substeps: int | None = None) -> StepPlan:
     """Split a step of ``dt`` into the fewest equal stable sub-steps.
+
+    Args:
+        max_substeps: Refuse a step that needs more sub-steps than this (default
+            :func:`hmapsearch.guards.substep_limit`, 10 000 unless
+            ``HMAPSEARCH_MAX_SUBSTEPS`` says otherwise): it would run for hours.
 
     Raises:
         StabilityError: ``strict`` and ``dt`` is above the stability bound.
-        HmapsearchError: ``dt``, ``sigma`` or ``spacing`` not finite and positive.
+        HmapsearchError: ``dt``, ``sigma`` or ``spacing`` not finite and positive; a step
+            that needs more than ``max_substeps`` sub-steps, or so many that the count
+            overflows.
     """
     if isinstance(dt, bool) or not isinstance(dt, (int, float, np.floating)) or not (
         math.isfinite(dt) and dt > 0
@@ -85,6 +93,9 @@ def plan_step(dt: float, sigma: float | tuple[float, float],
     sx, sy = _pair(sigma, "sigma")
     dx, dy = _pair(spacing, "spacing")
     courant = courant_number(dt, (sx, sy), (dx, dy))
+    if not math.isfinite(courant):
+        raise HmapsearchError(f"dt={dt!r} with sigma={(sx, sy)!r}, spacing={(dx, dy)!r}: "
+                              "dt·(σx²/Δx² + σy²/Δy²) overflows; lower dt or sigma")
     nsub = 1
     if courant > 1.0:
         bound = 1.0 / (sx * sx / (dx * dx) + sy * sy / (dy * dy))
@@ -94,6 +105,13 @@ def plan_step(dt: float, sigma: float | tuple[float, float],
                 f"dt·(σx²/Δx² + σy²/Δy²) = {courant:.6g} > 1; use dt <= {bound:.6g}"
             )
         nsub = math.ceil(courant - 1e-12)
+        limit = substep_limit() if max_substeps is None else max_substeps
+        if nsub > limit:
+            raise HmapsearchError(
+                f"dt={dt!r} with sigma={(sx, sy)!r}, spacing={(dx, dy)!r} needs {nsub} FTCS "
+                f"sub-steps per step, more than the limit of {limit}: lower dt or sigma (dt <= "
+                f"{bound * limit:.6g} keeps within it), or raise the limit with "
+                f"{SUBSTEPS_ENV}")
         if warn:
             warnings.warn(
                 f"dt={dt!r} exceeds the FTCS stability bound {bound:.6g}; "

@@ -15,7 +15,10 @@ results for the same seed.
 
 from __future__ import annotations
 
+import os
+import re
 from dataclasses import dataclass
+from pathlib import Path
 from typing import TYPE_CHECKING, ClassVar
 
 import numpy as np
@@ -97,26 +100,78 @@ class Planner:
 
 
 _IMPORTED: dict[str, object] = {}
+#: Set to ``1`` to let scenarios run the planner modules they name (as ``--allow-code`` does).
+ALLOW_CODE_ENV = "HMAPSEARCH_ALLOW_CODE"
+_ALLOW_CODE = [False]
+_DOTTED = re.compile(r"[A-Za-z_][A-Za-z0-9_]*(\.[A-Za-z_][A-Za-z0-9_]*)*")
+
+
+def allow_code(allowed: bool = True) -> None:
+    """Let (or stop letting) scenarios import the planner modules they name, in this process.
+
+    Code named in a scenario runs only with this consent, given by ``--allow-code`` on the
+    command line, by ``HMAPSEARCH_ALLOW_CODE=1``, or by calling this function.
+    """
+    _ALLOW_CODE[0] = bool(allowed)
+
+
+def code_allowed() -> bool:
+    """Whether scenarios may import the planner modules they name (see :func:`allow_code`)."""
+    env = os.environ.get(ALLOW_CODE_ENV, "").strip().lower()
+    return _ALLOW_CODE[0] or env in ("1", "true", "yes")
+
+
+def module_file(module: str, base_dir: str = ".") -> Path | None:
+    """The file a ``planner.module`` names, found without running anything (``None`` when a
+    dotted name is not found, or has no file)."""
+    import sys
+    from importlib.machinery import PathFinder
+
+    if module.endswith(".py"):
+        return (Path(base_dir) / module).resolve()
+    if module in sys.modules:
+        f = getattr(sys.modules[module], "__file__", None)
+        return Path(f) if f else None
+    path, spec, parts = None, None, module.split(".")
+    for i in range(len(parts)):
+        spec = PathFinder.find_spec(".".join(parts[: i + 1]), path)
+        if spec is None:
+            return None
+        path = spec.submodule_search_locations
+    return Path(spec.origin) if spec is not None and spec.has_location and spec.origin else None
 
 
 def import_planners(module: str, base_dir: str = ".") -> object:
     """Import a module (dotted name) or a ``.py`` file that registers planners; once each.
 
+    Importing runs the module's code, so it happens only with the user's consent
+    (:func:`code_allowed`); otherwise the refusal names the file.
+
     Raises:
-        HmapsearchError: the module cannot be imported (the message names it and why).
+        HmapsearchError: no consent, or the module cannot be imported (the message names it
+            and why), or it calls ``sys.exit`` while being imported.
     """
     import importlib
     import importlib.util
-    from pathlib import Path
 
     is_file = module.endswith(".py")
-    key = str((Path(base_dir) / module).resolve()) if is_file else module
+    if not is_file and not _DOTTED.fullmatch(module):
+        raise HmapsearchError(f"planner.module must be a dotted module name or a .py file, got "
+                              f"{module!r}")
+    where = module_file(module, base_dir)
+    if not code_allowed():
+        raise HmapsearchError(
+            f"planner.module {module!r} names Python code "
+            f"({str(where) if where is not None else 'a module on the import path'}); a scenario "
+            f"runs it only if you say so: pass --allow-code, or set {ALLOW_CODE_ENV}=1, if you "
+            "trust that file")
+    key = str(where) if is_file else module
     if key in _IMPORTED:
         return _IMPORTED[key]
     try:
         if is_file:
             path = Path(key)
-            if not path.exists():
+            if not path.is_file():
                 raise HmapsearchError(f"planner.module {module!r}: no such file {str(path)!r}")
             spec = importlib.util.spec_from_file_location(f"hmapsearch_user_{path.stem}", path)
             mod = importlib.util.module_from_spec(spec)
@@ -125,6 +180,9 @@ def import_planners(module: str, base_dir: str = ".") -> object:
             mod = importlib.import_module(module)
     except HmapsearchError:
         raise
+    except SystemExit as exc:
+        raise HmapsearchError(f"planner.module {module!r} called sys.exit({exc.code!r}) while "
+                              "being imported") from None
     except Exception as exc:
         raise HmapsearchError(f"planner.module {module!r}: cannot import: "
                               f"{type(exc).__name__}: {exc}") from None

@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from hmapsearch.errors import HmapsearchError
+from hmapsearch.outputs import atomic_path, write_text
 from hmapsearch.terrain import require_geo
 
 
@@ -43,10 +44,9 @@ def make_dem(path: Path, bounds_lonlat: tuple[float, float, float, float],
         cx, cy = w + fx * (e - w), s + fy * (n - s)
         r = 0.18 * (e - w)
         z += relief * a * np.exp(-((lon - cx) ** 2 + ((lat - cy) * 2) ** 2) / (r * r))
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with rasterio.open(path, "w", driver="GTiff", height=ny, width=nx, count=1,
-                       dtype="float32", crs="EPSG:4326",
-                       transform=from_origin(w, n, cell_deg, cell_deg)) as dst:
+    with atomic_path(path) as tmp, rasterio.open(
+            tmp, "w", driver="GTiff", height=ny, width=nx, count=1, dtype="float32",
+            crs="EPSG:4326", transform=from_origin(w, n, cell_deg, cell_deg)) as dst:
         dst.write(z.astype(np.float32)[None])
     return path
 
@@ -135,11 +135,11 @@ def prepare_example(out: Path, offroad: bool = False) -> tuple[Path, Path]:
     pad = 0.002
     make_dem(out / "dem.tif", (b[0] - pad, b[1] - pad, b[2] + pad, b[3] + pad))
     layers = out / "layers.toml"
-    layers.write_text(LAYERS.format(pbf=str(pbf).replace("\\", "/"),
-                                    offroad="true" if offroad else "false"), encoding="utf-8")
+    write_text(layers, LAYERS.format(pbf=str(pbf).replace("\\", "/"),
+                                     offroad="true" if offroad else "false"))
     lon, lat = junction_lonlat(pbf)
     scenario = out / "scenario.toml"
-    scenario.write_text(SCENARIO.format(lon=f"{lon:.7f}", lat=f"{lat:.7f}"), encoding="utf-8")
+    write_text(scenario, SCENARIO.format(lon=f"{lon:.7f}", lat=f"{lat:.7f}"))
     return layers, scenario
 
 

@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from hmapsearch.errors import HmapsearchError
+from hmapsearch.outputs import atomic_path, write_text
 from hmapsearch.terrain.build import TerrainMap
 
 
@@ -25,10 +26,10 @@ def write_geotiff(path: str | Path, bands: np.ndarray | list[np.ndarray], tm: Te
         stack = stack[None]
     stack = tm.to_raster(stack)
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with rasterio.open(path, "w", driver="GTiff", height=stack.shape[1], width=stack.shape[2],
-                       count=stack.shape[0], dtype="float64", crs=tm.crs,
-                       transform=tm.transform, compress="deflate") as dst:
+    with atomic_path(path) as tmp, rasterio.open(
+            tmp, "w", driver="GTiff", height=stack.shape[1], width=stack.shape[2],
+            count=stack.shape[0], dtype="float64", crs=tm.crs, transform=tm.transform,
+            compress="deflate") as dst:
         dst.write(stack)
         for i, d in enumerate(descriptions or []):
             dst.set_band_description(i + 1, d)
@@ -79,8 +80,8 @@ def write_netcdf(path: str | Path, snapshots: dict[int, np.ndarray], tm: Terrain
         attrs={"title": "hmapsearch density snapshots", "Conventions": "CF-1.8"},
     )
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    ds.to_netcdf(path, engine="netcdf4")
+    with atomic_path(path) as tmp:
+        ds.to_netcdf(tmp, engine="netcdf4")
     return path
 
 
@@ -115,8 +116,5 @@ def write_geojson(path: str | Path, tm: TerrainMap, paths: np.ndarray, modes: li
                          "geometry": {"type": "Point", "coordinates":
                                       [round(float(lon[k_detect]), 8),
                                        round(float(lat[k_detect]), 8)]}})
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps({"type": "FeatureCollection", "features": features}) + "\n",
-                    encoding="utf-8")
-    return path
+    return write_text(path, json.dumps({"type": "FeatureCollection", "features": features})
+                      + "\n")

@@ -1,0 +1,358 @@
+"""Guards at the edges of a run: resource estimates made before anything is allocated, and
+checks on what a planner of the user's hands back.
+
+A refusal is a :class:`~hmapsearch.errors.HmapsearchError` that names the field, the value and
+the estimate, and says how to raise the limit. The limits, each an environment variable:
+
+- ``HMAPSEARCH_MAX_MEMORY`` (a size such as ``64G``): default the memory available when the
+  check runs (``MemAvailable``, or the cgroup's limit when it is lower).
+- ``HMAPSEARCH_MAX_SUBSTEPS``: FTCS sub-steps per vehicle step, default 10 000.
+
+The estimates are measured peaks (RSS of a trial on a 3000 x 3000 map, of a worker process,
+of a resolved variant), rounded up.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import re
+import traceback
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from hmapsearch.errors import HmapsearchError
+
+if TYPE_CHECKING:
+    from hmapsearch.planners.base import Planner, SimState
+    from hmapsearch.scenario import Scenario
+
+MEMORY_ENV = "HMAPSEARCH_MAX_MEMORY"
+SUBSTEPS_ENV = "HMAPSEARCH_MAX_SUBSTEPS"
+DEFAULT_MAX_SUBSTEPS = 10_000
+
+#: A worker process with NumPy, Numba and the compiled kernels loaded (measured ~170 MB).
+PROCESS_BYTES = 200_000_000
+#: Bytes per cell of one trial: setup (map, weights, prior, targets, initial density) and the
+#: trial's work arrays (density buffers, search map, stamps); measured 97 + 1 per vehicle.
+TRIAL_CELL_BYTES = 112
+#: Bytes per cell while a terrain map is built (factor layers, rasterised roads, copies).
+TERRAIN_CELL_BYTES = 200
+#: Bytes per cell of a raster window: the band as float64, and the slope's gradients.
+RASTER_CELL_BYTES = 48
+#: Bytes per trial and variant of a Monte Carlo run (done set, found flags, ``T``).
+TRIAL_BYTES = 96
+#: Bytes per variant of a scenario, resolved (its sections, its overrides, its name).
+VARIANT_BYTES = 16_000
+
+_UNITS = {"": 1, "K": 10**3, "M": 10**6, "G": 10**9, "T": 10**12, "P": 10**15}
+
+
+# ---------------------------------------------------------------------------- limits
+def parse_size(text: str, name: str = MEMORY_ENV) -> int:
+    """``"64G"`` -> bytes (decimal units K, M, G, T, P; a trailing ``B`` allowed)."""
+    m = re.fullmatch(r"\s*([0-9]+(?:\.[0-9]*)?)\s*([KMGTP]?)B?\s*", str(text), re.IGNORECASE)
+    if m is None:
+        raise HmapsearchError(f"{name} must be a size such as 8G or 500M, got {text!r}")
+    return int(float(m.group(1)) * _UNITS[m.group(2).upper()])
+
+
+def format_bytes(n: float) -> str:
+    """Bytes in decimal units: ``1.2 GB``."""
+    for unit in ("B", "kB", "MB", "GB", "TB", "PB"):
+        if abs(n) < 1000 or unit == "PB":
+            return f"{n:.0f} {unit}" if unit == "B" else f"{n:.1f} {unit}"
+        n /= 1000
+    return f"{n:.1f} EB"  # pragma: no cover - the loop returns
+
+
+def _suggest(need: float) -> str:
+    """A value of the limit variable that would let ``need`` through."""
+    for unit, size in (("T", 10**12), ("G", 10**9), ("M", 10**6)):
+        if need >= size:
+            return f"{math.ceil(need / size)}{unit}"
+    return "1M"
+
+
+def _cgroup_free() -> int | None:
+    try:
+        limit = Path("/sys/fs/cgroup/memory.max").read_text().strip()
+        if limit == "max":
+            return None
+        used = int(Path("/sys/fs/cgroup/memory.current").read_text().strip())
+        return max(int(limit) - used, 0)
+    except (OSError, ValueError):
+        return None
+
+
+def available_memory() -> int:
+    """Memory available now: ``MemAvailable``, or the cgroup's free share when lower."""
+    avail = None
+    try:
+        for line in Path("/proc/meminfo").read_text().splitlines():
+            if line.startswith("MemAvailable:"):
+                avail = int(line.split()[1]) * 1024
+                break
+    except (OSError, ValueError, IndexError):
+        avail = None
+    if avail is None:
+        try:
+            avail = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_AVPHYS_PAGES")
+        except (ValueError, OSError, AttributeError):  # pragma: no cover - not POSIX
+            avail = 2**63
+    cg = _cgroup_free()
+    return min(avail, cg) if cg is not None else avail
+
+
+def memory_limit() -> tuple[int, str]:
+    """``(bytes, where the figure comes from)``: the variable when set, else what is free."""
+    text = os.environ.get(MEMORY_ENV)
+    if text:
+        return parse_size(text), f"allowed by {MEMORY_ENV}"
+    return available_memory(), "available"
+
+
+def check_memory(need: float, what: str, hint: str) -> None:
+    """Refuse ``what`` when it needs more memory than the limit.
+
+    Args:
+        need: Estimated bytes.
+        what: What needs them, naming the field and the value (``"map.n = 90000: ..."``).
+        hint: How to need less (``"use a smaller map"``).
+    """
+    limit, source = memory_limit()
+    if need > limit:
+        raise HmapsearchError(
+            f"{what} needs about {format_bytes(need)}, more than the {format_bytes(limit)} of "
+            f"memory {source}: {hint}, or raise the limit with {MEMORY_ENV}={_suggest(need)}")
+
+
+def substep_limit() -> int:
+    """The most FTCS sub-steps allowed per vehicle step (``HMAPSEARCH_MAX_SUBSTEPS``)."""
+    text = os.environ.get(SUBSTEPS_ENV)
+    if not text:
+        return DEFAULT_MAX_SUBSTEPS
+    try:
+        value = int(text)
+    except ValueError:
+        value = 0
+    if value < 1:
+        raise HmapsearchError(f"{SUBSTEPS_ENV} must be an integer >= 1, got {text!r}")
+    return value
+
+
+# ---------------------------------------------------------------------------- estimates
+def trial_bytes(ny: int, nx: int, vehicles: int) -> int:
+    """One trial's setup and work arrays."""
+    return ny * nx * (TRIAL_CELL_BYTES + vehicles)
+
+
+def recording_bytes(ny: int, nx: int, vehicles: int, steps: int, snapshots: int) -> int:
+    """A recorded trial: density snapshots and paths, kept and copied into the result."""
+    return 2 * (snapshots * ny * nx * 8 + (steps + 1) * (vehicles * 16 + 16))
+
+
+def npy_shape(path: Path, name: str) -> tuple[tuple[int, ...], np.dtype]:
+    """Shape and dtype from a ``.npy`` header, checked against the file's size; reads no data.
+
+    Raises:
+        HmapsearchError: not a ``.npy`` file, or shorter than its header says.
+    """
+    fmt = np.lib.format
+    try:
+        with open(path, "rb") as fh:
+            version = fmt.read_magic(fh)
+            reader = {(1, 0): fmt.read_array_header_1_0,
+                      (2, 0): fmt.read_array_header_2_0}.get(version)
+            if reader is not None:
+                shape, _, dtype = reader(fh)
+            else:  # version 3.0 (UTF-8 field names): NumPy's own reader
+                shape, _, dtype = fmt._read_array_header(fh, version)
+            offset = fh.tell()
+    except OSError as exc:
+        raise HmapsearchError(f"{name} {str(path)!r}: cannot read: {exc.strerror}") from None
+    except (ValueError, EOFError) as exc:
+        raise HmapsearchError(f"{name} {str(path)!r}: cannot read a .npy array: {exc}") from None
+    size = path.stat().st_size
+    need = offset + math.prod(shape) * dtype.itemsize
+    if not dtype.hasobject and size < need:
+        raise HmapsearchError(
+            f"{name} {str(path)!r}: the file is truncated: its header gives a {shape} "
+            f"{dtype} array of {format_bytes(need - offset)}, the file holds "
+            f"{format_bytes(size - offset)}")
+    return tuple(shape), dtype
+
+
+def map_shape(scenario: Scenario) -> tuple[int, int] | None:
+    """``(ny, nx)`` of a scenario's map without building it (``None`` for terrain maps, whose
+    size is checked when the layers are read).
+
+    Raises:
+        HmapsearchError: a ``.npy`` map that is not a 2-D array, truncated, or not ``.npy``.
+    """
+    m = scenario.map
+    if m.kind in ("cross", "three_roads"):
+        return (m.n, m.n)
+    if m.kind == "array":
+        path = Path(scenario.base_dir) / str(m.file)
+        shape, _ = npy_shape(path, "map.file")
+        if len(shape) != 2:
+            raise HmapsearchError(f"map.file {path.name!r} must be a 2-D array, got shape "
+                                  f"{shape}")
+        return (int(shape[0]), int(shape[1]))
+    return None
+
+
+def check_map(scenario: Scenario) -> None:
+    """Refuse a map that one trial could not hold in memory, before it is built."""
+    shape = map_shape(scenario)
+    if shape is None:
+        return
+    ny, nx = shape
+    m = scenario.map
+    field = f"map.n = {m.n}" if m.kind != "array" else f"map.file {m.file!r}"
+    check_memory(trial_bytes(ny, nx, scenario.vehicles.count),
+                 f"{field}: one trial on a {nx} x {ny} map", "use a smaller map")
+
+
+def check_recording(ny: int, nx: int, vehicles: int, steps: int, snapshots: int) -> None:
+    """Refuse a recorded trial (``run``) whose snapshots and paths would not fit."""
+    check_memory(recording_bytes(ny, nx, vehicles, steps, snapshots),
+                 f"run.snapshots and run.max_steps: recording {snapshots} density snapshot(s) "
+                 f"of {nx} x {ny} cells and {steps + 1} steps of paths",
+                 "record fewer snapshots (run.snapshots), or pass --no-gif")
+
+
+def check_grid(ny: int, nx: int, field: str) -> None:
+    """Refuse a terrain grid too large to build (``grid.extent`` / ``grid.cell``)."""
+    check_memory(ny * nx * TERRAIN_CELL_BYTES, f"{field}: a grid of {nx} x {ny} cells",
+                 "use a larger grid.cell or a smaller grid.extent")
+
+
+def check_raster(height: int, width: int, field: str) -> None:
+    """Refuse a raster window too large to read."""
+    check_memory(height * width * RASTER_CELL_BYTES,
+                 f"{field}: a window of {width} x {height} raster cells",
+                 "use a smaller grid.extent, or a coarser raster")
+
+
+def check_runs(trials: int, variants: int) -> None:
+    """Refuse a Monte Carlo run whose bookkeeping alone would not fit in memory."""
+    check_memory(trials * variants * TRIAL_BYTES,
+                 f"--trials {trials}: {trials} trial(s) of {variants} variant(s)",
+                 "run fewer trials, or fewer variants at a time (--variant)")
+
+
+def check_sweep(count: int, keys: list[str]) -> None:
+    """Refuse a ``[sweep]`` whose variants would not fit in memory, before making them."""
+    check_memory(count * VARIANT_BYTES,
+                 f"[sweep] over {', '.join(keys)}: {count} combinations",
+                 "sweep fewer values")
+
+
+def check_workers(workers: int, tasks: int, per_worker: int, flag: str = "--workers") -> int:
+    """The number of worker processes to start: at most one per task, and refused when that
+    many processes would not fit in memory or in the process limit.
+
+    Args:
+        workers: Requested.
+        tasks: Tasks to run.
+        per_worker: Bytes one worker needs besides :data:`PROCESS_BYTES`.
+        flag: The option that set ``workers``, for the message.
+    """
+    n = max(min(workers, tasks), 1)
+    try:
+        import resource
+
+        soft = resource.getrlimit(resource.RLIMIT_NPROC)[0]
+        if soft == resource.RLIM_INFINITY:
+            soft = -1
+    except (ImportError, AttributeError, OSError):  # pragma: no cover - not POSIX
+        soft = -1
+    if 0 <= soft <= n:
+        raise HmapsearchError(f"{flag} {workers}: {n} worker processes reach the limit of {soft} "
+                              "processes (ulimit -u): use fewer workers")
+    check_memory(n * (PROCESS_BYTES + per_worker), f"{flag} {workers}: {n} worker processes",
+                 "use fewer workers")
+    return n
+
+
+# ---------------------------------------------------------------------------- the model
+def check_last_known(values: np.ndarray, cell: tuple[int, int], where: tuple[float, float],
+                     field: str) -> None:
+    """On a road map the last sighting must lie on a road (``H > 0``): there the target starts
+    and from there it drives. Off the roads it could not move, and would be found at once."""
+    r, c = cell
+    if not values[r, c] > 0:
+        raise HmapsearchError(
+            f"{field} {[round(float(v), 3) for v in where]!r} lies on a cell with H = 0 "
+            f"(row {r}, col {c}), off the roads: on a road map the last sighting must be on a "
+            "road")
+
+
+# ---------------------------------------------------------------------------- user planners
+def _origin(exc: BaseException) -> str:
+    """``file:line`` of the frame that raised, for the message."""
+    frames = traceback.extract_tb(exc.__traceback__)
+    if not frames:
+        return ""
+    f = frames[-1]
+    return f" (at {Path(f.filename).name}:{f.lineno})"
+
+
+def call_planner(planner: Planner, state: SimState) -> Any:
+    """``planner.plan(state)``, with anything it raises turned into one line naming the
+    planner, the step and the vehicles (a write to the read-only state among them)."""
+    try:
+        return planner.plan(state)
+    except HmapsearchError:
+        raise
+    except (Exception, SystemExit) as exc:
+        who = f"planner {planner.name!r} at step {state.k} (vehicles {list(state.controlled)})"
+        if isinstance(exc, SystemExit):
+            raise HmapsearchError(f"{who} called sys.exit({exc.code!r}){_origin(exc)}") from None
+        if isinstance(exc, ValueError) and "read-only" in str(exc):
+            raise HmapsearchError(f"{who} wrote to the state, which is read-only: {exc}"
+                                  f"{_origin(exc)}") from None
+        raise HmapsearchError(f"{who} raised {type(exc).__name__}: {exc}{_origin(exc)}"
+                              ) from None
+
+
+def _turn(name: str, v: int, t: Any) -> int:
+    if isinstance(t, (bool, np.bool_)) or not isinstance(t, (int, np.integer)):
+        raise HmapsearchError(f"planner {name!r} returned turn {t!r} for vehicle {v}: a turn "
+                              "must be an integer in -3..3")
+    return int(t)
+
+
+def planner_turns(name: str, moves: Any, controlled: tuple[int, ...], pos: np.ndarray,
+                  head: np.ndarray, ny: int, nx: int) -> dict[int, int]:
+    """Check what a planner's ``plan`` returned: a dict with an admissible integer turn for
+    exactly the vehicles it controls.
+
+    Returns:
+        ``{vehicle: turn}`` as plain ints.
+
+    Raises:
+        HmapsearchError: naming the planner, the vehicle and the value.
+    """
+    from hmapsearch.vehicle import next_cell
+
+    if not isinstance(moves, dict):
+        raise HmapsearchError(f"planner {name!r} returned {moves!r} from plan(): it must return "
+                              f"a dict {{vehicle: turn}} for vehicles {list(controlled)}")
+    keys = set(moves)
+    if keys != set(controlled):
+        raise HmapsearchError(f"planner {name!r} must return a turn for vehicles "
+                              f"{sorted(controlled)}, got one for {sorted(keys, key=repr)}")
+    out: dict[int, int] = {}
+    for v in controlled:
+        t = _turn(name, v, moves[v])
+        if t not in range(-3, 4) or not next_cell(pos[v, 0], pos[v, 1], head[v], t, ny, nx)[3]:
+            raise HmapsearchError(
+                f"planner {name!r} returned turn {t!r} for vehicle {v} at (row {pos[v, 0]}, "
+                f"col {pos[v, 1]}, heading {head[v]}): not admissible")
+        out[v] = t
+    return out

@@ -176,7 +176,8 @@ def test_cli_json_export_and_errors(tmp_path):
     assert pq.read_table(tmp_path / "t.parquet").num_rows == 6
     for extra, match in ((["--trials", "0"], "--trials must be an integer >= 1"),
                          (["--variant", "nope"], "unknown variant 'nope'"),
-                         (["--dask", "tcp://127.0.0.1:9"], "cannot reach a scheduler")):
+                         (["--dask", "tcp://127.0.0.1:9", "--trials", "8"],
+                          "cannot reach a scheduler")):  # Dask is only asked when work is left
         bad = subprocess.run([*base, "--store", str(st), *extra], capture_output=True,
                              text=True, timeout=300)
         assert bad.returncode == 2

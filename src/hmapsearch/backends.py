@@ -19,7 +19,7 @@ from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wai
 from hmapsearch.errors import HmapsearchError
 
 #: Seconds to wait for a Dask scheduler to answer (``HMAPSEARCH_DASK_TIMEOUT``).
-DASK_TIMEOUT = 10.0
+DASK_TIMEOUT = 5.0
 DASK_TIMEOUT_ENV = "HMAPSEARCH_DASK_TIMEOUT"
 
 
@@ -98,7 +98,7 @@ class InlineBackend:
 
 
 def dask_timeout() -> float:
-    """Seconds to wait for a Dask scheduler (``HMAPSEARCH_DASK_TIMEOUT``, default 10)."""
+    """Seconds to wait for a Dask scheduler (``HMAPSEARCH_DASK_TIMEOUT``, default 5)."""
     text = os.environ.get(DASK_TIMEOUT_ENV)
     if not text:
         return DASK_TIMEOUT
@@ -128,31 +128,33 @@ def check_dask_address(address: str) -> None:
 
 
 def probe_scheduler(address: str, timeout: float) -> dict:
-    """Ask the scheduler at ``address`` who it is, within ``timeout`` seconds in all.
+    """Ask the scheduler at ``address`` who it is: connecting, the handshake and the answer
+    each within ``timeout`` seconds (an unreachable address fails after ``timeout``, a silent
+    listener after ``timeout + 1``).
 
     Dask's own client waits without limit for a listener that accepts the connection but never
-    answers; this asks first, under one deadline, and does not unpickle the answer.
+    answers; this asks first, under deadlines, and does not unpickle the answer.
 
     Raises:
-        HmapsearchError: no answer in time, or not a Dask scheduler.
+        HmapsearchError: unreachable, no answer in time, or not a Dask scheduler.
     """
     import asyncio
 
     from distributed.comm import connect
 
     async def ask() -> object:
-        comm = await connect(address, timeout=timeout, deserialize=False)
+        # Dask's connect gives up after `timeout` on a refused or unroutable address; the
+        # outer deadline, a little later, ends a handshake that never comes
+        comm = await asyncio.wait_for(connect(address, timeout=timeout, deserialize=False),
+                                      timeout + 1)
         try:
-            await comm.write({"op": "identity", "reply": True})
-            return await comm.read()
+            await asyncio.wait_for(comm.write({"op": "identity", "reply": True}), timeout)
+            return await asyncio.wait_for(comm.read(), timeout)
         finally:
             comm.abort()
 
-    async def bounded() -> object:
-        return await asyncio.wait_for(ask(), timeout)
-
     try:
-        info = asyncio.run(bounded())
+        info = asyncio.run(ask())
     except TimeoutError:
         raise HmapsearchError(f"--dask {address!r}: no answer from a scheduler within "
                               f"{timeout:g} s (set {DASK_TIMEOUT_ENV} to wait longer)") from None

@@ -40,8 +40,9 @@ PROCESS_BYTES = 200_000_000
 TRIAL_CELL_BYTES = 112
 #: Bytes per cell while a terrain map is built (factor layers, rasterised roads, copies).
 TERRAIN_CELL_BYTES = 200
-#: Bytes per cell of a raster window: the band as float64, and the slope's gradients.
-RASTER_CELL_BYTES = 48
+#: Bytes per cell of a raster window: the band as float64, the cell centres in longitude and
+#: latitude with their neighbours', the ground distances and the slope's gradients.
+RASTER_CELL_BYTES = 160
 #: Bytes per trial and variant of a Monte Carlo run (done set, found flags, ``T``).
 TRIAL_BYTES = 96
 #: Bytes per variant of a scenario, resolved (its sections, its overrides, its name).

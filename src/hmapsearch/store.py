@@ -66,9 +66,9 @@ def check_store(path: str | Path, digest: str, name: str) -> None:
     if rows.get("digest") not in (None, digest):
         other = rows.get("name")
         why = ("with other parameters, input files (map, layers, planner module) or another "
-               "hmapsearch version" if other == name else f"by scenario {other!r}, not by "
-               f"{name!r}")
-        raise HmapsearchError(f"--store {str(path)!r} was written {why} (digest "
+               "hmapsearch version" if other == name else f"not by {name!r}")
+        raise HmapsearchError(f"--store {str(path)!r} was written by scenario {other!r} {why} ("
+                              "digest "
                               f"{rows.get('digest')}; this run's digest is {digest}): use "
                               "another store file")
 

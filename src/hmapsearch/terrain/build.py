@@ -13,6 +13,7 @@ from hmapsearch.errors import HmapsearchError
 from hmapsearch.hmap import HospitabilityMap
 from hmapsearch.terrain import require_geo
 from hmapsearch.terrain.config import LayersConfig
+from hmapsearch.terrain.slope import slope_degrees
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -151,24 +152,72 @@ def _read_osm(path: Path, what: str):
     return gdf[gdf.geometry.notna() & ~gdf.geometry.is_empty]
 
 
-def read_raster(path: Path, what: str):
-    """``(array, transform, crs, nodata)`` of band 1 of a raster file."""
+@dataclass(frozen=True, kw_only=True)
+class RasterFile:
+    """A raster layer before its pixels are read: where it lies, and how big it is."""
+
+    path: Path
+    what: str
+    transform: object
+    crs: object
+    nodata: float | None
+    shape: tuple[int, int]
+
+
+def read_raster(path: Path, what: str) -> RasterFile:
+    """The georeferencing and size of band 1 of a raster file (no pixels are read yet: only
+    the window the grid needs is, by :func:`read_window`)."""
     import rasterio
     from rasterio.errors import RasterioIOError
 
     _exists(path, what)
     try:
         with rasterio.open(path) as src:
-            arr = src.read(1).astype(np.float64)
-            transform, crs, nodata = src.transform, src.crs, src.nodata
+            info = RasterFile(path=path, what=what, transform=src.transform, crs=src.crs,
+                              nodata=src.nodata, shape=(src.height, src.width))
     except RasterioIOError as exc:
         raise HmapsearchError(f"{what}.file {str(path)!r}: not a raster: "
                               f"{str(exc).splitlines()[0]}") from None
-    if crs is None:
+    if info.crs is None:
         raise HmapsearchError(f"{what}.file {str(path)!r}: the raster has no CRS")
-    if nodata is not None:
-        arr[arr == nodata] = np.nan
-    return arr, transform, crs, nodata
+    return info
+
+
+#: Raster cells read beyond the grid on each side: slopes there are central differences and
+#: the resampling kernels are whole.
+WINDOW_PAD = 8
+
+
+def read_window(r: RasterFile, crs, extent) -> tuple[np.ndarray, object, object, float | None]:
+    """``(array, transform, crs, nodata)`` of the part of a raster that covers ``extent``
+    (in ``crs``) and :data:`WINDOW_PAD` cells around it; nodata as NaN.
+
+    Raises:
+        HmapsearchError: the window would not fit in memory.
+    """
+    import rasterio
+    from rasterio.windows import Window
+
+    from hmapsearch import guards
+
+    b = _bounds_in(extent, crs, r.crs)
+    inv = ~r.transform
+    corners = [inv * (x, y) for x in (b[0], b[2]) for y in (b[1], b[3])]
+    h, w = r.shape
+    c0 = max(math.floor(min(c for c, _ in corners)) - WINDOW_PAD, 0)
+    c1 = min(math.ceil(max(c for c, _ in corners)) + WINDOW_PAD, w)
+    r0 = max(math.floor(min(q for _, q in corners)) - WINDOW_PAD, 0)
+    r1 = min(math.ceil(max(q for _, q in corners)) + WINDOW_PAD, h)
+    if c1 <= c0 or r1 <= r0:  # pragma: no cover - the overlap was checked with the grid
+        c0, c1, r0, r1 = 0, w, 0, h
+    guards.check_raster(r1 - r0, c1 - c0, f"{r.what}.file {r.path.name!r}")
+    window = Window(c0, r0, c1 - c0, r1 - r0)
+    with rasterio.open(r.path) as src:
+        arr = src.read(1, window=window).astype(np.float64)
+        transform = src.window_transform(window)
+    if r.nodata is not None:
+        arr[arr == r.nodata] = np.nan
+    return arr, transform, r.crs, r.nodata
 
 
 # ---------------------------------------------------------------------------- the grid
@@ -198,12 +247,10 @@ def _layer_bounds(cfg: LayersConfig, loaded: dict) -> list[tuple[str, Path, tupl
         if kind == "vector":
             out.append((what, path, tuple(data.total_bounds), data.crs))
         else:
-            arr, transform, crs, _ = data
-            h, w = arr.shape
             from rasterio.transform import array_bounds
 
-            west, south, east, north = array_bounds(h, w, transform)
-            out.append((what, path, (west, south, east, north), crs))
+            west, south, east, north = array_bounds(*data.shape, data.transform)
+            out.append((what, path, (west, south, east, north), data.crs))
     return out
 
 
@@ -239,6 +286,10 @@ def _make_grid(cfg: LayersConfig, loaded: dict):
     cell = cfg.grid.cell
     nx = max(math.ceil((extent[2] - extent[0]) / cell), 2)
     ny = max(math.ceil((extent[3] - extent[1]) / cell), 2)
+    from hmapsearch import guards
+
+    guards.check_grid(ny, nx, f"grid.cell = {cell:g} over an extent of "
+                      f"{extent[2] - extent[0]:.6g} x {extent[3] - extent[1]:.6g} (grid CRS)")
     extent = (extent[0], extent[1], extent[0] + nx * cell, extent[1] + ny * cell)
     transform = from_origin(extent[0], extent[3], cell, cell)
     return crs_obj, transform, extent, (ny, nx)
@@ -277,7 +328,7 @@ def _roads_layer(cfg, gdf, crs, transform, shape) -> np.ndarray:
                       transform, all_touched=True)
 
 
-def _landcover_layer(cfg, item, crs, transform, shape) -> np.ndarray:
+def _landcover_layer(cfg, item, crs, transform, shape, extent) -> np.ndarray:
     spec = cfg.landcover
     kind, data = item
     if kind == "vector":
@@ -291,7 +342,7 @@ def _landcover_layer(cfg, item, crs, transform, shape) -> np.ndarray:
         return _rasterize(zip(g.geometry, w, strict=True), shape, transform, fill=spec.default)
     from rasterio.enums import Resampling
 
-    codes = _warp(data, crs, transform, shape, Resampling.nearest)
+    codes = _warp(read_window(data, crs, extent), crs, transform, shape, Resampling.nearest)
     out = np.full(shape, spec.default)
     ok = np.isfinite(codes)
     lut = {int(float(k)): v for k, v in spec.weights.items() if _is_number(k)}
@@ -319,22 +370,10 @@ def _warp(data, crs, transform, shape, resampling) -> np.ndarray:
     return dst
 
 
-def slope_degrees(dem: np.ndarray, transform, crs) -> np.ndarray:
-    """Slope in degrees on the DEM's own grid, from its own cell size (metres)."""
-    dx, dy = abs(transform.a), abs(transform.e)
-    if crs.is_geographic:
-        h, _ = dem.shape
-        lat = transform.f + transform.e * (h / 2)
-        dx *= 111_320.0 * math.cos(math.radians(lat))
-        dy *= 110_540.0
-    gy, gx = np.gradient(dem, dy, dx)
-    return np.degrees(np.arctan(np.hypot(gx, gy)))
-
-
-def _dem_layer(cfg, data, crs, transform, shape) -> np.ndarray:
+def _dem_layer(cfg, data, crs, transform, shape, extent) -> np.ndarray:
     from rasterio.enums import Resampling
 
-    arr, src_transform, src_crs, nodata = data
+    arr, src_transform, src_crs, nodata = read_window(data, crs, extent)
     slope = slope_degrees(arr, src_transform, src_crs)
     return _warp((slope, src_transform, src_crs, nodata), crs, transform, shape,
                  Resampling.bilinear)
@@ -376,14 +415,14 @@ def build_terrain(cfg: LayersConfig) -> TerrainMap:
     factors: dict[str, np.ndarray] = {}
     off = np.full(shape, cfg.offroad_scale if cfg.offroad else 0.0)
     if "dem" in loaded:
-        slope = _dem_layer(cfg, loaded["dem"][1], crs, transform, shape)
+        slope = _dem_layer(cfg, loaded["dem"][1], crs, transform, shape, extent)
         w_slope = np.where(np.isfinite(slope), np.clip(1.0 - slope / cfg.dem.slope_max, 0, 1),
                            1.0)  # cells the DEM does not cover: no slope penalty
         factors["slope_deg"] = slope
         factors["w_slope"] = w_slope
         off = off * w_slope
     if "landcover" in loaded:
-        w_lc = _landcover_layer(cfg, loaded["landcover"], crs, transform, shape)
+        w_lc = _landcover_layer(cfg, loaded["landcover"], crs, transform, shape, extent)
         factors["w_landcover"] = w_lc
         off = off * w_lc
     h = off.copy()

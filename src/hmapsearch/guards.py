@@ -165,12 +165,11 @@ def npy_shape(path: Path, name: str) -> tuple[tuple[int, ...], np.dtype]:
     try:
         with open(path, "rb") as fh:
             version = fmt.read_magic(fh)
-            reader = {(1, 0): fmt.read_array_header_1_0,
-                      (2, 0): fmt.read_array_header_2_0}.get(version)
-            if reader is not None:
-                shape, _, dtype = reader(fh)
-            else:  # version 3.0 (UTF-8 field names): NumPy's own reader
-                shape, _, dtype = fmt._read_array_header(fh, version)
+            if version not in ((1, 0), (2, 0), (3, 0)):
+                raise ValueError(f"unknown .npy format version {version}")
+            # version 3.0 differs from 2.0 only in allowing UTF-8 in the header's field names
+            reader = fmt.read_array_header_1_0 if version == (1, 0) else fmt.read_array_header_2_0
+            shape, _, dtype = reader(fh)
             offset = fh.tell()
     except OSError as exc:
         raise HmapsearchError(f"{name} {str(path)!r}: cannot read: {exc.strerror}") from None

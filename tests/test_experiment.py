@@ -192,9 +192,19 @@ def test_ctrl_c_stops_cleanly_and_keeps_the_store(tmp_path):
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             start_new_session=True)
     deadline = time.time() + 120
-    while time.time() < deadline and not st.exists():
-        time.sleep(0.2)
-    time.sleep(1.5)
+
+    def stored() -> int:
+        try:
+            con = sqlite3.connect(f"file:{st}?mode=ro", uri=True, timeout=1)
+            try:
+                return con.execute("SELECT COUNT(*) FROM trials").fetchone()[0]
+            finally:
+                con.close()
+        except sqlite3.Error:
+            return 0
+
+    while time.time() < deadline and not stored():  # the run is under way: trials stored
+        time.sleep(0.05)
     os.killpg(proc.pid, signal.SIGINT)  # what Ctrl-C sends to the foreground group
     _, err = proc.communicate(timeout=120)
     if proc.returncode == 0:

@@ -9,6 +9,7 @@ leaves whole rows only, and running again skips them. One run writes a store at 
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import os
 import sqlite3
@@ -51,8 +52,8 @@ def _fail(path: Path | None, exc: sqlite3.Error) -> HmapsearchError:
 def check_store(path: str | Path, digest: str, name: str) -> None:
     """Raise if the store at ``path`` exists and belongs to another scenario. Writes nothing."""
     path = Path(path)
-    if not path.exists():
-        return
+    if not path.exists() or (path.is_file() and path.stat().st_size == 0):
+        return  # nothing stored yet (an empty file is an empty SQLite database)
     if path.is_dir():
         raise HmapsearchError(f"--store {str(path)!r} is a folder, not a store file")
     try:
@@ -96,6 +97,7 @@ class Store:
                 except OSError as exc:
                     raise HmapsearchError(f"--store {str(self.path)!r}: cannot create its "
                                           f"folder: {exc.strerror}") from None
+        new = self.path is not None and not self.path.exists()
         try:
             if self.readonly:
                 self.con = sqlite3.connect(f"file:{self.path}?mode=ro", uri=True)
@@ -106,6 +108,11 @@ class Store:
                 self.con.execute("INSERT OR IGNORE INTO meta VALUES ('digest', ?)", (digest,))
                 self.con.execute("INSERT OR IGNORE INTO meta VALUES ('name', ?)", (name,))
         except sqlite3.Error as exc:
+            with contextlib.suppress(Exception):
+                self.con.close()
+            if new and self.path is not None:  # a store that could not be made is not left
+                with contextlib.suppress(OSError):
+                    self.path.unlink()
             raise _fail(self.path, exc) from None
 
     def lock(self) -> bool:

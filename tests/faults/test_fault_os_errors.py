@@ -1,0 +1,163 @@
+"""Class 5, OS errors and half-written files: a full disk, a file-size limit, read-only and
+immutable folders, output paths of the wrong kind, a closed stdout, files that are not UTF-8, a
+damaged Numba cache, a damaged store page. Each is one line, exit 2; outputs are whole or
+absent; output options are checked before any trial runs."""
+
+from __future__ import annotations
+
+import json
+import os
+import resource
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from faultkit import ROOT, assert_one_line, cli
+
+from hmapsearch.errors import HmapsearchError
+
+FIG4 = ROOT / "scenarios" / "paper" / "fig4.toml"
+TABLE1 = ROOT / "scenarios" / "paper" / "table1.toml"
+MC = ["--trials", "4", "--workers", "1", "--no-progress", "--variant", "ppp/1"]
+
+
+def assert_whole(folder: Path) -> None:
+    """No temporary file is left, and every output there is complete."""
+    for f in Path(folder).rglob("*"):
+        assert ".tmp" not in f.name, f
+        data = f.read_bytes() if f.is_file() else None
+        if f.suffix == ".png":
+            assert data.endswith(b"IEND\xaeB`\x82"), f
+        elif f.suffix == ".gif":
+            assert data.endswith(b";"), f
+        elif f.suffix == ".json":
+            json.loads(data)
+
+
+def _fill(disk: Path, leave: int) -> None:
+    """Fill the disk, then free ``leave`` bytes."""
+    f = disk / "filler"
+    with open(f, "wb", buffering=0) as fh:
+        try:
+            while True:
+                fh.write(b"\0" * 4096)
+        except OSError:
+            pass
+    with open(f, "r+b") as fh:
+        fh.truncate(max(f.stat().st_size - leave, 0))
+
+
+def test_a_full_disk_is_one_line_and_leaves_whole_files(small_disk, tmp_path):
+    out = small_disk / "o"
+    _fill(small_disk, 150_000)
+    assert_one_line(cli("run", FIG4, "--out", out), f"{out}/", ": No space left on device")
+    assert_whole(out)
+    _fill(small_disk, 0)
+    assert_one_line(cli("mc", TABLE1, *MC, "--store", small_disk / "s.sqlite"), "--store",
+                    "database or disk is full")
+    assert not (small_disk / "s.sqlite").exists()  # no empty store left to trip on later
+
+
+def _fsize_limit(nbytes: int):
+    def limit() -> None:
+        resource.setrlimit(resource.RLIMIT_FSIZE, (nbytes, nbytes))
+    return limit
+
+
+def test_a_file_size_limit_is_one_line_and_leaves_whole_files(tmp_path):
+    assert cli("run", FIG4, "--out", tmp_path / "warm", "--no-gif").returncode == 0
+    out = tmp_path / "o"
+    proc = cli("run", FIG4, "--out", out, preexec_fn=_fsize_limit(60_000))  # like ulimit -f
+    assert_one_line(proc, "File too large")
+    assert_whole(out)
+    assert not (out / "search.gif").exists()
+
+
+def test_read_only_and_immutable_folders_are_refused_before_any_trial(tmp_path, make_readonly):
+    ro = tmp_path / "ro"
+    ro.mkdir()
+    make_readonly(ro)
+    assert_one_line(cli("run", FIG4, "--out", ro / "o"), f"--out '{ro / 'o'}': cannot write in")
+    st = tmp_path / "s.sqlite"
+    assert_one_line(cli("mc", TABLE1, *MC, "--store", st, "--csv", ro / "t.csv"),
+                    "--csv", "cannot write in")
+    assert not st.exists()  # refused before the store was even made
+    assert_one_line(cli("mc", TABLE1, *MC, "--store", ro / "s.sqlite"), "--store",
+                    "cannot write in")
+
+
+def test_output_paths_of_the_wrong_kind_are_refused_before_any_trial(tmp_path):
+    (tmp_path / "afile").write_text("x")
+    assert_one_line(cli("run", FIG4, "--out", tmp_path / "afile"), "is a file, not a folder")
+    assert_one_line(cli("run", FIG4, "--out", tmp_path / "afile" / "sub"), "is not a folder")
+    (tmp_path / "adir").mkdir()
+    st = tmp_path / "s.sqlite"
+    assert_one_line(cli("mc", TABLE1, *MC, "--store", st, "--csv", tmp_path / "adir"),
+                    "--csv", "is a folder, not a file")
+    assert_one_line(cli("mc", TABLE1, *MC, "--store", tmp_path / "adir"),
+                    "--store", "is a folder")
+    assert_one_line(cli("mc", TABLE1, *MC, "--csv", tmp_path / "t.csv"),
+                    "--csv and --parquet export a --store: give one")
+    assert not st.exists()
+
+
+def test_a_closed_stdout_is_one_line(tmp_path):
+    proc = subprocess.Popen([sys.executable, "-m", "hmapsearch.cli", "mc", str(TABLE1), *MC,
+                             "--json"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True)
+    proc.stdout.close()  # like `| head` that has already gone
+    err = proc.stderr.read()
+    assert proc.wait(timeout=300) == 2, err
+    assert err.count("\n") == 1 and "broken pipe" in err and "Exception ignored" not in err
+
+
+def test_files_that_are_not_utf8_are_one_line(tmp_path):
+    p = tmp_path / "latin1.toml"
+    p.write_bytes('name = "café"\n'.encode("latin-1"))
+    assert_one_line(cli("mc", p, "--no-progress"), "not UTF-8 text (byte 0xe9 at offset 11)")
+    pytest.importorskip("rasterio")
+    assert_one_line(cli("hmap", "build", p, "--out", tmp_path / "h.tif"),
+                    "layers", "not UTF-8 text")
+
+
+def test_a_damaged_numba_cache_says_which_folder_to_delete(tmp_path):
+    from hmapsearch import _jitcache
+    from hmapsearch.scenario import Scenario
+    from hmapsearch.sim import build_setup, run_trials, trial_seed
+
+    run_trials(build_setup(Scenario()), [trial_seed(0, 0)])  # the kernels are in the cache
+    cache = tmp_path / "numba"
+    shutil.copytree(_jitcache.cache_dir(), cache)
+    damaged = 0
+    for f in cache.rglob("*.nbi"):
+        with open(f, "r+b") as fh:
+            fh.truncate(30)
+        damaged += 1
+    assert damaged
+    assert_one_line(cli("mc", TABLE1, *MC, env={"NUMBA_CACHE_DIR": str(cache)}),
+                    f"the Numba cache of compiled kernels in '{cache}' cannot be used",
+                    "delete that folder and run again")
+
+
+def test_a_damaged_store_page_is_one_line(tmp_path):
+    from hmapsearch.experiment import run_experiment, store_digest
+    from hmapsearch.scenario import load_scenario
+    from hmapsearch.store import Store
+
+    sc = load_scenario(TABLE1)
+    st = tmp_path / "s.sqlite"
+    db = Store(st, store_digest(sc), sc.name)
+    db.add([{"variant": "ppp/1", "trial": i, "found": 1, "T": 3, "k_detect": 3, "k_arrival": 0,
+             "steps": 4, "false_alarms": 0, "static_found": 0, "seconds": 0.0}
+            for i in range(4000)])
+    db.close()
+    with open(st, "r+b") as fh:  # overwrite pages in the middle of the trials table
+        fh.seek(os.path.getsize(st) // 2)
+        fh.write(b"\xff" * 8192)
+    assert_one_line(cli("mc", TABLE1, *MC, "--store", st), "--store", "malformed",
+                    ".recover")
+    with pytest.raises(HmapsearchError, match="malformed"):
+        run_experiment(sc, trials=5000, variants=["ppp/1"], workers=1, store=str(st),
+                       progress=False)

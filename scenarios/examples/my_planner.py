@@ -1,7 +1,8 @@
 """An example of a planner of your own, registered by name and used from a scenario.
 
 ``scenarios/examples/custom_planner.toml`` names this file as ``planner.module``; then
-``hmapsearch run scenarios/examples/custom_planner.toml`` or ``hmapsearch mc`` use it like a
+``hmapsearch run scenarios/examples/custom_planner.toml --allow-code`` or ``hmapsearch mc``
+(with ``--allow-code`` too: the scenario runs this file only with your consent) use it like a
 built-in planner (in the Python loop, since it has no compiled form).
 """
 

@@ -45,8 +45,9 @@ TERRAIN_CELL_BYTES = 200
 RASTER_CELL_BYTES = 160
 #: Bytes per trial and variant of a Monte Carlo run (done set, found flags, ``T``).
 TRIAL_BYTES = 96
-#: Bytes per variant of a scenario, resolved (its sections, its overrides, its name).
-VARIANT_BYTES = 16_000
+#: Bytes per variant of a scenario: the variant, its resolved scenario and its summary
+#: (measured ~760 B for the first two).
+VARIANT_BYTES = 2_000
 
 _UNITS = {"": 1, "K": 10**3, "M": 10**6, "G": 10**9, "T": 10**12, "P": 10**15}
 

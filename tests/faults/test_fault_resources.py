@@ -81,7 +81,7 @@ def test_trial_counts_and_sweeps_are_refused_before_they_are_made(tmp_path):
     p.write_text(f'[sweep]\n"run.seed" = [{values}]\n"run.max_steps" = [{values}]\n'
                  f'"target.speed" = [{", ".join(str(i / 10000) for i in range(1000))}]\n')
     assert_one_line(cli("mc", p, "--no-progress"), "[sweep] over run.seed, run.max_steps, "
-                    "target.speed: 1000000000 combinations needs about 16.0 TB")
+                    "target.speed: 1000000000 combinations needs about 2.0 TB")
 
 
 def test_workers_are_capped_at_the_tasks_and_refused_beyond_memory(tmp_path, monkeypatch):

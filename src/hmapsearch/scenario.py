@@ -288,12 +288,12 @@ class PlannerConfig:
                                   f"{self.module!r}")
 
     def make(self, base_dir: str = "."):
-        """The planner: the registered class by ``name``, ``module`` imported first when the
-        name is not registered yet (importing runs code: it needs the user's consent, see
+        """The planner: the registered class by ``name``, ``module`` imported first unless
+        ``name`` is a built-in planner (importing runs code: it needs the user's consent, see
         :func:`hmapsearch.planners.base.allow_code`)."""
-        from hmapsearch.planners.base import get_planner, import_planners, planner_names
+        from hmapsearch.planners.base import get_planner, import_planners, is_builtin
 
-        if self.module is not None and self.name not in planner_names():
+        if self.module is not None and not is_builtin(self.name):
             import_planners(self.module, base_dir)
         return get_planner(self.name, **self.params())
 

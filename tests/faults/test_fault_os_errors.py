@@ -52,7 +52,8 @@ def _fill(disk: Path, leave: int) -> None:
 def test_a_full_disk_is_one_line_and_leaves_whole_files(small_disk, tmp_path):
     out = small_disk / "o"
     _fill(small_disk, 150_000)
-    assert_one_line(cli("run", FIG4, "--out", out), f"{out}/", ": No space left on device")
+    assert_one_line(cli("run", FIG4, "--out", out, "--no-gif"), f"{out}/",
+                    ": No space left on device")
     assert_whole(out)
     _fill(small_disk, 0)
     assert_one_line(cli("mc", TABLE1, *MC, "--store", small_disk / "s.sqlite"), "--store",

@@ -32,15 +32,16 @@ CASES = [
 
 @pytest.fixture(autouse=True)
 def _consent(monkeypatch):
+    from hmapsearch.planners import base
+
     monkeypatch.setenv("HMAPSEARCH_ALLOW_CODE", "1")
+    yield
+    base._REGISTRY.pop("mine", None)  # each case registers its own planner "mine"
+    base._IMPORTED.clear()
 
 
 @pytest.mark.parametrize(("body", "match"), CASES, ids=[c[0][:20] for c in CASES])
 def test_a_bad_plan_is_one_error_naming_planner_vehicle_and_value(tmp_path, body, match):
-    from hmapsearch.planners import base
-
-    base._REGISTRY.pop("mine", None)  # each case registers its own planner "mine"
-    base._IMPORTED.clear()
     setup = build_setup(load_scenario(write_planner(tmp_path, body)))
     with pytest.raises(HmapsearchError, match=match):
         run_trial(setup, 0)

@@ -197,6 +197,13 @@ def planner_names() -> list[str]:
     return sorted(_REGISTRY)
 
 
+def is_builtin(name: str) -> bool:
+    """Whether ``name`` is one of the planners that come with hmapsearch."""
+    planner_names()
+    cls = _REGISTRY.get(name)
+    return cls is not None and cls.__module__.startswith("hmapsearch.")
+
+
 def get_planner(name: str, **params: object) -> Planner:
     """A new planner by registry name.
 

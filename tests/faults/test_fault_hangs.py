@@ -72,12 +72,12 @@ def test_a_dask_address_that_does_not_answer_fails_within_the_timeout(greeting, 
         t0 = time.monotonic()
         proc = cli("mc", TABLE1, "--trials", "2", "--no-progress", "--dask",
                    f"tcp://127.0.0.1:{server.port}", env={"HMAPSEARCH_DASK_TIMEOUT": "1"},
-                   timeout=120)
+                   timeout=60)
         took = time.monotonic() - t0
     finally:
         server.close()
     assert_one_line(proc, needle)
-    assert took < 60  # a hang would run into the subprocess timeout instead
+    assert took < 30  # a hang would run into the subprocess timeout instead
 
 
 @pytest.mark.parametrize("address", ["tcp://foo:bar:baz", "http://127.0.0.1:8786",

@@ -68,6 +68,18 @@ def test_consent_by_flag_or_variable_reaches_the_pool_workers(tmp_path):
     assert "2 trial(s) run, 10 taken from the store" in proc.stdout
 
 
+def test_consent_travels_with_each_task_to_workers_that_did_not_inherit_it(tmp_path):
+    # a spawned or Dask worker starts without the parent's consent: the task carries it
+    from hmapsearch.experiment import run_chunk
+
+    sc = load_scenario(write_planner(tmp_path, "return {v: 0}", name="carried"))
+    with pytest.raises(HmapsearchError, match="names Python code"):
+        run_chunk(sc, None, [0], None, False)
+    rows = run_chunk(sc, None, [0, 1], None, True)
+    assert [r["trial"] for r in rows] == [0, 1]
+    base._REGISTRY.pop("carried", None)
+
+
 def test_sys_exit_in_a_module_is_an_error_not_a_clean_exit(tmp_path):
     sc = write_planner(tmp_path, "return {v: 0}", extra="import sys\nsys.exit(0)\n")
     assert_one_line(cli("mc", sc, "--trials", "2", "--no-progress", "--allow-code"),

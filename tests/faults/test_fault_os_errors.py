@@ -5,6 +5,7 @@ absent; output options are checked before any trial runs."""
 
 from __future__ import annotations
 
+import importlib.util
 import json
 import os
 import resource
@@ -13,6 +14,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 from faultkit import ROOT, assert_one_line, cli
 
@@ -162,3 +164,62 @@ def test_a_damaged_store_page_is_one_line(tmp_path):
     with pytest.raises(HmapsearchError, match="malformed"):
         run_experiment(sc, trials=5000, variants=["ppp/1"], workers=1, store=str(st),
                        progress=False)
+
+
+def test_every_writer_goes_through_a_temporary_file(tmp_path, monkeypatch):
+    """The rename that completes a write fails (as on a full disk): each target keeps its old
+    contents and no temporary file is left."""
+    import types
+
+    from hmapsearch import outputs, plot
+    from hmapsearch.hmap import cross
+    from hmapsearch.runner import write_record
+    from hmapsearch.scenario import Scenario
+    from hmapsearch.sim import build_setup, run_trial
+    from hmapsearch.store import export_csv, export_parquet
+
+    def refuse(src, dst):
+        raise OSError(28, "No space left on device")
+
+    sc = Scenario().override({"run.max_steps": 10})
+    setup = build_setup(sc)
+    result = run_trial(setup, 0, record=True)
+    row = {"variant": "v", "trial": 0, "found": 1, "T": 1, "k_detect": 1, "k_arrival": 0,
+           "steps": 2, "false_alarms": 0, "static_found": 0, "seconds": 0.1}
+    h = cross(8, 1)
+    writers = {
+        "t.csv": lambda p: export_csv([row], p),
+        "t.json": lambda p: write_record(sc, setup, result, p),
+        "f.png": lambda p: plot.fig1_hmaps([h], p, titles=("x",)),
+        "a.gif": lambda p: plot.animate_search(h, [h.values] * 2, np.zeros((2, 1, 2), int),
+                                              np.zeros((2, 2)), p),
+    }
+    if importlib.util.find_spec("pyarrow"):
+        writers["t.parquet"] = lambda p: export_parquet([row], p)
+    if importlib.util.find_spec("rasterio") and importlib.util.find_spec("xarray"):
+        writers.update(_gis_writers(h))
+    monkeypatch.setattr(outputs, "os", types.SimpleNamespace(**{**vars(os), "replace": refuse}))
+    for name, write in writers.items():
+        target = tmp_path / name
+        target.write_bytes(b"old")
+        with pytest.raises(OSError, match="No space left"):
+            write(target)
+        assert target.read_bytes() == b"old", name
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(writers)
+
+
+def _gis_writers(h):
+    from rasterio.crs import CRS
+    from rasterio.transform import from_origin
+
+    from hmapsearch.terrain.build import TerrainMap
+    from hmapsearch.terrain.io import write_geojson, write_geotiff, write_netcdf
+
+    tm = TerrainMap(hmap=h, crs=CRS.from_epsg(32635).to_wkt(),
+                    transform=from_origin(500000, 6650080, 10, 10), cell=10.0,
+                    extent=(500000, 6650000, 500080, 6650080))
+    t = {"start_time": "2004-06-30T12:00:00Z", "step_seconds": 1.0}
+    return {"h.tif": lambda p: write_geotiff(p, h.values, tm),
+            "d.nc": lambda p: write_netcdf(p, {0: h.values}, tm, **t),
+            "p.geojson": lambda p: write_geojson(p, tm, np.zeros((2, 1, 2), int), ["converging"],
+                                                np.zeros((2, 2)), None, **t)}

@@ -81,9 +81,21 @@ def peak_rss_mb(trials: int) -> tuple[float, float]:
     return float(out[0]), float(out[1]) / 1024
 
 
+def sweeps() -> None:
+    header("Sweeps: load and validate a [sweep] of n variants (linear in n)")
+    from hmapsearch.scenario import scenario_from_dict
+
+    for n in (1000, 4000, 16000):
+        t0 = time.perf_counter()
+        scenario_from_dict({"sweep": {"run.seed": list(range(n))}})
+        wall = time.perf_counter() - t0
+        print(f"n = {n:>6}: {wall:6.2f} s, {1e6 * wall / n:5.0f} us per variant")
+
+
 def main() -> None:
     engines()
     workers()
+    sweeps()
     header(f"hmapsearch reproduce all, N = 50 per row, {os.cpu_count()} workers")
     reproduce_all(2)  # warm the compile cache
     wall = reproduce_all(50)

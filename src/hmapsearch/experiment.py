@@ -45,13 +45,11 @@ def run_chunk(scenario: Scenario, variant: str | None, indices: list[int],
             process that started the run).
     """
     from hmapsearch import _jitcache
-    from hmapsearch.planners.base import allow_code as _allow
+    from hmapsearch.planners.base import consent
     from hmapsearch.sim import build_setup, run_trials, trial_seed
 
-    if allow_code:
-        _allow(True)
     key = (digest or store_digest(scenario), variant)
-    with _jitcache.guard():
+    with consent(allow_code), _jitcache.guard():
         setup = _SETUPS.get(key)
         if setup is None:
             _SETUPS.clear()  # one scenario at a time per worker

@@ -77,6 +77,7 @@ def test_consent_travels_with_each_task_to_workers_that_did_not_inherit_it(tmp_p
         run_chunk(sc, None, [0], None, False)
     rows = run_chunk(sc, None, [0, 1], None, True)
     assert [r["trial"] for r in rows] == [0, 1]
+    assert not base.code_allowed()  # for that task only
     base._REGISTRY.pop("carried", None)
 
 

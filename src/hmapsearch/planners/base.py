@@ -15,8 +15,10 @@ results for the same seed.
 
 from __future__ import annotations
 
+import contextlib
 import os
 import re
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, ClassVar
@@ -113,6 +115,18 @@ def allow_code(allowed: bool = True) -> None:
     command line, by ``HMAPSEARCH_ALLOW_CODE=1``, or by calling this function.
     """
     _ALLOW_CODE[0] = bool(allowed)
+
+
+@contextlib.contextmanager
+def consent(allowed: bool) -> Iterator[None]:
+    """Within the block, the consent of :func:`allow_code` is given when ``allowed`` (as a task
+    carries it to a worker process); afterwards it is what it was."""
+    before = _ALLOW_CODE[0]
+    _ALLOW_CODE[0] = before or bool(allowed)
+    try:
+        yield
+    finally:
+        _ALLOW_CODE[0] = before
 
 
 def code_allowed() -> bool:

@@ -29,13 +29,6 @@ class _Terminated(KeyboardInterrupt):
         self.signum = signum
 
 
-def _consent(args: argparse.Namespace) -> None:
-    if getattr(args, "allow_code", False):
-        from hmapsearch.planners.base import allow_code
-
-        allow_code(True)
-
-
 def _demo(args: argparse.Namespace) -> int:
     from hmapsearch import demo
     from hmapsearch.outputs import check_output_dir
@@ -48,7 +41,6 @@ def _run(args: argparse.Namespace) -> int:
     from hmapsearch.outputs import check_output_dir
     from hmapsearch.runner import prepare, run_one, summary
 
-    _consent(args)
     sc = prepare(args.scenario, variant=args.variant, planner=args.planner,
                  converging=args.converging, seed=args.seed)
     out = Path(args.out) if args.out else Path("out") / sc.name
@@ -66,7 +58,6 @@ def _mc(args: argparse.Namespace) -> int:
     from hmapsearch.experiment import format_table, run_experiment
     from hmapsearch.scenario import load_scenario
 
-    _consent(args)
     _check_mc_outputs(args)
     sc = load_scenario(args.scenario)
     if args.seed is not None:
@@ -291,12 +282,14 @@ def _detach_stdout() -> None:
 
 def main(argv: list[str] | None = None) -> int:
     from hmapsearch import _jitcache
+    from hmapsearch.planners.base import consent
 
     parser = build_parser()
     args = parser.parse_args(argv)
     source = getattr(args, "scenario", None)
     try:
-        with _stop_signals(), warnings.catch_warnings(), _jitcache.guard():
+        with (_stop_signals(), warnings.catch_warnings(), _jitcache.guard(),
+              consent(getattr(args, "allow_code", False))):
             warnings.simplefilter("default")
             warnings.simplefilter("ignore", PendingDeprecationWarning)  # third-party noise
             code = int(args.func(args) or 0)

@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
+from hmapsearch import guards
 from hmapsearch import target as tgt
 from hmapsearch.density import gaussian_initial, plan_step
 from hmapsearch.density.model import density_model
@@ -27,6 +28,7 @@ from hmapsearch.vehicle import VehicleStart, corner_starts
 
 def build_map(scenario: Scenario) -> HospitabilityMap:
     """The scenario's hospitability map."""
+    guards.check_map(scenario)  # before anything is allocated
     m = scenario.map
     if m.kind == "cross":
         return cross(m.n, m.width, c=m.c)
@@ -156,6 +158,8 @@ def build_setup(scenario: Scenario, planner: Planner | None = None) -> TrialSetu
     step = plan_step(d.dt, d.sigma, grid.spacing, strict=d.strict, warn=False)
     lk = _last_known(sc, h)
     lk_cell = grid.cell_of(*lk)
+    if h.roads is not None and d.last_known is not None:
+        guards.check_last_known(h.values, lk_cell, lk, "density.last_known")
     starts, conv = _vehicles(sc, grid, lk_cell)
     half, roads, angles, jrad = _target_start(sc, h, lk)
     if planner is None:

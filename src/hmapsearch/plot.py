@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from hmapsearch.hmap import HospitabilityMap
+from hmapsearch.outputs import atomic_path
 
 
 def pyplot():
@@ -32,9 +33,11 @@ def _road_cmap():
 
 def save_figure(fig, path: str | Path) -> Path:
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110, bbox_inches="tight", metadata={"Software": None})
-    pyplot().close(fig)
+    try:
+        with atomic_path(path) as tmp:
+            fig.savefig(tmp, dpi=110, bbox_inches="tight", metadata={"Software": None})
+    finally:
+        pyplot().close(fig)
     return path
 
 
@@ -335,9 +338,11 @@ def animate_search(hmap: HospitabilityMap, densities: Sequence[np.ndarray], path
                                    modes=modes, detection=detection)
     anim = FuncAnimation(fig, update, frames=len(densities), blit=False)
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    anim.save(path, writer=PillowWriter(fps=fps))
-    plt.close(fig)
+    try:
+        with atomic_path(path) as tmp:
+            anim.save(tmp, writer=PillowWriter(fps=fps))
+    finally:
+        plt.close(fig)
     return path
 
 

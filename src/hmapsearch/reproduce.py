@@ -13,6 +13,7 @@ import json
 from pathlib import Path
 
 from hmapsearch.experiment import ExperimentResult, format_comparisons, run_experiment, store_digest
+from hmapsearch.outputs import atomic_path, write_text
 from hmapsearch.results import RECORDS, SUMMARY, record_rows, write_records
 from hmapsearch.stats import PairedComparison
 from hmapsearch.studies import READINGS, SWEEP_SPEEDS, SWEEP_VARIANTS, study_name, study_scenario
@@ -191,15 +192,16 @@ def reproduce(which: str, *, trials: int = 50, out: Path, workers: int | None = 
         md.append("### The paper's conclusions\n\n" + "\n".join(f"- {t.line()}"
                                                                  for t in trends) + "\n")
     out.mkdir(parents=True, exist_ok=True)
-    written = [out / "reproduce.md", out / "reproduce.csv", out / SUMMARY]
-    written[0].write_text(f"## Reproduction of the paper's tables ({trials} trials per row)\n\n"
-                          + "\n".join(md), encoding="utf-8")
-    with written[1].open("w", newline="", encoding="utf-8") as fh:
+    written = [write_text(out / "reproduce.md", "## Reproduction of the paper's tables "
+                          f"({trials} trials per row)\n\n" + "\n".join(md))]
+    p = out / "reproduce.csv"
+    with atomic_path(p) as tmp, tmp.open("w", newline="", encoding="utf-8") as fh:
         w = csv.DictWriter(fh, fieldnames=list(all_rows[0]), lineterminator="\n")
         w.writeheader()
         w.writerows(all_rows)
-    written[2].write_text(json.dumps(_summary_json(trials, done, all_rows, trends), indent=1)
-                          + "\n", encoding="utf-8")
+    written.append(p)
+    written.append(write_text(out / SUMMARY, json.dumps(
+        _summary_json(trials, done, all_rows, trends), indent=1) + "\n"))
     written.append(write_records(records, out / RECORDS))
     for reading in READINGS:
         rows = [r for r in all_rows if r["reading"] == reading and "@speed=" not in r["study"]]

@@ -40,8 +40,10 @@ def record_rows(scenario_name: str, result) -> list[dict[str, object]]:
 
 
 def write_records(rows: Iterable[dict[str, object]], path: Path) -> Path:
-    """Write records as CSV (``T`` empty when not found)."""
-    with path.open("w", newline="", encoding="utf-8") as fh:
+    """Write records as CSV (``T`` empty when not found), atomically."""
+    from hmapsearch.outputs import atomic_path
+
+    with atomic_path(path) as tmp, tmp.open("w", newline="", encoding="utf-8") as fh:
         w = csv.DictWriter(fh, fieldnames=list(FIELDS), lineterminator="\n")
         w.writeheader()
         w.writerows(rows)

@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from hmapsearch.assemble import build_setup
+from hmapsearch.outputs import write_text
 from hmapsearch.scenario import Scenario, load_scenario
 from hmapsearch.sim import DensityTracker, TrialResult, TrialSetup, run_trial, trial_seed
 
@@ -124,8 +125,7 @@ def write_record(sc: Scenario, setup: TrialSetup, result: TrialResult, path: Pat
                         if result.target_path is not None else None),
         "parameters": sc.to_dict(),
     }
-    path.write_text(json.dumps(data, sort_keys=True, indent=1) + "\n", encoding="utf-8")
-    return path
+    return write_text(path, json.dumps(data, sort_keys=True, indent=1) + "\n")
 
 
 def summary(sc: Scenario, setup: TrialSetup, result: TrialResult, index: int = 0) -> str:

@@ -22,16 +22,18 @@ any override by dotted key); Monte Carlo runs them all, ``run`` takes one.
 
 from __future__ import annotations
 
+import collections
 import dataclasses
 import hashlib
 import json
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from hmapsearch.density.ftcs import BOUNDARIES, HMAP_MODES
 from hmapsearch.errors import HmapsearchError
-from hmapsearch.planners.registry import get_planner, import_planners, planner_class
+from hmapsearch.planners.registry import get_planner, import_planners, is_builtin, planner_class
 from hmapsearch.searchmap import StaticTarget
 from hmapsearch.sim.setup import CLOCKS
 from hmapsearch.target import MOTIONS as TARGET_MOTIONS
@@ -105,6 +107,14 @@ class MapConfig:
                                       f"{list(self.last_known_lonlat)!r}")
         if self.last_known_xy is not None:
             pair(self.last_known_xy, "map.last_known_xy")
+            if self.last_known_lonlat is not None:
+                raise HmapsearchError("map.last_known_lonlat and map.last_known_xy both give the "
+                                      "last sighting: give one of them")
+        for key in ("last_known_lonlat", "last_known_xy"):
+            if getattr(self, key) is not None and self.kind != "terrain":
+                raise HmapsearchError(
+                    f"map.{key} is for map.kind = 'terrain', not {self.kind!r}: on this map "
+                    "give the last sighting as density.last_known = [x, y] in cells")
         if not isinstance(self.start_time, str):
             raise HmapsearchError(f"map.start_time must be a string, got {self.start_time!r}")
         number(self.step_seconds, "map.step_seconds", lo=0, lo_open=True)
@@ -265,8 +275,10 @@ class PlannerConfig:
             self._instantiate(cls)
 
     def make(self, base_dir: str = "."):
-        """The planner: ``module`` imported first, then the registered class by ``name``."""
-        if self.module is not None:
+        """The planner: the registered class by ``name``, ``module`` imported first unless
+        ``name`` is a built-in planner (importing runs code: it needs the user's consent, see
+        :func:`hmapsearch.planners.registry.allow_code`)."""
+        if self.module is not None and not is_builtin(self.name):
             import_planners(self.module, base_dir)
         cls = planner_class(self.name)
         if cls is None:
@@ -363,6 +375,14 @@ class Scenario:
     base_dir: str = "."
     variant_name: str | None = None
 
+    def __post_init__(self) -> None:
+        m = self.map
+        if (m.last_known_lonlat is not None or m.last_known_xy is not None) and (
+                self.density.last_known is not None):
+            key = "last_known_lonlat" if m.last_known_lonlat is not None else "last_known_xy"
+            raise HmapsearchError(f"map.{key} and density.last_known both give the last "
+                                  "sighting: give one of them")
+
     def to_dict(self) -> dict[str, Any]:
         """The model's parameters as plain data (no variants, no file location)."""
         d = {k: _plain(dataclasses.asdict(getattr(self, k))) for k in SECTIONS}
@@ -391,13 +411,16 @@ class Scenario:
         if variant is None:
             v = self.variants[0]
         else:
-            found = [v for v in self.variants if v.name == variant]
-            if not found:
+            v = next((v for v in self.variants if v.name == variant), None)
+            if v is None:
                 raise HmapsearchError(
                     f"--variant: unknown variant {variant!r}; known: "
                     + ", ".join(repr(n) for n in self.variant_names())
                 )
-            v = found[0]
+        return self.apply_variant(v)
+
+    def apply_variant(self, v: Variant) -> Scenario:
+        """The scenario with variant ``v`` applied (``v`` one of its variants)."""
         sets: list[tuple[str, Any]] = list(v.set)
         if v.planner is not None:
             sets.append(("planner.name", v.planner))
@@ -535,6 +558,9 @@ def _sweep(table: Any) -> tuple[Variant, ...]:
         vals = table[k]
         if not isinstance(vals, list) or not vals:
             raise HmapsearchError(f"sweep.{k} must be a non-empty list of values, got {vals!r}")
+    from hmapsearch.guards import check_sweep
+
+    check_sweep(math.prod(len(table[k]) for k in keys), keys)
     out = []
     for combo in itertools.product(*(table[k] for k in keys)):
         name = ",".join(f"{k}={v}" for k, v in zip(keys, combo, strict=True))
@@ -562,7 +588,7 @@ def scenario_from_dict(data: dict[str, Any], base_dir: str = ".") -> Scenario:
     kwargs["variants"] = tuple(_variant(v, i) for i, v in enumerate(variants))
     kwargs["variants"] += _sweep(data.get("sweep"))
     names = [v.name for v in kwargs["variants"]]
-    dup = {n for n in names if names.count(n) > 1}
+    dup = {n for n, count in collections.Counter(names).items() if count > 1}
     if dup:
         raise HmapsearchError(f"variants: duplicate names {sorted(dup)!r}")
     sc = Scenario(base_dir=base_dir, **kwargs)
@@ -570,8 +596,12 @@ def scenario_from_dict(data: dict[str, Any], base_dir: str = ".") -> Scenario:
              for k in data[sec]}
     if not names:
         check_kind_keys(given, sc.map.kind)
-    for v in kwargs["variants"]:  # every variant must itself be valid
-        check_kind_keys(given | {k for k, _ in v.set}, sc.resolve(v.name).map.kind,
+    for v in sc.variants:  # every variant must itself be valid (linear in their number)
+        try:
+            resolved = sc.apply_variant(v)
+        except HmapsearchError as exc:
+            raise HmapsearchError(f"variant {v.name!r}: {exc}") from None
+        check_kind_keys(given | {k for k, _ in v.set}, resolved.map.kind,
                         f" (variant {v.name!r})")
     return sc
 

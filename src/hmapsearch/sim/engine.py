@@ -13,6 +13,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from hmapsearch import guards
 from hmapsearch.errors import HmapsearchError, ZeroMassError
 from hmapsearch.planners.base import SimState, compiled_kind
 from hmapsearch.sim import steps as st
@@ -20,7 +21,6 @@ from hmapsearch.sim.result import TrialResult
 from hmapsearch.sim.seeds import generators
 from hmapsearch.sim.setup import TrialSetup
 from hmapsearch.sim.trackers import DensityTracker, PathTracker, Tracker
-from hmapsearch.vehicle import next_cell
 
 ENGINES = ("auto", "compiled", "python")
 _FOREVER = np.iinfo(np.int64).max
@@ -158,25 +158,15 @@ class Trial:
                          headings=self.headings, converging=_readonly(s.converging),
                          controlled=self._conv_ids, last_known=s.last_known_cell,
                          footprint=s.footprint, rng=self._rng)
-        self._check_moves(s.planner.plan(state))
+        self._check_moves(guards.call_planner(s.planner, state))
         st.move_target(P, S, self._trng)
 
     def _check_moves(self, moves) -> None:
         """Write a Python planner's turns into the state, or refuse them in one line."""
-        S, name = self._S, self.setup.planner.name
-        if not isinstance(moves, dict) or set(moves) != set(self._conv_ids):
-            got = sorted(moves) if isinstance(moves, dict) else moves
-            raise HmapsearchError(f"planner {name!r} must return a turn for vehicles "
-                                  f"{sorted(self._conv_ids)}, got {got!r}")
+        S = self._S
         ny, nx = self.setup.hmap.shape
-        for v, t in moves.items():
-            t = int(t)
-            if t not in range(-3, 4) or not next_cell(S.pos[v, 0], S.pos[v, 1], S.head[v], t,
-                                                      ny, nx)[3]:
-                raise HmapsearchError(
-                    f"planner {name!r} returned turn {t!r} for vehicle {v} at "
-                    f"(row {S.pos[v, 0]}, col {S.pos[v, 1]}, heading {S.head[v]}): not admissible"
-                )
+        for v, t in guards.planner_turns(self.setup.planner.name, moves, self._conv_ids, S.pos,
+                                         S.head, ny, nx).items():
             S.turns[v] = t
 
     def result(self) -> TrialResult:
@@ -227,7 +217,10 @@ def run_trial(setup: TrialSetup, seed: np.random.SeedSequence | np.random.Genera
         if kind >= 0:  # the whole trial in one compiled call
             return _result(setup, st.run_whole(setup.params_for(kind), *generators(seed)))
         return Trial(setup, seed, engine=engine).run()
-    paths, dens = PathTracker(), DensityTracker(setup.snapshots)
+    snaps = [s for s in setup.snapshots if s <= setup.cap]  # later ones never come
+    ny, nx = setup.hmap.shape
+    guards.check_recording(ny, nx, setup.n_vehicles, setup.cap, len(set(snaps)))
+    paths, dens = PathTracker(), DensityTracker(snaps)
     out = Trial(setup, seed, engine=engine, trackers=(paths, dens, *trackers)).run()
     return TrialResult(**out.record(), stopped=out.stopped, paths=paths.paths,
                        target_path=paths.target_path, snapshots=dens.snapshots)

@@ -27,7 +27,7 @@ from hmapsearch.runner import prepare
 try:
     from hmapsearch.assemble import build_setup
 except ImportError:
-    from hmapsearch.sim import build_setup
+    from hmapsearch.assemble import build_setup
 from hmapsearch.sim import run_trial, trial_seed
 table, variant, n = sys.argv[1], sys.argv[2], int(sys.argv[3])
 setup = build_setup(prepare(paper_scenario(table), variant=variant))

@@ -52,10 +52,14 @@ def test_reproduce_writes_tables_and_chart(tmp_path, capsys):
     assert main(["reproduce", "table1", "--trials", "4", "--workers", "1", "--no-progress",
                  "--out", str(tmp_path), "--store-dir", str(tmp_path / "stores")]) == 0
     assert (tmp_path / "stores" / "table1.sqlite").exists()
+    assert (tmp_path / "stores" / "table1@road.sqlite").exists()  # the second target reading
+    assert (tmp_path / "stores" / "table1@speed=0.05.sqlite").exists()  # the speed sweep
     out = capsys.readouterr().out
     assert "Table I" in out and "65.16" in out and "48.41" in out
     md = (tmp_path / "reproduce.md").read_text()
-    summary_md, pairs_md = md.split("Paired comparisons")
+    first = md.split("### ")[1]  # the paper scenario's own target reading
+    assert "target `random-heading`" in first
+    summary_md, pairs_md = first.split("Paired comparisons")
     rows_md = [line for line in summary_md.splitlines() if line[:4] in ("| 1 ", "| 2 ", "| 3 ")]
     assert len(rows_md) == 12
     assert sum(line.startswith(f"| {k} | ppp |") for line in rows_md for k in (1, 2, 3)) == 3
@@ -67,8 +71,9 @@ def test_reproduce_writes_tables_and_chart(tmp_path, capsys):
     assert sum(line.startswith("| 2 | ppp | exhaustive-road |")
                for line in pairs_md.splitlines()) == 1
     assert (tmp_path / "reproduce.png").stat().st_size > 0
+    assert (tmp_path / "reproduce-road.png").stat().st_size > 0
     rows = (tmp_path / "reproduce.csv").read_text().splitlines()
-    assert len(rows) == 1 + 12
+    assert len(rows) == 1 + 2 * 12 + 2 * 2 * 2  # both readings, the speed sweep
 
 
 def test_argument_errors_are_one_line(tmp_path):

@@ -12,6 +12,7 @@ from hmapsearch.demo import paper_scenario
 from hmapsearch.experiment import store_digest
 from hmapsearch.results import FIELDS, check_results, read_records
 from hmapsearch.scenario import load_scenario
+from hmapsearch.studies import READINGS, SWEEP_SPEEDS, SWEEP_VARIANTS
 
 TRIALS = 2
 
@@ -33,7 +34,12 @@ def _copy(results, tmp_path):
 def test_results_folder_holds_records_summaries_and_tables(results):
     rows = read_records(results / "records.csv")
     sc = load_scenario(paper_scenario("table1"))
-    assert len(rows) == TRIALS * len(sc.variant_names())
+    sweep = len(SWEEP_SPEEDS) * len(READINGS) * len(SWEEP_VARIANTS)
+    assert len(rows) == TRIALS * (len(READINGS) * len(sc.variant_names()) + sweep)
+    assert {r["scenario"] for r in rows} == {"table1", "table1@road", "table1@speed=0.05",
+                                             "table1@speed=0.2", "table1@road@speed=0.05",
+                                             "table1@road@speed=0.2"}
+    rows = [r for r in rows if r["scenario"] == "table1"]
     with (results / "records.csv").open() as fh:
         assert tuple(next(csv.reader(fh))) == FIELDS
     assert {(r["variant"], r["trial"]) for r in rows} == {
@@ -51,7 +57,7 @@ def test_results_folder_holds_records_summaries_and_tables(results):
 def test_results_check_passes_on_fresh_results(results, capsys):
     assert main(["results", "check", str(results), "--sample", "8"]) == 0
     out = capsys.readouterr().out
-    assert "re-ran 8 of 24 stored trials" in out and "all match" in out
+    assert "re-ran 8 of 64 stored trials" in out and "all match" in out
 
 
 def test_results_check_reports_a_tampered_record(results, tmp_path, capsys):

@@ -82,7 +82,7 @@ def test_array_map_runs(tmp_path):
     from hmapsearch.sim import run_trial
 
     setup = build_setup(load_scenario(p))
-    assert setup.road_angles is None and setup.dirs.size == 16
+    assert setup.road_angles is None and setup.dirs.shape[0] == 16
     run_trial(setup, 0)
 
 

@@ -127,8 +127,9 @@ def test_files_that_are_not_utf8_are_one_line(tmp_path):
 
 def test_a_damaged_numba_cache_says_which_folder_to_delete(tmp_path):
     from hmapsearch import _jitcache
+    from hmapsearch.assemble import build_setup
     from hmapsearch.scenario import Scenario
-    from hmapsearch.sim import build_setup, run_trials, trial_seed
+    from hmapsearch.sim import run_trials, trial_seed
 
     run_trials(build_setup(Scenario()), [trial_seed(0, 0)])  # the kernels are in the cache
     cache = tmp_path / "numba"
@@ -172,10 +173,11 @@ def test_every_writer_goes_through_a_temporary_file(tmp_path, monkeypatch):
     import types
 
     from hmapsearch import outputs, plot
+    from hmapsearch.assemble import build_setup
     from hmapsearch.hmap import cross
     from hmapsearch.runner import write_record
     from hmapsearch.scenario import Scenario
-    from hmapsearch.sim import build_setup, run_trial
+    from hmapsearch.sim import run_trial
     from hmapsearch.store import export_csv, export_parquet
 
     def refuse(src, dst):

@@ -6,9 +6,10 @@ from __future__ import annotations
 import pytest
 from faultkit import assert_one_line, cli, write_planner
 
+from hmapsearch.assemble import build_setup
 from hmapsearch.errors import HmapsearchError
 from hmapsearch.scenario import load_scenario
-from hmapsearch.sim import build_setup, run_trial
+from hmapsearch.sim import run_trial
 
 CASES = [
     ("raise ZeroDivisionError('boom')",
@@ -32,12 +33,12 @@ CASES = [
 
 @pytest.fixture(autouse=True)
 def _consent(monkeypatch):
-    from hmapsearch.planners import base
+    from hmapsearch.planners import base, registry
 
     monkeypatch.setenv("HMAPSEARCH_ALLOW_CODE", "1")
     yield
     base._REGISTRY.pop("mine", None)  # each case registers its own planner "mine"
-    base._IMPORTED.clear()
+    registry._IMPORTED.clear()
 
 
 @pytest.mark.parametrize(("body", "match"), CASES, ids=[c[0][:20] for c in CASES])

@@ -8,10 +8,11 @@ import pytest
 from faultkit import ROOT, assert_one_line, cli
 
 from hmapsearch import experiment, guards
+from hmapsearch.assemble import build_setup
 from hmapsearch.errors import HmapsearchError
 from hmapsearch.experiment import run_experiment
 from hmapsearch.scenario import Scenario, load_scenario
-from hmapsearch.sim import build_setup, run_trial
+from hmapsearch.sim import run_trial
 
 TABLE1 = ROOT / "scenarios" / "paper" / "table1.toml"
 
@@ -75,7 +76,7 @@ def test_recorded_snapshots_are_sized_before_recording(monkeypatch):
 
 def test_trial_counts_and_sweeps_are_refused_before_they_are_made(tmp_path):
     assert_one_line(cli("mc", TABLE1, "--trials", 10**12, "--no-progress"),
-                    "--trials 1000000000000: 1000000000000 trial(s) of 9 variant(s) needs about")
+                    "--trials 1000000000000: 1000000000000 trial(s) of 12 variant(s) needs about")
     p = tmp_path / "sweep.toml"
     values = ", ".join(str(i) for i in range(1000))
     p.write_text(f'[sweep]\n"run.seed" = [{values}]\n"run.max_steps" = [{values}]\n'
@@ -102,8 +103,7 @@ def test_workers_are_capped_at_the_tasks_and_refused_beyond_memory(tmp_path, mon
 
 def test_a_huge_terrain_grid_and_raster_window_are_refused(tmp_path, monkeypatch):
     pytest.importorskip("rasterio")
-    from hmapsearch.terrain.example import make_dem, osm_extract
-
+    from hmapsearch.demo_geo import make_dem, osm_extract
     from hmapsearch.terrain.build import build_terrain, read_vector
     from hmapsearch.terrain.config import load_layers
 

@@ -9,7 +9,7 @@ from faultkit import assert_one_line, cli, write_planner
 
 from hmapsearch.errors import HmapsearchError
 from hmapsearch.experiment import run_experiment, store_digest
-from hmapsearch.planners import base
+from hmapsearch.planners import base, registry
 from hmapsearch.scenario import load_scenario
 
 MARK = "import pathlib\npathlib.Path(__file__).with_name('ran').write_text('x')\n"
@@ -17,8 +17,8 @@ MARK = "import pathlib\npathlib.Path(__file__).with_name('ran').write_text('x')\
 
 @pytest.fixture(autouse=True)
 def _no_consent(monkeypatch):
-    monkeypatch.delenv(base.ALLOW_CODE_ENV, raising=False)
-    monkeypatch.setattr(base, "_ALLOW_CODE", [False])
+    monkeypatch.delenv(registry.ALLOW_CODE_ENV, raising=False)
+    monkeypatch.setattr(registry, "_ALLOW_CODE", [False])
 
 
 def test_scenario_code_is_refused_without_consent_and_never_runs(tmp_path):
@@ -77,7 +77,7 @@ def test_consent_travels_with_each_task_to_workers_that_did_not_inherit_it(tmp_p
         run_chunk(sc, None, [0], None, False)
     rows = run_chunk(sc, None, [0, 1], None, True)
     assert [r["trial"] for r in rows] == [0, 1]
-    assert not base.code_allowed()  # for that task only
+    assert not registry.code_allowed()  # for that task only
     base._REGISTRY.pop("carried", None)
 
 

@@ -8,9 +8,10 @@ import numpy as np
 import pytest
 from faultkit import assert_one_line, cli, write_planner
 
+from hmapsearch.assemble import build_setup
 from hmapsearch.errors import HmapsearchError
 from hmapsearch.scenario import Scenario, load_scenario
-from hmapsearch.sim import build_setup, run_trial
+from hmapsearch.sim import run_trial
 
 
 def test_a_last_sighting_off_the_roads_is_refused_not_found_at_once(tmp_path):

@@ -14,7 +14,7 @@ MODEL = ("hmapsearch.sim", "hmapsearch.density", "hmapsearch.planners", "hmapsea
          "hmapsearch.target")
 # the applications on top of everything
 APPS = ("hmapsearch.cli", "hmapsearch.runner", "hmapsearch.demo", "hmapsearch.demo_geo",
-        "hmapsearch.reproduce", "hmapsearch.experiment", "hmapsearch.checks")
+        "hmapsearch.reproduce", "hmapsearch.experiment", "hmapsearch.checks", "hmapsearch.env")
 
 
 def _modules() -> dict[str, Path]:

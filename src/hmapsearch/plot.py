@@ -143,17 +143,22 @@ def fig4_paths(hmap: HospitabilityMap, paths: np.ndarray, modes: Sequence[str], 
     return save_figure(fig, path)
 
 
-def animate_search(hmap: HospitabilityMap, densities: Sequence[np.ndarray], paths: np.ndarray,
-                   target_path: np.ndarray, path: str | Path, fps: int = 10) -> Path:
-    """An animated GIF of a search: density, vehicles and target at every recorded step."""
-    plt = pyplot()
-    from matplotlib.animation import FuncAnimation, PillowWriter
+def search_canvas(hmap: HospitabilityMap, figsize: tuple[float, float] = (4.5, 4.5)):
+    """The picture of a search at one step, as the animation draws it: the road map, the
+    density, the vehicles and the true target.
 
+    Returns:
+        ``(fig, draw)``: the figure, and ``draw(density, positions, target, k)`` that shows
+        step ``k`` on it (``positions`` ``(m, 2)`` vehicle cells, ``target`` world ``(x, y)``)
+        and returns the artists it changed. :func:`animate_search` and the reinforcement
+        learning environment's ``rgb_array`` render both draw with it.
+    """
+    plt = pyplot()
     g = hmap.grid
-    fig, ax = plt.subplots(figsize=(4.5, 4.5))
+    fig, ax = plt.subplots(figsize=figsize)
     ax.imshow(hmap.values > 0, origin="lower", cmap="Greys", alpha=0.3, extent=g.extent,
               interpolation="nearest")
-    im = ax.imshow(densities[0], origin="lower", cmap="inferno", extent=g.extent,
+    im = ax.imshow(np.zeros(hmap.values.shape), origin="lower", cmap="inferno", extent=g.extent,
                    interpolation="nearest", alpha=0.85)
     (veh,) = ax.plot([], [], "c^", ms=7)
     (tgt,) = ax.plot([], [], "w*", ms=10, mec="k")
@@ -161,14 +166,33 @@ def animate_search(hmap: HospitabilityMap, densities: Sequence[np.ndarray], path
     ax.set_xticks([])
     ax.set_yticks([])
 
-    def frame(k):
-        d = densities[k]
-        im.set_data(d)
-        im.set_clim(0, max(float(d.max()), 1e-300))
-        veh.set_data((paths[k, :, 1] + 0.5) * g.dx, (paths[k, :, 0] + 0.5) * g.dy)
-        tgt.set_data([target_path[k, 0]], [target_path[k, 1]])
+    def draw(density, positions, target, k):
+        im.set_data(density)
+        im.set_clim(0, max(float(density.max()), 1e-300))
+        veh.set_data((positions[:, 1] + 0.5) * g.dx, (positions[:, 0] + 0.5) * g.dy)
+        tgt.set_data([target[0]], [target[1]])
         title.set_text(f"k = {k}")
         return im, veh, tgt, title
+
+    return fig, draw
+
+
+def canvas_rgb(fig) -> np.ndarray:
+    """The figure rendered to an ``(height, width, 3)`` uint8 array."""
+    fig.canvas.draw()
+    return np.asarray(fig.canvas.buffer_rgba())[..., :3].copy()
+
+
+def animate_search(hmap: HospitabilityMap, densities: Sequence[np.ndarray], paths: np.ndarray,
+                   target_path: np.ndarray, path: str | Path, fps: int = 10) -> Path:
+    """An animated GIF of a search: density, vehicles and target at every recorded step."""
+    plt = pyplot()
+    from matplotlib.animation import FuncAnimation, PillowWriter
+
+    fig, draw = search_canvas(hmap)
+
+    def frame(k):
+        return draw(densities[k], paths[k], target_path[k], k)
 
     anim = FuncAnimation(fig, frame, frames=len(densities), blit=False)
     path = Path(path)

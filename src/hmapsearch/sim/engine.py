@@ -51,14 +51,18 @@ class Trial:
         seed: The trial's seed (:func:`hmapsearch.sim.trial_seed`) or a generator, split into
             the target's stream and the sensors' and planners' stream.
         engine: ``auto`` (compiled when the planner's class declares a compiled kind),
-            ``compiled`` or ``python``.
+            ``compiled`` or ``python``; or ``manual``: the converging vehicles' turns come from
+            a driver that steps the trial's compiled halves itself through
+            :attr:`compiled_parts` (:class:`hmapsearch.env.SearchEnv`); the scenario's planner
+            is neither reset nor asked, and :meth:`run_until` refuses.
         trackers: Observers called live at every step (:class:`Tracker`).
     """
 
     def __init__(self, setup: TrialSetup, seed=None, *, engine: str = "auto",
                  trackers: Sequence[Tracker] = ()) -> None:
         self.setup = setup
-        self.kind = _engine_kind(setup, engine)
+        self.manual = engine == "manual"
+        self.kind = -1 if self.manual else _engine_kind(setup, engine)
         self.trackers = tuple(trackers)
         self._trng, self._rng = generators(seed)
         self._P = setup.params_for(self.kind)
@@ -66,7 +70,7 @@ class Trial:
         self._conv_ids = tuple(int(v) for v in np.flatnonzero(setup.converging))
         self._reported = False
         self._stopped = False
-        if self.kind < 0:
+        if self.kind < 0 and not self.manual:
             setup.planner.reset(setup, self._rng)
         for t in self.trackers:
             t.start(setup)
@@ -105,9 +109,28 @@ class Trial:
         g = self.setup.grid
         return np.array([self._S.tstate[0] * g.dx, self._S.tstate[1] * g.dy])
 
+    @property
+    def compiled_parts(self) -> tuple:
+        """``(P, S, trng, rng)``: the trial's bundles (:class:`TrialParams`), its mutable
+        :class:`TrialState` and its target and sensor/planner generators, for compiled code
+        that runs the halves of :mod:`hmapsearch.sim.steps` itself (``S`` changes in place;
+        this object's views and :meth:`result` follow it)."""
+        return self._P, self._S, self._trng, self._rng
+
+    def sim_state(self) -> SimState:
+        """What a Python planner sees now (after the looks of step :attr:`k`)."""
+        s, S = self.setup, self._S
+        return SimState(k=self.k, density=self.density, search_map=self.search_map,
+                        hmap=_readonly(s.hmap), prior=_readonly(S.mp), positions=self.positions,
+                        headings=self.headings, converging=_readonly(s.converging),
+                        controlled=self._conv_ids, last_known=s.last_known_cell,
+                        footprint=s.footprint, rng=self._rng)
+
     # ------------------------------------------------------------------ running
     def run_until(self, k: int) -> bool:
         """Run whole steps until step ``k`` is next (or the trial ends); True when it ended."""
+        if self.manual:
+            raise HmapsearchError("a trial with engine 'manual' is stepped by its driver")
         if self.trackers:
             while not self.done and self.k < k:
                 self._observe_and_step()
@@ -150,13 +173,7 @@ class Trial:
         if not st.sense_advance(P, S, self._rng):
             return
         st.plan_drive(P, S)
-        s = self.setup
-        state = SimState(k=self.k, density=self.density, search_map=self.search_map,
-                         hmap=_readonly(s.hmap), prior=_readonly(S.mp), positions=self.positions,
-                         headings=self.headings, converging=_readonly(s.converging),
-                         controlled=self._conv_ids, last_known=s.last_known_cell,
-                         footprint=s.footprint, rng=self._rng)
-        self._check_moves(s.planner.plan(state))
+        self._check_moves(self.setup.planner.plan(self.sim_state()))
         st.move_target(P, S, self._trng)
 
     def _check_moves(self, moves) -> None:

@@ -1,0 +1,59 @@
+"""The search as a multi-agent reinforcement learning benchmark (PettingZoo, Gymnasium).
+
+Needs the optional ``rl`` extra (``pip install 'hmapsearch[rl]'``: pettingzoo, gymnasium);
+``import hmapsearch`` and the rest of the package never import them.
+
+- :class:`SearchEnv`: a PettingZoo ``ParallelEnv`` of any scenario, the converging UAVs as
+  agents, on the trial's own compiled step;
+- :class:`SingleAgentSearchEnv`: a Gymnasium ``Env`` of a scenario with one converging UAV;
+- :class:`PlannerPolicy` and :func:`baseline`: the planners (PPP, greedy, exhaustive, random)
+  acting in the environment; :func:`evaluate` runs episodes and returns their records.
+"""
+
+from __future__ import annotations
+
+from hmapsearch.errors import HmapsearchError
+
+RL_MODULES = ("pettingzoo", "gymnasium")
+
+
+def require_rl(what: str = "hmapsearch.env") -> None:
+    """Raise a one-line error naming the extra when PettingZoo or Gymnasium is missing."""
+    import importlib
+
+    missing = []
+    for name in RL_MODULES:
+        try:
+            importlib.import_module(name)
+        except ImportError:
+            missing.append(name)
+    if missing:
+        raise HmapsearchError(f"{what} needs the rl extra ({', '.join(missing)} missing): "
+                              "pip install 'hmapsearch[rl]'")
+
+
+require_rl()
+
+from hmapsearch.env.policies import (  # noqa: E402
+    BASELINES,
+    PlannerPolicy,
+    Policy,
+    baseline,
+    evaluate,
+    summarise_episodes,
+)
+from hmapsearch.env.search import EnvConfig, SearchEnv  # noqa: E402
+from hmapsearch.env.single import SingleAgentSearchEnv  # noqa: E402
+
+__all__ = [
+    "BASELINES",
+    "EnvConfig",
+    "PlannerPolicy",
+    "Policy",
+    "SearchEnv",
+    "SingleAgentSearchEnv",
+    "baseline",
+    "evaluate",
+    "require_rl",
+    "summarise_episodes",
+]

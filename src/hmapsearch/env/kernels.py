@@ -1,0 +1,189 @@
+"""Compiled parts of the environment: one agent step on the trial's own compiled halves.
+
+:class:`EnvCore` holds a trial's bundles, state and generators in one compiled object, built
+once per episode, so a step unboxes one object instead of two NumPy generators (whose unboxing
+costs more than the step itself on the paper's maps). :func:`env_step` is the step of
+:mod:`hmapsearch.sim.steps` with the agents' actions as the converging vehicles' turns:
+``move_target`` (step ``k`` ends), then ``sense_advance`` and ``plan_drive`` of step ``k + 1``,
+up to where a Python planner would be asked; the reward is read just before the looks and the
+observations just after them.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit, types
+from numba.experimental import structref
+
+from hmapsearch.planners.kernels import NTURN
+from hmapsearch.sim import steps as st
+from hmapsearch.vehicle import TURNS, footprint_bounds, next_cell
+
+# the episode's status after a reset or a step
+RUNNING = 0
+DETECTED = 1  # the trial ended with the detection (terminated)
+HORIZON = 2  # the trial ended at the scenario's horizon (truncated)
+NO_MASS = 3  # the density lost its mass (an error, as in run_trial)
+
+#: Window channels: the belief (density or search map), ``H / max H`` (-1 off the map), the
+#: other vehicles (1 where one stands).
+N_CHANNELS = 3
+
+
+@structref.register
+class EnvCoreType(types.StructRef):
+    def preprocess_fields(self, fields):
+        return tuple((name, types.unliteral(t)) for name, t in fields)
+
+
+class EnvCore(structref.StructRefProxy):
+    """A trial as the environment steps it: ``P, S, trng, rng`` of
+    :attr:`hmapsearch.sim.Trial.compiled_parts`, the agents' vehicle ids, ``H / max H``, the
+    belief channel (``search``: the search map, else the density), the window's half side,
+    the detection bonus and a scratch count of footprints per cell."""
+
+
+structref.define_proxy(EnvCore, EnvCoreType,
+                       ["P", "S", "trng", "rng", "agents", "hnorm", "search", "half", "bonus",
+                        "count"])
+
+
+@njit(cache=True, nogil=True)
+def new_core(P, S, trng, rng, agents, hnorm, search, half, bonus):  # pragma: no cover
+    """An :class:`EnvCore` over a trial's parts (shared, not copied)."""
+    ny, nx = S.mp.shape
+    return EnvCore(P, S, trng, rng, agents, hnorm, search, half, bonus,
+                   np.zeros((ny, nx), dtype=np.int64))
+
+
+@njit(cache=True, nogil=True)
+def nearest_turn(row, col, head, want, ny, nx):  # pragma: no cover - compiled
+    """The admissible turn closest to ``want`` (ties in the order of ``TURNS``: the smaller
+    turn, then right before left); ``want`` itself when it is admissible."""
+    best = 0
+    bd = 99
+    for t in range(NTURN):
+        turn = TURNS[t]
+        if next_cell(row, col, head, turn, ny, nx)[3] and abs(turn - want) < bd:
+            bd = abs(turn - want)
+            best = turn
+    return best
+
+
+@njit(cache=True, nogil=True)
+def look_rewards(core, out):  # pragma: no cover - compiled
+    r"""``out[a] = Pd · Σ p(k)`` over agent ``a``'s footprint, a cell that several agents cover
+    shared equally between them (so the agents' sum is ``Pd`` times the mass under their
+    footprints' union): the probability that the looks about to be made find the target, under
+    the model, given that every earlier look missed."""
+    P, S = core.P, core.S
+    p = S.ds.buf[S.ds.cur[0]]
+    ny, nx = p.shape
+    r = P.sensing.r
+    cnt = core.count
+    ag = core.agents
+    for a in range(ag.shape[0]):
+        r0, r1, c0, c1 = footprint_bounds(S.pos[ag[a], 0], S.pos[ag[a], 1], r, ny, nx)
+        for i in range(r0, r1):
+            for j in range(c0, c1):
+                cnt[i, j] += 1
+    for a in range(ag.shape[0]):
+        r0, r1, c0, c1 = footprint_bounds(S.pos[ag[a], 0], S.pos[ag[a], 1], r, ny, nx)
+        s = 0.0
+        for i in range(r0, r1):
+            for j in range(c0, c1):
+                s += p[i, j] / cnt[i, j]
+        out[a] = P.sensing.pd * s
+    for a in range(ag.shape[0]):
+        r0, r1, c0, c1 = footprint_bounds(S.pos[ag[a], 0], S.pos[ag[a], 1], r, ny, nx)
+        for i in range(r0, r1):
+            for j in range(c0, c1):
+                cnt[i, j] = 0
+
+
+@njit(cache=True, nogil=True)
+def observe(core, win, where, head, mask):  # pragma: no cover - compiled
+    """Each agent's observation: ``win[a]`` the ``(3, w, w)`` window centred on its cell
+    (``win[a, :, half + di, half + dj]`` is cell ``(row + di, col + dj)``), ``where[a]`` its
+    ``(row, col) / (ny - 1, nx - 1)``, ``head[a]`` its heading, ``mask[a, t]`` whether action
+    ``t`` (turn ``t - 3``) stays on the map."""
+    S = core.S
+    belief = S.msm if core.search else S.ds.buf[S.ds.cur[0]]
+    hn = core.hnorm
+    ny, nx = hn.shape
+    half = core.half
+    w = 2 * half + 1
+    pos = S.pos
+    for a in range(core.agents.shape[0]):
+        v = core.agents[a]
+        rv, cv = pos[v, 0], pos[v, 1]
+        for di in range(w):
+            i = rv - half + di
+            for dj in range(w):
+                j = cv - half + dj
+                if 0 <= i < ny and 0 <= j < nx:
+                    win[a, 0, di, dj] = belief[i, j]
+                    win[a, 1, di, dj] = hn[i, j]
+                else:
+                    win[a, 0, di, dj] = 0.0
+                    win[a, 1, di, dj] = -1.0
+                win[a, 2, di, dj] = 0.0
+        for u in range(pos.shape[0]):
+            di = pos[u, 0] - rv + half
+            dj = pos[u, 1] - cv + half
+            if u != v and 0 <= di < w and 0 <= dj < w:
+                win[a, 2, di, dj] = 1.0
+        where[a, 0] = rv / max(ny - 1, 1)
+        where[a, 1] = cv / max(nx - 1, 1)
+        head[a] = S.head[v]
+        for t in range(NTURN):
+            mask[a, t] = 1 if next_cell(rv, cv, S.head[v], t - 3, ny, nx)[3] else 0
+
+
+@njit(cache=True, nogil=True)
+def status(core):  # pragma: no cover - compiled
+    """:data:`RUNNING`, :data:`DETECTED`, :data:`HORIZON` or :data:`NO_MASS`."""
+    c = core.S.counters
+    if c[st.DONE] == 0:
+        return RUNNING
+    if c[st.STATUS] == st.NO_MASS:
+        return NO_MASS
+    if c[st.FOUND] and core.P.clock.stop:
+        return DETECTED
+    return HORIZON
+
+
+@njit(cache=True, nogil=True)
+def env_begin(core, win, where, head, mask):  # pragma: no cover - compiled
+    """Step 0 up to the converging vehicles' turns (the episode's first observation)."""
+    if st.sense_advance(core.P, core.S, core.rng):
+        st.plan_drive(core.P, core.S)
+    observe(core, win, where, head, mask)
+    return status(core)
+
+
+@njit(cache=True, nogil=True)
+def env_step(core, actions, turns, rewards, win, where, head, mask):  # pragma: no cover
+    """One agent step: actions ``0..6`` become turns ``-3..3`` (an inadmissible one replaced by
+    :func:`nearest_turn`; ``turns`` gets the turns taken), step ``k`` ends, step ``k + 1``
+    runs up to the converging vehicles' next turns. ``rewards`` gets :func:`look_rewards`
+    plus the bonus at the first detection. Returns :func:`status`."""
+    P, S = core.P, core.S
+    ny, nx = S.mp.shape
+    ag = core.agents
+    for a in range(ag.shape[0]):
+        v = ag[a]
+        t = nearest_turn(S.pos[v, 0], S.pos[v, 1], S.head[v], actions[a] - 3, ny, nx)
+        turns[a] = t
+        S.turns[v] = t
+    if not st.move_target(P, S, core.trng):
+        return status(core)
+    look_rewards(core, rewards)
+    before = S.counters[st.FOUND]
+    if st.sense_advance(P, S, core.rng):
+        st.plan_drive(P, S)
+    if S.counters[st.FOUND] and not before:
+        for a in range(ag.shape[0]):
+            rewards[a] += core.bonus
+    observe(core, win, where, head, mask)
+    return status(core)

@@ -1,0 +1,335 @@
+"""The search as a PettingZoo ``ParallelEnv``: :class:`SearchEnv`.
+
+Agents are the converging UAVs, named ``uav_<v>`` after their vehicle index ``v`` (the column
+of ``TrialResult.paths``); the drive-search vehicles, the density model and the true target
+run inside the environment on the trial's own compiled step (:mod:`hmapsearch.env.kernels`).
+
+One ``step(actions)`` ends step ``k`` with the actions as the converging vehicles' turns and
+runs step ``k + 1`` up to where the next turns are needed (its looks, the detection, the
+density update, the clock, the drive-search vehicles' plans): the Python engine's step, cut
+where its planner is asked. Episode ``i`` after ``reset(seed=s)`` is trial
+``trial_seed(s, i)`` of :func:`hmapsearch.sim.run_trial`.
+"""
+
+from __future__ import annotations
+
+import operator
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, ClassVar
+
+import numpy as np
+from gymnasium import spaces
+from pettingzoo import ParallelEnv
+
+from hmapsearch.env import kernels as ek
+from hmapsearch.errors import HmapsearchError
+from hmapsearch.planners.base import SimState
+from hmapsearch.sim import Trial, TrialResult, TrialSetup, trial_seed
+from hmapsearch.validate import choice, integer, number
+
+BELIEFS = ("density", "search")
+RENDER_MODES = ("rgb_array",)
+
+
+@dataclass(frozen=True, kw_only=True, slots=True)
+class EnvConfig:
+    """How the environment observes and rewards.
+
+    Attributes:
+        window: Side of the egocentric observation window in cells (odd).
+        belief: The window's first channel: ``density`` (the target density ``p``) or
+            ``search`` (the search map of eq. 12, which a look resets and time refills).
+        detection_bonus: Added to every agent's reward at the step of the first detection.
+    """
+
+    window: int = 11
+    belief: str = "density"
+    detection_bonus: float = 1.0
+
+    def __post_init__(self) -> None:
+        integer(self.window, "env.window", lo=1, hi=1001)
+        if self.window % 2 == 0:
+            raise HmapsearchError(f"env.window must be odd, got {self.window!r}")
+        choice(self.belief, "env.belief", BELIEFS)
+        number(self.detection_bonus, "env.detection_bonus")
+
+
+def as_setup(scenario: Any, variant: str | None = None) -> TrialSetup:
+    """A :class:`TrialSetup` from a setup, a :class:`~hmapsearch.scenario.Scenario` or the
+    path of a scenario file (with its variant resolved)."""
+    if isinstance(scenario, TrialSetup):
+        if variant is not None:
+            raise HmapsearchError(f"variant {variant!r}: a TrialSetup has its variant already")
+        return scenario
+    from hmapsearch.assemble import build_setup
+    from hmapsearch.runner import prepare
+
+    if not isinstance(scenario, (str, Path)) and not hasattr(scenario, "resolve"):
+        raise HmapsearchError(f"scenario must be a file, a Scenario or a TrialSetup, got "
+                              f"{type(scenario).__name__}")
+    return build_setup(prepare(scenario, variant=variant))
+
+
+def _index(value: Any, name: str) -> int:
+    """A non-negative integer (Python or NumPy), else a one-line error naming ``name``."""
+    try:
+        value = operator.index(value)
+    except TypeError:
+        raise HmapsearchError(f"{name} must be an integer >= 0, got {value!r}") from None
+    return integer(value, name, lo=0)
+
+
+class SearchEnv(ParallelEnv):
+    """The search for a moving target as a multi-agent environment (PettingZoo Parallel API).
+
+    Observation of each agent (a ``Dict``):
+
+    - ``window``: float32 ``(3, w, w)`` centred on the agent's cell, map-aligned (not rotated):
+      ``window[:, w // 2 + di, w // 2 + dj]`` is cell ``(row + di, col + dj)`` (rows grow with
+      ``x2``). Channel 0 the belief (:attr:`EnvConfig.belief`, as the planners see it after
+      this step's looks), 1 ``H / max H``, 2 the other vehicles (1 where one stands). Off the
+      map: belief 0, hospitability -1, vehicles 0.
+    - ``position``: float32 ``(row / (ny - 1), col / (nx - 1))``.
+    - ``heading``: ``0..7`` (× 45°, counter-clockwise from ``+x1``).
+    - ``action_mask``: int8 ``(7,)``, 1 where the action keeps the vehicle on the map.
+
+    Action: ``Discrete(7)``, action ``a`` is the turn ``a - 3`` (× 45°; 3 = straight on) of
+    :mod:`hmapsearch.vehicle`. An action whose move would leave the map is replaced by the
+    admissible turn closest to it (ties to the smaller turn, then to the right); the info's
+    ``turn`` and ``replaced`` say what was flown.
+
+    Reward of an agent: ``Pd`` times the density mass in its footprint at the cells it has
+    just moved to, before the looks update it — the model's probability that this look finds
+    the target given that every earlier one missed (a cell several agents cover is shared
+    between them) — plus :attr:`EnvConfig.detection_bonus` for every agent at the first
+    detection.
+
+    Episodes end for all agents at once: *terminated* when the target is detected (with
+    ``run.stop_on_detection``, the default), *truncated* at the scenario's horizon on its own
+    clock (as in :func:`~hmapsearch.sim.run_trial`). The last infos carry the trial's record
+    under ``"episode"``.
+
+    Args:
+        scenario: A scenario file, a :class:`~hmapsearch.scenario.Scenario`, or a
+            :class:`~hmapsearch.sim.TrialSetup`.
+        variant: The scenario's variant (default: its first).
+        window, belief, detection_bonus: See :class:`EnvConfig`.
+        render_mode: ``None`` or ``"rgb_array"`` (the picture of the search's GIF frames).
+    """
+
+    metadata: ClassVar[dict[str, Any]] = {
+        "name": "hmapsearch_v0", "render_modes": list(RENDER_MODES), "render_fps": 10,
+        "is_parallelizable": True}
+
+    def __init__(self, scenario: Any, *, variant: str | None = None, window: int = 11,
+                 belief: str = "density", detection_bonus: float = 1.0,
+                 render_mode: str | None = None) -> None:
+        self.config = EnvConfig(window=window, belief=belief, detection_bonus=detection_bonus)
+        if render_mode is not None:
+            choice(render_mode, "render_mode", RENDER_MODES)
+        self.render_mode = render_mode
+        self.setup = as_setup(scenario, variant)
+        ids = np.flatnonzero(self.setup.converging).astype(np.int64)
+        if ids.size == 0:
+            raise HmapsearchError("vehicles.converging = 0: the environment's agents are the "
+                                  "converging UAVs; give at least one")
+        self._ids = ids
+        self.possible_agents = [f"uav_{v}" for v in ids]
+        self._vehicle = {a: int(v) for a, v in zip(self.possible_agents, ids, strict=True)}
+        self._agent = {v: a for a, v in self._vehicle.items()}
+        self.agents: list[str] = []
+        h = self.setup.hmap
+        self._hnorm = np.ascontiguousarray(h / h.max())
+        self._build_spaces()
+        self.root_seed = int(self.setup.scenario.run.seed)
+        self.trial_index = -1
+        self.episode = 0
+        self._next = 0
+        self._trial: Trial | None = None
+        self._core = None
+        self._canvas = None
+
+    def _build_spaces(self) -> None:
+        w = self.config.window
+        low = np.zeros((ek.N_CHANNELS, w, w), dtype=np.float32)
+        low[1] = -1.0
+        high = np.ones_like(low)
+        if self.config.belief == "search":
+            high[0] = np.inf  # a cell never looked at gathers density without bound
+        self._obs_spaces = {a: spaces.Dict({
+            "window": spaces.Box(low, high, dtype=np.float32),
+            "position": spaces.Box(0.0, 1.0, (2,), dtype=np.float32),
+            "heading": spaces.Discrete(8),
+            "action_mask": spaces.MultiBinary(ek.NTURN),
+        }) for a in self.possible_agents}
+        self._act_spaces = {a: spaces.Discrete(ek.NTURN) for a in self.possible_agents}
+        ny, nx = self.setup.hmap.shape
+        slow = np.zeros((ek.N_CHANNELS, ny, nx), dtype=np.float32)
+        shigh = np.ones_like(slow)
+        shigh[0] = high[0, 0, 0]
+        shigh[2] = self.setup.n_vehicles
+        self.state_space = spaces.Box(slow, shigh, dtype=np.float32)
+
+    # ------------------------------------------------------------------ spaces
+    def observation_space(self, agent: str) -> spaces.Dict:
+        return self._obs_spaces[agent]
+
+    def action_space(self, agent: str) -> spaces.Discrete:
+        return self._act_spaces[agent]
+
+    def vehicle_of(self, agent: str) -> int:
+        """The vehicle index of ``agent``."""
+        return self._vehicle[agent]
+
+    def agent_of(self, vehicle: int) -> str:
+        """The agent that flies vehicle ``vehicle`` (a converging one)."""
+        try:
+            return self._agent[int(vehicle)]
+        except KeyError:
+            raise HmapsearchError(f"vehicle {vehicle!r} is not a converging UAV; the agents fly "
+                                  f"vehicles {sorted(self._agent)}") from None
+
+    # ------------------------------------------------------------------ episodes
+    def reset(self, seed: int | None = None, options: dict | None = None):
+        """Start trial ``trial_seed(root, i)``: ``reset(seed=s)`` sets the root to ``s`` and
+        ``i = 0``, a plain ``reset()`` takes the next ``i``, ``options={"trial": i}`` a given
+        one (other option keys are ignored). The root defaults to the scenario's ``run.seed``,
+        so episodes ``0..N-1`` are the trials ``mc`` runs."""
+        if seed is not None:
+            self.root_seed = _index(seed, "seed")
+            self._next = 0
+        index = self._next
+        if options and "trial" in options:
+            index = _index(options["trial"], "options['trial']")
+        self.trial_index, self._next = index, index + 1
+        self._trial = Trial(self.setup, trial_seed(self.root_seed, index), engine="manual")
+        P, S, trng, rng = self._trial.compiled_parts
+        c = self.config
+        self._core = ek.new_core(P, S, trng, rng, self._ids, self._hnorm, c.belief == "search",
+                                 c.window // 2, float(c.detection_bonus))
+        self.episode += 1
+        self.agents = list(self.possible_agents)
+        bufs = self._buffers()
+        status = ek.env_begin(self._core, *bufs)
+        obs = self._observations(bufs)
+        infos: dict[str, dict] = {a: {} for a in self.agents}
+        if status != ek.RUNNING:  # found at the very first look
+            self._end(status, infos)
+        return obs, infos
+
+    def step(self, actions: dict[str, int]):
+        """Every live agent's action; returns observations, rewards, terminations,
+        truncations and infos of the agents that acted."""
+        if self._core is None:
+            raise HmapsearchError("step() before reset(): call reset() first")
+        if not self.agents:
+            if actions:
+                raise HmapsearchError("the episode is over: call reset() before step()")
+            return {}, {}, {}, {}, {}
+        acts = self._action_array(actions)
+        n = acts.size
+        turns = np.empty(n, dtype=np.int64)
+        rewards = np.empty(n)
+        bufs = self._buffers()
+        status = ek.env_step(self._core, acts, turns, rewards, *bufs)
+        agents = self.agents
+        obs = self._observations(bufs)
+        rew = {a: float(rewards[i]) for i, a in enumerate(agents)}
+        done = status != ek.RUNNING
+        term = dict.fromkeys(agents, status == ek.DETECTED)
+        trunc = dict.fromkeys(agents, done and status != ek.DETECTED)
+        infos = {a: {"turn": int(turns[i]), "replaced": bool(turns[i] != acts[i] - 3)}
+                 for i, a in enumerate(agents)}
+        if done:
+            self._end(status, infos)
+        return obs, rew, term, trunc, infos
+
+    def _end(self, status: int, infos: dict[str, dict]) -> None:
+        record = self.result().record()  # raises ZeroMassError as run_trial does
+        for info in infos.values():
+            info["episode"] = dict(record)
+        self.agents = []
+
+    def _action_array(self, actions: dict[str, int]) -> np.ndarray:
+        vals = []
+        for a in self.agents:
+            if a not in actions:
+                raise HmapsearchError(f"actions: no action for live agent {a!r}; give one for "
+                                      f"each of {self.agents}")
+            try:
+                x = operator.index(actions[a])
+            except TypeError:
+                x = None
+            if x is None or not 0 <= x < ek.NTURN:
+                raise HmapsearchError(f"actions[{a!r}] must be an integer 0..6 (turn - 3), got "
+                                      f"{actions[a]!r}")
+            vals.append(x)
+        return np.array(vals, dtype=np.int64)
+
+    def _buffers(self) -> tuple[np.ndarray, ...]:
+        n, w = self._ids.size, self.config.window
+        return (np.empty((n, ek.N_CHANNELS, w, w), dtype=np.float32),
+                np.empty((n, 2), dtype=np.float32), np.empty(n, dtype=np.int64),
+                np.empty((n, ek.NTURN), dtype=np.int8))
+
+    def _observations(self, bufs) -> dict[str, dict[str, Any]]:
+        win, where, head, mask = bufs
+        return {a: {"window": win[i], "position": where[i], "heading": head[i],
+                    "action_mask": mask[i]} for i, a in enumerate(self.possible_agents)}
+
+    # ------------------------------------------------------------------ the trial
+    @property
+    def trial(self) -> Trial:
+        """The episode's trial (read its views; the environment steps it)."""
+        if self._trial is None:
+            raise HmapsearchError("no episode yet: call reset() first")
+        return self._trial
+
+    @property
+    def k(self) -> int:
+        """The step whose turns the agents choose next."""
+        return self.trial.k
+
+    def sim_state(self) -> SimState:
+        """What a Python planner would see now: the Python engine's own
+        :meth:`~hmapsearch.sim.Trial.sim_state`, with the trial's generator."""
+        return self.trial.sim_state()
+
+    def result(self) -> TrialResult:
+        """The episode's record so far (complete once the episode is over)."""
+        return self.trial.result()
+
+    def state(self) -> np.ndarray:
+        """The whole map for a centralised critic: float32 ``(3, ny, nx)``: the belief,
+        ``H / max H``, the number of vehicles on each cell."""
+        t = self.trial
+        belief = t.search_map if self.config.belief == "search" else t.density
+        occ = np.zeros(self._hnorm.shape, dtype=np.float32)
+        np.add.at(occ, (t.positions[:, 0], t.positions[:, 1]), 1.0)
+        return np.stack([belief.astype(np.float32), self._hnorm.astype(np.float32), occ])
+
+    # ------------------------------------------------------------------ rendering
+    def render(self) -> np.ndarray | None:
+        """The picture of the search's GIF frames at this step, as an RGB array."""
+        if self.render_mode is None:
+            from gymnasium import logger
+
+            logger.warn("render() without a render_mode: create the environment with "
+                        "render_mode='rgb_array'")
+            return None
+        from hmapsearch import plot
+
+        t = self.trial
+        if self._canvas is None:
+            self._canvas = plot.search_canvas(self.setup.hmap_obj)
+        fig, draw = self._canvas
+        draw(t.density, t.positions, t.target, t.k)
+        return plot.canvas_rgb(fig)
+
+    def close(self) -> None:
+        if self._canvas is not None:
+            from hmapsearch import plot
+
+            plot.pyplot().close(self._canvas[0])
+            self._canvas = None

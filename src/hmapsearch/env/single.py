@@ -1,0 +1,52 @@
+"""A Gymnasium ``Env`` of a scenario with one converging UAV: :class:`SingleAgentSearchEnv`."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium
+
+from hmapsearch.env.search import SearchEnv
+from hmapsearch.errors import HmapsearchError
+
+
+class SingleAgentSearchEnv(gymnasium.Env):
+    """:class:`~hmapsearch.env.SearchEnv` seen by its one agent: the same observation, action,
+    reward, termination, truncation, seeding and render.
+
+    Args:
+        scenario: As for :class:`~hmapsearch.env.SearchEnv`; it must have exactly one
+            converging UAV (``vehicles.converging = 1``).
+        **kwargs: The other arguments of :class:`~hmapsearch.env.SearchEnv`.
+    """
+
+    metadata = SearchEnv.metadata
+
+    def __init__(self, scenario: Any, **kwargs: Any) -> None:
+        self.env = SearchEnv(scenario, **kwargs)
+        n = len(self.env.possible_agents)
+        if n != 1:
+            raise HmapsearchError(f"vehicles.converging = {n}: the single-agent environment "
+                                  "needs exactly one converging UAV (use SearchEnv for more)")
+        self.agent = self.env.possible_agents[0]
+        self.observation_space = self.env.observation_space(self.agent)
+        self.action_space = self.env.action_space(self.agent)
+        self.render_mode = self.env.render_mode
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        obs, infos = self.env.reset(seed=seed, options=options)
+        return obs[self.agent], infos[self.agent]
+
+    def step(self, action: int):
+        if not self.env.agents and self.env.trial_index >= 0:
+            raise HmapsearchError("the episode is over: call reset() before step()")
+        obs, rew, term, trunc, info = self.env.step({self.agent: action})
+        a = self.agent
+        return obs[a], rew[a], term[a], trunc[a], info[a]
+
+    def render(self):
+        return self.env.render()
+
+    def close(self) -> None:
+        self.env.close()

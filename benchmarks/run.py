@@ -8,7 +8,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).parent))
 
-MODULES = ["bench_density", "bench_sim", "bench_baseline", "bench_mc"]
+MODULES = ["bench_density", "bench_sim", "bench_baseline", "bench_mc", "bench_env"]
 
 if __name__ == "__main__":
     only = sys.argv[1:]

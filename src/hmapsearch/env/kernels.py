@@ -71,17 +71,15 @@ def nearest_turn(row, col, head, want, ny, nx):  # pragma: no cover - compiled
 
 
 @njit(cache=True, nogil=True)
-def look_rewards(core, out):  # pragma: no cover - compiled
+def look_rewards(P, S, ag, cnt, out):  # pragma: no cover - compiled
     r"""``out[a] = Pd · Σ p(k)`` over agent ``a``'s footprint, a cell that several agents cover
     shared equally between them (so the agents' sum is ``Pd`` times the mass under their
     footprints' union): the probability that the looks about to be made find the target, under
-    the model, given that every earlier look missed."""
-    P, S = core.P, core.S
+    the model, given that every earlier look missed. ``cnt`` is zero scratch of the map's
+    shape (left zero)."""
     p = S.ds.buf[S.ds.cur[0]]
     ny, nx = p.shape
     r = P.sensing.r
-    cnt = core.count
-    ag = core.agents
     for a in range(ag.shape[0]):
         r0, r1, c0, c1 = footprint_bounds(S.pos[ag[a], 0], S.pos[ag[a], 1], r, ny, nx)
         for i in range(r0, r1):
@@ -102,20 +100,18 @@ def look_rewards(core, out):  # pragma: no cover - compiled
 
 
 @njit(cache=True, nogil=True)
-def observe(core, win, where, head, mask):  # pragma: no cover - compiled
-    """Each agent's observation: ``win[a]`` the ``(3, w, w)`` window centred on its cell
+def observe(S, ag, hn, search, half, win, where, head, mask):  # pragma: no cover - compiled
+    """Each agent's (``ag[a]`` the vehicle of agent ``a``) observation: ``win[a]`` the ``(3, w, w)`` window centred on its cell
     (``win[a, :, half + di, half + dj]`` is cell ``(row + di, col + dj)``), ``where[a]`` its
     ``(row, col) / (ny - 1, nx - 1)``, ``head[a]`` its heading, ``mask[a, t]`` whether action
-    ``t`` (turn ``t - 3``) stays on the map."""
-    S = core.S
-    belief = S.msm if core.search else S.ds.buf[S.ds.cur[0]]
-    hn = core.hnorm
+    ``t`` (turn ``t - 3``) stays on the map; ``hn = H / max H``, ``search`` picks the search
+    map as the belief, else the density."""
+    belief = S.msm if search else S.ds.buf[S.ds.cur[0]]
     ny, nx = hn.shape
-    half = core.half
     w = 2 * half + 1
     pos = S.pos
-    for a in range(core.agents.shape[0]):
-        v = core.agents[a]
+    for a in range(ag.shape[0]):
+        v = ag[a]
         rv, cv = pos[v, 0], pos[v, 1]
         for di in range(w):
             i = rv - half + di
@@ -141,14 +137,14 @@ def observe(core, win, where, head, mask):  # pragma: no cover - compiled
 
 
 @njit(cache=True, nogil=True)
-def status(core):  # pragma: no cover - compiled
+def status(P, S):  # pragma: no cover - compiled
     """:data:`RUNNING`, :data:`DETECTED`, :data:`HORIZON` or :data:`NO_MASS`."""
-    c = core.S.counters
+    c = S.counters
     if c[st.DONE] == 0:
         return RUNNING
     if c[st.STATUS] == st.NO_MASS:
         return NO_MASS
-    if c[st.FOUND] and core.P.clock.stop:
+    if c[st.FOUND] and P.clock.stop:
         return DETECTED
     return HORIZON
 
@@ -156,10 +152,11 @@ def status(core):  # pragma: no cover - compiled
 @njit(cache=True, nogil=True)
 def env_begin(core, win, where, head, mask):  # pragma: no cover - compiled
     """Step 0 up to the converging vehicles' turns (the episode's first observation)."""
-    if st.sense_advance(core.P, core.S, core.rng):
-        st.plan_drive(core.P, core.S)
-    observe(core, win, where, head, mask)
-    return status(core)
+    P, S = core.P, core.S
+    if st.sense_advance(P, S, core.rng):
+        st.plan_drive(P, S)
+    observe(S, core.agents, core.hnorm, core.search, core.half, win, where, head, mask)
+    return status(P, S)
 
 
 @njit(cache=True, nogil=True)
@@ -177,13 +174,13 @@ def env_step(core, actions, turns, rewards, win, where, head, mask):  # pragma: 
         turns[a] = t
         S.turns[v] = t
     if not st.move_target(P, S, core.trng):
-        return status(core)
-    look_rewards(core, rewards)
+        return status(P, S)
+    look_rewards(P, S, ag, core.count, rewards)
     before = S.counters[st.FOUND]
     if st.sense_advance(P, S, core.rng):
         st.plan_drive(P, S)
     if S.counters[st.FOUND] and not before:
         for a in range(ag.shape[0]):
             rewards[a] += core.bonus
-    observe(core, win, where, head, mask)
-    return status(core)
+    observe(S, ag, core.hnorm, core.search, core.half, win, where, head, mask)
+    return status(P, S)

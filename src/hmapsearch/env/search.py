@@ -29,6 +29,7 @@ from hmapsearch.sim import Trial, TrialResult, TrialSetup, trial_seed
 from hmapsearch.validate import choice, integer, number
 
 BELIEFS = ("density", "search")
+_RUNNING, _DETECTED = ek.RUNNING, ek.DETECTED
 RENDER_MODES = ("rgb_array",)
 
 
@@ -149,6 +150,8 @@ class SearchEnv(ParallelEnv):
         self._trial: Trial | None = None
         self._core = None
         self._canvas = None
+        n = ids.size
+        self._scratch = (np.zeros(n, dtype=np.int64), np.zeros(n, dtype=np.int64), np.zeros(n))
 
     def _build_spaces(self) -> None:
         w = self.config.window
@@ -227,20 +230,18 @@ class SearchEnv(ParallelEnv):
             if actions:
                 raise HmapsearchError("the episode is over: call reset() before step()")
             return {}, {}, {}, {}, {}
-        acts = self._action_array(actions)
-        n = acts.size
-        turns = np.empty(n, dtype=np.int64)
-        rewards = np.empty(n)
+        acts, turns, rewards = self._scratch  # inputs and scalars only: never handed out
+        self._read_actions(actions, acts)
         bufs = self._buffers()
         status = ek.env_step(self._core, acts, turns, rewards, *bufs)
         agents = self.agents
         obs = self._observations(bufs)
-        rew = {a: float(rewards[i]) for i, a in enumerate(agents)}
-        done = status != ek.RUNNING
-        term = dict.fromkeys(agents, status == ek.DETECTED)
-        trunc = dict.fromkeys(agents, done and status != ek.DETECTED)
-        infos = {a: {"turn": int(turns[i]), "replaced": bool(turns[i] != acts[i] - 3)}
-                 for i, a in enumerate(agents)}
+        rew = dict(zip(agents, rewards.tolist(), strict=True))
+        done = status != _RUNNING
+        term = dict.fromkeys(agents, status == _DETECTED)
+        trunc = dict.fromkeys(agents, done and status != _DETECTED)
+        infos = {a: {"turn": t, "replaced": t != w - 3}
+                 for a, t, w in zip(agents, turns.tolist(), acts.tolist(), strict=True)}
         if done:
             self._end(status, infos)
         return obs, rew, term, trunc, infos
@@ -251,9 +252,8 @@ class SearchEnv(ParallelEnv):
             info["episode"] = dict(record)
         self.agents = []
 
-    def _action_array(self, actions: dict[str, int]) -> np.ndarray:
-        vals = []
-        for a in self.agents:
+    def _read_actions(self, actions: dict[str, int], out: np.ndarray) -> None:
+        for i, a in enumerate(self.agents):
             if a not in actions:
                 raise HmapsearchError(f"actions: no action for live agent {a!r}; give one for "
                                       f"each of {self.agents}")
@@ -264,8 +264,7 @@ class SearchEnv(ParallelEnv):
             if x is None or not 0 <= x < ek.NTURN:
                 raise HmapsearchError(f"actions[{a!r}] must be an integer 0..6 (turn - 3), got "
                                       f"{actions[a]!r}")
-            vals.append(x)
-        return np.array(vals, dtype=np.int64)
+            out[i] = x
 
     def _buffers(self) -> tuple[np.ndarray, ...]:
         n, w = self._ids.size, self.config.window

@@ -1,0 +1,59 @@
+"""The reinforcement learning environment: agent-steps per second on the paper's Table I, one
+core, beside ``run_trial``'s steps per second on the same setup."""
+
+from __future__ import annotations
+
+import statistics
+import time
+
+import numpy as np
+from bench_sim import time_trials
+from common import header
+from hmapsearch.demo import paper_scenario
+
+
+def env_rate(env, steps: int, policy=None) -> float:
+    """Agent-steps per second over ``steps`` environment steps, episodes following each other
+    (uniform random actions drawn beforehand, or ``policy``)."""
+    acts = np.random.default_rng(0).integers(0, 7, size=(steps, len(env.possible_agents)))
+    obs, _ = env.reset(seed=0)
+    agent_steps = 0
+    t0 = time.perf_counter()
+    for s in range(steps):
+        if not env.agents:
+            obs, _ = env.reset()
+        if policy is None:
+            actions = {a: acts[s, i] for i, a in enumerate(env.agents)}
+        else:
+            actions = policy.act(env, obs)
+        agent_steps += len(actions)
+        obs, *_ = env.step(actions)
+    return agent_steps / (time.perf_counter() - t0)
+
+
+def main() -> None:
+    try:
+        from hmapsearch.env import SearchEnv, baseline
+    except ImportError:  # pragma: no cover - the rl extra is missing
+        print("\n## RL environment: skipped (pip install 'hmapsearch[rl]')")
+        return
+    header("RL environment (hmapsearch.env.SearchEnv), one core, after warm-up; median of 5")
+    print(f"{'scenario':<16} {'agents':>6} {'what':<32} {'rate':>12}")
+    for variant in ("ppp/1", "ppp/3"):
+        env = SearchEnv(paper_scenario("table1"), variant=variant)
+        n = len(env.possible_agents)
+        name = f"table1 {variant}"
+        env_rate(env, 500)  # warm-up: load the compiled kernels
+        rate = statistics.median(env_rate(env, 20_000) for _ in range(5))
+        print(f"{name:<16} {n:>6} {'env, random actions':<32} {rate:>12,.0f} agent-steps/s")
+        ppp = baseline("ppp", lookahead=3, map="search")
+        rate = statistics.median(env_rate(env, 5_000, ppp) for _ in range(3))
+        print(f"{name:<16} {n:>6} {'env + PPP policy (Python)':<32} {rate:>12,.0f} agent-steps/s")
+        for engine, trials in (("compiled", 100), ("python", 10)):
+            _, steps = time_trials(env.setup, engine, trials)
+            print(f"{name:<16} {n:>6} {'run_trial, engine ' + engine:<32} {steps:>12,.0f} steps/s")
+        env.close()
+
+
+if __name__ == "__main__":
+    main()

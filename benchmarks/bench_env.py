@@ -7,6 +7,7 @@ import statistics
 import time
 
 import numpy as np
+
 from bench_sim import time_trials
 from common import header
 from hmapsearch.demo import paper_scenario

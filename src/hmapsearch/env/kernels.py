@@ -101,11 +101,11 @@ def look_rewards(P, S, ag, cnt, out):  # pragma: no cover - compiled
 
 @njit(cache=True, nogil=True)
 def observe(S, ag, hn, search, half, win, where, head, mask):  # pragma: no cover - compiled
-    """Each agent's (``ag[a]`` the vehicle of agent ``a``) observation: ``win[a]`` the ``(3, w, w)`` window centred on its cell
-    (``win[a, :, half + di, half + dj]`` is cell ``(row + di, col + dj)``), ``where[a]`` its
-    ``(row, col) / (ny - 1, nx - 1)``, ``head[a]`` its heading, ``mask[a, t]`` whether action
-    ``t`` (turn ``t - 3``) stays on the map; ``hn = H / max H``, ``search`` picks the search
-    map as the belief, else the density."""
+    """Each agent's observation (``ag[a]`` the vehicle of agent ``a``): ``win[a]`` the
+    ``(3, w, w)`` window centred on its cell (``win[a, :, half + di, half + dj]`` is cell
+    ``(row + di, col + dj)``), ``where[a]`` its ``(row, col) / (ny - 1, nx - 1)``, ``head[a]``
+    its heading, ``mask[a, t]`` whether action ``t`` (turn ``t - 3``) stays on the map.
+    ``hn = H / max H``; ``search`` picks the search map as the belief, else the density."""
     belief = S.msm if search else S.ds.buf[S.ds.cur[0]]
     ny, nx = hn.shape
     w = 2 * half + 1

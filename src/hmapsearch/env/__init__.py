@@ -5,7 +5,9 @@ Needs the optional ``rl`` extra (``pip install 'hmapsearch[rl]'``: pettingzoo, g
 
 - :class:`SearchEnv`: a PettingZoo ``ParallelEnv`` of any scenario, the converging UAVs as
   agents, on the trial's own compiled step;
-- :class:`SingleAgentSearchEnv`: a Gymnasium ``Env`` of a scenario with one converging UAV;
+- :class:`SingleAgentSearchEnv`: a Gymnasium ``Env`` of a scenario with one converging UAV,
+  also registered as ``gymnasium.make("hmapsearch/Search-v0", scenario=..., variant=...)``
+  (default: the paper's Table I, ``ppp/1``);
 - :class:`PlannerPolicy` and :func:`baseline`: the planners (PPP, greedy, exhaustive, random)
   acting in the environment; :func:`evaluate` runs episodes and returns their records.
 """
@@ -43,10 +45,13 @@ from hmapsearch.env.policies import (  # noqa: E402
     summarise_episodes,
 )
 from hmapsearch.env.search import EnvConfig, SearchEnv  # noqa: E402
-from hmapsearch.env.single import SingleAgentSearchEnv  # noqa: E402
+from hmapsearch.env.single import GYM_ID, SingleAgentSearchEnv, register  # noqa: E402
+
+register()
 
 __all__ = [
     "BASELINES",
+    "GYM_ID",
     "EnvConfig",
     "PlannerPolicy",
     "Policy",

@@ -306,7 +306,8 @@ class SearchEnv(ParallelEnv):
         belief = t.search_map if self.config.belief == "search" else t.density
         occ = np.zeros(self._hnorm.shape, dtype=np.float32)
         np.add.at(occ, (t.positions[:, 0], t.positions[:, 1]), 1.0)
-        return np.stack([belief.astype(np.float32), self._hnorm.astype(np.float32), occ])
+        with np.errstate(under="ignore"):  # tiny densities flush to zero in float32
+            return np.stack([belief.astype(np.float32), self._hnorm.astype(np.float32), occ])
 
     # ------------------------------------------------------------------ rendering
     def render(self) -> np.ndarray | None:

@@ -9,6 +9,20 @@ import gymnasium
 from hmapsearch.env.search import SearchEnv
 from hmapsearch.errors import HmapsearchError
 
+#: The Gymnasium id of :class:`SingleAgentSearchEnv`.
+GYM_ID = "hmapsearch/Search-v0"
+
+
+def register() -> None:
+    """Register :data:`GYM_ID` with Gymnasium (once), defaulting to the paper's Table I with
+    one converging UAV."""
+    if GYM_ID in gymnasium.registry:
+        return
+    from hmapsearch.demo import paper_scenario
+
+    gymnasium.register(GYM_ID, entry_point=f"{__name__}:SingleAgentSearchEnv",
+                       kwargs={"scenario": str(paper_scenario("table1")), "variant": "ppp/1"})
+
 
 class SingleAgentSearchEnv(gymnasium.Env):
     """:class:`~hmapsearch.env.SearchEnv` seen by its one agent: the same observation, action,

@@ -1,0 +1,286 @@
+"""The reinforcement learning environment: the PettingZoo and Gymnasium API checks, seeding,
+observations, actions, rewards and the end of an episode."""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+import pytest
+
+pytest.importorskip("pettingzoo")
+
+from gymnasium.utils.env_checker import check_env  # noqa: E402
+from pettingzoo.test import parallel_api_test, parallel_seed_test  # noqa: E402
+
+from hmapsearch.assemble import build_setup  # noqa: E402
+from hmapsearch.demo import paper_scenario  # noqa: E402
+from hmapsearch.env import SearchEnv, SingleAgentSearchEnv  # noqa: E402
+from hmapsearch.errors import HmapsearchError  # noqa: E402
+from hmapsearch.runner import prepare  # noqa: E402
+from hmapsearch.vehicle import TURNS, admissible_turns, footprint_bounds, next_cell  # noqa: E402
+
+TABLE1 = paper_scenario("table1")
+
+
+def _setup(variant: str = "ppp/2", **sets):
+    sc = prepare(TABLE1, variant=variant)
+    return build_setup(sc.override(sets) if sets else sc)
+
+
+def _straight(env):
+    return dict.fromkeys(env.agents, 3)
+
+
+def test_parallel_api_test_passes():
+    env = SearchEnv(TABLE1, variant="ppp/3")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # the API test warns where it does not fail
+        parallel_api_test(env, num_cycles=400)
+
+
+def test_parallel_seed_test_passes():
+    parallel_seed_test(lambda: SearchEnv(TABLE1, variant="ppp/2"))
+
+
+def test_single_agent_wrapper_passes_check_env():
+    import gymnasium
+
+    from hmapsearch.env import GYM_ID
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        check_env(SingleAgentSearchEnv(TABLE1, variant="ppp/1", render_mode="rgb_array"),
+                  skip_render_check=True)  # without a spec check_env warns it cannot
+        made = gymnasium.make(GYM_ID, render_mode="rgb_array")
+        assert isinstance(made.unwrapped, SingleAgentSearchEnv)
+        check_env(made.unwrapped)  # with the spec: every render mode and close() too
+    with pytest.raises(HmapsearchError, match="vehicles.converging = 2"):
+        SingleAgentSearchEnv(TABLE1, variant="ppp/2")
+
+
+def _episode(env, seed, options=None, actions_seed=0):
+    """Observations, rewards, flags and the true target of one episode of random actions."""
+    rng = np.random.default_rng(actions_seed)
+    obs, _ = env.reset(seed=seed, options=options)
+    trace = [(obs, env.trial.target)]
+    while env.agents:
+        out = env.step({a: int(rng.integers(7)) for a in env.agents})
+        trace.append((out, env.trial.target))
+    return trace, env.result()
+
+
+def _same(a, b) -> bool:
+    from gymnasium.utils.env_checker import data_equivalence
+
+    return data_equivalence(a, b, exact=True)
+
+
+def test_same_seed_same_episode_and_reset_counts_trials():
+    e1, e2 = SearchEnv(_setup()), SearchEnv(_setup())
+    t1, r1 = _episode(e1, 5)
+    t2, r2 = _episode(e2, 5)
+    assert _same(t1, t2) and r1.record() == r2.record()
+    # another root seed: another target (the observations differ only once it is found)
+    t3, _ = _episode(e2, 6)
+    assert not _same(t1, t3)
+    assert not np.array_equal(t1[0][1], t3[0][1])
+    # reset(seed=s) then reset() is trial 1 of root s, as options={"trial": 1} says
+    e1.reset(seed=5)
+    after, _ = e1.reset()
+    direct, _ = e2.reset(seed=5, options={"trial": 1})
+    assert (e1.trial_index, e2.trial_index) == (1, 1)
+    assert _same(after, direct)
+    np.testing.assert_array_equal(e1.trial.target, e2.trial.target)
+    e2.reset(seed=5, options={"trial": 2})
+    assert not np.array_equal(e1.trial.target, e2.trial.target)
+
+
+def test_observation_window_channels_padding_position_heading_and_mask():
+    setup = _setup(**{"vehicles.footprint": 1})
+    env = SearchEnv(setup, window=7)
+    obs, _ = env.reset(seed=1)
+    t = env.trial
+    half = 3
+    ny, nx = setup.hmap.shape
+    dens = np.pad(t.density, half, constant_values=0.0)
+    hn = np.pad(setup.hmap / setup.hmap.max(), half, constant_values=-1.0)
+    occ = np.zeros((ny + 2 * half, nx + 2 * half))
+    for r, c in t.positions:
+        occ[r + half, c + half] += 1
+    for agent, o in obs.items():
+        v = env.vehicle_of(agent)
+        r, c = t.positions[v]
+        h = t.headings[v]
+        win = o["window"]
+        assert win.dtype == np.float32 and win.shape == (3, 7, 7)
+        np.testing.assert_allclose(win[0], dens[r:r + 7, c:c + 7], rtol=1e-6, atol=1e-37)
+        np.testing.assert_allclose(win[1], hn[r:r + 7, c:c + 7], rtol=1e-6)
+        mine = occ[r:r + 7, c:c + 7].copy()
+        mine[half, half] -= 1  # not itself
+        np.testing.assert_array_equal(win[2], (mine > 0).astype(np.float32))
+        assert (win[1] == -1).any(), "a corner start sees off the map"
+        np.testing.assert_allclose(o["position"], [r / (ny - 1), c / (nx - 1)], rtol=1e-6)
+        assert o["heading"] == h
+        ok = admissible_turns(int(r), int(c), int(h), setup.grid)
+        np.testing.assert_array_equal(o["action_mask"], [int(a - 3 in ok) for a in range(7)])
+        assert o in env.observation_space(agent)
+    env2 = SearchEnv(setup, window=7, belief="search")
+    obs2, _ = env2.reset(seed=1)
+    sm = np.pad(env2.trial.search_map, half)
+    for agent, o in obs2.items():
+        r, c = env2.trial.positions[env2.vehicle_of(agent)]
+        np.testing.assert_allclose(o["window"][0], sm[r:r + 7, c:c + 7], rtol=1e-6, atol=1e-37)
+    state = env.state()
+    assert state.shape == (3, ny, nx) and state in env.state_space
+    np.testing.assert_allclose(state[0], t.density, rtol=1e-6, atol=1e-37)
+    assert state[2].sum() == setup.n_vehicles
+
+
+def _nearest(row, col, head, want, grid):
+    ok = admissible_turns(row, col, head, grid)  # in the order of TURNS
+    return min(ok, key=lambda t: abs(t - want))
+
+
+def test_an_inadmissible_action_takes_the_nearest_admissible_turn():
+    setup = _setup()
+    env = SearchEnv(setup)
+    assert list(TURNS) == [0, -1, 1, -2, 2, -3, 3]
+    seen_replaced = 0
+    for action in range(7):
+        obs, _ = env.reset(seed=0)
+        before = env.trial.positions.copy()
+        heads = env.trial.headings.copy()
+        _, _, _, _, infos = env.step(dict.fromkeys(env.agents, action))
+        for agent, info in infos.items():
+            v = env.vehicle_of(agent)
+            r, c, h = int(before[v, 0]), int(before[v, 1]), int(heads[v])
+            want = action - 3
+            turn = _nearest(r, c, h, want, setup.grid)
+            assert info["turn"] == turn
+            assert info["replaced"] == (turn != want) == (obs[agent]["action_mask"][action] == 0)
+            seen_replaced += info["replaced"]
+            nr, nc, nh, _ = next_cell(r, c, h, turn, setup.grid.ny, setup.grid.nx)
+            assert tuple(env.trial.positions[v]) == (nr, nc) and env.trial.headings[v] == nh
+    assert seen_replaced > 0, "corner starts have off-map actions"
+
+
+def _expected_rewards(env, density, pd):
+    """Pd x the mass under each agent's footprint at its new cell, shared cells split."""
+    t = env.trial
+    r = env.setup.footprint
+    ny, nx = density.shape
+    cover = np.zeros_like(density)
+    boxes = {}
+    for a in env.possible_agents:
+        row, col = t.positions[env.vehicle_of(a)]
+        boxes[a] = footprint_bounds(int(row), int(col), r, ny, nx)
+        r0, r1, c0, c1 = boxes[a]
+        cover[r0:r1, c0:c1] += 1
+    out = {}
+    for a, (r0, r1, c0, c1) in boxes.items():
+        out[a] = pd * float((density[r0:r1, c0:c1] / cover[r0:r1, c0:c1]).sum())
+    return out, pd * float(density[cover > 0].sum())
+
+
+def test_reward_is_pd_times_the_mass_looked_at_plus_the_detection_bonus():
+    setup = _setup("ppp/3", **{"vehicles.footprint": 3, "vehicles.pd": 0.7})
+    env = SearchEnv(setup, detection_bonus=5.0)
+    from hmapsearch.env import baseline
+
+    policy = baseline("ppp")
+    positive = found = 0
+    for trial in range(12):
+        obs, _ = env.reset(seed=3, options={"trial": trial})
+        while env.agents:
+            dens = env.trial.density.copy()  # what the agents saw: the looks' prior
+            obs, rew, term, trunc, infos = env.step(policy.act(env, obs))
+            want, union = _expected_rewards(env, dens, 0.7)
+            bonus = 5.0 if any(term.values()) else 0.0
+            for a in rew:
+                assert rew[a] == pytest.approx(want[a] + bonus, rel=1e-9, abs=1e-15)
+            assert sum(rew.values()) == pytest.approx(union + bonus * len(rew), rel=1e-9,
+                                                      abs=1e-15)
+            positive += any(want[a] > 0 for a in want)
+        found += env.result().found
+    assert positive > 50 and found > 0
+
+
+def test_episode_ends_for_all_terminated_on_detection_truncated_at_the_horizon():
+    from hmapsearch.env import baseline
+
+    env = SearchEnv(_setup("ppp/1", **{"run.max_steps": 30}))
+    policy = baseline("ppp")
+    outcomes = []
+    for trial in range(12):
+        obs, _ = env.reset(seed=0, options={"trial": trial})
+        n = 1
+        while env.agents:
+            obs, _, term, trunc, infos = env.step(policy.act(env, obs))
+            n += 1
+        res = env.result()
+        assert n == res.steps  # one observation per step of the trial
+        assert all(term.values()) == res.found and all(trunc.values()) == (not res.found)
+        assert not any(term[a] and trunc[a] for a in term)
+        if not res.found:  # the horizon: 30 steps on the arrival clock
+            assert res.steps == res.k_arrival + 30
+        for info in infos.values():
+            assert info["episode"] == res.record()
+        outcomes.append(res.found)
+        assert env.step({}) == ({}, {}, {}, {}, {})
+        with pytest.raises(HmapsearchError, match="episode is over"):
+            env.step({"uav_0": 3})
+    assert set(outcomes) == {True, False}
+
+
+def test_render_draws_the_gif_frame_of_the_current_state():
+    from hmapsearch import plot
+
+    env = SearchEnv(_setup(), render_mode="rgb_array")
+    env.reset(seed=2)
+    for _ in range(20):
+        env.step(_straight(env))
+    img = env.render()
+    assert img.dtype == np.uint8 and img.ndim == 3 and img.shape[2] == 3
+    fig, draw = plot.search_canvas(env.setup.hmap_obj)
+    t = env.trial
+    draw(t.density, t.positions, t.target, t.k)
+    np.testing.assert_array_equal(img, plot.canvas_rgb(fig))
+    plot.pyplot().close(fig)
+    env.step(_straight(env))
+    assert not np.array_equal(env.render(), img)
+    env.close()
+    assert SearchEnv(_setup()).render_mode is None
+
+
+@pytest.mark.parametrize(("kwargs", "match"), [
+    ({"window": 10}, "env.window must be odd"),
+    ({"window": 0}, "env.window must be >= 1"),
+    ({"belief": "prior"}, "env.belief must be one of density, search"),
+    ({"detection_bonus": float("nan")}, "env.detection_bonus"),
+    ({"render_mode": "human"}, "render_mode must be one of rgb_array"),
+])
+def test_bad_options_are_one_line_errors(kwargs, match):
+    with pytest.raises(HmapsearchError, match=match):
+        SearchEnv(_setup(), **kwargs)
+
+
+def test_bad_steps_and_scenarios_are_one_line_errors():
+    with pytest.raises(HmapsearchError, match="vehicles.converging = 0"):
+        SearchEnv(_setup(**{"vehicles.converging": 0}))
+    env = SearchEnv(_setup())
+    with pytest.raises(HmapsearchError, match="call reset"):
+        env.step({"uav_0": 3})
+    env.reset(seed=0)
+    a, b = env.agents
+    with pytest.raises(HmapsearchError, match=f"no action for live agent '{b}'"):
+        env.step({a: 3})
+    for bad in (7, -1, 2.5, "3"):
+        with pytest.raises(HmapsearchError, match=r"must be an integer 0..6"):
+            env.step({a: 3, b: bad})
+    with pytest.raises(HmapsearchError, match="seed must be >= 0, got -1"):
+        env.reset(seed=-1)
+    with pytest.raises(HmapsearchError, match="is not a converging UAV"):
+        env.agent_of(1)
+    with pytest.raises(HmapsearchError, match="variant"):
+        SearchEnv(env.setup, variant="ppp/1")

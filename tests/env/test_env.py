@@ -8,17 +8,17 @@ import warnings
 import numpy as np
 import pytest
 
-pytest.importorskip("pettingzoo")
+pytest.importorskip("pettingzoo")  # the rl extra is part of the dev install; skip without it
 
-from gymnasium.utils.env_checker import check_env  # noqa: E402
-from pettingzoo.test import parallel_api_test, parallel_seed_test  # noqa: E402
+from gymnasium.utils.env_checker import check_env
+from pettingzoo.test import parallel_api_test, parallel_seed_test
 
-from hmapsearch.assemble import build_setup  # noqa: E402
-from hmapsearch.demo import paper_scenario  # noqa: E402
-from hmapsearch.env import SearchEnv, SingleAgentSearchEnv  # noqa: E402
-from hmapsearch.errors import HmapsearchError  # noqa: E402
-from hmapsearch.runner import prepare  # noqa: E402
-from hmapsearch.vehicle import TURNS, admissible_turns, footprint_bounds, next_cell  # noqa: E402
+from hmapsearch.assemble import build_setup
+from hmapsearch.demo import paper_scenario
+from hmapsearch.env import SearchEnv, SingleAgentSearchEnv
+from hmapsearch.errors import HmapsearchError
+from hmapsearch.runner import prepare
+from hmapsearch.vehicle import TURNS, admissible_turns, footprint_bounds, next_cell
 
 TABLE1 = paper_scenario("table1")
 
@@ -55,7 +55,7 @@ def test_single_agent_wrapper_passes_check_env():
         made = gymnasium.make(GYM_ID, render_mode="rgb_array")
         assert isinstance(made.unwrapped, SingleAgentSearchEnv)
         check_env(made.unwrapped)  # with the spec: every render mode and close() too
-    with pytest.raises(HmapsearchError, match="vehicles.converging = 2"):
+    with pytest.raises(HmapsearchError, match=r"vehicles\.converging = 2"):
         SingleAgentSearchEnv(TABLE1, variant="ppp/2")
 
 
@@ -194,7 +194,7 @@ def test_reward_is_pd_times_the_mass_looked_at_plus_the_detection_bonus():
         obs, _ = env.reset(seed=3, options={"trial": trial})
         while env.agents:
             dens = env.trial.density.copy()  # what the agents saw: the looks' prior
-            obs, rew, term, trunc, infos = env.step(policy.act(env, obs))
+            obs, rew, term, _, _ = env.step(policy.act(env, obs))
             want, union = _expected_rewards(env, dens, 0.7)
             bonus = 5.0 if any(term.values()) else 0.0
             for a in rew:
@@ -204,6 +204,27 @@ def test_reward_is_pd_times_the_mass_looked_at_plus_the_detection_bonus():
             positive += any(want[a] > 0 for a in want)
         found += env.result().found
     assert positive > 50 and found > 0
+
+
+def test_a_cell_under_several_footprints_is_shared_between_their_agents():
+    # two UAVs side by side on the road west of the junction, heading east: footprints 3 x 3
+    # overlapping in two columns
+    sets = {"vehicles.count": 2, "vehicles.converging": 2, "vehicles.footprint": 3,
+            "vehicles.starts": [[27, 16, 0], [27, 17, 0]], "run.clock": "launch"}
+    env = SearchEnv(_setup(**sets), detection_bonus=0.0)
+    env.reset(seed=0)
+    shared = 0
+    for _ in range(4):
+        dens = env.trial.density.copy()
+        _, rew, *_ = env.step(_straight(env))
+        want, union = _expected_rewards(env, dens, 1.0)
+        for a in rew:
+            assert rew[a] == pytest.approx(want[a], rel=1e-9, abs=1e-15)
+        assert sum(rew.values()) == pytest.approx(union, rel=1e-9, abs=1e-15)
+        shared += union > 0
+        if not env.agents:
+            break
+    assert shared > 0
 
 
 def test_episode_ends_for_all_terminated_on_detection_truncated_at_the_horizon():
@@ -266,7 +287,7 @@ def test_bad_options_are_one_line_errors(kwargs, match):
 
 
 def test_bad_steps_and_scenarios_are_one_line_errors():
-    with pytest.raises(HmapsearchError, match="vehicles.converging = 0"):
+    with pytest.raises(HmapsearchError, match=r"vehicles\.converging = 0"):
         SearchEnv(_setup(**{"vehicles.converging": 0}))
     env = SearchEnv(_setup())
     with pytest.raises(HmapsearchError, match="call reset"):

@@ -11,14 +11,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-pytest.importorskip("pettingzoo")
+pytest.importorskip("pettingzoo")  # the rl extra is part of the dev install; skip without it
 
-from hmapsearch.assemble import build_setup  # noqa: E402
-from hmapsearch.demo import paper_scenario  # noqa: E402
-from hmapsearch.env import BASELINES, PlannerPolicy, SearchEnv, baseline, evaluate  # noqa: E402
-from hmapsearch.errors import HmapsearchError  # noqa: E402
-from hmapsearch.runner import prepare  # noqa: E402
-from hmapsearch.sim import Trial, run_trial, trial_seed  # noqa: E402
+from hmapsearch.assemble import build_setup
+from hmapsearch.demo import paper_scenario
+from hmapsearch.env import BASELINES, PlannerPolicy, SearchEnv, baseline, evaluate
+from hmapsearch.errors import HmapsearchError
+from hmapsearch.runner import prepare
+from hmapsearch.sim import Trial, run_trial, trial_seed
 
 ROOT = Path(__file__).resolve().parents[2]
 TABLE1 = paper_scenario("table1")

@@ -33,10 +33,25 @@ from hmapsearch.density.ftcs import BOUNDARIES, HMAP_MODES
 from hmapsearch.errors import HmapsearchError
 from hmapsearch.planners.registry import get_planner, import_planners, planner_class
 from hmapsearch.searchmap import StaticTarget
+from hmapsearch.sim.setup import CLOCKS
 from hmapsearch.validate import boolean, choice, integer, load_toml, number, pair
 
 MAP_KINDS = ("cross", "three_roads", "array", "terrain")
-CLOCKS = ("arrival", "launch")
+#: Keys that only some map kinds read (every other key applies to every kind). A scenario file
+#: that gives one for another kind is refused, not ignored.
+KIND_ONLY: dict[str, tuple[str, ...]] = {
+    "map.n": ("cross", "three_roads"),
+    "map.width": ("cross", "three_roads"),
+    "map.c": ("cross", "three_roads"),
+    "map.angles": ("three_roads",),
+    "map.file": ("array",),
+    "map.layers": ("terrain",),
+    "map.last_known_lonlat": ("terrain",),
+    "map.last_known_xy": ("terrain",),
+    "map.start_time": ("terrain",),
+    "map.step_seconds": ("terrain",),
+    "target.start_radius": ("array", "terrain"),  # maps with a road network start on it
+}
 
 
 # ---------------------------------------------------------------------------- sections
@@ -214,8 +229,8 @@ class PlannerConfig:
     itself (:mod:`hmapsearch.planners`), once, when the class is known.
 
     Attributes:
-        name: A registered planner (``ppp``, ``greedy``, ``exhaustive-road``, ``lawnmower``,
-            ``random``, or one of your own).
+        name: A registered planner (``ppp``, ``greedy``, ``exhaustive-road``,
+            ``exhaustive-expanding``, ``lawnmower``, ``random``, or one of your own).
         lookahead: PPP look-ahead ``h``.
         flat_tol: PPP/greedy: a best score at most this fraction of the map's highest value
             counts as flat, and the vehicle steers toward the highest cell.
@@ -277,7 +292,10 @@ class RunConfig:
     Attributes:
         max_steps: The horizon: steps on the clock before the trial ends unfound.
         clock: ``arrival`` counts ``T`` from the first arrival of a converging vehicle at the
-            last-known position; ``launch`` from step 0.
+            last-known position; ``launch`` from step 0; ``reach`` from the first step at
+            which the nearest converging vehicle could reach it (its Chebyshev distance, less
+            the footprint's half-width and the arrival radius): the same step for every
+            planner, and so is the horizon.
         arrival_radius: A converging vehicle has arrived when the last-known cell lies within
             this many cells (Chebyshev) of its footprint.
         stop_on_detection: End the trial at the first detection (``false`` keeps searching,
@@ -540,9 +558,27 @@ def scenario_from_dict(data: dict[str, Any], base_dir: str = ".") -> Scenario:
     if dup:
         raise HmapsearchError(f"variants: duplicate names {sorted(dup)!r}")
     sc = Scenario(base_dir=base_dir, **kwargs)
-    for n in names:  # every variant must itself be valid
-        sc.resolve(n)
+    given = {f"{sec}.{k}" for sec in SECTIONS if isinstance(data.get(sec), dict)
+             for k in data[sec]}
+    if not names:
+        check_kind_keys(given, sc.map.kind)
+    for v in kwargs["variants"]:  # every variant must itself be valid
+        check_kind_keys(given | {k for k, _ in v.set}, sc.resolve(v.name).map.kind,
+                        f" (variant {v.name!r})")
     return sc
+
+
+def check_kind_keys(keys, kind: str, where: str = "") -> None:
+    """Refuse the keys of ``keys`` (dotted) that map kind ``kind`` does not read.
+
+    Raises:
+        HmapsearchError: naming the first such key, the kind, and the kinds that read it.
+    """
+    for key in sorted(keys):
+        kinds = KIND_ONLY.get(key)
+        if kinds is not None and kind not in kinds:
+            raise HmapsearchError(f"{key} does not apply to map.kind = {kind!r}{where} (only "
+                                  f"to {', '.join(kinds)}): remove it")
 
 
 def load_scenario(path: str | Path) -> Scenario:

@@ -254,22 +254,40 @@ def test_episode_ends_for_all_terminated_on_detection_truncated_at_the_horizon()
     assert set(outcomes) == {True, False}
 
 
-def test_render_draws_the_gif_frame_of_the_current_state():
+def _frame(env, detection=None):
     from hmapsearch import plot
 
+    t = env.trial
+    fig, update = plot.search_animation(env.setup.hmap_obj, [t.density], t.positions[None],
+                                        t.target[None], steps=[t.k], modes=env.setup.modes,
+                                        detection=detection)
+    update(0)
+    img = plot.canvas_rgb(fig)
+    plot.pyplot().close(fig)
+    return img
+
+
+def test_render_draws_the_gif_frame_of_the_current_state():
     env = SearchEnv(_setup(), render_mode="rgb_array")
     env.reset(seed=2)
     for _ in range(20):
         env.step(_straight(env))
     img = env.render()
     assert img.dtype == np.uint8 and img.ndim == 3 and img.shape[2] == 3
-    fig, draw = plot.search_canvas(env.setup.hmap_obj)
-    t = env.trial
-    draw(t.density, t.positions, t.target, t.k)
-    np.testing.assert_array_equal(img, plot.canvas_rgb(fig))
-    plot.pyplot().close(fig)
+    np.testing.assert_array_equal(img, _frame(env))
     env.step(_straight(env))
     assert not np.array_equal(env.render(), img)
+    from hmapsearch.env import baseline
+
+    policy = baseline("ppp")
+    obs, _ = env.reset(seed=2)
+    while env.agents:
+        obs, *_ = env.step(policy.act(env, obs))
+    res = env.result()
+    assert res.found
+    marked = _frame(env, (res.k_detect, tuple(env.trial.target)))
+    np.testing.assert_array_equal(env.render(), marked)  # the detection is marked
+    assert not np.array_equal(marked, _frame(env))
     env.close()
     assert SearchEnv(_setup()).render_mode is None
 

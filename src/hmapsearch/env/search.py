@@ -149,7 +149,6 @@ class SearchEnv(ParallelEnv):
         self._next = 0
         self._trial: Trial | None = None
         self._core = None
-        self._canvas = None
         n = ids.size
         self._scratch = (np.zeros(n, dtype=np.int64), np.zeros(n, dtype=np.int64), np.zeros(n))
 
@@ -311,7 +310,9 @@ class SearchEnv(ParallelEnv):
 
     # ------------------------------------------------------------------ rendering
     def render(self) -> np.ndarray | None:
-        """The picture of the search's GIF frames at this step, as an RGB array."""
+        """The search's GIF frame (:func:`hmapsearch.plot.search_animation`) at this step, as
+        an RGB array: the density the agents observe (after this step's looks, on its own log
+        scale), the vehicles by mode, the target, and the detection once it happened."""
         if self.render_mode is None:
             from gymnasium import logger
 
@@ -321,15 +322,16 @@ class SearchEnv(ParallelEnv):
         from hmapsearch import plot
 
         t = self.trial
-        if self._canvas is None:
-            self._canvas = plot.search_canvas(self.setup.hmap_obj)
-        fig, draw = self._canvas
-        draw(t.density, t.positions, t.target, t.k)
-        return plot.canvas_rgb(fig)
+        res = t.result()
+        ended_found = t.done and res.found and self.setup.stop_on_detection
+        detection = (res.k_detect, tuple(t.target)) if ended_found else None
+        fig, update = plot.search_animation(self.setup.hmap_obj, [t.density],
+                                            t.positions[None], t.target[None], steps=[t.k],
+                                            modes=self.setup.modes, detection=detection)
+        update(0)
+        img = plot.canvas_rgb(fig)
+        plot.pyplot().close(fig)
+        return img
 
     def close(self) -> None:
-        if self._canvas is not None:
-            from hmapsearch import plot
-
-            plot.pyplot().close(self._canvas[0])
-            self._canvas = None
+        """Nothing to release (every render closes its figure)."""

@@ -8,9 +8,15 @@ from hmapsearch.planners.registry import (
     planner_class,
     planner_names,
 )
-from hmapsearch.planners.simple import ExhaustiveRoadPlanner, LawnmowerPlanner, RandomPlanner
+from hmapsearch.planners.simple import (
+    ExhaustiveExpandingPlanner,
+    ExhaustiveRoadPlanner,
+    LawnmowerPlanner,
+    RandomPlanner,
+)
 
 __all__ = [
+    "ExhaustiveExpandingPlanner",
     "ExhaustiveRoadPlanner",
     "GreedyPlanner",
     "LawnmowerPlanner",

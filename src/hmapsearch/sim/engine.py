@@ -106,8 +106,10 @@ class Trial:
     @property
     def target(self) -> np.ndarray:
         """The true target's world ``(x, y)``."""
-        g = self.setup.grid
-        return np.array([self._S.tstate[0] * g.dx, self._S.tstate[1] * g.dy])
+        g, ts = self.setup.grid, self._S.tstate
+        if not self.setup.target_present:
+            return np.array([ts[0], ts[1]])  # (-1, -1): no target
+        return np.array([ts[0] * g.dx, ts[1] * g.dy])
 
     @property
     def compiled_parts(self) -> tuple:
@@ -212,8 +214,12 @@ def _result(setup: TrialSetup, res: np.ndarray, *, stopped: bool = False) -> Tri
     k_arr = int(res[2]) if res[2] >= 0 else None
     T = None
     if found:
-        T = k_det if setup.launch_clock else max(k_det - (k_arr if k_arr is not None
-                                                          else k_det), 0)
+        if setup.clock == "launch":
+            T = k_det
+        elif setup.clock == "reach":
+            T = max(k_det - setup.k0, 0)  # only a drive-search look can find it before k0
+        else:
+            T = max(k_det - (k_arr if k_arr is not None else k_det), 0)
     return TrialResult(found=found, T=T, k_detect=k_det, k_arrival=k_arr, steps=int(res[3]),
                        false_alarms=int(res[4]), static_found=int(res[5]), stopped=stopped)
 
@@ -234,7 +240,10 @@ def run_trial(setup: TrialSetup, seed: np.random.SeedSequence | np.random.Genera
         trackers: :class:`Tracker` objects called live at every step.
     """
     if not (record or trackers):
-        return Trial(setup, seed, engine=engine, trackers=trackers).run()
+        kind = _engine_kind(setup, engine)
+        if kind >= 0:  # the whole trial in one compiled call
+            return _result(setup, st.run_whole(setup.params_for(kind), *generators(seed)))
+        return Trial(setup, seed, engine=engine).run()
     paths, dens = PathTracker(), DensityTracker(setup.snapshots)
     out = Trial(setup, seed, engine=engine, trackers=(paths, dens, *trackers)).run()
     return TrialResult(**out.record(), stopped=out.stopped, paths=paths.paths,

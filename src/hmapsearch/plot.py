@@ -326,6 +326,12 @@ def search_animation(hmap: HospitabilityMap, densities: Sequence[np.ndarray], pa
     return fig, update
 
 
+def canvas_rgb(fig) -> np.ndarray:
+    """The figure rendered to an ``(height, width, 3)`` uint8 array."""
+    fig.canvas.draw()
+    return np.asarray(fig.canvas.buffer_rgba())[..., :3].copy()
+
+
 def animate_search(hmap: HospitabilityMap, densities: Sequence[np.ndarray], paths: np.ndarray,
                    target_path: np.ndarray, path: str | Path, fps: int = 10, *,
                    steps: Sequence[int] | None = None, modes: Sequence[str] | None = None,

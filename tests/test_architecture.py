@@ -114,3 +114,19 @@ def test_no_compiled_function_takes_more_than_16_parameters():
                 if n > 16:
                     wide.append((p.name, node.name, n))
     assert not wide, f"compiled functions with more than 16 parameters: {wide}"
+
+
+def test_modules_and_functions_stay_small():
+    """Every module under 500 lines and every function under 80."""
+    long_modules, long_functions = [], []
+    for p in SRC.rglob("*.py"):
+        text = p.read_text()
+        if len(text.splitlines()) >= 500:
+            long_modules.append((p.name, len(text.splitlines())))
+        for node in ast.walk(ast.parse(text)):
+            if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+                n = node.end_lineno - node.lineno + 1
+                if n >= 80:
+                    long_functions.append((p.name, node.name, n))
+    assert not long_modules, f"modules of 500 lines or more: {long_modules}"
+    assert not long_functions, f"functions of 80 lines or more: {long_functions}"

@@ -167,7 +167,7 @@ def test_road_is_the_default_motion():
 
 def test_motion_names():
     from hmapsearch.errors import HmapsearchError
-    from hmapsearch.scenario import TARGET_MOTIONS, TargetConfig
+    from hmapsearch.sections import TARGET_MOTIONS, TargetConfig
 
     assert TARGET_MOTIONS == tgt.MOTIONS
     assert [tgt.motion_code(m) for m in tgt.MOTIONS] == [tgt.ROAD, tgt.RANDOM_HEADING]

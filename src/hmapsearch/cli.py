@@ -270,6 +270,13 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--version", action="version", version=f"hmapsearch {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    _demo_and_field_commands(sub)
+    _search_commands(sub)
+    return parser
+
+
+def _demo_and_field_commands(sub) -> None:
+    """``demo``, ``demo-geo``, ``hmap build``, ``demo-field``, ``plan``, ``scenarios``."""
     p = sub.add_parser("demo", help="run the paper's Fig. 3 and Fig. 4 scenarios, write figures")
     p.add_argument("--out", default="out/demo", help="output folder (default: out/demo)")
     p.set_defaults(func=_demo)
@@ -314,6 +321,9 @@ def build_parser() -> argparse.ArgumentParser:
     q.add_argument("--force", action="store_true", help="overwrite files there")
     q.set_defaults(func=_scenarios_copy)
 
+
+def _search_commands(sub) -> None:
+    """``run``, ``mc``, ``reproduce``, ``results check``."""
     p = sub.add_parser("run", help="run one trial of a scenario: figures, JSON record, summary")
     p.add_argument("scenario", help="scenario TOML file, or a shipped name (paper/fig4)")
     p.add_argument("--seed", type=_nonneg_int, help="root seed (default: the scenario's)")
@@ -363,7 +373,6 @@ def build_parser() -> argparse.ArgumentParser:
                    help="trials to re-run, across all variants (50)")
     q.add_argument("--seed", type=_nonneg_int, default=0, help="seed of the sample (0)")
     q.set_defaults(func=_results_check)
-    return parser
 
 
 @contextlib.contextmanager

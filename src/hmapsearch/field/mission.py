@@ -36,7 +36,7 @@ from pathlib import Path
 from typing import Any
 
 from hmapsearch.errors import HmapsearchError
-from hmapsearch.scenario import PlannerConfig
+from hmapsearch.sections import PlannerConfig
 from hmapsearch.validate import choice, load_toml, number, pair
 
 MOTIONS = ("random-heading", "road")

@@ -1,0 +1,328 @@
+"""The sections of a scenario (SPEC): frozen, validated configs, one per TOML table.
+
+Every parameter of the model is a field with its default; each validates itself in
+``__post_init__`` with a message that names the field and the bad value. The lists of allowed
+values belong to the modules that implement them (density, planners, sim, target).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+from hmapsearch.density.ftcs import BOUNDARIES, HMAP_MODES
+from hmapsearch.errors import HmapsearchError
+from hmapsearch.planners.registry import get_planner, import_planners, is_builtin, planner_class
+from hmapsearch.searchmap import StaticTarget
+from hmapsearch.sim.setup import CLOCKS
+from hmapsearch.target import MOTIONS as TARGET_MOTIONS
+from hmapsearch.validate import boolean, choice, integer, number, pair
+
+MAP_KINDS = ("cross", "three_roads", "array", "terrain")
+#: Keys that only some map kinds read (every other key applies to every kind). A scenario file
+#: that gives one for another kind is refused, not ignored.
+KIND_ONLY: dict[str, tuple[str, ...]] = {
+    "map.n": ("cross", "three_roads"),
+    "map.width": ("cross", "three_roads"),
+    "map.c": ("cross", "three_roads"),
+    "map.angles": ("three_roads",),
+    "map.file": ("array",),
+    "map.layers": ("terrain",),
+    "map.last_known_lonlat": ("terrain",),
+    "map.last_known_xy": ("terrain",),
+    "map.start_time": ("terrain",),
+    "map.step_seconds": ("terrain",),
+    "target.start_radius": ("array", "terrain"),  # maps with a road network start on it
+}
+
+
+# ---------------------------------------------------------------------------- sections
+@dataclass(frozen=True, kw_only=True, slots=True)
+class MapConfig:
+    """The hospitability map.
+
+    Attributes:
+        kind: ``cross`` (Fig. 1a), ``three_roads`` (Fig. 1b), ``array`` (a ``.npy`` file) or
+            ``terrain`` (GIS layers; needs the geo extra).
+        n: Map size in cells (synthetic maps).
+        width: Road width in cells (synthetic maps).
+        c: Hospitability on the roads (eq. 11).
+        angles: Road directions in degrees (``three_roads``).
+        file: Path of the ``.npy`` array (``array``), relative to the scenario file.
+        layers: Path of the layers TOML file (``terrain``, see :mod:`hmapsearch.terrain`).
+        last_known_lonlat: ``terrain``: the last sighting as longitude, latitude (WGS 84).
+        last_known_xy: ``terrain``: the last sighting in the grid's CRS.
+        start_time: ``terrain``: ISO 8601 time of step 0, for the timestamps of the outputs.
+        step_seconds: ``terrain``: seconds per step, for the timestamps of the outputs.
+    """
+
+    kind: str = "three_roads"
+    n: int = 56
+    width: float = 1.0
+    c: float = 1.0
+    angles: tuple[float, ...] = (0.0, 60.0, 120.0)
+    file: str | None = None
+    layers: str | None = None
+    last_known_lonlat: tuple[float, float] | None = None
+    last_known_xy: tuple[float, float] | None = None
+    start_time: str = "2004-06-30T12:00:00Z"
+    step_seconds: float = 1.0
+
+    def __post_init__(self) -> None:
+        choice(self.kind, "map.kind", MAP_KINDS)
+        integer(self.n, "map.n", lo=3, hi=100_000)
+        number(self.width, "map.width", lo=0, lo_open=True, hi=self.n)
+        number(self.c, "map.c", lo=0, lo_open=True)
+        if self.kind == "three_roads" and len(self.angles) != 3:
+            raise HmapsearchError(f"map.angles must hold 3 angles, got {list(self.angles)!r}")
+        if self.kind == "array" and not self.file:
+            raise HmapsearchError("map.file must name a .npy file when map.kind = 'array'")
+        if self.kind == "terrain" and not self.layers:
+            raise HmapsearchError("map.layers must name a layers file when map.kind = 'terrain'")
+        if self.last_known_lonlat is not None:
+            lon, lat = pair(self.last_known_lonlat, "map.last_known_lonlat")
+            if not (-180 <= lon <= 180 and -90 <= lat <= 90):
+                raise HmapsearchError(f"map.last_known_lonlat must be [lon, lat] in degrees, got "
+                                      f"{list(self.last_known_lonlat)!r}")
+        if self.last_known_xy is not None:
+            pair(self.last_known_xy, "map.last_known_xy")
+            if self.last_known_lonlat is not None:
+                raise HmapsearchError("map.last_known_lonlat and map.last_known_xy both give the "
+                                      "last sighting: give one of them")
+        for key in ("last_known_lonlat", "last_known_xy"):
+            if getattr(self, key) is not None and self.kind != "terrain":
+                raise HmapsearchError(
+                    f"map.{key} is for map.kind = 'terrain', not {self.kind!r}: on this map "
+                    "give the last sighting as density.last_known = [x, y] in cells")
+        if not isinstance(self.start_time, str):
+            raise HmapsearchError(f"map.start_time must be a string, got {self.start_time!r}")
+        number(self.step_seconds, "map.step_seconds", lo=0, lo_open=True)
+
+
+@dataclass(frozen=True, kw_only=True, slots=True)
+class DensityConfig:
+    """The target density (SPEC §3-4).
+
+    Attributes:
+        sigma: ``σ`` or ``(σx, σy)`` in cells per unit time.
+        dt: Density time per vehicle step.
+        sigma0: Standard deviation of the last sighting, in cells.
+        eps_rel: ``ε`` of eq. 13 as a fraction of ``c``.
+        boundary: ``reflect`` or ``absorb``.
+        hmap_mode: ``multiply`` (the paper's eq. 7 after every step) or ``barrier`` (a
+            mass-conserving walk that refuses moves into a cell with probability
+            ``1 - H / max H``; see :func:`hmapsearch.density.propagate`).
+        strict: Refuse an unstable ``dt`` instead of splitting it into sub-steps.
+        last_known: World ``(x, y)`` of the last sighting; default the junction (or centre).
+    """
+
+    sigma: tuple[float, float] = (1.0, 1.0)
+    dt: float = 1.0
+    sigma0: float = 1.0
+    eps_rel: float = 1e-3
+    boundary: str = "reflect"
+    hmap_mode: str = "multiply"
+    strict: bool = False
+    last_known: tuple[float, float] | None = None
+
+    def __post_init__(self) -> None:
+        pair(self.sigma, "density.sigma", lo=0, lo_open=True)
+        number(self.dt, "density.dt", lo=0, lo_open=True)
+        number(self.sigma0, "density.sigma0", lo=0, lo_open=True)
+        number(self.eps_rel, "density.eps_rel", lo=0, lo_open=True, hi=1.0)
+        choice(self.boundary, "density.boundary", BOUNDARIES)
+        choice(self.hmap_mode, "density.hmap_mode", HMAP_MODES)
+        boolean(self.strict, "density.strict")
+        if self.last_known is not None:
+            pair(self.last_known, "density.last_known")
+
+
+@dataclass(frozen=True, kw_only=True, slots=True)
+class VehiclesConfig:
+    """The vehicles and their sensors (SPEC §6).
+
+    Attributes:
+        count: Number of vehicles.
+        converging: How many of them converge on the mobile target (the nearest to the last
+            sighting); the others drive-search for static targets.
+        starts: ``[row, col, heading]`` per vehicle (heading 0..7, 45° steps); default the
+            four corners, heading toward the centre.
+        footprint: Side ``r`` (odd) of the square sensor footprint, in cells.
+        pd: Probability of detection of a look at the target.
+        pfa: Probability that a look at an empty footprint reports a target (false alarm); a
+            false alarm is counted and that look does not lower the density.
+        drive_detects_mobile: Whether drive-search vehicles' looks can detect the mobile target
+            (the paper: they do not contribute).
+        drive_lookahead: Look-ahead ``h`` of the drive-search vehicles' PPP on the prior.
+    """
+
+    count: int = 4
+    converging: int = 1
+    starts: tuple[tuple[int, int, int], ...] | None = None
+    footprint: int = 1
+    pd: float = 1.0
+    pfa: float = 0.0
+    drive_detects_mobile: bool = False
+    drive_lookahead: int = 3
+
+    def __post_init__(self) -> None:
+        integer(self.count, "vehicles.count", lo=1, hi=64)
+        integer(self.converging, "vehicles.converging", lo=0, hi=self.count)
+        integer(self.footprint, "vehicles.footprint", lo=1, hi=99)
+        if self.footprint % 2 == 0:
+            raise HmapsearchError(f"vehicles.footprint must be odd, got {self.footprint!r}")
+        number(self.pd, "vehicles.pd", lo=0, lo_open=True, hi=1)
+        number(self.pfa, "vehicles.pfa", lo=0, hi=1)
+        boolean(self.drive_detects_mobile, "vehicles.drive_detects_mobile")
+        integer(self.drive_lookahead, "vehicles.drive_lookahead", lo=1, hi=6)
+        if self.starts is not None:
+            if len(self.starts) != self.count:
+                raise HmapsearchError(
+                    f"vehicles.starts lists {len(self.starts)} starts for "
+                    f"vehicles.count = {self.count}"
+                )
+            for i, s in enumerate(self.starts):
+                if not (isinstance(s, (list, tuple)) and len(s) == 3):
+                    raise HmapsearchError(f"vehicles.starts[{i}] must be [row, col, heading], "
+                                          f"got {s!r}")
+                for k, part in enumerate(("row", "col", "heading")):
+                    integer(s[k], f"vehicles.starts[{i}].{part}", lo=0)
+
+
+@dataclass(frozen=True, kw_only=True, slots=True)
+class TargetConfig:
+    """The true targets (SPEC §7).
+
+    Attributes:
+        speed: Mobile target speed in cells per step (the paper: 1/10 of the UAVs').
+        motion: ``road`` (drives along a road, a new road at the junction, never straight
+            back) or ``random-heading`` (a uniform heading, a new one whenever the next
+            position would leave ``H > 0``); see :mod:`hmapsearch.target`.
+        start_radius: On maps without a road network, the radius (cells) of the start disc
+            around the last sighting.
+        static: World ``(x, y)`` of the true static targets (eq. 10).
+        prior: Peaks of the static prior (eq. 9) the drive-search vehicles plan on.
+    """
+
+    speed: float = 0.1
+    motion: str = "road"
+    start_radius: float = 1.0
+    static: tuple[tuple[float, float], ...] = ()
+    prior: tuple[StaticTarget, ...] = ()
+
+    def __post_init__(self) -> None:
+        number(self.speed, "target.speed", lo=0, hi=1.0)
+        choice(self.motion, "target.motion", TARGET_MOTIONS)
+        number(self.start_radius, "target.start_radius", lo=0, lo_open=True)
+        for i, s in enumerate(self.static):
+            pair(s, f"target.static[{i}]")
+
+
+@dataclass(frozen=True, kw_only=True, slots=True)
+class PlannerConfig:
+    """The planner of the converging vehicles. Its parameters are checked by the planner class
+    itself (:mod:`hmapsearch.planners`), once, when the class is known.
+
+    Attributes:
+        name: A registered planner (``ppp``, ``greedy``, ``exhaustive-road``,
+            ``exhaustive-expanding``, ``lawnmower``, ``random``, or one of your own).
+        lookahead: PPP look-ahead ``h``.
+        flat_tol: PPP/greedy: a best score at most this fraction of the map's highest value
+            counts as flat, and the vehicle steers toward the highest cell.
+        map: PPP/greedy: plan on the ``search`` map of eq. 12 or on the current ``density``.
+        module: Your own planners: a module (dotted name) or a ``.py`` file (relative to the
+            scenario) imported before the planner is looked up, so that it can register them.
+        params: Further keyword arguments of the planner class (``[planner.params]``), for
+            planners of your own.
+    """
+
+    name: str = "ppp"
+    lookahead: int = 3
+    flat_tol: float = 1e-9
+    map: str = "search"
+    module: str | None = None
+    params: tuple[tuple[str, Any], ...] = ()
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.name, str) or not self.name:
+            raise HmapsearchError(f"planner.name must be a planner's name, got {self.name!r}")
+        if self.module is not None and (not isinstance(self.module, str) or not self.module):
+            raise HmapsearchError(f"planner.module must name a module or a .py file, got "
+                                  f"{self.module!r}")
+        cls = planner_class(self.name)
+        if cls is not None:  # a known class checks its own parameters now
+            self._instantiate(cls)
+
+    def make(self, base_dir: str = "."):
+        """The planner: the registered class by ``name``, ``module`` imported first unless
+        ``name`` is a built-in planner (importing runs code: it needs the user's consent, see
+        :func:`hmapsearch.planners.registry.allow_code`)."""
+        if self.module is not None and not is_builtin(self.name):
+            import_planners(self.module, base_dir)
+        cls = planner_class(self.name)
+        if cls is None:
+            get_planner(self.name)  # the error that lists the known names
+        return self._instantiate(cls)
+
+    def kwargs(self, cls: type) -> dict[str, Any]:
+        """Keyword arguments for planner class ``cls``: the fields its signature takes, then
+        ``params``."""
+        import inspect
+
+        sig = inspect.signature(cls.__init__).parameters
+        out = {k: getattr(self, k) for k in ("lookahead", "flat_tol", "map") if k in sig}
+        out.update(dict(self.params))
+        return out
+
+    def _instantiate(self, cls: type):
+        try:
+            return cls(**self.kwargs(cls))
+        except TypeError as exc:
+            raise HmapsearchError(f"planner {self.name!r}: {exc} (planner.params "
+                                  f"{dict(self.params)!r})") from None
+
+
+@dataclass(frozen=True, kw_only=True, slots=True)
+class RunConfig:
+    """One trial.
+
+    Attributes:
+        max_steps: The horizon: steps on the clock before the trial ends unfound.
+        clock: ``arrival`` counts ``T`` from the first arrival of a converging vehicle at the
+            last-known position; ``launch`` from step 0; ``reach`` from the first step at
+            which the nearest converging vehicle could reach it (its Chebyshev distance, less
+            the footprint's half-width and the arrival radius): the same step for every
+            planner, and so is the horizon.
+        arrival_radius: A converging vehicle has arrived when the last-known cell lies within
+            this many cells (Chebyshev) of its footprint.
+        stop_on_detection: End the trial at the first detection (``false`` keeps searching,
+            for figures; the record still gives the first detection).
+        seed: Root seed.
+        snapshots: Steps at which ``run`` records the density (Fig. 3).
+    """
+
+    max_steps: int = 300
+    clock: str = "arrival"
+    arrival_radius: int = 1
+    stop_on_detection: bool = True
+    seed: int = 0
+    snapshots: tuple[int, ...] = (20, 40, 60, 80)
+
+    def __post_init__(self) -> None:
+        integer(self.max_steps, "run.max_steps", lo=1, hi=10_000_000)
+        choice(self.clock, "run.clock", CLOCKS)
+        integer(self.arrival_radius, "run.arrival_radius", lo=0, hi=1000)
+        boolean(self.stop_on_detection, "run.stop_on_detection")
+        integer(self.seed, "run.seed", lo=0)
+        for i, s in enumerate(self.snapshots):
+            integer(s, f"run.snapshots[{i}]", lo=0)
+
+
+@dataclass(frozen=True, kw_only=True, slots=True)
+class Variant:
+    """A named change of the scenario: planner, converging count and dotted-key overrides."""
+
+    name: str
+    planner: str | None = None
+    converging: int | None = None
+    set: tuple[tuple[str, Any], ...] = ()

@@ -33,6 +33,7 @@ bench: $(STAMP)
 TRIALS ?= 1000
 results: $(STAMP)
 	$(BIN)/hmapsearch reproduce all --trials $(TRIALS) --out results --store-dir results/stores
+	$(BIN)/hmapsearch results readme README.md results
 
 results-check: $(STAMP)
 	$(BIN)/hmapsearch results check results

@@ -3,6 +3,7 @@ import json
 import shutil
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
@@ -114,3 +115,19 @@ def test_results_check_bad_input_is_one_line(tmp_path):
                               capture_output=True, text=True, timeout=120)
         assert proc.returncode == 2, proc.stderr
         assert proc.stderr.count("\n") == 1 and proc.stderr.startswith("hmapsearch: error: ")
+
+
+ROOT = Path(__file__).resolve().parents[1]
+COMMITTED = ROOT / "results"
+
+
+@pytest.mark.skipif(not (COMMITTED / "records.csv").exists(), reason="no committed results")
+def test_the_committed_results_still_hold(capsys):
+    """The drift check: a sample of the committed trials re-run at HEAD gives the same records,
+    and the README's results block is the committed Markdown, pasted, never typed."""
+    from hmapsearch.results import readme_block
+
+    assert main(["results", "check", str(COMMITTED), "--sample", "24", "--seed", "7"]) == 0, \
+        capsys.readouterr().out
+    md = (COMMITTED / "reproduce.md").read_text(encoding="utf-8").strip()
+    assert readme_block((ROOT / "README.md").read_text(encoding="utf-8")) == md

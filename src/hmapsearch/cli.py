@@ -153,6 +153,13 @@ def _results_check(args: argparse.Namespace) -> int:
     return 0 if report.ok else 1
 
 
+def _results_readme(args: argparse.Namespace) -> int:
+    from hmapsearch.results import paste_into_readme
+
+    print(f"wrote {paste_into_readme(args.readme, args.folder)}")
+    return 0
+
+
 def _hmap_build(args: argparse.Namespace) -> int:
     from hmapsearch.terrain import require_geo
 
@@ -373,6 +380,11 @@ def _search_commands(sub) -> None:
                    help="trials to re-run, across all variants (50)")
     q.add_argument("--seed", type=_nonneg_int, default=0, help="seed of the sample (0)")
     q.set_defaults(func=_results_check)
+    q = rsub.add_parser("readme", help="paste a results folder's Markdown tables into a README "
+                        "between its results markers")
+    q.add_argument("readme", help="the README file")
+    q.add_argument("folder", help="a folder written by reproduce --out")
+    q.set_defaults(func=_results_readme)
 
 
 @contextlib.contextmanager

@@ -163,3 +163,33 @@ def check_results(folder: str | Path, *, sample: int = 50, seed: int = 0) -> Che
                 report.differences.append(f"{name} {variant} trial {r['trial']}: stored "
                                           f"{_fmt(r)}, now {_fmt(fresh)}")
     return report
+
+
+BEGIN = "<!-- results: begin (written by make results from results/reproduce.md) -->"
+END = "<!-- results: end -->"
+
+
+def readme_block(text: str) -> str | None:
+    """The results block of a README (between :data:`BEGIN` and :data:`END`), or ``None``."""
+    if BEGIN not in text or END not in text:
+        return None
+    return text[text.index(BEGIN) + len(BEGIN):text.index(END)].strip("\n")
+
+
+def paste_into_readme(readme: str | Path, folder: str | Path) -> Path:
+    """Put ``folder/reproduce.md`` between the README's results markers (never typed by hand).
+
+    Raises:
+        HmapsearchError: no markers in the README, or no ``reproduce.md`` in the folder.
+    """
+    from hmapsearch.outputs import write_text
+
+    readme, md = Path(readme), Path(folder) / "reproduce.md"
+    try:
+        text, table = readme.read_text(encoding="utf-8"), md.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise HmapsearchError(f"{exc.filename!r}: cannot read: {exc.strerror}") from None
+    if readme_block(text) is None:
+        raise HmapsearchError(f"{str(readme)!r}: no results markers ({BEGIN!r} ... {END!r})")
+    head, tail = text[:text.index(BEGIN) + len(BEGIN)], text[text.index(END):]
+    return write_text(readme, f"{head}\n{table.strip()}\n{tail}")

@@ -243,8 +243,9 @@ def test_episode_ends_for_all_terminated_on_detection_truncated_at_the_horizon()
         assert n == res.steps  # one observation per step of the trial
         assert all(term.values()) == res.found and all(trunc.values()) == (not res.found)
         assert not any(term[a] and trunc[a] for a in term)
-        if not res.found:  # the horizon: 30 steps on the arrival clock
-            assert res.steps == res.k_arrival + 30
+        if not res.found:  # the horizon: 30 steps on the scenario's clock
+            s = env.trial.setup
+            assert res.steps == (s.k0 if s.clock == "reach" else res.k_arrival) + 30
         for info in infos.values():
             assert info["episode"] == res.record()
         outcomes.append(res.found)

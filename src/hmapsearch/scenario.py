@@ -220,6 +220,10 @@ class PlannerConfig:
         flat_tol: PPP/greedy: a best score at most this fraction of the map's highest value
             counts as flat, and the vehicle steers toward the highest cell.
         map: PPP/greedy: plan on the ``search`` map of eq. 12 or on the current ``density``.
+        time_indexed: PPP/beam: score step ``j`` of a look-ahead path on the map predicted for
+            that step (the density model advanced without looks) instead of today's
+            (``None``: the planner's default, off for PPP, on for the beam).
+        beam_width: The beam's width (``None``: the planner's default).
         module: Your own planners: a module (dotted name) or a ``.py`` file (relative to the
             scenario) imported before the planner is looked up, so that it can register them.
         params: Further keyword arguments of the planner class (``[planner.params]``), for
@@ -230,6 +234,8 @@ class PlannerConfig:
     lookahead: int = 3
     flat_tol: float = 1e-9
     map: str = "search"
+    time_indexed: bool | None = None
+    beam_width: int | None = None
     module: str | None = None
     params: tuple[tuple[str, Any], ...] = ()
 
@@ -259,6 +265,9 @@ class PlannerConfig:
 
         sig = inspect.signature(cls.__init__).parameters
         out = {k: getattr(self, k) for k in ("lookahead", "flat_tol", "map") if k in sig}
+        for k in ("time_indexed", "beam_width"):  # unset: the class's default
+            if getattr(self, k) is not None and k in sig:
+                out[k] = getattr(self, k)
         out.update(dict(self.params))
         return out
 
@@ -342,8 +351,9 @@ class Scenario:
     def to_dict(self) -> dict[str, Any]:
         """The model's parameters as plain data (no variants, no file location)."""
         d = {k: _plain(dataclasses.asdict(getattr(self, k))) for k in SECTIONS}
-        if not d["planner"]["params"]:  # absent when empty: digests of older scenarios stay
-            del d["planner"]["params"]
+        for key in ("params", "time_indexed", "beam_width"):  # absent when unset: digests of
+            if d["planner"][key] in ((), [], None):  # older scenarios stay
+                del d["planner"][key]
         d["name"] = self.name
         return d
 

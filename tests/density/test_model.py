@@ -76,3 +76,40 @@ def test_models_by_name():
     assert isinstance(density_model("barrier"), BarrierDiffusion)
     with pytest.raises(HmapsearchError, match="one of multiply, barrier; got 'fokker'"):
         density_model("fokker")
+
+
+@pytest.mark.filterwarnings("ignore::hmapsearch.density.SubstepWarning")
+@pytest.mark.parametrize("dt", [0.4, 1.0, 1.3])  # 1, 2 and 3 FTCS sub-steps a step
+@pytest.mark.parametrize("model", [MultiplyDiffusion(), BarrierDiffusion()])
+def test_predict_equals_propagate_repeated(model, dt):
+    """``predict`` is the model's own step without looks, normalised: ``propagate`` with the
+    same map and mode, 1..h steps."""
+    rng = np.random.default_rng(5)
+    h = three_roads(30, 3, c=C).values
+    p = rng.random(h.shape) * (h > 0)
+    p /= p.sum()
+    step = plan_step(dt, SIGMA, (1.0, 1.0), warn=False)
+    dp = model.params(h, cx=step.cx, cy=step.cy, nsub=step.nsub, absorbing=False, eps=EPS, c=C)
+    got = model.predict(dp, p, 4)
+    for j in range(1, 5):
+        want = propagate(p, steps=j, dt=dt, sigma=SIGMA, hmap=h, hmap_mode=model.name)
+        np.testing.assert_allclose(got[j - 1], want / want.sum(), rtol=1e-11, atol=1e-16)
+    # one step ahead is the trial's own step with no looks, to the bit
+    np.testing.assert_array_equal(got[0], model.step(dp, p)[0])
+
+
+def test_predict_leaves_the_density_state_alone():
+    from hmapsearch.density.model import new_density_state, predict
+
+    h = three_roads(20, 1, c=C).values
+    p = (h > 0) / (h > 0).sum()
+    model = MultiplyDiffusion()
+    step = plan_step(1.0, SIGMA, (1.0, 1.0), warn=False)
+    dp = model.params(h, cx=step.cx, cy=step.cy, nsub=step.nsub, absorbing=False, eps=EPS, c=C)
+    ds = new_density_state(p)
+    before = ds.buf[ds.cur[0]].copy()
+    out = np.full((3, *h.shape), np.nan)
+    predict(dp, ds, 3, out, np.random.default_rng(0))
+    np.testing.assert_array_equal(ds.buf[ds.cur[0]], before)
+    assert ds.cur[0] == 0 and np.isfinite(out).all()
+    np.testing.assert_allclose(out.sum(axis=(1, 2)), 1.0, rtol=1e-12)

@@ -10,12 +10,19 @@ model's ``kind``. Every model does the same three things in that call:
    :math:`M \leftarrow M \odot M_s + \tfrac1c\, p(k+1) \odot M_v(k)`
    (:func:`look_normalise_accumulate`, shared by every model).
 
+Planners that score a look-ahead path step by step on the future (time-indexed PPP, the
+beam) call a second compiled function, :func:`predict`, at most once per step: it writes the
+densities predicted ``1 .. horizon`` steps ahead *without looks* (normalised), and leaves the
+model's state as it is. For the diffusions that is the model's own step repeated.
+
 The models of the paper's diffusion are :class:`MultiplyDiffusion` (FTCS, then eq. 7's
-``p ⊙ H``) and :class:`BarrierDiffusion` (the mass-conserving walk). A new model adds a kind, a
-compiled step, a branch of :func:`advance`, and a :class:`DensityModel` subclass that builds its
-parameters; the trial loop stays as it is. Its state lives in :class:`DensityState`: the grid
-density every planner and tracker sees (``buf[cur]``), plus ``extra`` and ``stats`` arrays for
-model state that is not a grid (for example particles and a re-seed count).
+``p ⊙ H``) and :class:`BarrierDiffusion` (the mass-conserving walk). A new model (particles,
+say) adds a kind, a compiled step, **a branch of both** :func:`advance` **and**
+:func:`predict`, and a :class:`DensityModel` subclass that builds its parameters; the trial
+loop stays as it is. Its state lives in :class:`DensityState`: the grid density every planner
+and tracker sees (``buf[cur]``), plus ``extra`` and ``stats`` arrays for model state that is
+not a grid (for example particles and a re-seed count). ``buf[1 - cur]`` is scratch between
+steps: ``advance`` and ``predict`` may overwrite it.
 """
 
 from __future__ import annotations
@@ -39,8 +46,8 @@ BARRIER = 1
 DensityParams = namedtuple(
     "DensityParams", ["kind", "h", "w", "ones", "cx", "cy", "nsub", "absorbing", "eps", "cinv"])
 
-#: A trial's density: ``buf[cur[0]]`` is the current ``p``; ``extra`` and ``stats`` belong to
-#: the model (empty for the diffusions).
+#: A trial's density: ``buf[cur[0]]`` is the current ``p`` (``buf[1 - cur[0]]`` is scratch);
+#: ``extra`` and ``stats`` belong to the model (empty for the diffusions).
 DensityState = namedtuple("DensityState", ["buf", "cur", "extra", "stats"])
 
 
@@ -131,6 +138,60 @@ def advance(dp, ds, sensed, nsensed, msm, rng):  # pragma: no cover - compiled
                                      nsensed, msm)
 
 
+@njit(cache=True, nogil=True)
+def _scale(a, total):  # pragma: no cover - compiled
+    """``a /= total`` (``total > 0``); an all-zero ``a`` stays zero."""
+    if total > 0.0:
+        inv = 1.0 / total
+        ny, nx = a.shape
+        for i in range(ny):
+            for j in range(nx):
+                a[i, j] *= inv
+
+
+@njit(cache=True, nogil=True)
+def _predict_multiply(dp, src, out, tmp):  # pragma: no cover - compiled
+    """One step of :func:`_step_multiply` from ``src`` into ``out``, normalised; ``tmp`` is
+    the sub-steps' scratch (they alternate so that the last lands in ``out``)."""
+    a = src
+    for s in range(dp.nsub - 1):
+        b = out if (dp.nsub - 1 - s) % 2 == 0 else tmp
+        ftcs_step(a, dp.ones, b, dp.cx, dp.cy, 1.0, dp.absorbing, False)
+        a = b
+    _scale(out, ftcs_step(a, dp.h, out, dp.cx, dp.cy, 1.0, dp.absorbing, True))
+
+
+@njit(cache=True, nogil=True)
+def _predict_barrier(dp, src, out, tmp):  # pragma: no cover - compiled
+    """One step of :func:`_step_barrier` from ``src`` into ``out``, normalised."""
+    a = src
+    total = 0.0
+    for s in range(dp.nsub):
+        b = out if (dp.nsub - 1 - s) % 2 == 0 else tmp
+        total = barrier_step(a, dp.w, b, dp.cx, dp.cy, dp.absorbing)
+        a = b
+    _scale(out, total)
+
+
+@njit(cache=True, nogil=True)
+def predict(dp, ds, horizon, out, rng):  # pragma: no cover - compiled
+    """The densities predicted ``j = 1 .. horizon`` steps ahead of ``ds`` without looks, each
+    normalised, into ``out[j - 1]`` (``out`` is ``(>= horizon, ny, nx)``).
+
+    The model's state is not changed (only the scratch ``buf[1 - cur]``); ``rng`` is the
+    trial's sensor/planner stream, for models that draw. For the diffusions this is the
+    model's own step repeated: FTCS and eq. 7's ``⊙ H`` (:data:`MULTIPLY`), or the barrier
+    walk (:data:`BARRIER`). A density with no mass left predicts all zeros.
+    """
+    tmp = ds.buf[1 - ds.cur[0]]
+    for j in range(horizon):
+        src = ds.buf[ds.cur[0]] if j == 0 else out[j - 1]
+        if dp.kind == BARRIER:
+            _predict_barrier(dp, src, out[j], tmp)
+        else:
+            _predict_multiply(dp, src, out[j], tmp)
+
+
 class DensityModel:
     """A density model as the trial sees it: a compiled kind and the parameters it needs.
 
@@ -167,6 +228,15 @@ class DensityModel:
         if not advance(dp, ds, looks.reshape(-1, 2), looks.size // 2, msm, rng):
             raise ZeroMassError("the density lost all its mass on hospitable cells")
         return ds.buf[ds.cur[0]].copy(), msm
+
+    def predict(self, dp: DensityParams, p: np.ndarray, horizon: int,
+                rng: np.random.Generator | None = None) -> np.ndarray:
+        """``(horizon, ny, nx)``: the densities predicted ``1 .. horizon`` steps ahead of
+        ``p`` without looks (:func:`predict` outside a trial; ``p`` unchanged)."""
+        ds = new_density_state(np.ascontiguousarray(p, dtype=np.float64))
+        out = np.empty((int(horizon), *ds.buf.shape[1:]))
+        predict(dp, ds, int(horizon), out, np.random.default_rng(0) if rng is None else rng)
+        return out
 
     def __repr__(self) -> str:
         return f"{type(self).__name__}()"

@@ -1,6 +1,7 @@
 """Planners: the interface, the registry by name and the built-in planners."""
 
 from hmapsearch.planners.base import Planner, SimState, compiled_kind
+from hmapsearch.planners.beam import BeamPlanner
 from hmapsearch.planners.lookahead import GreedyPlanner, PPPPlanner
 from hmapsearch.planners.registry import (
     get_planner,
@@ -11,6 +12,7 @@ from hmapsearch.planners.registry import (
 from hmapsearch.planners.simple import ExhaustiveRoadPlanner, LawnmowerPlanner, RandomPlanner
 
 __all__ = [
+    "BeamPlanner",
     "ExhaustiveRoadPlanner",
     "GreedyPlanner",
     "LawnmowerPlanner",

@@ -44,6 +44,10 @@ class SimState:
         last_known: ``(row, col)`` of the last sighting.
         footprint: Sensor footprint side ``r``.
         rng: The trial's random generator: draw from it only, never from a global one.
+        predicted: ``(n, ny, nx)``: the density predicted ``1 .. n`` steps ahead of
+            ``density`` without looks (:func:`hmapsearch.density.model.predict`), for a planner
+            whose :attr:`Planner.prediction_steps` is ``n > 0``; computed once per step, before
+            the planner is asked.
     """
 
     k: int
@@ -58,6 +62,7 @@ class SimState:
     last_known: tuple[int, int]
     footprint: int
     rng: np.random.Generator
+    predicted: np.ndarray | None = None
 
 
 class Planner:
@@ -80,6 +85,12 @@ class Planner:
                 raise ValueError(f"a planner named {name!r} is registered already")
             cls.name = name
             _REGISTRY[name] = cls
+
+    @property
+    def prediction_steps(self) -> int:
+        """How many steps ahead the planner reads the predicted density
+        (:attr:`SimState.predicted`); 0, the default, and the trial predicts nothing."""
+        return 0
 
     def reset(self, setup: Any, rng: np.random.Generator) -> None:
         """Called once before a trial with its :class:`~hmapsearch.sim.TrialSetup`; override to

@@ -6,6 +6,8 @@ returns an inadmissible one (a move off the map).
 
 from __future__ import annotations
 
+from collections import namedtuple
+
 import numpy as np
 from numba import njit
 
@@ -18,6 +20,7 @@ NTURN = 7
 LOOKAHEAD = 0  # plan_lookahead on the search map or the density (PPP, greedy)
 RANDOM = 1  # plan_random
 GOALS = 2  # plan_goals on per-vehicle goal lists (exhaustive-road, lawnmower)
+BEAM = 3  # plan_beam: beam search on the maps ahead (beam)
 
 
 @njit(cache=True, nogil=True, fastmath={"nnan", "ninf", "nsz"})
@@ -88,16 +91,19 @@ def hold(row, col, head, ny, nx):  # pragma: no cover - compiled
 
 
 @njit(cache=True, nogil=True)
-def plan_lookahead(m, pos, head, order, horizon, r, flat_tol, share_future, blocked, seen,
-                   stamp, out):  # pragma: no cover - compiled
+def plan_lookahead(m, ahead, pos, head, order, horizon, r, flat_tol, share_future, blocked,
+                   seen, stamp, out):  # pragma: no cover - compiled
     """PPP by surrogate optimisation (SPEC §8), and the greedy planner (``horizon = 1``).
 
     Each vehicle of ``order`` in turn scores every path of ``horizon`` admissible moves by the
-    mass of ``m`` its footprints would cover, each cell counted once; the first move of the
-    best path is taken. *Present*: the cells where vehicles stand now count zero. *Predicted
-    future*: with ``share_future``, the cells of the paths chosen by earlier vehicles count
-    zero. When the best score is at most ``flat_tol`` times the map's largest value, the vehicle
-    steers toward the map's highest cell instead; on an all-zero map it holds its course.
+    mass its footprints would cover, each cell counted once (at its first visit); the first
+    move of the best path is taken. A path's first step is scored on ``m``; with an empty
+    ``ahead`` (``(0, ny, nx)``) so is every step, else step ``j >= 2`` on ``ahead[j - 2]``, the
+    map ``j - 1`` steps ahead (time-indexed PPP; ``ahead`` holds ``>= horizon - 1`` maps).
+    *Present*: the cells where vehicles stand now count zero. *Predicted future*: with
+    ``share_future``, the cells of the paths chosen by earlier vehicles count zero. When the
+    best score is at most ``flat_tol`` times the largest value of ``m``, the vehicle steers
+    toward the highest cell of ``m`` instead; on an all-zero map it holds its course.
 
     ``blocked`` and ``seen`` are int64 scratch arrays of the map's shape; ``stamp`` a 1-element
     int64 counter: a cell is blocked or seen while it holds the current stamp value.
@@ -124,7 +130,7 @@ def plan_lookahead(m, pos, head, order, horizon, r, flat_tol, share_future, bloc
         if mmax <= 0.0:  # nothing to look for: hold the course (no path can score)
             out[oi] = hold(row, col, hd, ny, nx)
             continue
-        best, bturn = _best_path(m, row, col, hd, horizon, r, blocked, bst, seen, stamp,
+        best, bturn = _best_path(m, ahead, row, col, hd, horizon, r, blocked, bst, seen, stamp,
                                  prow, pcol, brow, bcol)
         blen = horizon
         if best < 0.0:  # no admissible path of this length: fall back to one move
@@ -149,14 +155,16 @@ def plan_lookahead(m, pos, head, order, horizon, r, flat_tol, share_future, bloc
 
 
 @njit(cache=True, nogil=True)
-def _best_path(m, row, col, hd, horizon, r, blocked, bst, seen, stamp, prow, pcol, brow, bcol
-               ):  # pragma: no cover - compiled
+def _best_path(m, ahead, row, col, hd, horizon, r, blocked, bst, seen, stamp, prow, pcol, brow,
+               bcol):  # pragma: no cover - compiled
     """The best of the ``7**horizon`` paths from ``(row, col, hd)``: ``(score, first turn)``,
     its cells in ``brow, bcol``; score -1 when no path of that length stays on the map.
 
-    A path scores the mass of ``m`` under its footprints, each cell once (``seen`` holds the
-    path's stamp), cells holding ``bst`` in ``blocked`` excluded.
+    A path scores the mass under its footprints (step ``j`` on ``m`` or ``ahead[j - 2]``, see
+    :func:`plan_lookahead`), each cell once (``seen`` holds the path's stamp), cells holding
+    ``bst`` in ``blocked`` excluded.
     """
+    timed = ahead.shape[0] > 0
     ny, nx = m.shape
     npaths = NTURN**horizon
     best = -1.0
@@ -188,11 +196,10 @@ def _best_path(m, row, col, hd, horizon, r, blocked, bst, seen, stamp, prow, pco
         score = 0.0
         for step in range(horizon):
             r0, r1, c0, c1 = footprint_bounds(prow[step], pcol[step], r, ny, nx)
-            for i in range(r0, r1):
-                for j in range(c0, c1):
-                    if seen[i, j] != sst and blocked[i, j] != bst:
-                        seen[i, j] = sst
-                        score += m[i, j]
+            if step == 0 or not timed:
+                score = _cover(m, r0, r1, c0, c1, seen, sst, blocked, bst, score)
+            else:
+                score = _cover(ahead[step - 1], r0, r1, c0, c1, seen, sst, blocked, bst, score)
         if score > best:
             best = score
             bturn = first
@@ -200,6 +207,209 @@ def _best_path(m, row, col, hd, horizon, r, blocked, bst, seen, stamp, prow, pco
                 brow[step] = prow[step]
                 bcol[step] = pcol[step]
     return best, bturn
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _cover(m, r0, r1, c0, c1, seen, sst, blocked, bst, score):  # pragma: no cover - compiled
+    """``score`` plus the mass of ``m`` on the cells ``[r0, r1) x [c0, c1)`` not yet seen by
+    this path (marked seen now) and not blocked."""
+    for i in range(r0, r1):
+        for j in range(c0, c1):
+            if seen[i, j] != sst and blocked[i, j] != bst:
+                seen[i, j] = sst
+                score += m[i, j]
+    return score
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _accumulate(prev, pq, h, cinv, oq):  # pragma: no cover - compiled
+    ny, nx = oq.shape
+    for i in range(ny):
+        for j in range(nx):
+            oq[i, j] = prev[i, j] + pq[i, j] * h[i, j] * cinv
+
+
+@njit(cache=True, nogil=True)
+def search_ahead(msm, h, cinv, pred, n, out):  # pragma: no cover - compiled
+    r"""Eq. 12's search map advanced ``1 .. n`` steps without looks (``Ms = 1``, ``Mv = H``)
+    on the predicted densities: ``out[0] = M + pred[0] ⊙ H / c`` and
+    ``out[j] = out[j - 1] + pred[j] ⊙ H / c``. ``out`` may be ``pred`` itself (each cell is
+    read before it is written)."""
+    for q in range(n):
+        if q == 0:
+            _accumulate(msm, pred[0], h, cinv, out[0])
+        else:
+            _accumulate(out[q - 1], pred[q], h, cinv, out[q])
+
+
+#: The beam of :func:`plan_beam`: two generations (``[2, width, ...]``) of paths (cells per
+#: step, the heading at the end, the score, the code: the turns' indices as base-7 digits, the
+#: first the most significant), and the candidates kept for the next (``k*``, best first).
+_Beam = namedtuple("_Beam", ["row", "col", "head", "score", "code", "kpar", "krow", "kcol",
+                             "khead", "kscore", "kcode"])
+
+
+@njit(cache=True, nogil=True)
+def _new_beam(width, horizon):  # pragma: no cover - compiled
+    i2 = np.empty((2, width, horizon), dtype=np.int64)
+    i1 = np.empty(width, dtype=np.int64)
+    return _Beam(i2, i2.copy(), np.empty((2, width), dtype=np.int64), np.empty((2, width)),
+                 np.empty((2, width), dtype=np.int64), i1, i1.copy(), i1.copy(), i1.copy(),
+                 np.empty(width), i1.copy())
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _keep(bm, kn, width, par, rr, cc, hh, score, code):  # pragma: no cover - compiled
+    """Insert a candidate into the kept list, ordered by score (higher first), then code (lower
+    first: the order in which PPP meets paths, so ties break alike); at most ``width`` kept.
+    Returns the new count."""
+    if kn == width:
+        last = kn - 1
+        if not (score > bm.kscore[last] or (score == bm.kscore[last] and code < bm.kcode[last])):
+            return kn
+        q = last
+    else:
+        q = kn
+        kn += 1
+    while q > 0 and (score > bm.kscore[q - 1] or (score == bm.kscore[q - 1]
+                                                   and code < bm.kcode[q - 1])):
+        bm.kpar[q] = bm.kpar[q - 1]
+        bm.krow[q] = bm.krow[q - 1]
+        bm.kcol[q] = bm.kcol[q - 1]
+        bm.khead[q] = bm.khead[q - 1]
+        bm.kscore[q] = bm.kscore[q - 1]
+        bm.kcode[q] = bm.kcode[q - 1]
+        q -= 1
+    bm.kpar[q] = par
+    bm.krow[q] = rr
+    bm.kcol[q] = cc
+    bm.khead[q] = hh
+    bm.kscore[q] = score
+    bm.kcode[q] = code
+    return kn
+
+
+@njit(cache=True, nogil=True)
+def _expand(mm, bm, cur, n, d, row, col, r, blocked, bst, width):  # pragma: no cover - compiled
+    """Depth ``d`` of the beam: every path of generation ``cur`` (``n`` of them) extended by
+    each admissible move, scored on ``mm`` (cells of the path's earlier footprints and blocked
+    cells excluded); the best ``width`` are kept in ``bm.k*``. Returns how many."""
+    ny, nx = mm.shape
+    kn = 0
+    for b in range(n):
+        pr = row if d == 0 else bm.row[cur, b, d - 1]
+        pc = col if d == 0 else bm.col[cur, b, d - 1]
+        for t in range(NTURN):
+            rr, cc, hh, ok = next_cell(pr, pc, bm.head[cur, b], TURNS[t], ny, nx)
+            if not ok:
+                continue
+            score = bm.score[cur, b]
+            r0, r1, c0, c1 = footprint_bounds(rr, cc, r, ny, nx)
+            for i in range(r0, r1):
+                for j in range(c0, c1):
+                    if blocked[i, j] == bst:
+                        continue
+                    fresh = True
+                    for s in range(d):  # each cell counts once, at its first visit
+                        a0, a1, b0, b1 = footprint_bounds(bm.row[cur, b, s], bm.col[cur, b, s],
+                                                          r, ny, nx)
+                        if a0 <= i < a1 and b0 <= j < b1:
+                            fresh = False
+                            break
+                    if fresh:
+                        score += mm[i, j]
+            kn = _keep(bm, kn, width, b, rr, cc, hh, score, bm.code[cur, b] * NTURN + t)
+    return kn
+
+
+@njit(cache=True, nogil=True)
+def _beam_search(m, ahead, bm, row, col, hd, horizon, r, blocked, bst
+                 ):  # pragma: no cover - compiled
+    """The beam's best path from ``(row, col, hd)``; returns its generation (its cells are
+    ``bm.row[g, 0]``, ``bm.col[g, 0]``, its score ``bm.score[g, 0]``), or -1 when no path of
+    ``horizon`` moves stays on the map."""
+    width = bm.kpar.shape[0]
+    timed = ahead.shape[0] > 0
+    cur, n = 0, 1
+    bm.head[0, 0] = hd
+    bm.score[0, 0] = 0.0
+    bm.code[0, 0] = 0
+    for d in range(horizon):
+        if d == 0 or not timed:
+            kn = _expand(m, bm, cur, n, d, row, col, r, blocked, bst, width)
+        else:
+            kn = _expand(ahead[d - 1], bm, cur, n, d, row, col, r, blocked, bst, width)
+        if kn == 0:
+            return -1
+        nxt = 1 - cur
+        for q in range(kn):
+            b = bm.kpar[q]
+            for s in range(d):
+                bm.row[nxt, q, s] = bm.row[cur, b, s]
+                bm.col[nxt, q, s] = bm.col[cur, b, s]
+            bm.row[nxt, q, d] = bm.krow[q]
+            bm.col[nxt, q, d] = bm.kcol[q]
+            bm.head[nxt, q] = bm.khead[q]
+            bm.score[nxt, q] = bm.kscore[q]
+            bm.code[nxt, q] = bm.kcode[q]
+        cur, n = nxt, kn
+    return cur
+
+
+@njit(cache=True, nogil=True)
+def plan_beam(m, ahead, pos, head, order, horizon, width, r, flat_tol, share_future, blocked,
+              stamp, out):  # pragma: no cover - compiled
+    """Beam search over look-ahead paths: :func:`plan_lookahead` with the ``7**horizon`` paths
+    replaced by a beam of ``width``.
+
+    Each vehicle of ``order`` in turn grows its paths one move at a time, scoring step ``j`` on
+    ``m`` (``j = 1``, or every step with an empty ``ahead``) or on ``ahead[j - 2]``, and keeps
+    the ``width`` best (ties: the order of :func:`plan_lookahead`, so a beam that prunes nothing
+    chooses as PPP does); it takes the first move of the best path of ``horizon`` moves.
+    *Present*, *predicted future* (``share_future``), the flat fallback and the scratch
+    ``blocked``/``stamp`` are those of :func:`plan_lookahead`.
+    """
+    ny, nx = m.shape
+    nv = order.shape[0]
+    if nv == 0:
+        return
+    mmax = map_max(m)
+    gr = -1
+    gc = -1
+    stamp[0] += 1
+    bst = stamp[0]
+    for v in range(pos.shape[0]):  # present: every vehicle's cell
+        blocked[pos[v, 0], pos[v, 1]] = bst
+    bm = _new_beam(width, horizon)
+    top = NTURN ** (horizon - 1)
+    for oi in range(nv):
+        v = order[oi]
+        row, col, hd = pos[v, 0], pos[v, 1], head[v]
+        if mmax <= 0.0:
+            out[oi] = hold(row, col, hd, ny, nx)
+            continue
+        g = _beam_search(m, ahead, bm, row, col, hd, horizon, r, blocked, bst)
+        if g < 0:
+            out[oi] = hold(row, col, hd, ny, nx)
+            continue
+        blen = horizon
+        if bm.score[g, 0] <= flat_tol * mmax:
+            if gr < 0:
+                gr, gc = first_at(m, mmax)
+            out[oi] = steer(row, col, hd, gr, gc, ny, nx)
+            rr, cc, _, _ = next_cell(row, col, hd, out[oi], ny, nx)
+            bm.row[g, 0, 0] = rr
+            bm.col[g, 0, 0] = cc
+            blen = 1
+        else:
+            out[oi] = TURNS[bm.code[g, 0] // top]
+        if share_future:
+            for step in range(blen):
+                r0, r1, c0, c1 = footprint_bounds(bm.row[g, 0, step], bm.col[g, 0, step], r,
+                                                  ny, nx)
+                for i in range(r0, r1):
+                    for j in range(c0, c1):
+                        blocked[i, j] = bst
 
 
 @njit(cache=True, nogil=True)

@@ -9,10 +9,12 @@ from pathlib import Path
 
 from hmapsearch.errors import HmapsearchError
 from hmapsearch.planners.base import Planner, registered_planners
+from hmapsearch.planners.beam import BeamPlanner
 from hmapsearch.planners.lookahead import GreedyPlanner, PPPPlanner
 from hmapsearch.planners.simple import ExhaustiveRoadPlanner, LawnmowerPlanner, RandomPlanner
 
-BUILTIN = (PPPPlanner, GreedyPlanner, RandomPlanner, ExhaustiveRoadPlanner, LawnmowerPlanner)
+BUILTIN = (PPPPlanner, GreedyPlanner, BeamPlanner, RandomPlanner, ExhaustiveRoadPlanner,
+           LawnmowerPlanner)
 
 _IMPORTED: dict[str, object] = {}
 

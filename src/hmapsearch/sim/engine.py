@@ -150,12 +150,14 @@ class Trial:
         if not st.sense_advance(P, S, self._rng):
             return
         st.plan_drive(P, S)
+        st.predict_ahead(P, S, self._rng)
         s = self.setup
         state = SimState(k=self.k, density=self.density, search_map=self.search_map,
                          hmap=_readonly(s.hmap), prior=_readonly(S.mp), positions=self.positions,
                          headings=self.headings, converging=_readonly(s.converging),
                          controlled=self._conv_ids, last_known=s.last_known_cell,
-                         footprint=s.footprint, rng=self._rng)
+                         footprint=s.footprint, rng=self._rng,
+                         predicted=_readonly(S.ahead) if P.planner.npred else None)
         self._check_moves(s.planner.plan(state))
         st.move_target(P, S, self._trng)
 

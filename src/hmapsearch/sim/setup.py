@@ -25,11 +25,13 @@ TargetParams = namedtuple("TargetParams",
 #: The clock: the last-known cell, the arrival radius, the clock kind, the horizon and the cap.
 ClockParams = namedtuple("ClockParams",
                          ["lk_r", "lk_c", "arad", "launch", "stop", "max_steps", "cap"])
-#: The planners: the converging planner's compiled kind and settings, goal lists, and the
-#: drive-search vehicles' look-ahead and flat threshold.
+#: The planners: the converging planner's compiled kind and settings, goal lists, the
+#: drive-search vehicles' look-ahead and flat threshold, how many steps ahead the converging
+#: planner reads the predicted density (``npred``, 0: none) and the beam's width.
 PlannerParams = namedtuple(
     "PlannerParams", ["kind", "plan_map", "lookahead", "flat_tol", "share_future", "goals",
-                      "offsets", "drive_h", "drive_tol", "conv_idx", "drive_idx"])
+                      "offsets", "drive_h", "drive_tol", "conv_idx", "drive_idx", "npred",
+                      "beam_width"])
 #: The start of every trial: vehicle cells and headings, the static prior ``Mp``, the static
 #: target map ``Mt``, the initial search map and density.
 StartParams = namedtuple("StartParams", ["pos", "head", "mp", "mt", "msm", "p0"])
@@ -119,6 +121,18 @@ class TrialSetup:
                                  absorbing=self.absorbing, eps=self.eps, c=self.hmap_obj.c)
 
 
+def _prediction_steps(planner: Planner) -> int:
+    """``planner.prediction_steps``, checked (the trial predicts that many steps, either
+    engine)."""
+    from hmapsearch.errors import HmapsearchError
+
+    n = planner.prediction_steps
+    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or not 0 <= n <= 64:
+        raise HmapsearchError(f"planner {planner.name!r}: prediction_steps must be an integer "
+                              f"0..64, got {n!r}")
+    return int(n)
+
+
 def trial_params(setup: TrialSetup, kind: int) -> TrialParams:
     """The bundles of ``setup`` for the compiled loop, the converging planner run as compiled
     ``kind`` (``-1``: planned in Python)."""
@@ -141,7 +155,8 @@ def trial_params(setup: TrialSetup, kind: int) -> TrialParams:
                               goals, offsets, setup.drive_lookahead,
                               float(getattr(setup.planner, "flat_tol", 1e-9)),
                               np.flatnonzero(conv).astype(np.int64),
-                              np.flatnonzero(~conv).astype(np.int64)),
+                              np.flatnonzero(~conv).astype(np.int64),
+                              _prediction_steps(setup.planner), int(kw.get("beam_width", 1))),
         start=StartParams(pos, head, setup.prior, setup.static_mt, setup.initial_search_map(),
                           setup.p0),
     )

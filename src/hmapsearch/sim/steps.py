@@ -10,7 +10,8 @@ Within step ``k``:
    :func:`sense_advance`;
 3. the planners choose a turn for each vehicle: drive-search vehicles PPP on the static prior
    (:func:`plan_drive`), converging vehicles the scenario's planner — compiled
-   (:func:`plan_builtin`) or in Python;
+   (:func:`plan_builtin`) or in Python — after the density predicted for the steps ahead has
+   been computed, once, if that planner reads it (:func:`predict_ahead`);
 4. the vehicles move one cell and the target moves on (:func:`move_target`).
 
 :func:`run_steps` strings them together for the built-in planners; the Python engine calls the
@@ -25,7 +26,7 @@ import numpy as np
 from numba import njit
 
 from hmapsearch import target as tgt
-from hmapsearch.density.model import advance, new_density_state
+from hmapsearch.density.model import advance, new_density_state, predict
 from hmapsearch.planners import kernels as pk
 from hmapsearch.vehicle import footprint_bounds, next_cell
 
@@ -49,10 +50,12 @@ STOPPED = 3  # a tracker stopped the trial
 
 #: A trial's mutable state: the density, the counters, the looked-at cells (``sensed``, with
 #: ``sstamp`` marking cells already listed this step), planner scratch (``blocked``, ``seen``,
-#: ``stamp``, ``cursor``, ``own_seen``), vehicles, the static maps, the search map, the target.
+#: ``stamp``, ``cursor``, ``own_seen``), vehicles, the static maps, the search map, the target,
+#: and ``ahead``: the converging planner's maps ahead (``(npred, ny, nx)``; the predicted
+#: densities, which a compiled planner on the search map turns into eq. 12 advanced).
 TrialState = namedtuple("TrialState", [
     "ds", "counters", "sensed", "sstamp", "blocked", "seen", "stamp", "cursor", "own_seen",
-    "pos", "head", "turns", "conv_out", "drive_out", "mp", "mt", "msm", "tstate"])
+    "pos", "head", "turns", "conv_out", "drive_out", "mp", "mt", "msm", "tstate", "ahead"])
 
 
 @njit(cache=True, nogil=True)
@@ -75,7 +78,8 @@ def new_state(P, trng):  # pragma: no cover - compiled
         st.pos.copy(), st.head.copy(), np.zeros(m, dtype=np.int64),
         np.zeros(P.planner.conv_idx.shape[0], dtype=np.int64),
         np.zeros(P.planner.drive_idx.shape[0], dtype=np.int64),
-        st.mp.copy(), st.mt.copy(), st.msm.copy(), tstate)
+        st.mp.copy(), st.mt.copy(), st.msm.copy(), tstate,
+        np.zeros((P.planner.npred, ny, nx)))
     tp = P.target
     tgt.target_start(tstate, P.density.h, tp.dirs, tp.jx, tp.jy, tp.half, tp.roads, tp.speed,
                      trng)  # a square on roads
@@ -160,21 +164,39 @@ def sense_advance(P, S, rng):  # pragma: no cover - compiled
 def plan_drive(P, S):  # pragma: no cover - compiled
     """Step 3 for the drive-search vehicles: PPP on the static prior ``Mp``."""
     pl = P.planner
-    pk.plan_lookahead(S.mp, S.pos, S.head, pl.drive_idx, pl.drive_h, P.sensing.r, pl.drive_tol,
-                      True, S.blocked, S.seen, S.stamp, S.drive_out)
+    pk.plan_lookahead(S.mp, S.ahead[:0], S.pos, S.head, pl.drive_idx, pl.drive_h, P.sensing.r,
+                      pl.drive_tol, True, S.blocked, S.seen, S.stamp, S.drive_out)
     for q in range(pl.drive_idx.shape[0]):
         S.turns[pl.drive_idx[q]] = S.drive_out[q]
 
 
 @njit(cache=True, nogil=True, inline="always")
+def predict_ahead(P, S, rng):  # pragma: no cover - compiled
+    """Before step 3 of the converging planner: the density predicted ``1 .. npred`` steps
+    ahead into ``S.ahead``, once, only for a planner that reads it (``npred > 0``)."""
+    n = P.planner.npred
+    if n > 0:
+        predict(P.density, S.ds, n, S.ahead, rng)
+
+
+@njit(cache=True, nogil=True, inline="always")
 def plan_builtin(P, S, rng):  # pragma: no cover - compiled
-    """Step 3 for the converging vehicles, with the compiled planner ``P.planner.kind``."""
+    """Step 3 for the converging vehicles, with the compiled planner ``P.planner.kind``
+    (after :func:`predict_ahead`)."""
     pl = P.planner
     ny, nx = S.mp.shape
-    if pl.kind == pk.LOOKAHEAD:
+    if pl.kind == pk.LOOKAHEAD or pl.kind == pk.BEAM:
         m = S.msm if pl.plan_map == 0 else S.ds.buf[S.ds.cur[0]]
-        pk.plan_lookahead(m, S.pos, S.head, pl.conv_idx, pl.lookahead, P.sensing.r,
-                          pl.flat_tol, pl.share_future, S.blocked, S.seen, S.stamp, S.conv_out)
+        if pl.npred > 0 and pl.plan_map == 0:  # eq. 12 advanced on the predictions, in place
+            pk.search_ahead(S.msm, P.density.h, P.density.cinv, S.ahead, pl.npred, S.ahead)
+        if pl.kind == pk.BEAM:
+            pk.plan_beam(m, S.ahead, S.pos, S.head, pl.conv_idx, pl.lookahead, pl.beam_width,
+                         P.sensing.r, pl.flat_tol, pl.share_future, S.blocked, S.stamp,
+                         S.conv_out)
+        else:
+            pk.plan_lookahead(m, S.ahead, S.pos, S.head, pl.conv_idx, pl.lookahead,
+                              P.sensing.r, pl.flat_tol, pl.share_future, S.blocked, S.seen,
+                              S.stamp, S.conv_out)
     elif pl.kind == pk.RANDOM:
         pk.plan_random(S.pos, S.head, pl.conv_idx, ny, nx, rng, S.conv_out)
     else:
@@ -216,6 +238,7 @@ def run_steps(P, S, kstop, trng, rng):  # pragma: no cover - compiled
         if not sense_advance(P, S, rng):
             return
         plan_drive(P, S)
+        predict_ahead(P, S, rng)
         plan_builtin(P, S, rng)
         if not move_target(P, S, trng):
             return

@@ -1,15 +1,19 @@
-"""One whole trial: compiled loop vs the Python loop, on the paper's Table I and II setups."""
+"""One whole trial: compiled loop vs the Python loop, on the paper's Table I and II setups, and
+time-indexed PPP and the beam on the Table II map (``scenarios/examples/time_indexed.toml``)."""
 
 from __future__ import annotations
 
 import statistics
 import time
+from pathlib import Path
 
 from common import header
 from hmapsearch.assemble import build_setup
 from hmapsearch.demo import paper_scenario
 from hmapsearch.runner import prepare
 from hmapsearch.sim import run_trial, trial_seed
+
+TIME_INDEXED = Path(__file__).resolve().parents[1] / "scenarios" / "examples" / "time_indexed.toml"
 
 
 def time_trials(setup, engine: str, n: int) -> tuple[float, float]:
@@ -33,6 +37,11 @@ def main() -> None:
         for engine, n in (("compiled", 40), ("python", 5)):
             med, rate = time_trials(setup, engine, n)
             print(f"{table + ' ' + variant:<22} {engine:<9} {med * 1e3:>9.1f} {rate:>10,.0f}")
+    # the planners that read the predicted density (it is computed once per step for them)
+    for variant in ("ppp/1", "ppp-ti/1", "ppp-ti-density/1", "beam/1"):
+        setup = build_setup(prepare(TIME_INDEXED, variant=variant))
+        med, rate = time_trials(setup, "compiled", 40)
+        print(f"{'ti ' + variant:<22} {'compiled':<9} {med * 1e3:>9.1f} {rate:>10,.0f}")
 
 
 if __name__ == "__main__":

@@ -266,3 +266,20 @@ def test_compiled_trial_equals_python_loop(name, sets, mode):
         b = run_trial(setup, trial_seed(7, i), record=True, engine="python")
         assert a.record() == b.record()
         np.testing.assert_array_equal(a.paths, b.paths)
+
+
+def test_the_example_scenario_builds_every_variant_as_named():
+    from pathlib import Path
+
+    from hmapsearch.scenario import load_scenario
+
+    sc = load_scenario(Path(__file__).parents[2] / "scenarios" / "examples" / "time_indexed.toml")
+    assert len(sc.variant_names()) == 21
+    for name in sc.variant_names():
+        p = build_setup(sc.resolve(name)).planner
+        kind = name.split("/")[0]
+        assert p.name == kind.split("-")[0]
+        timed = "-ti" in kind or (p.name == "beam" and "today" not in kind)
+        assert p.time_indexed == timed
+        assert p.map == ("density" if kind.endswith("density") else "search")
+        assert p.lookahead == (6 if p.name == "beam" else 3)

@@ -194,12 +194,30 @@ def _best_path(m, ahead, row, col, hd, horizon, r, blocked, bst, seen, stamp, pr
         stamp[0] += 1
         sst = stamp[0]
         score = 0.0
-        for step in range(horizon):
-            r0, r1, c0, c1 = footprint_bounds(prow[step], pcol[step], r, ny, nx)
-            if step == 0 or not timed:
-                score = _cover(m, r0, r1, c0, c1, seen, sst, blocked, bst, score)
-            else:
-                score = _cover(ahead[step - 1], r0, r1, c0, c1, seen, sst, blocked, bst, score)
+        if timed:  # the loops written out: through a helper Numba compiles them 2.7 x slower
+            for step in range(horizon):
+                r0, r1, c0, c1 = footprint_bounds(prow[step], pcol[step], r, ny, nx)
+                if step == 0:
+                    for i in range(r0, r1):
+                        for j in range(c0, c1):
+                            if seen[i, j] != sst and blocked[i, j] != bst:
+                                seen[i, j] = sst
+                                score += m[i, j]
+                else:
+                    a = ahead[step - 1]
+                    for i in range(r0, r1):
+                        for j in range(c0, c1):
+                            if seen[i, j] != sst and blocked[i, j] != bst:
+                                seen[i, j] = sst
+                                score += a[i, j]
+        else:  # plain PPP apart: a branch per step would cost it 5 %
+            for step in range(horizon):
+                r0, r1, c0, c1 = footprint_bounds(prow[step], pcol[step], r, ny, nx)
+                for i in range(r0, r1):
+                    for j in range(c0, c1):
+                        if seen[i, j] != sst and blocked[i, j] != bst:
+                            seen[i, j] = sst
+                            score += m[i, j]
         if score > best:
             best = score
             bturn = first
@@ -207,18 +225,6 @@ def _best_path(m, ahead, row, col, hd, horizon, r, blocked, bst, seen, stamp, pr
                 brow[step] = prow[step]
                 bcol[step] = pcol[step]
     return best, bturn
-
-
-@njit(cache=True, nogil=True, inline="always")
-def _cover(m, r0, r1, c0, c1, seen, sst, blocked, bst, score):  # pragma: no cover - compiled
-    """``score`` plus the mass of ``m`` on the cells ``[r0, r1) x [c0, c1)`` not yet seen by
-    this path (marked seen now) and not blocked."""
-    for i in range(r0, r1):
-        for j in range(c0, c1):
-            if seen[i, j] != sst and blocked[i, j] != bst:
-                seen[i, j] = sst
-                score += m[i, j]
-    return score
 
 
 @njit(cache=True, nogil=True, inline="always")

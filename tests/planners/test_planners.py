@@ -9,7 +9,7 @@ from hmapsearch.scenario import Scenario
 from hmapsearch.sim import run_trial, trial_seed
 from hmapsearch.vehicle import next_cell
 
-BUILT_IN = ["exhaustive-road", "greedy", "lawnmower", "ppp", "random"]
+BUILT_IN = ["beam", "exhaustive-road", "greedy", "lawnmower", "ppp", "random"]
 
 
 def test_registry_has_the_built_ins():

@@ -1,8 +1,9 @@
 """The compiled trial against an earlier commit of the package, in one run.
 
 The earlier sources are exported with ``git archive`` into a temporary folder; each side times
-the same trials (table2 ``ppp/1`` and table1 ``ppp/1``) in its own process, alternately, and
-the ratio is printed. ``HMAPSEARCH_BENCH_BASELINE`` names the commit (default: the last one
+the same trials (table2 ``ppp/1`` and table1 ``ppp/1``) in its own process, alternately, by
+CPU time of the thread (other load on the machine then counts little), and the ratio of the
+medians is printed. ``HMAPSEARCH_BENCH_BASELINE`` names the commit (default: the last one
 before the trial engine was split into ``sim/``).
 """
 
@@ -33,9 +34,9 @@ setup = build_setup(prepare(paper_scenario(table), variant=variant))
 run_trial(setup, trial_seed(0, 0), engine="compiled")
 ts = []
 for i in range(n):
-    t0 = time.perf_counter()
+    t0 = time.thread_time()
     run_trial(setup, trial_seed(0, i), engine="compiled")
-    ts.append(time.perf_counter() - t0)
+    ts.append(time.thread_time() - t0)
 print(statistics.median(ts))
 """
 
@@ -49,7 +50,7 @@ def _time(src: Path, table: str, variant: str, n: int) -> float:
 
 def main() -> None:
     rev = os.environ.get("HMAPSEARCH_BENCH_BASELINE", DEFAULT)
-    header(f"Compiled trial: this tree against commit {rev} (same run, alternating)")
+    header(f"Compiled trial: this tree against commit {rev} (same run, alternating, CPU ms)")
     try:
         arch = subprocess.run(["git", "-C", str(ROOT), "archive", rev, "src", "scenarios"],
                               capture_output=True, check=True).stdout
@@ -62,7 +63,7 @@ def main() -> None:
         print(f"{'scenario':<16} {'before ms':>10} {'now ms':>8} {'now/before':>11}")
         for table, variant, n in (("table2", "ppp/1", 60), ("table1", "ppp/1", 200)):
             before, now = [], []
-            for _ in range(3):
+            for _ in range(5):
                 before.append(_time(old, table, variant, n))
                 now.append(_time(ROOT / "src", table, variant, n))
             b, a = statistics.median(before), statistics.median(now)

@@ -22,21 +22,39 @@ any override by dotted key); Monte Carlo runs them all, ``run`` takes one.
 
 from __future__ import annotations
 
+import collections
 import dataclasses
 import hashlib
 import json
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from hmapsearch.density.ftcs import BOUNDARIES, HMAP_MODES
 from hmapsearch.errors import HmapsearchError
-from hmapsearch.planners.registry import get_planner, import_planners, planner_class
+from hmapsearch.planners.registry import get_planner, import_planners, is_builtin, planner_class
 from hmapsearch.searchmap import StaticTarget
+from hmapsearch.sim.setup import CLOCKS
+from hmapsearch.target import MOTIONS as TARGET_MOTIONS
 from hmapsearch.validate import boolean, choice, integer, load_toml, number, pair
 
 MAP_KINDS = ("cross", "three_roads", "array", "terrain")
-CLOCKS = ("arrival", "launch")
+#: Keys that only some map kinds read (every other key applies to every kind). A scenario file
+#: that gives one for another kind is refused, not ignored.
+KIND_ONLY: dict[str, tuple[str, ...]] = {
+    "map.n": ("cross", "three_roads"),
+    "map.width": ("cross", "three_roads"),
+    "map.c": ("cross", "three_roads"),
+    "map.angles": ("three_roads",),
+    "map.file": ("array",),
+    "map.layers": ("terrain",),
+    "map.last_known_lonlat": ("terrain",),
+    "map.last_known_xy": ("terrain",),
+    "map.start_time": ("terrain",),
+    "map.step_seconds": ("terrain",),
+    "target.start_radius": ("array", "terrain"),  # maps with a road network start on it
+}
 
 
 # ---------------------------------------------------------------------------- sections
@@ -89,6 +107,14 @@ class MapConfig:
                                       f"{list(self.last_known_lonlat)!r}")
         if self.last_known_xy is not None:
             pair(self.last_known_xy, "map.last_known_xy")
+            if self.last_known_lonlat is not None:
+                raise HmapsearchError("map.last_known_lonlat and map.last_known_xy both give the "
+                                      "last sighting: give one of them")
+        for key in ("last_known_lonlat", "last_known_xy"):
+            if getattr(self, key) is not None and self.kind != "terrain":
+                raise HmapsearchError(
+                    f"map.{key} is for map.kind = 'terrain', not {self.kind!r}: on this map "
+                    "give the last sighting as density.last_known = [x, y] in cells")
         if not isinstance(self.start_time, str):
             raise HmapsearchError(f"map.start_time must be a string, got {self.start_time!r}")
         number(self.step_seconds, "map.step_seconds", lo=0, lo_open=True)
@@ -190,6 +216,9 @@ class TargetConfig:
 
     Attributes:
         speed: Mobile target speed in cells per step (the paper: 1/10 of the UAVs').
+        motion: ``road`` (drives along a road, a new road at the junction, never straight
+            back) or ``random-heading`` (a uniform heading, a new one whenever the next
+            position would leave ``H > 0``); see :mod:`hmapsearch.target`.
         start_radius: On maps without a road network, the radius (cells) of the start disc
             around the last sighting.
         static: World ``(x, y)`` of the true static targets (eq. 10).
@@ -197,12 +226,14 @@ class TargetConfig:
     """
 
     speed: float = 0.1
+    motion: str = "road"
     start_radius: float = 1.0
     static: tuple[tuple[float, float], ...] = ()
     prior: tuple[StaticTarget, ...] = ()
 
     def __post_init__(self) -> None:
         number(self.speed, "target.speed", lo=0, hi=1.0)
+        choice(self.motion, "target.motion", TARGET_MOTIONS)
         number(self.start_radius, "target.start_radius", lo=0, lo_open=True)
         for i, s in enumerate(self.static):
             pair(s, f"target.static[{i}]")
@@ -214,9 +245,9 @@ class PlannerConfig:
     itself (:mod:`hmapsearch.planners`), once, when the class is known.
 
     Attributes:
-        name: A registered planner (``ppp``, ``greedy``, ``exhaustive-road``, ``lawnmower``,
-            ``random``, or one of your own).
-        lookahead: PPP look-ahead ``h``.
+        name: A registered planner (``ppp``, ``greedy``, ``exhaustive-road``,
+            ``exhaustive-expanding``, ``lawnmower``, ``random``, or one of your own).
+        lookahead: PPP look-ahead ``h`` (1..6; the beam 1..8).
         flat_tol: PPP/greedy: a best score at most this fraction of the map's highest value
             counts as flat, and the vehicle steers toward the highest cell.
         map: PPP/greedy: plan on the ``search`` map of eq. 12 or on the current ``density``.
@@ -250,8 +281,10 @@ class PlannerConfig:
             self._instantiate(cls)
 
     def make(self, base_dir: str = "."):
-        """The planner: ``module`` imported first, then the registered class by ``name``."""
-        if self.module is not None:
+        """The planner: the registered class by ``name``, ``module`` imported first unless
+        ``name`` is a built-in planner (importing runs code: it needs the user's consent, see
+        :func:`hmapsearch.planners.registry.allow_code`)."""
+        if self.module is not None and not is_builtin(self.name):
             import_planners(self.module, base_dir)
         cls = planner_class(self.name)
         if cls is None:
@@ -286,7 +319,10 @@ class RunConfig:
     Attributes:
         max_steps: The horizon: steps on the clock before the trial ends unfound.
         clock: ``arrival`` counts ``T`` from the first arrival of a converging vehicle at the
-            last-known position; ``launch`` from step 0.
+            last-known position; ``launch`` from step 0; ``reach`` from the first step at
+            which the nearest converging vehicle could reach it (its Chebyshev distance, less
+            the footprint's half-width and the arrival radius): the same step for every
+            planner, and so is the horizon.
         arrival_radius: A converging vehicle has arrived when the last-known cell lies within
             this many cells (Chebyshev) of its footprint.
         stop_on_detection: End the trial at the first detection (``false`` keeps searching,
@@ -348,12 +384,22 @@ class Scenario:
     base_dir: str = "."
     variant_name: str | None = None
 
+    def __post_init__(self) -> None:
+        m = self.map
+        if (m.last_known_lonlat is not None or m.last_known_xy is not None) and (
+                self.density.last_known is not None):
+            key = "last_known_lonlat" if m.last_known_lonlat is not None else "last_known_xy"
+            raise HmapsearchError(f"map.{key} and density.last_known both give the last "
+                                  "sighting: give one of them")
+
     def to_dict(self) -> dict[str, Any]:
         """The model's parameters as plain data (no variants, no file location)."""
         d = {k: _plain(dataclasses.asdict(getattr(self, k))) for k in SECTIONS}
         for key in ("params", "time_indexed", "beam_width"):  # absent when unset: digests of
             if d["planner"][key] in ((), [], None):  # older scenarios stay
                 del d["planner"][key]
+        if d["target"]["motion"] == "road":  # the motion before there was a choice: likewise
+            del d["target"]["motion"]
         d["name"] = self.name
         return d
 
@@ -375,13 +421,16 @@ class Scenario:
         if variant is None:
             v = self.variants[0]
         else:
-            found = [v for v in self.variants if v.name == variant]
-            if not found:
+            v = next((v for v in self.variants if v.name == variant), None)
+            if v is None:
                 raise HmapsearchError(
                     f"--variant: unknown variant {variant!r}; known: "
                     + ", ".join(repr(n) for n in self.variant_names())
                 )
-            v = found[0]
+        return self.apply_variant(v)
+
+    def apply_variant(self, v: Variant) -> Scenario:
+        """The scenario with variant ``v`` applied (``v`` one of its variants)."""
         sets: list[tuple[str, Any]] = list(v.set)
         if v.planner is not None:
             sets.append(("planner.name", v.planner))
@@ -519,6 +568,9 @@ def _sweep(table: Any) -> tuple[Variant, ...]:
         vals = table[k]
         if not isinstance(vals, list) or not vals:
             raise HmapsearchError(f"sweep.{k} must be a non-empty list of values, got {vals!r}")
+    from hmapsearch.guards import check_sweep
+
+    check_sweep(math.prod(len(table[k]) for k in keys), keys)
     out = []
     for combo in itertools.product(*(table[k] for k in keys)):
         name = ",".join(f"{k}={v}" for k, v in zip(keys, combo, strict=True))
@@ -546,13 +598,35 @@ def scenario_from_dict(data: dict[str, Any], base_dir: str = ".") -> Scenario:
     kwargs["variants"] = tuple(_variant(v, i) for i, v in enumerate(variants))
     kwargs["variants"] += _sweep(data.get("sweep"))
     names = [v.name for v in kwargs["variants"]]
-    dup = {n for n in names if names.count(n) > 1}
+    dup = {n for n, count in collections.Counter(names).items() if count > 1}
     if dup:
         raise HmapsearchError(f"variants: duplicate names {sorted(dup)!r}")
     sc = Scenario(base_dir=base_dir, **kwargs)
-    for n in names:  # every variant must itself be valid
-        sc.resolve(n)
+    given = {f"{sec}.{k}" for sec in SECTIONS if isinstance(data.get(sec), dict)
+             for k in data[sec]}
+    if not names:
+        check_kind_keys(given, sc.map.kind)
+    for v in sc.variants:  # every variant must itself be valid (linear in their number)
+        try:
+            resolved = sc.apply_variant(v)
+        except HmapsearchError as exc:
+            raise HmapsearchError(f"variant {v.name!r}: {exc}") from None
+        check_kind_keys(given | {k for k, _ in v.set}, resolved.map.kind,
+                        f" (variant {v.name!r})")
     return sc
+
+
+def check_kind_keys(keys, kind: str, where: str = "") -> None:
+    """Refuse the keys of ``keys`` (dotted) that map kind ``kind`` does not read.
+
+    Raises:
+        HmapsearchError: naming the first such key, the kind, and the kinds that read it.
+    """
+    for key in sorted(keys):
+        kinds = KIND_ONLY.get(key)
+        if kinds is not None and kind not in kinds:
+            raise HmapsearchError(f"{key} does not apply to map.kind = {kind!r}{where} (only "
+                                  f"to {', '.join(kinds)}): remove it")
 
 
 def load_scenario(path: str | Path) -> Scenario:

@@ -63,6 +63,10 @@ def load_toml(path: str | Path, what: str, build):
         data = tomllib.loads(path.read_text(encoding="utf-8"))
     except OSError as exc:
         raise HmapsearchError(f"{what} {str(path)!r}: cannot read: {exc.strerror}") from None
+    except UnicodeDecodeError as exc:
+        raise HmapsearchError(f"{what} {str(path)!r}: not UTF-8 text (byte "
+                              f"{exc.object[exc.start]:#04x} at offset {exc.start}); TOML files "
+                              "are UTF-8") from None
     except tomllib.TOMLDecodeError as exc:
         raise HmapsearchError(f"{what} {str(path)!r}: not valid TOML: {exc}") from None
     try:

@@ -13,6 +13,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from hmapsearch import guards
 from hmapsearch.errors import HmapsearchError, ZeroMassError
 from hmapsearch.planners.base import SimState, compiled_kind
 from hmapsearch.sim import steps as st
@@ -20,7 +21,6 @@ from hmapsearch.sim.result import TrialResult
 from hmapsearch.sim.seeds import generators
 from hmapsearch.sim.setup import TrialSetup
 from hmapsearch.sim.trackers import DensityTracker, PathTracker, Tracker
-from hmapsearch.vehicle import next_cell
 
 ENGINES = ("auto", "compiled", "python")
 _FOREVER = np.iinfo(np.int64).max
@@ -102,8 +102,10 @@ class Trial:
     @property
     def target(self) -> np.ndarray:
         """The true target's world ``(x, y)``."""
-        g = self.setup.grid
-        return np.array([self._S.tstate[0] * g.dx, self._S.tstate[1] * g.dy])
+        g, ts = self.setup.grid, self._S.tstate
+        if not self.setup.target_present:
+            return np.array([ts[0], ts[1]])  # (-1, -1): no target
+        return np.array([ts[0] * g.dx, ts[1] * g.dy])
 
     # ------------------------------------------------------------------ running
     def run_until(self, k: int) -> bool:
@@ -158,25 +160,15 @@ class Trial:
                          controlled=self._conv_ids, last_known=s.last_known_cell,
                          footprint=s.footprint, rng=self._rng,
                          predicted=_readonly(S.ahead) if P.planner.npred else None)
-        self._check_moves(s.planner.plan(state))
+        self._check_moves(guards.call_planner(s.planner, state))
         st.move_target(P, S, self._trng)
 
     def _check_moves(self, moves) -> None:
         """Write a Python planner's turns into the state, or refuse them in one line."""
-        S, name = self._S, self.setup.planner.name
-        if not isinstance(moves, dict) or set(moves) != set(self._conv_ids):
-            got = sorted(moves) if isinstance(moves, dict) else moves
-            raise HmapsearchError(f"planner {name!r} must return a turn for vehicles "
-                                  f"{sorted(self._conv_ids)}, got {got!r}")
+        S = self._S
         ny, nx = self.setup.hmap.shape
-        for v, t in moves.items():
-            t = int(t)
-            if t not in range(-3, 4) or not next_cell(S.pos[v, 0], S.pos[v, 1], S.head[v], t,
-                                                      ny, nx)[3]:
-                raise HmapsearchError(
-                    f"planner {name!r} returned turn {t!r} for vehicle {v} at "
-                    f"(row {S.pos[v, 0]}, col {S.pos[v, 1]}, heading {S.head[v]}): not admissible"
-                )
+        for v, t in guards.planner_turns(self.setup.planner.name, moves, self._conv_ids, S.pos,
+                                         S.head, ny, nx).items():
             S.turns[v] = t
 
     def result(self) -> TrialResult:
@@ -197,8 +189,12 @@ def _result(setup: TrialSetup, res: np.ndarray, *, stopped: bool = False) -> Tri
     k_arr = int(res[2]) if res[2] >= 0 else None
     T = None
     if found:
-        T = k_det if setup.launch_clock else max(k_det - (k_arr if k_arr is not None
-                                                          else k_det), 0)
+        if setup.clock == "launch":
+            T = k_det
+        elif setup.clock == "reach":
+            T = max(k_det - setup.k0, 0)  # only a drive-search look can find it before k0
+        else:
+            T = max(k_det - (k_arr if k_arr is not None else k_det), 0)
     return TrialResult(found=found, T=T, k_detect=k_det, k_arrival=k_arr, steps=int(res[3]),
                        false_alarms=int(res[4]), static_found=int(res[5]), stopped=stopped)
 
@@ -219,8 +215,14 @@ def run_trial(setup: TrialSetup, seed: np.random.SeedSequence | np.random.Genera
         trackers: :class:`Tracker` objects called live at every step.
     """
     if not (record or trackers):
-        return Trial(setup, seed, engine=engine, trackers=trackers).run()
-    paths, dens = PathTracker(), DensityTracker(setup.snapshots)
+        kind = _engine_kind(setup, engine)
+        if kind >= 0:  # the whole trial in one compiled call
+            return _result(setup, st.run_whole(setup.params_for(kind), *generators(seed)))
+        return Trial(setup, seed, engine=engine).run()
+    snaps = [s for s in setup.snapshots if s <= setup.cap]  # later ones never come
+    ny, nx = setup.hmap.shape
+    guards.check_recording(ny, nx, setup.n_vehicles, setup.cap, len(set(snaps)))
+    paths, dens = PathTracker(), DensityTracker(snaps)
     out = Trial(setup, seed, engine=engine, trackers=(paths, dens, *trackers)).run()
     return TrialResult(**out.record(), stopped=out.stopped, paths=paths.paths,
                        target_path=paths.target_path, snapshots=dens.snapshots)

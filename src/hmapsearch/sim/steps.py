@@ -28,6 +28,7 @@ from numba import njit
 from hmapsearch import target as tgt
 from hmapsearch.density.model import advance, new_density_state, predict
 from hmapsearch.planners import kernels as pk
+from hmapsearch.sim.setup import CLOCK_LAUNCH, CLOCK_REACH
 from hmapsearch.vehicle import footprint_bounds, next_cell
 
 # counter slots of TrialState.counters
@@ -81,8 +82,13 @@ def new_state(P, trng):  # pragma: no cover - compiled
         st.mp.copy(), st.mt.copy(), st.msm.copy(), tstate,
         np.zeros((P.planner.npred, ny, nx)))
     tp = P.target
-    tgt.target_start(tstate, P.density.h, tp.dirs, tp.jx, tp.jy, tp.half, tp.roads, tp.speed,
-                     trng)  # a square on roads
+    if tp.present:
+        tgt.target_start(tstate, P.density.h, tp.dirs, tp.jx, tp.jy, tp.half, tp.roads,
+                         tp.speed, trng, tp.motion)  # a square on roads
+    else:  # no target (a field plan): off the map, boxed in, so no look covers it
+        tstate[tgt.X] = -1.0
+        tstate[tgt.Y] = -1.0
+        tstate[tgt.THETA] = np.nan
     return S
 
 
@@ -113,7 +119,7 @@ def sense(P, S, rng):  # pragma: no cover - compiled
             counters[KARR] = k
         if not (sn.conv[v] or sn.drive_detects):
             continue
-        covers = P.target.present and r0 <= ty < r1 and c0 <= tx < c1
+        covers = r0 <= ty < r1 and c0 <= tx < c1
         if covers:
             if sn.pd >= 1.0 or rng.random() < sn.pd:
                 detected = True
@@ -153,7 +159,12 @@ def sense_advance(P, S, rng):  # pragma: no cover - compiled
         _end(S, NO_MASS, k + 1)
         return False
     ck = P.clock
-    clock = k if ck.launch else (k - c[KARR] if c[KARR] >= 0 else -1)
+    if ck.kind == CLOCK_LAUNCH:
+        clock = k
+    elif ck.kind == CLOCK_REACH:
+        clock = k - ck.k0
+    else:
+        clock = k - c[KARR] if c[KARR] >= 0 else -1
     if clock >= ck.max_steps - 1 or k >= ck.cap - 1:
         _end(S, OK, k + 1)
         return False
@@ -224,7 +235,7 @@ def move_target(P, S, trng):  # pragma: no cover - compiled
         head[v] = hh
     tp = P.target
     tgt.target_step(S.tstate, P.density.h, tp.dirs, tp.jx, tp.jy, tp.jrad, tp.roads, tp.speed,
-                    trng)
+                    trng, tp.motion)
     S.counters[K] += 1
     return True
 
@@ -260,11 +271,17 @@ def outcome(S):  # pragma: no cover - compiled
 
 
 @njit(cache=True, nogil=True)
+def run_whole(P, trng, rng):  # pragma: no cover - compiled
+    """One whole trial from a fresh state: its :func:`outcome`."""
+    S = new_state(P, trng)
+    run_steps(P, S, np.iinfo(np.int64).max, trng, rng)
+    return outcome(S)
+
+
+@njit(cache=True, nogil=True)
 def run_batch(P, trngs, rngs):  # pragma: no cover - compiled
     """Whole trials, one generator pair each: one :func:`outcome` row per trial."""
     out = np.empty((len(trngs), 7), dtype=np.int64)
     for b in range(len(trngs)):
-        S = new_state(P, trngs[b])
-        run_steps(P, S, np.iinfo(np.int64).max, trngs[b], rngs[b])
-        out[b] = outcome(S)
+        out[b] = run_whole(P, trngs[b], rngs[b])
     return out

@@ -54,6 +54,8 @@ SCENARIO_META: dict[str, tuple[str, str]] = {
     "planner.lookahead": ("steps", "§8: PPP"),
     "planner.flat_tol": ("1 (times the map's max)", "§8: PPP"),
     "planner.map": ("", "eq. 12"),
+    "planner.time_indexed": ("", "§8: PPP, beam"),
+    "planner.beam_width": ("paths", "§8: beam"),
     "planner.module": ("", ""),
     "planner.params": ("", ""),
     "run.max_steps": ("steps", "§9"),

@@ -83,8 +83,9 @@ class Scenario:
     def to_dict(self) -> dict[str, Any]:
         """The model's parameters as plain data (no variants, no file location)."""
         d = {k: _plain(dataclasses.asdict(getattr(self, k))) for k in SECTIONS}
-        if not d["planner"]["params"]:  # absent when empty: digests of older scenarios stay
-            del d["planner"]["params"]
+        for key in ("params", "time_indexed", "beam_width"):  # absent when unset: digests of
+            if d["planner"][key] in ((), [], None):  # older scenarios stay
+                del d["planner"][key]
         if d["target"]["motion"] == "road":  # the motion before there was a choice: likewise
             del d["target"]["motion"]
         d["name"] = self.name

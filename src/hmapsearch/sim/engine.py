@@ -126,7 +126,8 @@ class Trial:
                         hmap=_readonly(s.hmap), prior=_readonly(S.mp), positions=self.positions,
                         headings=self.headings, converging=_readonly(s.converging),
                         controlled=self._conv_ids, last_known=s.last_known_cell,
-                        footprint=s.footprint, rng=self._rng)
+                        footprint=s.footprint, rng=self._rng,
+                        predicted=_readonly(S.ahead) if self._P.planner.npred else None)
 
     # ------------------------------------------------------------------ running
     def run_until(self, k: int) -> bool:
@@ -175,6 +176,7 @@ class Trial:
         if not st.sense_advance(P, S, self._rng):
             return
         st.plan_drive(P, S)
+        st.predict_ahead(P, S, self._rng)
         self._check_moves(guards.call_planner(self.setup.planner, self.sim_state()))
         st.move_target(P, S, self._trng)
 

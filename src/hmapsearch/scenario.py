@@ -44,7 +44,7 @@ from hmapsearch.sections import (
     Variant,
     VehiclesConfig,
 )
-from hmapsearch.validate import integer, load_toml, number, pair
+from hmapsearch.validate import integer, load_toml, number, pair, top_level
 
 SECTIONS: dict[str, type] = {
     "map": MapConfig,
@@ -268,16 +268,8 @@ def _sweep(table: Any) -> tuple[Variant, ...]:
 
 def scenario_from_dict(data: dict[str, Any], base_dir: str = ".") -> Scenario:
     """Build and validate a scenario from parsed TOML."""
-    top = ("name", "description", "variants", "sweep", *SECTIONS)
-    for key in data:
-        if key not in top:
-            raise HmapsearchError(f"scenario: unknown key {key!r}; known: {', '.join(top)}")
-    kwargs: dict[str, Any] = {}
-    for key in ("name", "description"):
-        if key in data:
-            if not isinstance(data[key], str):
-                raise HmapsearchError(f"{key} must be a string, got {data[key]!r}")
-            kwargs[key] = data[key]
+    kwargs: dict[str, Any] = top_level(data, "scenario",
+                                       ("name", "description", "variants", "sweep", *SECTIONS))
     for section, cls in SECTIONS.items():
         kwargs[section] = _build(cls, data.get(section, {}), section)
     variants = data.get("variants", [])

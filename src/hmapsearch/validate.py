@@ -73,3 +73,23 @@ def load_toml(path: str | Path, what: str, build):
         return build(data, base_dir=str(path.parent))
     except HmapsearchError as exc:
         raise HmapsearchError(f"{path.name}: {exc}") from None
+
+
+def top_level(data: dict[str, Any], what: str, known: tuple[str, ...]) -> dict[str, str]:
+    """Check a config file's top-level keys against ``known``; its ``name`` and
+    ``description`` (strings when given).
+
+    Raises:
+        HmapsearchError: an unknown key (naming ``what`` and the known ones), or a name or
+            description that is not a string.
+    """
+    for key in data:
+        if key not in known:
+            raise HmapsearchError(f"{what}: unknown key {key!r}; known: {', '.join(known)}")
+    out: dict[str, str] = {}
+    for key in ("name", "description"):
+        if key in data:
+            if not isinstance(data[key], str):
+                raise HmapsearchError(f"{key} must be a string, got {data[key]!r}")
+            out[key] = data[key]
+    return out

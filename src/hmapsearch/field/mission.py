@@ -37,7 +37,7 @@ from typing import Any
 
 from hmapsearch.errors import HmapsearchError
 from hmapsearch.sections import PlannerConfig
-from hmapsearch.validate import choice, load_toml, number, pair
+from hmapsearch.validate import choice, load_toml, number, pair, top_level
 
 MOTIONS = ("random-heading", "road")
 FIRMWARE = ("px4", "ardupilot")
@@ -384,16 +384,7 @@ def _section(cls: type, table: Any, name: str) -> Any:
 
 def mission_from_dict(data: dict[str, Any], base_dir: str = ".") -> Mission:
     """Build and validate a mission from parsed TOML."""
-    top = ("name", "description", *SECTIONS)
-    for key in data:
-        if key not in top:
-            raise HmapsearchError(f"mission: unknown key {key!r}; known: {', '.join(top)}")
-    kwargs: dict[str, Any] = {}
-    for key in ("name", "description"):
-        if key in data:
-            if not isinstance(data[key], str):
-                raise HmapsearchError(f"{key} must be a string, got {data[key]!r}")
-            kwargs[key] = data[key]
+    kwargs: dict[str, Any] = top_level(data, "mission", ("name", "description", *SECTIONS))
     for key, cls in SECTIONS.items():
         if key in data:
             kwargs[key] = _section(cls, data[key], key)

@@ -121,7 +121,6 @@ ROOT = Path(__file__).resolve().parents[1]
 COMMITTED = ROOT / "results"
 
 
-@pytest.mark.skipif(not (COMMITTED / "records.csv").exists(), reason="no committed results")
 def test_the_committed_results_still_hold(capsys):
     """The drift check: a sample of the committed trials re-run at HEAD gives the same records,
     and the README's results block is the committed Markdown, pasted, never typed."""

@@ -31,6 +31,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from hmapsearch.density.cloud import ParticleModel
 from hmapsearch.density.ftcs import BOUNDARIES, HMAP_MODES
 from hmapsearch.errors import HmapsearchError
 from hmapsearch.planners.registry import get_planner, import_planners, is_builtin, planner_class
@@ -40,6 +41,10 @@ from hmapsearch.target import MOTIONS as TARGET_MOTIONS
 from hmapsearch.validate import boolean, choice, integer, load_toml, number, pair
 
 MAP_KINDS = ("cross", "three_roads", "array", "terrain")
+DENSITY_MODELS = ("diffusion", "particles")
+#: The ``density.*`` keys of the particle model (:class:`ParticleModel`'s fields).
+PARTICLE_KEYS = ("particles", "motion", "speed", "turn_prob", "road_share", "ess", "jitter",
+                 "speed_jitter", "reseed_below")
 #: Keys that only some map kinds read (every other key applies to every kind). A scenario file
 #: that gives one for another kind is refused, not ignored.
 KIND_ONLY: dict[str, tuple[str, ...]] = {
@@ -135,6 +140,20 @@ class DensityConfig:
             ``1 - H / max H``; see :func:`hmapsearch.density.propagate`).
         strict: Refuse an unstable ``dt`` instead of splitting it into sub-steps.
         last_known: World ``(x, y)`` of the last sighting; default the junction (or centre).
+        model: ``diffusion`` (the Fokker-Planck density of ``hmap_mode``) or ``particles``
+            (a cloud of hypothetical targets that move by a motion model; the keys below).
+        particles: ``particles``: the number of particles ``N``.
+        motion: ``particles``: their motion, ``road``, ``random-heading`` or ``mixed``.
+        speed: ``particles``: the speed prior ``[lo, hi]`` (cells per step), drawn once per
+            particle.
+        turn_prob: ``particles``: per-step probability of a random turn.
+        road_share: ``particles``, ``mixed``: the share of road drivers.
+        ess: ``particles``: resample when the effective sample size falls below ``ess · N``.
+        jitter: ``particles``: half-width (cells) of a resampled copy's position jitter.
+        speed_jitter: ``particles``: half-width of a resampled copy's speed jitter, as a share
+            of ``hi - lo``.
+        reseed_below: ``particles``: re-seed the cloud when a look leaves at most this share
+            of the weight.
     """
 
     sigma: tuple[float, float] = (1.0, 1.0)
@@ -145,6 +164,20 @@ class DensityConfig:
     hmap_mode: str = "multiply"
     strict: bool = False
     last_known: tuple[float, float] | None = None
+    model: str = "diffusion"
+    particles: int = 2000
+    motion: str = "road"
+    speed: tuple[float, float] = (0.05, 0.15)
+    turn_prob: float = 0.0
+    road_share: float = 0.5
+    ess: float = 0.5
+    jitter: float = 0.2
+    speed_jitter: float = 0.05
+    reseed_below: float = 1e-3
+
+    def particle_model(self) -> ParticleModel:
+        """The particle density's settings (validated)."""
+        return ParticleModel(**{k: getattr(self, k) for k in PARTICLE_KEYS})
 
     def __post_init__(self) -> None:
         pair(self.sigma, "density.sigma", lo=0, lo_open=True)
@@ -156,6 +189,8 @@ class DensityConfig:
         boolean(self.strict, "density.strict")
         if self.last_known is not None:
             pair(self.last_known, "density.last_known")
+        choice(self.model, "density.model", DENSITY_MODELS)
+        self.particle_model()
 
 
 @dataclass(frozen=True, kw_only=True, slots=True)
@@ -251,6 +286,10 @@ class PlannerConfig:
         flat_tol: PPP/greedy: a best score at most this fraction of the map's highest value
             counts as flat, and the vehicle steers toward the highest cell.
         map: PPP/greedy: plan on the ``search`` map of eq. 12 or on the current ``density``.
+        time_indexed: PPP/beam: score step ``j`` of a look-ahead path on the map predicted for
+            that step (the density model advanced without looks) instead of today's
+            (``None``: the planner's default, off for PPP, on for the beam).
+        beam_width: The beam's width (``None``: the planner's default).
         module: Your own planners: a module (dotted name) or a ``.py`` file (relative to the
             scenario) imported before the planner is looked up, so that it can register them.
         params: Further keyword arguments of the planner class (``[planner.params]``), for
@@ -261,6 +300,8 @@ class PlannerConfig:
     lookahead: int = 3
     flat_tol: float = 1e-9
     map: str = "search"
+    time_indexed: bool | None = None
+    beam_width: int | None = None
     module: str | None = None
     params: tuple[tuple[str, Any], ...] = ()
 
@@ -292,6 +333,9 @@ class PlannerConfig:
 
         sig = inspect.signature(cls.__init__).parameters
         out = {k: getattr(self, k) for k in ("lookahead", "flat_tol", "map") if k in sig}
+        for k in ("time_indexed", "beam_width"):  # unset: the class's default
+            if getattr(self, k) is not None and k in sig:
+                out[k] = getattr(self, k)
         out.update(dict(self.params))
         return out
 
@@ -386,10 +430,14 @@ class Scenario:
     def to_dict(self) -> dict[str, Any]:
         """The model's parameters as plain data (no variants, no file location)."""
         d = {k: _plain(dataclasses.asdict(getattr(self, k))) for k in SECTIONS}
-        if not d["planner"]["params"]:  # absent when empty: digests of older scenarios stay
-            del d["planner"]["params"]
+        for key in ("params", "time_indexed", "beam_width"):  # absent when unset: digests of
+            if d["planner"][key] in ((), [], None):  # older scenarios stay
+                del d["planner"][key]
         if d["target"]["motion"] == "road":  # the motion before there was a choice: likewise
             del d["target"]["motion"]
+        if d["density"]["model"] == "diffusion":  # the diffusion reads no particle key
+            for key in ("model", *PARTICLE_KEYS):
+                del d["density"][key]
         d["name"] = self.name
         return d
 
@@ -468,6 +516,8 @@ def _convert(section: str, key: str, value: Any) -> Any:
     if section == "density" and key == "sigma":
         if isinstance(value, (int, float)) and not isinstance(value, bool):
             return (float(value), float(value))
+        return pair(value, name)
+    if section == "density" and key == "speed":
         return pair(value, name)
     if section == "density" and key == "last_known":
         return None if value is None else pair(value, name)

@@ -28,6 +28,11 @@ class TrialResult:
         target_path: ``(steps, 2)`` world ``(x, y)`` of the target, likewise.
         snapshots: ``{step: density}`` at the scenario's snapshot steps, when recorded.
         stopped: A tracker ended the trial early.
+        resamples: A particle density's resamplings during the trial (``None`` for the
+            diffusions); not in :meth:`record`.
+        reseeds: A particle density's re-seeds (a look that left almost no weight: the cloud
+            drawn afresh from the motion model); ``None`` for the diffusions; not in
+            :meth:`record`.
     """
 
     found: bool
@@ -41,6 +46,8 @@ class TrialResult:
     target_path: np.ndarray | None = None
     snapshots: dict[int, np.ndarray] | None = None
     stopped: bool = False
+    resamples: int | None = None
+    reseeds: int | None = None
 
     def record(self) -> dict[str, object]:
         """The scalar fields, as plain data."""

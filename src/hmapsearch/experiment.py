@@ -118,11 +118,16 @@ class ExperimentResult:
 
 
 def _pair_key(scenario: Scenario) -> str:
-    """A resolved variant's parameters but the planner's: equal keys, comparable variants."""
+    """A resolved variant's parameters but the planner's and the density model's (a search
+    method is a planner on a density): equal keys, comparable variants."""
     import json
+
+    from hmapsearch.scenario import PARTICLE_KEYS
 
     d = scenario.to_dict()
     d.pop("planner", None)
+    for key in ("model", *PARTICLE_KEYS):  # present for the particle density only
+        d["density"].pop(key, None)
     return json.dumps(d, sort_keys=True, default=str)
 
 

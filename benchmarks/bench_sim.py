@@ -1,5 +1,6 @@
 """One whole trial: compiled loop vs the Python loop, on the paper's Table I and II setups, and
-time-indexed PPP and the beam on the Table II map (``scenarios/examples/time_indexed.toml``)."""
+time-indexed PPP and the beam on the Table II map (``scenarios/examples/time_indexed.toml``),
+and PPP on the particle density against PPP on the diffusion (``scenarios/particles``)."""
 
 from __future__ import annotations
 
@@ -14,6 +15,7 @@ from hmapsearch.runner import prepare
 from hmapsearch.sim import run_trial, trial_seed
 
 TIME_INDEXED = Path(__file__).resolve().parents[1] / "scenarios" / "examples" / "time_indexed.toml"
+PARTICLES = Path(__file__).resolve().parents[1] / "scenarios" / "particles" / "table2.toml"
 
 
 def time_trials(setup, engine: str, n: int) -> tuple[float, float]:
@@ -42,6 +44,15 @@ def main() -> None:
         setup = build_setup(prepare(TIME_INDEXED, variant=variant))
         med, rate = time_trials(setup, "compiled", 40)
         print(f"{'ti ' + variant:<22} {'compiled':<9} {med * 1e3:>9.1f} {rate:>10,.0f}")
+    # the particle density (2000 particles) against the diffusion, PPP on both (target <= 3x)
+    meds = {}
+    for variant in ("heading/ppp-diffusion/1", "heading/ppp-particles/1"):
+        setup = build_setup(prepare(PARTICLES, variant=variant))
+        meds[variant], rate = time_trials(setup, "compiled", 40)
+        print(f"{'pt ' + variant:<22} {'compiled':<9} {meds[variant] * 1e3:>9.1f} "
+              f"{rate:>10,.0f}")
+    ratio = meds["heading/ppp-particles/1"] / meds["heading/ppp-diffusion/1"]
+    print(f"particles / diffusion (table2, PPP, 1 converging): {ratio:.2f} x (target <= 3 x)")
 
 
 if __name__ == "__main__":

@@ -1,7 +1,8 @@
 """The compiled trial against an earlier commit of the package, in one run.
 
 The earlier sources are exported with ``git archive`` into a temporary folder; each side times
-the same trials (table2 ``ppp/1`` and table1 ``ppp/1``) in its own process, alternately, by
+the same trials (table2 ``ppp/1`` and table1 ``ppp/1`` of the paper scenarios as they stood at
+the split, ``tests/data/golden/``) in its own process, alternately, by
 CPU time of the thread (other load on the machine then counts little), and the ratio of the
 medians is printed. ``HMAPSEARCH_BENCH_BASELINE`` names the commit (default: the last one
 before the trial engine was split into ``sim/``).
@@ -19,18 +20,19 @@ from pathlib import Path
 from common import header
 
 ROOT = Path(__file__).resolve().parents[1]
+#: The paper scenarios as they stood at the split (both trees read them alike).
+GOLDEN = ROOT / "tests" / "data" / "golden"
 DEFAULT = "8ecba85"
 SCRIPT = r"""
 import sys, time, statistics
-from hmapsearch.demo import paper_scenario
 from hmapsearch.runner import prepare
 try:
     from hmapsearch.assemble import build_setup
-except ImportError:
-    from hmapsearch.assemble import build_setup
+except ImportError:  # the engine before the split
+    from hmapsearch.sim import build_setup
 from hmapsearch.sim import run_trial, trial_seed
-table, variant, n = sys.argv[1], sys.argv[2], int(sys.argv[3])
-setup = build_setup(prepare(paper_scenario(table), variant=variant))
+path, variant, n = sys.argv[1], sys.argv[2], int(sys.argv[3])
+setup = build_setup(prepare(path, variant=variant))
 run_trial(setup, trial_seed(0, 0), engine="compiled")
 ts = []
 for i in range(n):
@@ -43,7 +45,8 @@ print(statistics.median(ts))
 
 def _time(src: Path, table: str, variant: str, n: int) -> float:
     env = {**os.environ, "PYTHONPATH": str(src)}
-    out = subprocess.run([sys.executable, "-c", SCRIPT, table, variant, str(n)], env=env,
+    path = str(GOLDEN / f"{table}.toml")
+    out = subprocess.run([sys.executable, "-c", SCRIPT, path, variant, str(n)], env=env,
                          capture_output=True, text=True, check=True)
     return float(out.stdout.strip().splitlines()[-1])
 

@@ -15,7 +15,7 @@ import numpy as np
 from hmapsearch import guards
 from hmapsearch import target as tgt
 from hmapsearch.density import gaussian_initial, plan_step
-from hmapsearch.density.model import density_model
+from hmapsearch.density.model import DensityModel, ParticleCloud, density_model
 from hmapsearch.errors import HmapsearchError
 from hmapsearch.grid import Grid
 from hmapsearch.hmap import HospitabilityMap, cross, three_roads, validate_hmap_array
@@ -144,6 +144,17 @@ def _cap(sc: Scenario, grid: Grid, starts, conv, lk_cell) -> int:
     return sc.run.max_steps + grid.nx + grid.ny
 
 
+def _density_model(sc: Scenario, dirs: np.ndarray, junction: tuple[float, float], jrad: float,
+                   roads: bool) -> DensityModel:
+    """The scenario's density model: the diffusion of ``density.hmap_mode``, or a particle
+    cloud whose road drivers see the road network as the true target does."""
+    d = sc.density
+    if d.model == "particles":
+        return ParticleCloud(d.particle_model(), dirs=dirs, junction=junction, jrad=jrad,
+                             roads=roads)
+    return density_model(d.hmap_mode)
+
+
 def build_setup(scenario: Scenario, planner: Planner | None = None) -> TrialSetup:
     """Derive a :class:`TrialSetup` from a scenario with its variant resolved.
 
@@ -166,14 +177,16 @@ def build_setup(scenario: Scenario, planner: Planner | None = None) -> TrialSetu
         planner = sc.planner.make(sc.base_dir)
     clock = sc.run.clock
     v, t = sc.vehicles, sc.target
+    dirs = tgt.direction_table(tgt.directions(angles))
+    junction = (lk[0] / grid.dx, lk[1] / grid.dy)
     return TrialSetup(
         scenario=sc, hmap_obj=h, hmap=np.ascontiguousarray(h.values),
-        p0=gaussian_initial(grid, lk, d.sigma0 * grid.dx, h), model=density_model(d.hmap_mode),
+        p0=gaussian_initial(grid, lk, d.sigma0 * grid.dx, h),
+        model=_density_model(sc, dirs, junction, jrad, roads),
         nsub=step.nsub, cx=step.cx, cy=step.cy, absorbing=d.boundary == "absorb",
         eps=d.eps_rel * h.c, starts=starts, converging=conv, footprint=v.footprint, pd=v.pd,
         pfa=v.pfa, drive_detects=v.drive_detects_mobile, drive_lookahead=v.drive_lookahead,
-        dirs=tgt.direction_table(tgt.directions(angles)),
-        junction=(lk[0] / grid.dx, lk[1] / grid.dy), motion=tgt.motion_code(t.motion),
+        dirs=dirs, junction=junction, motion=tgt.motion_code(t.motion),
         start_half=half, jrad=jrad, roads=roads, road_angles=angles, speed=t.speed,
         last_known=lk, last_known_cell=lk_cell, prior=static_prior(grid, list(t.prior)),
         static_mt=target_map(grid, list(t.static)), clock=clock,

@@ -36,6 +36,7 @@ from hmapsearch.errors import HmapsearchError
 from hmapsearch.searchmap import StaticTarget
 from hmapsearch.sections import (
     KIND_ONLY,
+    PARTICLE_KEYS,
     DensityConfig,
     MapConfig,
     PlannerConfig,
@@ -88,6 +89,9 @@ class Scenario:
                 del d["planner"][key]
         if d["target"]["motion"] == "road":  # the motion before there was a choice: likewise
             del d["target"]["motion"]
+        if d["density"]["model"] == "diffusion":  # the diffusion reads no particle key
+            for key in ("model", *PARTICLE_KEYS):
+                del d["density"][key]
         d["name"] = self.name
         return d
 
@@ -166,6 +170,8 @@ def _convert(section: str, key: str, value: Any) -> Any:
     if section == "density" and key == "sigma":
         if isinstance(value, (int, float)) and not isinstance(value, bool):
             return (float(value), float(value))
+        return pair(value, name)
+    if section == "density" and key == "speed":
         return pair(value, name)
     if section == "density" and key == "last_known":
         return None if value is None else pair(value, name)

@@ -10,6 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
+from hmapsearch.density.cloud import ParticleModel
 from hmapsearch.density.ftcs import BOUNDARIES, HMAP_MODES
 from hmapsearch.errors import HmapsearchError
 from hmapsearch.planners.registry import get_planner, import_planners, is_builtin, planner_class
@@ -19,6 +20,10 @@ from hmapsearch.target import MOTIONS as TARGET_MOTIONS
 from hmapsearch.validate import boolean, choice, integer, number, pair
 
 MAP_KINDS = ("cross", "three_roads", "array", "terrain")
+DENSITY_MODELS = ("diffusion", "particles")
+#: The ``density.*`` keys of the particle model (:class:`ParticleModel`'s fields).
+PARTICLE_KEYS = ("particles", "motion", "speed", "turn_prob", "road_share", "ess", "jitter",
+                 "speed_jitter", "reseed_below")
 #: Keys that only some map kinds read (every other key applies to every kind). A scenario file
 #: that gives one for another kind is refused, not ignored.
 KIND_ONLY: dict[str, tuple[str, ...]] = {
@@ -114,6 +119,20 @@ class DensityConfig:
             ``1 - H / max H``; see :func:`hmapsearch.density.propagate`).
         strict: Refuse an unstable ``dt`` instead of splitting it into sub-steps.
         last_known: World ``(x, y)`` of the last sighting; default the junction (or centre).
+        model: ``diffusion`` (the Fokker-Planck density of ``hmap_mode``) or ``particles``
+            (a cloud of hypothetical targets that move by a motion model; the keys below).
+        particles: ``particles``: the number of particles ``N``.
+        motion: ``particles``: their motion, ``road``, ``random-heading`` or ``mixed``.
+        speed: ``particles``: the speed prior ``[lo, hi]`` (cells per step), drawn once per
+            particle.
+        turn_prob: ``particles``: per-step probability of a random turn.
+        road_share: ``particles``, ``mixed``: the share of road drivers.
+        ess: ``particles``: resample when the effective sample size falls below ``ess · N``.
+        jitter: ``particles``: half-width (cells) of a resampled copy's position jitter.
+        speed_jitter: ``particles``: half-width of a resampled copy's speed jitter, as a share
+            of ``hi - lo``.
+        reseed_below: ``particles``: re-seed the cloud when a look leaves at most this share
+            of the weight.
     """
 
     sigma: tuple[float, float] = (1.0, 1.0)
@@ -124,6 +143,20 @@ class DensityConfig:
     hmap_mode: str = "multiply"
     strict: bool = False
     last_known: tuple[float, float] | None = None
+    model: str = "diffusion"
+    particles: int = 2000
+    motion: str = "road"
+    speed: tuple[float, float] = (0.05, 0.15)
+    turn_prob: float = 0.0
+    road_share: float = 0.5
+    ess: float = 0.5
+    jitter: float = 0.2
+    speed_jitter: float = 0.05
+    reseed_below: float = 1e-3
+
+    def particle_model(self) -> ParticleModel:
+        """The particle density's settings (validated)."""
+        return ParticleModel(**{k: getattr(self, k) for k in PARTICLE_KEYS})
 
     def __post_init__(self) -> None:
         pair(self.sigma, "density.sigma", lo=0, lo_open=True)
@@ -135,6 +168,8 @@ class DensityConfig:
         boolean(self.strict, "density.strict")
         if self.last_known is not None:
             pair(self.last_known, "density.last_known")
+        choice(self.model, "density.model", DENSITY_MODELS)
+        self.particle_model()
 
 
 @dataclass(frozen=True, kw_only=True, slots=True)

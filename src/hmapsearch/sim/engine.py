@@ -66,7 +66,7 @@ class Trial:
         self.trackers = tuple(trackers)
         self._trng, self._rng = generators(seed)
         self._P = setup.params_for(self.kind)
-        self._S = st.new_state(self._P, self._trng)
+        self._S = st.new_state(self._P, self._trng, self._rng)
         self._conv_ids = tuple(int(v) for v in np.flatnonzero(setup.converging))
         self._reported = False
         self._stopped = False
@@ -212,8 +212,11 @@ def _result(setup: TrialSetup, res: np.ndarray, *, stopped: bool = False) -> Tri
             T = max(k_det - setup.k0, 0)  # only a drive-search look can find it before k0
         else:
             T = max(k_det - (k_arr if k_arr is not None else k_det), 0)
+    cloud = res[8] >= 0  # a particle density: its resamplings and re-seeds
     return TrialResult(found=found, T=T, k_detect=k_det, k_arrival=k_arr, steps=int(res[3]),
-                       false_alarms=int(res[4]), static_found=int(res[5]), stopped=stopped)
+                       false_alarms=int(res[4]), static_found=int(res[5]), stopped=stopped,
+                       resamples=int(res[7]) if cloud else None,
+                       reseeds=int(res[8]) if cloud else None)
 
 
 def run_trial(setup: TrialSetup, seed: np.random.SeedSequence | np.random.Generator | int |
@@ -241,7 +244,8 @@ def run_trial(setup: TrialSetup, seed: np.random.SeedSequence | np.random.Genera
     guards.check_recording(ny, nx, setup.n_vehicles, setup.cap, len(set(snaps)))
     paths, dens = PathTracker(), DensityTracker(snaps)
     out = Trial(setup, seed, engine=engine, trackers=(paths, dens, *trackers)).run()
-    return TrialResult(**out.record(), stopped=out.stopped, paths=paths.paths,
+    return TrialResult(**out.record(), stopped=out.stopped, resamples=out.resamples,
+                       reseeds=out.reseeds, paths=paths.paths,
                        target_path=paths.target_path, snapshots=dens.snapshots)
 
 

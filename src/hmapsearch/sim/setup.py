@@ -131,7 +131,8 @@ class TrialSetup:
 
     def density_params(self) -> DensityParams:
         return self.model.params(self.hmap, cx=self.cx, cy=self.cy, nsub=self.nsub,
-                                 absorbing=self.absorbing, eps=self.eps, c=self.hmap_obj.c)
+                                 absorbing=self.absorbing, eps=self.eps, c=self.hmap_obj.c,
+                                 pd=self.pd, p0=self.p0)
 
 
 def _prediction_steps(planner: Planner) -> int:

@@ -26,7 +26,8 @@ import numpy as np
 from numba import njit
 
 from hmapsearch import target as tgt
-from hmapsearch.density.model import advance, new_density_state, predict
+from hmapsearch.density import particles as pt
+from hmapsearch.density.model import advance, predict, start_density
 from hmapsearch.planners import kernels as pk
 from hmapsearch.sim.setup import CLOCK_LAUNCH, CLOCK_REACH
 from hmapsearch.vehicle import footprint_bounds, next_cell
@@ -42,6 +43,7 @@ STATUS = 6
 DONE = 7
 STEPS = 8  # steps simulated, once done
 N_COUNTERS = 9
+N_OUTCOME = 9  # the columns of outcome()
 
 # status codes
 OK = 0
@@ -60,8 +62,11 @@ TrialState = namedtuple("TrialState", [
 
 
 @njit(cache=True, nogil=True)
-def new_state(P, trng):  # pragma: no cover - compiled
-    """A fresh :class:`TrialState` from ``P.start`` (copied), the target placed with ``trng``."""
+def new_state(P, trng, rng):  # pragma: no cover - compiled
+    """A fresh :class:`TrialState` from ``P.start`` (copied), the target placed with ``trng``;
+    a particle density's cloud is drawn from ``p0`` with ``rng``, the sensor/planner stream
+    that its steps draw from too (:func:`hmapsearch.density.model.start_density`; the
+    diffusions draw nothing)."""
     st = P.start
     ny, nx = st.p0.shape
     m = st.pos.shape[0]
@@ -72,7 +77,7 @@ def new_state(P, trng):  # pragma: no cover - compiled
     own = m if P.planner.kind == pk.GOALS else 1
     tstate = np.zeros(tgt.N_STATE)
     S = TrialState(
-        new_density_state(st.p0), counters, np.empty((m * r * r, 2), dtype=np.int64),
+        start_density(P.density, st.p0, rng), counters, np.empty((m * r * r, 2), dtype=np.int64),
         np.zeros((ny, nx), dtype=np.int64), np.zeros((ny, nx), dtype=np.int64),
         np.zeros((ny, nx), dtype=np.int64), np.zeros(1, dtype=np.int64),
         P.planner.offsets[:-1].copy(), np.zeros((own, ny, nx), dtype=np.bool_),
@@ -257,9 +262,10 @@ def run_steps(P, S, kstop, trng, rng):  # pragma: no cover - compiled
 
 @njit(cache=True, nogil=True)
 def outcome(S):  # pragma: no cover - compiled
-    """``[found, k_detect, k_arrival, steps, false_alarms, static_found, status]``."""
+    """``[found, k_detect, k_arrival, steps, false_alarms, static_found, status, resamples,
+    reseeds]`` (the last two -1 for a density that is no particle cloud)."""
     c = S.counters
-    out = np.empty(7, dtype=np.int64)
+    out = np.full(N_OUTCOME, -1, dtype=np.int64)
     out[0] = c[FOUND]
     out[1] = c[KDET]
     out[2] = c[KARR]
@@ -267,13 +273,16 @@ def outcome(S):  # pragma: no cover - compiled
     out[4] = c[FALSE_ALARMS]
     out[5] = c[STATIC_FOUND]
     out[6] = c[STATUS]
+    if S.ds.weights.shape[0] > 0:  # a particle cloud (the diffusions keep no weights)
+        out[7] = S.ds.stats[pt.C_RESAMPLES]
+        out[8] = S.ds.stats[pt.C_RESEEDS]
     return out
 
 
 @njit(cache=True, nogil=True)
 def run_whole(P, trng, rng):  # pragma: no cover - compiled
     """One whole trial from a fresh state: its :func:`outcome`."""
-    S = new_state(P, trng)
+    S = new_state(P, trng, rng)
     run_steps(P, S, np.iinfo(np.int64).max, trng, rng)
     return outcome(S)
 
@@ -281,7 +290,7 @@ def run_whole(P, trng, rng):  # pragma: no cover - compiled
 @njit(cache=True, nogil=True)
 def run_batch(P, trngs, rngs):  # pragma: no cover - compiled
     """Whole trials, one generator pair each: one :func:`outcome` row per trial."""
-    out = np.empty((len(trngs), 7), dtype=np.int64)
+    out = np.empty((len(trngs), N_OUTCOME), dtype=np.int64)
     for b in range(len(trngs)):
         out[b] = run_whole(P, trngs[b], rngs[b])
     return out

@@ -58,6 +58,15 @@ def workers() -> None:
     print(f"speed-up of 2 workers over 1: {rates[2] / rates[1]:.2f}x")
 
 
+def reproduce_trials(trials: int) -> int:
+    """Trials ``reproduce all`` runs at ``trials`` per row (both readings, the speed sweep)."""
+    from hmapsearch.reproduce import _studies
+    from hmapsearch.studies import study_name, study_scenario
+
+    return trials * sum(len(v) if v else len(study_scenario(study_name(t, r, s)).variants)
+                        for t, r, s, v in _studies(["table1", "table2"]))
+
+
 def reproduce_all(trials: int) -> float:
     with tempfile.TemporaryDirectory() as d:
         t0 = time.perf_counter()
@@ -100,7 +109,7 @@ def main() -> None:
     header(f"hmapsearch reproduce all, N = 50 per row, {os.cpu_count()} workers")
     reproduce_all(2)  # warm the compile cache
     wall = reproduce_all(50)
-    n = 18 * 50
+    n = reproduce_trials(50)
     print(f"{wall:.1f} s wall for {n} trials: {n / wall:.0f} trials/s, "
           f"{n / wall / (os.cpu_count() or 1):.0f} trials/s per core")
     header("Memory in N: hmapsearch mc table2 --variant ppp/1 (peak RSS of any process)")
@@ -110,7 +119,7 @@ def main() -> None:
     if os.environ.get("HMAPSEARCH_BENCH_FULL"):
         header("hmapsearch reproduce all, N = 1000 per row")
         wall = reproduce_all(1000)
-        print(f"{wall:.0f} s wall for {18 * 1000} trials")
+        print(f"{wall:.0f} s wall for {reproduce_trials(1000)} trials")
 
 
 if __name__ == "__main__":

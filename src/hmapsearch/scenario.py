@@ -45,7 +45,7 @@ from hmapsearch.sections import (
     Variant,
     VehiclesConfig,
 )
-from hmapsearch.validate import integer, load_toml, number, pair, top_level
+from hmapsearch.validate import integer, load_toml, number, pair, plain, top_level
 
 SECTIONS: dict[str, type] = {
     "map": MapConfig,
@@ -83,7 +83,7 @@ class Scenario:
 
     def to_dict(self) -> dict[str, Any]:
         """The model's parameters as plain data (no variants, no file location)."""
-        d = {k: _plain(dataclasses.asdict(getattr(self, k))) for k in SECTIONS}
+        d = {k: plain(dataclasses.asdict(getattr(self, k))) for k in SECTIONS}
         for key in ("params", "time_indexed", "beam_width"):  # absent when unset: digests of
             if d["planner"][key] in ((), [], None):  # older scenarios stay
                 del d["planner"][key]
@@ -147,14 +147,6 @@ class Scenario:
             current.update(values)
             out = dataclasses.replace(out, **{section: _build(cls, current, section)})
         return out
-
-
-def _plain(x: Any) -> Any:
-    if isinstance(x, dict):
-        return {k: _plain(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_plain(v) for v in x]
-    return x
 
 
 # ---------------------------------------------------------------------------- TOML loading

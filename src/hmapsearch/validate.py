@@ -93,3 +93,12 @@ def top_level(data: dict[str, Any], what: str, known: tuple[str, ...]) -> dict[s
                 raise HmapsearchError(f"{key} must be a string, got {data[key]!r}")
             out[key] = data[key]
     return out
+
+
+def plain(x: Any) -> Any:
+    """``x`` with tuples turned into lists, in nested dicts and lists (for JSON and TOML)."""
+    if isinstance(x, dict):
+        return {k: plain(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [plain(v) for v in x]
+    return x

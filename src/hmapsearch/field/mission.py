@@ -37,7 +37,7 @@ from typing import Any
 
 from hmapsearch.errors import HmapsearchError
 from hmapsearch.sections import PlannerConfig
-from hmapsearch.validate import choice, load_toml, number, pair, top_level
+from hmapsearch.validate import choice, load_toml, number, pair, plain, top_level
 
 MOTIONS = ("random-heading", "road")
 FIRMWARE = ("px4", "ardupilot")
@@ -345,7 +345,7 @@ class Mission:
         for key in SECTIONS:
             d = {k: v for k, v in dataclasses.asdict(getattr(self, key)).items()
                  if v is not None}
-            out[key] = _plain(d)
+            out[key] = plain(d)
         m = out["map"]
         if "layers" in m:
             m["layers"] = str(self.path(m["layers"]).resolve())
@@ -354,14 +354,6 @@ class Mission:
         if "module" in out["planner"] and out["planner"]["module"].endswith(".py"):
             out["planner"]["module"] = str(self.path(out["planner"]["module"]).resolve())
         return out
-
-
-def _plain(x: Any) -> Any:
-    if isinstance(x, dict):
-        return {k: _plain(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_plain(v) for v in x]
-    return x
 
 
 def _section(cls: type, table: Any, name: str) -> Any:

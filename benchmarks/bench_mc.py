@@ -60,11 +60,10 @@ def workers() -> None:
 
 def reproduce_trials(trials: int) -> int:
     """Trials ``reproduce all`` runs at ``trials`` per row (both readings, the speed sweep)."""
-    from hmapsearch.reproduce import _studies
-    from hmapsearch.studies import study_name, study_scenario
+    from hmapsearch.studies import planned_studies, study_name, study_scenario
 
     return trials * sum(len(v) if v else len(study_scenario(study_name(t, r, s)).variants)
-                        for t, r, s, v in _studies(["table1", "table2"]))
+                        for t, r, s, v in planned_studies(["table1", "table2"]))
 
 
 def reproduce_all(trials: int) -> float:

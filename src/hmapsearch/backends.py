@@ -99,17 +99,10 @@ class InlineBackend:
 
 def dask_timeout() -> float:
     """Seconds to wait for a Dask scheduler (``HMAPSEARCH_DASK_TIMEOUT``, default 5)."""
-    text = os.environ.get(DASK_TIMEOUT_ENV)
-    if not text:
-        return DASK_TIMEOUT
-    try:
-        value = float(text)
-    except ValueError:
-        value = -1.0
-    if not (math.isfinite(value) and value > 0):
-        raise HmapsearchError(f"{DASK_TIMEOUT_ENV} must be a number of seconds > 0, got "
-                              f"{text!r}")
-    return value
+    from hmapsearch.guards import env_setting
+
+    return env_setting(DASK_TIMEOUT_ENV, DASK_TIMEOUT, float,
+                       lambda v: math.isfinite(v) and v > 0, "a number of seconds > 0")
 
 
 def check_dask_address(address: str) -> None:

@@ -131,18 +131,25 @@ def check_memory(need: float, what: str, hint: str) -> None:
             f"memory {source}: {hint}, or raise the limit with {MEMORY_ENV}={_suggest(need)}")
 
 
+def env_setting(name: str, default, parse, ok, want: str):
+    """A setting from environment variable ``name``: ``default`` when unset, else
+    ``parse(text)``, refused in one line (``name`` must be ``want``) unless ``ok(value)``."""
+    text = os.environ.get(name)
+    if not text:
+        return default
+    try:
+        value = parse(text)
+    except ValueError:
+        value = None
+    if value is None or not ok(value):
+        raise HmapsearchError(f"{name} must be {want}, got {text!r}")
+    return value
+
+
 def substep_limit() -> int:
     """The most FTCS sub-steps allowed per vehicle step (``HMAPSEARCH_MAX_SUBSTEPS``)."""
-    text = os.environ.get(SUBSTEPS_ENV)
-    if not text:
-        return DEFAULT_MAX_SUBSTEPS
-    try:
-        value = int(text)
-    except ValueError:
-        value = 0
-    if value < 1:
-        raise HmapsearchError(f"{SUBSTEPS_ENV} must be an integer >= 1, got {text!r}")
-    return value
+    return env_setting(SUBSTEPS_ENV, DEFAULT_MAX_SUBSTEPS, int, lambda v: v >= 1,
+                       "an integer >= 1")
 
 
 # ---------------------------------------------------------------------------- estimates

@@ -16,7 +16,14 @@ from hmapsearch.experiment import ExperimentResult, format_comparisons, run_expe
 from hmapsearch.outputs import atomic_path, write_text
 from hmapsearch.results import RECORDS, SUMMARY, record_rows, write_records
 from hmapsearch.stats import PairedComparison
-from hmapsearch.studies import READINGS, SWEEP_SPEEDS, SWEEP_VARIANTS, study_name, study_scenario
+from hmapsearch.studies import (
+    READINGS,
+    SWEEP_SPEEDS,
+    SWEEP_VARIANTS,
+    planned_studies,
+    study_name,
+    study_scenario,
+)
 
 #: The paper's numbers: {table: {converging: {"exhaustive": (T, P), "ppp": (T, P)}}}.
 PAPER = {
@@ -104,14 +111,6 @@ def text(table: str, rows: list[dict[str, object]]) -> str:
     return "\n".join(lines)
 
 
-def _studies(tables: list[str]) -> list[tuple[str, str, float | None, list[str] | None]]:
-    """``(table, reading, swept speed or None, variants or None)`` to run, in order."""
-    out = [(t, r, None, None) for r in READINGS for t in tables]
-    out += [(t, r, s, list(SWEEP_VARIANTS)) for r in READINGS for t in tables
-            for s in SWEEP_SPEEDS]
-    return out
-
-
 def _summary_json(trials: int, done: dict[str, tuple[object, ExperimentResult]],
                   rows: list[dict[str, object]], trends) -> dict[str, object]:
     import hmapsearch
@@ -132,7 +131,7 @@ def _run_studies(tables, trials, *, workers, progress, dask, store_dir):
     """Every study's experiment: ``{name: (scenario, result)}`` and the tagged summary rows."""
     done: dict[str, tuple[object, ExperimentResult]] = {}
     rows: list[dict[str, object]] = []
-    for table, reading, speed, variants in _studies(tables):
+    for table, reading, speed, variants in planned_studies(tables):
         name = study_name(table, reading, speed)
         sc = study_scenario(name)
         store = None if store_dir is None else str(Path(store_dir) / f"{name}.sqlite")

@@ -24,6 +24,7 @@ DENSITY_MODELS = ("diffusion", "particles")
 #: The ``density.*`` keys of the particle model (:class:`ParticleModel`'s fields).
 PARTICLE_KEYS = ("particles", "motion", "speed", "turn_prob", "road_share", "ess", "jitter",
                  "speed_jitter", "reseed_below")
+_PARTICLE_DEFAULTS = ParticleModel()
 #: Keys that only some map kinds read (every other key applies to every kind). A scenario file
 #: that gives one for another kind is refused, not ignored.
 KIND_ONLY: dict[str, tuple[str, ...]] = {
@@ -144,15 +145,16 @@ class DensityConfig:
     strict: bool = False
     last_known: tuple[float, float] | None = None
     model: str = "diffusion"
-    particles: int = 2000
-    motion: str = "road"
-    speed: tuple[float, float] = (0.05, 0.15)
-    turn_prob: float = 0.0
-    road_share: float = 0.5
-    ess: float = 0.5
-    jitter: float = 0.2
-    speed_jitter: float = 0.05
-    reseed_below: float = 1e-3
+    # the particle model's keys, with ParticleModel's own defaults
+    particles: int = _PARTICLE_DEFAULTS.particles
+    motion: str = _PARTICLE_DEFAULTS.motion
+    speed: tuple[float, float] = _PARTICLE_DEFAULTS.speed
+    turn_prob: float = _PARTICLE_DEFAULTS.turn_prob
+    road_share: float = _PARTICLE_DEFAULTS.road_share
+    ess: float = _PARTICLE_DEFAULTS.ess
+    jitter: float = _PARTICLE_DEFAULTS.jitter
+    speed_jitter: float = _PARTICLE_DEFAULTS.speed_jitter
+    reseed_below: float = _PARTICLE_DEFAULTS.reseed_below
 
     def particle_model(self) -> ParticleModel:
         """The particle density's settings (validated)."""

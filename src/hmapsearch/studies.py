@@ -50,3 +50,12 @@ def study_scenario(name: str) -> Scenario:
         else:
             raise HmapsearchError(f"unknown scenario {name!r}")
     return sc.override(sets) if sets else sc
+
+
+def planned_studies(tables: list[str]) -> list[tuple[str, str, float | None, list[str] | None]]:
+    """What ``hmapsearch reproduce`` runs, in order: ``(table, reading, swept speed or None,
+    variants or None)``."""
+    out = [(t, r, None, None) for r in READINGS for t in tables]
+    out += [(t, r, s, list(SWEEP_VARIANTS)) for r in READINGS for t in tables
+            for s in SWEEP_SPEEDS]
+    return out

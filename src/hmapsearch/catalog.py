@@ -15,7 +15,7 @@ from pathlib import Path
 
 from hmapsearch.errors import HmapsearchError
 
-GROUPS = ("paper", "examples")
+GROUPS = ("paper", "examples", "particles")
 
 
 def _group_dir(group: str) -> Path:

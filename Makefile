@@ -33,10 +33,13 @@ bench: $(STAMP)
 TRIALS ?= 1000
 results: $(STAMP)
 	$(BIN)/hmapsearch reproduce all --trials $(TRIALS) --out results --store-dir results/stores
+	$(BIN)/hmapsearch reproduce particles --trials $(TRIALS) --out results/particles --store-dir results/stores
 	$(BIN)/hmapsearch results readme README.md results
+	$(BIN)/hmapsearch results readme README.md results/particles
 
 results-check: $(STAMP)
 	$(BIN)/hmapsearch results check results
+	$(BIN)/hmapsearch results check results/particles
 
 lint: $(STAMP)
 	$(BIN)/ruff check src tests benchmarks scenarios

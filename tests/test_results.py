@@ -126,7 +126,32 @@ def test_the_committed_results_still_hold(capsys):
     and the README's results block is the committed Markdown, pasted, never typed."""
     from hmapsearch.results import readme_block
 
-    assert main(["results", "check", str(COMMITTED), "--sample", "24", "--seed", "7"]) == 0, \
-        capsys.readouterr().out
-    md = (COMMITTED / "reproduce.md").read_text(encoding="utf-8").strip()
-    assert readme_block((ROOT / "README.md").read_text(encoding="utf-8")) == md
+    readme = (ROOT / "README.md").read_text(encoding="utf-8")
+    for folder, block in ((COMMITTED, ""), (COMMITTED / "particles", "particles")):
+        assert main(["results", "check", str(folder), "--sample", "24", "--seed", "7"]) == 0, \
+            capsys.readouterr().out
+        md = (folder / "reproduce.md").read_text(encoding="utf-8").strip()
+        assert readme_block(readme, block) == md, f"README block {block!r} is not {folder}"
+
+
+def test_readme_blocks_are_pasted_by_the_folders_block(tmp_path):
+    """Each results folder lands between its own markers; the others stay as they are."""
+    from hmapsearch.results import markers, paste_into_readme, readme_block
+
+    (b1, e1), (b2, e2) = markers(), markers("particles")
+    readme = tmp_path / "README.md"
+    readme.write_text(f"# x\n{b1}\nold paper\n{e1}\nmiddle\n{b2}\nold particles\n{e2}\nend\n")
+    paper, parts = tmp_path / "paper", tmp_path / "parts"
+    for folder, md, meta in ((paper, "new paper", {}), (parts, "new particles",
+                                                          {"block": "particles"})):
+        folder.mkdir()
+        (folder / "reproduce.md").write_text(md + "\n")
+        (folder / "reproduce.json").write_text(json.dumps(meta))
+    paste_into_readme(readme, parts)
+    text = readme.read_text()
+    assert readme_block(text, "particles") == "new particles"
+    assert readme_block(text) == "old paper"
+    paste_into_readme(readme, paper)
+    text = readme.read_text()
+    assert readme_block(text) == "new paper" and readme_block(text, "particles") == "new particles"
+    assert text.startswith("# x\n") and "\nmiddle\n" in text and text.endswith("end\n")

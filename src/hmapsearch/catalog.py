@@ -60,6 +60,15 @@ def names() -> list[str]:
     return [e.name for e in entries()]
 
 
+def shipped(name: str) -> Path | None:
+    """The shipped file of ``name`` (``paper/fig4`` or ``paper/fig4.toml``), or ``None``."""
+    name = name.replace("\\", "/").removesuffix(".toml")
+    for e in entries():
+        if e.name == name:
+            return e.path
+    return None
+
+
 def resolve(arg: str | Path, base_dir: str | Path = ".", what: str = "scenario") -> Path:
     """A file path as given (relative to ``base_dir``) when it exists, else the shipped file of
     that name (``paper/fig4`` or ``paper/fig4.toml``).
@@ -71,10 +80,9 @@ def resolve(arg: str | Path, base_dir: str | Path = ".", what: str = "scenario")
     path = given if given.is_absolute() else Path(base_dir) / given
     if path.exists():
         return path
-    name = str(arg).replace("\\", "/").removesuffix(".toml")
-    for e in entries():
-        if e.name == name:
-            return e.path
+    found = shipped(str(arg))
+    if found is not None:
+        return found
     raise HmapsearchError(f"{Path(arg).name}: no such {what} file ({str(arg)!r}), and not a "
                           f"shipped name; shipped: {', '.join(names())}")
 
@@ -99,10 +107,7 @@ def copy(name: str, dest: str | Path, *, force: bool = False) -> list[Path]:
         HmapsearchError: unknown name, ``dest`` not a folder, or a file there already (unless
             ``force``).
     """
-    src = None
-    for e in entries():
-        if e.name == name.removesuffix(".toml"):
-            src = e.path
+    src = shipped(name)
     if src is None:
         raise HmapsearchError(f"scenarios copy: unknown name {name!r}; shipped: "
                               f"{', '.join(names())}")

@@ -360,8 +360,9 @@ def _search_commands(sub) -> None:
     _allow_code_flag(p)
     p.set_defaults(func=_mc)
 
-    p = sub.add_parser("reproduce", help="the paper's Tables I and II beside ours")
-    p.add_argument("which", choices=["table1", "table2", "all"])
+    p = sub.add_parser("reproduce", help="the paper's Tables I and II beside ours; "
+                       "'particles': the particle density against the diffusion")
+    p.add_argument("which", choices=["table1", "table2", "all", "particles"])
     p.add_argument("--trials", type=_nonneg_int, default=50, help="trials per row (50)")
     p.add_argument("--workers", type=_nonneg_int, help="worker processes (default: all cores)")
     p.add_argument("--dask", metavar="ADDRESS|local", help="run on a Dask scheduler")

@@ -170,6 +170,9 @@ def reproduce(which: str, *, trials: int = 50, out: Path, workers: int | None = 
     """
     from hmapsearch.plot import reproduce_chart
 
+    if which == "particles":
+        return reproduce_particles(trials=trials, out=out, workers=workers, progress=progress,
+                                   dask=dask, store_dir=store_dir)
     tables = ["table1", "table2"] if which == "all" else [which]
     done, all_rows = _run_studies(tables, trials, workers=workers, progress=progress,
                                   dask=dask, store_dir=store_dir)
@@ -207,3 +210,45 @@ def reproduce(which: str, *, trials: int = 50, out: Path, workers: int | None = 
         suffix = "" if reading == READINGS[0] else f"-{reading}"
         written.append(reproduce_chart(rows, PAPER, TITLES, out / f"reproduce{suffix}.png"))
     return "\n\n".join(texts), written
+
+
+def reproduce_particles(*, trials: int, out: Path, workers: int | None = None,
+                        progress: bool = True, dask: str | None = None,
+                        store_dir: Path | None = None) -> tuple[str, list[Path]]:
+    """Run the particle studies (:data:`hmapsearch.particle_results.STUDIES`, every variant);
+    write records, summaries and the Markdown tables with the claims checked.
+
+    Returns:
+        The text to print and the files written.
+    """
+    import hmapsearch
+    from hmapsearch import particle_results as pr
+
+    done: dict[str, tuple[object, ExperimentResult]] = {}
+    for name in pr.STUDIES:
+        sc = study_scenario(name)
+        store = None if store_dir is None else str(Path(store_dir) /
+                                                   f"{name.replace('/', '-')}.sqlite")
+        done[name] = (sc, run_experiment(sc, trials=trials, workers=workers,
+                                         progress=progress, dask=dask, store=store))
+    found = pr.claims(done)
+    md = [pr.markdown(name, res, sc.run.clock) for name, (sc, res) in done.items()]
+    md.append("### Claims\n\n" + "\n".join(f"- {c.line()}" for c in found) + "\n")
+    out.mkdir(parents=True, exist_ok=True)
+    written = [write_text(out / "reproduce.md", "## The particle density against the paper's "
+                          f"diffusion ({trials} trials per row)\n\n" + "\n".join(md))]
+    summary = {"version": hmapsearch.__version__, "trials": trials, "block": "particles",
+               "tables": {name: {"scenario": sc.name, "digest": store_digest(sc),
+                                 "seed": sc.run.seed, "clock": sc.run.clock,
+                                 "max_steps": sc.run.max_steps,
+                                 "summaries": [v.as_dict() for v in res.variants]}
+                          for name, (sc, res) in done.items()},
+               "claims": [{"claim": c.claim, "study": c.study, "holds": c.holds,
+                           "figures": c.figures} for c in found]}
+    written.append(write_text(out / SUMMARY, json.dumps(summary, indent=1) + "\n"))
+    records = [row for name, (_, res) in done.items() for row in record_rows(name, res)]
+    written.append(write_records(records, out / RECORDS))
+    texts = [f"{name}: {res.wall_s:.1f} s wall, {trials} trials per variant"
+             for name, (_, res) in done.items()]
+    texts.append("Claims:\n" + "\n".join(c.line() for c in found))
+    return "\n".join(texts), written

@@ -169,15 +169,37 @@ BEGIN = "<!-- results: begin (written by make results from results/reproduce.md)
 END = "<!-- results: end -->"
 
 
-def readme_block(text: str) -> str | None:
-    """The results block of a README (between :data:`BEGIN` and :data:`END`), or ``None``."""
-    if BEGIN not in text or END not in text:
+def markers(block: str = "") -> tuple[str, str]:
+    """The README markers of a results block: :data:`BEGIN` / :data:`END` for the paper's
+    tables, ``<!-- results particles: begin ... -->`` for block ``particles``."""
+    if not block:
+        return BEGIN, END
+    return (f"<!-- results {block}: begin (written by make results from "
+            f"results/{block}/reproduce.md) -->", f"<!-- results {block}: end -->")
+
+
+def readme_block(text: str, block: str = "") -> str | None:
+    """A results block of a README (between its :func:`markers`), or ``None``."""
+    begin, end = markers(block)
+    if begin not in text or end not in text:
         return None
-    return text[text.index(BEGIN) + len(BEGIN):text.index(END)].strip("\n")
+    return text[text.index(begin) + len(begin):text.index(end)].strip("\n")
+
+
+def folder_block(folder: str | Path) -> str:
+    """The README block a results folder belongs in (``block`` of its ``reproduce.json``;
+    the paper's tables when it names none)."""
+    try:
+        meta = json.loads((Path(folder) / SUMMARY).read_text(encoding="utf-8"))
+    except (OSError, json.JSONDecodeError):
+        return ""
+    block = meta.get("block", "") if isinstance(meta, dict) else ""
+    return block if isinstance(block, str) and block.isidentifier() else ""
 
 
 def paste_into_readme(readme: str | Path, folder: str | Path) -> Path:
-    """Put ``folder/reproduce.md`` between the README's results markers (never typed by hand).
+    """Put ``folder/reproduce.md`` between the README's markers of the folder's block (never
+    typed by hand).
 
     Raises:
         HmapsearchError: no markers in the README, or no ``reproduce.md`` in the folder.
@@ -189,7 +211,8 @@ def paste_into_readme(readme: str | Path, folder: str | Path) -> Path:
         text, table = readme.read_text(encoding="utf-8"), md.read_text(encoding="utf-8")
     except OSError as exc:
         raise HmapsearchError(f"{exc.filename!r}: cannot read: {exc.strerror}") from None
-    if readme_block(text) is None:
-        raise HmapsearchError(f"{str(readme)!r}: no results markers ({BEGIN!r} ... {END!r})")
-    head, tail = text[:text.index(BEGIN) + len(BEGIN)], text[text.index(END):]
+    begin, end = markers(folder_block(folder))
+    if readme_block(text, folder_block(folder)) is None:
+        raise HmapsearchError(f"{str(readme)!r}: no results markers ({begin!r} ... {end!r})")
+    head, tail = text[:text.index(begin) + len(begin)], text[text.index(end):]
     return write_text(readme, f"{head}\n{table.strip()}\n{tail}")

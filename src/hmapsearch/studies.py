@@ -1,6 +1,7 @@
 """The runs behind ``hmapsearch reproduce``, by name: a paper table, the target reading and the
 target speed. ``table1`` is the paper scenario as shipped; ``table1@road`` the second target
-reading; ``table1@speed=0.05`` the speed sweep of the paper's conclusion 3. Records carry the
+reading; ``table1@speed=0.05`` the speed sweep of the paper's conclusion 3; a shipped name with
+its group (``particles/table2``) is that scenario as shipped. Records carry the
 name, so ``hmapsearch results check`` rebuilds the scenario of every stored trial.
 """
 
@@ -33,9 +34,11 @@ def study_scenario(name: str) -> Scenario:
     Raises:
         HmapsearchError: an unknown table or change.
     """
+    from hmapsearch.catalog import shipped
+
     table, *changes = name.split("@")
-    path = paper_scenario(table)
-    if not path.exists():
+    path = shipped(table) if "/" in table else paper_scenario(table)
+    if path is None or not path.exists():
         raise HmapsearchError(f"unknown scenario {name!r}")
     sc = load_scenario(path)
     sets: dict[str, object] = {}

@@ -1,0 +1,184 @@
+"""``hmapsearch reproduce particles``: the particle density against the paper's diffusion.
+
+The studies are the shipped scenarios ``particles/table1`` and ``particles/table2``
+(``scenarios/particles/``): the paper's Tables I and II with every variant named
+``group/method/converging``. The groups are the target readings with particles of the same
+motion (``heading``, ``road``) and the mismatches (``road-vs-heading``: a road driver searched
+with random-heading particles; ``fast``: a target at twice the speed prior's top speed). The
+methods are :data:`METHODS`.
+
+Each group's table gives ``P`` and ``T`` per method and row, and every particle method paired
+against the diffusion PPP and exhaustive-road of the same target (:data:`BASELINE_GROUP`).
+:func:`claims` checks the issue's claims — "beats" means ``P`` higher with the exact McNemar
+``p < 0.05`` and, for ``T``, the paired 95 % interval of ``T_a - T_b`` over the trials both
+found below zero — and says "holds" or "does not hold" with the figures.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from hmapsearch.stats import PairedComparison, compare
+
+#: The studies, by the shipped scenario's name.
+STUDIES = ("particles/table1", "particles/table2")
+TITLES = {"particles/table1": "Table I: roads 1 footprint wide",
+          "particles/table2": "Table II: roads 4 footprints wide"}
+#: The search methods of a group, in the tables' order.
+METHODS = ("ppp-diffusion", "ppp-particles", "ppp-ti-particles", "beam-particles",
+           "exhaustive-road", "exhaustive-expanding")
+PARTICLE_METHODS = ("ppp-particles", "ppp-ti-particles", "beam-particles")
+#: What every particle method is paired against: the issue's two, the issue's claims are
+#: checked on them; and the other exhaustive reading, shown beside them.
+BASELINES = ("ppp-diffusion", "exhaustive-road")
+SHOWN = (*BASELINES, "exhaustive-expanding")
+#: Groups: (true target, particles' motion, where the baselines of this target live).
+GROUPS = {"heading": ("random-heading", "random-heading", "heading"),
+          "road": ("road", "road", "road"),
+          "road-vs-heading": ("road", "random-heading", "road"),
+          "fast": ("random-heading at 0.3 cells per step", "random-heading, speed prior "
+                   "0.05-0.15", "fast")}
+ROWS = (1, 2, 3)
+ALPHA = 0.05
+
+
+def variant(group: str, method: str, converging: int) -> str:
+    return f"{group}/{method}/{converging}"
+
+
+def pair(result, a: str, b: str) -> PairedComparison | None:
+    """Variant ``a`` against ``b`` trial by trial (``None`` when either is not in ``result``)."""
+    ra, rb = result.records.get(a), result.records.get(b)
+    if not ra or not rb:
+        return None
+    conv = int(a.rsplit("/", 1)[1])
+    return compare(ra, rb, variant_a=a, variant_b=b, converging=conv)
+
+
+def beats_p(c: PairedComparison | None) -> bool:
+    return c is not None and c.dP > 0 and c.p_mcnemar < ALPHA
+
+
+def beats_t(c: PairedComparison | None) -> bool:
+    return c is not None and c.dT_ci95 is not None and c.dT_ci95[1] < 0
+
+
+def _pct(x: float) -> str:
+    return f"{x:.0%}"
+
+
+def _summaries(result) -> dict[str, object]:
+    return {v.variant: v for v in result.variants}
+
+
+def _versus(c: PairedComparison | None) -> str:
+    if c is None:
+        return "—"
+    dt = "—" if c.dT_mean is None else f"{c.dT_mean:+.1f}"
+    if c.dT_ci95 is not None:
+        dt += f" ({c.dT_ci95[0]:+.1f} to {c.dT_ci95[1]:+.1f})"
+    return f"{c.dP:+.0%}, p {c.p_mcnemar:.2g}; ΔT {dt}"
+
+
+def markdown(name: str, result, clock: str) -> str:
+    """One study's tables as Markdown: a table per group, rows by converging count."""
+    out = [f"### Particles — {TITLES[name]}", "",
+           f"T in steps on the `{clock}` clock, over the trials that found the target. Each "
+           "particle method is paired trial by trial against the diffusion PPP and both "
+           "exhaustive readings that met the same target: ΔP (exact McNemar p) and the mean "
+           "ΔT over the trials both found (95 % CI); negative ΔT is faster.", ""]
+    by = _summaries(result)
+    for group, (truth, motion, base) in GROUPS.items():
+        present = [m for m in METHODS if variant(group, m, 1) in by]
+        if not present:
+            continue
+        out += [f"#### Target {truth}; particles {motion} (`{group}/...`)", "",
+                "| converging | method | P (95 % CI) | T (95 % CI) | "
+                + " | ".join(f"vs {b}" for b in SHOWN) + " |",
+                "|---|---|---|---|" + "---|" * len(SHOWN)]
+        for conv in ROWS:
+            for m in present:
+                v = by.get(variant(group, m, conv))
+                if v is None:
+                    continue
+                t = "—" if v.T_mean is None else f"{v.T_mean:.1f}"
+                if v.T_ci95 is not None:
+                    t += f" ({v.T_ci95[0]:.1f}-{v.T_ci95[1]:.1f})"
+                vs = [""] * len(SHOWN)
+                if m in PARTICLE_METHODS:
+                    vs = [_versus(pair(result, v.variant, variant(base, b, conv)))
+                          for b in SHOWN]
+                out.append(f"| {conv} | {m} | {_pct(v.P)} ({_pct(v.P_ci95[0])}-"
+                           f"{_pct(v.P_ci95[1])}) | {t} | " + " | ".join(vs) + " |")
+        out.append("")
+    return "\n".join(out)
+
+
+@dataclass(frozen=True, kw_only=True, slots=True)
+class Claim:
+    """One claim of the particle density, checked on one study."""
+
+    claim: str
+    study: str
+    holds: bool
+    figures: str
+
+    def line(self) -> str:
+        return (f"{self.claim} [{TITLES[self.study].split(':')[0]}]: "
+                f"{'holds' if self.holds else 'does not hold'} — {self.figures}")
+
+
+def _row_figures(conv: int, comps: dict[str, PairedComparison | None]) -> str:
+    parts = []
+    for b, c in comps.items():
+        if c is None:
+            parts.append(f"{b} missing")
+            continue
+        t = "—" if c.dT_ci95 is None else f"{c.dT_ci95[0]:+.1f} to {c.dT_ci95[1]:+.1f}"
+        parts.append(f"vs {b} ΔP {c.dP:+.0%} p {c.p_mcnemar:.2g}, ΔT {t}")
+    return f"{conv}: " + "; ".join(parts)
+
+
+def _rows(flags: dict[int, bool], want: bool) -> str:
+    rows = [str(k) for k, v in flags.items() if v == want]
+    return ", ".join(rows) if rows else "none"
+
+
+def _beats_everywhere(name: str, result, group: str, method: str) -> Claim:
+    truth, _, base = GROUPS[group]
+    on_p, on_t, figs = {}, {}, []
+    for conv in ROWS:
+        comps = {b: pair(result, variant(group, method, conv), variant(base, b, conv))
+                 for b in BASELINES}
+        on_p[conv] = all(beats_p(c) for c in comps.values())
+        on_t[conv] = all(beats_t(c) for c in comps.values())
+        figs.append(_row_figures(conv, comps))
+    holds = all(on_p.values()) and all(on_t.values())
+    verdict = (f"P: beats both in rows {_rows(on_p, True)}, not in {_rows(on_p, False)}; "
+               f"T: in rows {_rows(on_t, True)}, not in {_rows(on_t, False)}")
+    return Claim(claim=f"{method} beats {' and '.join(BASELINES)} on P and on T in every row, "
+                 f"target {truth}", study=name, holds=holds,
+                 figures=f"{verdict} — rows " + " | ".join(figs))
+
+
+def _mismatch(name: str, result, group: str, method: str) -> Claim:
+    truth, motion, base = GROUPS[group]
+    ok, figs = True, []
+    for conv in (2, 3):
+        c = pair(result, variant(group, method, conv), variant(base, "exhaustive-road", conv))
+        ok &= beats_p(c)
+        figs.append(_row_figures(conv, {"exhaustive-road": c}))
+    return Claim(claim=f"with a wrong model ({group}: target {truth}, particles {motion}) "
+                 f"{method} beats exhaustive-road on P at 2 and 3 converging", study=name,
+                 holds=ok, figures=" | ".join(figs))
+
+
+def claims(done: dict[str, tuple[object, object]]) -> list[Claim]:
+    """The issue's claims on every study run (``{name: (scenario, result)}``)."""
+    out = []
+    for name, (_, result) in done.items():
+        out += [_beats_everywhere(name, result, g, "ppp-ti-particles")
+                for g in ("road", "heading")]
+        out += [_mismatch(name, result, g, m) for g in ("road-vs-heading", "fast")
+                for m in ("ppp-particles", "ppp-ti-particles")]
+    return out

@@ -1,6 +1,7 @@
 """One whole trial: compiled loop vs the Python loop, on the paper's Table I and II setups, and
 time-indexed PPP and the beam on the Table II map (``scenarios/examples/time_indexed.toml``),
-and PPP on the particle density against PPP on the diffusion (``scenarios/particles``)."""
+PPP on the particle density against PPP on the diffusion (``scenarios/particles``), and the
+time-indexed particle PPP by the number of particles (``scenarios/particles/count.toml``)."""
 
 from __future__ import annotations
 
@@ -16,6 +17,8 @@ from hmapsearch.sim import run_trial, trial_seed
 
 TIME_INDEXED = Path(__file__).resolve().parents[1] / "scenarios" / "examples" / "time_indexed.toml"
 PARTICLES = Path(__file__).resolve().parents[1] / "scenarios" / "particles" / "table2.toml"
+COUNT = PARTICLES.with_name("count.toml")
+COUNTS = (250, 500, 1000, 2000, 4000, 8000)
 
 
 def time_trials(setup, engine: str, n: int) -> tuple[float, float]:
@@ -53,6 +56,14 @@ def main() -> None:
               f"{rate:>10,.0f}")
     ratio = meds["heading/ppp-particles/1"] / meds["heading/ppp-diffusion/1"]
     print(f"particles / diffusion (table2, PPP, 1 converging): {ratio:.2f} x (target <= 3 x)")
+    # the cost of the particle count (the figures that chose density.particles' default)
+    header("Time-indexed particle PPP by the number of particles N (table2, 1 converging, "
+           "compiled), median ms per trial over 20 trials")
+    print(f"{'N':>6}" + "".join(f"{reading:>16}" for reading in ("road", "heading")))
+    for n in COUNTS:
+        meds = [time_trials(build_setup(prepare(COUNT, variant=f"table2/{reading}/{n}")),
+                            "compiled", 20)[0] for reading in ("road", "heading")]
+        print(f"{n:>6}" + "".join(f"{m * 1e3:>16.1f}" for m in meds))
 
 
 if __name__ == "__main__":

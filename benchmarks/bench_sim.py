@@ -47,23 +47,30 @@ def main() -> None:
         setup = build_setup(prepare(TIME_INDEXED, variant=variant))
         med, rate = time_trials(setup, "compiled", 40)
         print(f"{'ti ' + variant:<22} {'compiled':<9} {med * 1e3:>9.1f} {rate:>10,.0f}")
-    # the particle density (2000 particles) against the diffusion, PPP on both (target <= 3x)
+    # the particle density (2000 particles, the issue's figure for the target; the default is
+    # lower) against the diffusion, PPP on both (target <= 3x)
     meds = {}
     for variant in ("heading/ppp-diffusion/1", "heading/ppp-particles/1"):
-        setup = build_setup(prepare(PARTICLES, variant=variant))
+        setup = build_setup(prepare(PARTICLES, variant=variant).override(
+            {"density.particles": 2000}))
         meds[variant], rate = time_trials(setup, "compiled", 40)
         print(f"{'pt ' + variant:<22} {'compiled':<9} {meds[variant] * 1e3:>9.1f} "
               f"{rate:>10,.0f}")
     ratio = meds["heading/ppp-particles/1"] / meds["heading/ppp-diffusion/1"]
     print(f"particles / diffusion (table2, PPP, 1 converging): {ratio:.2f} x (target <= 3 x)")
     # the cost of the particle count (the figures that chose density.particles' default)
+    # (trials end when the target is found: the time per simulated step is the steadier figure)
     header("Time-indexed particle PPP by the number of particles N (table2, 1 converging, "
-           "compiled), median ms per trial over 20 trials")
-    print(f"{'N':>6}" + "".join(f"{reading:>16}" for reading in ("road", "heading")))
+           "compiled; 20 trials): median ms per trial, us per simulated step")
+    readings = ("road", "heading")
+    print(f"{'N':>6}" + "".join(f"{r + ' ms/trial':>19}{r + ' us/step':>18}" for r in readings))
     for n in COUNTS:
-        meds = [time_trials(build_setup(prepare(COUNT, variant=f"table2/{reading}/{n}")),
-                            "compiled", 20)[0] for reading in ("road", "heading")]
-        print(f"{n:>6}" + "".join(f"{m * 1e3:>16.1f}" for m in meds))
+        cells = ""
+        for reading in readings:
+            setup = build_setup(prepare(COUNT, variant=f"table2/{reading}/{n}"))
+            med, rate = time_trials(setup, "compiled", 20)
+            cells += f"{med * 1e3:>19.1f}{1e6 / rate:>18.1f}"
+        print(f"{n:>6}{cells}")
 
 
 if __name__ == "__main__":

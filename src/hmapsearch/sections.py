@@ -122,7 +122,8 @@ class DensityConfig:
         last_known: World ``(x, y)`` of the last sighting; default the junction (or centre).
         model: ``diffusion`` (the Fokker-Planck density of ``hmap_mode``) or ``particles``
             (a cloud of hypothetical targets that move by a motion model; the keys below).
-        particles: ``particles``: the number of particles ``N``.
+        particles: ``particles``: the number of particles ``N`` (the default chosen by
+            ``scenarios/particles/count.toml``).
         motion: ``particles``: their motion, ``road``, ``random-heading`` or ``mixed``.
         speed: ``particles``: the speed prior ``[lo, hi]`` (cells per step), drawn once per
             particle.

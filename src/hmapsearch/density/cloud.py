@@ -60,7 +60,10 @@ class ParticleModel:
         reseed_below: Re-seed the cloud when a look leaves at most this share of the weight.
     """
 
-    particles: int = 2000
+    # chosen by scenarios/particles/count.toml (N = 1000 trials, 250 ... 8000 particles):
+    # the smallest count whose P is not significantly below the best count's (paired McNemar
+    # p >= 0.05) nor its T above, on Tables I and II with both readings (choose_count.py)
+    particles: int = 1000
     motion: str = "road"
     speed: tuple[float, float] = (0.05, 0.15)
     turn_prob: float = 0.0

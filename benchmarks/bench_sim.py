@@ -1,6 +1,7 @@
 """One whole trial: compiled loop vs the Python loop, on the paper's Table I and II setups, and
 time-indexed PPP and the beam on the Table II map (``scenarios/examples/time_indexed.toml``),
-and PPP on the particle density against PPP on the diffusion (``scenarios/particles``)."""
+PPP on the particle density against PPP on the diffusion (``scenarios/particles``), and the
+time-indexed particle PPP by the number of particles (``scenarios/particles/count.toml``)."""
 
 from __future__ import annotations
 
@@ -16,6 +17,8 @@ from hmapsearch.sim import run_trial, trial_seed
 
 TIME_INDEXED = Path(__file__).resolve().parents[1] / "scenarios" / "examples" / "time_indexed.toml"
 PARTICLES = Path(__file__).resolve().parents[1] / "scenarios" / "particles" / "table2.toml"
+COUNT = PARTICLES.with_name("count.toml")
+COUNTS = (250, 500, 1000, 2000, 4000, 8000)
 
 
 def time_trials(setup, engine: str, n: int) -> tuple[float, float]:
@@ -44,15 +47,30 @@ def main() -> None:
         setup = build_setup(prepare(TIME_INDEXED, variant=variant))
         med, rate = time_trials(setup, "compiled", 40)
         print(f"{'ti ' + variant:<22} {'compiled':<9} {med * 1e3:>9.1f} {rate:>10,.0f}")
-    # the particle density (2000 particles) against the diffusion, PPP on both (target <= 3x)
+    # the particle density (2000 particles, the issue's figure for the target; the default is
+    # lower) against the diffusion, PPP on both (target <= 3x)
     meds = {}
     for variant in ("heading/ppp-diffusion/1", "heading/ppp-particles/1"):
-        setup = build_setup(prepare(PARTICLES, variant=variant))
+        setup = build_setup(prepare(PARTICLES, variant=variant).override(
+            {"density.particles": 2000}))
         meds[variant], rate = time_trials(setup, "compiled", 40)
         print(f"{'pt ' + variant:<22} {'compiled':<9} {meds[variant] * 1e3:>9.1f} "
               f"{rate:>10,.0f}")
     ratio = meds["heading/ppp-particles/1"] / meds["heading/ppp-diffusion/1"]
     print(f"particles / diffusion (table2, PPP, 1 converging): {ratio:.2f} x (target <= 3 x)")
+    # the cost of the particle count (the figures that chose density.particles' default)
+    # (trials end when the target is found: the time per simulated step is the steadier figure)
+    header("Time-indexed particle PPP by the number of particles N (table2, 1 converging, "
+           "compiled; 20 trials): median ms per trial, us per simulated step")
+    readings = ("road", "heading")
+    print(f"{'N':>6}" + "".join(f"{r + ' ms/trial':>19}{r + ' us/step':>18}" for r in readings))
+    for n in COUNTS:
+        cells = ""
+        for reading in readings:
+            setup = build_setup(prepare(COUNT, variant=f"table2/{reading}/{n}"))
+            med, rate = time_trials(setup, "compiled", 20)
+            cells += f"{med * 1e3:>19.1f}{1e6 / rate:>18.1f}"
+        print(f"{n:>6}{cells}")
 
 
 if __name__ == "__main__":

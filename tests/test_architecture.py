@@ -15,7 +15,7 @@ MODEL = ("hmapsearch.sim", "hmapsearch.density", "hmapsearch.planners", "hmapsea
 # the applications on top of everything
 APPS = ("hmapsearch.cli", "hmapsearch.runner", "hmapsearch.demo", "hmapsearch.demo_geo",
         "hmapsearch.reproduce", "hmapsearch.experiment", "hmapsearch.checks", "hmapsearch.field",
-        "hmapsearch.results", "hmapsearch.env")
+        "hmapsearch.results", "hmapsearch.env", "hmapsearch.cloud_figure")
 
 
 def _modules() -> dict[str, Path]:

@@ -1,5 +1,5 @@
 """The command line: ``hmapsearch demo | run | mc | reproduce | results | plan | scenarios |
-...``. No logic of its own.
+figure | ...``. No logic of its own.
 
 Whatever goes wrong, the user gets one ``hmapsearch: error: ...`` line and exit code 2: bad
 input, an OS error (a full disk, a file-size limit, a read-only folder, a closed pipe), a
@@ -136,6 +136,15 @@ def _reproduce(args: argparse.Namespace) -> int:
     print(text)
     for w in written:
         print(f"wrote {w}")
+    return 0
+
+
+def _figure_cloud(args: argparse.Namespace) -> int:
+    from hmapsearch.cloud_figure import from_command, summary
+
+    print(summary(from_command(args.scenario, args.out, trial=args.trial, seed=args.seed,
+                               diffusion=args.diffusion, particles=args.particles,
+                               steps=args.steps, binned=args.binned)))
     return 0
 
 
@@ -279,6 +288,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     _demo_and_field_commands(sub)
     _search_commands(sub)
+    _figure_commands(sub)
     return parser
 
 
@@ -385,6 +395,25 @@ def _search_commands(sub) -> None:
     q.add_argument("readme", help="the README file")
     q.add_argument("folder", help="a folder written by reproduce --out")
     q.set_defaults(func=_results_readme)
+
+
+def _figure_commands(sub) -> None:
+    """``figure cloud``."""
+    from hmapsearch.cloud_figure import DIFFUSION, PARTICLES
+
+    p = sub.add_parser("figure", help="figures of one trial")
+    fsub = p.add_subparsers(dest="figure_command", required=True, parser_class=_Parser)
+    q = fsub.add_parser("cloud", help="the particle cloud beside the diffusion of one trial")
+    q.add_argument("scenario", help="scenario with both variants (particles/table2)")
+    q.add_argument("--trial", type=_nonneg_int, default=0, help="trial index I (0)")
+    q.add_argument("--seed", type=_nonneg_int, help="root seed (default: the scenario's)")
+    q.add_argument("--diffusion", default=DIFFUSION, help=f"diffusion variant ({DIFFUSION})")
+    q.add_argument("--particles", default=PARTICLES, help=f"particle variant ({PARTICLES})")
+    q.add_argument("--steps", help="comma-separated steps (the reach step, +25, +75, +150)")
+    q.add_argument("--binned", action="store_true", help="binned particle density underneath")
+    q.add_argument("--out", help="PNG file (out/<scenario>/cloud-trial<I>.png)")
+    _allow_code_flag(q)
+    q.set_defaults(func=_figure_cloud)
 
 
 @contextlib.contextmanager

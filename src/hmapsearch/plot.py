@@ -69,13 +69,13 @@ def fig1_hmaps(maps: Sequence[HospitabilityMap], path: str | Path,
 
 
 #: How each mode's vehicles are drawn (markers in Fig. 3 and the animation, lines in Fig. 4).
-_MODE_STYLE = {"converging": {"marker": "^", "color": "#00e5ff", "ls": "-",
+MODE_STYLE = {"converging": {"marker": "^", "color": "#00e5ff", "ls": "-",
                               "label": "converging UAV"},
                "drive": {"marker": "s", "color": "#ff9f1c", "ls": ":",
                          "label": "drive-search UAV"}}
 
 
-def _cells_xy(cells: np.ndarray, g) -> tuple[np.ndarray, np.ndarray]:
+def cells_xy(cells: np.ndarray, g) -> tuple[np.ndarray, np.ndarray]:
     """World ``x, y`` of cell centres ``(..., 2)`` ``(row, col)``."""
     cells = np.asarray(cells)
     return (cells[..., 1] + 0.5) * g.dx, (cells[..., 0] + 0.5) * g.dy
@@ -110,13 +110,13 @@ def fig2_maps(prior: np.ndarray, real: np.ndarray, path: str | Path) -> Path:
     return save_figure(fig, path)
 
 
-def _mode_handles(modes: Sequence[str], lines: bool = False) -> list:
+def mode_handles(modes: Sequence[str], lines: bool = False) -> list:
     from matplotlib.lines import Line2D
 
     out = []
     for mode in ("converging", "drive"):
         if mode in modes:
-            st = _MODE_STYLE[mode]
+            st = MODE_STYLE[mode]
             out.append(Line2D([], [], color=st["color"], ls=st["ls"] if lines else "",
                               marker=None if lines else st["marker"], label=st["label"]))
     return out
@@ -155,15 +155,15 @@ def fig3_density(snapshots: Sequence[np.ndarray], times: Sequence[float], hmap: 
                       cmap=ListedColormap(["#00e5ff"]), alpha=0.45, extent=ext,
                       interpolation="nearest")
         if vehicles is not None:
-            xs, ys = _cells_xy(vehicles[k], hmap.grid)
+            xs, ys = cells_xy(vehicles[k], hmap.grid)
             for v, mode in enumerate(modes):
-                st = _MODE_STYLE[mode]
+                st = MODE_STYLE[mode]
                 ax.plot(xs[v], ys[v], st["marker"], color=st["color"], mec="k", mew=0.6, ms=6)
         ax.set_title(f"t = {t:g}")
         ax.set_xticks([])
         ax.set_yticks([])
     fig.colorbar(im, ax=list(axes[0]), shrink=0.8, label="p (log)")
-    handles = _mode_handles(modes)
+    handles = mode_handles(modes)
     if looked is not None:
         handles.append(Patch(color="#00e5ff", alpha=0.45,
                              label="cells looked at so far (p lowered there, eq. 13)"))
@@ -208,14 +208,14 @@ def fig4_paths(hmap: HospitabilityMap, paths: np.ndarray, modes: Sequence[str], 
     conv = [v for v in range(m) if modes[v] == "converging"]
     for v in range(m):
         off = (v - (m - 1) / 2) * 0.22
-        xs, ys = _cells_xy(paths[:, v], g)
+        xs, ys = cells_xy(paths[:, v], g)
         xs, ys = xs + off * 0.85 * g.dx, ys + off * 0.5 * g.dy
         col = colours[v % len(colours)]
         before, after = _split_at(xs, ys, found_at)
         # converging paths nested: the first widest, each next thinner and on top
         rank = conv.index(v) if v in conv else -1
         lw = 1.3 + 1.0 * (len(conv) - 1 - rank) if rank >= 0 else 1.1
-        ax.plot(*before, _MODE_STYLE[modes[v]]["ls"], color=col, lw=lw, zorder=3 + rank,
+        ax.plot(*before, MODE_STYLE[modes[v]]["ls"], color=col, lw=lw, zorder=3 + rank,
                 label=f"UAV{v + 1} ({modes[v]})")
         if after is not None:
             ax.plot(*after, "--", color=col, lw=0.8, alpha=0.35, zorder=1)
@@ -288,7 +288,7 @@ def search_animation(hmap: HospitabilityMap, densities: Sequence[np.ndarray], pa
     fig.colorbar(im, ax=ax, shrink=0.8, label="p (log, one scale for all frames)")
     groups = {}
     for mode in ("converging", "drive"):
-        st = _MODE_STYLE[mode]
+        st = MODE_STYLE[mode]
         idx = [v for v, md in enumerate(modes) if md == mode]
         if idx:
             (line,) = ax.plot([], [], st["marker"], color=st["color"], mec="k", mew=0.6, ms=7,
@@ -313,7 +313,7 @@ def search_animation(hmap: HospitabilityMap, densities: Sequence[np.ndarray], pa
     def update(i: int):
         im.set_data(np.ma.masked_less_equal(densities[i], floor))
         for idx, line in groups.values():
-            xs, ys = _cells_xy(paths[i, idx], g)
+            xs, ys = cells_xy(paths[i, idx], g)
             line.set_data(xs, ys)
         tgt.set_data([target_path[i, 0]], [target_path[i, 1]])
         found = detection is not None and steps[i] >= detection[0]

@@ -223,3 +223,25 @@ def test_the_trial_target_follows_target_motion():
     np.testing.assert_array_equal(paths["random-heading", "compiled"],
                                   paths["random-heading", "python"])
     assert not np.array_equal(paths["road", "compiled"], paths["random-heading", "compiled"])
+
+
+def test_trial_particles_are_the_cloud_that_bins_to_the_density():
+    from hmapsearch.catalog import resolve
+    from hmapsearch.scenario import load_scenario
+    from hmapsearch.sim.engine import Trial
+
+    sc = load_scenario(resolve("particles/table2")).override({"density.particles": 500})
+    t = Trial(build_setup(sc.resolve("road/ppp-ti-particles/1")), trial_seed(3, 0))
+    t.run_until(40)
+    xy, w = t.particles
+    assert xy.shape == (500, 2) and w.shape == (500,)
+    assert abs(w.sum() - 1.0) < 1e-12 and (w == 0).any()  # looks took weight away
+    binned = np.zeros(t.density.shape)
+    np.add.at(binned, (xy[:, 1].astype(int), xy[:, 0].astype(int)), w)
+    np.testing.assert_allclose(binned, t.density, atol=1e-15)
+    xy[:] = -1.0  # a copy: the trial's cloud stays
+    assert (t.particles[0] >= 0).all()
+    t.run_until(41)
+    assert not np.array_equal(t.particles[0], xy)
+    d = Trial(build_setup(sc.resolve("road/ppp-diffusion/1")), trial_seed(3, 0))
+    assert d.particles is None

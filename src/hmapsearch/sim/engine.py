@@ -14,6 +14,8 @@ from collections.abc import Sequence
 import numpy as np
 
 from hmapsearch import guards
+from hmapsearch import target as tgt
+from hmapsearch.density.model import PARTICLES
 from hmapsearch.errors import HmapsearchError, ZeroMassError
 from hmapsearch.planners.base import SimState, compiled_kind
 from hmapsearch.sim import steps as st
@@ -98,6 +100,17 @@ class Trial:
         """The current density ``p(k)`` (read-only)."""
         ds = self._S.ds
         return _readonly(ds.buf[ds.cur[0]])
+
+    @property
+    def particles(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """The particle cloud now, for a particle density (``None`` for a diffusion): copies of
+        the positions ``(N, 2)`` in cell units, ``x`` along the columns and ``y`` along the rows
+        (the particle is in cell ``(int(y), int(x))``), and of the weights ``(N,)``, summing to
+        1. Binned onto the grid they give :attr:`density`."""
+        if self._P.density.kind != PARTICLES:
+            return None
+        ds = self._S.ds
+        return ds.extra[:, [tgt.X, tgt.Y]].copy(), ds.weights.copy()
 
     @property
     def search_map(self) -> np.ndarray:

@@ -100,6 +100,14 @@ def test_a_detection_before_a_step_is_in_its_title_and_the_state_stops(table1, f
     assert not np.allclose(_cloud(bottom[0])[0], _cloud(bottom[1])[0])
 
 
+def test_binned_puts_the_particles_density_under_the_cloud(table1, figures, tmp_path):
+    cf.cloud_figure(table1, tmp_path / "b.png", trial=2, steps=(30,), binned=True)
+    (fig,) = figures
+    under = fig.axes[1].images[1]
+    assert under.get_alpha() < 1 and under.get_zorder() < fig.axes[1].collections[0].get_zorder()
+    np.testing.assert_array_equal(under.get_array().data, _state(table1, PART, 2, 30).density)
+
+
 def test_default_steps_start_at_the_reach_step_and_stay_in_the_trial(table1):
     setup = build_setup(table1.resolve(DIFF))
     assert cf.default_steps(setup) == (26, 51, 101, 176)

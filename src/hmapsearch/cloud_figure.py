@@ -119,8 +119,7 @@ def trial_panels(setup: TrialSetup, seed, steps: Sequence[int]
         out.append(CloudPanel(step=step, shown=t.k, density=t.density.copy(),
                               particles=t.particles, paths=pa, target_path=np.array(tpath),
                               looked=looked_cells(setup, pa, t.k),
-                              found_at=k_det if k_det is not None and k_det <= t.k else None,
-                              ended=t.done))
+                              found_at=k_det if k_det is not None and k_det <= t.k else None))
     return tuple(out), t.run()
 
 

@@ -40,10 +40,10 @@ class CloudPanel:
         target_path: ``(shown + 1, 2)`` the true target's world ``(x, y)`` at those steps.
         looked: Boolean map of the cells looked at before ``shown`` (the looks that lowered
             the density).
-        found_at: The step of the detection, when it happened before ``step``: the trial
-            stopped there, the drawn state is the one the detecting look was taken from
+        found_at: The step of the detection, when it happened before ``step`` (the look of
+            step ``k`` comes after the state ``p(k)``). A trial that stops on the detection
+            stopped there: the drawn state is the one the detecting look was taken from
             (``shown == found_at``).
-        ended: The trial ended at ``shown`` (found, or its horizon reached).
     """
 
     step: int
@@ -54,13 +54,13 @@ class CloudPanel:
     target_path: np.ndarray
     looked: np.ndarray
     found_at: int | None = None
-    ended: bool = False
 
     def title(self) -> str:
         """``step k = ...``, and what stopped the trial before it."""
         text = f"step k = {self.step}"
         if self.found_at is not None:
-            return text + f"\nfound at step {self.found_at} (state then)"
+            return text + f"\nfound at step {self.found_at}" + (
+                " (state then)" if self.shown < self.step else "")
         if self.shown < self.step:
             return text + f"\ntrial ended at step {self.shown}"
         return text

@@ -216,13 +216,16 @@ def reproduce_particles(*, trials: int, out: Path, workers: int | None = None,
                         progress: bool = True, dask: str | None = None,
                         store_dir: Path | None = None) -> tuple[str, list[Path]]:
     """Run the particle studies (:data:`hmapsearch.particle_results.STUDIES`, every variant);
-    write records, summaries and the Markdown tables with the claims checked.
+    write records, summaries, the Markdown tables with the claims checked, and the particle
+    cloud beside the diffusion for trial 0 of Table II with the road driver
+    (:func:`hmapsearch.cloud_figure.cloud_figure`).
 
     Returns:
         The text to print and the files written.
     """
     import hmapsearch
     from hmapsearch import particle_results as pr
+    from hmapsearch.cloud_figure import cloud_figure
 
     done: dict[str, tuple[object, ExperimentResult]] = {}
     for name in pr.STUDIES:
@@ -248,6 +251,8 @@ def reproduce_particles(*, trials: int, out: Path, workers: int | None = None,
     written.append(write_text(out / SUMMARY, json.dumps(summary, indent=1) + "\n"))
     records = [row for name, (_, res) in done.items() for row in record_rows(name, res)]
     written.append(write_records(records, out / RECORDS))
+    written.append(cloud_figure(done["particles/table2"][0], out / "cloud-table2-road-trial0.png",
+                                trial=0).path)
     texts = [f"{name}: {res.wall_s:.1f} s wall, {trials} trials per variant"
              for name, (_, res) in done.items()]
     texts.append("Claims:\n" + "\n".join(c.line() for c in found))

@@ -1,6 +1,7 @@
 """One whole trial: compiled loop vs the Python loop, on the paper's Table I and II setups, and
 time-indexed PPP and the beam on the Table II map (``scenarios/examples/time_indexed.toml``),
-PPP on the particle density against PPP on the diffusion (``scenarios/particles``), and the
+PPP on the particle density against PPP on the diffusion (``scenarios/particles``; on the
+issue's 100 x 100 map with 2000 particles, time-indexed), and the
 time-indexed particle PPP by the number of particles (``scenarios/particles/count.toml``)."""
 
 from __future__ import annotations
@@ -58,6 +59,24 @@ def main() -> None:
               f"{rate:>10,.0f}")
     ratio = meds["heading/ppp-particles/1"] / meds["heading/ppp-diffusion/1"]
     print(f"particles / diffusion (table2, PPP, 1 converging): {ratio:.2f} x (target <= 3 x)")
+    # the issue's cost target: a 400-step trial with 2000 particles on a 100 x 100 map, the
+    # time-indexed particle PPP against the diffusion PPP (per simulated step: trials end at
+    # a detection, so a 400-step trial costs 400 x the time per step)
+    header("2000 particles on a 100 x 100 map (table2 roads, 1 converging, compiled, 20 "
+           "trials): us per simulated step and a 400-step trial")
+    per = {}
+    for variant in ("road/ppp-diffusion/1", "road/ppp-ti-particles/1",
+                    "heading/ppp-diffusion/1", "heading/ppp-ti-particles/1"):
+        setup = build_setup(prepare(PARTICLES, variant=variant).override(
+            {"density.particles": 2000, "map.n": 100}))
+        _, rate = time_trials(setup, "compiled", 20)
+        per[variant] = 1e6 / rate
+        print(f"{variant:<28} {per[variant]:>8.1f} us/step {per[variant] * 0.4:>8.1f} ms / 400 "
+              "steps")
+    for reading in ("road", "heading"):
+        ratio = per[f"{reading}/ppp-ti-particles/1"] / per[f"{reading}/ppp-diffusion/1"]
+        print(f"time-indexed particles / diffusion PPP ({reading}): {ratio:.2f} x "
+              "(target <= 3 x)")
     # the cost of the particle count (the figures that chose density.particles' default)
     # (trials end when the target is found: the time per simulated step is the steadier figure)
     header("Time-indexed particle PPP by the number of particles N (table2, 1 converging, "

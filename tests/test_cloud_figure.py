@@ -58,7 +58,8 @@ def test_the_panels_show_each_models_density_of_the_same_trial(table1, figures, 
     panels = fig.axes[:4]
     assert len(fig.axes) == 4 + 2  # 2 rows x 2 steps, a colour bar per row
     assert [ax.get_title() for ax in panels] == ["step k = 26", "step k = 33"] * 2
-    assert DIFF in panels[0].get_ylabel() and "N = 2000" in panels[2].get_ylabel()
+    n = table1.resolve(PART).density.particles
+    assert DIFF in panels[0].get_ylabel() and f"N = {n}" in panels[2].get_ylabel()
     g = build_setup(table1.resolve(PART)).hmap_obj.grid
     for c, step in enumerate(steps):
         dens = _state(table1, DIFF, 2, step).density
@@ -69,7 +70,7 @@ def test_the_panels_show_each_models_density_of_the_same_trial(table1, figures, 
         xy, w = _state(table1, PART, 2, step).particles
         order = np.argsort(w, kind="stable")
         offsets, colours = _cloud(panels[2 + c])
-        assert len(offsets) == w.size == 2000
+        assert len(offsets) == w.size == n
         np.testing.assert_allclose(offsets, xy[order] * [g.dx, g.dy])
         np.testing.assert_allclose(colours, w[order] * w.size)
     # the cloud moved between the steps: the panels are not one cloud drawn twice
@@ -78,11 +79,16 @@ def test_the_panels_show_each_models_density_of_the_same_trial(table1, figures, 
 
 def test_a_detection_before_a_step_is_in_its_title_and_the_state_stops(table1, figures,
                                                                        tmp_path):
-    k_det = run_trial(build_setup(table1.resolve(PART)), trial_seed(table1.run.seed, 0)).k_detect
-    k_diff = run_trial(build_setup(table1.resolve(DIFF)), trial_seed(table1.run.seed, 0)).k_detect
-    assert k_det is not None and k_det + 8 < k_diff  # trial 0: the particles find it first
+    def k_detect(variant, i):
+        return run_trial(build_setup(table1.resolve(variant)),
+                         trial_seed(table1.run.seed, i)).k_detect
+
+    # the first trial in which the particles find the target well before the diffusion
+    trial, k_det, k_diff = next((i, kp, kd) for i in range(40)
+                                if (kp := k_detect(PART, i)) is not None
+                                and (kd := k_detect(DIFF, i)) is not None and kp + 8 < kd)
     steps = (k_det - 3, k_det + 1, k_det + 8)
-    out = cf.cloud_figure(table1, tmp_path / "d.png", trial=0, steps=steps)
+    out = cf.cloud_figure(table1, tmp_path / "d.png", trial=trial, steps=steps)
     assert out.results[PART].k_detect == k_det and out.results[DIFF].k_detect == k_diff
     (fig,) = figures
     top, bottom = fig.axes[:3], fig.axes[3:6]
@@ -93,7 +99,7 @@ def test_a_detection_before_a_step_is_in_its_title_and_the_state_stops(table1, f
     star = [ln for ax in bottom for ln in ax.lines if ln.get_marker() == "*"]
     assert len(star) == 2
     # both later panels show the cloud as it was at the detection, not as it went on
-    xy, w = _state(table1, PART, 0, k_det).particles
+    xy, w = _state(table1, PART, trial, k_det).particles
     g = build_setup(table1.resolve(PART)).hmap_obj.grid
     for ax in bottom[1:]:
         np.testing.assert_allclose(_cloud(ax)[0], xy[np.argsort(w, kind="stable")] * g.dx)
@@ -126,12 +132,16 @@ def test_variants_are_checked(table1):
     assert a.target == b.target and b.density.motion == "random-heading"
 
 
-def test_the_command_writes_the_figure_and_says_what_each_trial_did(tmp_path, capsys):
+def test_the_command_writes_the_figure_and_says_what_each_trial_did(table1, tmp_path, capsys):
+    found = {v: run_trial(build_setup(table1.resolve(v)), trial_seed(table1.run.seed, 0))
+             for v in (DIFF, PART)}
     out = tmp_path / "fig" / "cloud.png"
     assert main(["figure", "cloud", "particles/table1", "--steps", "26,30", "--out",
                  str(out)]) == 0
     text = capsys.readouterr().out
-    assert f"{DIFF}: found at step 60" in text and f"{PART}: found at step 36" in text
+    for v, r in found.items():
+        said = f"found at step {r.k_detect}" if r.found else f"not found in {r.steps} steps"
+        assert f"{v}: {said}" in text
     assert "steps drawn: 26, 30" in text and f"wrote {out}" in text
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 

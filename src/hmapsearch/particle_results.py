@@ -16,9 +16,10 @@ found below zero — and says "holds" or "does not hold" with the figures.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import dataclasses
 
 from hmapsearch.stats import PairedComparison, compare
+from hmapsearch.trends import Trend as Claim
 
 #: The studies, by the shipped scenario's name.
 STUDIES = ("particles/table1", "particles/table2")
@@ -114,18 +115,8 @@ def markdown(name: str, result, clock: str) -> str:
     return "\n".join(out)
 
 
-@dataclass(frozen=True, kw_only=True, slots=True)
-class Claim:
-    """One claim of the particle density, checked on one study."""
-
-    claim: str
-    study: str
-    holds: bool
-    figures: str
-
-    def line(self) -> str:
-        return (f"{self.claim} [{TITLES[self.study].split(':')[0]}]: "
-                f"{'holds' if self.holds else 'does not hold'} — {self.figures}")
+def _table(study: str) -> str:
+    return TITLES[study].split(":")[0]
 
 
 def _row_figures(conv: int, comps: dict[str, PairedComparison | None]) -> str:
@@ -156,8 +147,8 @@ def _beats_everywhere(name: str, result, group: str, method: str) -> Claim:
     holds = all(on_p.values()) and all(on_t.values())
     verdict = (f"P: beats both in rows {_rows(on_p, True)}, not in {_rows(on_p, False)}; "
                f"T: in rows {_rows(on_t, True)}, not in {_rows(on_t, False)}")
-    return Claim(claim=f"{method} beats {' and '.join(BASELINES)} on P and on T in every row, "
-                 f"target {truth}", study=name, holds=holds,
+    return Claim(number=0, claim=f"{method} beats {' and '.join(BASELINES)} on P and on T in "
+                 f"every row, target {truth}", reading=_table(name), holds=holds,
                  figures=f"{verdict} — rows " + " | ".join(figs))
 
 
@@ -169,16 +160,16 @@ def _mismatch(name: str, result, group: str, method: str) -> Claim:
         ok &= beats_p(c)
         figs.append(_row_figures(conv, {"exhaustive-road": c}))
     return Claim(claim=f"with a wrong model ({group}: target {truth}, particles {motion}) "
-                 f"{method} beats exhaustive-road on P at 2 and 3 converging", study=name,
-                 holds=ok, figures=" | ".join(figs))
+                 f"{method} beats exhaustive-road on P at 2 and 3 converging", number=0,
+                 reading=_table(name), holds=ok, figures=" | ".join(figs))
 
 
 def claims(done: dict[str, tuple[object, object]]) -> list[Claim]:
-    """The issue's claims on every study run (``{name: (scenario, result)}``)."""
+    """The issue's claims on every study run (``{name: (scenario, result)}``), numbered."""
     out = []
     for name, (_, result) in done.items():
         out += [_beats_everywhere(name, result, g, "ppp-ti-particles")
                 for g in ("road", "heading")]
         out += [_mismatch(name, result, g, m) for g in ("road-vs-heading", "fast")
                 for m in ("ppp-particles", "ppp-ti-particles")]
-    return out
+    return [dataclasses.replace(c, number=i) for i, c in enumerate(out, start=1)]

@@ -246,8 +246,8 @@ def reproduce_particles(*, trials: int, out: Path, workers: int | None = None,
                                  "max_steps": sc.run.max_steps,
                                  "summaries": [v.as_dict() for v in res.variants]}
                           for name, (sc, res) in done.items()},
-               "claims": [{"claim": c.claim, "study": c.study, "holds": c.holds,
-                           "figures": c.figures} for c in found]}
+               "claims": [{"number": c.number, "claim": c.claim, "table": c.reading,
+                           "holds": c.holds, "figures": c.figures} for c in found]}
     written.append(write_text(out / SUMMARY, json.dumps(summary, indent=1) + "\n"))
     records = [row for name, (_, res) in done.items() for row in record_rows(name, res)]
     written.append(write_records(records, out / RECORDS))

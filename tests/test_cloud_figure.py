@@ -154,8 +154,12 @@ def test_the_command_writes_the_figure_and_says_what_each_trial_did(table1, tmp_
     (["--steps", "26,x"], "got '26,x'"),
     (["--steps", "5000"], "--steps: step 5000 is outside the trial's steps 1 .. 425"),
     (["--trial", "-1"], "argument --trial: expected an integer >= 0, got '-1'"),
+    (["--out", "x.txt"], "--out 'x.txt': the figure is written as PNG or PDF"),
+    (["--out", "cloud"], "--out 'cloud': the figure is written as PNG or PDF"),
+    (["--out", "x.svg"], "name a file ending in .png or .pdf"),
 ])
-def test_bad_input_is_one_line_naming_the_field(args, needle, tmp_path, capsys):
+def test_bad_input_is_one_line_naming_the_field(args, needle, tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # a relative --out lands here
     argv = ["figure", "cloud", "particles/table1", "--out", str(tmp_path / "x.png"), *args]
     try:
         code = main(argv)
@@ -165,4 +169,4 @@ def test_bad_input_is_one_line_naming_the_field(args, needle, tmp_path, capsys):
     assert code == 2
     assert err.startswith("hmapsearch: error: ") and err.count("\n") == 1
     assert needle in err
-    assert not (tmp_path / "x.png").exists()
+    assert not (tmp_path / "x.png").exists() and not (tmp_path / "x.txt").exists()

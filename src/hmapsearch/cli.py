@@ -412,7 +412,7 @@ def _figure_commands(sub) -> None:
     q.add_argument("--particles", default=PARTICLES, help=f"particle variant ({PARTICLES})")
     q.add_argument("--steps", help="comma-separated steps (the reach step, +25, +75, +150)")
     q.add_argument("--binned", action="store_true", help="binned particle density underneath")
-    q.add_argument("--out", help="PNG file (out/<scenario>/cloud-trial<I>.png)")
+    q.add_argument("--out", help="PNG or PDF file (out/<scenario>/cloud-trial<I>.png)")
     _allow_code_flag(q)
     q.set_defaults(func=_figure_cloud)
 

@@ -28,6 +28,8 @@ PARTICLES = "road/ppp-ti-particles/1"
 #: The default steps: the reach step (the first at which a converging vehicle could cover the
 #: last sighting) and these many steps after it.
 AFTER_REACH = (0, 25, 75, 150)
+#: The file types the figure is written as (by the name's suffix).
+FORMATS = (".png", ".pdf")
 
 
 @dataclass(frozen=True, kw_only=True, slots=True)
@@ -168,7 +170,7 @@ def from_command(scenario: str | Path, out: str | Path | None, *, trial: int = 0
                  binned: bool = False) -> CloudFigure:
     """``hmapsearch figure cloud``: the scenario by file or shipped name, the steps as text,
     the output file (default ``out/<scenario>/cloud-trial<I>.png``) checked before any trial
-    runs."""
+    runs (a ``.png`` or ``.pdf`` file)."""
     from hmapsearch.catalog import resolve
     from hmapsearch.outputs import check_output_file
     from hmapsearch.scenario import load_scenario
@@ -178,6 +180,10 @@ def from_command(scenario: str | Path, out: str | Path | None, *, trial: int = 0
     if seed is not None:
         sc = sc.override({"run.seed": seed})
     path = Path(out) if out else Path("out") / sc.name / f"cloud-trial{trial}.png"
+    if path.suffix.lower() not in FORMATS:
+        raise HmapsearchError(f"--out {str(path)!r}: the figure is written as "
+                              f"{' or '.join(f[1:].upper() for f in FORMATS)}; name a file "
+                              f"ending in {' or '.join(FORMATS)}")
     check_output_file(path, "--out")
     return cloud_figure(sc, path, trial=trial, diffusion=diffusion, particles=particles,
                         steps=parsed, binned=binned)

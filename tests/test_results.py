@@ -10,6 +10,7 @@ import pytest
 from hmapsearch import __version__
 from hmapsearch.cli import main
 from hmapsearch.demo import paper_scenario
+from hmapsearch.errors import HmapsearchError
 from hmapsearch.experiment import store_digest
 from hmapsearch.results import FIELDS, check_results, read_records
 from hmapsearch.scenario import load_scenario
@@ -155,3 +156,57 @@ def test_readme_blocks_are_pasted_by_the_folders_block(tmp_path):
     text = readme.read_text()
     assert readme_block(text) == "new paper" and readme_block(text, "particles") == "new particles"
     assert text.startswith("# x\n") and "\nmiddle\n" in text and text.endswith("end\n")
+
+
+def test_an_end_marker_before_its_begin_marker_is_no_block(tmp_path):
+    """A README whose end marker comes first is refused, not pasted into twice."""
+    from hmapsearch.results import markers, paste_into_readme, readme_block
+
+    begin, end = markers("particles")
+    text = f"# x\n{end}\nkept\n{begin}\nend\n"
+    assert readme_block(text, "particles") is None
+    assert readme_block(f"{text}{end}\n", "particles") == "end"
+    readme, parts = tmp_path / "README.md", tmp_path / "parts"
+    readme.write_text(text)
+    parts.mkdir()
+    (parts / "reproduce.md").write_text("new particles\n")
+    (parts / "reproduce.json").write_text(json.dumps({"block": "particles"}))
+    with pytest.raises(HmapsearchError, match="no results markers"):
+        paste_into_readme(readme, parts)
+    assert readme.read_text() == text
+
+
+@pytest.mark.parametrize("meta, needle", [
+    ({"block": 5, "tables": {}}, "block must be the name of a README results block"),
+    ({"block": None}, "got None"),
+    ({"block": "../x"}, "got '../x'"),
+    ({"tables": {"particles/table1": {}}},
+     "block '' (the paper's tables) does not fit its tables (particles/table1), which belong "
+     "in block 'particles'"),
+    ({"block": "particles", "tables": {"table1": {}, "table2@road": {}}},
+     "block 'particles' does not fit its tables"),
+    ([1], "expected a JSON object, got list"),
+    (None, "cannot read"),
+    ("{", "not JSON"),
+])
+def test_a_folder_with_a_bad_block_leaves_the_readme_as_it_was(meta, needle, tmp_path,
+                                                                capsys):
+    """A bad or missing ``block`` is one line naming the file and the value, exit 2, and no
+    block of the README is overwritten (it used to land on the paper's tables)."""
+    from hmapsearch.results import markers
+
+    (b1, e1), (b2, e2) = markers(), markers("particles")
+    readme = tmp_path / "README.md"
+    text = f"# x\n{b1}\npaper\n{e1}\n{b2}\nparticles\n{e2}\n"
+    readme.write_text(text)
+    folder = tmp_path / "parts"
+    folder.mkdir()
+    (folder / "reproduce.md").write_text("new tables\n")
+    if meta is not None:
+        (folder / "reproduce.json").write_text(meta if isinstance(meta, str)
+                                               else json.dumps(meta))
+    assert main(["results", "readme", str(readme), str(folder)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith("hmapsearch: error: ")
+    assert "reproduce.json" in err and needle in err, err
+    assert readme.read_text() == text

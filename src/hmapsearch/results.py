@@ -180,21 +180,57 @@ def markers(block: str = "") -> tuple[str, str]:
 
 def readme_block(text: str, block: str = "") -> str | None:
     """A results block of a README (between its :func:`markers`), or ``None``."""
+    span = _block_span(text, block)
+    return None if span is None else text[span[0]:span[1]].strip("\n")
+
+
+def _block_span(text: str, block: str) -> tuple[int, int] | None:
+    """Where a block's text lies: after its begin marker, up to the first end marker after
+    that; ``None`` when either is missing."""
     begin, end = markers(block)
-    if begin not in text or end not in text:
+    start = text.find(begin)
+    if start < 0:
         return None
-    return text[text.index(begin) + len(begin):text.index(end)].strip("\n")
+    stop = text.find(end, start + len(begin))
+    return None if stop < 0 else (start + len(begin), stop)
 
 
 def folder_block(folder: str | Path) -> str:
-    """The README block a results folder belongs in (``block`` of its ``reproduce.json``;
-    the paper's tables when it names none)."""
+    """The README block a results folder belongs in: ``block`` of its ``reproduce.json`` (the
+    paper's tables when it names none), checked against the tables it holds (a study named
+    ``particles/table1`` belongs in block ``particles``).
+
+    Raises:
+        HmapsearchError: no readable ``reproduce.json``, a ``block`` that is not a word, or one
+            its tables do not belong in.
+    """
+    where = Path(folder) / SUMMARY
     try:
-        meta = json.loads((Path(folder) / SUMMARY).read_text(encoding="utf-8"))
-    except (OSError, json.JSONDecodeError):
-        return ""
-    block = meta.get("block", "") if isinstance(meta, dict) else ""
-    return block if isinstance(block, str) and block.isidentifier() else ""
+        meta = json.loads(where.read_text(encoding="utf-8"))
+    except OSError as exc:
+        raise HmapsearchError(f"{str(where)!r}: cannot read: {exc.strerror}; a folder written "
+                              "by reproduce --out has one") from None
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise HmapsearchError(f"{str(where)!r}: not JSON ({exc})") from None
+    if not isinstance(meta, dict):
+        raise HmapsearchError(f"{str(where)!r}: expected a JSON object, got "
+                              f"{type(meta).__name__}")
+    block = meta.get("block", "")
+    if not isinstance(block, str) or (block and not block.isidentifier()):
+        raise HmapsearchError(f"{str(where)!r}: block must be the name of a README results "
+                              f"block (a word, e.g. 'particles'), got {block!r}")
+    tables = meta.get("tables")
+    names = sorted(tables) if isinstance(tables, dict) else []
+    homes = {n.split("/", 1)[0] if "/" in n else "" for n in names}
+    if homes and homes != {block}:
+        raise HmapsearchError(f"{str(where)!r}: block {_shown(block)} does not fit its tables "
+                              f"({', '.join(names)}), which belong in block "
+                              f"{' or '.join(map(_shown, sorted(homes)))}")
+    return block
+
+
+def _shown(block: str) -> str:
+    return repr(block) if block else "'' (the paper's tables)"
 
 
 def paste_into_readme(readme: str | Path, folder: str | Path) -> Path:
@@ -202,7 +238,9 @@ def paste_into_readme(readme: str | Path, folder: str | Path) -> Path:
     typed by hand).
 
     Raises:
-        HmapsearchError: no markers in the README, or no ``reproduce.md`` in the folder.
+        HmapsearchError: no markers in the README (an end marker must follow its begin
+            marker), no ``reproduce.md`` in the folder, or a bad ``block``
+            (:func:`folder_block`).
     """
     from hmapsearch.outputs import write_text
 
@@ -211,8 +249,9 @@ def paste_into_readme(readme: str | Path, folder: str | Path) -> Path:
         text, table = readme.read_text(encoding="utf-8"), md.read_text(encoding="utf-8")
     except OSError as exc:
         raise HmapsearchError(f"{exc.filename!r}: cannot read: {exc.strerror}") from None
-    begin, end = markers(folder_block(folder))
-    if readme_block(text, folder_block(folder)) is None:
-        raise HmapsearchError(f"{str(readme)!r}: no results markers ({begin!r} ... {end!r})")
-    head, tail = text[:text.index(begin) + len(begin)], text[text.index(end):]
-    return write_text(readme, f"{head}\n{table.strip()}\n{tail}")
+    block = folder_block(folder)
+    span = _block_span(text, block)
+    if span is None:
+        begin, end = markers(block)
+        raise HmapsearchError(f"{str(readme)!r}: no results markers ({begin!r} then {end!r})")
+    return write_text(readme, f"{text[:span[0]]}\n{table.strip()}\n{text[span[1]:]}")

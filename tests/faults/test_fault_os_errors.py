@@ -91,6 +91,25 @@ def test_read_only_and_immutable_folders_are_refused_before_any_trial(tmp_path, 
                     "cannot write in")
 
 
+def test_a_readme_in_a_read_only_folder_is_named_and_left_whole(tmp_path, make_readonly):
+    """``results readme`` names the README it cannot write (not its temporary file)."""
+    from hmapsearch.results import markers
+
+    ro, parts = tmp_path / "ro", tmp_path / "parts"
+    ro.mkdir()
+    parts.mkdir()
+    begin, end = markers("particles")
+    text = f"# x\n{begin}\nold\n{end}\n"
+    (ro / "README.md").write_text(text)
+    (parts / "reproduce.md").write_text("new\n")
+    (parts / "reproduce.json").write_text(json.dumps({"block": "particles"}))
+    make_readonly(ro)
+    proc = cli("results", "readme", ro / "README.md", parts)
+    assert_one_line(proc, f"{ro / 'README.md'}: ")
+    assert ".tmp" not in proc.stderr, proc.stderr
+    assert (ro / "README.md").read_text() == text
+
+
 def test_output_paths_of_the_wrong_kind_are_refused_before_any_trial(tmp_path):
     (tmp_path / "afile").write_text("x")
     assert_one_line(cli("run", FIG4, "--out", tmp_path / "afile"), "is a file, not a folder")

@@ -210,3 +210,29 @@ def test_a_folder_with_a_bad_block_leaves_the_readme_as_it_was(meta, needle, tmp
     assert err.count("\n") == 1 and err.startswith("hmapsearch: error: ")
     assert "reproduce.json" in err and needle in err, err
     assert readme.read_text() == text
+
+
+@pytest.mark.parametrize("which, meta, kept", [
+    ("particles", {"tables": {"table1": {}}}, "'' (the paper's tables)"),
+    ("table1", {"block": "particles", "tables": {"particles/table1": {}}}, "'particles'"),
+])
+def test_reproduce_does_not_write_over_another_blocks_results(which, meta, kept, tmp_path,
+                                                              capsys):
+    """``reproduce particles --out`` a folder of the paper's tables (or the reverse) is refused
+    before any trial; the folder stays as it was. The same block is a re-run: allowed."""
+    from hmapsearch.results import check_out_block
+
+    out = tmp_path / "results"
+    out.mkdir()
+    files = {"reproduce.json": json.dumps(meta), "reproduce.md": "kept\n",
+             "records.csv": "kept\n"}
+    for name, text in files.items():
+        (out / name).write_text(text)
+    assert main(["reproduce", which, "--trials", "1", "--workers", "1", "--no-progress",
+                 "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith("hmapsearch: error: --out ")
+    assert f"holds the results of block {kept}" in err, err
+    assert {p.name: p.read_text() for p in out.iterdir()} == files
+    check_out_block(out, meta.get("block", ""), f"reproduce {which}")  # a re-run: no error
+    check_out_block(tmp_path / "empty", "particles", "reproduce particles")

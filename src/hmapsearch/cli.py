@@ -125,8 +125,11 @@ def _export(store, sc, csv_path, parquet_path, trials) -> None:
 def _reproduce(args: argparse.Namespace) -> int:
     from hmapsearch.outputs import check_output_dir
     from hmapsearch.reproduce import reproduce
+    from hmapsearch.results import check_out_block
 
     check_output_dir(args.out, "--out")
+    check_out_block(args.out, "particles" if args.which == "particles" else "",
+                    f"reproduce {args.which}")
     if args.store_dir:
         check_output_dir(args.store_dir, "--store-dir")
     text, written = reproduce(args.which, trials=args.trials, out=Path(args.out),

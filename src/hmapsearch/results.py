@@ -229,6 +229,26 @@ def folder_block(folder: str | Path) -> str:
     return block
 
 
+def check_out_block(folder: str | Path, block: str, what: str) -> None:
+    """Before any trial: ``folder`` does not hold the results of another README block (what
+    ``reproduce particles --out`` would write over the paper's tables, or the reverse).
+    A folder without a readable ``reproduce.json`` holds nothing to keep.
+
+    Raises:
+        HmapsearchError: naming ``--out``, the folder and both blocks.
+    """
+    if not (Path(folder) / SUMMARY).is_file():
+        return
+    try:
+        there = folder_block(folder)
+    except HmapsearchError:
+        return
+    if there != block:
+        raise HmapsearchError(f"--out {str(folder)!r} holds the results of block "
+                              f"{_shown(there)}; {what} writes block {_shown(block)} and would "
+                              "overwrite them: name another folder")
+
+
 def _shown(block: str) -> str:
     return repr(block) if block else "'' (the paper's tables)"
 

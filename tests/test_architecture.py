@@ -15,7 +15,8 @@ MODEL = ("hmapsearch.sim", "hmapsearch.density", "hmapsearch.planners", "hmapsea
 # the applications on top of everything
 APPS = ("hmapsearch.cli", "hmapsearch.runner", "hmapsearch.demo", "hmapsearch.demo_geo",
         "hmapsearch.reproduce", "hmapsearch.experiment", "hmapsearch.checks", "hmapsearch.field",
-        "hmapsearch.results", "hmapsearch.env", "hmapsearch.cloud_figure")
+        "hmapsearch.results", "hmapsearch.env", "hmapsearch.cloud_figure",
+        "hmapsearch.cli_args", "hmapsearch.cli_results", "hmapsearch.particle_count")
 
 
 def _modules() -> dict[str, Path]:

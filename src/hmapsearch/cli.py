@@ -19,6 +19,8 @@ import warnings
 from collections.abc import Iterator
 from pathlib import Path
 
+from hmapsearch.cli_args import Parser, allow_code_flag, nonneg_int
+from hmapsearch.cli_results import add_figure_commands, add_results_commands
 from hmapsearch.errors import HmapsearchError
 
 
@@ -142,36 +144,6 @@ def _reproduce(args: argparse.Namespace) -> int:
     return 0
 
 
-def _figure_cloud(args: argparse.Namespace) -> int:
-    from hmapsearch.cloud_figure import from_command, summary
-
-    print(summary(from_command(args.scenario, args.out, trial=args.trial, seed=args.seed,
-                               diffusion=args.diffusion, particles=args.particles,
-                               steps=args.steps, binned=args.binned)))
-    return 0
-
-
-def _results_check(args: argparse.Namespace) -> int:
-    from hmapsearch.results import check_results
-
-    report = check_results(args.folder, sample=args.sample, seed=args.seed)
-    for line in report.differences:
-        print(line)
-    verdict = ("all match" if report.ok
-               else f"{len(report.differences)} difference(s): the code no longer gives these "
-               "results")
-    print(f"{args.folder}: re-ran {report.checked} of {report.total} stored trials (written by "
-          f"hmapsearch {report.version or '?'}): {verdict}")
-    return 0 if report.ok else 1
-
-
-def _results_readme(args: argparse.Namespace) -> int:
-    from hmapsearch.results import paste_into_readme
-
-    print(f"wrote {paste_into_readme(args.readme, args.folder)}")
-    return 0
-
-
 def _hmap_build(args: argparse.Namespace) -> int:
     from hmapsearch.terrain import require_geo
 
@@ -257,41 +229,19 @@ def _scenarios_copy(args: argparse.Namespace) -> int:
     return 0
 
 
-def _nonneg_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {text!r}") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {text!r}")
-    return value
-
-
-class _Parser(argparse.ArgumentParser):
-    """argparse with one-line errors (no usage block), exit code 2."""
-
-    def error(self, message: str):  # type: ignore[override]
-        self.exit(2, f"hmapsearch: error: {message} (see {self.prog} --help)\n")
-
-
-def _allow_code_flag(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--allow-code", action="store_true",
-                   help="let the scenario import the planner module it names (runs its code; "
-                        "HMAPSEARCH_ALLOW_CODE=1 does the same)")
-
-
 def build_parser() -> argparse.ArgumentParser:
     from hmapsearch import __version__
 
-    parser = _Parser(
+    parser = Parser(
         prog="hmapsearch",
         description="Search for a moving target with UAVs on hospitability maps.",
     )
     parser.add_argument("--version", action="version", version=f"hmapsearch {__version__}")
-    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=Parser)
     _demo_and_field_commands(sub)
     _search_commands(sub)
-    _figure_commands(sub)
+    add_results_commands(sub)
+    add_figure_commands(sub)
     return parser
 
 
@@ -306,7 +256,7 @@ def _demo_and_field_commands(sub) -> None:
     p.set_defaults(func=_demo_geo)
 
     p = sub.add_parser("hmap", help="hospitability maps from GIS layers (geo extra)")
-    hsub = p.add_subparsers(dest="hmap_command", required=True, parser_class=_Parser)
+    hsub = p.add_subparsers(dest="hmap_command", required=True, parser_class=Parser)
     q = hsub.add_parser("build", help="build a map from a layers TOML file, write a GeoTIFF")
     q.add_argument("layers", help="layers TOML file")
     q.add_argument("--out", default="hmap.tif", help="output GeoTIFF (a .png preview beside)")
@@ -332,7 +282,7 @@ def _demo_and_field_commands(sub) -> None:
     p.set_defaults(func=_plan)
 
     p = sub.add_parser("scenarios", help="the shipped scenarios and missions, by name")
-    ssub = p.add_subparsers(dest="scenarios_command", required=True, parser_class=_Parser)
+    ssub = p.add_subparsers(dest="scenarios_command", required=True, parser_class=Parser)
     q = ssub.add_parser("list", help="list them")
     q.set_defaults(func=_scenarios_list)
     q = ssub.add_parser("copy", help="copy one (and the files it names) into a folder")
@@ -343,25 +293,25 @@ def _demo_and_field_commands(sub) -> None:
 
 
 def _search_commands(sub) -> None:
-    """``run``, ``mc``, ``reproduce``, ``results check``."""
+    """``run``, ``mc``, ``reproduce``."""
     p = sub.add_parser("run", help="run one trial of a scenario: figures, JSON record, summary")
     p.add_argument("scenario", help="scenario TOML file, or a shipped name (paper/fig4)")
-    p.add_argument("--seed", type=_nonneg_int, help="root seed (default: the scenario's)")
+    p.add_argument("--seed", type=nonneg_int, help="root seed (default: the scenario's)")
     p.add_argument("--out", help="output folder (default: out/<scenario name>[/<variant>])")
     p.add_argument("--variant", help="the variant to run (default: the first)")
     p.add_argument("--planner", help="override the planner by name")
-    p.add_argument("--converging", type=_nonneg_int, help="number of converging vehicles")
-    p.add_argument("--trial", type=_nonneg_int, default=0,
+    p.add_argument("--converging", type=nonneg_int, help="number of converging vehicles")
+    p.add_argument("--trial", type=nonneg_int, default=0,
                    help="replay trial I of a Monte Carlo run (its seed: trial_seed(seed, I))")
     p.add_argument("--no-gif", action="store_true", help="skip the animation")
-    _allow_code_flag(p)
+    allow_code_flag(p)
     p.set_defaults(func=_run)
 
     p = sub.add_parser("mc", help="Monte Carlo: run every variant N times, summarise")
     p.add_argument("scenario", help="scenario TOML file, or a shipped name (paper/table1)")
-    p.add_argument("--trials", type=_nonneg_int, default=50, help="trials per variant (50)")
-    p.add_argument("--seed", type=_nonneg_int, help="root seed (default: the scenario's)")
-    p.add_argument("--workers", type=_nonneg_int, help="worker processes (default: all cores)")
+    p.add_argument("--trials", type=nonneg_int, default=50, help="trials per variant (50)")
+    p.add_argument("--seed", type=nonneg_int, help="root seed (default: the scenario's)")
+    p.add_argument("--workers", type=nonneg_int, help="worker processes (default: all cores)")
     p.add_argument("--store", help="SQLite results store: finished trials are kept and skipped")
     p.add_argument("--dask", metavar="ADDRESS|local",
                    help="run on a Dask scheduler, or 'local' for a LocalCluster on loopback")
@@ -370,55 +320,20 @@ def _search_commands(sub) -> None:
     p.add_argument("--csv", help="export the store's trials to this CSV file")
     p.add_argument("--parquet", help="export the store's trials to this Parquet file")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
-    _allow_code_flag(p)
+    allow_code_flag(p)
     p.set_defaults(func=_mc)
 
     p = sub.add_parser("reproduce", help="the paper's Tables I and II beside ours; "
                        "'particles': the particle density against the diffusion")
     p.add_argument("which", choices=["table1", "table2", "all", "particles"])
-    p.add_argument("--trials", type=_nonneg_int, default=50, help="trials per row (50)")
-    p.add_argument("--workers", type=_nonneg_int, help="worker processes (default: all cores)")
+    p.add_argument("--trials", type=nonneg_int, default=50, help="trials per row (50)")
+    p.add_argument("--workers", type=nonneg_int, help="worker processes (default: all cores)")
     p.add_argument("--dask", metavar="ADDRESS|local", help="run on a Dask scheduler")
     p.add_argument("--out", default="out/reproduce",
                    help="output folder (out/reproduce): records, summaries, tables, chart")
     p.add_argument("--store-dir", help="keep each table's trials in DIR/<table>.sqlite, resumable")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=_reproduce)
-
-    p = sub.add_parser("results", help="results folders written by reproduce --out")
-    rsub = p.add_subparsers(dest="results_command", required=True, parser_class=_Parser)
-    q = rsub.add_parser("check", help="re-run a random sample of the stored trials; exit 1 "
-                        "when any record differs")
-    q.add_argument("folder", help="a folder written by reproduce --out")
-    q.add_argument("--sample", type=_nonneg_int, default=50,
-                   help="trials to re-run, across all variants (50)")
-    q.add_argument("--seed", type=_nonneg_int, default=0, help="seed of the sample (0)")
-    q.set_defaults(func=_results_check)
-    q = rsub.add_parser("readme", help="paste a results folder's Markdown tables into a README "
-                        "between its results markers")
-    q.add_argument("readme", help="the README file")
-    q.add_argument("folder", help="a folder written by reproduce --out")
-    q.set_defaults(func=_results_readme)
-
-
-def _figure_commands(sub) -> None:
-    """``figure cloud``."""
-    from hmapsearch.cloud_figure import DIFFUSION, PARTICLES
-
-    p = sub.add_parser("figure", help="figures of one trial")
-    fsub = p.add_subparsers(dest="figure_command", required=True, parser_class=_Parser)
-    q = fsub.add_parser("cloud", help="the particle cloud beside the diffusion of one trial")
-    q.add_argument("scenario", help="scenario with both variants (particles/table2)")
-    q.add_argument("--trial", type=_nonneg_int, default=0, help="trial index I (0)")
-    q.add_argument("--seed", type=_nonneg_int, help="root seed (default: the scenario's)")
-    q.add_argument("--diffusion", default=DIFFUSION, help=f"diffusion variant ({DIFFUSION})")
-    q.add_argument("--particles", default=PARTICLES, help=f"particle variant ({PARTICLES})")
-    q.add_argument("--steps", help="comma-separated steps (the reach step, +25, +75, +150)")
-    q.add_argument("--binned", action="store_true", help="binned particle density underneath")
-    q.add_argument("--out", help="PNG or PDF file (out/<scenario>/cloud-trial<I>.png)")
-    _allow_code_flag(q)
-    q.set_defaults(func=_figure_cloud)
-
 
 @contextlib.contextmanager
 def _stop_signals() -> Iterator[None]:

@@ -1,11 +1,9 @@
 """The particle count's scenario and the rule that picks ``density.particles``' default from
-its figures (``scenarios/particles/count.toml``, ``choose_count.py``)."""
+its figures (``scenarios/particles/count.toml``, :mod:`hmapsearch.particle_count`)."""
 
 from __future__ import annotations
 
-import importlib.util
 import json
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -19,12 +17,9 @@ PARTICLES = ROOT / "scenarios" / "particles"
 
 
 def _chooser():
-    spec = importlib.util.spec_from_file_location("choose_count",
-                                                  PARTICLES / "choose_count.py")
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = mod  # its dataclass looks its module up
-    spec.loader.exec_module(mod)
-    return mod
+    from hmapsearch import particle_count
+
+    return particle_count
 
 
 def test_the_count_scenario_measures_the_tables_time_indexed_ppp():
@@ -88,4 +83,4 @@ def test_the_rule_takes_the_smallest_count_level_with_the_best_on_p_and_t(capsys
                                  "adequate in every group)")
     path.write_text("{}")
     assert mod.main([str(path)]) == 2
-    assert "choose_count: error:" in capsys.readouterr().err
+    assert "hmapsearch: error:" in capsys.readouterr().err

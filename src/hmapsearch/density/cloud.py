@@ -62,7 +62,7 @@ class ParticleModel:
 
     # chosen by scenarios/particles/count.toml (N = 1000 trials, 250 ... 8000 particles):
     # the smallest count whose P is not significantly below the best count's (paired McNemar
-    # p >= 0.05) nor its T above, on Tables I and II with both readings (choose_count.py)
+    # p >= 0.05) nor its T above, on Tables I and II with both readings (hmapsearch.particle_count)
     particles: int = 1000
     motion: str = "road"
     speed: tuple[float, float] = (0.05, 0.15)

@@ -2,7 +2,7 @@
 ``scenarios/particles/count.toml``, by a stated rule, and print them as a Markdown table.
 
     hmapsearch mc scenarios/particles/count.toml --trials 1000 --workers 2 --json > count.json
-    python scenarios/particles/choose_count.py count.json
+    python -m hmapsearch.particle_count count.json
 
 The variants are named ``<table>/<reading>/<N>``; a *group* is one table and one reading (the
 counts of a group met the same targets, trial by trial). The rule: in each group the *best*
@@ -132,7 +132,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         text = sys.stdin.read() if args.figures == "-" else Path(args.figures).read_text()
         table = rows(json.loads(text))
     except (OSError, ValueError, KeyError) as exc:
-        print(f"choose_count: error: {exc}", file=sys.stderr)
+        print(f"hmapsearch: error: {exc}", file=sys.stderr)
         return 2
     print(markdown(table))
     n = choose(table)

@@ -24,19 +24,9 @@ def table1():
 
 
 @pytest.fixture
-def figures(monkeypatch):
+def figures(keep_figures):
     """The figures fig_cloud draws, written and kept open for inspection."""
-    kept = []
-
-    def keep(fig, path):
-        fig.savefig(path)
-        kept.append(fig)
-        return path
-
-    monkeypatch.setattr(plot_cloud, "save_figure", keep)
-    yield kept
-    for fig in kept:
-        plot_cloud.pyplot().close(fig)
+    return keep_figures(plot_cloud, write=True)
 
 
 def _state(sc, variant, trial, step):

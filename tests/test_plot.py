@@ -10,18 +10,9 @@ from hmapsearch.sim import run_trial, trial_seed
 
 
 @pytest.fixture
-def figures(monkeypatch):
+def figures(keep_figures):
     """The figures the plot functions would save, kept open for inspection."""
-    kept = []
-
-    def keep(fig, path):
-        kept.append(fig)
-        return path
-
-    monkeypatch.setattr(plot, "save_figure", keep)
-    yield kept
-    for fig in kept:
-        plot.pyplot().close(fig)
+    return keep_figures(plot)
 
 
 def test_fig2_has_no_colour_bar_over_an_all_zero_map(figures, tmp_path):

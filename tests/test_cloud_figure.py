@@ -110,6 +110,9 @@ def test_default_steps_start_at_the_reach_step_and_stay_in_the_trial(table1):
     short = build_setup(table1.resolve(DIFF).override({"run.max_steps": 60}))
     assert cf.default_steps(short) == (26, 51, 85)
     assert cf.parse_steps("50,26,50") == (26, 50)
+    assert len(cf.parse_steps(",".join(map(str, range(1, cf.MAX_STEPS + 1))))) == cf.MAX_STEPS
+    with pytest.raises(HmapsearchError, match=r"--steps: at most 12 steps .*got 13"):
+        cf.parse_steps(",".join(map(str, range(1, 14))))
 
 
 def test_variants_are_checked(table1):

@@ -54,7 +54,7 @@ def test_fig3_shows_the_looked_at_cells_and_tells_modes_apart(figures, tmp_path)
     (fig,) = figures
     labels = [t.get_text() for t in fig.legends[0].get_texts()]
     assert labels == ["converging UAV", "drive-search UAV",
-                      "cells looked at so far (p lowered there, eq. 13)"]
+                      "cells looked at so far (p lowered there)"]
     markers = {line.get_marker() for line in fig.axes[0].lines}
     assert markers == {"^", "s"}
 

@@ -42,8 +42,13 @@ class CloudFigure:
     results: dict[str, TrialResult]
 
 
+#: The most columns a cloud figure draws.
+MAX_STEPS = 12
+
+
 def parse_steps(text: str) -> tuple[int, ...]:
-    """``"26,50,100"`` as steps: positive integers, sorted, each once.
+    """``"26,50,100"`` as steps: positive integers, sorted, each once, at most
+    :data:`MAX_STEPS` (a column each).
 
     Raises:
         HmapsearchError: naming ``--steps`` and the value.
@@ -55,6 +60,9 @@ def parse_steps(text: str) -> tuple[int, ...]:
     if not steps or min(steps) < 1:
         raise HmapsearchError(f"--steps: expected positive integers separated by commas "
                               f"(e.g. 26,50,100), got {text!r}")
+    if len(set(steps)) > MAX_STEPS:
+        raise HmapsearchError(f"--steps: at most {MAX_STEPS} steps (a column each), got "
+                              f"{len(set(steps))}")
     return tuple(sorted(set(steps)))
 
 

@@ -132,7 +132,7 @@ def fig3_density(snapshots: Sequence[np.ndarray], times: Sequence[float], hmap: 
         vehicles: Per snapshot, the vehicles' cells ``(m, 2)`` then.
         modes: Each vehicle's mode, to tell converging and drive-search vehicles apart.
         looked: Per snapshot, a boolean map of the cells looked at before it whose looks lower
-            the density (eq. 13), drawn over it.
+            the density (eq. 13; for the particles, their weights), drawn over it.
     """
     plt = pyplot()
     from matplotlib.colors import ListedColormap, LogNorm
@@ -166,7 +166,7 @@ def fig3_density(snapshots: Sequence[np.ndarray], times: Sequence[float], hmap: 
     handles = mode_handles(modes)
     if looked is not None:
         handles.append(Patch(color="#00e5ff", alpha=0.45,
-                             label="cells looked at so far (p lowered there, eq. 13)"))
+                             label="cells looked at so far (p lowered there)"))
     if handles:
         fig.legend(handles=handles, loc="outside lower center", ncol=len(handles), fontsize=8)
     return save_figure(fig, path)

@@ -38,3 +38,21 @@ def keep_figures(monkeypatch):
 
     for fig in kept:
         plt.close(fig)
+
+
+@pytest.fixture
+def engines_agree():
+    """``engines_agree(setup, n, target_path=False)``: trials ``0 .. n-1`` (root seed 7) give
+    the same records and vehicle paths (and target paths) on the compiled and Python loops."""
+    from hmapsearch.sim import run_trial, trial_seed
+
+    def check(setup, n: int, target_path: bool = False) -> None:
+        for i in range(n):
+            a = run_trial(setup, trial_seed(7, i), record=True, engine="compiled")
+            b = run_trial(setup, trial_seed(7, i), record=True, engine="python")
+            assert a.record() == b.record()
+            np.testing.assert_array_equal(a.paths, b.paths)
+            if target_path:
+                np.testing.assert_array_equal(a.target_path, b.target_path)
+
+    return check

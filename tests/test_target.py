@@ -53,11 +53,15 @@ def test_target_takes_road_directions_and_turns_at_ends_and_junction():
     assert turns > 20
 
 
-def test_target_start_is_random_and_deterministic_per_seed():
+def _deterministic_per_seed(walk, steps):
     h = three_roads(56, 4)
-    a, b, c = drive(h, 3, 10), drive(h, 3, 10), drive(h, 4, 10)
+    a, b, c = walk(h, 3, steps), walk(h, 3, steps), walk(h, 4, steps)
     np.testing.assert_array_equal(a, b)
     assert not np.array_equal(a, c)
+
+
+def test_target_start_is_random_and_deterministic_per_seed():
+    _deterministic_per_seed(drive, 10)
 
 
 def test_directions_default_to_sixteen():
@@ -142,10 +146,7 @@ def test_random_heading_new_heading_is_uniform_over_the_open_ones():
 
 
 def test_random_heading_is_deterministic_per_seed():
-    h = three_roads(56, 4)
-    a, b, c = wander(h, 3, 200), wander(h, 3, 200), wander(h, 4, 200)
-    np.testing.assert_array_equal(a, b)
-    assert not np.array_equal(a, c)
+    _deterministic_per_seed(wander, 200)
 
 
 def test_road_is_the_default_motion():

@@ -84,16 +84,10 @@ def test_check_planner_catches_broken_planners():
 
 @pytest.mark.parametrize("name", BUILT_IN)
 @pytest.mark.parametrize("width", [1, 4])
-def test_compiled_trial_equals_python_loop(name, width):
+def test_compiled_trial_equals_python_loop(name, width, engines_agree):
     sc = Scenario().override({"planner.name": name, "vehicles.converging": 2, "map.width": width,
                               "run.max_steps": 120, "density.hmap_mode": "barrier"})
-    setup = build_setup(sc)
-    for i in range(5):
-        a = run_trial(setup, trial_seed(7, i), record=True, engine="compiled")
-        b = run_trial(setup, trial_seed(7, i), record=True, engine="python")
-        assert a.record() == b.record()
-        np.testing.assert_array_equal(a.paths, b.paths)
-        np.testing.assert_array_equal(a.target_path, b.target_path)
+    engines_agree(build_setup(sc), 5, target_path=True)
 
 
 class _MyPPP(PPPPlanner, name="test-my-ppp"):

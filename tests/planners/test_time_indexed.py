@@ -257,15 +257,10 @@ ENGINE_CASES = [
 
 @pytest.mark.parametrize("mode", ["barrier", "multiply"])
 @pytest.mark.parametrize("name, sets", ENGINE_CASES)
-def test_compiled_trial_equals_python_loop(name, sets, mode):
+def test_compiled_trial_equals_python_loop(name, sets, mode, engines_agree):
     sc = Scenario().override({"planner.name": name, "vehicles.converging": 2, "map.width": 4,
                               "run.max_steps": 120, "density.hmap_mode": mode, **sets})
-    setup = build_setup(sc)
-    for i in range(3):
-        a = run_trial(setup, trial_seed(7, i), record=True, engine="compiled")
-        b = run_trial(setup, trial_seed(7, i), record=True, engine="python")
-        assert a.record() == b.record()
-        np.testing.assert_array_equal(a.paths, b.paths)
+    engines_agree(build_setup(sc), 3)
 
 
 def test_the_example_scenario_builds_every_variant_as_named():

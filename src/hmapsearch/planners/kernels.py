@@ -92,6 +92,27 @@ def hold(row, col, head, ny, nx):  # pragma: no cover - compiled
     return 0
 
 
+@njit(cache=True, nogil=True, inline="always")
+def _block_present(pos, blocked, stamp):  # pragma: no cover - compiled
+    """*Present*: a fresh stamp in ``blocked`` on every vehicle's cell; returns the stamp."""
+    stamp[0] += 1
+    bst = stamp[0]
+    for v in range(pos.shape[0]):
+        blocked[pos[v, 0], pos[v, 1]] = bst
+    return bst
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _block_path(rows, cols, n, r, blocked, bst):  # pragma: no cover - compiled
+    """*Predicted future*: the footprints of the first ``n`` cells of a chosen path blocked."""
+    ny, nx = blocked.shape
+    for step in range(n):
+        r0, r1, c0, c1 = footprint_bounds(rows[step], cols[step], r, ny, nx)
+        for i in range(r0, r1):
+            for j in range(c0, c1):
+                blocked[i, j] = bst
+
+
 @njit(cache=True, nogil=True)
 def plan_lookahead(m, ahead, pos, head, order, horizon, r, flat_tol, share_future, blocked,
                    seen, stamp, out):  # pragma: no cover - compiled
@@ -118,10 +139,7 @@ def plan_lookahead(m, ahead, pos, head, order, horizon, r, flat_tol, share_futur
     mmax = map_max(m)
     gr = -1
     gc = -1
-    stamp[0] += 1
-    bst = stamp[0]
-    for v in range(pos.shape[0]):  # present: every vehicle's cell
-        blocked[pos[v, 0], pos[v, 1]] = bst
+    bst = _block_present(pos, blocked, stamp)
     prow = np.empty(horizon, dtype=np.int64)
     pcol = np.empty(horizon, dtype=np.int64)
     brow = np.empty(horizon, dtype=np.int64)
@@ -149,11 +167,7 @@ def plan_lookahead(m, ahead, pos, head, order, horizon, r, flat_tol, share_futur
         else:
             out[oi] = bturn
         if share_future:
-            for step in range(blen):
-                r0, r1, c0, c1 = footprint_bounds(brow[step], bcol[step], r, ny, nx)
-                for i in range(r0, r1):
-                    for j in range(c0, c1):
-                        blocked[i, j] = bst
+            _block_path(brow, bcol, blen, r, blocked, bst)
 
 
 @njit(cache=True, nogil=True)
@@ -384,10 +398,7 @@ def plan_beam(m, ahead, pos, head, order, horizon, width, r, flat_tol, share_fut
     mmax = map_max(m)
     gr = -1
     gc = -1
-    stamp[0] += 1
-    bst = stamp[0]
-    for v in range(pos.shape[0]):  # present: every vehicle's cell
-        blocked[pos[v, 0], pos[v, 1]] = bst
+    bst = _block_present(pos, blocked, stamp)
     bm = _new_beam(width, horizon)
     top = NTURN ** (horizon - 1)
     for oi in range(nv):
@@ -412,12 +423,7 @@ def plan_beam(m, ahead, pos, head, order, horizon, width, r, flat_tol, share_fut
         else:
             out[oi] = TURNS[bm.code[g, 0] // top]
         if share_future:
-            for step in range(blen):
-                r0, r1, c0, c1 = footprint_bounds(bm.row[g, 0, step], bm.col[g, 0, step], r,
-                                                  ny, nx)
-                for i in range(r0, r1):
-                    for j in range(c0, c1):
-                        blocked[i, j] = bst
+            _block_path(bm.row[g, 0], bm.col[g, 0], blen, r, blocked, bst)
 
 
 @njit(cache=True, nogil=True)

@@ -131,3 +131,69 @@ def test_modules_and_functions_stay_small():
                     long_functions.append((p.name, node.name, n))
     assert not long_modules, f"modules of 500 lines or more: {long_modules}"
     assert not long_functions, f"functions of 80 lines or more: {long_functions}"
+
+
+# the one module that may dispatch on ``map.kind`` (the map kinds' registry)
+MAP_KIND_REGISTRY = "hmapsearch.mapkinds"
+
+
+def _names_a_map_kind(node: ast.expr) -> bool:
+    """A string constant that names a registered map kind, or a tuple, list or set holding
+    one."""
+    from hmapsearch.mapkinds import map_kind_names
+
+    if isinstance(node, (ast.Tuple, ast.List, ast.Set)):
+        return any(_names_a_map_kind(e) for e in node.elts)
+    return isinstance(node, ast.Constant) and node.value in map_kind_names()
+
+
+def _is_kind(node: ast.expr) -> bool:
+    """``<anything>.kind`` or a name ``kind``."""
+    return (isinstance(node, ast.Attribute) and node.attr == "kind") or (
+        isinstance(node, ast.Name) and node.id == "kind")
+
+
+def _is_map_kind(node: ast.expr) -> bool:
+    """``<anything>.map.kind``, or ``m.kind`` where ``m`` is the map section by name."""
+    return isinstance(node, ast.Attribute) and node.attr == "kind" and (
+        (isinstance(node.value, ast.Attribute) and node.value.attr == "map")
+        or (isinstance(node.value, ast.Name) and node.value.id in ("m", "map", "map_cfg")))
+
+
+def kind_comparisons(text: str) -> list[tuple[int, str]]:
+    """``(line, source)`` of every comparison of a kind with the name of a map kind, and of
+    every comparison of a map's kind with anything, in ``text``."""
+    out = []
+    for node in ast.walk(ast.parse(text)):
+        if isinstance(node, ast.Compare):
+            sides = [node.left, *node.comparators]
+            by_name = any(_is_kind(s) for s in sides) and any(_names_a_map_kind(s) for s in sides)
+            if by_name or any(_is_map_kind(s) for s in sides):
+                out.append((node.lineno, ast.unparse(node)))
+        elif isinstance(node, ast.Match) and (_is_map_kind(node.subject) or (
+                _is_kind(node.subject))):
+            out.append((node.lineno, f"match {ast.unparse(node.subject)}"))
+    return out
+
+
+def test_the_kind_comparisons_are_found():
+    """The check itself: each way of dispatching on a map kind by its name is caught."""
+    found = kind_comparisons('if sc.map.kind == "terrain": pass\n'
+                             'if m.kind in ("cross", "three_roads"): pass\n'
+                             'if self.kind != "array": pass\n'
+                             'if kind == "cross": pass\n'
+                             'if scenario.map.kind is TERRAIN: pass\n'
+                             'match sc.map.kind:\n    case "cross": pass\n')
+    assert sorted(line for line, _ in found) == [1, 2, 3, 4, 5, 6]
+    assert kind_comparisons('if dp.kind == PARTICLES: pass\nmap_kind(sc.map.kind).build()\n'
+                            'if f.get("kind") != "uav": pass\nif kind == "vector": pass\n'
+                            ) == []
+
+
+def test_no_map_kind_is_dispatched_by_name_outside_the_registry():
+    mods = _modules()
+    assert MAP_KIND_REGISTRY in mods
+    bad = [(m, line, src) for m, p in sorted(mods.items()) if m != MAP_KIND_REGISTRY
+           for line, src in kind_comparisons(p.read_text())]
+    assert not bad, ("map kinds compared by name outside hmapsearch.mapkinds (ask "
+                     f"map_kind(name) instead): {bad}")

@@ -8,8 +8,6 @@ terrain, density); the engine (:mod:`hmapsearch.sim`) knows no scenario.
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 
 from hmapsearch import guards
@@ -18,7 +16,8 @@ from hmapsearch.density import gaussian_initial, plan_step
 from hmapsearch.density.model import DensityModel, ParticleCloud, density_model
 from hmapsearch.errors import HmapsearchError
 from hmapsearch.grid import Grid
-from hmapsearch.hmap import HospitabilityMap, cross, three_roads, validate_hmap_array
+from hmapsearch.hmap import HospitabilityMap
+from hmapsearch.mapkinds import check_map_memory, map_kind
 from hmapsearch.planners.base import Planner
 from hmapsearch.scenario import Scenario
 from hmapsearch.searchmap import static_prior, target_map
@@ -27,49 +26,22 @@ from hmapsearch.vehicle import VehicleStart, corner_starts
 
 
 def build_map(scenario: Scenario) -> HospitabilityMap:
-    """The scenario's hospitability map."""
-    guards.check_map(scenario)  # before anything is allocated
+    """The scenario's hospitability map (refused first if one trial could not hold it)."""
     m = scenario.map
-    if m.kind == "cross":
-        return cross(m.n, m.width, c=m.c)
-    if m.kind == "three_roads":
-        return three_roads(m.n, m.width, angles=tuple(m.angles), c=m.c)
-    if m.kind == "terrain":
-        return build_terrain_map(scenario).hmap
-    path = Path(scenario.base_dir) / str(m.file)
-    try:
-        arr = np.load(path, allow_pickle=False)
-    except (OSError, ValueError) as exc:
-        raise HmapsearchError(f"map.file {str(path)!r}: cannot read a .npy array: {exc}") from None
-    return HospitabilityMap(values=validate_hmap_array(arr, name=f"map.file {path.name!r}"))
+    check_map_memory(m, scenario.base_dir, scenario.vehicles.count)  # before any allocation
+    return map_kind(m.kind).build(m, scenario.base_dir)
 
 
 def build_terrain_map(scenario: Scenario):
-    """The :class:`hmapsearch.terrain.build.TerrainMap` of a ``terrain`` scenario (cached)."""
-    from hmapsearch.terrain import require_geo
-
-    require_geo("map.kind = 'terrain'")
-    from hmapsearch.terrain.build import build_terrain_file
-
-    return build_terrain_file(Path(scenario.base_dir) / str(scenario.map.layers))
+    """The :class:`hmapsearch.terrain.build.TerrainMap` that places the scenario's map on the
+    Earth (cached), or ``None`` for a map kind without one."""
+    return map_kind(scenario.map.kind).georeference(scenario.map, scenario.base_dir)
 
 
 def terrain_last_known(scenario: Scenario, grid: Grid) -> tuple[float, float] | None:
-    """The last sighting given in lon/lat or the grid CRS on a terrain map, in world units."""
-    m = scenario.map
-    if m.kind != "terrain" or (m.last_known_lonlat is None and m.last_known_xy is None):
-        return None
-    tm = build_terrain_map(scenario)
-    if m.last_known_lonlat is not None:
-        col, row = tm.lonlat_to_cell(*m.last_known_lonlat)
-        given = f"map.last_known_lonlat {list(m.last_known_lonlat)!r}"
-    else:
-        col, row = tm.xy_to_cell(*m.last_known_xy)
-        given = f"map.last_known_xy {list(m.last_known_xy)!r}"
-    if not grid.contains(col, row):
-        e = [round(v, 1) for v in tm.extent]
-        raise HmapsearchError(f"{given} lies outside the map's extent {e} (grid CRS)")
-    return (col, row)
+    """The last sighting given in the map section (lon/lat or the grid CRS on a terrain map),
+    in world units; ``None`` when it is not given there."""
+    return map_kind(scenario.map.kind).last_known(scenario.map, scenario.base_dir, grid)
 
 
 def _last_known(sc: Scenario, h: HospitabilityMap) -> tuple[float, float]:

@@ -186,20 +186,9 @@ def _input_files(sc: Scenario) -> Iterator[tuple[str, Path]]:
     """``(label, path)`` of every file a resolved scenario reads: the map's array or layers
     file and the files it names, the planner module. Labels are the values as written, so
     the digest does not depend on where the scenario folder lies."""
-    base = Path(sc.base_dir)
-    if sc.map.kind == "array" and sc.map.file:
-        yield f"map.file={sc.map.file}", base / sc.map.file
-    if sc.map.kind == "terrain" and sc.map.layers:
-        layers = base / sc.map.layers
-        yield f"map.layers={sc.map.layers}", layers
-        if layers.is_file():
-            from hmapsearch.terrain.config import load_layers
+    from hmapsearch.mapkinds import map_kind
 
-            cfg = load_layers(layers)
-            for what in ("roads", "landcover", "dem", "water"):
-                spec = getattr(cfg, what)
-                if spec is not None:
-                    yield f"{what}.file={spec.file}", cfg.path(spec.file)
+    yield from map_kind(sc.map.kind).input_files(sc.map, sc.base_dir)
     if sc.planner.module:
         from hmapsearch.planners.registry import module_file
 
@@ -286,12 +275,13 @@ def _resolve(scenario: Scenario, names: list[str | None]) -> dict[str | None, Sc
 def _per_worker_bytes(resolved: dict[str | None, Scenario]) -> int:
     """The largest trial of the variants, by map size and vehicle count."""
     from hmapsearch import guards
+    from hmapsearch.mapkinds import map_kind
 
     sizes = {}
     for sc in resolved.values():
         key = (sc.map.kind, sc.map.n, sc.map.file, sc.vehicles.count)
         if key not in sizes:
-            shape = guards.map_shape(sc)
+            shape = map_kind(sc.map.kind).shape(sc.map, sc.base_dir)
             sizes[key] = 0 if shape is None else guards.trial_bytes(*shape, sc.vehicles.count)
     return max(sizes.values(), default=0)
 

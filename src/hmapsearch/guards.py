@@ -193,38 +193,6 @@ def npy_shape(path: Path, name: str) -> tuple[tuple[int, ...], np.dtype]:
     return tuple(shape), dtype
 
 
-def map_shape(scenario: Scenario) -> tuple[int, int] | None:
-    """``(ny, nx)`` of a scenario's map without building it (``None`` for terrain maps, whose
-    size is checked when the layers are read).
-
-    Raises:
-        HmapsearchError: a ``.npy`` map that is not a 2-D array, truncated, or not ``.npy``.
-    """
-    m = scenario.map
-    if m.kind in ("cross", "three_roads"):
-        return (m.n, m.n)
-    if m.kind == "array":
-        path = Path(scenario.base_dir) / str(m.file)
-        shape, _ = npy_shape(path, "map.file")
-        if len(shape) != 2:
-            raise HmapsearchError(f"map.file {path.name!r} must be a 2-D array, got shape "
-                                  f"{shape}")
-        return (int(shape[0]), int(shape[1]))
-    return None
-
-
-def check_map(scenario: Scenario) -> None:
-    """Refuse a map that one trial could not hold in memory, before it is built."""
-    shape = map_shape(scenario)
-    if shape is None:
-        return
-    ny, nx = shape
-    m = scenario.map
-    field = f"map.n = {m.n}" if m.kind != "array" else f"map.file {m.file!r}"
-    check_memory(trial_bytes(ny, nx, scenario.vehicles.count),
-                 f"{field}: one trial on a {nx} x {ny} map", "use a smaller map")
-
-
 def check_recording(ny: int, nx: int, vehicles: int, steps: int, snapshots: int) -> None:
     """Refuse a recorded trial (``run``) whose snapshots and paths would not fit."""
     check_memory(recording_bytes(ny, nx, vehicles, steps, snapshots),

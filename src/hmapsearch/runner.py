@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from hmapsearch.assemble import build_setup
+from hmapsearch.mapkinds import map_kind
 from hmapsearch.outputs import write_text
 from hmapsearch.scenario import Scenario, load_scenario
 from hmapsearch.sim import DensityTracker, TrialResult, TrialSetup, run_trial, trial_seed
@@ -58,7 +59,7 @@ def run_one(sc: Scenario, out: Path, *, gif: bool = True, index: int = 0
     written.append(plot.fig4_paths(h, result.paths, setup.modes, out / "fig4_paths.png",
                                    last_known=setup.last_known, target_path=result.target_path,
                                    found_at=found_at, static=sc.target.static))
-    if sc.map.kind == "terrain":
+    if map_kind(sc.map.kind).georeference(sc.map, sc.base_dir) is not None:
         written += write_geo_outputs(sc, setup, result, out)
     if gif:
         ks = sorted(frames.snapshots)
@@ -91,6 +92,8 @@ def write_geo_outputs(sc: Scenario, setup: TrialSetup, result: TrialResult, out:
     from hmapsearch.terrain.io import write_geojson, write_geotiff, write_netcdf
 
     tm = build_terrain_map(sc)
+    if tm is None:
+        return []
     snaps = {s: result.snapshots[s] for s in sc.run.snapshots if s in result.snapshots}
     files = [write_geotiff(out / "hmap.tif", tm.hmap.values, tm, ["hospitability"])]
     if snaps:

@@ -13,33 +13,22 @@ from typing import Any
 from hmapsearch.density.cloud import ParticleModel
 from hmapsearch.density.ftcs import BOUNDARIES, HMAP_MODES
 from hmapsearch.errors import HmapsearchError
+from hmapsearch.mapkinds import kind_only, map_kind
 from hmapsearch.planners.registry import get_planner, import_planners, is_builtin, planner_class
 from hmapsearch.searchmap import StaticTarget
 from hmapsearch.sim.setup import CLOCKS
 from hmapsearch.target import MOTIONS as TARGET_MOTIONS
 from hmapsearch.validate import boolean, choice, integer, number, pair
 
-MAP_KINDS = ("cross", "three_roads", "array", "terrain")
 DENSITY_MODELS = ("diffusion", "particles")
 #: The ``density.*`` keys of the particle model (:class:`ParticleModel`'s fields).
 PARTICLE_KEYS = ("particles", "motion", "speed", "turn_prob", "road_share", "ess", "jitter",
                  "speed_jitter", "reseed_below")
 _PARTICLE_DEFAULTS = ParticleModel()
-#: Keys that only some map kinds read (every other key applies to every kind). A scenario file
-#: that gives one for another kind is refused, not ignored.
-KIND_ONLY: dict[str, tuple[str, ...]] = {
-    "map.n": ("cross", "three_roads"),
-    "map.width": ("cross", "three_roads"),
-    "map.c": ("cross", "three_roads"),
-    "map.angles": ("three_roads",),
-    "map.file": ("array",),
-    "map.layers": ("terrain",),
-    "map.last_known_lonlat": ("terrain",),
-    "map.last_known_xy": ("terrain",),
-    "map.start_time": ("terrain",),
-    "map.step_seconds": ("terrain",),
-    "target.start_radius": ("array", "terrain"),  # maps with a road network start on it
-}
+#: Keys that only some map kinds read (every other key applies to every kind), from the map
+#: kinds (:mod:`hmapsearch.mapkinds`). A scenario file that gives one for another kind is
+#: refused, not ignored.
+KIND_ONLY: dict[str, tuple[str, ...]] = kind_only()
 
 
 # ---------------------------------------------------------------------------- sections
@@ -75,16 +64,11 @@ class MapConfig:
     step_seconds: float = 1.0
 
     def __post_init__(self) -> None:
-        choice(self.kind, "map.kind", MAP_KINDS)
+        kind = map_kind(self.kind)
         integer(self.n, "map.n", lo=3, hi=100_000)
         number(self.width, "map.width", lo=0, lo_open=True, hi=self.n)
         number(self.c, "map.c", lo=0, lo_open=True)
-        if self.kind == "three_roads" and len(self.angles) != 3:
-            raise HmapsearchError(f"map.angles must hold 3 angles, got {list(self.angles)!r}")
-        if self.kind == "array" and not self.file:
-            raise HmapsearchError("map.file must name a .npy file when map.kind = 'array'")
-        if self.kind == "terrain" and not self.layers:
-            raise HmapsearchError("map.layers must name a layers file when map.kind = 'terrain'")
+        kind.check(self)
         if self.last_known_lonlat is not None:
             lon, lat = pair(self.last_known_lonlat, "map.last_known_lonlat")
             if not (-180 <= lon <= 180 and -90 <= lat <= 90):
@@ -96,9 +80,10 @@ class MapConfig:
                 raise HmapsearchError("map.last_known_lonlat and map.last_known_xy both give the "
                                       "last sighting: give one of them")
         for key in ("last_known_lonlat", "last_known_xy"):
-            if getattr(self, key) is not None and self.kind != "terrain":
+            if getattr(self, key) is not None and f"map.{key}" not in kind.keys:
+                readers = " or ".join(repr(k) for k in KIND_ONLY.get(f"map.{key}", ()))
                 raise HmapsearchError(
-                    f"map.{key} is for map.kind = 'terrain', not {self.kind!r}: on this map "
+                    f"map.{key} is for map.kind = {readers}, not {self.kind!r}: on this map "
                     "give the last sighting as density.last_known = [x, y] in cells")
         if not isinstance(self.start_time, str):
             raise HmapsearchError(f"map.start_time must be a string, got {self.start_time!r}")

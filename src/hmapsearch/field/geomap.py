@@ -129,12 +129,14 @@ def _placed(h: HospitabilityMap, origin: tuple[float, float], cell: float) -> Te
 def _from_scenario(name: str, mission: Mission, cell: float) -> FieldMap:
     from hmapsearch import catalog
     from hmapsearch.assemble import build_map
+    from hmapsearch.mapkinds import map_kind
     from hmapsearch.scenario import load_scenario
 
     path = catalog.resolve(name, mission.base_dir, what="map.scenario")
     sc = load_scenario(path).resolve()
-    if sc.map.kind == "terrain":
-        return _from_layers(Path(sc.base_dir) / str(sc.map.layers), cell)
+    layers = map_kind(sc.map.kind).layers(sc.map, sc.base_dir)
+    if layers is not None:
+        return _from_layers(layers, cell)
     h = build_map(sc)
     return FieldMap(tm=_placed(h, mission.map.origin_lonlat, cell), roads=h.values > 0,
                     dem=None, source=f"{sc.map.kind} map of {path.stem}")

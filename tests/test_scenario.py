@@ -161,3 +161,20 @@ def test_planner_module_registers_your_planner(tmp_path, monkeypatch):
     p = write(tmp_path, '[planner]\nname = "x"\nmodule = "nowhere.py"\n', "n.toml")
     with pytest.raises(HmapsearchError, match=r"planner.module 'nowhere.py': no such file"):
         build_setup(load_scenario(p))
+
+
+def test_one_digest_function_keys_the_store_the_scenario_and_the_pairing():
+    """One function, its purpose an argument; the values those the committed results carry
+    (``results/reproduce.json``: table1's store digest), so old stores still open."""
+    from hmapsearch.experiment import store_digest
+    from hmapsearch.scenario import digest
+
+    sc = load_scenario(paper_scenario("table1"))
+    assert digest(sc, "store") == store_digest(sc) == "f74bd2d78304b5b4"
+    assert digest(sc, "scenario") == sc.digest() == "451af716374b04ed"
+    pairing = {n: digest(sc.resolve(n), "pairing") for n in sc.variant_names()}
+    assert pairing["ppp/1"] == pairing["lawnmower/1"] == "06c9253161bbd57d"  # planner only
+    assert pairing["ppp/1"] != pairing["ppp/2"]
+    assert len({digest(sc, p) for p in ("store", "scenario", "pairing")}) == 3
+    with pytest.raises(ValueError, match="digest purpose"):
+        digest(sc, "stor")

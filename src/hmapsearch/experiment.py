@@ -10,21 +10,18 @@ cluster. Every finished chunk is written to the results store at once.
 
 from __future__ import annotations
 
-import hashlib
-import json
 import math
 import os
 import time
 from collections.abc import Iterator
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
 
 from hmapsearch.backends import DaskBackend, InlineBackend, LocalBackend, wait_any
 from hmapsearch.errors import HmapsearchError
-from hmapsearch.scenario import Scenario
+from hmapsearch.scenario import Scenario, digest
 from hmapsearch.stats import PairedComparison, compare
 from hmapsearch.store import Store
 
@@ -118,17 +115,9 @@ class ExperimentResult:
 
 
 def _pair_key(scenario: Scenario) -> str:
-    """A resolved variant's parameters but the planner's and the density model's (a search
-    method is a planner on a density): equal keys, comparable variants."""
-    import json
-
-    from hmapsearch.scenario import PARTICLE_KEYS
-
-    d = scenario.to_dict()
-    d.pop("planner", None)
-    for key in ("model", *PARTICLE_KEYS):  # present for the particle density only
-        d["density"].pop(key, None)
-    return json.dumps(d, sort_keys=True, default=str)
+    """The :func:`~hmapsearch.scenario.digest` of a resolved variant for ``"pairing"``: equal
+    keys, comparable variants."""
+    return digest(scenario, "pairing")
 
 
 def paired_comparisons(summaries: list[VariantSummary],
@@ -160,60 +149,11 @@ def paired_comparisons(summaries: list[VariantSummary],
 
 
 
-_HASHES: dict[tuple[str, int, int], str] = {}
-
-
-def _file_hash(path: Path) -> str | None:
-    """SHA-256 of a file's contents (cached by path, size and modification time)."""
-    try:
-        st = path.stat()
-    except OSError:
-        return None
-    key = (str(path), st.st_size, st.st_mtime_ns)
-    if key not in _HASHES:
-        h = hashlib.sha256()
-        try:
-            with open(path, "rb") as fh:
-                for block in iter(lambda: fh.read(1 << 20), b""):
-                    h.update(block)
-        except OSError:
-            return None
-        _HASHES[key] = h.hexdigest()
-    return _HASHES[key]
-
-
-def _input_files(sc: Scenario) -> Iterator[tuple[str, Path]]:
-    """``(label, path)`` of every file a resolved scenario reads: the map's array or layers
-    file and the files it names, the planner module. Labels are the values as written, so
-    the digest does not depend on where the scenario folder lies."""
-    from hmapsearch.mapkinds import map_kind
-
-    yield from map_kind(sc.map.kind).input_files(sc.map, sc.base_dir)
-    if sc.planner.module:
-        from hmapsearch.planners.registry import module_file
-
-        f = module_file(sc.planner.module, sc.base_dir)
-        if f is not None:
-            yield f"planner.module={sc.planner.module}", f
-
-
-_FILE_KEYS = ("map.kind", "map.file", "map.layers", "planner.module")
-
-
 def store_digest(scenario: Scenario) -> str:
-    """The digest a store is keyed by: every parameter, the seed, the variants, the contents
-    of every file the scenario and its variants read (map array, layers and GIS files, planner
-    module) and the package's version: all that determines a trial's result."""
-    from hmapsearch import __version__
-
-    scs = [scenario] + [scenario.apply_variant(v) for v in scenario.variants
-                        if any(k in _FILE_KEYS for k, _ in v.set)]
-    files = {label: _file_hash(path) for sc in scs for label, path in _input_files(sc)}
-    blob = json.dumps([scenario.to_dict(), [(v.name, v.planner, v.converging, list(v.set))
-                                            for v in scenario.variants],
-                       {"version": __version__, "files": files}],
-                      sort_keys=True, default=str)
-    return hashlib.sha256(blob.encode()).hexdigest()[:16]
+    """The digest a store is keyed by: :func:`~hmapsearch.scenario.digest` for ``"store"``
+    (every parameter, the seed, the variants, the contents of every file the scenario and its
+    variants read, and the package's version: all that determines a trial's result)."""
+    return digest(scenario, "store")
 
 
 def summarise(values_found: list[bool], t_values: list[int], *, variant: str, planner: str,

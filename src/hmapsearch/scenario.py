@@ -28,6 +28,7 @@ import dataclasses
 import hashlib
 import json
 import math
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -96,9 +97,9 @@ class Scenario:
         return d
 
     def digest(self) -> str:
-        """A hash of the parameters: equal for equal models, whatever the file."""
-        blob = json.dumps(self.to_dict(), sort_keys=True, separators=(",", ":"))
-        return hashlib.sha256(blob.encode()).hexdigest()[:16]
+        """A hash of the parameters: equal for equal models, whatever the file
+        (:func:`digest` for ``"scenario"``)."""
+        return digest(self, "scenario")
 
     def variant_names(self) -> list[str]:
         return [v.name for v in self.variants]
@@ -147,6 +148,91 @@ class Scenario:
             current.update(values)
             out = dataclasses.replace(out, **{section: _build(cls, current, section)})
         return out
+
+
+# ---------------------------------------------------------------------------- the digest
+#: What a digest tells apart (:func:`digest`).
+PURPOSES = ("scenario", "store", "pairing")
+#: Keys whose change in a variant may change the files a scenario reads.
+_FILE_KEYS = ("map.kind", "map.file", "map.layers", "planner.module")
+_HASHES: dict[tuple[str, int, int], str] = {}
+
+
+def digest(scenario: Scenario, purpose: str) -> str:
+    """The one hash of a scenario, 16 hex digits of SHA-256 over its parameters as sorted JSON;
+    ``purpose`` says what it must tell apart:
+
+    - ``"scenario"``: the model of a resolved scenario (its parameters and name), whatever the
+      file; run records carry it.
+    - ``"store"``: all that determines a trial's result, the key of a results store: every
+      parameter, the seed, the variants, the contents of every file the scenario and its
+      variants read (map array, layers and GIS files, planner module) and the package's
+      version.
+    - ``"pairing"``: a resolved variant's parameters but the planner's and the density
+      model's (a search method is a planner on a density): variants with equal pairing
+      digests meet the same targets and are compared trial by trial.
+
+    The values are those of the JSON texts hashed before there was one function (each
+    purpose keeps its separators), so existing stores and records still match.
+    """
+    if purpose == "scenario":
+        payload, separators = scenario.to_dict(), (",", ":")
+    elif purpose == "store":
+        payload, separators = _store_payload(scenario), None
+    elif purpose == "pairing":
+        payload, separators = scenario.to_dict(), None
+        payload.pop("planner", None)
+        for key in ("model", *PARTICLE_KEYS):  # present for the particle density only
+            payload["density"].pop(key, None)
+    else:
+        raise ValueError(f"digest purpose must be one of {', '.join(PURPOSES)}, got {purpose!r}")
+    blob = json.dumps(payload, sort_keys=True, separators=separators, default=str)
+    return hashlib.sha256(blob.encode()).hexdigest()[:16]
+
+
+def _store_payload(scenario: Scenario) -> list[Any]:
+    from hmapsearch import __version__
+
+    scs = [scenario] + [scenario.apply_variant(v) for v in scenario.variants
+                        if any(k in _FILE_KEYS for k, _ in v.set)]
+    files = {label: file_hash(path) for sc in scs for label, path in input_files(sc)}
+    return [scenario.to_dict(), [(v.name, v.planner, v.converging, list(v.set))
+                                 for v in scenario.variants],
+            {"version": __version__, "files": files}]
+
+
+def file_hash(path: Path) -> str | None:
+    """SHA-256 of a file's contents (cached by path, size and modification time), ``None``
+    when it cannot be read."""
+    try:
+        st = path.stat()
+    except OSError:
+        return None
+    key = (str(path), st.st_size, st.st_mtime_ns)
+    if key not in _HASHES:
+        h = hashlib.sha256()
+        try:
+            with open(path, "rb") as fh:
+                for block in iter(lambda: fh.read(1 << 20), b""):
+                    h.update(block)
+        except OSError:
+            return None
+        _HASHES[key] = h.hexdigest()
+    return _HASHES[key]
+
+
+def input_files(sc: Scenario) -> Iterator[tuple[str, Path]]:
+    """``(label, path)`` of every file a resolved scenario reads: its map's (see
+    :meth:`hmapsearch.mapkinds.MapKind.input_files`) and the planner module. Labels are the
+    values as written, so the digest does not depend on where the scenario folder lies."""
+    from hmapsearch.mapkinds import map_kind
+    from hmapsearch.planners.registry import module_file
+
+    yield from map_kind(sc.map.kind).input_files(sc.map, sc.base_dir)
+    if sc.planner.module:
+        f = module_file(sc.planner.module, sc.base_dir)
+        if f is not None:
+            yield f"planner.module={sc.planner.module}", f
 
 
 # ---------------------------------------------------------------------------- TOML loading

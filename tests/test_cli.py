@@ -83,3 +83,36 @@ def test_argument_errors_are_one_line(tmp_path):
                               capture_output=True, text=True, timeout=120)
         assert proc.returncode == 2
         assert proc.stderr.count("\n") == 1 and proc.stderr.startswith("hmapsearch: error: ")
+
+
+#: Modules that building the parser must not import: the kernels, the model and the plots.
+HEAVY = ("numba", "matplotlib", "scipy", "hmapsearch.planners", "hmapsearch.sim",
+         "hmapsearch.density", "hmapsearch.env", "hmapsearch.scenario", "hmapsearch.terrain")
+
+
+def test_help_imports_no_kernel_module():
+    """``hmapsearch --help`` (and a command's ``--help``) builds the whole parser and imports
+    none of the model: the commands import what they need when they run."""
+    code = ("import sys\nfrom hmapsearch.cli import main\nfor argv in (['--help'], ['mc', "
+            "'--help'], ['figure', 'cloud', '--help']):\n    try:\n        main(argv)\n"
+            "    except SystemExit:\n        pass\n"
+            "print(*('MOD:' + m for m in sorted(sys.modules)))\n")
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          check=True)
+    loaded = [w[4:] for w in proc.stdout.split() if w.startswith("MOD:")]
+    assert "hmapsearch.cli" in loaded and "usage: hmapsearch" in proc.stdout
+    heavy = [m for m in loaded if any(m == h or m.startswith(h + ".") for h in HEAVY)]
+    assert not heavy, f"--help imports {heavy}"
+    ours = [m for m in loaded if m.startswith("hmapsearch")]
+    assert len(ours) <= 10, ours
+
+
+def test_the_figure_defaults_named_in_the_help_are_the_figures():
+    from hmapsearch.cli import build_parser
+    from hmapsearch.cloud_figure import DIFFUSION, PARTICLES
+
+    parser = build_parser()
+    fig = parser._subparsers._group_actions[0].choices["figure"]
+    cloud = fig._subparsers._group_actions[0].choices["cloud"]
+    text = cloud.format_help()
+    assert f"({DIFFUSION})" in text and f"({PARTICLES})" in text

@@ -377,7 +377,7 @@ def _detach_stdout() -> None:
 
 def main(argv: list[str] | None = None) -> int:
     from hmapsearch import _jitcache
-    from hmapsearch.planners.registry import consent
+    from hmapsearch.consent import consent
 
     parser = build_parser()
     args = parser.parse_args(argv)

@@ -8,10 +8,11 @@ from hmapsearch.cli_args import Parser, allow_code_flag, nonneg_int
 
 
 def _figure_cloud(args: argparse.Namespace) -> int:
-    from hmapsearch.cloud_figure import from_command, summary
+    from hmapsearch.cloud_figure import DIFFUSION, PARTICLES, from_command, summary
 
     print(summary(from_command(args.scenario, args.out, trial=args.trial, seed=args.seed,
-                               diffusion=args.diffusion, particles=args.particles,
+                               diffusion=args.diffusion or DIFFUSION,
+                               particles=args.particles or PARTICLES,
                                steps=args.steps, binned=args.binned)))
     return 0
 
@@ -57,16 +58,15 @@ def add_results_commands(sub) -> None:
 
 def add_figure_commands(sub) -> None:
     """``figure cloud``."""
-    from hmapsearch.cloud_figure import DIFFUSION, PARTICLES
-
     p = sub.add_parser("figure", help="figures of one trial")
     fsub = p.add_subparsers(dest="figure_command", required=True, parser_class=Parser)
     q = fsub.add_parser("cloud", help="the particle cloud beside the diffusion of one trial")
     q.add_argument("scenario", help="scenario with both variants (particles/table2)")
     q.add_argument("--trial", type=nonneg_int, default=0, help="trial index I (0)")
     q.add_argument("--seed", type=nonneg_int, help="root seed (default: the scenario's)")
-    q.add_argument("--diffusion", default=DIFFUSION, help=f"diffusion variant ({DIFFUSION})")
-    q.add_argument("--particles", default=PARTICLES, help=f"particle variant ({PARTICLES})")
+    # the defaults are the figure's (hmapsearch.cloud_figure), named here without importing it
+    q.add_argument("--diffusion", help="diffusion variant (road/ppp-diffusion/1)")
+    q.add_argument("--particles", help="particle variant (road/ppp-ti-particles/1)")
     q.add_argument("--steps", help="comma-separated steps (the reach step, +25, +75, +150)")
     q.add_argument("--binned", action="store_true", help="binned particle density underneath")
     q.add_argument("--out", help="PNG or PDF file (out/<scenario>/cloud-trial<I>.png)")

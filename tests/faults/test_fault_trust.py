@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 from faultkit import assert_one_line, cli, write_planner
 
+from hmapsearch import consent
 from hmapsearch.errors import HmapsearchError
 from hmapsearch.experiment import run_experiment, store_digest
 from hmapsearch.planners import base, registry
@@ -18,7 +19,7 @@ MARK = "import pathlib\npathlib.Path(__file__).with_name('ran').write_text('x')\
 @pytest.fixture(autouse=True)
 def _no_consent(monkeypatch):
     monkeypatch.delenv(registry.ALLOW_CODE_ENV, raising=False)
-    monkeypatch.setattr(registry, "_ALLOW_CODE", [False])
+    monkeypatch.setattr(consent, "_ALLOW_CODE", [False])
 
 
 def test_scenario_code_is_refused_without_consent_and_never_runs(tmp_path):

@@ -3,14 +3,14 @@ their parameters (validated once, by the planner class)."""
 
 from __future__ import annotations
 
-import contextlib
 import importlib
 import importlib.util
-import os
 import re
-from collections.abc import Iterator
 from pathlib import Path
 
+from hmapsearch.consent import ALLOW_CODE_ENV, code_allowed
+from hmapsearch.consent import allow_code as allow_code  # re-exported
+from hmapsearch.consent import consent as consent  # re-exported
 from hmapsearch.errors import HmapsearchError
 from hmapsearch.planners.base import Planner, registered_planners
 from hmapsearch.planners.beam import BeamPlanner
@@ -21,37 +21,7 @@ BUILTIN = (PPPPlanner, GreedyPlanner, BeamPlanner, RandomPlanner, ExhaustiveRoad
            LawnmowerPlanner)
 
 _IMPORTED: dict[str, object] = {}
-#: Set to ``1`` to let scenarios run the planner modules they name (as ``--allow-code`` does).
-ALLOW_CODE_ENV = "HMAPSEARCH_ALLOW_CODE"
-_ALLOW_CODE = [False]
 _DOTTED = re.compile(r"[A-Za-z_][A-Za-z0-9_]*(\.[A-Za-z_][A-Za-z0-9_]*)*")
-
-
-def allow_code(allowed: bool = True) -> None:
-    """Let (or stop letting) scenarios import the planner modules they name, in this process.
-
-    Code named in a scenario runs only with this consent, given by ``--allow-code`` on the
-    command line, by ``HMAPSEARCH_ALLOW_CODE=1``, or by calling this function.
-    """
-    _ALLOW_CODE[0] = bool(allowed)
-
-
-@contextlib.contextmanager
-def consent(allowed: bool) -> Iterator[None]:
-    """Within the block, the consent of :func:`allow_code` is given when ``allowed`` (as a task
-    carries it to a worker process); afterwards it is what it was."""
-    before = _ALLOW_CODE[0]
-    _ALLOW_CODE[0] = before or bool(allowed)
-    try:
-        yield
-    finally:
-        _ALLOW_CODE[0] = before
-
-
-def code_allowed() -> bool:
-    """Whether scenarios may import the planner modules they name (see :func:`allow_code`)."""
-    env = os.environ.get(ALLOW_CODE_ENV, "").strip().lower()
-    return _ALLOW_CODE[0] or env in ("1", "true", "yes")
 
 
 def module_file(module: str, base_dir: str = ".") -> Path | None:

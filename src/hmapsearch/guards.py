@@ -302,30 +302,49 @@ def check_last_known(values: np.ndarray, cell: tuple[int, int], where: tuple[flo
 
 # ---------------------------------------------------------------------------- user planners
 def _origin(exc: BaseException) -> str:
-    """``file:line`` of the frame that raised, for the message."""
+    """``file:line`` of the frame that raised, for the message (none when that is the call
+    into the user's code itself, a wrong signature say)."""
     frames = traceback.extract_tb(exc.__traceback__)
-    if not frames:
+    if not frames or Path(frames[-1].filename).parent == Path(__file__).parent:
         return ""
     f = frames[-1]
     return f" (at {Path(f.filename).name}:{f.lineno})"
 
 
-def call_planner(planner: Planner, state: SimState) -> Any:
-    """``planner.plan(state)``, with anything it raises turned into one line naming the
-    planner, the step and the vehicles (a write to the read-only state among them)."""
+def planner_error(cls: type, name: str, method: str, exc: BaseException, where: str = "",
+                  after: str = "") -> HmapsearchError:
+    """The one line for ``exc`` raised by ``cls.method`` of the user's planner ``name``: the
+    class, the method and the message (``where`` it was, where it was raised, ``after``)."""
+    who = f"planner {name!r} ({cls.__name__}.{method}){where}"
+    if isinstance(exc, SystemExit):
+        what = f"called sys.exit({exc.code!r})"
+    elif isinstance(exc, ValueError) and "read-only" in str(exc):
+        what = f"wrote to the state, which is read-only: {exc}"
+    else:
+        what = f"raised {type(exc).__name__}: {exc}"
+    return HmapsearchError(f"{who} {what}{_origin(exc)}{after}")
+
+
+def planner_method(planner: Planner, method: str, *args: Any, where: str = "",
+                   attribute: bool = False) -> Any:
+    """``planner.method(*args)`` (the attribute's value when ``attribute``, for a property),
+    with anything it raises but a :class:`HmapsearchError` turned into one line by
+    :func:`planner_error`."""
     try:
-        return planner.plan(state)
+        value = getattr(planner, method)
+        return value if attribute else value(*args)
     except HmapsearchError:
         raise
     except (Exception, SystemExit) as exc:
-        who = f"planner {planner.name!r} at step {state.k} (vehicles {list(state.controlled)})"
-        if isinstance(exc, SystemExit):
-            raise HmapsearchError(f"{who} called sys.exit({exc.code!r}){_origin(exc)}") from None
-        if isinstance(exc, ValueError) and "read-only" in str(exc):
-            raise HmapsearchError(f"{who} wrote to the state, which is read-only: {exc}"
-                                  f"{_origin(exc)}") from None
-        raise HmapsearchError(f"{who} raised {type(exc).__name__}: {exc}{_origin(exc)}"
-                              ) from None
+        raise planner_error(type(planner), planner.name, method, exc, where) from None
+
+
+def call_planner(planner: Planner, state: SimState) -> Any:
+    """``planner.plan(state)``, with anything it raises turned into one line naming the
+    planner, its class, the step and the vehicles (a write to the read-only state among
+    them)."""
+    return planner_method(planner, "plan", state,
+                          where=f" at step {state.k} (vehicles {list(state.controlled)})")
 
 
 def _turn(name: str, v: int, t: Any) -> int:

@@ -13,6 +13,7 @@ from typing import Any
 from hmapsearch.density.cloud import ParticleModel
 from hmapsearch.density.ftcs import BOUNDARIES, HMAP_MODES
 from hmapsearch.errors import HmapsearchError
+from hmapsearch.guards import planner_error
 from hmapsearch.planners.registry import get_planner, import_planners, is_builtin, planner_class
 from hmapsearch.searchmap import StaticTarget
 from hmapsearch.sim.setup import CLOCKS
@@ -324,9 +325,11 @@ class PlannerConfig:
     def _instantiate(self, cls: type):
         try:
             return cls(**self.kwargs(cls))
-        except TypeError as exc:
-            raise HmapsearchError(f"planner {self.name!r}: {exc} (planner.params "
-                                  f"{dict(self.params)!r})") from None
+        except HmapsearchError:
+            raise
+        except (Exception, SystemExit) as exc:  # the class's own refusal, whatever its type
+            raise planner_error(cls, self.name, "__init__", exc,
+                                after=f" (planner.params {dict(self.params)!r})") from None
 
 
 @dataclass(frozen=True, kw_only=True, slots=True)

@@ -13,7 +13,7 @@ from hmapsearch.sim import run_trial
 
 CASES = [
     ("raise ZeroDivisionError('boom')",
-     r"planner 'mine' at step 0 \(vehicles \[2\]\) raised ZeroDivisionError: boom "
+     r"planner 'mine' \(Mine.plan\) at step 0 \(vehicles \[2\]\) raised ZeroDivisionError: boom "
      r"\(at mine.py:5\)"),
     ("return {v: float('nan')}", r"planner 'mine' returned turn nan for vehicle 2"),
     ("return {v: 'left'}", r"planner 'mine' returned turn 'left' for vehicle 2"),
@@ -24,10 +24,12 @@ CASES = [
     ("return {v: 0, 7: 0}", r"must return a turn for vehicles \[2\], got one for \[2, 7\]"),
     ("return {v: 5}", r"planner 'mine' returned turn 5 for vehicle 2 at \(row 55, col 55, "
                       r"heading 5\): not admissible"),
-    ("state.density[0, 0] = 1.0", r"planner 'mine' at step 0 \(vehicles \[2\]\) wrote to the "
+    ("state.density[0, 0] = 1.0", r"planner 'mine' \(Mine.plan\) at step 0 \(vehicles \[2\]\) "
+                                  r"wrote to the "
                                   r"state, which is read-only"),
     ("state.positions[v] = 0", r"wrote to the state, which is read-only"),
-    ("raise SystemExit(0)", r"planner 'mine' at step 0 \(vehicles \[2\]\) called sys.exit\(0\)"),
+    ("raise SystemExit(0)", r"planner 'mine' \(Mine.plan\) at step 0 \(vehicles \[2\]\) called "
+                            r"sys.exit\(0\)"),
 ]
 
 
@@ -53,3 +55,73 @@ def test_a_bad_plan_in_a_pool_worker_is_one_line_and_mc_exits_2(tmp_path):
     assert_one_line(cli("mc", sc, "--trials", "16", "--workers", "2", "--no-progress",
                         "--store", tmp_path / "s.sqlite"),
                     "planner 'mine' returned turn 1.7 for vehicle 2")
+
+
+def _planner_class(folder, methods: str, params: str = ""):
+    """A module ``mine.py`` whose class ``Mine`` (planner ``mine``) has ``methods`` (class body
+    code) besides a plan that goes straight on, and a scenario using it with ``params``."""
+    (folder / "mine.py").write_text(
+        "from hmapsearch.planners import Planner\n"
+        "class Mine(Planner, name='mine'):\n"
+        "    def plan(self, state):\n"
+        "        return {v: 0 for v in state.controlled}\n"
+        + "".join(f"    {line}\n" for line in methods.splitlines()))
+    sc = folder / "mine.toml"
+    sc.write_text('name = "mine"\n[planner]\nname = "mine"\nmodule = "mine.py"\n'
+                  f'[planner.params]\n{params}\n[run]\nmax_steps = 20\n')
+    return sc
+
+
+METHODS = [
+    ("def __init__(self, k=0):\n    raise ValueError(f'k must be >= 0, got {k}')", "k = -1",
+     r"planner 'mine' \(Mine.__init__\) raised ValueError: k must be >= 0, got -1 "
+     r"\(at mine.py:\d+\) \(planner.params \{'k': -1\}\)"),
+    ("def __init__(self):\n    raise KeyError('x')", "",
+     r"planner 'mine' \(Mine.__init__\) raised KeyError: 'x' \(at mine.py:\d+\) "
+     r"\(planner.params \{\}\)"),
+    ("def __init__(self):\n    raise SystemExit(3)", "",
+     r"planner 'mine' \(Mine.__init__\) called sys.exit\(3\)"),
+    ("", "speed = 7", r"planner 'mine' \(Mine.__init__\) raised TypeError: Mine\(\) takes no "
+                      r"arguments \(planner.params \{'speed': 7\}\)$"),
+    ("def reset(self, setup, rng):\n    raise RuntimeError('no reset today')", "",
+     r"planner 'mine' \(Mine.reset\) raised RuntimeError: no reset today \(at mine.py:\d+\)"),
+    ("@property\ndef prediction_steps(self):\n    return 1 // 0", "",
+     r"planner 'mine' \(Mine.prediction_steps\) raised ZeroDivisionError"),
+    ("compiled = 1\ndef kernel_args(self, setup):\n    raise OSError('no args')", "",
+     r"planner 'mine' \(Mine.kernel_args\) raised OSError: no args"),
+]
+
+
+@pytest.mark.parametrize(("methods", "params", "match"), METHODS,
+                         ids=["init-ValueError", "init-KeyError", "init-exit", "init-TypeError",
+                              "reset", "prediction_steps", "kernel_args"])
+def test_whatever_a_planner_method_raises_is_one_error_naming_class_and_method(
+        tmp_path, methods, params, match):
+    with pytest.raises(HmapsearchError, match=match):
+        run_trial(build_setup(load_scenario(_planner_class(tmp_path, methods, params))), 0)
+
+
+@pytest.mark.parametrize("workers", [1, 2])
+def test_a_raising_reset_or_constructor_is_one_line_and_exit_2_in_workers_too(tmp_path,
+                                                                             workers):
+    sc = _planner_class(tmp_path, "def reset(self, setup, rng):\n    raise RuntimeError('no')")
+    assert_one_line(cli("mc", sc, "--trials", "4", "--workers", workers, "--no-progress",
+                        "--store", tmp_path / "s.sqlite"),
+                    "planner 'mine' (Mine.reset) raised RuntimeError: no (at mine.py:")
+    sc = _planner_class(tmp_path, "def __init__(self, k=0):\n    raise ValueError('bad k')",
+                        "k = 1")
+    assert_one_line(cli("mc", sc, "--trials", "4", "--workers", workers, "--no-progress",
+                        "--store", tmp_path / "s2.sqlite"),
+                    "planner 'mine' (Mine.__init__) raised ValueError: bad k (at mine.py:",
+                    "(planner.params {'k': 1})")
+
+
+def test_a_raising_planner_in_the_env_policy_is_one_error(tmp_path):
+    from hmapsearch.env import PlannerPolicy, SearchEnv, evaluate
+
+    sc = load_scenario(_planner_class(tmp_path, "def reset(self, setup, rng):\n"
+                                                "    raise RuntimeError('no')"))
+    env = SearchEnv(sc)
+    with pytest.raises(HmapsearchError, match=r"planner 'mine' \(Mine.reset\) raised "
+                                              r"RuntimeError: no"):
+        evaluate(env, PlannerPolicy("mine"), 1)

@@ -7,6 +7,7 @@ import time
 from collections.abc import Mapping
 from typing import TYPE_CHECKING, Any
 
+from hmapsearch.guards import call_planner, planner_method, planner_turns
 from hmapsearch.planners.base import Planner
 from hmapsearch.planners.registry import get_planner
 from hmapsearch.sim import TrialResult
@@ -56,9 +57,10 @@ class PlannerPolicy(Policy):
         state = env.sim_state()
         key = (id(env), env.episode)
         if self._episode != key:
-            self.planner.reset(env.setup, state.rng)
+            planner_method(self.planner, "reset", env.setup, state.rng)
             self._episode = key
-        turns = self.planner.plan(state)
+        turns = planner_turns(self.name, call_planner(self.planner, state), state.controlled,
+                              state.positions, state.headings, *state.density.shape)
         return {env.agent_of(v): int(t) + 3 for v, t in turns.items()}
 
     def __repr__(self) -> str:

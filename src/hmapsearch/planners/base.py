@@ -13,6 +13,13 @@ Built-in planners also have a compiled form (``compiled``, one of the kinds of
 planner without one runs in the Python loop, step by step, with the same results for the same
 seed. Only a class that declares ``compiled`` itself runs compiled: a subclass of a built-in
 that does not runs in the Python loop, so an overridden :meth:`Planner.plan` is always called.
+
+To refuse a bad parameter (``[planner.params]`` reaches ``__init__``) or a state it cannot plan
+on, raise :class:`hmapsearch.errors.HmapsearchError` with the field and the value: its message is
+the user's one line as written. Anything else raised from the class (by ``__init__``,
+:meth:`Planner.reset`, :meth:`Planner.plan`, :attr:`Planner.prediction_steps` or
+:meth:`Planner.kernel_args`) is reported in one line too, naming the planner, the class, the
+method and the exception, with exit code 2.
 """
 
 from __future__ import annotations

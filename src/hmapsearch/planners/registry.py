@@ -12,6 +12,7 @@ from collections.abc import Iterator
 from pathlib import Path
 
 from hmapsearch.errors import HmapsearchError
+from hmapsearch.guards import planner_error
 from hmapsearch.planners.base import Planner, registered_planners
 from hmapsearch.planners.beam import BeamPlanner
 from hmapsearch.planners.lookahead import GreedyPlanner, PPPPlanner
@@ -148,5 +149,7 @@ def get_planner(name: str, **params: object) -> Planner:
                               f"{', '.join(planner_names())}")
     try:
         return cls(**params)
-    except TypeError as exc:
-        raise HmapsearchError(f"planner {name!r}: {exc}") from None
+    except HmapsearchError:
+        raise
+    except (Exception, SystemExit) as exc:  # the class's own refusal, whatever its type
+        raise planner_error(cls, name, "__init__", exc, after=f" (with {params!r})") from None

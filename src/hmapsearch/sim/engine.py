@@ -73,7 +73,7 @@ class Trial:
         self._reported = False
         self._stopped = False
         if self.kind < 0 and not self.manual:
-            setup.planner.reset(setup, self._rng)
+            guards.planner_method(setup.planner, "reset", setup, self._rng)
         for t in self.trackers:
             t.start(setup)
 

@@ -12,6 +12,7 @@ import numpy as np
 
 from hmapsearch.density.model import DensityModel, DensityParams
 from hmapsearch.grid import Grid
+from hmapsearch.guards import planner_method
 from hmapsearch.hmap import HospitabilityMap
 from hmapsearch.planners.base import Planner
 from hmapsearch.vehicle import VehicleStart
@@ -140,7 +141,7 @@ def _prediction_steps(planner: Planner) -> int:
     engine)."""
     from hmapsearch.errors import HmapsearchError
 
-    n = planner.prediction_steps
+    n = planner_method(planner, "prediction_steps", attribute=True)
     if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or not 0 <= n <= 64:
         raise HmapsearchError(f"planner {planner.name!r}: prediction_steps must be an integer "
                               f"0..64, got {n!r}")
@@ -150,7 +151,7 @@ def _prediction_steps(planner: Planner) -> int:
 def trial_params(setup: TrialSetup, kind: int) -> TrialParams:
     """The bundles of ``setup`` for the compiled loop, the converging planner run as compiled
     ``kind`` (``-1``: planned in Python)."""
-    kw = setup.planner.kernel_args(setup) if kind >= 0 else {}
+    kw = planner_method(setup.planner, "kernel_args", setup) if kind >= 0 else {}
     goals = np.asarray(kw.get("goals", np.zeros((0, 2), np.int64)), dtype=np.int64)
     offsets = np.asarray(kw.get("offsets", np.zeros(setup.n_vehicles + 1, np.int64)),
                          dtype=np.int64)

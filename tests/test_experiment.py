@@ -221,3 +221,19 @@ def test_dask_scheduler_address_and_a_scenario_without_variants(table1):
     strip = [{k: v for k, v in d.as_dict().items() if k != "wall_s"} for d in local.variants]
     assert strip == [{k: v for k, v in d.as_dict().items() if k != "wall_s"}
                      for d in remote.variants]
+
+
+def test_a_worker_that_died_before_a_submit_is_one_error(tmp_path, table1, monkeypatch):
+    from concurrent.futures.process import BrokenProcessPool
+
+    from hmapsearch import experiment
+    from hmapsearch.backends import LocalBackend
+
+    backend = LocalBackend(2)
+    with pytest.raises(BrokenProcessPool):  # a worker dies: the next submit raises
+        backend.submit(os._exit, 1).result()
+    monkeypatch.setattr(experiment, "_backend", lambda *args: backend)
+    with pytest.raises(HmapsearchError, match=r"^a worker process died .* the same command "
+                                              r"resumes$"):
+        run_experiment(table1, trials=4, variants=["ppp/1"], workers=2, progress=False,
+                       store=str(tmp_path / "s.sqlite"))

@@ -429,20 +429,19 @@ def _drive(backend, tasks: Iterator[tuple[str | None, list[int]]], db: Store,
                 break
             done_set, pending = wait_any(pending, dask_mode)
             for fut in done_set:
-                try:
-                    rows = fut.result()
-                except BrokenProcessPool:
-                    raise HmapsearchError(
-                        "a worker process died (killed, or out of memory); the trials "
-                        "finished before stay in the store: the same command resumes") from None
+                rows = fut.result()
                 db.add(rows)
                 result.ran += len(rows)
                 if bar is not None:
                     bar.update(len(rows))
-    except BaseException:
+    except BaseException as exc:
         backend.close(cancel=True)
         if bar is not None:
             bar.close()
+        if isinstance(exc, BrokenProcessPool):  # met by a submit or by a result
+            raise HmapsearchError(
+                "a worker process died (killed, or out of memory); the trials finished before "
+                "stay in the store: the same command resumes") from None
         raise
     backend.close()
     if bar is not None:

@@ -20,7 +20,7 @@ from collections.abc import Iterator
 from pathlib import Path
 
 from hmapsearch.cli_args import Parser, allow_code_flag, nonneg_int
-from hmapsearch.cli_results import add_figure_commands, add_results_commands
+from hmapsearch.cli_results import add_figure_commands, add_forecast_command, add_results_commands
 from hmapsearch.errors import HmapsearchError
 
 
@@ -242,6 +242,7 @@ def build_parser() -> argparse.ArgumentParser:
     _search_commands(sub)
     add_results_commands(sub)
     add_figure_commands(sub)
+    add_forecast_command(sub)
     return parser
 
 

@@ -1,10 +1,11 @@
-"""The ``results`` and ``figure`` commands of the command line (:mod:`hmapsearch.cli`)."""
+"""The ``results``, ``figure`` and ``forecast`` commands of the command line
+(:mod:`hmapsearch.cli`)."""
 
 from __future__ import annotations
 
 import argparse
 
-from hmapsearch.cli_args import Parser, allow_code_flag, nonneg_int
+from hmapsearch.cli_args import Parser, allow_code_flag, nonneg_int, positive_int
 
 
 def _figure_cloud(args: argparse.Namespace) -> int:
@@ -13,6 +14,28 @@ def _figure_cloud(args: argparse.Namespace) -> int:
     print(summary(from_command(args.scenario, args.out, trial=args.trial, seed=args.seed,
                                diffusion=args.diffusion, particles=args.particles,
                                steps=args.steps, binned=args.binned)))
+    return 0
+
+
+def _forecast(args: argparse.Namespace) -> int:
+    import json
+
+    from hmapsearch.forecast.report import (
+        as_dict,
+        check_plot,
+        format_table,
+        from_command,
+        plot_reliability,
+    )
+
+    plot = check_plot(args.plot)
+    sc, fc = from_command(args.scenario, variant=args.variant, trials=args.trials,
+                          steps=args.steps, seed=args.seed)
+    print(json.dumps(as_dict(sc, fc), indent=1) if args.json else format_table(sc, fc))
+    if plot is not None:
+        written = plot_reliability(sc, fc, plot)
+        if not args.json:
+            print(f"wrote {written}")
     return 0
 
 
@@ -72,3 +95,21 @@ def add_figure_commands(sub) -> None:
     q.add_argument("--out", help="PNG or PDF file (out/<scenario>/cloud-trial<I>.png)")
     allow_code_flag(q)
     q.set_defaults(func=_figure_cloud)
+
+
+def add_forecast_command(sub) -> None:
+    """``forecast``."""
+    from hmapsearch.forecast.report import DEFAULT_STEPS
+
+    p = sub.add_parser("forecast", help="score a variant's target density against the true "
+                       "target: coverage, log score, sharpness, without and with looks")
+    p.add_argument("scenario", help="scenario TOML file, or a shipped name (particles/table2)")
+    p.add_argument("--variant", help="the variant to score (default: the first)")
+    p.add_argument("--trials", type=positive_int, default=200, help="trials (200), as in mc")
+    p.add_argument("--steps", default=DEFAULT_STEPS,
+                   help=f"comma-separated steps since the sighting ({DEFAULT_STEPS})")
+    p.add_argument("--seed", type=nonneg_int, help="root seed (default: the scenario's)")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--plot", help="reliability plot, a PNG or PDF file")
+    allow_code_flag(p)
+    p.set_defaults(func=_forecast)

@@ -1,0 +1,102 @@
+"""The densities a scenario's trials carry, scored against the targets ``mc`` meets."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from hmapsearch.assemble import build_setup
+from hmapsearch.catalog import resolve
+from hmapsearch.errors import HmapsearchError
+from hmapsearch.forecast import forecast, target_cells
+from hmapsearch.forecast.collect import check_steps, trial_densities
+from hmapsearch.scenario import load_scenario
+from hmapsearch.sim import run_trial, run_trials, trial_seed
+
+STEPS = (3, 30, 60)
+
+
+@pytest.fixture(scope="module")
+def table2():
+    return load_scenario(resolve("particles/table2"))
+
+
+@pytest.fixture(scope="module")
+def particles(table2):
+    return build_setup(table2.resolve("road/ppp-ti-particles/1"))
+
+
+@pytest.fixture(scope="module")
+def diffusion(table2):
+    return build_setup(table2.resolve("heading/ppp-diffusion/1"))
+
+
+@pytest.mark.parametrize("which", ["particles", "diffusion"])
+def test_trial_i_meets_the_target_of_run_trial_and_mc(which, request):
+    setup = request.getfixturevalue(which)
+    g = setup.grid
+    for i in range(4):
+        seed = trial_seed(11, i)
+        rec = run_trial(setup, seed, record=True)
+        steps = range(0, len(rec.target_path))
+        cells = target_cells(setup, seed, steps)
+        xy = rec.target_path / [g.dx, g.dy]
+        np.testing.assert_array_equal(cells, np.floor(xy[:, ::-1]).astype(int))
+        assert rec.record() == run_trials(setup, [seed])[0].record()  # mc's engine
+
+
+def test_the_densities_with_looks_are_the_trials_own(particles):
+    setup = dataclasses.replace(particles, snapshots=STEPS)
+    for i in range(3):
+        rec = run_trial(setup, trial_seed(11, i), record=True)
+        _, _, looks = trial_densities(particles, trial_seed(11, i), STEPS)
+        running = [k for k in STEPS if not (rec.found and rec.k_detect < k)]
+        assert len(looks) == len(running)
+        for k, d in zip(running, looks, strict=False):
+            np.testing.assert_array_equal(d, rec.snapshots[k])
+
+
+def test_the_model_alone_is_advanced_without_looks(diffusion):
+    setup = diffusion
+    alone, _, _ = trial_densities(setup, trial_seed(11, 0), STEPS)
+    again, _, _ = trial_densities(setup, trial_seed(11, 5), STEPS)
+    np.testing.assert_array_equal(alone, again)  # a diffusion draws nothing
+    dp = setup.density_params()
+    p = setup.p0
+    for k in range(1, STEPS[-1] + 1):
+        p, _ = setup.model.step(dp, p)
+        if k in STEPS:
+            np.testing.assert_allclose(alone[STEPS.index(k)], p, rtol=1e-12, atol=1e-300)
+
+
+def test_the_trials_with_looks_are_those_still_running(particles):
+    n = 12
+    fc = forecast(particles, seed=11, trials=n, steps=STEPS)
+    res = run_trials(particles, [trial_seed(11, i) for i in range(n)])
+    for row in fc.rows:
+        running = sum(not (r.found and r.k_detect < row.step) for r in res)
+        assert row.looks.n == row.looks_uniform.n == running
+        assert row.alone.n == row.alone_uniform.n == n
+    assert fc.rows[0].alone_uniform.log_score == pytest.approx(-np.log(fc.n_hospitable))
+
+
+def test_a_trials_scores_do_not_depend_on_the_others(particles):
+    few = forecast(particles, seed=11, trials=3, steps=STEPS[1:])
+    more = forecast(particles, seed=11, trials=6, steps=STEPS)
+    for a, b in zip(few.rows, more.rows[1:], strict=True):
+        np.testing.assert_array_equal(a.alone.pit, b.alone.pit[:3])
+        np.testing.assert_array_equal(a.alone_uniform.pit, b.alone_uniform.pit[:3])
+    again = forecast(particles, seed=11, trials=3, steps=STEPS[1:])
+    assert [r.looks.as_dict() for r in again.rows] == [r.looks.as_dict() for r in few.rows]
+
+
+def test_bad_steps_and_trials_are_refused(particles):
+    last = particles.cap - 1
+    assert check_steps(particles, [last, 5, 5]) == (5, last)
+    for bad in ([0], [last + 1], []):
+        with pytest.raises(HmapsearchError, match="--steps"):
+            check_steps(particles, bad)
+    with pytest.raises(HmapsearchError, match="--trials"):
+        forecast(particles, seed=1, trials=0, steps=[5])

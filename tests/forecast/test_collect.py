@@ -71,10 +71,13 @@ def test_the_model_alone_is_advanced_without_looks(diffusion):
             np.testing.assert_allclose(alone[STEPS.index(k)], p, rtol=1e-12, atol=1e-300)
 
 
-def test_the_trials_with_looks_are_those_still_running(particles):
+@pytest.mark.parametrize("stop", [True, False])
+def test_the_trials_with_looks_are_those_still_running(particles, stop):
+    setup = dataclasses.replace(particles, stop_on_detection=stop)
     n = 12
-    fc = forecast(particles, seed=11, trials=n, steps=STEPS)
-    res = run_trials(particles, [trial_seed(11, i) for i in range(n)])
+    fc = forecast(setup, seed=11, trials=n, steps=STEPS)
+    res = run_trials(setup, [trial_seed(11, i) for i in range(n)])
+    assert 0 < sum(r.found and r.k_detect < STEPS[-1] for r in res) < n
     for row in fc.rows:
         running = sum(not (r.found and r.k_detect < row.step) for r in res)
         assert row.looks.n == row.looks_uniform.n == running

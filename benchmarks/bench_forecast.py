@@ -1,0 +1,34 @@
+"""``hmapsearch forecast``: the cost of scoring a variant's densities, 1000 trials x 4 steps
+(Table II map, time-indexed particle PPP and PPP on the diffusion, one converging UAV)."""
+
+from __future__ import annotations
+
+import time
+
+from common import header
+from hmapsearch.assemble import build_setup
+from hmapsearch.catalog import resolve
+from hmapsearch.forecast import forecast
+from hmapsearch.scenario import load_scenario
+
+TRIALS = 1000
+STEPS = (25, 50, 100, 200)
+VARIANTS = ("road/ppp-ti-particles/1", "road/ppp-diffusion/1")
+
+
+def main() -> None:
+    header(f"Forecast scores: {TRIALS} trials x {len(STEPS)} steps ({', '.join(map(str, STEPS))})"
+           ", particles/table2, one run")
+    sc = load_scenario(resolve("particles/table2"))
+    print(f"{'variant':<26} {'wall s':>8} {'CPU s':>8} {'ms per trial':>13}")
+    for name in VARIANTS:
+        setup = build_setup(sc.resolve(name))
+        forecast(setup, seed=0, trials=2, steps=STEPS)  # warm-up: kernels loaded
+        w0, c0 = time.perf_counter(), time.process_time()
+        forecast(setup, seed=0, trials=TRIALS, steps=STEPS)
+        wall, cpu = time.perf_counter() - w0, time.process_time() - c0
+        print(f"{name:<26} {wall:>8.1f} {cpu:>8.1f} {1e3 * cpu / TRIALS:>13.1f}")
+
+
+if __name__ == "__main__":
+    main()

@@ -93,6 +93,10 @@ def test_a_trials_scores_do_not_depend_on_the_others(particles):
         np.testing.assert_array_equal(a.alone_uniform.pit, b.alone_uniform.pit[:3])
     again = forecast(particles, seed=11, trials=3, steps=STEPS[1:])
     assert [r.looks.as_dict() for r in again.rows] == [r.looks.as_dict() for r in few.rows]
+    alone = forecast(particles, seed=11, trials=3, steps=STEPS[1:], looks=False)
+    for a, b in zip(alone.rows, few.rows, strict=True):
+        assert a.looks.n == a.looks_uniform.n == 0
+        assert a.alone.as_dict() == b.alone.as_dict()
 
 
 def test_bad_steps_and_trials_are_refused(particles):

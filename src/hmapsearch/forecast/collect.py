@@ -134,28 +134,30 @@ def _tie_draws(seed: int, i: int, steps: Sequence[int]) -> np.ndarray:
         seed, spawn_key=(i, TIES_KEY, int(k)))).random(2) for k in steps])
 
 
-def trial_densities(setup: TrialSetup, seed, steps: Sequence[int]
+def trial_densities(setup: TrialSetup, seed, steps: Sequence[int], *, looks: bool = True
                     ) -> tuple[np.ndarray, np.ndarray, list[np.ndarray]]:
     """Trial ``seed``'s densities at ``steps`` (checked, sorted): ``(alone, cells, looks)``,
     ``alone`` the model advanced alone ``(len(steps), ny, nx)``, ``cells`` the true cells,
     and ``looks`` the trial's own density at each step it is still running at (the first
-    ``len(looks)`` steps)."""
+    ``len(looks)`` steps; none, and no trial run, when ``looks`` is False)."""
     cells = target_cells(setup, seed, steps)
     dp = setup.density_params()
     ahead = setup.model.predict(dp, setup.p0, steps[-1], generators(seed)[1])
     alone = ahead[np.asarray(steps) - 1]
-    t = Trial(setup, seed)
-    looks = []
-    for k in steps:
+    own: list[np.ndarray] = []
+    t = Trial(setup, seed) if looks else None
+    for k in steps if looks else ():
         if t.run_until(k) or t.result().found:
             break
-        looks.append(t.density.copy())
-    return alone, cells, looks
+        own.append(t.density.copy())
+    return alone, cells, own
 
 
 def forecast(setup: TrialSetup, *, seed: int, trials: int, steps: Sequence[int],
-             levels: Sequence[float] = LEVELS) -> Forecast:
-    """Score trials ``0 .. trials - 1`` of ``setup`` (root seed ``seed``) at ``steps``.
+             levels: Sequence[float] = LEVELS, looks: bool = True) -> Forecast:
+    """Score trials ``0 .. trials - 1`` of ``setup`` (root seed ``seed``) at ``steps``;
+    with ``looks`` False only the model advanced alone (no trial is run: the rows with looks
+    score no trial).
 
     Raises:
         HmapsearchError: ``trials < 1`` or a bad step (:func:`check_steps`).
@@ -179,12 +181,12 @@ def forecast(setup: TrialSetup, *, seed: int, trials: int, steps: Sequence[int],
 
     for i in range(trials):
         seed_i = trial_seed(seed, i)
-        alone, cells, looks = trial_densities(setup, seed_i, steps)
+        alone, cells, own = trial_densities(setup, seed_i, steps, looks=looks)
         index = cells[:, 0] * nx + cells[:, 1]
         u = _tie_draws(seed, i, steps)
         put("alone", i, alone.reshape(n, -1), index, u[:, 0])
-        if looks:
-            put("looks", i, np.array(looks).reshape(len(looks), -1), index, u[:, 1])
+        if own:
+            put("looks", i, np.array(own).reshape(len(own), -1), index, u[:, 1])
 
     def scores(kind: str, j: int) -> Scores:
         u, p, a = got[kind][:, :, j]

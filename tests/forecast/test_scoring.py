@@ -99,6 +99,21 @@ def test_the_pit_shares_the_tied_mass_by_u():
     np.testing.assert_allclose(t2.u, t.u)
 
 
+def test_a_fixed_forecast_gives_the_terms_of_the_density_repeated(rng):
+    from hmapsearch.forecast.scoring import FixedForecast
+
+    p = rng.integers(0, 4, size=30).astype(float)  # ties, and zeros
+    p[3] = p[7] * (1 + 1e-12)  # a near tie
+    idx = rng.integers(0, 30, size=200)
+    u = rng.random(200)
+    a = FixedForecast(p * 3).terms(idx, u)
+    b = terms(np.broadcast_to(p, (200, 30)), idx, u)
+    np.testing.assert_allclose(a.u, b.u, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(a.p_true, b.p_true, rtol=1e-14)
+    np.testing.assert_array_equal(a.p_true == 0, b.p_true == 0)
+    np.testing.assert_allclose(a.area, b.area)
+
+
 def test_empty_scores_are_nan():
     from hmapsearch.forecast import Terms, summarise
 

@@ -32,7 +32,15 @@ from numba import njit
 from hmapsearch import guards
 from hmapsearch import target as tgt
 from hmapsearch.errors import HmapsearchError
-from hmapsearch.forecast.scoring import LEVELS, Scores, Terms, summarise, terms, uniform
+from hmapsearch.forecast.scoring import (
+    LEVELS,
+    FixedForecast,
+    Scores,
+    Terms,
+    summarise,
+    terms,
+    uniform,
+)
 from hmapsearch.sim import Trial, TrialSetup, generators, trial_seed
 
 #: The spawn-key slot of the PIT's tie-break stream (the trial's own streams are 0 and 1).
@@ -166,8 +174,8 @@ def forecast(setup: TrialSetup, *, seed: int, trials: int, steps: Sequence[int],
         raise HmapsearchError(f"--trials: expected an integer >= 1, got {trials!r}")
     steps = check_steps(setup, steps)
     t0 = time.perf_counter()
-    ny, nx = setup.hmap.shape
-    ref = uniform(setup.hmap).reshape(1, -1)
+    nx = setup.hmap.shape[1]
+    ref = FixedForecast(uniform(setup.hmap))
     n_h = int((setup.hmap > 0).sum())
     n = len(steps)
     got = {kind: np.full((3, trials, n), np.nan) for kind in
@@ -175,8 +183,8 @@ def forecast(setup: TrialSetup, *, seed: int, trials: int, steps: Sequence[int],
 
     def put(kind: str, i: int, rows: np.ndarray, index: np.ndarray, u: np.ndarray) -> None:
         m = rows.shape[0]
-        for name, r in ((kind, rows), (kind + "_uniform", np.broadcast_to(ref, (m, ny * nx)))):
-            t = terms(r, index[:m], u[:m])
+        for name, t in ((kind, terms(rows, index[:m], u[:m])),
+                        (kind + "_uniform", ref.terms(index[:m], u[:m]))):
             got[name][:, i, :m] = (t.u, t.p_true, t.area)
 
     for i in range(trials):

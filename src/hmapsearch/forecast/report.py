@@ -139,5 +139,6 @@ def plot_reliability(sc, fc: Forecast, path: str | Path) -> Path:
     axes[0, 0].set_ylabel("coverage (share of trials)")
     axes[0, -1].legend(loc="lower right", fontsize=7)
     name = f"{sc.name}{f' [{sc.variant_name}]' if sc.variant_name else ''}"
-    fig.suptitle(f"{name}: reliability, {fc.trials} trials, seed {fc.seed}", fontsize=10)
+    fig.suptitle(f"{name}: reliability, {fc.trials} trials, seed {fc.seed}", fontsize=10,
+                 y=1.03)
     return save_figure(fig, path)

@@ -171,6 +171,39 @@ def terms(rows: np.ndarray, true_index: np.ndarray, ties: np.ndarray) -> Terms:
     return Terms.concat(parts)
 
 
+class FixedForecast:
+    """One density scored against many true cells (the uniform reference): each cell's PIT
+    parts and the region's area worked out once, so that a trial costs two look-ups. Gives
+    :func:`terms` of the density repeated, to rounding.
+
+    Args:
+        density: The density (any shape; flattened, normalised here).
+    """
+
+    def __init__(self, density: np.ndarray) -> None:
+        p = np.asarray(density, dtype=np.float64).reshape(-1)
+        total = p.sum()
+        if not np.isfinite(p).all() or (p < 0).any() or not total > 0:
+            raise HmapsearchError("a density to score has no mass, or negative values")
+        p = p / total
+        order = np.sort(p)
+        cum = np.concatenate([[0.0], np.cumsum(order)])  # cum[j]: mass of the j lowest
+        top = cum[-1]
+        above = top - cum[np.searchsorted(order, p * (1 + TIE), side="right")]
+        at_least = top - cum[np.searchsorted(order, p * (1 - TIE), side="left")]
+        self.p = p
+        self.above = above
+        self.tied = at_least - above
+        self.area = float(_region_area(p.reshape(1, -1), SHARP)[0])
+
+    def terms(self, true_index: np.ndarray, ties: np.ndarray) -> Terms:
+        """The terms of trials whose true cells are ``true_index`` (flat), PIT draws ``ties``."""
+        idx = np.asarray(true_index, dtype=np.int64)
+        u = self.above[idx] + np.asarray(ties) * self.tied[idx]
+        return Terms(u=np.minimum(u, 1.0), p_true=self.p[idx],
+                     area=np.full(idx.shape, self.area))
+
+
 def summarise(t: Terms, n_hospitable: int, *, levels: Sequence[float] = LEVELS,
               floor: float = FLOOR) -> Scores:
     """The :class:`Scores` of a set of trials' terms (``n_hospitable``: ``n_H``)."""

@@ -149,7 +149,7 @@ def trial_densities(setup: TrialSetup, seed, steps: Sequence[int], *, looks: boo
     and ``looks`` the trial's own density at each step it is still running at (the first
     ``len(looks)`` steps; none, and no trial run, when ``looks`` is False)."""
     cells = target_cells(setup, seed, steps)
-    dp = setup.density_params()
+    dp = setup.params_for(-1).density  # built once per setup
     ahead = setup.model.predict(dp, setup.p0, steps[-1], generators(seed)[1])
     alone = ahead[np.asarray(steps) - 1]
     own: list[np.ndarray] = []

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import ast
+import re
 from pathlib import Path
 
 import pytest
@@ -197,3 +198,37 @@ def test_no_map_kind_is_dispatched_by_name_outside_the_registry():
            for line, src in kind_comparisons(p.read_text())]
     assert not bad, ("map kinds compared by name outside hmapsearch.mapkinds (ask "
                      f"map_kind(name) instead): {bad}")
+
+
+def _top(mod: str) -> str:
+    """The top-level module or package of the package that ``mod`` belongs to."""
+    return ".".join(mod.split(".")[:2])
+
+
+def stated_layers(readme: str) -> list[list[str]]:
+    """The layers of the README's "Architecture" block, top first: the module and package
+    names each line gives before its description (``plot.py``, ``density/``)."""
+    block = readme.split("\n## Architecture", 1)[1].split("```", 2)[1]
+    layers = []
+    for line in block.splitlines():
+        names = re.split(r"\s{2,}", line.strip(), maxsplit=1)[0].split() if line.strip() else []
+        if names:
+            layers.append(["hmapsearch" if n == "__init__.py" else
+                           "hmapsearch." + n.removesuffix(".py").removesuffix("/")
+                           for n in names])
+    return layers
+
+
+def test_the_readme_states_the_layers_and_every_import_goes_up(graph):
+    """Each top-level module and package in one line of the README's layer list; each imports
+    only from its own line and the lines above."""
+    layers = stated_layers((SRC.parents[1] / "README.md").read_text(encoding="utf-8"))
+    where = {m: i for i, names in enumerate(layers) for m in names}
+    listed = [m for names in layers for m in names]
+    tops = {_top(m) for m in graph}
+    assert sorted(listed) == sorted(set(listed)), "a module listed twice"
+    assert tops == set(listed), (f"not in the README's layers: {sorted(tops - set(listed))}; "
+                                 f"listed but absent: {sorted(set(listed) - tops)}")
+    down = sorted({(_top(m), _top(t)) for m, imps in graph.items() for t, _ in imps
+                   if _top(t) in where and where[_top(t)] > where[_top(m)]})
+    assert not down, f"imports of a lower layer (module, imported): {down}"

@@ -101,39 +101,6 @@ def test_the_model_knows_no_scenario_and_only_assemble_bridges_them(graph):
     assert bridges == ["hmapsearch.assemble"]
 
 
-def _is_njit(dec: ast.expr) -> bool:
-    f = dec.func if isinstance(dec, ast.Call) else dec
-    return getattr(f, "id", getattr(f, "attr", "")) in ("njit", "jit")
-
-
-def test_no_compiled_function_takes_more_than_16_parameters():
-    wide = []
-    for p in SRC.rglob("*.py"):
-        for node in ast.walk(ast.parse(p.read_text())):
-            if isinstance(node, ast.FunctionDef) and any(_is_njit(d) for d in
-                                                         node.decorator_list):
-                n = len(node.args.args)
-                if n > 16:
-                    wide.append((p.name, node.name, n))
-    assert not wide, f"compiled functions with more than 16 parameters: {wide}"
-
-
-def test_modules_and_functions_stay_small():
-    """Every module under 500 lines and every function under 80."""
-    long_modules, long_functions = [], []
-    for p in SRC.rglob("*.py"):
-        text = p.read_text()
-        if len(text.splitlines()) >= 500:
-            long_modules.append((p.name, len(text.splitlines())))
-        for node in ast.walk(ast.parse(text)):
-            if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
-                n = node.end_lineno - node.lineno + 1
-                if n >= 80:
-                    long_functions.append((p.name, node.name, n))
-    assert not long_modules, f"modules of 500 lines or more: {long_modules}"
-    assert not long_functions, f"functions of 80 lines or more: {long_functions}"
-
-
 # the one module that may dispatch on ``map.kind`` (the map kinds' registry)
 MAP_KIND_REGISTRY = "hmapsearch.mapkinds"
 
@@ -232,3 +199,37 @@ def test_the_readme_states_the_layers_and_every_import_goes_up(graph):
     down = sorted({(_top(m), _top(t)) for m, imps in graph.items() for t, _ in imps
                    if _top(t) in where and where[_top(t)] > where[_top(m)]})
     assert not down, f"imports of a lower layer (module, imported): {down}"
+
+
+def _is_njit(dec: ast.expr) -> bool:
+    f = dec.func if isinstance(dec, ast.Call) else dec
+    return getattr(f, "id", getattr(f, "attr", "")) in ("njit", "jit")
+
+
+def test_no_compiled_function_takes_more_than_16_parameters():
+    wide = []
+    for p in SRC.rglob("*.py"):
+        for node in ast.walk(ast.parse(p.read_text())):
+            if isinstance(node, ast.FunctionDef) and any(_is_njit(d) for d in
+                                                         node.decorator_list):
+                n = len(node.args.args)
+                if n > 16:
+                    wide.append((p.name, node.name, n))
+    assert not wide, f"compiled functions with more than 16 parameters: {wide}"
+
+
+def test_modules_and_functions_stay_small():
+    """Every module under 500 lines and every function under 80."""
+    long_modules, long_functions = [], []
+    for p in SRC.rglob("*.py"):
+        text = p.read_text()
+        if len(text.splitlines()) >= 500:
+            long_modules.append((p.name, len(text.splitlines())))
+        for node in ast.walk(ast.parse(text)):
+            if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+                n = node.end_lineno - node.lineno + 1
+                if n >= 80:
+                    long_functions.append((p.name, node.name, n))
+    assert not long_modules, f"modules of 500 lines or more: {long_modules}"
+    assert not long_functions, f"functions of 80 lines or more: {long_functions}"
+

@@ -14,7 +14,6 @@ from __future__ import annotations
 import contextlib
 import hashlib
 import os
-import sys
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -37,6 +36,8 @@ def configure() -> None:
     os.environ["NUMBA_CACHE_DIR"] = str(folder)  # read by Numba when it is imported, here
     # and in worker processes started from here; a Numba imported already is told directly
     # (importing it here would load it for commands that compile nothing, such as --help)
+    import sys
+
     config = sys.modules.get("numba.core.config")
     if config is not None:
         config.CACHE_DIR = str(folder)

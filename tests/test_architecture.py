@@ -232,4 +232,3 @@ def test_modules_and_functions_stay_small():
                     long_functions.append((p.name, node.name, n))
     assert not long_modules, f"modules of 500 lines or more: {long_modules}"
     assert not long_functions, f"functions of 80 lines or more: {long_functions}"
-

@@ -79,7 +79,10 @@ def test_results_check_reports_a_tampered_record(results, tmp_path, capsys):
     assert [line for line in out if line.startswith("table1 ")] == [
         line for line in out if line.startswith("table1 ppp/2 trial 1: stored ")]
     assert len([line for line in out if line.startswith("table1 ")]) == 1
-    assert "1 difference(s)" in out[-1]
+    # a changed T changes the table of ppp/2 too: reproduce.md is not what the records give
+    tables = [line for line in out if line.startswith("reproduce.md is not the tables")]
+    assert len(tables) == bool(victim["found"])
+    assert f"{1 + len(tables)} difference(s)" in out[-1]
     # a sample drawn by its seed: the same seed, the same sample
     a = check_results(folder, sample=5, seed=3)
     b = check_results(folder, sample=5, seed=3)
@@ -236,3 +239,54 @@ def test_reproduce_does_not_write_over_another_blocks_results(which, meta, kept,
     assert {p.name: p.read_text() for p in out.iterdir()} == files
     check_out_block(out, meta.get("block", ""), f"reproduce {which}")  # a re-run: no error
     check_out_block(tmp_path / "empty", "particles", "reproduce particles")
+
+
+def _rewrite(folder, keep):
+    """Rewrite ``records.csv`` of ``folder`` with ``keep(lines)`` of its data lines."""
+    path = folder / "records.csv"
+    head, *lines = path.read_text().splitlines(keepends=True)
+    path.write_text(head + "".join(keep(lines)))
+
+
+@pytest.mark.parametrize("keep, needles", [
+    (lambda lines: lines + lines[:1],
+     ["table1 exhaustive-road/1: 1 trial(s) stored more than once in records.csv (trial 0)"]),
+    (lambda lines: lines[1:],
+     ["table1 exhaustive-road/1: 1 of the 2 trials are missing from records.csv (trial 0)"]),
+    (lambda lines: [],
+     ["table1 exhaustive-road/1: 2 of the 2 trials are missing from records.csv "
+      "(trial 0, 1)", "table1@road@speed=0.2 ppp/1: 2 of the 2 trials are missing"]),
+    (lambda lines: [*lines, lines[0].replace(",0,", ",2,", 1)],
+     ["table1 exhaustive-road/1: records.csv holds trial 2, beyond the 2 trials of "
+      "reproduce.json"]),
+    (lambda lines: [*lines, lines[0].replace("table1,", "table1@road@speed=0.05,", 1)],
+     ["table1@road@speed=0.05 exhaustive-road/1: 1 trial(s) stored more than once"]),
+    (lambda lines: [*lines, lines[0].replace("exhaustive-road/1", "nosuch/1", 1)],
+     ["table1 nosuch/1: records.csv holds trials of this variant, which reproduce.json does "
+      "not name"]),
+], ids=["duplicated", "deleted", "header-only", "beyond", "moved", "unnamed-variant"])
+def test_results_check_refuses_records_that_are_not_every_trial_once(results, tmp_path,
+                                                                     capsys, keep, needles):
+    folder = _copy(results, tmp_path)
+    assert (folder / "records.csv").read_text().splitlines()[1].startswith(
+        "table1,2004,exhaustive-road/1,exhaustive-road,1,0,")
+    _rewrite(folder, keep)
+    assert main(["results", "check", str(folder), "--sample", "1"]) == 1
+    out = capsys.readouterr().out
+    for needle in needles:
+        assert needle in out, out
+    assert "all match" not in out
+
+
+def test_results_check_refuses_tables_that_are_not_the_records(results, tmp_path, capsys):
+    folder = _copy(results, tmp_path)
+    md = folder / "reproduce.md"
+    text = md.read_text()
+    row = next(line for line in text.splitlines() if line.startswith("| 1 | ppp | "))
+    md.write_text(text.replace(row, row.replace("| 1 | ppp | ", "| 1 | ppp | 1", 1)))
+    assert main(["results", "check", str(folder), "--sample", "1"]) == 1
+    out = capsys.readouterr().out.splitlines()
+    assert out[0].startswith("reproduce.md is not the tables its records give: line "), out
+    assert repr(row) in out[0] and "1 difference(s)" in out[-1]
+    md.unlink()
+    assert "reproduce.md: cannot read" in check_results(folder, sample=1).differences[0]

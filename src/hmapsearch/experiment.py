@@ -15,7 +15,7 @@ import json
 import math
 import os
 import time
-from collections.abc import Iterator
+from collections.abc import Iterable, Iterator, Mapping
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -157,7 +157,6 @@ def paired_comparisons(summaries: list[VariantSummary],
                                converging=va.converging))
     out.sort(key=lambda c: c.converging)  # stable: the scenario's order within a count
     return out
-
 
 
 _HASHES: dict[tuple[str, int, int], str] = {}
@@ -385,22 +384,31 @@ def _run(scenario: Scenario, db: Store, names: list[str | None],
                            _per_worker_bytes(resolved))
         _drive(backend, tasks, db, result, scenario, total=total, progress=progress,
                digest=digest, allow=allow)
-    _summarise_into(result, db, names, resolved, trials)
+    _summarise_into(result, {variant_label(v): db.rows(variant_label(v), trials)
+                             for v in names}, names, resolved)
     result.wall_s = time.perf_counter() - t_start
     return result
 
 
-def _summarise_into(result: ExperimentResult, db: Store, names: list[str | None],
-                    resolved: dict[str | None, Scenario], trials: int) -> None:
-    """Every variant's records and summary, and the paired comparisons, from the store."""
+def summarise_records(scenario: Scenario, records: Mapping[str, list[dict[str, object]]],
+                      variants: list[str] | None = None) -> ExperimentResult:
+    """:func:`run_experiment`'s result for these records (by variant label, in trial order)."""
+    result, names = ExperimentResult(scenario=scenario), _variant_names(scenario, variants)
+    _summarise_into(result, records, names, _resolve(scenario, names))
+    return result
+
+
+def _summarise_into(result: ExperimentResult, records: Mapping[str, Iterable[dict[str, object]]],
+                    names: list[str | None], resolved: dict[str | None, Scenario]) -> None:
+    """Every variant's records and summary, and the paired comparisons."""
     for v in names:
         sc = resolved[v]
-        rows = list(db.rows(variant_label(v), trials))
+        rows = list(records[variant_label(v)])
         result.records[variant_label(v)] = rows
         result.variants.append(summarise(
             [bool(r["found"]) for r in rows], [int(r["T"]) for r in rows if r["found"]],
-            variant=variant_label(v), planner=sc.planner.name,
-            converging=sc.vehicles.converging, wall_s=sum(float(r["seconds"]) for r in rows)))
+            variant=variant_label(v), planner=sc.planner.name, converging=sc.vehicles.converging,
+            wall_s=sum(float(r.get("seconds", 0.0)) for r in rows)))
     result.comparisons = paired_comparisons(
         result.variants, result.records, {variant_label(v): _pair_key(resolved[v]) for v in names})
 

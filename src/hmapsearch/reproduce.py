@@ -14,7 +14,7 @@ from pathlib import Path
 
 from hmapsearch.experiment import ExperimentResult, format_comparisons, run_experiment, store_digest
 from hmapsearch.outputs import atomic_path, write_text
-from hmapsearch.results import RECORDS, SUMMARY, record_rows, write_records
+from hmapsearch.records import RECORDS, SUMMARY, record_rows, write_records
 from hmapsearch.stats import PairedComparison
 from hmapsearch.studies import (
     READINGS,
@@ -138,9 +138,67 @@ def _run_studies(tables, trials, *, workers, progress, dask, store_dir):
         res = run_experiment(sc, trials=trials, variants=variants, workers=workers,
                              progress=progress, dask=dask, store=store)
         done[name] = (sc, res)
-        for r in rows_of(table, res):
-            rows.append({"study": name, "reading": reading, "speed": sc.target.speed, **r})
+        rows += study_rows(name, sc, res)
     return done, rows
+
+
+def study_rows(name: str, sc, res: ExperimentResult) -> list[dict[str, object]]:
+    """A study's summary rows (:func:`rows_of`), tagged with the study, reading and speed."""
+    return [{"study": name, "reading": sc.target.motion, "speed": sc.target.speed, **r}
+            for r in rows_of(name.split("@")[0], res)]
+
+
+def paper_markdown(done: dict[str, tuple[object, ExperimentResult]],
+                   rows: list[dict[str, object]], trials: int, trends) -> str:
+    """``reproduce.md`` of the paper's tables: a table per study but the speed sweep's, and
+    the paper's conclusions (``trends``) when there are any."""
+    md = []
+    for name, (sc, res) in done.items():
+        if "@speed=" not in name:
+            mine = [r for r in rows if r["study"] == name]
+            md.append(markdown(mine[0]["table"], mine, res.comparisons, sc.run.clock,
+                               reading=sc.target.motion))
+    if trends:
+        md.append("### The paper's conclusions\n\n" + "\n".join(f"- {t.line()}"
+                                                                 for t in trends) + "\n")
+    return f"## Reproduction of the paper's tables ({trials} trials per row)\n\n" + "\n".join(md)
+
+
+def particles_markdown(done: dict[str, tuple[object, ExperimentResult]], trials: int) -> str:
+    """``reproduce.md`` of the particle studies: a table per study, then the claims."""
+    from hmapsearch import particle_results as pr
+
+    md = [pr.markdown(name, res, sc.run.clock) for name, (sc, res) in done.items()]
+    md.append("### Claims\n\n" + "\n".join(f"- {c.line()}" for c in pr.claims(done)) + "\n")
+    return (f"## The particle density against the paper's diffusion ({trials} trials per "
+            "row)\n\n" + "\n".join(md))
+
+
+def markdown_from_records(meta: dict, records: list[dict[str, object]]) -> str:
+    """The ``reproduce.md`` that the per-trial records of a results folder give, for its
+    ``reproduce.json`` (``meta``: its studies, in order, and the trial count); the records
+    must hold every trial of every variant of each study once."""
+    from hmapsearch.experiment import summarise_records
+
+    done: dict[str, tuple[object, ExperimentResult]] = {}
+    for name in meta["tables"]:
+        sc = study_scenario(name)
+        variants = list(SWEEP_VARIANTS) if "@speed=" in name else None
+        by: dict[str, list[dict[str, object]]] = {}
+        for r in sorted((r for r in records if r["scenario"] == name),
+                        key=lambda r: int(r["trial"])):
+            by.setdefault(str(r["variant"]), []).append(r)
+        done[name] = (sc, summarise_records(sc, by, variants))
+    if meta.get("block") == "particles":
+        return particles_markdown(done, meta["trials"])
+    rows = [r for name, (sc, res) in done.items() for r in study_rows(name, sc, res)]
+    both = {n.split("@")[0] for n in done} == {"table1", "table2"}  # reproduce all
+    return paper_markdown(done, rows, meta["trials"], _trends(done, rows) if both else [])
+
+
+def study_variants(name: str) -> list[str]:
+    """The variants ``reproduce`` runs of study ``name``."""
+    return list(SWEEP_VARIANTS) if "@speed=" in name else study_scenario(name).variant_names()
 
 
 def _trends(done, rows):
@@ -177,7 +235,7 @@ def reproduce(which: str, *, trials: int = 50, out: Path, workers: int | None = 
     done, all_rows = _run_studies(tables, trials, workers=workers, progress=progress,
                                   dask=dask, store_dir=store_dir)
     trends = _trends(done, all_rows) if which == "all" else []
-    texts, md, records = [], [], []
+    texts, records = [], []
     for name, (sc, res) in done.items():
         rows = [r for r in all_rows if r["study"] == name]
         records += record_rows(name, res)
@@ -187,15 +245,10 @@ def reproduce(which: str, *, trials: int = 50, out: Path, workers: int | None = 
         texts.append(text(rows[0]["table"], rows) + label + f"\n({res.wall_s:.1f} s wall, "
                      f"{trials} trials per row, T on the {sc.run.clock} clock)\n\n"
                      + format_comparisons(res.comparisons))
-        md.append(markdown(rows[0]["table"], rows, res.comparisons, sc.run.clock,
-                           reading=sc.target.motion))
     if trends:
         texts.append("The paper's conclusions:\n" + "\n".join(t.line() for t in trends))
-        md.append("### The paper's conclusions\n\n" + "\n".join(f"- {t.line()}"
-                                                                 for t in trends) + "\n")
     out.mkdir(parents=True, exist_ok=True)
-    written = [write_text(out / "reproduce.md", "## Reproduction of the paper's tables "
-                          f"({trials} trials per row)\n\n" + "\n".join(md))]
+    written = [write_text(out / "reproduce.md", paper_markdown(done, all_rows, trials, trends))]
     p = out / "reproduce.csv"
     with atomic_path(p) as tmp, tmp.open("w", newline="", encoding="utf-8") as fh:
         w = csv.DictWriter(fh, fieldnames=list(all_rows[0]), lineterminator="\n")
@@ -235,11 +288,8 @@ def reproduce_particles(*, trials: int, out: Path, workers: int | None = None,
         done[name] = (sc, run_experiment(sc, trials=trials, workers=workers,
                                          progress=progress, dask=dask, store=store))
     found = pr.claims(done)
-    md = [pr.markdown(name, res, sc.run.clock) for name, (sc, res) in done.items()]
-    md.append("### Claims\n\n" + "\n".join(f"- {c.line()}" for c in found) + "\n")
     out.mkdir(parents=True, exist_ok=True)
-    written = [write_text(out / "reproduce.md", "## The particle density against the paper's "
-                          f"diffusion ({trials} trials per row)\n\n" + "\n".join(md))]
+    written = [write_text(out / "reproduce.md", particles_markdown(done, trials))]
     summary = {"version": hmapsearch.__version__, "trials": trials, "block": "particles",
                "tables": {name: {"scenario": sc.name, "digest": store_digest(sc),
                                  "seed": sc.run.seed, "clock": sc.run.clock,

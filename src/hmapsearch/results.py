@@ -9,74 +9,20 @@ behaviour of the code has drifted from the committed results.
 
 from __future__ import annotations
 
-import csv
 import json
-from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from hmapsearch.errors import HmapsearchError
+from hmapsearch.records import FIELDS, RECORDS, SUMMARY, read_records, record_rows, write_records
 
-RECORDS = "records.csv"
-SUMMARY = "reproduce.json"
-FIELDS = ("scenario", "seed", "variant", "planner", "converging", "trial", "found", "T",
-          "steps")
+__all__ = ["BEGIN", "COMPARED", "END", "FIELDS", "RECORDS", "SUMMARY", "CheckReport",
+           "check_out_block", "check_results", "folder_block", "markers", "paste_into_readme",
+           "read_records", "readme_block", "record_rows", "write_records"]
+
 COMPARED = ("found", "T", "steps")
-
-
-def record_rows(scenario_name: str, result) -> list[dict[str, object]]:
-    """The per-trial records of an :class:`hmapsearch.experiment.ExperimentResult`."""
-    rows = []
-    seed = result.scenario.run.seed
-    for v in result.variants:
-        for r in result.records[v.variant]:
-            rows.append({"scenario": scenario_name, "seed": seed, "variant": v.variant,
-                         "planner": v.planner, "converging": v.converging,
-                         "trial": int(r["trial"]), "found": int(bool(r["found"])),
-                         "T": None if r["T"] is None else int(r["T"]), "steps": int(r["steps"])})
-    return rows
-
-
-def write_records(rows: Iterable[dict[str, object]], path: Path) -> Path:
-    """Write records as CSV (``T`` empty when not found), atomically."""
-    from hmapsearch.outputs import atomic_path
-
-    with atomic_path(path) as tmp, tmp.open("w", newline="", encoding="utf-8") as fh:
-        w = csv.DictWriter(fh, fieldnames=list(FIELDS), lineterminator="\n")
-        w.writeheader()
-        w.writerows(rows)
-    return path
-
-
-def read_records(path: Path) -> list[dict[str, object]]:
-    """Read a records CSV back (integers as integers, ``T`` ``None`` when empty).
-
-    Raises:
-        HmapsearchError: a missing file, a missing column or a value that is not an integer.
-    """
-    try:
-        with path.open(newline="", encoding="utf-8") as fh:
-            reader = csv.DictReader(fh)
-            missing = set(FIELDS) - set(reader.fieldnames or ())
-            if missing:
-                raise HmapsearchError(f"{str(path)!r}: no column(s) {', '.join(sorted(missing))}")
-            rows = list(reader)
-    except OSError as exc:
-        raise HmapsearchError(f"{str(path)!r}: cannot read: {exc.strerror}") from None
-    out = []
-    for line, r in enumerate(rows, start=2):
-        try:
-            out.append({"scenario": r["scenario"], "seed": int(r["seed"]),
-                        "variant": r["variant"], "planner": r["planner"],
-                        "converging": int(r["converging"]), "trial": int(r["trial"]),
-                        "found": int(r["found"]), "T": int(r["T"]) if r["T"] != "" else None,
-                        "steps": int(r["steps"])})
-        except (TypeError, ValueError):
-            raise HmapsearchError(f"{str(path)!r} line {line}: not a trial record: "
-                                  f"{dict(r)!r}") from None
-    return out
 
 
 @dataclass
@@ -104,8 +50,83 @@ def _fmt(r: dict[str, object]) -> str:
     return " ".join(f"{k}={'-' if r[k] is None else r[k]}" for k in COMPARED)
 
 
+def _some(trials: list[int]) -> str:
+    shown = ", ".join(map(str, trials[:5]))
+    return f"trial {shown}" + (f" and {len(trials) - 5} more" if len(trials) > 5 else "")
+
+
+def _incomplete(folder: Path, meta: dict, rows: list[dict[str, object]]) -> list[str]:
+    """One line per variant of a study named in ``reproduce.json`` whose records are not
+    every trial ``0 .. trials-1`` once, and per variant in the records that it does not name.
+
+    Raises:
+        HmapsearchError: ``reproduce.json`` names no study or no trial count, or an unknown
+            study.
+    """
+    from collections import Counter
+
+    from hmapsearch.reproduce import study_variants
+
+    where, tables, trials = str(folder / SUMMARY), meta.get("tables"), meta.get("trials")
+    if not isinstance(tables, dict) or not tables:
+        raise HmapsearchError(f"{where!r}: tables must name the studies run, got {tables!r}")
+    if isinstance(trials, bool) or not isinstance(trials, int) or trials < 1:
+        raise HmapsearchError(f"{where!r}: trials must be an integer >= 1, got {trials!r}")
+    seen: dict[tuple[str, str], Counter] = {}
+    for r in rows:
+        seen.setdefault((str(r["scenario"]), str(r["variant"])), Counter())[int(r["trial"])] += 1
+    out = []
+    for name in tables:
+        try:
+            variants = study_variants(name)
+        except HmapsearchError as exc:
+            raise HmapsearchError(f"{where!r}: {exc}") from None
+        for v in variants:
+            got = seen.pop((name, v), Counter())
+            missing = [i for i in range(trials) if not got[i]]
+            twice = sorted(i for i, n in got.items() if n > 1)
+            beyond = sorted(i for i in got if not 0 <= i < trials)
+            if missing:
+                out.append(f"{name} {v}: {len(missing)} of the {trials} trials are missing "
+                           f"from {RECORDS} ({_some(missing)})")
+            if twice:
+                out.append(f"{name} {v}: {len(twice)} trial(s) stored more than once in "
+                           f"{RECORDS} ({_some(twice)})")
+            if beyond:
+                out.append(f"{name} {v}: {RECORDS} holds {_some(beyond)}, beyond the {trials} "
+                           f"trials of {SUMMARY}")
+    out += [f"{name} {v}: {RECORDS} holds trials of this variant, which {SUMMARY} does not name"
+            for name, v in seen]
+    return out
+
+
+def _tables_differ(folder: Path, meta: dict, rows: list[dict[str, object]]) -> list[str]:
+    """A line when ``reproduce.md`` is not the tables that the records give."""
+    from hmapsearch.reproduce import markdown_from_records
+
+    want = markdown_from_records(meta, rows)
+    try:
+        have = (folder / "reproduce.md").read_text(encoding="utf-8")
+    except OSError as exc:
+        return [f"reproduce.md: cannot read: {exc.strerror}"]
+    except UnicodeDecodeError as exc:
+        return [f"reproduce.md: not UTF-8 ({exc.reason} at byte {exc.start})"]
+    if have == want:
+        return []
+    from itertools import zip_longest
+
+    pairs = zip_longest(have.split("\n"), want.split("\n"), fillvalue="(end of file)")
+    n, (line, fresh) = next((i, p) for i, p in enumerate(pairs) if p[0] != p[1])
+    return [f"reproduce.md is not the tables its records give: line {n + 1} reads "
+            f"{line[:120]!r}, the records give {fresh[:120]!r}"]
+
+
 def check_results(folder: str | Path, *, sample: int = 50, seed: int = 0) -> CheckReport:
-    """Re-run a random sample of the trials stored in a results folder; report differences.
+    """Check a results folder, then re-run a random sample of its trials; report differences.
+
+    First the records must hold every trial of every variant that ``reproduce.json`` names,
+    once, and ``reproduce.md`` must be the tables those records give; then a sample of the
+    trials is re-run and compared with the records.
 
     Args:
         folder: A folder written by ``hmapsearch reproduce --out``.
@@ -129,8 +150,14 @@ def check_results(folder: str | Path, *, sample: int = 50, seed: int = 0) -> Che
                               ) from None
     except json.JSONDecodeError as exc:
         raise HmapsearchError(f"{str(folder / SUMMARY)!r}: not JSON: {exc}") from None
+    if not isinstance(meta, dict):
+        raise HmapsearchError(f"{str(folder / SUMMARY)!r}: expected a JSON object, got "
+                              f"{type(meta).__name__}")
     report = CheckReport(total=len(rows), version=str(meta.get("version", "")))
-    tables = meta.get("tables", {})
+    report.differences += _incomplete(folder, meta, rows)
+    if not report.differences:  # every trial once: the tables must be the records'
+        report.differences += _tables_differ(folder, meta, rows)
+    tables = meta["tables"]
     scenarios = {}
     for name in sorted({str(r["scenario"]) for r in rows}):
         try:

@@ -105,7 +105,8 @@ def add_forecast_command(sub) -> None:
                        "target: coverage, log score, sharpness, without and with looks")
     p.add_argument("scenario", help="scenario TOML file, or a shipped name (particles/table2)")
     p.add_argument("--variant", help="the variant to score (default: the first)")
-    p.add_argument("--trials", type=positive_int, default=200, help="trials (200), as in mc")
+    p.add_argument("--trials", type=positive_int, default=200,
+                   help="trials 0 .. N-1, each meeting the target it meets in mc (200)")
     p.add_argument("--steps", default=DEFAULT_STEPS,
                    help=f"comma-separated steps since the sighting ({DEFAULT_STEPS})")
     p.add_argument("--seed", type=nonneg_int, help="root seed (default: the scenario's)")

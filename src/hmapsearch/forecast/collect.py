@@ -84,17 +84,17 @@ class Forecast:
 
 
 @njit(cache=True, nogil=True)
-def _target_cells(tp, h, trng, steps, out):  # pragma: no cover - compiled
+def _target_cells(h, dirs, junction, half, jrad, roads, speed, motion, trng, steps,
+                  out):  # pragma: no cover - compiled
     """The true target's cell ``(row, col)`` at each of ``steps`` (sorted), moved from its
     start on its own stream ``trng`` as a trial moves it (``new_state``, ``move_target``)."""
     ts = np.zeros(tgt.N_STATE)
-    tgt.target_start(ts, h, tp.dirs, tp.jx, tp.jy, tp.half, tp.roads, tp.speed, trng,
-                     tp.motion)
+    jx, jy = junction[0], junction[1]
+    tgt.target_start(ts, h, dirs, jx, jy, half, roads, speed, trng, motion)
     k = 0
     for j in range(steps.shape[0]):
         while k < steps[j]:
-            tgt.target_step(ts, h, tp.dirs, tp.jx, tp.jy, tp.jrad, tp.roads, tp.speed, trng,
-                            tp.motion)
+            tgt.target_step(ts, h, dirs, jx, jy, jrad, roads, speed, trng, motion)
             k += 1
         out[j, 0] = int(ts[tgt.Y])
         out[j, 1] = int(ts[tgt.X])
@@ -105,9 +105,11 @@ def target_cells(setup: TrialSetup, seed, steps: Sequence[int]) -> np.ndarray:
     of ``steps`` (sorted), the target ``run_trial(setup, seed)`` meets."""
     if not setup.target_present:
         raise HmapsearchError("the scenario simulates no target to score a forecast against")
-    P = setup.params_for(-1)
     out = np.zeros((len(steps), 2), dtype=np.int64)
-    _target_cells(P.target, P.density.h, generators(seed)[0], np.asarray(steps, np.int64), out)
+    _target_cells(np.ascontiguousarray(setup.hmap, dtype=np.float64), setup.dirs,
+                  np.array(setup.junction, dtype=np.float64), float(setup.start_half),
+                  float(setup.jrad), bool(setup.roads), float(setup.speed), int(setup.motion),
+                  generators(seed)[0], np.asarray(steps, np.int64), out)
     return out
 
 
@@ -142,14 +144,15 @@ def _tie_draws(seed: int, i: int, steps: Sequence[int]) -> np.ndarray:
         seed, spawn_key=(i, TIES_KEY, int(k)))).random(2) for k in steps])
 
 
-def trial_densities(setup: TrialSetup, seed, steps: Sequence[int], *, looks: bool = True
-                    ) -> tuple[np.ndarray, np.ndarray, list[np.ndarray]]:
+def trial_densities(setup: TrialSetup, seed, steps: Sequence[int], *, looks: bool = True,
+                    dp=None) -> tuple[np.ndarray, np.ndarray, list[np.ndarray]]:
     """Trial ``seed``'s densities at ``steps`` (checked, sorted): ``(alone, cells, looks)``,
     ``alone`` the model advanced alone ``(len(steps), ny, nx)``, ``cells`` the true cells,
     and ``looks`` the trial's own density at each step it is still running at (the first
-    ``len(looks)`` steps; none, and no trial run, when ``looks`` is False)."""
+    ``len(looks)`` steps; none, and no trial run, when ``looks`` is False). ``dp``: the
+    model's parameters (``setup.density_params()``, built here when not given)."""
     cells = target_cells(setup, seed, steps)
-    dp = setup.params_for(-1).density  # built once per setup
+    dp = setup.density_params() if dp is None else dp
     ahead = setup.model.predict(dp, setup.p0, steps[-1], generators(seed)[1])
     alone = ahead[np.asarray(steps) - 1]
     own: list[np.ndarray] = []
@@ -176,6 +179,7 @@ def forecast(setup: TrialSetup, *, seed: int, trials: int, steps: Sequence[int],
     t0 = time.perf_counter()
     nx = setup.hmap.shape[1]
     ref = FixedForecast(uniform(setup.hmap))
+    dp = setup.density_params()
     n_h = int((setup.hmap > 0).sum())
     n = len(steps)
     got = {kind: np.full((3, trials, n), np.nan) for kind in
@@ -189,7 +193,7 @@ def forecast(setup: TrialSetup, *, seed: int, trials: int, steps: Sequence[int],
 
     for i in range(trials):
         seed_i = trial_seed(seed, i)
-        alone, cells, own = trial_densities(setup, seed_i, steps, looks=looks)
+        alone, cells, own = trial_densities(setup, seed_i, steps, looks=looks, dp=dp)
         index = cells[:, 0] * nx + cells[:, 1]
         u = _tie_draws(seed, i, steps)
         put("alone", i, alone.reshape(n, -1), index, u[:, 0])

@@ -47,6 +47,15 @@ TrialParams = namedtuple("TrialParams",
                          ["density", "sensing", "target", "clock", "planner", "start"])
 
 
+#: The scalar fields of :class:`TrialSetup` that reach the compiled loop, by type, and its
+#: float arrays (see :meth:`TrialSetup.__post_init__`).
+_FLOATS = ("cx", "cy", "eps", "pd", "pfa", "start_half", "jrad", "speed")
+_INTS = ("nsub", "footprint", "drive_lookahead", "motion", "k0", "arrival_radius", "max_steps",
+         "cap")
+_BOOLS = ("absorbing", "drive_detects", "roads", "stop_on_detection", "target_present")
+_ARRAYS = ("hmap", "p0", "prior", "static_mt")
+
+
 @dataclass(frozen=True, kw_only=True)
 class TrialSetup:
     """Everything one trial needs, derived once from a (resolved) scenario."""
@@ -89,6 +98,19 @@ class TrialSetup:
     planner: Planner
     snapshots: tuple[int, ...] = field(default=())
     target_present: bool = True
+
+    def __post_init__(self) -> None:
+        """Every value the compiled loop reads gets one type, however the file spelt it: a
+        ``speed = 0`` or ``pd = 1`` read as an integer would otherwise compile the whole trial
+        loop again for that type (minutes, in every worker, with no message)."""
+        for names, kind in ((_FLOATS, float), (_INTS, int), (_BOOLS, bool)):
+            for name in names:
+                object.__setattr__(self, name, kind(getattr(self, name)))
+        for name in _ARRAYS:
+            object.__setattr__(self, name, np.ascontiguousarray(getattr(self, name),
+                                                                dtype=np.float64))
+        object.__setattr__(self, "junction", tuple(float(v) for v in self.junction))
+        object.__setattr__(self, "last_known_cell", tuple(int(v) for v in self.last_known_cell))
 
     @property
     def grid(self) -> Grid:

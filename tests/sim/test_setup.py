@@ -1,0 +1,58 @@
+"""The bundles the compiled loop reads have one type whatever the file's spelling: an integer
+where a float is meant (``target.speed = 0``, ``vehicles.pd = 1``) used to compile the whole
+trial loop again for that type, minutes without a message, in every worker."""
+
+import numba
+import numpy as np
+import pytest
+
+from hmapsearch.assemble import build_setup
+from hmapsearch.planners.base import compiled_kind
+from hmapsearch.scenario import scenario_from_dict
+
+# every float key a scenario may spell as an integer, the float spelling and the integer one
+FLOAT_KEYS = {
+    "target": {"speed": (0.0, 0), "start_radius": (2.0, 2)},
+    "vehicles": {"pd": (1.0, 1), "pfa": (0.0, 0)},
+    "density": {"sigma": (1.0, 1), "dt": (1.0, 1), "sigma0": (1.0, 1), "eps_rel": (1.0, 1),
+                "speed": ([0.0, 1.0], [0, 1])},
+}
+MAP_KEYS = {"c": (1.0, 1), "width": (2.0, 2)}
+
+
+def _scenario(tmp_path, spelling: int, kind: str, **sections):
+    data = {sec: {k: v[spelling] for k, v in keys.items()} for sec, keys in FLOAT_KEYS.items()}
+    if kind == "array":
+        arr = np.ones((6, 5), dtype=np.float32 if spelling else np.float64)
+        np.save(tmp_path / "h.npy", np.asfortranarray(arr) if spelling else arr)
+        data["map"] = {"kind": "array", "file": "h.npy"}
+    else:
+        data["target"].pop("start_radius")
+        data["map"] = {"kind": kind, "n": 12, **{k: v[spelling] for k, v in MAP_KEYS.items()}}
+    data["run"] = {"max_steps": 5}
+    for sec, keys in sections.items():
+        data.setdefault(sec, {}).update(keys)
+    return scenario_from_dict(data, base_dir=str(tmp_path))
+
+
+@pytest.mark.parametrize("kind", ["cross", "three_roads", "array"])
+@pytest.mark.parametrize("model", ["diffusion", "particles"])
+def test_integer_spellings_give_the_float_spellings_types(tmp_path, kind, model):
+    types = []
+    for spelling in (0, 1):
+        sc = _scenario(tmp_path, spelling, kind, density={"model": model})
+        setup = build_setup(sc)
+        kinds = (-1, int(compiled_kind(setup.planner)))
+        types.append([numba.typeof(setup.params_for(k)) for k in kinds])
+        assert type(setup.speed) is float and type(setup.pd) is float
+    assert types[0] == types[1]
+
+
+def test_a_setup_made_by_hand_is_typed_too(tmp_path):
+    import dataclasses
+
+    setup = build_setup(_scenario(tmp_path, 0, "cross"))
+    hand = dataclasses.replace(setup, speed=0, pd=1, pfa=0, footprint=np.int32(1),
+                               roads=np.bool_(True), p0=np.asfortranarray(setup.p0))
+    assert numba.typeof(hand.params_for(0)) == numba.typeof(setup.params_for(0))
+    assert np.array_equal(hand.p0, setup.p0)

@@ -155,8 +155,10 @@ def _density_model(sc: Scenario, dirs: np.ndarray, junction: tuple[float, float]
     return density_model(d.hmap_mode)
 
 
-def build_setup(scenario: Scenario, planner: Planner | None = None) -> TrialSetup:
-    """Derive a :class:`TrialSetup` from a scenario with its variant resolved.
+def build_setup(scenario: Scenario, planner: Planner | None = None, *,
+                max_substeps: int | None = None) -> TrialSetup:
+    """Derive a :class:`TrialSetup` from a scenario with its variant resolved (``max_substeps``
+    as for :func:`hmapsearch.density.plan_step`).
 
     Raises:
         HmapsearchError: a value that only the assembled model can check (a start off the map,
@@ -166,7 +168,8 @@ def build_setup(scenario: Scenario, planner: Planner | None = None) -> TrialSetu
     h = build_map(sc)
     grid = h.grid
     d = sc.density
-    step = plan_step(d.dt, d.sigma, grid.spacing, strict=d.strict, warn=False)
+    step = plan_step(d.dt, d.sigma, grid.spacing, strict=d.strict, warn=False,
+                     max_substeps=max_substeps)
     lk = _last_known(sc, h)
     lk_cell = grid.cell_of(*lk)
     if h.roads is not None and d.last_known is not None:

@@ -7,6 +7,11 @@ the estimate, and says how to raise the limit. The limits, each an environment v
 - ``HMAPSEARCH_MAX_MEMORY`` (a size such as ``64G``): default the memory available when the
   check runs (``MemAvailable``, or the cgroup's limit when it is lower).
 - ``HMAPSEARCH_MAX_SUBSTEPS``: FTCS sub-steps per vehicle step, default 10 000.
+- ``HMAPSEARCH_MAX_VARIANTS``: variants of a scenario (``[[variants]]`` and ``[sweep]``),
+  default 10 000.
+- ``HMAPSEARCH_MAX_CELL_UPDATES``: cell updates of one propagation of the density (steps x
+  sub-steps x cells: a plan's spread from the sighting to the launch, a call of ``propagate``),
+  default 10^11, about two minutes.
 
 The estimates are measured peaks (RSS of a trial on a 3000 x 3000 map, of a worker process,
 of a resolved variant), rounded up.
@@ -32,6 +37,12 @@ Scenario = Planner = SimState = Any
 MEMORY_ENV = "HMAPSEARCH_MAX_MEMORY"
 SUBSTEPS_ENV = "HMAPSEARCH_MAX_SUBSTEPS"
 DEFAULT_MAX_SUBSTEPS = 10_000
+WORK_ENV = "HMAPSEARCH_MAX_CELL_UPDATES"
+DEFAULT_MAX_WORK = 10**11
+#: Cell updates a second of one propagation, for the estimates in messages: the fused FTCS
+#: step runs 1.1-2.6 G a second on one core (PERFORMANCE.md), the barrier walk and a loaded
+#: machine slower.
+CELL_UPDATES_PER_S = 1e9
 
 #: A worker process with NumPy, Numba and the compiled kernels loaded (measured ~170 MB).
 PROCESS_BYTES = 200_000_000
@@ -48,6 +59,11 @@ TRIAL_BYTES = 96
 #: Bytes per variant of a scenario: the variant, its resolved scenario and its summary
 #: (measured ~760 B for the first two).
 VARIANT_BYTES = 2_000
+VARIANTS_ENV = "HMAPSEARCH_MAX_VARIANTS"
+DEFAULT_MAX_VARIANTS = 10_000
+#: Seconds to check one variant when a scenario is read (a sweep of 1000 combinations of three
+#: keys took 0.9 s under load).
+VARIANT_SECONDS = 1e-3
 
 _UNITS = {"": 1, "K": 10**3, "M": 10**6, "G": 10**9, "T": 10**12, "P": 10**15}
 
@@ -152,6 +168,38 @@ def substep_limit() -> int:
                        "an integer >= 1")
 
 
+def work_limit() -> int:
+    """The most cell updates one propagation may take (``HMAPSEARCH_MAX_CELL_UPDATES``)."""
+    return env_setting(WORK_ENV, DEFAULT_MAX_WORK, lambda t: int(float(t)), lambda v: v >= 1,
+                       "a number >= 1 such as 1e12")
+
+
+def format_duration(seconds: float) -> str:
+    """``"40 s"``, ``"4.8 min"``, ``"2.1 h"``, ``"3.0 days"``, ``"2.0 years"``."""
+    for unit, size in (("years", 365.25 * 86400), ("days", 86400), ("h", 3600), ("min", 60)):
+        if seconds >= size:
+            return f"{seconds / size:.3g} {unit}"
+    return f"{seconds:.2g} s"
+
+
+def check_work(updates: float, what: str, hint: str) -> None:
+    """Refuse a propagation of more than :func:`work_limit` cell updates, before it starts.
+
+    Args:
+        updates: Steps x sub-steps x cells.
+        what: What was asked for, naming the field and the value.
+        hint: How to ask for less.
+    """
+    limit = work_limit()
+    if updates > limit:
+        need = float(f"{updates:.2g}")
+        need = need if need >= updates else float(f"{updates * 1.1:.2g}")
+        raise HmapsearchError(
+            f"{what}: {updates:.3g} cell updates, about "
+            f"{format_duration(updates / CELL_UPDATES_PER_S)} of computing, more than the limit "
+            f"of {limit:.3g}: {hint}, or raise the limit with {WORK_ENV}={need:.2g}")
+
+
 # ---------------------------------------------------------------------------- estimates
 def trial_bytes(ny: int, nx: int, vehicles: int) -> int:
     """One trial's setup and work arrays."""
@@ -253,11 +301,29 @@ def check_runs(trials: int, variants: int) -> None:
                  "run fewer trials, or fewer variants at a time (--variant)")
 
 
+def variant_limit() -> int:
+    """The most variants a scenario may make (``HMAPSEARCH_MAX_VARIANTS``)."""
+    return env_setting(VARIANTS_ENV, DEFAULT_MAX_VARIANTS, int, lambda v: v >= 1,
+                       "an integer >= 1")
+
+
+def check_variants(count: int, what: str) -> None:
+    """Refuse more variants than :func:`variant_limit`, before they are made and checked."""
+    limit = variant_limit()
+    if count > limit:
+        raise HmapsearchError(
+            f"{what}: {count} variants, more than the limit of {limit}: each is checked when "
+            f"the file is read (about {format_duration(count * VARIANT_SECONDS)} for "
+            f"{count}) and mc runs every trial of every one; list fewer values, or raise the "
+            f"limit with {VARIANTS_ENV}={count}")
+
+
 def check_sweep(count: int, keys: list[str]) -> None:
-    """Refuse a ``[sweep]`` whose variants would not fit in memory, before making them."""
-    check_memory(count * VARIANT_BYTES,
-                 f"[sweep] over {', '.join(keys)}: {count} combinations",
-                 "sweep fewer values")
+    """Refuse a ``[sweep]`` whose variants would not fit in memory, or are more than
+    :func:`variant_limit`, before making them."""
+    what = f"[sweep] over {', '.join(keys)}: {count} combinations"
+    check_memory(count * VARIANT_BYTES, what, "sweep fewer values")
+    check_variants(count, what)
 
 
 def check_workers(workers: int, tasks: int, per_worker: int, flag: str = "--workers") -> int:

@@ -332,3 +332,58 @@ def test_barrier_batch_matches_serial(rng):
                                             hmap_mode="barrier"))
     with pytest.raises(HmapsearchError, match="hmap_mode must be one of"):
         propagate(P[0], steps=1, dt=0.1, sigma=1.0, hmap=H, hmap_mode="soft")
+
+
+# ---------------------------------------------------------------------------- long runs
+@pytest.mark.parametrize("mode", ["multiply", "barrier"])
+@pytest.mark.parametrize("boundary", ["reflect", "absorb"])
+def test_a_run_in_pieces_gives_the_bits_of_one_piece(monkeypatch, mode, boundary):
+    from hmapsearch.density import ftcs
+
+    h = three_roads(40, 2)
+    p = gaussian_initial(h.grid, h.roads.junction, 2.0, h)
+    P = np.stack([p, np.roll(p, 3, axis=1)])
+    kw = {"steps": 9, "dt": 2.3, "sigma": 1.0, "hmap": h, "boundary": boundary,
+          "hmap_mode": mode}
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", SubstepWarning)
+        monkeypatch.setattr(ftcs, "CHUNK_CELL_UPDATES", 10**12)  # one piece
+        one, batch = propagate(p, **kw), propagate_batch(P, **kw)
+        for pieces in (1, 3, 5):  # sub-steps per piece: odd and even counts, across steps
+            monkeypatch.setattr(ftcs, "CHUNK_CELL_UPDATES", pieces * p.size)
+            assert propagate(p, **kw).tobytes() == one.tobytes()
+            assert propagate_batch(P, **kw).tobytes() == batch.tobytes()
+
+
+def test_a_long_propagation_sees_ctrl_c_between_its_pieces(monkeypatch):
+    # a compiled loop does not see signals: the propagation runs in pieces of about 0.1 s and
+    # Python raises KeyboardInterrupt between them, long before the run would end
+    import signal
+
+    from hmapsearch.density import ftcs
+
+    calls = []
+    real = ftcs.kernels.propagate_substeps
+
+    def piece(*args):
+        out = real(*args)
+        calls.append(args[4] - args[3])
+        signal.raise_signal(signal.SIGINT)  # Ctrl-C while the first piece runs
+        return out
+
+    monkeypatch.setattr(ftcs.kernels, "propagate_substeps", piece)
+    p = point_mass(64)
+    steps = 40 * ftcs.CHUNK_CELL_UPDATES // p.size  # 40 pieces
+    with pytest.raises(KeyboardInterrupt):
+        propagate(p, steps=steps, dt=0.4, sigma=1.0)
+    assert len(calls) == 1 and calls[0] * 40 == steps
+
+
+@pytest.mark.parametrize("steps", [10**20, 10**9])
+def test_a_propagation_beyond_the_work_limit_is_refused_before_it_starts(steps):
+    with pytest.raises(HmapsearchError, match=rf"propagate\(steps={steps}\) .*: {steps} step\(s\) "
+                       r"of 1 sub-step\(s\) on 56 x 56 cells: .* cell updates, about .* of "
+                       r"computing, more than the limit of 1e\+11: take fewer steps"):
+        propagate(point_mass(56), steps=steps, dt=0.4, sigma=1.0)
+    with pytest.raises(HmapsearchError, match=r"propagate_batch\(steps="):
+        propagate_batch(np.stack([point_mass(56)] * 2), steps=steps, dt=0.4, sigma=1.0)

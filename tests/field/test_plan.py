@@ -103,3 +103,37 @@ def test_a_plan_has_no_simulated_target(tmp_path):
     with_target = dataclasses.replace(setup, target_present=True)
     r = run_trial(with_target, 0, record=True)
     assert r.found and np.all(r.target_path >= 0)
+
+
+# ---------------------------------------------------------------------------- long spreads
+def test_an_old_sighting_is_refused_before_the_spread_naming_the_time_it_covers(tmp_path):
+    from hmapsearch.errors import HmapsearchError
+
+    # 10 000 min at 25 m cells and 2.5 s steps: 240 000 steps, ~2e10 sub-step cell updates
+    m = load_mission(road_mission(tmp_path, sighting="minutes_ago = 10000"))
+    with pytest.raises(HmapsearchError, match=r"6\.94 days before the launch at "
+                       r"2024-06-01T10:00:00Z: spreading the density over that time: 240000 "
+                       r"steps .* more than the limit of 1e\+09.*HMAPSEARCH_MAX_CELL_UPDATES"):
+        with pytest.MonkeyPatch.context() as mp:
+            mp.setenv("HMAPSEARCH_MAX_CELL_UPDATES", "1e9")
+            plan_mission(m)
+
+
+def test_a_sighting_before_the_year_one_is_one_line(tmp_path):
+    from hmapsearch.errors import HmapsearchError
+
+    with pytest.raises(HmapsearchError, match=r"sighting.minutes_ago = 1e\+300 puts the "
+                       "sighting before the year 1"):
+        load_mission(road_mission(tmp_path, sighting="minutes_ago = 1e300"))
+
+
+def test_the_sortie_runs_past_the_per_step_sub_step_limit_within_the_work_limit(tmp_path):
+    # a target at the speed maximum of 400 km/h: the sortie needs more FTCS sub-steps a step
+    # than a Monte Carlo trial may have (HMAPSEARCH_MAX_SUBSTEPS), but little work in all
+    m = load_mission(road_mission(tmp_path, target="speed_kmh = 400",
+                                  sighting="minutes_ago = 0.5"))
+    fm = field_map(m)
+    t = timing(m, fm)
+    assert 2 * t.sigma**2 > 10_000
+    plan = plan_mission(m, fmap=fm)
+    assert plan.success[-1] > 0.0

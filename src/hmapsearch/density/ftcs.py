@@ -22,7 +22,7 @@ import numpy as np
 
 from hmapsearch.density import kernels
 from hmapsearch.errors import HmapsearchError, StabilityError, ZeroMassError
-from hmapsearch.guards import SUBSTEPS_ENV, substep_limit
+from hmapsearch.guards import SUBSTEPS_ENV, check_work, substep_limit
 from hmapsearch.hmap import HospitabilityMap, as_array
 
 BOUNDARIES = ("reflect", "absorb")
@@ -30,6 +30,9 @@ HMAP_MODES = ("multiply", "barrier")
 #: A single density of at least this many cells is stepped with row blocks over the threads
 #: (bit-identical to one thread); smaller ones run on one thread, where threading costs more.
 PARALLEL_MIN_CELLS = 256 * 256
+#: Cell updates of one compiled call of a long propagation (about 0.1 s): between the calls
+#: Python sees Ctrl-C and SIGTERM, which a compiled loop does not.
+CHUNK_CELL_UPDATES = 2**27
 
 
 class SubstepWarning(UserWarning):
@@ -164,8 +167,12 @@ def propagate(p: np.ndarray, *, steps: int, dt: float, sigma: float | tuple[floa
               spacing: tuple[float, float] = (1.0, 1.0),
               hmap: HospitabilityMap | np.ndarray | None = None,
               boundary: str = "reflect", strict: bool = False,
-              hmap_mode: str = "multiply") -> np.ndarray:
+              hmap_mode: str = "multiply", max_substeps: int | None = None) -> np.ndarray:
     """Advance a density ``steps`` time steps of ``dt`` (eq. 6, then eq. 7 once per step).
+
+    A long run is refused before it starts when it would take more than
+    :func:`hmapsearch.guards.work_limit` cell updates (``HMAPSEARCH_MAX_CELL_UPDATES``), and
+    runs in pieces, so that Ctrl-C and SIGTERM stop it within a fraction of a second.
 
     Args:
         p: ``(ny, nx)`` density, finite and ``>= 0``. Never modified.
@@ -182,6 +189,8 @@ def propagate(p: np.ndarray, *, steps: int, dt: float, sigma: float | tuple[floa
             ``H / max H`` (see :func:`kernels.barrier_step`). On roads one cell wide, eq. 7
             keeps the density near the junction (mass diffusing off the road is removed, less
             so where roads meet); the barrier walk spreads it along the roads.
+        max_substeps: Refuse a step that needs more sub-steps than this (default
+            :func:`hmapsearch.guards.substep_limit`; see :func:`plan_step`).
 
     Returns:
         A new array holding the density after ``steps`` steps.
@@ -193,27 +202,53 @@ def propagate(p: np.ndarray, *, steps: int, dt: float, sigma: float | tuple[floa
     steps = _check_steps(steps)
     absorbing = _check_boundary(boundary)
     barrier = _check_mode(hmap_mode)
-    step = plan_step(dt, sigma, spacing, strict=strict)
+    step = plan_step(dt, sigma, spacing, strict=strict, max_substeps=max_substeps)
     use_h = hmap is not None
     h = as_array(hmap, arr.shape) if use_h else np.ones((1, 1))
-    out = np.empty_like(arr)
+    check_work(steps * step.nsub * arr.size,
+               f"propagate(steps={steps}) of dt={dt!r} with sigma={sigma!r}: {steps} step(s) of "
+               f"{step.nsub} sub-step(s) on {arr.shape[1]} x {arr.shape[0]} cells",
+               "take fewer steps, a smaller dt or sigma, or a coarser grid")
     if steps == 0:
-        out[...] = arr
-        return out
-    work = np.empty_like(arr)
+        return arr.copy()
     if barrier and use_h:
-        kernels.barrier_into(np.ascontiguousarray(arr), barrier_weights(h), out, work,
-                             steps * step.nsub, step.cx, step.cy, absorbing)
-        return out
+        return _barrier_chunks(np.ascontiguousarray(arr), barrier_weights(h), steps * step.nsub,
+                               step, absorbing)
     parallel = arr.size >= PARALLEL_MIN_CELLS and numba.get_num_threads() > 1
-    bad = kernels.propagate_into(np.ascontiguousarray(arr), np.ascontiguousarray(h), out, work,
-                                 steps, step.nsub, step.cx, step.cy, absorbing, use_h, parallel)
-    if bad >= 0:
-        raise ZeroMassError(
-            f"the density has no mass on hospitable cells at step {bad + 1}: "
-            "Σ(p ⊙ H) = 0, so it cannot be normalised (eq. 7)"
-        )
-    return out
+    a, b = np.array(arr, dtype=np.float64, order="C"), np.empty_like(arr)
+    h = np.ascontiguousarray(h)
+    scale, total, nsub = 1.0, steps * step.nsub, step.nsub
+    for s0 in range(0, total, _chunk(arr.size)):  # in pieces: Ctrl-C and SIGTERM get through
+        s1 = min(s0 + _chunk(arr.size), total)
+        bad, scale = kernels.propagate_substeps(a, b, h, s0, s1, nsub, step.cx, step.cy, scale,
+                                                absorbing, use_h, parallel)
+        if bad >= 0:
+            raise ZeroMassError(
+                f"the density has no mass on hospitable cells at step {bad + 1}: "
+                "Σ(p ⊙ H) = 0, so it cannot be normalised (eq. 7)"
+            )
+        if (s1 - s0) % 2:
+            a, b = b, a
+    if use_h and scale != 1.0:
+        a *= scale
+    return a
+
+
+def _chunk(cells: int) -> int:
+    """Sub-steps of one compiled call on ``cells`` cells: about :data:`CHUNK_CELL_UPDATES`."""
+    return max(1, CHUNK_CELL_UPDATES // max(cells, 1))
+
+
+def _barrier_chunks(p: np.ndarray, w: np.ndarray, total: int, step: StepPlan,
+                    absorbing: bool) -> np.ndarray:
+    """``total`` barrier sub-steps of ``p``, in pieces (a step of the walk is a pure function of
+    the density, so the pieces give the same bits)."""
+    a, b, work = p, np.empty_like(p), np.empty_like(p)
+    for s0 in range(0, total, _chunk(p.size)):
+        n = min(_chunk(p.size), total - s0)
+        kernels.barrier_into(a, w, b, work, n, step.cx, step.cy, absorbing)
+        a, b = b, (a if a is not p else np.empty_like(p))
+    return a
 
 
 def propagate_batch(P: np.ndarray, *, steps: int, dt: float, sigma: float | tuple[float, float],
@@ -253,13 +288,14 @@ def propagate_batch(P: np.ndarray, *, steps: int, dt: float, sigma: float | tupl
         shared = False
     if barrier:
         h = np.ascontiguousarray(h / h.max(axis=(1, 2), keepdims=True))
-    out = np.empty_like(arr)
+    check_work(steps * step.nsub * arr.size,
+               f"propagate_batch(steps={steps}) of dt={dt!r} with sigma={sigma!r}: {steps} "
+               f"step(s) of {step.nsub} sub-step(s) on {nb} densities of {nx} x {ny} cells",
+               "take fewer steps, a smaller dt or sigma, or fewer densities")
     if steps == 0 or nb == 0:
-        out[...] = arr
-        return out
-    status = kernels.propagate_batch_into(np.ascontiguousarray(arr), np.ascontiguousarray(h), out,
-                                          steps, step.nsub, step.cx, step.cy, absorbing, use_h,
-                                          shared, barrier)
+        return arr.copy()
+    status, out = _batch_chunks(arr, np.ascontiguousarray(h), steps * step.nsub, step,
+                                absorbing, use_h, shared, barrier)
     bad = np.flatnonzero(status >= 0)
     if bad.size:
         b = int(bad[0])
@@ -268,3 +304,23 @@ def propagate_batch(P: np.ndarray, *, steps: int, dt: float, sigma: float | tupl
             "Σ(p ⊙ H) = 0, so it cannot be normalised (eq. 7)"
         )
     return out
+
+
+def _batch_chunks(arr: np.ndarray, h: np.ndarray, total: int, step: StepPlan, absorbing: bool,
+                  use_h: bool, shared: bool, barrier: bool) -> tuple[np.ndarray, np.ndarray]:
+    """``total`` sub-steps of every density of ``arr`` in pieces (Ctrl-C and SIGTERM get
+    through between them), the normalisations carried over: ``(status, densities)``."""
+    nb = arr.shape[0]
+    a, b = np.array(arr, dtype=np.float64, order="C"), np.empty_like(arr)
+    scales, status = np.ones(nb), np.full(nb, -1, dtype=np.int64)
+    size = arr[0].size
+    for s0 in range(0, total, _chunk(size)):
+        s1 = min(s0 + _chunk(size), total)
+        kernels.propagate_batch_substeps(a, b, h, s0, s1, step.nsub, step.cx, step.cy, scales,
+                                         status, absorbing, use_h, shared, barrier)
+        if barrier or (s1 - s0) % 2:
+            a, b = b, a
+    if use_h and not barrier:
+        for i in np.flatnonzero(scales != 1.0):
+            a[i] *= scales[i]
+    return status, a

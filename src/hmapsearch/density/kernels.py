@@ -149,47 +149,32 @@ def ftcs_step_parallel(p, h, out, cx, cy, scale, absorbing, use_h):  # pragma: n
 
 
 @njit(cache=True, nogil=True, boundscheck=False)
-def propagate_into(p0, h, out, work, steps, nsub, cx, cy, absorbing, use_h, parallel
-                   ):  # pragma: no cover
-    """Advance ``p0`` by ``steps`` steps of ``nsub`` sub-steps each into ``out``.
+def propagate_substeps(a, b, h, s0, s1, nsub, cx, cy, scale, absorbing, use_h, parallel
+                       ):  # pragma: no cover - compiled
+    """Sub-steps ``s0 .. s1 - 1`` (counted over the whole run, ``nsub`` per step) of a
+    propagation from ``a`` (``b`` its scratch, never aliasing ``a``: a Numba parallel trap,
+    see PERFORMANCE). With ``use_h`` the map multiplies once per step, after its sub-steps,
+    and the density is renormalised, folded into the next sub-step as ``scale``, which is
+    carried in and out, so that a run cut into pieces gives the same bits; the caller
+    multiplies by the last ``scale`` at the end. ``parallel`` steps with
+    :func:`ftcs_step_parallel` (the same result to the bit).
 
-    With ``use_h`` the map multiplies once per step, after its sub-steps, and the density is
-    renormalised (folded into the next step). ``work`` is a scratch array of the same shape;
-    ``parallel`` steps with :func:`ftcs_step_parallel` (the same result to the bit).
-    Returns the index of the step whose product had zero mass, or ``-1`` when all went well;
-    ``p0`` is never written.
+    Returns ``(step whose product had zero mass or -1, scale)``; the density is in ``a`` when
+    ``s1 - s0`` is even, else in ``b``.
     """
-    ny, nx = p0.shape
-    # Explicit copies: never alias the caller's arrays (a Numba parallel trap, see PERFORMANCE).
-    a = out
-    b = work
-    total_sub = steps * nsub
-    # Choose the starting buffer so that the last write lands in `out`.
-    if total_sub % 2 == 1:
-        a, b = work, out
-    for i in range(ny):
-        for j in range(nx):
-            a[i, j] = p0[i, j]
-    scale = 1.0
-    for k in range(steps):
-        for s in range(nsub):
-            last = s == nsub - 1
-            if parallel:
-                total = ftcs_step_parallel(a, h, b, cx, cy, scale, absorbing, use_h and last)
-            else:
-                total = ftcs_step(a, h, b, cx, cy, scale, absorbing, use_h and last)
-            scale = 1.0
-            if use_h and last:
-                if not total > 0.0:
-                    return k
-                scale = 1.0 / total
-            a, b = b, a
-    # `a` is the last written buffer, which is `out` by construction.
-    if use_h and scale != 1.0:
-        for i in range(ny):
-            for j in range(nx):
-                a[i, j] *= scale
-    return -1
+    for s in range(s0, s1):
+        last = s % nsub == nsub - 1
+        if parallel:
+            total = ftcs_step_parallel(a, h, b, cx, cy, scale, absorbing, use_h and last)
+        else:
+            total = ftcs_step(a, h, b, cx, cy, scale, absorbing, use_h and last)
+        scale = 1.0
+        if use_h and last:
+            if not total > 0.0:
+                return s // nsub, scale
+            scale = 1.0 / total
+        a, b = b, a
+    return -1, scale
 
 
 @njit(cache=True, nogil=True, boundscheck=False)
@@ -209,21 +194,24 @@ def barrier_into(p0, w, out, work, nsteps, cx, cy, absorbing):  # pragma: no cov
 
 
 @njit(cache=True, parallel=True, boundscheck=False)
-def propagate_batch_into(P0, H, out, steps, nsub, cx, cy, absorbing, use_h, shared_h, barrier
-                         ):  # pragma: no cover
-    """Batched :func:`propagate_into`: each thread advances whole densities ``P0[b]``.
-
-    Returns one status per density (``-1`` ok, else the step with zero mass).
+def propagate_batch_substeps(A, B, H, s0, s1, nsub, cx, cy, scales, status, absorbing, use_h,
+                             shared_h, barrier):  # pragma: no cover - compiled
+    """Sub-steps ``s0 .. s1 - 1`` of every density ``A[b]`` still without a zero-mass step
+    (``status[b] < 0``), each thread whole densities: :func:`propagate_substeps`, its
+    ``scale`` carried in ``scales[b]``, the step with zero mass written to ``status[b]``; or,
+    with ``barrier``, :func:`barrier_into` into ``B[b]``. The densities are in ``A`` when
+    ``s1 - s0`` is even (FTCS), else in ``B`` (and always in ``B`` for the barrier walk).
     """
-    nb, ny, nx = P0.shape
-    status = np.empty(nb, dtype=np.int64)
+    nb, ny, nx = A.shape
     for b in prange(nb):
-        work = np.empty((ny, nx))
         hb = H[0] if shared_h else H[b]
         if barrier:
-            barrier_into(P0[b], hb, out[b], work, steps * nsub, cx, cy, absorbing)
-            status[b] = -1
+            work = np.empty((ny, nx))
+            barrier_into(A[b], hb, B[b], work, s1 - s0, cx, cy, absorbing)
             continue
-        status[b] = propagate_into(P0[b], hb, out[b], work, steps, nsub, cx, cy, absorbing, use_h,
-                                   False)
-    return status
+        if status[b] >= 0:
+            continue
+        bad, sc = propagate_substeps(A[b], B[b], hb, s0, s1, nsub, cx, cy, scales[b],
+                                     absorbing, use_h, False)
+        scales[b] = sc
+        status[b] = bad

@@ -323,7 +323,13 @@ class Mission:
         if self.sighting.time is not None:
             seen = parse_time(self.sighting.time, "sighting.time")
         else:
-            seen = launch - timedelta(minutes=float(self.sighting.minutes_ago))
+            ago = float(self.sighting.minutes_ago)
+            try:
+                seen = launch - timedelta(minutes=ago)
+            except OverflowError:
+                raise HmapsearchError(f"sighting.minutes_ago = {self.sighting.minutes_ago!r} "
+                                      f"puts the sighting before the year 1 (the launch is at "
+                                      f"{iso(launch)})") from None
         if seen > launch:
             raise HmapsearchError(f"sighting.time {iso(seen)!r} is after uavs.launch_time "
                                   f"{iso(launch)!r}")

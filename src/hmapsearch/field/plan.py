@@ -34,6 +34,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import sys
 import tempfile
 import time
 import warnings
@@ -47,6 +48,7 @@ from hmapsearch.assemble import build_setup
 from hmapsearch.errors import HmapsearchError
 from hmapsearch.field.geomap import FieldMap, field_map
 from hmapsearch.field.mission import Mission, iso
+from hmapsearch.guards import check_work, format_duration
 from hmapsearch.sim import Tracker, TrialSetup, run_trial
 from hmapsearch.vehicle import footprint_bounds, heading_towards
 
@@ -139,20 +141,37 @@ def route_pace(paths: np.ndarray) -> float:
     return float(move_lengths(paths).mean(axis=0).max())
 
 
-def spread(p: np.ndarray, fm: FieldMap, mission: Mission, tau: float, steps: float
-           ) -> np.ndarray:
+def spread(p: np.ndarray, fm: FieldMap, mission: Mission, tau: float, steps: float,
+           what: str = "the spread") -> np.ndarray:
     """Propagate ``p`` with integrated variance ``tau`` (cells²) over ``steps`` steps, with no
-    looks (eq. 6 and the map's update, once per step)."""
+    looks (eq. 6 and the map's update, once per step).
+
+    Raises:
+        HmapsearchError: it would take more than :func:`hmapsearch.guards.work_limit` cell
+            updates; the message begins with ``what`` (the time it covers, and from what).
+    """
     from hmapsearch.density import propagate
 
     if tau <= 0.0:
         return p
     n = max(1, round(steps))
+    # FTCS sub-steps per step: dt·(σx² + σy²) = 2 tau / n (plan_step), at most the limit
+    nsub = max(1.0, math.ceil(2.0 * tau / n - 1e-12))
+    ny, nx = fm.shape
+    check_work(n * nsub * nx * ny, f"{what}: {n} steps of {nsub:.3g} FTCS sub-steps on {nx} x "
+               f"{ny} cells", "a sighting or a gap that long leaves the target wherever the map "
+               "lets it be; give a later time")
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # the sub-steps are expected here
         return propagate(p, steps=n, dt=1.0, sigma=math.sqrt(tau / n), hmap=fm.tm.hmap,
                          hmap_mode=mission.density.hmap_mode,
-                         boundary=mission.density.boundary)
+                         boundary=mission.density.boundary, max_substeps=sys.maxsize)
+
+
+def _since_sighting(t: Timing) -> str:
+    """What the spread before the launch covers, for its messages."""
+    return (f"the sighting at {iso(t.sighting)}, {format_duration(t.elapsed_steps * t.step_s)} "
+            f"before the launch at {iso(t.launch)}: spreading the density over that time")
 
 
 def sighting_density(mission: Mission, fm: FieldMap) -> np.ndarray:
@@ -300,7 +319,9 @@ def plan_setup(mission: Mission, fm: FieldMap, t: Timing, p0: np.ndarray) -> Tri
             run=RunConfig(max_steps=t.steps, clock="launch", stop_on_detection=False,
                           snapshots=()),
         )
-        setup = build_setup(sc, planner=planner)
+        # the sub-steps per step are bounded by the sortie's work (_sortie), not by the limit
+        # per step a Monte Carlo trial of unknown length has
+        setup = build_setup(sc, planner=planner, max_substeps=sys.maxsize)
     return dataclasses.replace(setup, p0=np.ascontiguousarray(p0), target_present=False)
 
 
@@ -345,7 +366,8 @@ def plan_mission(mission: Mission, *, fmap: FieldMap | None = None,
     for _ in range(PACE_ROUNDS):
         t = timing(mission, fm, pace)
         p0 = p_launch if seen is None else spread(seen, fm, mission,
-                                                  t.tau(0.0, t.elapsed_steps), t.elapsed_steps)
+                                                  t.tau(0.0, t.elapsed_steps), t.elapsed_steps,
+                                                  _since_sighting(t))
         paths, tracker = _sortie(mission, fm, t, p0)
         measured = route_pace(paths)
         if measured <= pace * (1.0 + PACE_TOL):
@@ -372,6 +394,14 @@ def _sortie(mission: Mission, fm: FieldMap, t: Timing, p0: np.ndarray
             f"the plan would record {need / 1024**3:.1f} GB of density ({t.steps} steps of a "
             f"{nx} x {ny} map): give a larger uavs.footprint_m or a shorter "
             "uavs.endurance_min")
+    lo, hi = mission.target.speed_kmh
+    nsub = max(1, math.ceil(2.0 * t.sigma**2 - 1e-12))  # FTCS sub-steps per step (plan_step)
+    check_work(t.steps * nsub * nx * ny,
+               f"the sortie: {t.steps} steps of {nsub} FTCS sub-steps on {nx} x {ny} cells "
+               f"(the target at {lo:g}-{hi:g} km/h, {t.v_cells[1]:.3g} cells a step at most, "
+               f"seen {format_duration(t.elapsed_steps * t.step_s)} before the launch)",
+               "give a lower target.speed_kmh, a later sighting or a shorter "
+               "uavs.endurance_min")
     setup = plan_setup(mission, fm, t, p0)
     tracker = LookTracker(t.steps, snapshot_steps(mission, t), mission.uavs.pd)
     result = run_trial(setup, 0, trackers=[tracker])

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import json
 import math
+import sys
 import warnings
 from datetime import datetime
 from pathlib import Path
@@ -23,6 +24,7 @@ from hmapsearch.field.geomap import FieldMap, field_map
 from hmapsearch.field.mission import Mission, iso, mission_from_dict, parse_time
 from hmapsearch.field.outputs import META, STATE
 from hmapsearch.field.plan import Plan, Timing, plan_mission, spread, timing
+from hmapsearch.guards import check_work, format_duration
 
 
 def load_previous(prev: str | Path) -> tuple[Mission, dict, np.ndarray, np.ndarray]:
@@ -126,6 +128,10 @@ def replay(p: np.ndarray, looks: list[np.ndarray], fm: FieldMap, mission: Missio
     h = fm.tm.hmap.values
     q = np.zeros(len(looks))
     pd = mission.uavs.pd
+    nsub = max(1, math.ceil(2.0 * sigma**2 - 1e-12))  # FTCS sub-steps per step (plan_step)
+    check_work(len(looks) * nsub * h.size,
+               f"--flown: replaying {len(looks)} steps of the flown sortie, {nsub} FTCS sub-steps "
+               f"each on {h.shape[1]} x {h.shape[0]} cells", "give a shorter --flown track file")
     for k, cells in enumerate(looks):
         r, c = cells[:, 0], cells[:, 1]
         q[k] = pd * min(float(p[r, c].sum()), 1.0)
@@ -133,7 +139,7 @@ def replay(p: np.ndarray, looks: list[np.ndarray], fm: FieldMap, mission: Missio
             warnings.simplefilter("ignore")  # sub-steps are expected
             p = propagate(p, steps=1, dt=1.0, sigma=sigma, hmap=h,
                           hmap_mode=mission.density.hmap_mode,
-                          boundary=mission.density.boundary)
+                          boundary=mission.density.boundary, max_substeps=sys.maxsize)
         hv = h[r, c]
         low = hv > eps
         p[r[low], c[low]] *= eps / hv[low]
@@ -192,7 +198,10 @@ def replan(prev: str | Path, flown: str | Path, not_found_at: str | datetime,
     eps_rel = d.eps_rel if d.eps_rel is not None else (
         1.0 - mission.uavs.pd if mission.uavs.pd < 1.0 else 1e-3)
     p, q = replay(p_launch, looks, fm, mission, max(sigma, 1e-6), eps_rel * fm.tm.hmap.c)
-    p = spread(p, fm, mission, t.tau(te + n, te + since), since - n)
+    gap = (since - n) * t.step_s
+    p = spread(p, fm, mission, t.tau(te + n, te + since), since - n,
+               f"--not-found-at {iso(nf)}: the {format_duration(gap)} from the end of the flown "
+               f"sortie to it, spreading the density over that time")
     flown_p = 1.0 - float(np.prod(1.0 - q))
     note = (f"re-plan: {len(tracks)} flown track(s) over {n} steps ({n * t.step_s / 60:.1f} "
             f"min) would have found the target with probability {100 * flown_p:.1f} % under "

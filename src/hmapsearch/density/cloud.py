@@ -39,6 +39,11 @@ from hmapsearch.hmap import HospitabilityMap, as_array
 from hmapsearch.validate import choice, integer, number, pair
 
 MOTIONS = ("road", "random-heading", "mixed")
+#: The most particles a cloud may hold: a trial moves every particle every step.
+MAX_PARTICLES = 1_000_000
+#: Particle-steps a CPU second of the kernels (PERFORMANCE.md: 80-89 M on the Table II map),
+#: and bytes per particle (the state, its scratch copy and the weight), for the message.
+PARTICLE_STEPS_PER_S, PARTICLE_BYTES = 80e6, 120
 
 
 @dataclass(frozen=True, kw_only=True, slots=True)
@@ -74,7 +79,16 @@ class ParticleModel:
     reseed_below: float = 1e-3
 
     def __post_init__(self) -> None:
-        integer(self.particles, "density.particles", lo=1, hi=10_000_000)
+        n = integer(self.particles, "density.particles", lo=1)
+        if n > MAX_PARTICLES:
+            from hmapsearch.guards import format_bytes, format_duration
+
+            raise HmapsearchError(
+                f"density.particles must be <= {MAX_PARTICLES}, got {n!r}: every particle moves "
+                f"every step of every trial (about {PARTICLE_STEPS_PER_S / 1e6:.0f} M "
+                f"particle-steps a CPU second), so {n} particles take about "
+                f"{format_duration(n / PARTICLE_STEPS_PER_S)} a step and "
+                f"{format_bytes(n * PARTICLE_BYTES)} per trial")
         choice(self.motion, "density.motion", MOTIONS)
         lo, hi = pair(self.speed, "density.speed", lo=0, hi=1.0)
         if lo > hi:

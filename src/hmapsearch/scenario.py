@@ -44,6 +44,7 @@ from hmapsearch.sections import (
     TargetConfig,
     Variant,
     VehiclesConfig,
+    snapshot_count,
 )
 from hmapsearch.validate import integer, load_toml, number, pair, plain, top_level
 
@@ -192,6 +193,8 @@ def _convert(section: str, key: str, value: Any) -> Any:
             raise HmapsearchError(f"{name} must be a table of keyword arguments, got {value!r}")
         return tuple(sorted(dict(value).items()))
     if section == "run" and key == "snapshots":
+        if isinstance(value, list):
+            snapshot_count(len(value))  # before each is checked
         return _tuple_of(value, name, lambda v, n: integer(v, n, lo=0))
     return value
 
@@ -273,8 +276,12 @@ def scenario_from_dict(data: dict[str, Any], base_dir: str = ".") -> Scenario:
     variants = data.get("variants", [])
     if not isinstance(variants, list):
         raise HmapsearchError(f"variants must be an array of tables, got {variants!r}")
+    from hmapsearch.guards import check_variants
+
+    check_variants(len(variants), "variants")
     kwargs["variants"] = tuple(_variant(v, i) for i, v in enumerate(variants))
     kwargs["variants"] += _sweep(data.get("sweep"))
+    check_variants(len(kwargs["variants"]), "[[variants]] and [sweep]")
     names = [v.name for v in kwargs["variants"]]
     dup = {n for n, count in collections.Counter(names).items() if count > 1}
     if dup:

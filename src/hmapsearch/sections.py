@@ -329,6 +329,18 @@ class PlannerConfig:
                                   f"{dict(self.params)!r})") from None
 
 
+#: The most steps ``run.snapshots`` may list: each is a density copy kept by ``run`` and a panel
+#: of Fig. 3.
+MAX_SNAPSHOTS = 1000
+
+
+def snapshot_count(n: int) -> None:
+    """Refuse a ``run.snapshots`` list of more than :data:`MAX_SNAPSHOTS` steps."""
+    if n > MAX_SNAPSHOTS:
+        raise HmapsearchError(f"run.snapshots lists {n} steps, more than {MAX_SNAPSHOTS}: each is "
+                              "a copy of the density that run keeps and a panel of Fig. 3")
+
+
 @dataclass(frozen=True, kw_only=True, slots=True)
 class RunConfig:
     """One trial.
@@ -361,6 +373,7 @@ class RunConfig:
         integer(self.arrival_radius, "run.arrival_radius", lo=0, hi=1000)
         boolean(self.stop_on_detection, "run.stop_on_detection")
         integer(self.seed, "run.seed", lo=0)
+        snapshot_count(len(self.snapshots))
         for i, s in enumerate(self.snapshots):
             integer(s, f"run.snapshots[{i}]", lo=0)
 

@@ -52,6 +52,12 @@ def pair(value: Any, name: str, **kw: Any) -> tuple[float, float]:
     raise HmapsearchError(f"{name} must be a pair [a, b] of numbers, got {value!r}")
 
 
+#: The largest configuration file read (the shipped ones are a few kB).
+MAX_CONFIG_BYTES = 1_000_000
+#: Seconds per byte of TOML parsing: a 6.9 MB file of one list took 30 s under load.
+TOML_SECONDS_PER_BYTE = 4e-6
+
+
 def load_toml(path: str | Path, what: str, build):
     """Parse a TOML file and ``build(data, base_dir)`` from it.
 
@@ -60,6 +66,12 @@ def load_toml(path: str | Path, what: str, build):
     """
     path = Path(path)
     try:
+        size = path.stat().st_size
+        if size > MAX_CONFIG_BYTES:
+            raise HmapsearchError(
+                f"{what} {str(path)!r} is {size / 1e6:.1f} MB, more than the "
+                f"{MAX_CONFIG_BYTES / 1e6:g} MB a configuration file may be (reading TOML that "
+                f"large takes about {size * TOML_SECONDS_PER_BYTE:.0f} s): list fewer values")
         data = tomllib.loads(path.read_text(encoding="utf-8"))
     except OSError as exc:
         raise HmapsearchError(f"{what} {str(path)!r}: cannot read: {exc.strerror}") from None

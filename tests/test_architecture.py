@@ -131,3 +131,51 @@ def test_modules_and_functions_stay_small():
                     long_functions.append((p.name, node.name, n))
     assert not long_modules, f"modules of 500 lines or more: {long_modules}"
     assert not long_functions, f"functions of 80 lines or more: {long_functions}"
+
+
+_OWNERS = ("hmapsearch.density", "hmapsearch.planners")
+
+
+def kind_dispatches(path: Path) -> list[tuple[int, str]]:
+    """``(line, source)`` of every comparison of a ``kind`` with a constant of the density or
+    planner packages, or of the ``kind`` of a trial's density or planner bundle."""
+    tree = ast.parse(path.read_text())
+    names, modules, known = set(), set(), _modules()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.ImportFrom) and _in(node.module or "", _OWNERS):
+            for a in node.names:
+                (modules if f"{node.module}.{a.name}" in known else names).add(
+                    a.asname or a.name)
+        elif isinstance(node, ast.ImportFrom) and node.module == "hmapsearch":
+            modules |= {a.asname or a.name for a in node.names if a.name in ("density",
+                                                                           "planners")}
+
+    def owned(e: ast.expr) -> bool:
+        if isinstance(e, ast.Name):
+            return e.id in names
+        return isinstance(e, ast.Attribute) and isinstance(e.value, ast.Name) and (
+            e.value.id in modules)
+
+    def bundle_kind(e: ast.expr) -> bool:
+        return (isinstance(e, ast.Attribute) and e.attr == "kind"
+                and isinstance(e.value, ast.Attribute) and e.value.attr in ("density",
+                                                                            "planner"))
+
+    out = []
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Compare):
+            sides = [node.left, *node.comparators]
+            is_kind = [(isinstance(s, ast.Name) and s.id == "kind")
+                       or (isinstance(s, ast.Attribute) and s.attr == "kind") for s in sides]
+            if any(bundle_kind(s) for s in sides) or (any(is_kind) and any(
+                    owned(s) for s, k in zip(sides, is_kind, strict=True) if not k)):
+                out.append((node.lineno, ast.unparse(node)))
+    return out
+
+
+def test_no_kind_dispatch_on_density_models_or_planners_outside_their_packages():
+    """A density model brings its stepper and a compiled planner its kernel: nothing outside
+    their packages picks one by comparing kinds."""
+    found = {name: hits for name, p in _modules().items() if not _in(name, _OWNERS)
+             and (hits := kind_dispatches(p))}
+    assert not found, f"kind dispatches outside the density and planner packages: {found}"

@@ -1,6 +1,7 @@
 import io
 import subprocess
 import sys
+from collections import namedtuple
 
 from numba import njit
 
@@ -44,3 +45,21 @@ def test_compiling_is_announced_once(tmp_path, monkeypatch):
 
         for listener in _jitcache._registered:
             event.unregister("numba:compile", listener)
+
+
+Foreign = namedtuple("Foreign", ["x"])  # a class of this test module: foreign to the package
+
+
+def test_a_signature_with_a_foreign_type_stays_out_of_the_cache():
+    # one index per function holds every cached signature; one naming a class another process
+    # cannot import makes the whole index fail to load there
+    def twice(p):
+        return p[0] * 2
+
+    disp = njit(cache=True)(twice)
+    _jitcache.package_only({"twice": disp})
+    assert disp((1.5,)) == 3.0 and disp(Foreign(2.0)) == 4.0
+    assert _jitcache.foreign_signature(disp.signatures[1])
+    assert not _jitcache.foreign_signature(disp.signatures[0])
+    cached = list(disp._cache._cache_file._load_index())
+    assert [key[0] for key in cached] == [disp.signatures[0]]

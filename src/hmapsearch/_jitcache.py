@@ -13,7 +13,10 @@ from __future__ import annotations
 
 import contextlib
 import hashlib
+import io
 import os
+import pickle
+import sys
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -40,6 +43,62 @@ def configure() -> None:
         return
     config.CACHE_DIR = str(folder)
 
+
+
+#: Top-level packages whose types a cached signature may hold (besides the standard library).
+_CACHEABLE = frozenset({"hmapsearch", "numba", "numpy", "llvmlite"})
+
+
+class _Probe(pickle.Pickler):
+    """Pickles a signature as Numba's cache index would, noting any class or function it
+    reaches that is defined outside :data:`_CACHEABLE` and the standard library."""
+
+    foreign = False
+
+    def reducer_override(self, obj):
+        if isinstance(obj, type) or (callable(obj) and hasattr(obj, "__qualname__")):
+            top = (getattr(obj, "__module__", None) or "").partition(".")[0]
+            if top and top not in _CACHEABLE and top not in sys.stdlib_module_names:
+                self.foreign = True
+        return NotImplemented
+
+
+def foreign_signature(sig) -> bool:
+    """Whether a compiled signature holds a type defined outside the package (a density model
+    or a planner of the user's, or of a test), or cannot be pickled."""
+    probe = _Probe(io.BytesIO(), protocol=pickle.HIGHEST_PROTOCOL)
+    try:
+        probe.dump(sig)
+    except Exception:
+        return True
+    return probe.foreign
+
+
+def package_only(namespace: dict) -> None:
+    """Keep the signatures that hold a foreign type (:func:`foreign_signature`) of the compiled
+    functions in ``namespace`` (a module's globals) out of Numba's cache.
+
+    Numba's cache index of a function pickles every signature it holds; one that names a class
+    of a module another process cannot import makes the whole index fail to load there, and a
+    class whose module changed would load stale code. Such signatures are compiled in each
+    process instead; the package's own stay cached.
+    """
+    from numba.core.caching import FunctionCache
+    from numba.core.registry import CPUDispatcher
+
+    class _PackageCache(FunctionCache):
+        def load_overload(self, sig, target_context):
+            if foreign_signature(sig):
+                return None
+            return super().load_overload(sig, target_context)
+
+        def save_overload(self, sig, data):
+            if not foreign_signature(sig):
+                super().save_overload(sig, data)
+
+    for fn in list(namespace.values()):
+        if isinstance(fn, CPUDispatcher) and type(fn._cache) is FunctionCache:
+            fn._cache = _PackageCache(fn.py_func)
 
 
 MESSAGE = "hmapsearch: compiling kernels (first run only)"
@@ -93,6 +152,7 @@ def announce_compiles(stream=None) -> None:
     listener = _Announce()
     event.register("numba:compile", listener)
     _registered.append(listener)
+
 
 
 def cache_dir() -> str:

@@ -15,7 +15,9 @@ import numpy as np
 from hmapsearch import guards
 from hmapsearch import target as tgt
 from hmapsearch.density import gaussian_initial, plan_step
-from hmapsearch.density.model import DensityModel, ParticleCloud, density_model
+from hmapsearch.density.diffusion import density_model
+from hmapsearch.density.model import DensityModel, registered_models
+from hmapsearch.density.particle_model import ParticleCloud
 from hmapsearch.errors import HmapsearchError
 from hmapsearch.grid import Grid
 from hmapsearch.hmap import HospitabilityMap, cross, three_roads, validate_hmap_array
@@ -152,7 +154,9 @@ def _density_model(sc: Scenario, dirs: np.ndarray, junction: tuple[float, float]
     if d.model == "particles":
         return ParticleCloud(d.particle_model(), dirs=dirs, junction=junction, jrad=jrad,
                              roads=roads)
-    return density_model(d.hmap_mode)
+    if d.model == "diffusion":
+        return density_model(d.hmap_mode)
+    return registered_models()[d.model]()  # one of your own (sections checked the name)
 
 
 def build_setup(scenario: Scenario, planner: Planner | None = None) -> TrialSetup:

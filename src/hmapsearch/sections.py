@@ -120,8 +120,10 @@ class DensityConfig:
             ``1 - H / max H``; see :func:`hmapsearch.density.propagate`).
         strict: Refuse an unstable ``dt`` instead of splitting it into sub-steps.
         last_known: World ``(x, y)`` of the last sighting; default the junction (or centre).
-        model: ``diffusion`` (the Fokker-Planck density of ``hmap_mode``) or ``particles``
-            (a cloud of hypothetical targets that move by a motion model; the keys below).
+        model: ``diffusion`` (the Fokker-Planck density of ``hmap_mode``), ``particles``
+            (a cloud of hypothetical targets that move by a motion model; the keys below), or
+            the name of a registered density model of your own
+            (:class:`hmapsearch.density.model.DensityModel`).
         particles: ``particles``: the number of particles ``N`` (the default chosen by
             ``scenarios/particles/count.toml``).
         motion: ``particles``: their motion, ``road``, ``random-heading`` or ``mixed``.
@@ -171,7 +173,10 @@ class DensityConfig:
         boolean(self.strict, "density.strict")
         if self.last_known is not None:
             pair(self.last_known, "density.last_known")
-        choice(self.model, "density.model", DENSITY_MODELS)
+        if self.model not in DENSITY_MODELS:  # a density model of your own, by its name
+            from hmapsearch.density.model import registered_models
+
+            choice(self.model, "density.model", (*DENSITY_MODELS, *registered_models()))
         self.particle_model()
 
 

@@ -8,7 +8,7 @@ import pytest
 
 from hmapsearch.checks import CheckError, check_propagator
 from hmapsearch.density import plan_step, propagate
-from hmapsearch.density.model import BarrierDiffusion, MultiplyDiffusion, density_model
+from hmapsearch.density.diffusion import BarrierDiffusion, MultiplyDiffusion, density_model
 from hmapsearch.errors import HmapsearchError
 from hmapsearch.hmap import three_roads, time_varying
 from hmapsearch.searchmap import sensor_matrix, update_search_map
@@ -99,14 +99,14 @@ def test_predict_equals_propagate_repeated(model, dt):
 
 
 def test_predict_leaves_the_density_state_alone():
-    from hmapsearch.density.model import new_density_state, predict
+    from hmapsearch.density.model import grid_state, predict
 
     h = three_roads(20, 1, c=C).values
     p = (h > 0) / (h > 0).sum()
     model = MultiplyDiffusion()
     step = plan_step(1.0, SIGMA, (1.0, 1.0), warn=False)
-    dp = model.params(h, cx=step.cx, cy=step.cy, nsub=step.nsub, absorbing=False, eps=EPS, c=C)
-    ds = new_density_state(p)
+    dp = model.bundle(h, cx=step.cx, cy=step.cy, nsub=step.nsub, absorbing=False, eps=EPS, c=C)
+    ds = grid_state(p)
     before = ds.buf[ds.cur[0]].copy()
     out = np.full((3, *h.shape), np.nan)
     predict(dp, ds, 3, out, np.random.default_rng(0))

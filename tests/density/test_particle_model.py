@@ -10,7 +10,8 @@ import pytest
 from hmapsearch.assemble import build_setup
 from hmapsearch.demo import paper_scenario
 from hmapsearch.density import particles as pt
-from hmapsearch.density.model import PARTICLES, advance, predict, start_density
+from hmapsearch.density.model import advance, predict, start_density
+from hmapsearch.density.particle_model import ParticleParams
 from hmapsearch.errors import HmapsearchError
 from hmapsearch.experiment import run_experiment
 from hmapsearch.scenario import load_scenario, scenario_from_dict
@@ -52,7 +53,7 @@ def test_scenario_keys_digest_and_errors(table2):
     d = _particles(sc).to_dict()["density"]
     assert d["model"] == "particles" and d["particles"] == 400
     assert _particles(sc).digest() != sc.digest()
-    assert build_setup(_particles(sc)).density_params().kind == PARTICLES
+    assert isinstance(build_setup(_particles(sc)).density_params(), ParticleParams)
     for key, value, needle in [("model", "kalman", "density.model"),
                                ("speed", [0.2, 0.1], "density.speed"),
                                ("particles", 0, "density.particles"),

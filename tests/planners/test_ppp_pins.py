@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from hmapsearch.density.model import BarrierDiffusion
+from hmapsearch.density.diffusion import BarrierDiffusion
 from hmapsearch.planners import PPPPlanner, SimState
 from hmapsearch.vehicle import next_cell
 

@@ -244,7 +244,7 @@ def test_the_engine_predicts_from_the_density_the_planner_sees(mode):
         np.testing.assert_array_equal(predicted, rec.model.predict(rec.dp, density, 2))
     # a planner that reads no prediction gets none made
     plain = build_setup(Scenario())
-    assert plain.params_for(0).planner.npred == 0
+    assert plain.params_for(True).planner.npred == 0
 
 
 ENGINE_CASES = [

@@ -1,26 +1,41 @@
 r"""The density-model seam: how a trial advances the target density, one step at a time.
 
-A trial calls one compiled function, :func:`advance`, once per step; it dispatches on the
-model's ``kind``. Every model does the same three things in that call:
+A density model is a :class:`DensityModel` subclass that brings its own compiled stepper
+(:meth:`DensityModel.stepper`, a :class:`Stepper` of three compiled functions) and its own
+parameter tuple (:meth:`DensityModel.params`, a named tuple of its own class). The trial loop
+calls the generic :func:`start_density`, :func:`advance` and :func:`predict`; each resolves,
+when the loop is compiled, to the stepper of the model whose parameter class it is given, so
+the loop is compiled once per model and no model reads another's parameters.
 
-1. moves the density one vehicle step forward (its own motion model);
-2. applies the step's looks: the cells looked at without a detection are multiplied by
-   ``min(ε, H) / H`` (eq. 13's ``Mv(k)``);
-3. normalises, and updates the mobile-target search map of eq. 12,
-   :math:`M \leftarrow M \odot M_s + \tfrac1c\, p(k+1) \odot M_v(k)`
-   (:func:`look_normalise_accumulate`, shared by every model).
+The stepper's functions (all compiled; ``dp`` the model's parameters, ``ds`` its state):
 
-Planners that score a look-ahead path step by step on the future (time-indexed PPP, the
-beam) call a second compiled function, :func:`predict`, at most once per step: it writes the
-densities predicted ``1 .. horizon`` steps ahead *without looks* (normalised), and leaves the
-model's state as it is. For the diffusions that is the model's own step repeated.
+- ``start(dp, p0, rng) -> ds``: a trial's fresh state from the initial density ``p0``. A
+  state is a named tuple of the model's own with at least ``buf`` (``(2, ny, nx)``, the
+  current density is ``buf[cur[0]]``, the other buffer scratch that ``advance`` and
+  ``predict`` may overwrite), ``cur`` (``(1,)`` int64) and ``stats`` (int64 counters: slots
+  :data:`RESAMPLES` and :data:`RESEEDS`, if it has them, go into the trial's record).
+  :func:`grid_state` is the state of a model that keeps only the grid.
+- ``advance(dp, ds, sensed, nsensed, msm, rng) -> bool``: one step. Every model does the same
+  three things: it moves the density one vehicle step forward (its own motion model); applies
+  the step's looks ``sensed[:nsensed]`` (the ``(row, col)`` cells looked at without a find):
+  they are multiplied by ``min(ε, H) / H`` (eq. 13's ``Mv(k)``); normalises, and updates the
+  mobile-target search map ``msm`` by eq. 12,
+  :math:`M \leftarrow M \odot M_s + \tfrac1c\, p(k+1) \odot M_v(k)`. The last two are
+  :func:`look_normalise_accumulate`, shared by every model. Returns False when no mass is
+  left. ``rng`` is the trial's sensor/planner stream, for models that draw.
+- ``predict(dp, ds, horizon, out, rng)``: the densities predicted ``1 .. horizon`` steps
+  ahead *without looks*, normalised, into ``out[j - 1]``; the model's state stays as it is
+  (only scratch is written). Planners that score a path step by step on the future
+  (time-indexed PPP, the beam) read them, at most once per step.
 
-The models of the paper's diffusion are :class:`MultiplyDiffusion` (FTCS, then eq. 7's
-``p ⊙ H``) and :class:`BarrierDiffusion` (the mass-conserving walk); :class:`ParticleCloud`
-(:data:`PARTICLES`) is a cloud of hypothetical targets that move by the true target's motion
-models (:mod:`hmapsearch.density.particles`). The particles do steps 1-2 the other way round
-and on the weights, not on the grid: the step's looks first lower the weight of every particle
-in a looked-at cell by ``1 - Pd`` (then re-seed / resample as
+The models of the paper's diffusion are
+:class:`~hmapsearch.density.diffusion.MultiplyDiffusion` (FTCS, then eq. 7's ``p ⊙ H``) and
+:class:`~hmapsearch.density.diffusion.BarrierDiffusion` (the mass-conserving walk);
+:class:`~hmapsearch.density.particle_model.ParticleCloud` is a cloud of hypothetical targets
+that move by the true target's motion models
+(:mod:`hmapsearch.density.particles`). The particles do the first two things the other way
+round and on the weights, not on the grid: the step's looks first lower the weight of every
+particle in a looked-at cell by ``1 - Pd`` (then re-seed / resample as
 :func:`hmapsearch.density.particles.update` does), then the particles move one step and are
 binned into ``buf[cur]``. The looks are not applied a second time to the binned density (no
 eq. 13 factor ``min(ε, H) / H``): for the particles eq. 12 reads
@@ -28,86 +43,156 @@ eq. 13 factor ``min(ε, H) / H``): for the particles eq. 12 reads
 (``Ms = 0``) and then gathering the binned density like every other cell, the look's negative
 information being in ``p(k+1)`` already.
 
-A new model adds a kind, a compiled step, **a branch of both** :func:`advance` **and**
-:func:`predict`, and a :class:`DensityModel` subclass that builds its parameters; the trial
-loop stays as it is. Its state lives in :class:`DensityState`: the grid density every planner
-and tracker sees (``buf[cur]``), plus ``extra`` and ``stats`` arrays for model state that is
-not a grid (the particles and their counters), and the particles' weights and work arrays.
-``buf[1 - cur]`` is scratch between steps: ``advance`` and ``predict`` may overwrite it.
+A new model is one subclass: its parameter class, its three compiled functions, ``params``
+and ``stepper``; the trial loop, the engines and the environment take it as it is. A model
+made of other models (a mixture) keeps their parameters (built with
+:meth:`DensityModel.bundle`) and states in its own, and calls the generic functions on them.
 """
 
 from __future__ import annotations
 
 from collections import namedtuple
+from types import MappingProxyType
 from typing import ClassVar
 
 import numpy as np
 from numba import njit
+from numba.extending import overload
 
-from hmapsearch.density import particles as pt
-from hmapsearch.density.ftcs import barrier_weights
-from hmapsearch.density.kernels import barrier_step, ftcs_step
+from hmapsearch import _jitcache
 
-# the compiled model kinds
-MULTIPLY = 0
-BARRIER = 1
-PARTICLES = 2
+#: The slots of a state's ``stats`` that a trial's record reports (resamplings and re-seeds;
+#: a model with fewer counters reports none).
+RESAMPLES = 1
+RESEEDS = 2
 
-#: What a compiled model needs, built once per setup. ``h`` the map, ``w = H / max H``,
-#: ``ones`` a 1 x 1 stand-in map, ``cx, cy, nsub`` the FTCS step plan, ``eps`` the ε of eq. 13,
-#: ``cinv = 1 / c``; for :data:`PARTICLES` (empty / unused for the diffusions): the sensors'
-#: ``pd``, the number of particles ``npart``, the cumulative initial density ``cdf`` on
-#: ``H > 0``, the road directions ``dirs`` (:func:`hmapsearch.target.direction_table`) and the
-#: kernels' ``pparams`` vector (:meth:`hmapsearch.density.cloud.ParticleModel.params`).
-DensityParams = namedtuple(
-    "DensityParams", ["kind", "h", "w", "ones", "cx", "cy", "nsub", "absorbing", "eps", "cinv",
-                      "pd", "npart", "cdf", "dirs", "pparams"])
+#: A model's compiled functions (see the module docstring).
+Stepper = namedtuple("Stepper", ["start", "advance", "predict"])
 
-#: A trial's density: ``buf[cur[0]]`` is the current ``p`` (``buf[1 - cur[0]]`` is scratch);
-#: ``extra`` and ``stats`` belong to the model (empty for the diffusions). For
-#: :data:`PARTICLES`: ``extra`` the ``(N, 7)`` particles, ``weights`` theirs (summing to 1),
-#: ``stats`` the cloud's counters (steps, resamplings, re-seeds:
-#: :data:`hmapsearch.density.particles.C_STEPS` ...), ``scratch`` and ``mark`` the kernels'
-#: work arrays.
-DensityState = namedtuple("DensityState",
-                          ["buf", "cur", "extra", "stats", "weights", "scratch", "mark"])
+_STEPPERS: dict[type, Stepper] = {}
+_NAMED: dict[str, type[DensityModel]] = {}
+
+
+def registered_models() -> MappingProxyType[str, type[DensityModel]]:
+    """The density models registered by name (``class M(DensityModel, name=...)``;
+    read-only)."""
+    return MappingProxyType(_NAMED)
+
+
+def register_stepper(params_class: type, stepper: Stepper) -> None:
+    """Make ``stepper`` the one the generic functions call for parameters of
+    ``params_class`` (done by :meth:`DensityModel.bundle`).
+
+    Raises:
+        TypeError: ``params_class`` is no named tuple class, or is another stepper's already.
+    """
+    if not (isinstance(params_class, type) and issubclass(params_class, tuple)
+            and hasattr(params_class, "_fields")):
+        raise TypeError(f"a density model's parameters must be a named tuple of its own, got "
+                        f"{params_class.__name__}")
+    if not isinstance(stepper, Stepper):
+        raise TypeError(f"a density model's stepper must be a Stepper, got {stepper!r}")
+    old = _STEPPERS.setdefault(params_class, stepper)
+    if old != stepper:
+        raise TypeError(f"parameters {params_class.__name__} belong to another density model's "
+                        "stepper already; give each model a parameter class of its own")
+
+
+def stepper_of(params_class: type) -> Stepper:
+    """The stepper registered for ``params_class``.
+
+    Raises:
+        TypeError: none is (build parameters with :meth:`DensityModel.bundle`).
+    """
+    try:
+        return _STEPPERS[params_class]
+    except KeyError:
+        raise TypeError(f"no density model's stepper takes parameters "
+                        f"{params_class.__name__}: build them with DensityModel.bundle") from None
+
+
+def _stepper_for(dp_type) -> Stepper:
+    """The stepper of a compiled parameter type (a Numba named tuple type)."""
+    from numba.core import errors
+
+    cls = getattr(dp_type, "instance_class", None)
+    if cls not in _STEPPERS:
+        raise errors.TypingError(f"no density model's stepper takes parameters {dp_type}")
+    return _STEPPERS[cls]
+
+
+def start_density(dp, p0, rng):
+    """A trial's fresh state for the model of ``dp`` (its stepper's ``start``)."""
+    return stepper_of(type(dp)).start(dp, p0, rng)
+
+
+def advance(dp, ds, sensed, nsensed, msm, rng):
+    """One step of the model of ``dp`` (its stepper's ``advance``). Returns False when no mass
+    is left."""
+    return stepper_of(type(dp)).advance(dp, ds, sensed, nsensed, msm, rng)
+
+
+def predict(dp, ds, horizon, out, rng):
+    """The densities ``1 .. horizon`` steps ahead of ``ds`` without looks into ``out`` (the
+    stepper's ``predict``)."""
+    stepper_of(type(dp)).predict(dp, ds, horizon, out, rng)
+
+
+@overload(start_density, jit_options={"nogil": True})
+def _start_density(dp, p0, rng):
+    fn = _stepper_for(dp).start
+
+    def impl(dp, p0, rng):  # pragma: no cover - compiled
+        return fn(dp, p0, rng)
+
+    return impl
+
+
+@overload(advance, jit_options={"nogil": True})
+def _advance(dp, ds, sensed, nsensed, msm, rng):
+    fn = _stepper_for(dp).advance
+
+    def impl(dp, ds, sensed, nsensed, msm, rng):  # pragma: no cover - compiled
+        return fn(dp, ds, sensed, nsensed, msm, rng)
+
+    return impl
+
+
+@overload(predict, jit_options={"nogil": True})
+def _predict(dp, ds, horizon, out, rng):
+    fn = _stepper_for(dp).predict
+
+    def impl(dp, ds, horizon, out, rng):  # pragma: no cover - compiled
+        fn(dp, ds, horizon, out, rng)
+
+    return impl
+
+
+#: The state of a model that keeps only the grid (:func:`grid_state`).
+GridState = namedtuple("GridState", ["buf", "cur", "stats"])
 
 
 @njit(cache=True, nogil=True)
-def new_density_state(p0):  # pragma: no cover - compiled
-    """A fresh :class:`DensityState` holding a copy of ``p0``."""
+def grid_state(p0):  # pragma: no cover - compiled
+    """A fresh :class:`GridState` holding a copy of ``p0`` (no counters)."""
     ny, nx = p0.shape
     buf = np.empty((2, ny, nx))
     for i in range(ny):
         for j in range(nx):
             buf[0, i, j] = p0[i, j]
-    return DensityState(buf, np.zeros(1, dtype=np.int64), np.zeros((0, 0)),
-                        np.zeros(1, dtype=np.int64), np.zeros(0), np.zeros((0, 0)),
-                        np.zeros((0, 0), dtype=np.bool_))
+    return GridState(buf, np.zeros(1, dtype=np.int64), np.zeros(0, dtype=np.int64))
 
 
 @njit(cache=True, nogil=True)
-def start_density(dp, p0, rng):  # pragma: no cover - compiled
-    """A trial's fresh :class:`DensityState` for model ``dp.kind``: a copy of ``p0`` for the
-    diffusions (no draw); for :data:`PARTICLES`, ``dp.npart`` particles drawn from ``p0``
-    with ``rng`` (the trial's sensor/planner stream) and binned into ``buf[cur]``."""
-    if dp.kind != PARTICLES:
-        return new_density_state(p0)
-    ny, nx = p0.shape
-    n = dp.npart
-    ds = DensityState(np.zeros((2, ny, nx)), np.zeros(1, dtype=np.int64),
-                      np.zeros((n, pt.N_PSTATE)), np.zeros(pt.N_COUNTERS, dtype=np.int64),
-                      np.zeros(n), np.zeros((n, pt.N_PSTATE)),
-                      np.zeros((ny, nx), dtype=np.bool_))
-    pt.init_particles(ds.extra, ds.weights, dp.cdf, dp.w, dp.dirs, dp.pparams, rng)
-    pt.bin_density(ds.extra, ds.weights, ds.buf[0])
-    return ds
+def start_grid(dp, p0, rng):  # pragma: no cover - compiled
+    """The ``start`` of a model that keeps only the grid: :func:`grid_state` (no draw)."""
+    return grid_state(p0)
 
 
 @njit(cache=True, nogil=True)
 def look_normalise_accumulate(p, total, h, eps, cinv, sensed, nsensed, msm
                               ):  # pragma: no cover - compiled
-    """Steps 2-3 of every model: eq. 13's looks, normalising, eq. 12's search map.
+    """The looks, normalising and the search map of every model: eqs. 13 and 12.
 
     ``total`` is the mass of ``p`` before the looks. Returns False when no mass is left.
     ``Ms`` is 0 on the cells looked at without a find and 1 elsewhere, so a look resets a cell
@@ -138,151 +223,61 @@ def look_normalise_accumulate(p, total, h, eps, cinv, sensed, nsensed, msm
     return True
 
 
-@njit(cache=True, nogil=True)
-def _step_multiply(dp, ds):  # pragma: no cover - compiled
-    """FTCS sub-steps, eq. 7's ``⊙ H`` fused into the last. Returns the mass."""
-    cur = ds.cur[0]
-    buf = ds.buf
-    for _ in range(dp.nsub - 1):
-        ftcs_step(buf[cur], dp.ones, buf[1 - cur], dp.cx, dp.cy, 1.0, dp.absorbing, False)
-        cur = 1 - cur
-    total = ftcs_step(buf[cur], dp.h, buf[1 - cur], dp.cx, dp.cy, 1.0, dp.absorbing, True)
-    ds.cur[0] = 1 - cur
-    return total
-
-
-@njit(cache=True, nogil=True)
-def _step_barrier(dp, ds):  # pragma: no cover - compiled
-    """The barrier walk's sub-steps (moves into a cell taken with probability ``H / max H``).
-    Returns the mass."""
-    cur = ds.cur[0]
-    total = 0.0
-    for _ in range(dp.nsub):
-        total = barrier_step(ds.buf[cur], dp.w, ds.buf[1 - cur], dp.cx, dp.cy, dp.absorbing)
-        cur = 1 - cur
-    ds.cur[0] = cur
-    return total
-
-
-@njit(cache=True, nogil=True)
-def _step_particles(dp, ds, sensed, nsensed, rng):  # pragma: no cover - compiled
-    """The looks on the weights (× ``1 - Pd``, then re-seed / resample), one move, binned into
-    the other buffer (which becomes ``buf[cur]``). Returns the mass (1)."""
-    pt.update(ds.extra, ds.weights, ds.stats, sensed, nsensed, dp.pd, ds.mark, ds.scratch,
-              dp.cdf, dp.w, dp.dirs, dp.pparams, rng)
-    pt.advance(ds.extra, ds.stats, dp.w, dp.dirs, dp.pparams, 1, rng)
-    cur = 1 - ds.cur[0]
-    ds.cur[0] = cur
-    return 1.0 if pt.bin_density(ds.extra, ds.weights, ds.buf[cur]) > 0.0 else 0.0
-
-
-@njit(cache=True, nogil=True)
-def advance(dp, ds, sensed, nsensed, msm, rng):  # pragma: no cover - compiled
-    """One step of the density model ``dp.kind`` (see the module docstring).
-
-    ``sensed[:nsensed]`` are the ``(row, col)`` cells looked at without a find; ``rng`` the
-    trial's sensor/planner stream, for models that draw. Returns False when no mass is left.
-    """
-    if dp.kind == PARTICLES:  # the looks act on the weights: eq. 12 with Mv = H (eps = inf)
-        total = _step_particles(dp, ds, sensed, nsensed, rng)
-        return look_normalise_accumulate(ds.buf[ds.cur[0]], total, dp.h, np.inf, dp.cinv,
-                                         sensed, nsensed, msm)
-    if dp.kind == BARRIER:
-        total = _step_barrier(dp, ds)
-    else:
-        total = _step_multiply(dp, ds)
-    return look_normalise_accumulate(ds.buf[ds.cur[0]], total, dp.h, dp.eps, dp.cinv, sensed,
-                                     nsensed, msm)
-
-
-@njit(cache=True, nogil=True)
-def _scale(a, total):  # pragma: no cover - compiled
-    """``a /= total`` (``total > 0``); an all-zero ``a`` stays zero."""
-    if total > 0.0:
-        inv = 1.0 / total
-        ny, nx = a.shape
-        for i in range(ny):
-            for j in range(nx):
-                a[i, j] *= inv
-
-
-@njit(cache=True, nogil=True)
-def _predict_multiply(dp, src, out, tmp):  # pragma: no cover - compiled
-    """One step of :func:`_step_multiply` from ``src`` into ``out``, normalised; ``tmp`` is
-    the sub-steps' scratch (they alternate so that the last lands in ``out``)."""
-    a = src
-    for s in range(dp.nsub - 1):
-        b = out if (dp.nsub - 1 - s) % 2 == 0 else tmp
-        ftcs_step(a, dp.ones, b, dp.cx, dp.cy, 1.0, dp.absorbing, False)
-        a = b
-    _scale(out, ftcs_step(a, dp.h, out, dp.cx, dp.cy, 1.0, dp.absorbing, True))
-
-
-@njit(cache=True, nogil=True)
-def _predict_barrier(dp, src, out, tmp):  # pragma: no cover - compiled
-    """One step of :func:`_step_barrier` from ``src`` into ``out``, normalised."""
-    a = src
-    total = 0.0
-    for s in range(dp.nsub):
-        b = out if (dp.nsub - 1 - s) % 2 == 0 else tmp
-        total = barrier_step(a, dp.w, b, dp.cx, dp.cy, dp.absorbing)
-        a = b
-    _scale(out, total)
-
-
-@njit(cache=True, nogil=True)
-def predict(dp, ds, horizon, out, rng):  # pragma: no cover - compiled
-    """The densities predicted ``j = 1 .. horizon`` steps ahead of ``ds`` without looks, each
-    normalised, into ``out[j - 1]`` (``out`` is ``(>= horizon, ny, nx)``).
-
-    The model's state is not changed (only the scratch ``buf[1 - cur]``); ``rng`` is the
-    trial's sensor/planner stream, for models that draw. For the diffusions this is the
-    model's own step repeated: FTCS and eq. 7's ``⊙ H`` (:data:`MULTIPLY`), or the barrier
-    walk (:data:`BARRIER`). A density with no mass left predicts all zeros.
-    """
-    if dp.kind == PARTICLES:  # a copy of the cloud moved on (in ds.scratch), binned
-        pt.predict(ds.extra, ds.weights, ds.scratch, dp.w, dp.dirs, dp.pparams, rng,
-                   out[:horizon])
-        return
-    tmp = ds.buf[1 - ds.cur[0]]
-    for j in range(horizon):
-        src = ds.buf[ds.cur[0]] if j == 0 else out[j - 1]
-        if dp.kind == BARRIER:
-            _predict_barrier(dp, src, out[j], tmp)
-        else:
-            _predict_multiply(dp, src, out[j], tmp)
-
-
 class DensityModel:
-    """A density model as the trial sees it: a compiled kind and the parameters it needs.
+    """A density model as the trial sees it: its parameters and its compiled stepper.
+
+    A subclass gives :meth:`params` (a named tuple of a class of its own) and
+    :meth:`stepper`; everything else (the trial loop, both engines, the environment,
+    :func:`hmapsearch.checks.check_propagator`) takes it as it is. A subclass that gives
+    ``name=`` is registered by that name, and a scenario's ``density.model = "<name>"`` runs
+    it (built with no arguments)::
+
+        class Spread(DensityModel, name="spread"):
+            ...
 
     Attributes:
         name: The model's name (``density.hmap_mode`` for the diffusions).
-        kind: Its compiled kind (:data:`MULTIPLY`, :data:`BARRIER`, ...).
     """
 
     name: ClassVar[str] = ""
-    kind: ClassVar[int] = -1
+
+    def __init_subclass__(cls, name: str | None = None, **kwargs: object) -> None:
+        super().__init_subclass__(**kwargs)
+        if name is not None:
+            if name in _NAMED:
+                raise ValueError(f"a density model named {name!r} is registered already")
+            cls.name = name
+            _NAMED[name] = cls
 
     def params(self, h: np.ndarray, *, cx: float, cy: float, nsub: int, absorbing: bool,
-               eps: float, c: float, pd: float = 1.0,
-               p0: np.ndarray | None = None) -> DensityParams:
-        """The compiled parameters for map ``h`` and an FTCS step plan (``pd`` and the
-        initial density ``p0`` are read by the particle model only)."""
-        h = np.ascontiguousarray(h, dtype=np.float64)
-        return DensityParams(self.kind, h, barrier_weights(h), np.ones((1, 1)), float(cx),
-                             float(cy), int(nsub), bool(absorbing), float(eps), 1.0 / float(c),
-                             float(pd), 0, np.zeros(0), np.zeros((0, 3)),
-                             np.zeros(pt.N_PARAMS))
+               eps: float, c: float, pd: float = 1.0, p0: np.ndarray | None = None) -> tuple:
+        """The compiled parameters for map ``h``, an FTCS step plan, the ε of eq. 13, the
+        normaliser ``c``, the sensors' ``pd`` and the initial density ``p0``; a model reads
+        what it needs."""
+        raise NotImplementedError
 
-    def start(self, dp: DensityParams, p: np.ndarray,
-              rng: np.random.Generator | None = None) -> DensityState:
-        """A :class:`DensityState` from ``p`` (:func:`start_density`; a cloud is drawn from
-        ``p`` with ``rng``)."""
-        return start_density(dp, np.ascontiguousarray(p, dtype=np.float64),
-                             np.random.default_rng(0) if rng is None else rng)
+    def stepper(self) -> Stepper:
+        """The model's compiled ``start``, ``advance`` and ``predict``."""
+        raise NotImplementedError
 
-    def step(self, dp: DensityParams, p: np.ndarray, sensed: np.ndarray | None = None,
+    def bundle(self, h: np.ndarray, **context) -> tuple:
+        """:meth:`params`, its class registered with :meth:`stepper` (so that the trial's
+        compiled loop finds the stepper): what a trial's bundles hold."""
+        dp = self.params(h, **context)
+        register_stepper(type(dp), self.stepper())
+        return dp
+
+    def cloud(self, ds) -> tuple[np.ndarray, np.ndarray] | None:
+        """A trial state's particles ``(positions, weights)`` (copies), or ``None`` for a
+        model that keeps none (see :attr:`hmapsearch.sim.Trial.particles`)."""
+        return None
+
+    def start(self, dp: tuple, p: np.ndarray, rng: np.random.Generator | None = None):
+        """A fresh state from ``p`` (the stepper's ``start``; a cloud is drawn with ``rng``)."""
+        return self.stepper().start(dp, np.ascontiguousarray(p, dtype=np.float64),
+                                    np.random.default_rng(0) if rng is None else rng)
+
+    def step(self, dp: tuple, p: np.ndarray, sensed: np.ndarray | None = None,
              search_map: np.ndarray | None = None,
              rng: np.random.Generator | None = None) -> tuple[np.ndarray, np.ndarray]:
         """One step from ``p`` outside a trial: ``(p(k+1), search map)`` (inputs unchanged).
@@ -297,88 +292,22 @@ class DensityModel:
         looks = np.zeros((0, 2), np.int64) if sensed is None else np.asarray(sensed, np.int64)
         msm = (np.zeros_like(ds.buf[0]) if search_map is None
                else np.array(search_map, dtype=np.float64))
-        if not advance(dp, ds, looks.reshape(-1, 2), looks.size // 2, msm, rng):
+        if not self.stepper().advance(dp, ds, looks.reshape(-1, 2), looks.size // 2, msm, rng):
             raise ZeroMassError("the density lost all its mass on hospitable cells")
         return ds.buf[ds.cur[0]].copy(), msm
 
-    def predict(self, dp: DensityParams, p: np.ndarray, horizon: int,
+    def predict(self, dp: tuple, p: np.ndarray, horizon: int,
                 rng: np.random.Generator | None = None) -> np.ndarray:
         """``(horizon, ny, nx)``: the densities predicted ``1 .. horizon`` steps ahead of
-        ``p`` without looks (:func:`predict` outside a trial; ``p`` unchanged)."""
+        ``p`` without looks (the stepper's ``predict`` outside a trial; ``p`` unchanged)."""
         rng = np.random.default_rng(0) if rng is None else rng
         ds = self.start(dp, p, rng)
         out = np.empty((int(horizon), *ds.buf.shape[1:]))
-        predict(dp, ds, int(horizon), out, rng)
+        self.stepper().predict(dp, ds, int(horizon), out, rng)
         return out
 
     def __repr__(self) -> str:
         return f"{type(self).__name__}()"
 
 
-class MultiplyDiffusion(DensityModel):
-    """The paper's diffusion: FTCS (eq. 6), then eq. 7's ``p ⊙ H`` once per step."""
-
-    name = "multiply"
-    kind = MULTIPLY
-
-
-class BarrierDiffusion(DensityModel):
-    """The mass-conserving barrier walk (a move into a cell taken with probability
-    ``H / max H``); see :func:`hmapsearch.density.propagate`."""
-
-    name = "barrier"
-    kind = BARRIER
-
-
-class ParticleCloud(DensityModel):
-    """The particle density (:mod:`hmapsearch.density.particles`) as a trial's density model.
-
-    Args:
-        settings: The cloud's settings (:class:`hmapsearch.density.cloud.ParticleModel`).
-        dirs: The road directions (:func:`hmapsearch.target.direction_table`), as the true
-            target sees them.
-        junction: The junction ``(x, y)`` in cell units.
-        jrad: The junction's crossing half-width (cells).
-        roads: Whether the map has a road network.
-    """
-
-    name = "particles"
-    kind = PARTICLES
-
-    def __init__(self, settings, *, dirs: np.ndarray, junction: tuple[float, float],
-                 jrad: float, roads: bool) -> None:
-        self.settings = settings
-        self._dirs = np.ascontiguousarray(dirs, dtype=np.float64).reshape(-1, 3)
-        self._net = {"junction": (float(junction[0]), float(junction[1])), "jrad": float(jrad),
-                     "roads": bool(roads)}
-
-    def params(self, h: np.ndarray, *, cx: float, cy: float, nsub: int, absorbing: bool,
-               eps: float, c: float, pd: float = 1.0,
-               p0: np.ndarray | None = None) -> DensityParams:
-        """As :meth:`DensityModel.params`, with the cloud's: ``p0`` (required) is where the
-        particles are drawn from."""
-        from hmapsearch.density.cloud import initial_cdf
-        from hmapsearch.errors import HmapsearchError
-
-        if p0 is None:
-            raise HmapsearchError("the particle density needs the initial density p0")
-        base = super().params(h, cx=cx, cy=cy, nsub=nsub, absorbing=absorbing, eps=eps, c=c,
-                              pd=pd)
-        return base._replace(npart=int(self.settings.particles), cdf=initial_cdf(p0, base.h),
-                             dirs=self._dirs, pparams=self.settings.params(**self._net))
-
-    def __repr__(self) -> str:
-        return f"ParticleCloud({self.settings!r})"
-
-
-MODELS: dict[str, type[DensityModel]] = {m.name: m for m in (MultiplyDiffusion, BarrierDiffusion)}
-
-
-def density_model(name: str) -> DensityModel:
-    """The diffusion of ``density.hmap_mode = name`` (the particle density is built with
-    :class:`ParticleCloud`)."""
-    from hmapsearch.errors import HmapsearchError
-
-    if name not in MODELS:
-        raise HmapsearchError(f"density model must be one of {', '.join(MODELS)}; got {name!r}")
-    return MODELS[name]()
+_jitcache.package_only(globals())  # a model or planner of the user's is compiled, not cached

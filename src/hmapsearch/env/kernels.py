@@ -15,6 +15,7 @@ import numpy as np
 from numba import njit, types
 from numba.experimental import structref
 
+from hmapsearch import _jitcache
 from hmapsearch.planners.kernels import NTURN
 from hmapsearch.sim import steps as st
 from hmapsearch.vehicle import TURNS, footprint_bounds, next_cell
@@ -184,3 +185,6 @@ def env_step(core, actions, turns, rewards, win, where, head, mask):  # pragma: 
             rewards[a] += core.bonus
     observe(S, ag, core.hnorm, core.search, core.half, win, where, head, mask)
     return status(P, S)
+
+
+_jitcache.package_only(globals())  # a model or planner of the user's is compiled, not cached

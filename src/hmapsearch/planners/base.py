@@ -8,15 +8,17 @@ units of 45° (see :mod:`hmapsearch.vehicle`). Subclasses register themselves by
         def plan(self, state):
             return {v: 0 for v in state.controlled}
 
-Built-in planners also have a compiled form (``compiled``, one of the kinds of
-:mod:`hmapsearch.planners.kernels`), which lets a whole trial run in one compiled loop; a
-planner without one runs in the Python loop, step by step, with the same results for the same
-seed. Only a class that declares ``compiled`` itself runs compiled: a subclass of a built-in
-that does not runs in the Python loop, so an overridden :meth:`Planner.plan` is always called.
+Built-in planners also have a compiled form (``compiled``, a :class:`PlannerKernel`, and
+:meth:`Planner.kernel_params`; see :mod:`hmapsearch.planners.compiled`), which lets a whole
+trial run in one compiled loop; a planner without one runs in the Python loop, step by step,
+with the same results for the same seed. Only a class that declares ``compiled`` itself runs
+compiled: a subclass of a built-in that does not runs in the Python loop, so an overridden
+:meth:`Planner.plan` is always called.
 """
 
 from __future__ import annotations
 
+from collections import namedtuple
 from dataclasses import dataclass
 from types import MappingProxyType
 from typing import Any, ClassVar
@@ -24,6 +26,10 @@ from typing import Any, ClassVar
 import numpy as np
 
 _REGISTRY: dict[str, type[Planner]] = {}
+
+#: A planner's compiled form: ``start(kp, P) -> ks`` and ``plan(kp, ks, P, S, rng, out)``,
+#: compiled functions (:mod:`hmapsearch.planners.compiled`).
+PlannerKernel = namedtuple("PlannerKernel", ["start", "plan"])
 
 
 @dataclass(frozen=True, slots=True)
@@ -70,13 +76,13 @@ class Planner:
 
     Attributes:
         name: The registry name.
-        compiled: The compiled planner kind (:mod:`hmapsearch.planners.kernels`), or ``None``
-            for a Python-only planner. Read through :func:`compiled_kind`, which honours it
-            only on the class that declares it.
+        compiled: The compiled form (a :class:`PlannerKernel`), or ``None`` for a
+            Python-only planner. Read through :func:`compiled_kind`, which honours it only on
+            the class that declares it.
     """
 
     name: ClassVar[str] = ""
-    compiled: ClassVar[int | None] = None
+    compiled: ClassVar[PlannerKernel | None] = None
 
     def __init_subclass__(cls, name: str | None = None, **kwargs: object) -> None:
         super().__init_subclass__(**kwargs)
@@ -100,16 +106,17 @@ class Planner:
         """The turn of each vehicle in ``state.controlled``."""
         raise NotImplementedError
 
-    def kernel_args(self, setup: Any) -> dict[str, object]:
-        """Arrays and numbers the compiled trial loop needs (compiled planners only)."""
-        return {}
+    def kernel_params(self, setup: Any) -> tuple:
+        """The compiled form's parameters for a :class:`~hmapsearch.sim.TrialSetup`: a named
+        tuple of a class of this planner's own (compiled planners only)."""
+        raise NotImplementedError(f"planner {self.name!r} has no compiled parameters")
 
     def __repr__(self) -> str:
         return f"{type(self).__name__}()"
 
 
-def compiled_kind(planner: Planner) -> int | None:
-    """The compiled kind of ``planner``: declared by its own class, else ``None`` (the Python
+def compiled_kind(planner: Planner) -> PlannerKernel | None:
+    """The compiled form of ``planner``: declared by its own class, else ``None`` (the Python
     loop). A subclass of a built-in that does not declare ``compiled`` again inherits nothing,
     so its own :meth:`Planner.plan` runs."""
     return type(planner).__dict__.get("compiled")

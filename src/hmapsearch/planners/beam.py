@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from hmapsearch.planners import compiled as pc
 from hmapsearch.planners import kernels
 from hmapsearch.planners.base import SimState
 from hmapsearch.planners.lookahead import PPPPlanner
@@ -34,7 +35,7 @@ class BeamPlanner(PPPPlanner, name="beam"):
             every step on today's map.
     """
 
-    compiled = kernels.BEAM
+    compiled = pc.BEAM
     share_future = True
     max_lookahead = 8
     max_width = 4096
@@ -54,8 +55,10 @@ class BeamPlanner(PPPPlanner, name="beam"):
                           s.blocked, s.stamp, out)
         return {int(v): int(t) for v, t in zip(order, out, strict=True)}
 
-    def kernel_args(self, setup) -> dict[str, object]:
-        return {**super().kernel_args(setup), "beam_width": self.beam_width}
+    def kernel_params(self, setup) -> pc.BeamParams:
+        la = super().kernel_params(setup)
+        return pc.BeamParams(la.plan_map, la.lookahead, self.beam_width, la.flat_tol,
+                             la.share_future, la.h, la.cinv)
 
     def __repr__(self) -> str:
         return (f"{type(self).__name__}(lookahead={self.lookahead}, "

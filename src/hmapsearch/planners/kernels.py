@@ -17,12 +17,7 @@ NTURN = 7
 #: A goal-list entry that is no goal: the vehicle forgets what it has seen (:func:`plan_goals`).
 FORGET = (-1, -1)
 
-# The compiled planner kinds a planner class may declare (``Planner.compiled``); the compiled
-# trial loop dispatches on them.
-LOOKAHEAD = 0  # plan_lookahead on the search map or the density (PPP, greedy)
-RANDOM = 1  # plan_random
-GOALS = 2  # plan_goals on per-vehicle goal lists (exhaustive-road, -expanding, lawnmower)
-BEAM = 3  # plan_beam: beam search on the maps ahead (beam)
+# The compiled planners' kernels as the trial loop calls them: hmapsearch.planners.compiled.
 
 
 @njit(cache=True, nogil=True, fastmath={"nnan", "ninf", "nsz"})

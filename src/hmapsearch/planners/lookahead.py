@@ -8,9 +8,15 @@ import math
 import numpy as np
 
 from hmapsearch.errors import HmapsearchError
+from hmapsearch.planners import compiled as pc
 from hmapsearch.planners import kernels
 from hmapsearch.planners.base import Planner, SimState
 from hmapsearch.validate import boolean
+
+
+def _map_and_cinv(setup) -> tuple[np.ndarray, float]:
+    """``H`` and ``1 / c`` of a setup, for eq. 12's search map advanced on the predictions."""
+    return np.ascontiguousarray(setup.hmap, dtype=np.float64), 1.0 / float(setup.hmap_obj.c)
 
 
 class _Scratch:
@@ -43,7 +49,7 @@ class PPPPlanner(Planner, name="ppp"):
             today's density already describes.
     """
 
-    compiled = kernels.LOOKAHEAD
+    compiled = pc.LOOKAHEAD
     share_future = True
     max_lookahead = 6
 
@@ -107,9 +113,9 @@ class PPPPlanner(Planner, name="ppp"):
                                s.blocked, s.seen, s.stamp, out)
         return {int(v): int(t) for v, t in zip(order, out, strict=True)}
 
-    def kernel_args(self, setup) -> dict[str, object]:
-        return {"lookahead": self.lookahead, "flat_tol": self.flat_tol,
-                "share_future": self.share_future, "plan_map": self.MAPS.index(self.map)}
+    def kernel_params(self, setup) -> pc.LookaheadParams:
+        return pc.LookaheadParams(self.MAPS.index(self.map), self.lookahead, self.flat_tol,
+                                  self.share_future, *_map_and_cinv(setup))
 
     def __repr__(self) -> str:
         ti = ", time_indexed=True" if self.time_indexed else ""
@@ -121,7 +127,7 @@ class GreedyPlanner(PPPPlanner, name="greedy"):
     """One-step greedy: the move whose next footprint holds the most density; vehicles only
     avoid each other's present cells (no shared future)."""
 
-    compiled = kernels.LOOKAHEAD
+    compiled = pc.LOOKAHEAD
     share_future = False
 
     def __init__(self, flat_tol: float = 1e-9, map: str = "search") -> None:

@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 
+from hmapsearch.planners import compiled as pc
 from hmapsearch.planners import kernels
 from hmapsearch.planners.base import Planner, SimState
 
@@ -13,7 +14,7 @@ from hmapsearch.planners.base import Planner, SimState
 class RandomPlanner(Planner, name="random"):
     """A uniformly random admissible move each step: the floor any planner must beat."""
 
-    compiled = kernels.RANDOM
+    compiled = pc.RANDOM
 
     def plan(self, state: SimState) -> dict[int, int]:
         order = np.asarray(state.controlled, dtype=np.int64)
@@ -21,6 +22,9 @@ class RandomPlanner(Planner, name="random"):
         ny, nx = state.density.shape
         kernels.plan_random(state.positions, state.headings, order, ny, nx, state.rng, out)
         return {int(v): int(t) for v, t in zip(order, out, strict=True)}
+
+    def kernel_params(self, setup) -> pc.RandomParams:
+        return pc.RandomParams()
 
 
 class _GoalPlanner(Planner):
@@ -55,9 +59,9 @@ class _GoalPlanner(Planner):
                            self._cursor, self._own_seen, state.footprint, ny, nx, out)
         return {int(v): int(t) for v, t in zip(order, out, strict=True)}
 
-    def kernel_args(self, setup) -> dict[str, object]:
+    def kernel_params(self, setup) -> pc.GoalParams:
         self._build(setup)
-        return {"goals": self._goals, "offsets": self._offsets}
+        return pc.GoalParams(self._goals, self._offsets)
 
 
 def _lanes(values: np.ndarray, spacing: int) -> np.ndarray:
@@ -115,7 +119,7 @@ class ExhaustiveRoadPlanner(_GoalPlanner, name="exhaustive-road"):
     hospitable cells outward along the roads. Arms are dealt to the converging vehicles
     round-robin; each vehicle skips only what it has sensed itself."""
 
-    compiled = kernels.GOALS
+    compiled = pc.GOALS
 
     def goal_lists(self, setup) -> list[np.ndarray]:
         conv = [v for v in range(setup.n_vehicles) if setup.converging[v]]
@@ -161,7 +165,7 @@ class ExhaustiveExpandingPlanner(_GoalPlanner, name="exhaustive-expanding"):
     every ring sweeps its inner part again: the target may have driven back into it.
     """
 
-    compiled = kernels.GOALS
+    compiled = pc.GOALS
 
     def goal_lists(self, setup) -> list[np.ndarray]:
         start = np.array([setup.last_known_cell], dtype=np.int64)
@@ -178,7 +182,7 @@ class LawnmowerPlanner(_GoalPlanner, name="lawnmower"):
     """The paper's baseline, second reading: the classical boustrophedon sweep of the whole
     map, one horizontal strip per converging vehicle, lanes ``r`` cells apart."""
 
-    compiled = kernels.GOALS
+    compiled = pc.GOALS
 
     def goal_lists(self, setup) -> list[np.ndarray]:
         ny, nx = setup.hmap.shape

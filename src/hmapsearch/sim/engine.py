@@ -14,8 +14,6 @@ from collections.abc import Sequence
 import numpy as np
 
 from hmapsearch import guards
-from hmapsearch import target as tgt
-from hmapsearch.density.model import PARTICLES
 from hmapsearch.errors import HmapsearchError, ZeroMassError
 from hmapsearch.planners.base import SimState, compiled_kind
 from hmapsearch.sim import steps as st
@@ -34,15 +32,15 @@ def _readonly(a: np.ndarray) -> np.ndarray:
     return v
 
 
-def _engine_kind(setup: TrialSetup, engine: str) -> int:
-    """The compiled planner kind to run, or -1 for the Python loop."""
+def _engine_compiled(setup: TrialSetup, engine: str) -> bool:
+    """Whether the converging planner runs compiled (else in the Python loop)."""
     if engine not in ENGINES:
         raise HmapsearchError(f"engine must be one of {', '.join(ENGINES)}; got {engine!r}")
-    kind = compiled_kind(setup.planner)
-    if engine == "compiled" and kind is None:
+    kernel = compiled_kind(setup.planner)
+    if engine == "compiled" and kernel is None:
         raise HmapsearchError(f"planner {setup.planner.name!r} has no compiled form (its class "
                               f"{type(setup.planner).__name__} declares none)")
-    return -1 if engine == "python" or kind is None else int(kind)
+    return engine != "python" and kernel is not None
 
 
 class Trial:
@@ -64,15 +62,15 @@ class Trial:
                  trackers: Sequence[Tracker] = ()) -> None:
         self.setup = setup
         self.manual = engine == "manual"
-        self.kind = -1 if self.manual else _engine_kind(setup, engine)
+        self.compiled = not self.manual and _engine_compiled(setup, engine)
         self.trackers = tuple(trackers)
         self._trng, self._rng = generators(seed)
-        self._P = setup.params_for(self.kind)
+        self._P = setup.params_for(self.compiled)
         self._S = st.new_state(self._P, self._trng, self._rng)
         self._conv_ids = tuple(int(v) for v in np.flatnonzero(setup.converging))
         self._reported = False
         self._stopped = False
-        if self.kind < 0 and not self.manual:
+        if not self.compiled and not self.manual:
             setup.planner.reset(setup, self._rng)
         for t in self.trackers:
             t.start(setup)
@@ -107,10 +105,7 @@ class Trial:
         the positions ``(N, 2)`` in cell units, ``x`` along the columns and ``y`` along the rows
         (the particle is in cell ``(int(y), int(x))``), and of the weights ``(N,)``, summing to
         1. Binned onto the grid they give :attr:`density`."""
-        if self._P.density.kind != PARTICLES:
-            return None
-        ds = self._S.ds
-        return ds.extra[:, [tgt.X, tgt.Y]].copy(), ds.weights.copy()
+        return self.setup.model.cloud(self._S.ds)
 
     @property
     def search_map(self) -> np.ndarray:
@@ -150,7 +145,7 @@ class Trial:
         if self.trackers:
             while not self.done and self.k < k:
                 self._observe_and_step()
-        elif self.kind >= 0:
+        elif self.compiled:
             st.run_steps(self._P, self._S, k, self._trng, self._rng)
         else:
             while not self.done and self.k < k:
@@ -174,7 +169,7 @@ class Trial:
             self._stopped = True
             st._end(self._S, st.STOPPED, k)
             return
-        if self.kind >= 0:
+        if self.compiled:
             st.run_steps(self._P, self._S, k + 1, self._trng, self._rng)
         else:
             self._python_step()
@@ -248,9 +243,8 @@ def run_trial(setup: TrialSetup, seed: np.random.SeedSequence | np.random.Genera
         trackers: :class:`Tracker` objects called live at every step.
     """
     if not (record or trackers):
-        kind = _engine_kind(setup, engine)
-        if kind >= 0:  # the whole trial in one compiled call
-            return _result(setup, st.run_whole(setup.params_for(kind), *generators(seed)))
+        if _engine_compiled(setup, engine):  # the whole trial in one compiled call
+            return _result(setup, st.run_whole(setup.params_for(True), *generators(seed)))
         return Trial(setup, seed, engine=engine).run()
     snaps = [s for s in setup.snapshots if s <= setup.cap]  # later ones never come
     ny, nx = setup.hmap.shape
@@ -267,11 +261,10 @@ def run_trials(setup: TrialSetup, seeds: list[np.random.SeedSequence]) -> list[T
 
     The results equal ``[run_trial(setup, s) for s in seeds]``.
     """
-    kind = _engine_kind(setup, "auto")
-    if kind < 0:
+    if not _engine_compiled(setup, "auto"):
         return [run_trial(setup, s) for s in seeds]
     if not seeds:
         return []
     pairs = [generators(s) for s in seeds]
-    rows = st.run_batch(setup.params_for(kind), [a for a, _ in pairs], [b for _, b in pairs])
+    rows = st.run_batch(setup.params_for(True), [a for a, _ in pairs], [b for _, b in pairs])
     return [_result(setup, row) for row in rows]

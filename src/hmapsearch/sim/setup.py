@@ -10,7 +10,7 @@ from typing import Any
 
 import numpy as np
 
-from hmapsearch.density.model import DensityModel, DensityParams
+from hmapsearch.density.model import DensityModel
 from hmapsearch.grid import Grid
 from hmapsearch.hmap import HospitabilityMap
 from hmapsearch.planners.base import Planner
@@ -19,9 +19,9 @@ from hmapsearch.vehicle import VehicleStart
 #: Sensors: footprint side ``r``, ``pd``, ``pfa``, whether drive-search vehicles detect the
 #: mobile target, and the converging mask.
 SensingParams = namedtuple("SensingParams", ["r", "pd", "pfa", "drive_detects", "conv"])
-#: The true target's motion (:mod:`hmapsearch.target`).
-TargetParams = namedtuple("TargetParams", ["dirs", "jx", "jy", "half", "jrad", "roads", "speed",
-                                           "present", "motion"])
+#: The true target's motion (:mod:`hmapsearch.target`) on the map ``h``.
+TargetParams = namedtuple("TargetParams", ["h", "dirs", "jx", "jy", "half", "jrad", "roads",
+                                           "speed", "present", "motion"])
 #: The clocks ``T`` may count on (``run.clock``): from step 0; from the first arrival of a
 #: converging vehicle at the last-known position; or from the first step at which the nearest
 #: converging vehicle *could* reach it, which no planner can move.
@@ -32,17 +32,18 @@ CLOCK_ARRIVAL, CLOCK_LAUNCH, CLOCK_REACH = range(3)
 #: reach clock), the horizon and the cap.
 ClockParams = namedtuple("ClockParams",
                          ["lk_r", "lk_c", "arad", "kind", "k0", "stop", "max_steps", "cap"])
-#: The planners: the converging planner's compiled kind and settings, goal lists, the
-#: drive-search vehicles' look-ahead and flat threshold, how many steps ahead the converging
-#: planner reads the predicted density (``npred``, 0: none) and the beam's width.
-PlannerParams = namedtuple(
-    "PlannerParams", ["kind", "plan_map", "lookahead", "flat_tol", "share_future", "goals",
-                      "offsets", "drive_h", "drive_tol", "conv_idx", "drive_idx", "npred",
-                      "beam_width"])
+#: The planners: the converging planner's compiled parameters (its own named tuple,
+#: :meth:`hmapsearch.planners.Planner.kernel_params`, or
+#: :data:`hmapsearch.planners.compiled.PythonPlanned`), the drive-search vehicles' look-ahead
+#: and flat threshold, the converging and drive-search vehicles, and how many steps ahead the
+#: converging planner reads the predicted density (``npred``, 0: none).
+PlannerParams = namedtuple("PlannerParams", ["kernel", "drive_h", "drive_tol", "conv_idx",
+                                             "drive_idx", "npred"])
 #: The start of every trial: vehicle cells and headings, the static prior ``Mp``, the static
 #: target map ``Mt``, the initial search map and density.
 StartParams = namedtuple("StartParams", ["pos", "head", "mp", "mt", "msm", "p0"])
-#: Everything the compiled loop reads; never written.
+#: Everything the compiled loop reads; never written. ``density`` is the density model's own
+#: parameter tuple (:meth:`hmapsearch.density.model.DensityModel.bundle`).
 TrialParams = namedtuple("TrialParams",
                          ["density", "sensing", "target", "clock", "planner", "start"])
 
@@ -118,19 +119,21 @@ class TrialSetup:
         return pos, head
 
     @cached_property
-    def _bundles(self) -> dict[int, TrialParams]:
+    def _bundles(self) -> dict[bool, TrialParams]:
         return {}
 
-    def params_for(self, kind: int) -> TrialParams:
-        """:func:`trial_params` of this setup, built once per compiled ``kind`` (the bundles
-        are only read by the compiled loop)."""
+    def params_for(self, compiled: bool) -> TrialParams:
+        """:func:`trial_params` of this setup, built once each with the converging planner
+        ``compiled`` or planned in Python (the bundles are only read by the compiled loop)."""
         cache = self._bundles
-        if kind not in cache:
-            cache[kind] = trial_params(self, kind)
-        return cache[kind]
+        key = bool(compiled)
+        if key not in cache:
+            cache[key] = trial_params(self, key)
+        return cache[key]
 
-    def density_params(self) -> DensityParams:
-        return self.model.params(self.hmap, cx=self.cx, cy=self.cy, nsub=self.nsub,
+    def density_params(self) -> tuple:
+        """The density model's parameters (registered with its stepper)."""
+        return self.model.bundle(self.hmap, cx=self.cx, cy=self.cy, nsub=self.nsub,
                                  absorbing=self.absorbing, eps=self.eps, c=self.hmap_obj.c,
                                  pd=self.pd, p0=self.p0)
 
@@ -147,31 +150,38 @@ def _prediction_steps(planner: Planner) -> int:
     return int(n)
 
 
-def trial_params(setup: TrialSetup, kind: int) -> TrialParams:
-    """The bundles of ``setup`` for the compiled loop, the converging planner run as compiled
-    ``kind`` (``-1``: planned in Python)."""
-    kw = setup.planner.kernel_args(setup) if kind >= 0 else {}
-    goals = np.asarray(kw.get("goals", np.zeros((0, 2), np.int64)), dtype=np.int64)
-    offsets = np.asarray(kw.get("offsets", np.zeros(setup.n_vehicles + 1, np.int64)),
-                         dtype=np.int64)
+def _kernel_params(setup: TrialSetup, compiled: bool) -> tuple:
+    """The converging planner's compiled parameters, registered with its kernel
+    (:data:`~hmapsearch.planners.compiled.PythonPlanned` when it is planned in Python)."""
+    from hmapsearch.planners import compiled as pc
+    from hmapsearch.planners.base import compiled_kind
+
+    if not compiled:
+        return pc.PythonPlanned()
+    kp = setup.planner.kernel_params(setup)
+    pc.register_kernel(type(kp), compiled_kind(setup.planner))
+    return kp
+
+
+def trial_params(setup: TrialSetup, compiled: bool) -> TrialParams:
+    """The bundles of ``setup`` for the compiled loop, the converging planner run compiled or
+    (``compiled`` False) planned in Python."""
     conv = np.ascontiguousarray(setup.converging, dtype=np.bool_)
     lk_r, lk_c = setup.last_known_cell
     pos, head = setup.start_cells()
     return TrialParams(
         density=setup.density_params(),
         sensing=SensingParams(setup.footprint, setup.pd, setup.pfa, setup.drive_detects, conv),
-        target=TargetParams(setup.dirs, setup.junction[0], setup.junction[1], setup.start_half,
-                            setup.jrad, setup.roads, setup.speed, setup.target_present,
-                            setup.motion),
+        target=TargetParams(np.ascontiguousarray(setup.hmap, dtype=np.float64), setup.dirs,
+                            setup.junction[0], setup.junction[1], setup.start_half, setup.jrad,
+                            setup.roads, setup.speed, setup.target_present, setup.motion),
         clock=ClockParams(lk_r, lk_c, setup.arrival_radius, CLOCKS.index(setup.clock), setup.k0,
                           setup.stop_on_detection, setup.max_steps, setup.cap),
-        planner=PlannerParams(int(kind), int(kw.get("plan_map", 0)), int(kw.get("lookahead", 1)),
-                              float(kw.get("flat_tol", 1e-9)), bool(kw.get("share_future", True)),
-                              goals, offsets, setup.drive_lookahead,
+        planner=PlannerParams(_kernel_params(setup, compiled), setup.drive_lookahead,
                               float(getattr(setup.planner, "flat_tol", 1e-9)),
                               np.flatnonzero(conv).astype(np.int64),
                               np.flatnonzero(~conv).astype(np.int64),
-                              _prediction_steps(setup.planner), int(kw.get("beam_width", 1))),
+                              _prediction_steps(setup.planner)),
         start=StartParams(pos, head, setup.prior, setup.static_mt, setup.initial_search_map(),
                           setup.p0),
     )

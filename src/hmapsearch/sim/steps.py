@@ -25,10 +25,11 @@ from collections import namedtuple
 import numpy as np
 from numba import njit
 
+from hmapsearch import _jitcache
 from hmapsearch import target as tgt
-from hmapsearch.density import particles as pt
-from hmapsearch.density.model import advance, predict, start_density
+from hmapsearch.density.model import RESAMPLES, RESEEDS, advance, predict, start_density
 from hmapsearch.planners import kernels as pk
+from hmapsearch.planners.compiled import plan, start_planner
 from hmapsearch.sim.setup import CLOCK_LAUNCH, CLOCK_REACH
 from hmapsearch.vehicle import footprint_bounds, next_cell
 
@@ -51,22 +52,23 @@ NO_MASS = 1  # the density lost all its mass
 BAD_MOVE = 2  # a planner's turn was not admissible
 STOPPED = 3  # a tracker stopped the trial
 
-#: A trial's mutable state: the density, the counters, the looked-at cells (``sensed``, with
-#: ``sstamp`` marking cells already listed this step), planner scratch (``blocked``, ``seen``,
-#: ``stamp``, ``cursor``, ``own_seen``), vehicles, the static maps, the search map, the target,
-#: and ``ahead``: the converging planner's maps ahead (``(npred, ny, nx)``; the predicted
-#: densities, which a compiled planner on the search map turns into eq. 12 advanced).
+#: A trial's mutable state: the density model's state ``ds``, the counters, the looked-at
+#: cells (``sensed``, with ``sstamp`` marking cells already listed this step), stamped planner
+#: scratch (``blocked``, ``seen``, ``stamp``), the compiled converging planner's own state
+#: ``ps``, vehicles, the static maps, the search map, the target, and ``ahead``: the converging
+#: planner's maps ahead (``(npred, ny, nx)``; the predicted densities, which a compiled planner
+#: on the search map turns into eq. 12 advanced).
 TrialState = namedtuple("TrialState", [
-    "ds", "counters", "sensed", "sstamp", "blocked", "seen", "stamp", "cursor", "own_seen",
-    "pos", "head", "turns", "conv_out", "drive_out", "mp", "mt", "msm", "tstate", "ahead"])
+    "ds", "counters", "sensed", "sstamp", "blocked", "seen", "stamp", "ps", "pos", "head",
+    "turns", "conv_out", "drive_out", "mp", "mt", "msm", "tstate", "ahead"])
 
 
 @njit(cache=True, nogil=True)
 def new_state(P, trng, rng):  # pragma: no cover - compiled
     """A fresh :class:`TrialState` from ``P.start`` (copied), the target placed with ``trng``;
-    a particle density's cloud is drawn from ``p0`` with ``rng``, the sensor/planner stream
-    that its steps draw from too (:func:`hmapsearch.density.model.start_density`; the
-    diffusions draw nothing)."""
+    the density model's state starts from ``p0`` (a particle density's cloud is drawn with
+    ``rng``, the sensor/planner stream that its steps draw from too; the diffusions draw
+    nothing: :func:`hmapsearch.density.model.start_density`)."""
     st = P.start
     ny, nx = st.p0.shape
     m = st.pos.shape[0]
@@ -74,21 +76,20 @@ def new_state(P, trng, rng):  # pragma: no cover - compiled
     counters = np.zeros(N_COUNTERS, dtype=np.int64)
     counters[KARR] = -1
     counters[KDET] = -1
-    own = m if P.planner.kind == pk.GOALS else 1
     tstate = np.zeros(tgt.N_STATE)
     S = TrialState(
         start_density(P.density, st.p0, rng), counters, np.empty((m * r * r, 2), dtype=np.int64),
         np.zeros((ny, nx), dtype=np.int64), np.zeros((ny, nx), dtype=np.int64),
         np.zeros((ny, nx), dtype=np.int64), np.zeros(1, dtype=np.int64),
-        P.planner.offsets[:-1].copy(), np.zeros((own, ny, nx), dtype=np.bool_),
-        st.pos.copy(), st.head.copy(), np.zeros(m, dtype=np.int64),
+        start_planner(P.planner.kernel, P), st.pos.copy(), st.head.copy(),
+        np.zeros(m, dtype=np.int64),
         np.zeros(P.planner.conv_idx.shape[0], dtype=np.int64),
         np.zeros(P.planner.drive_idx.shape[0], dtype=np.int64),
         st.mp.copy(), st.mt.copy(), st.msm.copy(), tstate,
         np.zeros((P.planner.npred, ny, nx)))
     tp = P.target
     if tp.present:
-        tgt.target_start(tstate, P.density.h, tp.dirs, tp.jx, tp.jy, tp.half, tp.roads,
+        tgt.target_start(tstate, tp.h, tp.dirs, tp.jx, tp.jy, tp.half, tp.roads,
                          tp.speed, trng, tp.motion)  # a square on roads
     else:  # no target (a field plan): off the map, boxed in, so no look covers it
         tstate[tgt.X] = -1.0
@@ -197,27 +198,10 @@ def predict_ahead(P, S, rng):  # pragma: no cover - compiled
 
 @njit(cache=True, nogil=True, inline="always")
 def plan_builtin(P, S, rng):  # pragma: no cover - compiled
-    """Step 3 for the converging vehicles, with the compiled planner ``P.planner.kind``
-    (after :func:`predict_ahead`)."""
+    """Step 3 for the converging vehicles, with the compiled planner of ``P.planner.kernel``
+    (after :func:`predict_ahead`; :func:`hmapsearch.planners.compiled.plan`)."""
     pl = P.planner
-    ny, nx = S.mp.shape
-    if pl.kind == pk.LOOKAHEAD or pl.kind == pk.BEAM:
-        m = S.msm if pl.plan_map == 0 else S.ds.buf[S.ds.cur[0]]
-        if pl.npred > 0 and pl.plan_map == 0:  # eq. 12 advanced on the predictions, in place
-            pk.search_ahead(S.msm, P.density.h, P.density.cinv, S.ahead, pl.npred, S.ahead)
-        if pl.kind == pk.BEAM:
-            pk.plan_beam(m, S.ahead, S.pos, S.head, pl.conv_idx, pl.lookahead, pl.beam_width,
-                         P.sensing.r, pl.flat_tol, pl.share_future, S.blocked, S.stamp,
-                         S.conv_out)
-        else:
-            pk.plan_lookahead(m, S.ahead, S.pos, S.head, pl.conv_idx, pl.lookahead,
-                              P.sensing.r, pl.flat_tol, pl.share_future, S.blocked, S.seen,
-                              S.stamp, S.conv_out)
-    elif pl.kind == pk.RANDOM:
-        pk.plan_random(S.pos, S.head, pl.conv_idx, ny, nx, rng, S.conv_out)
-    else:
-        pk.plan_goals(S.pos, S.head, pl.conv_idx, pl.goals, pl.offsets, S.cursor, S.own_seen,
-                      P.sensing.r, ny, nx, S.conv_out)
+    plan(pl.kernel, S.ps, P, S, rng, S.conv_out)
     for q in range(pl.conv_idx.shape[0]):
         S.turns[pl.conv_idx[q]] = S.conv_out[q]
 
@@ -239,7 +223,7 @@ def move_target(P, S, trng):  # pragma: no cover - compiled
         pos[v, 1] = c
         head[v] = hh
     tp = P.target
-    tgt.target_step(S.tstate, P.density.h, tp.dirs, tp.jx, tp.jy, tp.jrad, tp.roads, tp.speed,
+    tgt.target_step(S.tstate, tp.h, tp.dirs, tp.jx, tp.jy, tp.jrad, tp.roads, tp.speed,
                     trng, tp.motion)
     S.counters[K] += 1
     return True
@@ -263,7 +247,8 @@ def run_steps(P, S, kstop, trng, rng):  # pragma: no cover - compiled
 @njit(cache=True, nogil=True)
 def outcome(S):  # pragma: no cover - compiled
     """``[found, k_detect, k_arrival, steps, false_alarms, static_found, status, resamples,
-    reseeds]`` (the last two -1 for a density that is no particle cloud)."""
+    reseeds]`` (the last two -1 for a density model that keeps no such counters: see
+    :data:`hmapsearch.density.model.RESAMPLES`)."""
     c = S.counters
     out = np.full(N_OUTCOME, -1, dtype=np.int64)
     out[0] = c[FOUND]
@@ -273,9 +258,9 @@ def outcome(S):  # pragma: no cover - compiled
     out[4] = c[FALSE_ALARMS]
     out[5] = c[STATIC_FOUND]
     out[6] = c[STATUS]
-    if S.ds.weights.shape[0] > 0:  # a particle cloud (the diffusions keep no weights)
-        out[7] = S.ds.stats[pt.C_RESAMPLES]
-        out[8] = S.ds.stats[pt.C_RESEEDS]
+    if S.ds.stats.shape[0] > RESEEDS:  # a model that resamples (a particle cloud)
+        out[7] = S.ds.stats[RESAMPLES]
+        out[8] = S.ds.stats[RESEEDS]
     return out
 
 
@@ -294,3 +279,6 @@ def run_batch(P, trngs, rngs):  # pragma: no cover - compiled
     for b in range(len(trngs)):
         out[b] = run_whole(P, trngs[b], rngs[b])
     return out
+
+
+_jitcache.package_only(globals())  # a model or planner of the user's is compiled, not cached

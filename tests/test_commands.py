@@ -47,6 +47,26 @@ def test_compiling_is_announced_once(tmp_path, monkeypatch):
             event.unregister("numba:compile", listener)
 
 
+def test_an_in_process_command_leaves_no_compile_listener(tmp_path, monkeypatch, capsys):
+    # cli.main run in-process (as tests/test_catalog.py does) used to leave its listener
+    # registered: it then announced, and took the marker file of, a later cache miss
+    from hmapsearch.cli import main
+
+    monkeypatch.setattr(_jitcache, "_registered", [])
+    assert main(["scenarios", "list"]) == 0
+    assert _jitcache._registered == []
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path))
+    capsys.readouterr()
+
+    def probe(x):
+        return x + 1
+
+    probe.__module__ = "hmapsearch.probe"
+    assert njit(probe)(1) == 2  # a cache miss of the package's after the command
+    assert _jitcache.MESSAGE not in capsys.readouterr().err
+    assert not (tmp_path / "announced").exists()
+
+
 Foreign = namedtuple("Foreign", ["x"])  # a class of this test module: foreign to the package
 
 

@@ -158,6 +158,15 @@ def test_summary_uses_wilson_and_t_intervals():
     assert none.T_mean is None and none.T_ci95 is None and none.P_ci95[0] == 0.0
 
 
+def test_the_t_interval_of_the_mean_is_cut_at_zero():
+    # T = 0, 0, 0, 10: mean 2.5, sd 5, sem 2.5; t(0.975, 3) = 3.18245, so the t interval is
+    # 2.5 -+ 7.956 = (-5.456, 10.456): T cannot be negative, the lower end is 0
+    s = summarise([True] * 4, [0, 0, 0, 10], variant="v", planner="ppp", converging=1,
+                  wall_s=0)
+    assert s.T_mean == 2.5
+    assert s.T_ci95[0] == 0.0 and s.T_ci95[1] == pytest.approx(2.5 + 3.18245 * 2.5, abs=1e-4)
+
+
 def test_cli_json_export_and_errors(tmp_path):
     st = tmp_path / "s.sqlite"
     base = [sys.executable, "-m", "hmapsearch.cli", "mc", str(paper_scenario("table1")),

@@ -120,17 +120,18 @@ def _claim() -> bool:
     return True
 
 
-def announce_compiles(stream=None) -> None:
+def announce_compiles(stream=None):
     """Print :data:`MESSAGE` once, when a kernel of this package is first compiled rather than
     loaded from the cache (a Numba ``numba:compile`` event: a cache miss). Worker processes
     forked from here inherit the listener; the marker file in the cache folder lets only the
-    first of them print."""
+    first of them print. Returns the listener registered now (``None`` when one is already):
+    :func:`announcing` removes it again."""
     import sys
 
     from numba.core import event
 
     if _registered:
-        return
+        return None
 
     class _Announce(event.Listener):
         done = False
@@ -152,7 +153,23 @@ def announce_compiles(stream=None) -> None:
     listener = _Announce()
     event.register("numba:compile", listener)
     _registered.append(listener)
+    return listener
 
+
+@contextlib.contextmanager
+def announcing(stream=None) -> Iterator[None]:
+    """:func:`announce_compiles` within the block only: a command run in-process (``cli.main``
+    from a test or a notebook) leaves no listener behind to print, or to take the marker file,
+    for a later run."""
+    listener = announce_compiles(stream)
+    try:
+        yield
+    finally:
+        if listener is not None:
+            from numba.core import event
+
+            event.unregister("numba:compile", listener)
+            _registered.remove(listener)
 
 
 def cache_dir() -> str:

@@ -381,11 +381,10 @@ def main(argv: list[str] | None = None) -> int:
 
     parser = build_parser()
     args = parser.parse_args(argv)
-    _jitcache.announce_compiles()
     source = getattr(args, "scenario", None) or getattr(args, "mission", None)
     try:
-        with (_stop_signals(), warnings.catch_warnings(), _jitcache.guard(),
-              consent(getattr(args, "allow_code", False))):
+        with (_stop_signals(), warnings.catch_warnings(), _jitcache.announcing(),
+              _jitcache.guard(), consent(getattr(args, "allow_code", False))):
             warnings.simplefilter("default")
             warnings.simplefilter("ignore", PendingDeprecationWarning)  # third-party noise
             code = int(args.func(args) or 0)

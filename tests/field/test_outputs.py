@@ -5,6 +5,7 @@ from datetime import datetime, timedelta
 
 import numpy as np
 import pytest
+from field_helpers import ROAD_LAT, ROAD_W, road_mission
 
 from hmapsearch.field.outputs import turn_steps
 
@@ -141,3 +142,27 @@ def test_success_csv_and_density_rasters(synth_plan):
     assert str(ds["time"].values[0]).startswith("2024-06-01T10:00:00")
     for name in ("map.png", "success.png", "state.npz"):
         assert (out / name).stat().st_size > 0
+
+
+def test_plan_home_altitude_is_the_dem_elevation_at_the_launch_point(tmp_path):
+    # a flat DEM at 123.5 m over the road's area: the .plan's home is at that altitude (AMSL)
+    import rasterio
+    from rasterio.transform import from_origin
+
+    from hmapsearch.field.mission import load_mission
+    from hmapsearch.field.outputs import write_outputs
+    from hmapsearch.field.plan import plan_mission
+
+    mission = road_mission(tmp_path)
+    step = 0.0005  # degrees (about 25-55 m)
+    west, north = ROAD_W - 0.01, ROAD_LAT + 0.005
+    with rasterio.open(tmp_path / "dem.tif", "w", driver="GTiff", height=20, width=70, count=1,
+                       dtype="float32", crs="EPSG:4326",
+                       transform=from_origin(west, north, step, step)) as dst:
+        dst.write(np.full((1, 20, 70), 123.5, dtype=np.float32))
+    layers = tmp_path / "layers.toml"
+    layers.write_text(layers.read_text() + '[dem]\nfile = "dem.tif"\n', encoding="utf-8")
+    out = tmp_path / "out"
+    write_outputs(plan_mission(load_mission(mission)), out)
+    home = json.loads((out / "uav1.plan").read_text())["mission"]["plannedHomePosition"]
+    assert home == pytest.approx([ROAD_LAT, ROAD_W - 0.001, 123.5])

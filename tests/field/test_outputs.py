@@ -154,12 +154,12 @@ def test_plan_home_altitude_is_the_dem_elevation_at_the_launch_point(tmp_path):
     from hmapsearch.field.plan import plan_mission
 
     mission = road_mission(tmp_path)
-    step = 0.0005  # degrees (about 25-55 m)
+    step = 0.0002  # degrees: about 11 m east-west and 22 m north-south, finer than the footprint
     west, north = ROAD_W - 0.01, ROAD_LAT + 0.005
-    with rasterio.open(tmp_path / "dem.tif", "w", driver="GTiff", height=20, width=70, count=1,
+    with rasterio.open(tmp_path / "dem.tif", "w", driver="GTiff", height=50, width=160, count=1,
                        dtype="float32", crs="EPSG:4326",
                        transform=from_origin(west, north, step, step)) as dst:
-        dst.write(np.full((1, 20, 70), 123.5, dtype=np.float32))
+        dst.write(np.full((1, 50, 160), 123.5, dtype=np.float32))
     layers = tmp_path / "layers.toml"
     layers.write_text(layers.read_text() + '[dem]\nfile = "dem.tif"\n', encoding="utf-8")
     out = tmp_path / "out"

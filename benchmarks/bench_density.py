@@ -11,19 +11,28 @@ from hmapsearch.density.ftcs import PARALLEL_MIN_CELLS
 from hmapsearch.density.reference import PreallocatedNumpyStep, ftcs_step_numpy
 
 
+@numba.njit
+def _stream_serial(p, h, out):
+    """The step's own access pattern with no arithmetic to speak of: read two arrays, write one."""
+    for i in range(p.shape[0]):
+        for j in range(p.shape[1]):
+            out[i, j] = p[i, j] * h[i, j]
+
+
 @numba.njit(parallel=True)
-def _parallel_copy(a, b):
-    for i in numba.prange(a.shape[0]):
-        for j in range(a.shape[1]):
-            b[i, j] = a[i, j]
+def _stream_parallel(p, h, out):
+    """:func:`_stream_serial` on all threads, rows split as the row-parallel step splits them."""
+    for i in numba.prange(p.shape[0]):
+        for j in range(p.shape[1]):
+            out[i, j] = p[i, j] * h[i, j]
 
 
-def copy_bandwidth(n: int) -> float:
-    """Bytes/s of a copy of ``n x n`` float64 on all threads (read + write counted)."""
-    a = np.random.default_rng(0).random((n, n))
-    b = np.empty_like(a)
-    t = median_time(lambda: _parallel_copy(a, b), repeat=9, number=max(1, 2_000_000 // (n * n)))
-    return 2 * a.nbytes / t
+def stream_floor(p: np.ndarray, h: np.ndarray, out: np.ndarray, parallel: bool,
+                 number: int) -> float:
+    """Seconds of one pass of the step's access pattern (read ``p`` and ``H``, write ``out``)
+    on the step's own arrays and threads: the memory floor of the step at that size."""
+    fn = _stream_parallel if parallel else _stream_serial
+    return median_time(lambda: fn(p, h, out), number=number)
 
 
 def bench_step(n: int) -> dict[str, float]:
@@ -52,11 +61,12 @@ def bench_step(n: int) -> dict[str, float]:
 
     t_serial = median_time(numba_step, number=inner)
     t_par = median_time(numba_parallel, number=inner)
-    t_nb = min(t_serial, t_par) if n * n >= PARALLEL_MIN_CELLS else t_serial
+    parallel = n * n >= PARALLEL_MIN_CELLS and t_par < t_serial
+    t_nb = t_par if parallel else t_serial
     t_np = median_time(numpy_step, number=max(1, inner // 10))
     t_pad = median_time(numpy_pad, number=max(1, inner // 10))
-    bw = copy_bandwidth(n)
-    floor = n * n * 24 / bw  # read p, read H, write out: 24 B per cell in float64
+    floor = stream_floor(p, h, out, parallel, inner)
+    bw = n * n * 24 / floor  # read p, read H, write out: 24 B per cell in float64
     return {"n": n, "serial_ms": t_serial * 1e3, "par_ms": t_par * 1e3, "pad_ms": t_pad * 1e3,
             "numba_ms": t_nb * 1e3, "numpy_ms": t_np * 1e3,
             "gcells": n * n / t_nb / 1e9, "np_gcells": n * n / t_np / 1e9,
@@ -84,12 +94,13 @@ def main() -> None:
     print("propagate() uses the row-parallel kernel from "
           f"{PARALLEL_MIN_CELLS} cells; below, the serial one. Compared with preallocated NumPy:")
     print(f"{'n':>5} {'numba ms':>9} {'Gcell/s':>8} {'numpy ms':>9} {'Gcell/s':>8} "
-          f"{'speed-up':>8} {'copy GB/s':>9} {'floor ms':>9} {'of floor':>8}")
+          f"{'speed-up':>8} {'floor GB/s':>10} {'floor ms':>9} {'of floor':>8}")
     for r in rows:
         print(f"{r['n']:>5} {r['numba_ms']:>9.4f} {r['gcells']:>8.2f} {r['numpy_ms']:>9.3f} "
-              f"{r['np_gcells']:>8.2f} {r['ratio']:>7.1f}x {r['bw_gbs']:>9.1f} "
+              f"{r['np_gcells']:>8.2f} {r['ratio']:>7.1f}x {r['bw_gbs']:>10.1f} "
               f"{r['floor_ms']:>9.4f} {r['of_floor']:>7.0%}")
-    print("floor = 24 B/cell (read p, read H, write p) / copy bandwidth at that size, all threads")
+    print("floor = one pass of the step's access pattern (read p and H, write p: 24 B/cell) on "
+          "the same arrays and threads as the step")
     header("Batched propagation: 64 densities of 100 x 100, 300 steps, all cores")
     rate = bench_batch()
     print(f"{rate:,.0f} trial-steps/s ({rate * 1e4 / 1e9:.2f} Gcell/s)")

@@ -87,14 +87,15 @@ METHODS = [
      r"planner 'mine' \(Mine.reset\) raised RuntimeError: no reset today \(at mine.py:\d+\)"),
     ("@property\ndef prediction_steps(self):\n    return 1 // 0", "",
      r"planner 'mine' \(Mine.prediction_steps\) raised ZeroDivisionError"),
-    ("compiled = 1\ndef kernel_args(self, setup):\n    raise OSError('no args')", "",
-     r"planner 'mine' \(Mine.kernel_args\) raised OSError: no args"),
+    ("from hmapsearch.planners.simple import RandomPlanner\ncompiled = RandomPlanner.compiled\n"
+     "def kernel_params(self, setup):\n    raise OSError('no args')", "",
+     r"planner 'mine' \(Mine.kernel_params\) raised OSError: no args"),
 ]
 
 
 @pytest.mark.parametrize(("methods", "params", "match"), METHODS,
                          ids=["init-ValueError", "init-KeyError", "init-exit", "init-TypeError",
-                              "reset", "prediction_steps", "kernel_args"])
+                              "reset", "prediction_steps", "kernel_params"])
 def test_whatever_a_planner_method_raises_is_one_error_naming_class_and_method(
         tmp_path, methods, params, match):
     with pytest.raises(HmapsearchError, match=match):

@@ -44,6 +44,8 @@ SCENARIO_META: dict[str, tuple[str, str]] = {
     "density.turn_prob": ("1 / step", "SPEC §11"),
     "density.road_share": ("1", "SPEC §11"),
     "density.ess": ("1 (times N)", "SPEC §11 (resampling)"),
+    "density.resampler": ("", "SPEC §11 (resampling)"),
+    "density.regulariser": ("", "SPEC §11 (resampling)"),
     "density.jitter": ("cells", "SPEC §11 (resampling)"),
     "density.speed_jitter": ("1 (times hi - lo)", "SPEC §11 (resampling)"),
     "density.reseed_below": ("1 (share of the weight)", "SPEC §11 (re-seeding)"),

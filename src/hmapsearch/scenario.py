@@ -36,6 +36,7 @@ from hmapsearch.errors import HmapsearchError
 from hmapsearch.searchmap import StaticTarget
 from hmapsearch.sections import (
     KIND_ONLY,
+    LATER_PARTICLE_DEFAULTS,
     PARTICLE_KEYS,
     DensityConfig,
     MapConfig,
@@ -92,6 +93,9 @@ class Scenario:
         if d["density"]["model"] == "diffusion":  # the diffusion reads no particle key
             for key in ("model", *PARTICLE_KEYS):
                 del d["density"][key]
+        for key, default in LATER_PARTICLE_DEFAULTS.items():  # at their defaults: absent
+            if d["density"].get(key, default) == default:
+                d["density"].pop(key, None)
         d["name"] = self.name
         return d
 

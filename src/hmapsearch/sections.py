@@ -22,9 +22,13 @@ from hmapsearch.validate import boolean, choice, integer, number, pair
 MAP_KINDS = ("cross", "three_roads", "array", "terrain")
 DENSITY_MODELS = ("diffusion", "particles")
 #: The ``density.*`` keys of the particle model (:class:`ParticleModel`'s fields).
-PARTICLE_KEYS = ("particles", "motion", "speed", "turn_prob", "road_share", "ess", "jitter",
-                 "speed_jitter", "reseed_below")
+PARTICLE_KEYS = ("particles", "motion", "speed", "turn_prob", "road_share", "ess", "resampler",
+                 "regulariser", "jitter", "speed_jitter", "reseed_below")
 _PARTICLE_DEFAULTS = ParticleModel()
+#: Particle keys added after results were stored: absent from a digest at their defaults, so
+#: the digests of older scenarios stay.
+LATER_PARTICLE_DEFAULTS = {"resampler": _PARTICLE_DEFAULTS.resampler,
+                           "regulariser": _PARTICLE_DEFAULTS.regulariser}
 #: Keys that only some map kinds read (every other key applies to every kind). A scenario file
 #: that gives one for another kind is refused, not ignored.
 KIND_ONLY: dict[str, tuple[str, ...]] = {
@@ -130,6 +134,10 @@ class DensityConfig:
         turn_prob: ``particles``: per-step probability of a random turn.
         road_share: ``particles``, ``mixed``: the share of road drivers.
         ess: ``particles``: resample when the effective sample size falls below ``ess · N``.
+        resampler: ``particles``: ``systematic``, ``stratified`` or ``multinomial``.
+        regulariser: ``particles``: how a resampled copy moves, ``jitter`` (onto any cell
+            with ``H > 0``, also one a look has cleared) or ``cell`` (only within its own cell:
+            the binned posterior stays as the resampler drew it).
         jitter: ``particles``: half-width (cells) of a resampled copy's position jitter.
         speed_jitter: ``particles``: half-width of a resampled copy's speed jitter, as a share
             of ``hi - lo``.
@@ -153,6 +161,8 @@ class DensityConfig:
     turn_prob: float = _PARTICLE_DEFAULTS.turn_prob
     road_share: float = _PARTICLE_DEFAULTS.road_share
     ess: float = _PARTICLE_DEFAULTS.ess
+    resampler: str = _PARTICLE_DEFAULTS.resampler
+    regulariser: str = _PARTICLE_DEFAULTS.regulariser
     jitter: float = _PARTICLE_DEFAULTS.jitter
     speed_jitter: float = _PARTICLE_DEFAULTS.speed_jitter
     reseed_below: float = _PARTICLE_DEFAULTS.reseed_below

@@ -23,6 +23,8 @@ from hmapsearch.density.particles import (
     P_JX,
     P_JY,
     P_LO,
+    P_REGULARISER,
+    P_RESAMPLER,
     P_RESEED,
     P_ROAD_SHARE,
     P_ROADS,
@@ -34,6 +36,7 @@ from hmapsearch.density.particles import (
     predict,
     update,
 )
+from hmapsearch.density.pfilter import REGULARISERS, RESAMPLERS
 from hmapsearch.errors import HmapsearchError, ZeroMassError
 from hmapsearch.hmap import HospitabilityMap, as_array
 from hmapsearch.validate import choice, integer, number, pair
@@ -53,8 +56,13 @@ class ParticleModel:
             road direction, a reversal on a plain road; a new heading for a walker).
         road_share: ``mixed``: the share of road drivers (the rest walk at random headings).
         ess: Resample when the effective sample size falls below ``ess · N``.
+        resampler: ``systematic``, ``stratified`` or ``multinomial`` (see
+            :mod:`hmapsearch.density.pfilter`).
+        regulariser: How a resampled copy moves: ``jitter`` (up to ``jitter`` cells each way,
+            onto any cell with ``H > 0``, also onto one a look has cleared) or ``cell`` (the
+            same, but only within the copy's own cell: the binned posterior stays as drawn).
         jitter: Half-width (cells) of the uniform jitter of a resampled copy's position (a
-            jitter that would leave ``H > 0`` is not taken).
+            jitter that would leave ``H > 0``, or with ``cell`` the copy's cell, is not taken).
         speed_jitter: Half-width of the jitter of a resampled copy's speed, as a share of
             ``hi - lo``.
         reseed_below: Re-seed the cloud when a look leaves at most this share of the weight.
@@ -69,6 +77,8 @@ class ParticleModel:
     turn_prob: float = 0.0
     road_share: float = 0.5
     ess: float = 0.5
+    resampler: str = "systematic"
+    regulariser: str = "jitter"
     jitter: float = 0.2
     speed_jitter: float = 0.05
     reseed_below: float = 1e-3
@@ -83,6 +93,8 @@ class ParticleModel:
         number(self.turn_prob, "density.turn_prob", lo=0, hi=1)
         number(self.road_share, "density.road_share", lo=0, hi=1)
         number(self.ess, "density.ess", lo=0, hi=1)
+        choice(self.resampler, "density.resampler", RESAMPLERS)
+        choice(self.regulariser, "density.regulariser", REGULARISERS)
         number(self.jitter, "density.jitter", lo=0, hi=1)
         number(self.speed_jitter, "density.speed_jitter", lo=0, hi=1)
         number(self.reseed_below, "density.reseed_below", lo=0, hi=1)
@@ -104,6 +116,8 @@ class ParticleModel:
         p[P_TURN] = self.turn_prob
         p[P_ROAD_SHARE] = {"road": 1.0, "random-heading": 0.0}.get(self.motion, self.road_share)
         p[P_ESS] = self.ess
+        p[P_RESAMPLER] = RESAMPLERS.index(self.resampler)
+        p[P_REGULARISER] = REGULARISERS.index(self.regulariser)
         p[P_JITTER] = self.jitter
         p[P_SPEED_JITTER] = self.speed_jitter
         p[P_RESEED] = self.reseed_below

@@ -11,8 +11,10 @@ another cell is taken with probability ``H / max H``; a refused move stays where
 
 A look is negative information: the weight of a particle in a looked-at cell is multiplied by
 ``1 - Pd``. When the effective sample size falls below ``ess · N`` the cloud is resampled
-(systematic resampling, then a small jitter that stays on ``H > 0``); when a look leaves almost
-no weight, the cloud is drawn afresh from the motion model (the initial density advanced to the
+(``density.resampler``: systematic, stratified or multinomial), and each copy moved a little by
+the ``density.regulariser`` (a jitter that stays on ``H > 0``, or one that stays in the copy's
+cell; :mod:`hmapsearch.density.pfilter` holds these parts); when a look leaves almost no
+weight, the cloud is drawn afresh from the motion model (the initial density advanced to the
 current step) and the re-seed is counted. Binning the weights onto the grid gives the density
 that planners and figures see.
 
@@ -41,6 +43,8 @@ import numpy as np
 from numba import njit
 
 from hmapsearch import target as tgt
+from hmapsearch.density import pfilter as pf
+from hmapsearch.density.pfilter import ess  # noqa: F401 - the ESS, as it was named here
 
 # particle row: the target's state, then the speed and the motion code
 SPEED = tgt.N_STATE
@@ -48,8 +52,8 @@ MOTION = tgt.N_STATE + 1
 N_PSTATE = tgt.N_STATE + 2
 # params vector
 (P_JX, P_JY, P_JRAD, P_ROADS, P_LO, P_HI, P_TURN, P_ROAD_SHARE, P_ESS, P_JITTER,
- P_SPEED_JITTER, P_RESEED) = range(12)
-N_PARAMS = 12
+ P_SPEED_JITTER, P_RESEED, P_RESAMPLER, P_REGULARISER) = range(14)
+N_PARAMS = 14
 # counters
 C_STEPS, C_RESAMPLES, C_RESEEDS = range(3)
 N_COUNTERS = 3
@@ -202,59 +206,30 @@ def look(state, weights, sensed, nsensed, pd, mark):  # pragma: no cover - compi
 
 
 @njit(cache=True, nogil=True)
-def ess(weights):  # pragma: no cover - compiled
-    """The effective sample size ``(Σw)² / Σw²`` (0 when no weight is left)."""
-    s = 0.0
-    s2 = 0.0
-    for v in weights:
-        s += v
-        s2 += v * v
-    return s * s / s2 if s2 > 0.0 else 0.0
-
-
-@njit(cache=True, nogil=True)
-def _jitter(row, w, params, rng):  # pragma: no cover - compiled
-    """Move a resampled copy by up to ``jitter`` cells each way (only onto ``H > 0``) and its
-    speed by up to ``speed_jitter · (hi - lo)``, within ``[lo, hi]``."""
-    d = params[P_JITTER]
-    if d > 0.0:
-        x = row[tgt.X] + d * (2.0 * rng.random() - 1.0)
-        y = row[tgt.Y] + d * (2.0 * rng.random() - 1.0)
-        if tgt.on_hospitable(w, x, y):
-            row[tgt.X] = x
-            row[tgt.Y] = y
-    lo, hi = params[P_LO], params[P_HI]
-    ds = params[P_SPEED_JITTER] * (hi - lo)
-    if ds > 0.0:
-        row[SPEED] = min(hi, max(lo, row[SPEED] + ds * (2.0 * rng.random() - 1.0)))
-
-
-@njit(cache=True, nogil=True, boundscheck=False)
 def resample(state, weights, scratch, w, params, rng):  # pragma: no cover - compiled
-    """Systematic resampling: ``N`` copies at ``u + i/N`` of the cumulative weight, weights
-    ``1 / N``, each copy jittered (:func:`_jitter`). ``scratch`` is a work array like
+    """Resampling by the cloud's resampler (``P_RESAMPLER``: :mod:`hmapsearch.density.pfilter`),
+    weights ``1 / N``, then each copy moved by its regulariser (``P_REGULARISER``, by up to
+    ``jitter`` cells and ``speed_jitter · (hi - lo)``). ``scratch`` is a work array like
     ``state``."""
     n = state.shape[0]
-    total = 0.0
-    for v in weights:
-        total += v
-    step = total / n
-    u = rng.random() * step
-    j = 0
-    c = weights[0]
-    for i in range(n):
-        t = u + i * step
-        while c < t and j < n - 1:
-            j += 1
-            c += weights[j]
-        k = j
-        while weights[k] <= 0.0 and k > 0:  # t rounded past the total: the last live particle
-            k -= 1
-        scratch[i, :] = state[k, :]
+    idx = np.empty(n, dtype=np.int64)
+    pf.draw_indices(int(params[P_RESAMPLER]), weights, rng, idx)
+    pf.gather(state, idx, scratch)
+    kind = int(params[P_REGULARISER])
+    d = params[P_JITTER]
+    lo, hi = params[P_LO], params[P_HI]
+    ds = params[P_SPEED_JITTER] * (hi - lo)
     for i in range(n):
         state[i, :] = scratch[i, :]
         weights[i] = 1.0 / n
-        _jitter(state[i], w, params, rng)
+        pf.regularise(kind, state[i], w, d, ds, lo, hi, rng)
+
+
+@njit(cache=True, nogil=True)
+def reseed_due(left, before, share):  # pragma: no cover - compiled
+    """The re-seed policy: a look that left at most ``share`` of the weight ``before`` it (or
+    nothing at all) calls for a fresh cloud."""
+    return not left > share * before
 
 
 @njit(cache=True, nogil=True)
@@ -270,29 +245,26 @@ def reseed(state, weights, counters, cdf, w, dirs, params, rng):  # pragma: no c
 @njit(cache=True, nogil=True)
 def update(state, weights, counters, sensed, nsensed, pd, mark, scratch, cdf, w, dirs, params,
            rng):  # pragma: no cover - compiled
-    """A look and what follows it: the weights lowered (:func:`look`) and normalised to sum 1;
-    a re-seed when the look left at most ``reseed_below`` of the weight (the fresh cloud takes the
-    same look; if that too leaves nothing, its weights stay uniform); a resampling when the
-    effective sample size is below ``ess · N``.
+    """A look and what follows it, in parts: the weights lowered (:func:`look`); a re-seed when
+    the look left at most ``reseed_below`` of the weight (:func:`reseed_due`; the fresh cloud
+    takes the same look; if that too leaves nothing, its weights stay uniform); normalised to
+    sum 1; resampled (:func:`resample`) when the effective sample size is below ``ess · N``
+    (:func:`hmapsearch.density.pfilter.below_ess`).
 
     Returns :data:`KEPT`, :data:`RESAMPLED` or :data:`RESEEDED`.
     """
-    before = 0.0
-    for v in weights:
-        before += v
+    before = pf.total(weights)
     left = before - look(state, weights, sensed, nsensed, pd, mark)
     out = KEPT
-    if not left > params[P_RESEED] * before:
+    if reseed_due(left, before, params[P_RESEED]):
         reseed(state, weights, counters, cdf, w, dirs, params, rng)
         left = 1.0 - look(state, weights, sensed, nsensed, pd, mark)
-        if not left > params[P_RESEED]:
+        if reseed_due(left, 1.0, params[P_RESEED]):
             weights[:] = 1.0 / state.shape[0]
             left = 1.0
         out = RESEEDED
-    inv = 1.0 / left
-    for i in range(weights.shape[0]):
-        weights[i] *= inv
-    if ess(weights) < params[P_ESS] * state.shape[0]:
+    pf.scale(weights, 1.0 / left)
+    if pf.below_ess(weights, params[P_ESS]):
         resample(state, weights, scratch, w, params, rng)
         counters[C_RESAMPLES] += 1
         if out == KEPT:

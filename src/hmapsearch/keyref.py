@@ -49,6 +49,8 @@ SCENARIO_META: dict[str, tuple[str, str]] = {
     "density.jitter": ("cells", "SPEC §11 (resampling)"),
     "density.speed_jitter": ("1 (times hi - lo)", "SPEC §11 (resampling)"),
     "density.reseed_below": ("1 (share of the weight)", "SPEC §11 (re-seeding)"),
+    "density.reseed_from": ("", "SPEC §11 (re-seeding)"),
+    "density.predict_particles": ("particles", "SPEC §11 (prediction)"),
     "vehicles.count": ("", "§6"),
     "vehicles.converging": ("", "§8: converging mode"),
     "vehicles.starts": ("cells; heading x 45°", "eq. 8"),

@@ -23,12 +23,15 @@ MAP_KINDS = ("cross", "three_roads", "array", "terrain")
 DENSITY_MODELS = ("diffusion", "particles")
 #: The ``density.*`` keys of the particle model (:class:`ParticleModel`'s fields).
 PARTICLE_KEYS = ("particles", "motion", "speed", "turn_prob", "road_share", "ess", "resampler",
-                 "regulariser", "jitter", "speed_jitter", "reseed_below")
+                 "regulariser", "jitter", "speed_jitter", "reseed_below", "reseed_from",
+                 "predict_particles")
 _PARTICLE_DEFAULTS = ParticleModel()
 #: Particle keys added after results were stored: absent from a digest at their defaults, so
 #: the digests of older scenarios stay.
 LATER_PARTICLE_DEFAULTS = {"resampler": _PARTICLE_DEFAULTS.resampler,
-                           "regulariser": _PARTICLE_DEFAULTS.regulariser}
+                           "regulariser": _PARTICLE_DEFAULTS.regulariser,
+                           "reseed_from": _PARTICLE_DEFAULTS.reseed_from,
+                           "predict_particles": _PARTICLE_DEFAULTS.predict_particles}
 #: Keys that only some map kinds read (every other key applies to every kind). A scenario file
 #: that gives one for another kind is refused, not ignored.
 KIND_ONLY: dict[str, tuple[str, ...]] = {
@@ -143,6 +146,10 @@ class DensityConfig:
             of ``hi - lo``.
         reseed_below: ``particles``: re-seed the cloud when a look leaves at most this share
             of the weight.
+        reseed_from: ``particles``: what a re-seed draws from, ``prior`` (the motion model
+            alone) or ``looks`` (the motion model conditioned on the looks so far).
+        predict_particles: ``particles``: the planners' predicted densities come from a
+            summary of this many particles drawn from the cloud (0: the whole cloud).
     """
 
     sigma: tuple[float, float] = (1.0, 1.0)
@@ -166,6 +173,8 @@ class DensityConfig:
     jitter: float = _PARTICLE_DEFAULTS.jitter
     speed_jitter: float = _PARTICLE_DEFAULTS.speed_jitter
     reseed_below: float = _PARTICLE_DEFAULTS.reseed_below
+    reseed_from: str = _PARTICLE_DEFAULTS.reseed_from
+    predict_particles: int = _PARTICLE_DEFAULTS.predict_particles
 
     def particle_model(self) -> ParticleModel:
         """The particle density's settings (validated)."""

@@ -349,3 +349,141 @@ def test_a_look_off_the_map_is_named():
     with pytest.raises(HmapsearchError, match=r"sensed cell \(row, col\) = \(3, 30\) lies off "
                                               r"the 30 x 30 map"):
         d.look(np.array([[1, 1], [3, 30]]), 1.0, np.random.default_rng(0))
+
+
+# ---------------------------------------------------------------------------- honest posterior
+def stationary_cloud(regulariser, n=20_000, seed=20):
+    """A stationary target on an open 6 x 6 map (speed prior [0, 0]), p0 a Gaussian."""
+    h = HospitabilityMap(values=np.ones((6, 6)))
+    p0 = gaussian_initial(h.grid, (3.0, 3.0), 2.0, h)
+    model = ParticleModel(particles=n, motion="random-heading", speed=(0.0, 0.0),
+                          regulariser=regulariser, jitter=0.2, speed_jitter=0.0, ess=0.9)
+    return ParticleDensity.start(model, h, p0, np.random.default_rng(seed)), p0 / p0.sum()
+
+
+@pytest.mark.parametrize("pd", [0.7, 1.0])
+def test_a_stationary_targets_posterior_is_exact_bayes_on_the_grid(pd):
+    """40 steps of two looks each on the left four columns: exact Bayes is ``p0 · (1 - Pd)^n``
+    (n the looks at the cell). With the in-cell regulariser the cloud's error is Monte Carlo
+    error: the mean of 8 independent clouds is about 1 / sqrt(8) as far from exact Bayes as one
+    cloud. Today's jitter is a bias: the mean stays as far (and at Pd = 1 weight sits on cells
+    the looks have cleared)."""
+    g = np.random.default_rng(21)
+    looks = [np.stack([g.integers(0, 6, 2), g.integers(0, 4, 2)], axis=1) for _ in range(40)]
+    count = np.zeros((6, 6))
+    for cells in looks:
+        for r, c in {tuple(x) for x in cells.tolist()}:
+            count[r, c] += 1
+    one, mean = {}, {}
+    for reg in ("cell", "jitter"):
+        ps = []
+        for seed in range(8):
+            d, p0 = stationary_cloud(reg, seed=30 + seed)
+            rng = np.random.default_rng(40 + seed)
+            for cells in looks:
+                d.look(cells, pd, rng)
+                d.step(rng)
+            assert d.resamples > 3 and d.reseeds == 0
+            ps.append(d.density())
+            if reg == "cell" and pd == 1.0:  # no weight on a cell a look has cleared
+                assert ps[-1][count > 0].sum() == 0.0
+        exact = p0 * (1.0 - pd) ** count
+        exact /= exact.sum()
+        ps = np.array(ps)
+        one[reg] = 0.5 * np.abs(ps - exact).sum(axis=(1, 2)).mean()
+        mean[reg] = 0.5 * np.abs(ps.mean(axis=0) - exact).sum()
+    assert one["cell"] < 0.04  # measured 0.02 (20 000 particles)
+    assert mean["cell"] < 0.5 * one["cell"]  # measured 0.35 x: no bias left to see
+    assert mean["jitter"] > 0.05 and mean["jitter"] > 0.8 * one["jitter"]  # measured 0.075 /
+    # 0.10 at Pd 0.7 / 1: the bias the averaging does not remove
+
+
+def line_cloud(reseed_from, n=20_000):
+    """Stationary particles on a line of 4 cells (row 0 of a 2 x 4 map whose row 1 has
+    H = 0), p0 uniform."""
+    h = HospitabilityMap(values=np.array([[1.0, 1.0, 1.0, 1.0], [0.0, 0.0, 0.0, 0.0]]))
+    model = ParticleModel(particles=n, motion="random-heading", speed=(0.0, 0.0),
+                          regulariser="cell", speed_jitter=0.0, reseed_from=reseed_from)
+    return ParticleDensity.start(model, h, np.ones((2, 4)), np.random.default_rng(24))
+
+
+@pytest.mark.parametrize(("pd", "expect"), [(0.9, np.array([0.1, 0.1, 1, 1]) / 2.2),
+                                            (1.0, np.array([0, 0, 0.5, 0.5]))])
+def test_a_reseed_on_the_looks_replays_the_logged_looks(pd, expect):
+    """Cells 0 and 1 looked at on steps 0 and 1: a fresh cloud conditioned on those looks is
+    exact Bayes on them; from the prior alone it is uniform."""
+    for reseed_from in ("looks", "prior"):
+        d = line_cloud(reseed_from)
+        rng = np.random.default_rng(25)
+        for cell in ([0, 0], [0, 1]):
+            pt.log_looks(d.counters, np.array([cell]), 1)
+            d.step(rng)
+        assert d.counters[pt.C_NLOG] == 2
+        if reseed_from == "looks":
+            pt.reseed_on_looks(d.state, d.weights, d.counters, pd, d.mark, d.scratch, d.cdf,
+                               d.w, d.dirs, d.params, rng)
+        else:
+            pt.reseed(d.state, d.weights, d.counters, d.cdf, d.w, d.dirs, d.params, rng)
+        assert d.reseeds == 1 and d.steps == 2 and not d.mark.any()
+        p = d.density()[0]
+        np.testing.assert_allclose(p, expect if reseed_from == "looks" else 0.25, atol=0.015)
+        if reseed_from == "looks" and pd == 1.0:
+            assert p[:2].sum() == 0.0
+
+
+def test_update_reseeds_on_the_looks_it_logged():
+    """Every particle moved into cell 3 and that cell looked at with Pd = 1: the re-seed
+    conditioned on the earlier looks (cells 0 and 1) leaves only cell 2; from the prior, cells
+    0, 1 and 2."""
+    for reseed_from, expect in (("looks", [0, 0, 1, 0]), ("prior", [1 / 3, 1 / 3, 1 / 3, 0])):
+        d = line_cloud(reseed_from)
+        rng = np.random.default_rng(26)
+        for cell in ([0, 0], [0, 1]):
+            assert d.look(np.array([cell]), 1.0, rng) in (pt.KEPT, pt.RESAMPLED)
+            d.step(rng)
+        d.state[:, tgt.X] = 3.5
+        assert d.look(np.array([[0, 3]]), 1.0, rng) == pt.RESEEDED
+        assert d.counters[pt.C_NLOG] == 3
+        np.testing.assert_allclose(d.density()[0], expect, atol=0.015)
+
+
+def test_the_log_keeps_the_last_cells_as_a_ring():
+    counters = np.zeros(pt.N_COUNTERS, dtype=np.int64)
+    cells = np.array([[1, 2], [3, 4]])
+    for k in range(pt.LOG_CAP // 2 + 1):
+        counters[pt.C_STEPS] = k
+        pt.log_looks(counters, cells, 2)
+    assert counters[pt.C_NLOG] == pt.LOG_CAP + 2
+    log = counters[pt.LOG0:].reshape(-1, 3)
+    np.testing.assert_array_equal(log[0], [pt.LOG_CAP // 2, 1, 2])  # the oldest overwritten
+    np.testing.assert_array_equal(log[1], [pt.LOG_CAP // 2, 3, 4])
+    np.testing.assert_array_equal(log[2], [1, 1, 2])
+
+
+def test_predict_from_a_summary_of_the_cloud():
+    from hmapsearch.density import pfilter as pf
+
+    h = three_roads(56, 4)
+    d = start(h, particles=4000, motion="mixed", predict_particles=500)
+    d.step(np.random.default_rng(27), 30)
+    d.weights[:] = np.random.default_rng(28).random(4000)
+    out = d.predict(3, np.random.default_rng(29))
+    rng = np.random.default_rng(29)
+    idx = np.empty(500, dtype=np.int64)
+    pf.systematic(d.weights, rng.random(), idx)  # 500 parents, equal weights
+    copy = d.state[idx].copy()
+    for j in range(3):
+        pt.move_particles(copy, d.w, d.dirs, d.params, rng)
+        expect = np.empty((56, 56))
+        pt.bin_density(copy, np.full(500, 1 / 500), expect)
+        np.testing.assert_array_equal(out[j], expect)
+    np.testing.assert_allclose(out * 500, np.round(out * 500), atol=1e-9)
+
+
+@pytest.mark.parametrize(("kw", "match"), [
+    ({"reseed_from": "map"}, r"density.reseed_from must be one of prior, looks; got 'map'"),
+    ({"predict_particles": -1}, r"density.predict_particles must be >= 0, got -1"),
+])
+def test_bad_filter_settings_are_named(kw, match):
+    with pytest.raises(HmapsearchError, match=match):
+        ParticleModel(**kw)

@@ -23,9 +23,11 @@ from hmapsearch.density.particles import (
     P_JX,
     P_JY,
     P_LO,
+    P_PREDICT_N,
     P_REGULARISER,
     P_RESAMPLER,
     P_RESEED,
+    P_RESEED_FROM,
     P_ROAD_SHARE,
     P_ROADS,
     P_SPEED_JITTER,
@@ -42,6 +44,8 @@ from hmapsearch.hmap import HospitabilityMap, as_array
 from hmapsearch.validate import choice, integer, number, pair
 
 MOTIONS = ("road", "random-heading", "mixed")
+#: ``density.reseed_from`` names, by code (:data:`hmapsearch.density.particles.RESEED_PRIOR` ...).
+RESEED_FROM = ("prior", "looks")
 
 
 @dataclass(frozen=True, kw_only=True, slots=True)
@@ -66,6 +70,12 @@ class ParticleModel:
         speed_jitter: Half-width of the jitter of a resampled copy's speed, as a share of
             ``hi - lo``.
         reseed_below: Re-seed the cloud when a look leaves at most this share of the weight.
+        reseed_from: What a re-seed draws from: ``prior`` (the motion model alone, the initial
+            density advanced to the current step) or ``looks`` (the motion model conditioned
+            on the looks so far: the fresh cloud replays the logged looks as it advances).
+        predict_particles: The planners' predicted densities come from a summary of this many
+            particles drawn from the cloud (``0``: the whole cloud), so that a large cloud
+            costs its planner no more than a small one.
     """
 
     # chosen by scenarios/particles/count.toml (N = 1000 trials, 250 ... 8000 particles):
@@ -82,6 +92,8 @@ class ParticleModel:
     jitter: float = 0.2
     speed_jitter: float = 0.05
     reseed_below: float = 1e-3
+    reseed_from: str = "prior"
+    predict_particles: int = 0
 
     def __post_init__(self) -> None:
         integer(self.particles, "density.particles", lo=1, hi=10_000_000)
@@ -98,6 +110,8 @@ class ParticleModel:
         number(self.jitter, "density.jitter", lo=0, hi=1)
         number(self.speed_jitter, "density.speed_jitter", lo=0, hi=1)
         number(self.reseed_below, "density.reseed_below", lo=0, hi=1)
+        choice(self.reseed_from, "density.reseed_from", RESEED_FROM)
+        integer(self.predict_particles, "density.predict_particles", lo=0, hi=10_000_000)
 
     def params(self, *, junction: tuple[float, float] = (0.0, 0.0), jrad: float = 0.0,
                roads: bool = False) -> np.ndarray:
@@ -121,6 +135,8 @@ class ParticleModel:
         p[P_JITTER] = self.jitter
         p[P_SPEED_JITTER] = self.speed_jitter
         p[P_RESEED] = self.reseed_below
+        p[P_RESEED_FROM] = RESEED_FROM.index(self.reseed_from)
+        p[P_PREDICT_N] = self.predict_particles
         return p
 
 

@@ -24,7 +24,9 @@ Everything lives in plain arrays so that the kernels can run inside a compiled t
   (``x, y, theta, cos theta, sin theta``; see :data:`hmapsearch.target.N_STATE`) then the
   particle's speed and motion code (:data:`hmapsearch.target.ROAD` or ``RANDOM_HEADING``);
 - ``weights``: ``(N,)`` float64;
-- ``counters``: ``(3,)`` int64: steps taken, resamplings, re-seeds;
+- ``counters``: ``(N_COUNTERS,)`` int64: steps taken, resamplings, re-seeds, then the log of
+  the looks (``C_NLOG`` cells logged so far; the last :data:`LOG_CAP` of them kept from
+  ``LOG0`` on as ``step, row, col``, a ring) that a re-seed on the looks replays;
 - ``w``: ``(ny, nx)`` float64, ``H / max H`` (the acceptance of a move into each cell);
 - ``cdf``: ``(ny * nx,)`` float64, the cumulative initial density on ``H > 0`` (row-major);
 - ``dirs``: the road directions as a :func:`hmapsearch.target.direction_table`;
@@ -52,11 +54,16 @@ MOTION = tgt.N_STATE + 1
 N_PSTATE = tgt.N_STATE + 2
 # params vector
 (P_JX, P_JY, P_JRAD, P_ROADS, P_LO, P_HI, P_TURN, P_ROAD_SHARE, P_ESS, P_JITTER,
- P_SPEED_JITTER, P_RESEED, P_RESAMPLER, P_REGULARISER) = range(14)
-N_PARAMS = 14
+ P_SPEED_JITTER, P_RESEED, P_RESAMPLER, P_REGULARISER, P_RESEED_FROM, P_PREDICT_N) = range(16)
+N_PARAMS = 16
+# re-seeding (P_RESEED_FROM): from the motion model alone, or conditioned on the logged looks
+RESEED_PRIOR, RESEED_LOOKS = 0, 1
 # counters
-C_STEPS, C_RESAMPLES, C_RESEEDS = range(3)
-N_COUNTERS = 3
+C_STEPS, C_RESAMPLES, C_RESEEDS, C_NLOG = range(4)
+LOG0 = 4
+#: Looked-at cells the log keeps (the latest): a re-seed on the looks replays these.
+LOG_CAP = 4096
+N_COUNTERS = LOG0 + 3 * LOG_CAP
 # what update() did
 KEPT, RESAMPLED, RESEEDED = 0, 1, 2
 
@@ -243,21 +250,94 @@ def reseed(state, weights, counters, cdf, w, dirs, params, rng):  # pragma: no c
 
 
 @njit(cache=True, nogil=True)
+def log_looks(counters, sensed, nsensed):  # pragma: no cover - compiled
+    """Log the cells ``sensed[:nsensed]`` as looked at on the cloud's current step (a ring of
+    the last :data:`LOG_CAP`)."""
+    k = counters[C_STEPS]
+    for q in range(nsensed):
+        base = LOG0 + 3 * (counters[C_NLOG] % LOG_CAP)
+        counters[base] = k
+        counters[base + 1] = sensed[q, 0]
+        counters[base + 2] = sensed[q, 1]
+        counters[C_NLOG] += 1
+
+
+@njit(cache=True, nogil=True, boundscheck=False)
+def _replay_looks(state, weights, counters, e, step, pd, mark):  # pragma: no cover - compiled
+    """The logged looks of ``step`` from entry ``e`` on, applied to the weights as
+    :func:`look` applies a step's looks (``mark`` its scratch). Returns ``(next entry, weight
+    left, weight before)``."""
+    nlog = counters[C_NLOG]
+    e1 = e
+    while e1 < nlog and counters[LOG0 + 3 * (e1 % LOG_CAP)] == step:
+        base = LOG0 + 3 * (e1 % LOG_CAP)
+        mark[counters[base + 1], counters[base + 2]] = True
+        e1 += 1
+    before = pf.total(weights)
+    keep = 1.0 - pd
+    left = before
+    if e1 > e:
+        for i in range(state.shape[0]):
+            if mark[int(state[i, tgt.Y]), int(state[i, tgt.X])]:
+                old = weights[i]
+                weights[i] = old * keep
+                left -= old - weights[i]
+    for q in range(e, e1):
+        base = LOG0 + 3 * (q % LOG_CAP)
+        mark[counters[base + 1], counters[base + 2]] = False
+    return e1, left, before
+
+
+@njit(cache=True, nogil=True)
+def reseed_on_looks(state, weights, counters, pd, mark, scratch, cdf, w, dirs, params,
+                    rng):  # pragma: no cover - compiled
+    """Draw the cloud afresh from the motion model *conditioned on the looks so far*: the
+    initial density advanced step by step as the cloud was, each step's logged looks
+    (the last :data:`LOG_CAP` cells, at ``pd``) lowering the weights, resampled by the cloud's
+    own resampler and regulariser below ``ess · N``. A replayed look that would leave at most
+    ``reseed_below`` of the weight is passed over (the weights stay as they were). Counted
+    in ``counters`` like :func:`reseed`."""
+    init_particles(state, weights, cdf, w, dirs, params, rng)
+    saved = weights.copy()
+    nlog = counters[C_NLOG]
+    e = max(0, nlog - LOG_CAP)
+    for s in range(counters[C_STEPS]):
+        while e < nlog and counters[LOG0 + 3 * (e % LOG_CAP)] < s:
+            e += 1  # entries of steps the cloud has not replayed (none in a trial)
+        saved[:] = weights
+        e, left, before = _replay_looks(state, weights, counters, e, s, pd, mark)
+        if reseed_due(left, before, params[P_RESEED]):
+            weights[:] = saved
+        else:
+            pf.scale(weights, 1.0 / left)
+            if pf.below_ess(weights, params[P_ESS]):
+                resample(state, weights, scratch, w, params, rng)
+        move_particles(state, w, dirs, params, rng)
+    counters[C_RESEEDS] += 1
+
+
+@njit(cache=True, nogil=True)
 def update(state, weights, counters, sensed, nsensed, pd, mark, scratch, cdf, w, dirs, params,
            rng):  # pragma: no cover - compiled
     """A look and what follows it, in parts: the weights lowered (:func:`look`); a re-seed when
-    the look left at most ``reseed_below`` of the weight (:func:`reseed_due`; the fresh cloud
-    takes the same look; if that too leaves nothing, its weights stay uniform); normalised to
-    sum 1; resampled (:func:`resample`) when the effective sample size is below ``ess · N``
-    (:func:`hmapsearch.density.pfilter.below_ess`).
+    the look left at most ``reseed_below`` of the weight (:func:`reseed_due`; from the motion
+    model, :func:`reseed`, or conditioned on the earlier looks, :func:`reseed_on_looks`, as
+    ``reseed_from`` says; the fresh cloud takes the same look; if that too leaves nothing, its
+    weights stay uniform); normalised to sum 1; resampled (:func:`resample`) when the effective
+    sample size is below ``ess · N`` (:func:`hmapsearch.density.pfilter.below_ess`).
 
     Returns :data:`KEPT`, :data:`RESAMPLED` or :data:`RESEEDED`.
     """
+    log_looks(counters, sensed, nsensed)
     before = pf.total(weights)
     left = before - look(state, weights, sensed, nsensed, pd, mark)
     out = KEPT
     if reseed_due(left, before, params[P_RESEED]):
-        reseed(state, weights, counters, cdf, w, dirs, params, rng)
+        if params[P_RESEED_FROM] == RESEED_LOOKS:
+            reseed_on_looks(state, weights, counters, pd, mark, scratch, cdf, w, dirs, params,
+                            rng)
+        else:
+            reseed(state, weights, counters, cdf, w, dirs, params, rng)
         left = 1.0 - look(state, weights, sensed, nsensed, pd, mark)
         if reseed_due(left, 1.0, params[P_RESEED]):
             weights[:] = 1.0 / state.shape[0]
@@ -292,8 +372,21 @@ def bin_density(state, weights, out):  # pragma: no cover - compiled
 def predict(state, weights, scratch, w, dirs, params, rng, out):  # pragma: no cover
     """The densities predicted ``1 .. h`` steps ahead without looks (``h = out.shape[0]``):
     a copy of the cloud (in ``scratch``) advanced step by step, binned into ``out[j - 1]``.
-    The cloud itself is not changed."""
-    scratch[:, :] = state
+    With ``predict_particles = M`` (``0 < M < N``) the copy is a summary of ``M`` particles
+    drawn from the cloud by systematic resampling (equal weights): a coarser prediction at
+    ``M / N`` of the cost. The cloud itself is not changed."""
+    n = state.shape[0]
+    m = int(params[P_PREDICT_N])
+    if 0 < m < n:
+        idx = np.empty(m, dtype=np.int64)
+        pf.systematic(weights, rng.random(), idx)
+        copy = scratch[:m]
+        pf.gather(state, idx, copy)
+        wts = np.full(m, 1.0 / m)
+    else:
+        copy = scratch[:n]
+        copy[:, :] = state
+        wts = weights
     for j in range(out.shape[0]):
-        move_particles(scratch, w, dirs, params, rng)
-        bin_density(scratch, weights, out[j])
+        move_particles(copy, w, dirs, params, rng)
+        bin_density(copy, wts, out[j])

@@ -487,3 +487,37 @@ def test_predict_from_a_summary_of_the_cloud():
 def test_bad_filter_settings_are_named(kw, match):
     with pytest.raises(HmapsearchError, match=match):
         ParticleModel(**kw)
+
+
+def zero_mass_share(n, trials=10, steps=150, **kw):
+    """A walker on an open 24 x 24 map, tracked by a cloud of its own motion model; each step
+    one look (Pd 0.7) at the cloud's densest cell, the trial ending at a detection. Returns
+    the share of the steps still running at which the true cell had no mass."""
+    h = open_map(24)
+    zero = running = 0
+    for t in range(trials):
+        kw2 = {"motion": "random-heading", "speed": (0.1, 0.3), **kw}
+        truth = start(h, seed=100 + t, particles=1, **kw2)  # the target: one draw of the model
+        d = start(h, seed=200 + t, particles=n, **kw2)
+        rng = np.random.default_rng(300 + t)
+        for _ in range(steps):
+            p = d.density()
+            r, c = int(truth.state[0, tgt.Y]), int(truth.state[0, tgt.X])
+            running += 1
+            zero += p[r, c] == 0.0
+            i, j = np.unravel_index(np.argmax(p), p.shape)
+            if (r, c) == (i, j) and rng.random() < 0.7:
+                break  # found
+            d.look(np.array([[i, j]]), 0.7, rng)
+            d.step(rng)
+            truth.step(rng)
+    return zero / running
+
+
+def test_a_cloud_of_the_right_motion_keeps_the_true_cell_covered():
+    """The mechanism of the zero-mass measurement (benchmarks/bench_posterior.py): with the
+    target's own motion model, a cloud of 20 000 particles with the in-cell regulariser and
+    re-seeds on the looks leaves the true cell without mass in at most 1 % of the steps
+    (measured 0 of 925); 1000 particles starve (measured 12 %)."""
+    assert zero_mass_share(20_000, regulariser="cell", reseed_from="looks") <= 0.01
+    assert zero_mass_share(1000) > 0.05

@@ -23,9 +23,16 @@ from hmapsearch.validate import boolean, choice, integer, number, pair
 
 DENSITY_MODELS = ("diffusion", "particles")
 #: The ``density.*`` keys of the particle model (:class:`ParticleModel`'s fields).
-PARTICLE_KEYS = ("particles", "motion", "speed", "turn_prob", "road_share", "ess", "jitter",
-                 "speed_jitter", "reseed_below")
+PARTICLE_KEYS = ("particles", "motion", "speed", "turn_prob", "road_share", "ess", "resampler",
+                 "regulariser", "jitter", "speed_jitter", "reseed_below", "reseed_from",
+                 "predict_particles")
 _PARTICLE_DEFAULTS = ParticleModel()
+#: Particle keys added after results were stored: absent from a digest at their defaults, so
+#: the digests of older scenarios stay.
+LATER_PARTICLE_DEFAULTS = {"resampler": _PARTICLE_DEFAULTS.resampler,
+                           "regulariser": _PARTICLE_DEFAULTS.regulariser,
+                           "reseed_from": _PARTICLE_DEFAULTS.reseed_from,
+                           "predict_particles": _PARTICLE_DEFAULTS.predict_particles}
 #: Keys that only some map kinds read (every other key applies to every kind), from the map
 #: kinds (:mod:`hmapsearch.mapkinds`). A scenario file that gives one for another kind is
 #: refused, not ignored.
@@ -118,11 +125,19 @@ class DensityConfig:
         turn_prob: ``particles``: per-step probability of a random turn.
         road_share: ``particles``, ``mixed``: the share of road drivers.
         ess: ``particles``: resample when the effective sample size falls below ``ess · N``.
+        resampler: ``particles``: ``systematic``, ``stratified`` or ``multinomial``.
+        regulariser: ``particles``: how a resampled copy moves, ``jitter`` (onto any cell
+            with ``H > 0``, also one a look has cleared) or ``cell`` (only within its own cell:
+            the binned posterior stays as the resampler drew it).
         jitter: ``particles``: half-width (cells) of a resampled copy's position jitter.
         speed_jitter: ``particles``: half-width of a resampled copy's speed jitter, as a share
             of ``hi - lo``.
         reseed_below: ``particles``: re-seed the cloud when a look leaves at most this share
             of the weight.
+        reseed_from: ``particles``: what a re-seed draws from, ``prior`` (the motion model
+            alone) or ``looks`` (the motion model conditioned on the looks so far).
+        predict_particles: ``particles``: the planners' predicted densities come from a
+            summary of this many particles drawn from the cloud (0: the whole cloud).
     """
 
     sigma: tuple[float, float] = (1.0, 1.0)
@@ -141,9 +156,13 @@ class DensityConfig:
     turn_prob: float = _PARTICLE_DEFAULTS.turn_prob
     road_share: float = _PARTICLE_DEFAULTS.road_share
     ess: float = _PARTICLE_DEFAULTS.ess
+    resampler: str = _PARTICLE_DEFAULTS.resampler
+    regulariser: str = _PARTICLE_DEFAULTS.regulariser
     jitter: float = _PARTICLE_DEFAULTS.jitter
     speed_jitter: float = _PARTICLE_DEFAULTS.speed_jitter
     reseed_below: float = _PARTICLE_DEFAULTS.reseed_below
+    reseed_from: str = _PARTICLE_DEFAULTS.reseed_from
+    predict_particles: int = _PARTICLE_DEFAULTS.predict_particles
 
     def particle_model(self) -> ParticleModel:
         """The particle density's settings (validated)."""

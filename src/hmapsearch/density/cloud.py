@@ -23,7 +23,11 @@ from hmapsearch.density.particles import (
     P_JX,
     P_JY,
     P_LO,
+    P_PREDICT_N,
+    P_REGULARISER,
+    P_RESAMPLER,
     P_RESEED,
+    P_RESEED_FROM,
     P_ROAD_SHARE,
     P_ROADS,
     P_SPEED_JITTER,
@@ -34,6 +38,7 @@ from hmapsearch.density.particles import (
     predict,
     update,
 )
+from hmapsearch.density.pfilter import REGULARISERS, RESAMPLERS
 from hmapsearch.errors import HmapsearchError, ZeroMassError
 from hmapsearch.hmap import HospitabilityMap, as_array
 from hmapsearch.validate import choice, integer, number, pair
@@ -44,6 +49,8 @@ MAX_PARTICLES = 1_000_000
 #: Particle-steps a CPU second of the kernels (PERFORMANCE.md: 80-89 M on the Table II map),
 #: and bytes per particle (the state, its scratch copy and the weight), for the message.
 PARTICLE_STEPS_PER_S, PARTICLE_BYTES = 80e6, 120
+#: ``density.reseed_from`` names, by code (:data:`hmapsearch.density.particles.RESEED_PRIOR` ...).
+RESEED_FROM = ("prior", "looks")
 
 
 @dataclass(frozen=True, kw_only=True, slots=True)
@@ -58,11 +65,22 @@ class ParticleModel:
             road direction, a reversal on a plain road; a new heading for a walker).
         road_share: ``mixed``: the share of road drivers (the rest walk at random headings).
         ess: Resample when the effective sample size falls below ``ess · N``.
+        resampler: ``systematic``, ``stratified`` or ``multinomial`` (see
+            :mod:`hmapsearch.density.pfilter`).
+        regulariser: How a resampled copy moves: ``jitter`` (up to ``jitter`` cells each way,
+            onto any cell with ``H > 0``, also onto one a look has cleared) or ``cell`` (the
+            same, but only within the copy's own cell: the binned posterior stays as drawn).
         jitter: Half-width (cells) of the uniform jitter of a resampled copy's position (a
-            jitter that would leave ``H > 0`` is not taken).
+            jitter that would leave ``H > 0``, or with ``cell`` the copy's cell, is not taken).
         speed_jitter: Half-width of the jitter of a resampled copy's speed, as a share of
             ``hi - lo``.
         reseed_below: Re-seed the cloud when a look leaves at most this share of the weight.
+        reseed_from: What a re-seed draws from: ``prior`` (the motion model alone, the initial
+            density advanced to the current step) or ``looks`` (the motion model conditioned
+            on the looks so far: the fresh cloud replays the logged looks as it advances).
+        predict_particles: The planners' predicted densities come from a summary of this many
+            particles drawn from the cloud (``0``: the whole cloud), so that a large cloud
+            costs its planner no more than a small one.
     """
 
     # chosen by scenarios/particles/count.toml (N = 1000 trials, 250 ... 8000 particles):
@@ -74,9 +92,13 @@ class ParticleModel:
     turn_prob: float = 0.0
     road_share: float = 0.5
     ess: float = 0.5
+    resampler: str = "systematic"
+    regulariser: str = "jitter"
     jitter: float = 0.2
     speed_jitter: float = 0.05
     reseed_below: float = 1e-3
+    reseed_from: str = "prior"
+    predict_particles: int = 0
 
     def __post_init__(self) -> None:
         n = integer(self.particles, "density.particles", lo=1)
@@ -97,9 +119,13 @@ class ParticleModel:
         number(self.turn_prob, "density.turn_prob", lo=0, hi=1)
         number(self.road_share, "density.road_share", lo=0, hi=1)
         number(self.ess, "density.ess", lo=0, hi=1)
+        choice(self.resampler, "density.resampler", RESAMPLERS)
+        choice(self.regulariser, "density.regulariser", REGULARISERS)
         number(self.jitter, "density.jitter", lo=0, hi=1)
         number(self.speed_jitter, "density.speed_jitter", lo=0, hi=1)
         number(self.reseed_below, "density.reseed_below", lo=0, hi=1)
+        choice(self.reseed_from, "density.reseed_from", RESEED_FROM)
+        integer(self.predict_particles, "density.predict_particles", lo=0, hi=10_000_000)
 
     def params(self, *, junction: tuple[float, float] = (0.0, 0.0), jrad: float = 0.0,
                roads: bool = False) -> np.ndarray:
@@ -118,9 +144,13 @@ class ParticleModel:
         p[P_TURN] = self.turn_prob
         p[P_ROAD_SHARE] = {"road": 1.0, "random-heading": 0.0}.get(self.motion, self.road_share)
         p[P_ESS] = self.ess
+        p[P_RESAMPLER] = RESAMPLERS.index(self.resampler)
+        p[P_REGULARISER] = REGULARISERS.index(self.regulariser)
         p[P_JITTER] = self.jitter
         p[P_SPEED_JITTER] = self.speed_jitter
         p[P_RESEED] = self.reseed_below
+        p[P_RESEED_FROM] = RESEED_FROM.index(self.reseed_from)
+        p[P_PREDICT_N] = self.predict_particles
         return p
 
 

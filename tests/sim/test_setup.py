@@ -56,3 +56,14 @@ def test_a_setup_made_by_hand_is_typed_too(tmp_path):
                                roads=np.bool_(True), p0=np.asfortranarray(setup.p0))
     assert numba.typeof(hand.params_for(0)) == numba.typeof(setup.params_for(0))
     assert np.array_equal(hand.p0, setup.p0)
+
+
+@pytest.mark.parametrize("name", ["nsub", "max_steps", "cap"])
+def test_a_setup_whose_loops_would_not_run_is_refused(tmp_path, name):
+    import dataclasses
+
+    from hmapsearch.errors import HmapsearchError
+
+    setup = build_setup(_scenario(tmp_path, 0, "cross"))
+    with pytest.raises(HmapsearchError, match=rf"a trial setup's {name} must be >= 1, got 0"):
+        dataclasses.replace(setup, **{name: 0})

@@ -109,6 +109,12 @@ class TrialSetup:
         for name in _ARRAYS:
             object.__setattr__(self, name, np.ascontiguousarray(getattr(self, name),
                                                                 dtype=np.float64))
+        for name in ("nsub", "max_steps", "cap"):  # each loop of the trial counts them down
+            if getattr(self, name) < 1:
+                from hmapsearch.errors import HmapsearchError
+
+                raise HmapsearchError(f"a trial setup's {name} must be >= 1, got "
+                                      f"{getattr(self, name)!r}")
         object.__setattr__(self, "junction", tuple(float(v) for v in self.junction))
         object.__setattr__(self, "last_known_cell", tuple(int(v) for v in self.last_known_cell))
 

@@ -80,3 +80,16 @@ def test_cut_tracks_interpolates_the_last_vertex(synth_plan, tmp_path):
     assert f["properties"]["times"][-1] == "2024-06-01T10:01:02.500000Z"
     assert len(f["geometry"]["coordinates"]) == len(f["properties"]["times"])
     assert not math.isnan(f["geometry"]["coordinates"][-1][0])
+
+
+def test_a_re_plan_gap_beyond_the_work_limit_says_how_long_a_time_it_covers(synth_plan, tmp_path):
+    # two years between the end of the flown tracks and --not-found-at: the spread over that
+    # gap is refused with the time it covers (it was reported as a sub-step count per step)
+    _, out = synth_plan
+    flown = cut_tracks(out / "tracks.geojson", tmp_path / "flown.geojson",
+                       "2024-06-01T10:04:00Z")
+    with pytest.raises(HmapsearchError, match=r"^--not-found-at 2026-06-01T10:04:00Z: the "
+                       r"2 years from the end of the flown sortie to it, spreading the density "
+                       r"over that time: .* cell updates, about .* of computing, more than the "
+                       r"limit of 1e\+11"):
+        replan(out, flown, "2026-06-01T10:04:00Z")

@@ -155,7 +155,8 @@ def spread(p: np.ndarray, fm: FieldMap, mission: Mission, tau: float, steps: flo
     if tau <= 0.0:
         return p
     n = max(1, round(steps))
-    # FTCS sub-steps per step: dt·(σx² + σy²) = 2 tau / n (plan_step), at most the limit
+    # FTCS sub-steps per step (plan_step): dt·(σx² + σy²) = 2 tau / n; not held to the limit
+    # per step of a trial, the whole spread is held to the work limit instead
     nsub = max(1.0, math.ceil(2.0 * tau / n - 1e-12))
     ny, nx = fm.shape
     check_work(n * nsub * nx * ny, f"{what}: {n} steps of {nsub:.3g} FTCS sub-steps on {nx} x "

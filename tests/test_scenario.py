@@ -1,3 +1,4 @@
+import functools
 import subprocess
 import sys
 import textwrap
@@ -178,3 +179,66 @@ def test_one_digest_function_keys_the_store_the_scenario_and_the_pairing():
     assert len({digest(sc, p) for p in ("store", "scenario", "pairing")}) == 3
     with pytest.raises(ValueError, match="digest purpose"):
         digest(sc, "stor")
+
+
+@pytest.fixture
+def built(monkeypatch):
+    """The names of the planners built while the test runs, one entry per planner: every
+    registered class's ``__init__`` wrapped (the outermost call counts, not a ``super()``)."""
+    from hmapsearch.planners.base import registered_planners
+
+    out: list[str] = []
+    depth = [0]
+
+    def counting(init):
+        @functools.wraps(init)  # the signature stays the class's
+        def wrapper(self, *args, **kwargs):
+            if depth[0] == 0:
+                out.append(type(self).name)
+            depth[0] += 1
+            try:
+                init(self, *args, **kwargs)
+            finally:
+                depth[0] -= 1
+        return wrapper
+
+    monkeypatch.setattr("hmapsearch.sections._CHECKED", {})  # none checked before the test
+    own = []
+    for cls in registered_planners().values():
+        if "__init__" in vars(cls):
+            monkeypatch.setattr(cls, "__init__", counting(vars(cls)["__init__"]))
+        else:  # an inherited __init__: wrapped on the class, deleted afterwards
+            cls.__init__ = counting(cls.__init__)
+            own.append(cls)
+    try:
+        yield out
+    finally:
+        for cls in own:
+            del cls.__init__
+
+
+def test_loading_a_file_of_variants_to_run_one_builds_one_planner(built):
+    """``particles/table2`` has 54 variants: loading it checks them and builds no planner;
+    running one (``run``, ``mc --variant``) builds that variant's planner once."""
+    from hmapsearch.catalog import resolve
+    from hmapsearch.experiment import run_experiment
+    from hmapsearch.runner import prepare
+
+    sc = load_scenario(resolve("particles/table2"))
+    assert len(sc.variants) == 54 and built == []
+    one = prepare(sc, variant="heading/beam-particles/1")
+    setup = build_setup(one)
+    assert built == ["beam"] and setup.planner.name == "beam"
+    built.clear()
+    run_experiment(sc, trials=1, variants=["road/ppp-diffusion/1"], workers=1, progress=False)
+    assert built == ["ppp"]
+
+
+def test_a_scenario_without_variants_checks_its_planner_at_load_and_builds_it_once(built,
+                                                                                   tmp_path):
+    sc = load_scenario(paper_scenario("fig4"))
+    assert built == ["ppp"]  # its class checked the values
+    assert build_setup(sc).planner.name == "ppp" and built == ["ppp"]  # that one runs
+    assert build_setup(sc).planner.name == "ppp" and built == ["ppp", "ppp"]  # a new trial set
+    with pytest.raises(HmapsearchError, match=r"planner\.lookahead must be an integer 1\.\.6"):
+        load_scenario(write(tmp_path, "[planner]\nlookahead = 9\n"))

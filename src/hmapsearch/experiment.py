@@ -275,8 +275,8 @@ def run_experiment(scenario: Scenario, *, trials: int, variants: list[str] | Non
     names = _variant_names(scenario, variants)
     guards.check_runs(trials, len(names))
     resolved = _resolve(scenario, names)
-    for sc in resolved.values():  # an unknown planner, or code without consent, fails here
-        sc.planner.make(sc.base_dir)
+    for sc in resolved.values():  # an unknown planner, a bad value or code without consent
+        sc.planner.check(sc.base_dir, load=True)  # fails here (the planner: its trial set's)
     digest = store_digest(scenario)
     db = Store(store, digest, scenario.name)
     try:

@@ -370,6 +370,7 @@ def scenario_from_dict(data: dict[str, Any], base_dir: str = ".") -> Scenario:
              for k in data[sec]}
     if not names:
         check_kind_keys(given, sc.map.kind)
+        sc.planner.check(base_dir)  # the one planner it runs; the variants' when they run
     for v in sc.variants:  # every variant must itself be valid (linear in their number)
         try:
             resolved = sc.apply_variant(v)

@@ -31,6 +31,12 @@ _PARTICLE_DEFAULTS = ParticleModel()
 KIND_ONLY: dict[str, tuple[str, ...]] = kind_only()
 
 
+#: Planners built by :meth:`PlannerConfig.check`, by configuration, until :meth:`make` takes
+#: them (a few at most: a run checks its variants, then builds each one's trial set).
+_CHECKED: dict[str, Any] = {}
+_CHECKED_MAX = 16
+
+
 # ---------------------------------------------------------------------------- sections
 @dataclass(frozen=True, kw_only=True, slots=True)
 class MapConfig:
@@ -279,19 +285,40 @@ class PlannerConfig:
             raise HmapsearchError(f"planner.module must name a module or a .py file, got "
                                   f"{self.module!r}")
         cls = planner_class(self.name)
-        if cls is not None:  # a known class checks its own parameters now
-            self._instantiate(cls)
+        if cls is not None:  # a known class's signature must take these parameters (their
+            self._bind(cls)  # values are the class's to check, when a planner is built)
+
+    def check(self, base_dir: str = ".", *, load: bool = False) -> None:
+        """Build the planner now, so that its class checks the values: a known class, or with
+        ``load`` any (``module`` imported first, as :meth:`make` does). The next :meth:`make`
+        of an equal configuration hands out this planner: checking first does not build a
+        second one."""
+        if load and self.module is not None and not is_builtin(self.name):
+            import_planners(self.module, base_dir)
+        cls = planner_class(self.name)
+        if cls is None and load:
+            get_planner(self.name)  # the error that lists the known names
+        key = self._key(base_dir)
+        if cls is not None and key not in _CHECKED:
+            _CHECKED[key] = self._instantiate(cls)
+            while len(_CHECKED) > _CHECKED_MAX:
+                del _CHECKED[next(iter(_CHECKED))]
 
     def make(self, base_dir: str = "."):
         """The planner: the registered class by ``name``, ``module`` imported first unless
         ``name`` is a built-in planner (importing runs code: it needs the user's consent, see
-        :func:`hmapsearch.planners.registry.allow_code`)."""
+        :func:`hmapsearch.planners.registry.allow_code`). A new one, or the one :meth:`check`
+        built for an equal configuration."""
         if self.module is not None and not is_builtin(self.name):
             import_planners(self.module, base_dir)
         cls = planner_class(self.name)
         if cls is None:
             get_planner(self.name)  # the error that lists the known names
-        return self._instantiate(cls)
+        held = _CHECKED.pop(self._key(base_dir), None)
+        return held if type(held) is cls else self._instantiate(cls)
+
+    def _key(self, base_dir: str) -> str:
+        return f"{self!r} in {base_dir}"
 
     def kwargs(self, cls: type) -> dict[str, Any]:
         """Keyword arguments for planner class ``cls``: the fields its signature takes, then
@@ -309,6 +336,16 @@ class PlannerConfig:
     def _instantiate(self, cls: type):
         try:
             return cls(**self.kwargs(cls))
+        except TypeError as exc:
+            raise HmapsearchError(f"planner {self.name!r}: {exc} (planner.params "
+                                  f"{dict(self.params)!r})") from None
+
+    def _bind(self, cls: type) -> None:
+        """Refuse parameters the class's signature does not take, without building it."""
+        import inspect
+
+        try:
+            inspect.signature(cls).bind(**self.kwargs(cls))
         except TypeError as exc:
             raise HmapsearchError(f"planner {self.name!r}: {exc} (planner.params "
                                   f"{dict(self.params)!r})") from None

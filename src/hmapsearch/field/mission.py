@@ -384,6 +384,7 @@ def mission_from_dict(data: dict[str, Any], base_dir: str = ".") -> Mission:
             raise HmapsearchError(f"mission: the [{key}] table is required")
     mission = Mission(base_dir=base_dir, **kwargs)
     mission.times()  # the sighting must not come after the launch
+    mission.planner.check(base_dir)  # its class checks the values (the plan builds this one)
     return mission
 
 

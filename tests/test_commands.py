@@ -1,6 +1,7 @@
 import io
 import subprocess
 import sys
+from collections import namedtuple
 
 from numba import njit
 
@@ -44,3 +45,41 @@ def test_compiling_is_announced_once(tmp_path, monkeypatch):
 
         for listener in _jitcache._registered:
             event.unregister("numba:compile", listener)
+
+
+def test_an_in_process_command_leaves_no_compile_listener(tmp_path, monkeypatch, capsys):
+    # cli.main run in-process (as tests/test_catalog.py does) used to leave its listener
+    # registered: it then announced, and took the marker file of, a later cache miss
+    from hmapsearch.cli import main
+
+    monkeypatch.setattr(_jitcache, "_registered", [])
+    assert main(["scenarios", "list"]) == 0
+    assert _jitcache._registered == []
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path))
+    capsys.readouterr()
+
+    def probe(x):
+        return x + 1
+
+    probe.__module__ = "hmapsearch.probe"
+    assert njit(probe)(1) == 2  # a cache miss of the package's after the command
+    assert _jitcache.MESSAGE not in capsys.readouterr().err
+    assert not (tmp_path / "announced").exists()
+
+
+Foreign = namedtuple("Foreign", ["x"])  # a class of this test module: foreign to the package
+
+
+def test_a_signature_with_a_foreign_type_stays_out_of_the_cache():
+    # one index per function holds every cached signature; one naming a class another process
+    # cannot import makes the whole index fail to load there
+    def twice(p):
+        return p[0] * 2
+
+    disp = njit(cache=True)(twice)
+    _jitcache.package_only({"twice": disp})
+    assert disp((1.5,)) == 3.0 and disp(Foreign(2.0)) == 4.0
+    assert _jitcache.foreign_signature(disp.signatures[1])
+    assert not _jitcache.foreign_signature(disp.signatures[0])
+    cached = list(disp._cache._cache_file._load_index())
+    assert [key[0] for key in cached] == [disp.signatures[0]]

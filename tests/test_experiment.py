@@ -158,6 +158,15 @@ def test_summary_uses_wilson_and_t_intervals():
     assert none.T_mean is None and none.T_ci95 is None and none.P_ci95[0] == 0.0
 
 
+def test_the_t_interval_of_the_mean_is_cut_at_zero():
+    # T = 0, 0, 0, 10: mean 2.5, sd 5, sem 2.5; t(0.975, 3) = 3.18245, so the t interval is
+    # 2.5 -+ 7.956 = (-5.456, 10.456): T cannot be negative, the lower end is 0
+    s = summarise([True] * 4, [0, 0, 0, 10], variant="v", planner="ppp", converging=1,
+                  wall_s=0)
+    assert s.T_mean == 2.5
+    assert s.T_ci95[0] == 0.0 and s.T_ci95[1] == pytest.approx(2.5 + 3.18245 * 2.5, abs=1e-4)
+
+
 def test_cli_json_export_and_errors(tmp_path):
     st = tmp_path / "s.sqlite"
     base = [sys.executable, "-m", "hmapsearch.cli", "mc", str(paper_scenario("table1")),
@@ -221,3 +230,19 @@ def test_dask_scheduler_address_and_a_scenario_without_variants(table1):
     strip = [{k: v for k, v in d.as_dict().items() if k != "wall_s"} for d in local.variants]
     assert strip == [{k: v for k, v in d.as_dict().items() if k != "wall_s"}
                      for d in remote.variants]
+
+
+def test_a_worker_that_died_before_a_submit_is_one_error(tmp_path, table1, monkeypatch):
+    from concurrent.futures.process import BrokenProcessPool
+
+    from hmapsearch import experiment
+    from hmapsearch.backends import LocalBackend
+
+    backend = LocalBackend(2)
+    with pytest.raises(BrokenProcessPool):  # a worker dies: the next submit raises
+        backend.submit(os._exit, 1).result()
+    monkeypatch.setattr(experiment, "_backend", lambda *args: backend)
+    with pytest.raises(HmapsearchError, match=r"^a worker process died .* the same command "
+                                              r"resumes$"):
+        run_experiment(table1, trials=4, variants=["ppp/1"], workers=2, progress=False,
+                       store=str(tmp_path / "s.sqlite"))

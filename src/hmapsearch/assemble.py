@@ -13,7 +13,9 @@ import numpy as np
 from hmapsearch import guards
 from hmapsearch import target as tgt
 from hmapsearch.density import gaussian_initial, plan_step
-from hmapsearch.density.model import DensityModel, ParticleCloud, density_model
+from hmapsearch.density.diffusion import density_model
+from hmapsearch.density.model import DensityModel, registered_models
+from hmapsearch.density.particle_model import ParticleCloud
 from hmapsearch.errors import HmapsearchError
 from hmapsearch.grid import Grid
 from hmapsearch.hmap import HospitabilityMap
@@ -124,11 +126,15 @@ def _density_model(sc: Scenario, dirs: np.ndarray, junction: tuple[float, float]
     if d.model == "particles":
         return ParticleCloud(d.particle_model(), dirs=dirs, junction=junction, jrad=jrad,
                              roads=roads)
-    return density_model(d.hmap_mode)
+    if d.model == "diffusion":
+        return density_model(d.hmap_mode)
+    return registered_models()[d.model]()  # one of your own (sections checked the name)
 
 
-def build_setup(scenario: Scenario, planner: Planner | None = None) -> TrialSetup:
-    """Derive a :class:`TrialSetup` from a scenario with its variant resolved.
+def build_setup(scenario: Scenario, planner: Planner | None = None, *,
+                max_substeps: int | None = None) -> TrialSetup:
+    """Derive a :class:`TrialSetup` from a scenario with its variant resolved (``max_substeps``
+    as for :func:`hmapsearch.density.plan_step`).
 
     Raises:
         HmapsearchError: a value that only the assembled model can check (a start off the map,
@@ -138,7 +144,8 @@ def build_setup(scenario: Scenario, planner: Planner | None = None) -> TrialSetu
     h = build_map(sc)
     grid = h.grid
     d = sc.density
-    step = plan_step(d.dt, d.sigma, grid.spacing, strict=d.strict, warn=False)
+    step = plan_step(d.dt, d.sigma, grid.spacing, strict=d.strict, warn=False,
+                     max_substeps=max_substeps)
     lk = _last_known(sc, h)
     lk_cell = grid.cell_of(*lk)
     if h.roads is not None and d.last_known is not None:

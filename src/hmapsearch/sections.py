@@ -13,6 +13,7 @@ from typing import Any
 from hmapsearch.density.cloud import ParticleModel
 from hmapsearch.density.ftcs import BOUNDARIES, HMAP_MODES
 from hmapsearch.errors import HmapsearchError
+from hmapsearch.guards import planner_error
 from hmapsearch.mapkinds import kind_only, map_kind
 from hmapsearch.planners.registry import get_planner, import_planners, is_builtin, planner_class
 from hmapsearch.searchmap import StaticTarget
@@ -111,8 +112,10 @@ class DensityConfig:
             ``1 - H / max H``; see :func:`hmapsearch.density.propagate`).
         strict: Refuse an unstable ``dt`` instead of splitting it into sub-steps.
         last_known: World ``(x, y)`` of the last sighting; default the junction (or centre).
-        model: ``diffusion`` (the Fokker-Planck density of ``hmap_mode``) or ``particles``
-            (a cloud of hypothetical targets that move by a motion model; the keys below).
+        model: ``diffusion`` (the Fokker-Planck density of ``hmap_mode``), ``particles``
+            (a cloud of hypothetical targets that move by a motion model; the keys below), or
+            the name of a registered density model of your own
+            (:class:`hmapsearch.density.model.DensityModel`).
         particles: ``particles``: the number of particles ``N`` (the default chosen by
             ``scenarios/particles/count.toml``).
         motion: ``particles``: their motion, ``road``, ``random-heading`` or ``mixed``.
@@ -162,7 +165,10 @@ class DensityConfig:
         boolean(self.strict, "density.strict")
         if self.last_known is not None:
             pair(self.last_known, "density.last_known")
-        choice(self.model, "density.model", DENSITY_MODELS)
+        if self.model not in DENSITY_MODELS:  # a density model of your own, by its name
+            from hmapsearch.density.model import registered_models
+
+            choice(self.model, "density.model", (*DENSITY_MODELS, *registered_models()))
         self.particle_model()
 
 
@@ -336,9 +342,23 @@ class PlannerConfig:
     def _instantiate(self, cls: type):
         try:
             return cls(**self.kwargs(cls))
-        except TypeError as exc:
-            raise HmapsearchError(f"planner {self.name!r}: {exc} (planner.params "
-                                  f"{dict(self.params)!r})") from None
+        except HmapsearchError:
+            raise
+        except (Exception, SystemExit) as exc:  # the class's own refusal, whatever its type
+            raise planner_error(cls, self.name, "__init__", exc,
+                                after=f" (planner.params {dict(self.params)!r})") from None
+
+
+#: The most steps ``run.snapshots`` may list: each is a density copy kept by ``run`` and a panel
+#: of Fig. 3.
+MAX_SNAPSHOTS = 1000
+
+
+def snapshot_count(n: int) -> None:
+    """Refuse a ``run.snapshots`` list of more than :data:`MAX_SNAPSHOTS` steps."""
+    if n > MAX_SNAPSHOTS:
+        raise HmapsearchError(f"run.snapshots lists {n} steps, more than {MAX_SNAPSHOTS}: each is "
+                              "a copy of the density that run keeps and a panel of Fig. 3")
 
     def _bind(self, cls: type) -> None:
         """Refuse parameters the class's signature does not take, without building it."""
@@ -383,6 +403,7 @@ class RunConfig:
         integer(self.arrival_radius, "run.arrival_radius", lo=0, hi=1000)
         boolean(self.stop_on_detection, "run.stop_on_detection")
         integer(self.seed, "run.seed", lo=0)
+        snapshot_count(len(self.snapshots))
         for i, s in enumerate(self.snapshots):
             integer(s, f"run.snapshots[{i}]", lo=0)
 

@@ -94,8 +94,8 @@ def test_help_imports_no_kernel_module():
     """``hmapsearch --help`` (and a command's ``--help``) builds the whole parser and imports
     none of the model: the commands import what they need when they run."""
     code = ("import sys\nfrom hmapsearch.cli import main\nfor argv in (['--help'], ['mc', "
-            "'--help'], ['figure', 'cloud', '--help']):\n    try:\n        main(argv)\n"
-            "    except SystemExit:\n        pass\n"
+            "'--help'], ['figure', 'cloud', '--help'], ['forecast', '--help']):\n"
+            "    try:\n        main(argv)\n    except SystemExit:\n        pass\n"
             "print(*('MOD:' + m for m in sorted(sys.modules)))\n")
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                           check=True)
@@ -116,3 +116,7 @@ def test_the_figure_defaults_named_in_the_help_are_the_figures():
     cloud = fig._subparsers._group_actions[0].choices["cloud"]
     text = cloud.format_help()
     assert f"({DIFFUSION})" in text and f"({PARTICLES})" in text
+    from hmapsearch.forecast.report import DEFAULT_STEPS
+
+    forecast = parser._subparsers._group_actions[0].choices["forecast"]
+    assert f"({DEFAULT_STEPS})" in forecast.format_help()

@@ -22,6 +22,7 @@ def _forecast(args: argparse.Namespace) -> int:
     import json
 
     from hmapsearch.forecast.report import (
+        DEFAULT_STEPS,
         as_dict,
         check_plot,
         format_table,
@@ -31,7 +32,7 @@ def _forecast(args: argparse.Namespace) -> int:
 
     plot = check_plot(args.plot)
     sc, fc = from_command(args.scenario, variant=args.variant, trials=args.trials,
-                          steps=args.steps, seed=args.seed)
+                          steps=args.steps or DEFAULT_STEPS, seed=args.seed)
     print(json.dumps(as_dict(sc, fc), indent=1) if args.json else format_table(sc, fc))
     if plot is not None:
         written = plot_reliability(sc, fc, plot)
@@ -99,16 +100,14 @@ def add_figure_commands(sub) -> None:
 
 def add_forecast_command(sub) -> None:
     """``forecast``."""
-    from hmapsearch.forecast.report import DEFAULT_STEPS
-
     p = sub.add_parser("forecast", help="score a variant's target density against the true "
                        "target: coverage, log score, sharpness, without and with looks")
     p.add_argument("scenario", help="scenario TOML file, or a shipped name (particles/table2)")
     p.add_argument("--variant", help="the variant to score (default: the first)")
     p.add_argument("--trials", type=positive_int, default=200,
                    help="trials 0 .. N-1, each meeting the target it meets in mc (200)")
-    p.add_argument("--steps", default=DEFAULT_STEPS,
-                   help=f"comma-separated steps since the sighting ({DEFAULT_STEPS})")
+    # the default is the report's (hmapsearch.forecast.report), named without importing it
+    p.add_argument("--steps", help="comma-separated steps since the sighting (25,50,100,200)")
     p.add_argument("--seed", type=nonneg_int, help="root seed (default: the scenario's)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--plot", help="reliability plot, a PNG or PDF file")

@@ -348,6 +348,16 @@ class PlannerConfig:
             raise planner_error(cls, self.name, "__init__", exc,
                                 after=f" (planner.params {dict(self.params)!r})") from None
 
+    def _bind(self, cls: type) -> None:
+        """Refuse parameters the class's signature does not take, without building it."""
+        import inspect
+
+        try:
+            inspect.signature(cls).bind(**self.kwargs(cls))
+        except TypeError as exc:
+            raise HmapsearchError(f"planner {self.name!r}: {exc} (planner.params "
+                                  f"{dict(self.params)!r})") from None
+
 
 #: The most steps ``run.snapshots`` may list: each is a density copy kept by ``run`` and a panel
 #: of Fig. 3.
@@ -359,16 +369,6 @@ def snapshot_count(n: int) -> None:
     if n > MAX_SNAPSHOTS:
         raise HmapsearchError(f"run.snapshots lists {n} steps, more than {MAX_SNAPSHOTS}: each is "
                               "a copy of the density that run keeps and a panel of Fig. 3")
-
-    def _bind(self, cls: type) -> None:
-        """Refuse parameters the class's signature does not take, without building it."""
-        import inspect
-
-        try:
-            inspect.signature(cls).bind(**self.kwargs(cls))
-        except TypeError as exc:
-            raise HmapsearchError(f"planner {self.name!r}: {exc} (planner.params "
-                                  f"{dict(self.params)!r})") from None
 
 
 @dataclass(frozen=True, kw_only=True, slots=True)

@@ -74,3 +74,21 @@ def test_list_and_run_by_name(tmp_path, monkeypatch, capsys):
     assert (tmp_path / "out" / "table1" / "ppp_2" / "record.json").exists()  # per variant
     assert main(["run", "paper/fig4", "--no-gif"]) == 0  # no variants: out/<name>
     assert (tmp_path / "out" / "fig4" / "record.json").exists()
+
+
+@pytest.mark.parametrize("dangling", [False, True])
+def test_copy_replaces_a_link_at_the_destination_and_never_writes_its_target(tmp_path,
+                                                                          dangling):
+    elsewhere = tmp_path / "elsewhere.toml"
+    if not dangling:
+        elsewhere.write_text("kept\n")
+    dest = tmp_path / "dest"
+    dest.mkdir()
+    (dest / "table1.toml").symlink_to(elsewhere)
+    with pytest.raises(HmapsearchError, match="exists already"):  # a link is a file there
+        catalog.copy("paper/table1", dest)
+    catalog.copy("paper/table1", dest, force=True)
+    assert not (dest / "table1.toml").is_symlink()
+    assert (dest / "table1.toml").read_bytes() == catalog.resolve("paper/table1").read_bytes()
+    assert elsewhere.read_text() == "kept\n" if not dangling else not elsewhere.exists()
+    assert sorted(p.name for p in dest.iterdir()) == ["table1.toml"]  # no temporary left

@@ -1,4 +1,5 @@
 import json
+import os
 import subprocess
 import sys
 
@@ -83,3 +84,37 @@ def test_argument_errors_are_one_line(tmp_path):
                               capture_output=True, text=True, timeout=120)
         assert proc.returncode == 2
         assert proc.stderr.count("\n") == 1 and proc.stderr.startswith("hmapsearch: error: ")
+
+
+def test_ctrl_c_while_the_command_loads_is_the_interrupt_line(monkeypatch, capsys):
+    from hmapsearch import cli
+
+    def interrupted():
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(cli, "build_parser", interrupted)
+    assert cli.main(["mc", "x.toml"]) == 130
+    err = capsys.readouterr().err
+    assert err.startswith("hmapsearch: interrupted; ") and err.count("\n") == 1, err
+
+
+def test_the_command_line_module_loads_without_numpy_so_ctrl_c_meets_main_at_once():
+    code = ("import sys, hmapsearch.cli; "
+            "print(sorted(m for m in ('numpy', 'numba', 'scipy') if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         timeout=120, env={k: v for k, v in os.environ.items()
+                                           if k != "NUMBA_CACHE_DIR"})
+    assert out.returncode == 0 and out.stdout.strip() == "[]", out
+
+
+def test_a_closed_stdout_is_one_line_before_anything_runs(tmp_path):
+    sc = tmp_path / "s.toml"
+    sc.write_text("[map]\nn = 20\n[run]\nmax_steps = 10\n")
+    proc = subprocess.run([sys.executable, "-m", "hmapsearch.cli", "mc", str(sc), "--trials",
+                           "1", "--workers", "1", "--no-progress", "--store",
+                           str(tmp_path / "s.sqlite")], stderr=subprocess.PIPE, text=True,
+                          timeout=300, preexec_fn=lambda: os.close(1))
+    assert proc.returncode == 2, proc.stderr
+    assert proc.stderr == ("hmapsearch: error: standard output is closed: redirect it to a "
+                           "file or to /dev/null\n")
+    assert not (tmp_path / "s.sqlite").exists()

@@ -290,3 +290,36 @@ def test_results_check_refuses_tables_that_are_not_the_records(results, tmp_path
     assert repr(row) in out[0] and "1 difference(s)" in out[-1]
     md.unlink()
     assert "reproduce.md: cannot read" in check_results(folder, sample=1).differences[0]
+
+
+@pytest.mark.parametrize("name, check, readme", [
+    ("records.csv", 2, 0), ("reproduce.json", 2, 2), ("reproduce.md", 1, 2), ("README.md", 0, 2),
+])
+def test_a_file_that_is_not_utf8_is_one_line_naming_it(results, tmp_path, capsys, name, check,
+                                                       readme):
+    """``results check`` exits 2 on records or summaries it cannot read, 1 when
+    ``reproduce.md`` is not text; ``results readme`` refuses to paste from or into such a file
+    and leaves the README as it was."""
+    from hmapsearch.results import markers
+
+    folder = _copy(results, tmp_path)
+    begin, end = markers()
+    (folder / "README.md").write_text(f"# x\n{begin}\nold\n{end}\n")
+    path = folder / name
+    data = path.read_bytes()
+    path.write_bytes(data[:10] + b"\xff" + data[10:])
+    before = (folder / "README.md").read_bytes()
+    why = "not UTF-8 text (invalid start byte at byte 10: b'\\xff')"
+    assert main(["results", "check", str(folder), "--sample", "1"]) == check
+    out, err = capsys.readouterr()
+    if check == 2:
+        assert err.count("\n") == 1 and f"{name}': " in err, err
+        assert why in err or "not JSON" in err, err
+    if name == "reproduce.md":
+        assert "reproduce.md: not UTF-8 (invalid start byte at byte 10)" in out, out
+    assert main(["results", "readme", str(folder / "README.md"), str(folder)]) == readme
+    err = capsys.readouterr().err
+    if readme == 2:
+        assert err.count("\n") == 1 and f"{name}': " in err, err
+        assert why in err or "not JSON" in err, err
+        assert (folder / "README.md").read_bytes() == before

@@ -14,6 +14,7 @@ from __future__ import annotations
 import contextlib
 import hashlib
 import os
+import sys
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -33,12 +34,12 @@ def configure() -> None:
         folder.mkdir(parents=True, exist_ok=True)
     except OSError:
         return  # not writable: Numba's default (beside the sources) stays
-    os.environ["NUMBA_CACHE_DIR"] = str(folder)  # for worker processes started from here
-    try:
-        from numba.core import config
-    except ImportError:  # pragma: no cover - numba is a dependency
-        return
-    config.CACHE_DIR = str(folder)
+    os.environ["NUMBA_CACHE_DIR"] = str(folder)  # read by Numba when it is imported, here
+    # and in worker processes started from here; a Numba imported already is told directly
+    # (importing it here would load it for commands that compile nothing, such as --help)
+    config = sys.modules.get("numba.core.config")
+    if config is not None:
+        config.CACHE_DIR = str(folder)
 
 
 

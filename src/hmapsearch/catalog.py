@@ -14,6 +14,7 @@ from importlib import resources
 from pathlib import Path
 
 from hmapsearch.errors import HmapsearchError
+from hmapsearch.outputs import atomic_path
 
 GROUPS = ("paper", "examples", "particles")
 
@@ -118,12 +119,12 @@ def copy(name: str, dest: str | Path, *, force: bool = False) -> list[Path]:
     targets = [dest / f for f in files]
     if not force:
         for t in targets:
-            if t.exists():
+            if t.exists() or t.is_symlink():  # a link, dangling or not, is a file there too
                 raise HmapsearchError(f"scenarios copy: {str(t)!r} exists already (--force "
                                       "overwrites it)")
     written = []
     for f, t in zip(files, targets, strict=True):
-        t.parent.mkdir(parents=True, exist_ok=True)
-        shutil.copyfile(src.parent / f, t)
+        with atomic_path(t) as tmp:  # renamed onto t: a link there is replaced, not followed
+            shutil.copyfile(src.parent / f, tmp)
         written.append(t)
     return written

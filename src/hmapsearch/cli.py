@@ -375,13 +375,27 @@ def _detach_stdout() -> None:
         os.close(fd)
 
 
-def main(argv: list[str] | None = None) -> int:
-    from hmapsearch import _jitcache
-    from hmapsearch.planners.registry import consent
+def _interrupted(exc: KeyboardInterrupt) -> int:
+    how = (f"stopped by {signal.Signals(exc.signum).name}"
+           if isinstance(exc, _Terminated) else "interrupted")
+    with contextlib.suppress(OSError, ValueError):
+        print(f"hmapsearch: {how}; results already written stay on disk (mc with --store: "
+              "the same command resumes)", file=sys.stderr)
+    return 128 + exc.signum if isinstance(exc, _Terminated) else 130
 
-    parser = build_parser()
-    args = parser.parse_args(argv)
-    _jitcache.announce_compiles()
+
+def main(argv: list[str] | None = None) -> int:
+    if sys.stdout is None:  # started with stdout closed (>&-): what it prints would be lost
+        return _error("standard output is closed: redirect it to a file or to /dev/null")
+    try:  # Ctrl-C while the modules load is an interrupt like any other
+        from hmapsearch import _jitcache
+        from hmapsearch.planners.registry import consent
+
+        parser = build_parser()
+        args = parser.parse_args(argv)
+        _jitcache.announce_compiles()
+    except KeyboardInterrupt as exc:
+        return _interrupted(exc)
     source = getattr(args, "scenario", None) or getattr(args, "mission", None)
     try:
         with (_stop_signals(), warnings.catch_warnings(), _jitcache.guard(),
@@ -397,12 +411,7 @@ def main(argv: list[str] | None = None) -> int:
             msg = f"{Path(source).name}: {msg}"  # name the file the bad value came from
         return _error(msg)
     except KeyboardInterrupt as exc:
-        how = (f"stopped by {signal.Signals(exc.signum).name}"
-               if isinstance(exc, _Terminated) else "interrupted")
-        with contextlib.suppress(OSError, ValueError):
-            print(f"hmapsearch: {how}; results already written stay on disk (mc with --store: "
-                  "the same command resumes)", file=sys.stderr)
-        return 128 + exc.signum if isinstance(exc, _Terminated) else 130
+        return _interrupted(exc)
     except BrokenPipeError:
         _detach_stdout()
         return _error("the output was closed before all of it was written (broken pipe)")

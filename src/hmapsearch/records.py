@@ -4,6 +4,7 @@ reproduce --out`` beside ``reproduce.json`` and read back by ``hmapsearch result
 from __future__ import annotations
 
 import csv
+import io
 from collections.abc import Iterable
 from pathlib import Path
 
@@ -43,17 +44,24 @@ def read_records(path: Path) -> list[dict[str, object]]:
     """Read a records CSV back (integers as integers, ``T`` ``None`` when empty).
 
     Raises:
-        HmapsearchError: a missing file, a missing column or a value that is not an integer.
+        HmapsearchError: a missing file, one that is not UTF-8, a missing column or a value
+            that is not an integer.
     """
     try:
-        with path.open(newline="", encoding="utf-8") as fh:
-            reader = csv.DictReader(fh)
-            missing = set(FIELDS) - set(reader.fieldnames or ())
-            if missing:
-                raise HmapsearchError(f"{str(path)!r}: no column(s) {', '.join(sorted(missing))}")
-            rows = list(reader)
+        text = path.read_bytes().decode("utf-8")
     except OSError as exc:
         raise HmapsearchError(f"{str(path)!r}: cannot read: {exc.strerror}") from None
+    except UnicodeDecodeError as exc:
+        raise HmapsearchError(f"{str(path)!r}: not UTF-8 text ({exc.reason} at byte "
+                              f"{exc.start}: {exc.object[exc.start:exc.start + 1]!r})") from None
+    try:
+        reader = csv.DictReader(io.StringIO(text, newline=""))
+        missing = set(FIELDS) - set(reader.fieldnames or ())
+        if missing:
+            raise HmapsearchError(f"{str(path)!r}: no column(s) {', '.join(sorted(missing))}")
+        rows = list(reader)
+    except csv.Error as exc:
+        raise HmapsearchError(f"{str(path)!r}: not CSV: {exc}") from None
     out = []
     for line, r in enumerate(rows, start=2):
         try:

@@ -148,7 +148,7 @@ def check_results(folder: str | Path, *, sample: int = 50, seed: int = 0) -> Che
     except OSError as exc:
         raise HmapsearchError(f"{str(folder / SUMMARY)!r}: cannot read: {exc.strerror}"
                               ) from None
-    except json.JSONDecodeError as exc:
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
         raise HmapsearchError(f"{str(folder / SUMMARY)!r}: not JSON: {exc}") from None
     if not isinstance(meta, dict):
         raise HmapsearchError(f"{str(folder / SUMMARY)!r}: expected a JSON object, got "
@@ -280,6 +280,15 @@ def _shown(block: str) -> str:
     return repr(block) if block else "'' (the paper's tables)"
 
 
+def _utf8(path: Path) -> str:
+    """The text of ``path``; one that is not UTF-8 is refused naming the file and the byte."""
+    try:
+        return path.read_text(encoding="utf-8")
+    except UnicodeDecodeError as exc:
+        raise HmapsearchError(f"{str(path)!r}: not UTF-8 text ({exc.reason} at byte "
+                              f"{exc.start}: {exc.object[exc.start:exc.start + 1]!r})") from None
+
+
 def paste_into_readme(readme: str | Path, folder: str | Path) -> Path:
     """Put ``folder/reproduce.md`` between the README's markers of the folder's block (never
     typed by hand).
@@ -293,7 +302,8 @@ def paste_into_readme(readme: str | Path, folder: str | Path) -> Path:
 
     readme, md = Path(readme), Path(folder) / "reproduce.md"
     try:
-        text, table = readme.read_text(encoding="utf-8"), md.read_text(encoding="utf-8")
+        text = _utf8(readme)
+        table = _utf8(md)
     except OSError as exc:
         raise HmapsearchError(f"{exc.filename!r}: cannot read: {exc.strerror}") from None
     block = folder_block(folder)

@@ -49,6 +49,32 @@ def _fail(path: Path | None, exc: sqlite3.Error) -> HmapsearchError:
     return HmapsearchError(f"--store {str(path) if path else ':memory:'!r}: {msg}")
 
 
+def _count(v: object, empty: bool = False) -> bool:
+    return (v is None and empty) or (type(v) is int and v >= 0)
+
+
+def _checked(path: Path | None, row: dict[str, object]) -> dict[str, object]:
+    """A stored row as it was written: counts that are integers >= 0, ``found`` 0 or 1 and
+    ``T`` set exactly when found; else one line naming the row and the value."""
+    bad = next((c for c in ("trial", "steps", "false_alarms", "static_found")
+                if not _count(row[c])), None)
+    if bad is None:
+        bad = next((c for c in ("k_detect", "k_arrival") if not _count(row[c], True)), None)
+    if bad is None and row["found"] not in (0, 1):
+        bad = "found"
+    if bad is None and not (_count(row["T"]) if row["found"] else row["T"] is None):
+        bad = "T"
+    if bad is None and not (type(row["seconds"]) in (int, float) and row["seconds"] >= 0):
+        bad = "seconds"
+    if bad is None:
+        return row
+    val = "NULL" if row[bad] is None else repr(row[bad])
+    raise HmapsearchError(
+        f"--store {str(path) if path else ':memory:'!r}: the row of variant {row['variant']!r}, "
+        f"trial {row['trial']!r} is damaged ({bad} = {val}, found = {row['found']!r}): delete "
+        "that row, and the same command runs the trial again")
+
+
 def check_store(path: str | Path, digest: str, name: str) -> None:
     """Raise if the store at ``path`` exists and belongs to another scenario. Writes nothing."""
     path = Path(path)
@@ -172,7 +198,7 @@ class Store:
             args.append(trials)
         try:
             for r in self.con.execute(sql + " ORDER BY variant, trial", args):
-                yield dict(zip(COLUMNS, r, strict=True))
+                yield _checked(self.path, dict(zip(COLUMNS, r, strict=True)))
         except sqlite3.Error as exc:
             raise _fail(self.path, exc) from None
 

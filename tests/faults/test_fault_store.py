@@ -71,3 +71,27 @@ def test_a_read_only_complete_store_is_summarised_and_exported(tmp_path, table1,
     with pytest.raises(HmapsearchError, match="read-only"):
         run_experiment(table1, trials=6, variants=["ppp/1"], workers=1, store=str(st),
                        progress=False)
+
+
+@pytest.mark.parametrize("change, where, needle", [
+    ("T = NULL", "found = 1", "(T = NULL, found = 1)"),
+    ("T = 5", "found = 0", "(T = 5, found = 0)"),
+    ("T = -1", "found = 1", "(T = -1, found = 1)"),
+    ("found = 2", "found = 1", "(found = 2, found = 2)"),
+    ("steps = 'many'", "found = 0", "(steps = 'many', found = 0)"),
+])
+def test_a_damaged_store_row_is_one_line_naming_the_row(tmp_path, table1, change, where,
+                                                        needle):
+    import sqlite3
+
+    st = tmp_path / "s.sqlite"
+    run_experiment(table1, trials=12, variants=["ppp/1"], workers=1, store=str(st),
+                   progress=False)
+    con = sqlite3.connect(st)
+    with con:  # 12 trials of ppp/1 hold some found and some not
+        (trial,) = con.execute(f"SELECT MIN(trial) FROM trials WHERE {where}").fetchone()
+        con.execute(f"UPDATE trials SET {change} WHERE trial = ?", (trial,))
+    con.close()
+    assert_one_line(cli("mc", TABLE1, "--trials", "12", *MC, "--store", st),
+                    f"the row of variant 'ppp/1', trial {trial} is damaged {needle}",
+                    "delete that row")

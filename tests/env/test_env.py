@@ -57,6 +57,13 @@ def test_single_agent_wrapper_passes_check_env():
         check_env(made.unwrapped)  # with the spec: every render mode and close() too
     with pytest.raises(HmapsearchError, match=r"vehicles\.converging = 2"):
         SingleAgentSearchEnv(TABLE1, variant="ppp/2")
+    single = SingleAgentSearchEnv(TABLE1, variant="ppp/1")
+    with pytest.raises(HmapsearchError, match=r"seed must be an integer >= 0, got True"):
+        single.reset(seed=True)
+    single.reset(seed=0)
+    for bad in (True, None, 2.5):
+        with pytest.raises(HmapsearchError, match=r"actions\['uav_\d+'\] must be an integer"):
+            single.step(bad)
 
 
 def _episode(env, seed, options=None, actions_seed=0):
@@ -315,11 +322,21 @@ def test_bad_steps_and_scenarios_are_one_line_errors():
     a, b = env.agents
     with pytest.raises(HmapsearchError, match=f"no action for live agent '{b}'"):
         env.step({a: 3})
-    for bad in (7, -1, 2.5, "3"):
+    for bad in (7, -1, 2.5, "3", True, np.False_):
         with pytest.raises(HmapsearchError, match=r"must be an integer 0..6"):
             env.step({a: 3, b: bad})
+    with pytest.raises(HmapsearchError, match=r"actions: \['uav_9'\] are not live agents"):
+        env.step({a: 3, b: 3, "uav_9": 3})
+    for bad in (None, [3, 3], 3):
+        with pytest.raises(HmapsearchError, match=r"actions must be a dict \{agent: action\}"):
+            env.step(bad)
     with pytest.raises(HmapsearchError, match="seed must be >= 0, got -1"):
         env.reset(seed=-1)
+    for bad in (True, np.True_, 1.0):
+        with pytest.raises(HmapsearchError, match=r"seed must be an integer >= 0, got "):
+            env.reset(seed=bad)
+        with pytest.raises(HmapsearchError, match=r"options\['trial'\] must be an integer"):
+            env.reset(options={"trial": bad})
     with pytest.raises(HmapsearchError, match="is not a converging UAV"):
         env.agent_of(1)
     with pytest.raises(HmapsearchError, match="variant"):

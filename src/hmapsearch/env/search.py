@@ -14,6 +14,7 @@ where its planner is asked. Episode ``i`` after ``reset(seed=s)`` is trial
 from __future__ import annotations
 
 import operator
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, ClassVar
@@ -73,12 +74,15 @@ def as_setup(scenario: Any, variant: str | None = None) -> TrialSetup:
 
 
 def _index(value: Any, name: str) -> int:
-    """A non-negative integer (Python or NumPy), else a one-line error naming ``name``."""
+    """A non-negative integer (Python or NumPy; not a bool), else a one-line error naming
+    ``name``."""
     try:
-        value = operator.index(value)
+        if isinstance(value, (bool, np.bool_)):
+            raise TypeError
+        x = operator.index(value)
     except TypeError:
         raise HmapsearchError(f"{name} must be an integer >= 0, got {value!r}") from None
-    return integer(value, name, lo=0)
+    return integer(int(x), name, lo=0)
 
 
 class SearchEnv(ParallelEnv):
@@ -252,12 +256,20 @@ class SearchEnv(ParallelEnv):
         self.agents = []
 
     def _read_actions(self, actions: dict[str, int], out: np.ndarray) -> None:
+        if not isinstance(actions, Mapping):
+            raise HmapsearchError(f"actions must be a dict {{agent: action}} for each of "
+                                  f"{self.agents}, got {actions!r}")
+        unknown = [a for a in actions if a not in self.agents]
+        if unknown:
+            raise HmapsearchError(f"actions: {unknown!r} are not live agents; give one action "
+                                  f"for each of {self.agents}")
         for i, a in enumerate(self.agents):
             if a not in actions:
                 raise HmapsearchError(f"actions: no action for live agent {a!r}; give one for "
                                       f"each of {self.agents}")
-            try:
-                x = operator.index(actions[a])
+            try:  # a bool is no turn (and would compile the step again for its type)
+                x = None if isinstance(actions[a], (bool, np.bool_)) else operator.index(
+                    actions[a])
             except TypeError:
                 x = None
             if x is None or not 0 <= x < ek.NTURN:

@@ -48,8 +48,8 @@ class SingleAgentSearchEnv(gymnasium.Env):
         self.render_mode = self.env.render_mode
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
+        obs, infos = self.env.reset(seed=seed, options=options)  # checks the seed first
         super().reset(seed=seed)
-        obs, infos = self.env.reset(seed=seed, options=options)
         return obs[self.agent], infos[self.agent]
 
     def step(self, action: int):

@@ -80,3 +80,42 @@ def test_cut_tracks_interpolates_the_last_vertex(synth_plan, tmp_path):
     assert f["properties"]["times"][-1] == "2024-06-01T10:01:02.500000Z"
     assert len(f["geometry"]["coordinates"]) == len(f["properties"]["times"])
     assert not math.isnan(f["geometry"]["coordinates"][-1][0])
+
+
+def _state(z, p=None, h=None):
+    p = z["p_launch"].copy() if p is None else p
+    h = z["hmap"].copy() if h is None else h
+    return {"p_launch": p, "hmap": h}
+
+
+@pytest.mark.parametrize("make, match", [
+    (lambda z: _state(z, p=np.where(z["p_launch"] > 0, np.nan, 0.0)),
+     r"state.npz: p_launch must be a 2-D array of finite numbers >= 0, it has values that are "
+     r"not finite numbers >= 0"),
+    (lambda z: _state(z, h=np.full_like(z["hmap"], np.nan)), r"state.npz: hmap must be a 2-D"),
+    (lambda z: _state(z, p=-z["p_launch"]), r"p_launch must be .* it has values"),
+    (lambda z: _state(z, p=z["p_launch"][None]), r"p_launch must be .* it has shape \(1, "),
+    (lambda z: _state(z, p=z["p_launch"][1:]), r"p_launch has shape \(\d+, \d+\), hmap"),
+    (lambda z: _state(z, p=np.zeros_like(z["p_launch"])), r"p_launch holds no density"),
+    (lambda z: {"hmap": z["hmap"]}, r"state.npz holds no array 'p_launch'"),
+    (lambda z: b"garbage, not an archive", r"state.npz is not a NumPy .npz archive"),
+    (lambda z: b"PK\x03\x04 a damaged archive", r"state.npz is not a NumPy .npz archive"),
+])
+def test_a_bad_state_file_is_one_line_saying_what_is_wrong(synth_plan, tmp_path, make, match):
+    import shutil
+
+    _, out = synth_plan
+    prev = tmp_path / "prev"
+    shutil.copytree(out, prev)
+    with np.load(out / "state.npz") as z:
+        assert (z["p_launch"] >= 0).all() and np.isfinite(z["hmap"]).all()  # as plan writes
+        state = make(z)
+    if isinstance(state, bytes):
+        (prev / "state.npz").write_bytes(state)
+    else:
+        np.savez(prev / "state.npz", **state)
+    flown = cut_tracks(out / "tracks.geojson", tmp_path / "flown.geojson",
+                       "2024-06-01T10:04:00Z")
+    with pytest.raises(HmapsearchError, match=match) as info:
+        replan(prev, flown, "2024-06-01T10:06:00Z")
+    assert "differs from" not in str(info.value) and "pickled" not in str(info.value)

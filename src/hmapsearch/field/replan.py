@@ -25,6 +25,37 @@ from hmapsearch.field.outputs import META, STATE
 from hmapsearch.field.plan import Plan, Timing, plan_mission, spread, timing
 
 
+def _state(path: Path, prev: Path) -> tuple[np.ndarray, np.ndarray]:
+    """``(density at launch, map)`` of a plan's ``state.npz``: two finite 2-D arrays of one
+    shape, the map ``>= 0`` and the density ``>= 0`` with mass; else one line saying which."""
+    import zipfile
+
+    where = f"--from {str(prev)!r}: {path.name}"
+    if not zipfile.is_zipfile(path):  # np.load would read it as a pickle, and refuse that
+        raise HmapsearchError(f"{where} is not a NumPy .npz archive, as plan writes it")
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            missing = [k for k in ("p_launch", "hmap") if k not in z.files]
+            if missing:
+                raise HmapsearchError(f"{where} holds no array {missing[0]!r} (it holds "
+                                      f"{z.files!r})")
+            arrays = {k: np.asarray(z[k]) for k in ("p_launch", "hmap")}
+    except (ValueError, OSError, EOFError, zipfile.BadZipFile) as exc:
+        raise HmapsearchError(f"{where} is damaged: {exc}") from None
+    for k, a in arrays.items():
+        if a.ndim != 2 or a.dtype.kind not in "fiu" or not np.isfinite(a).all() or (a < 0).any():
+            what = (f"shape {a.shape}" if a.ndim != 2 else f"dtype {a.dtype}"
+                    if a.dtype.kind not in "fiu" else "values that are not finite numbers >= 0")
+            raise HmapsearchError(f"{where}: {k} must be a 2-D array of finite numbers >= 0, "
+                                  f"it has {what}")
+    p, h = arrays["p_launch"].astype(np.float64), arrays["hmap"].astype(np.float64)
+    if p.shape != h.shape:
+        raise HmapsearchError(f"{where}: p_launch has shape {p.shape}, hmap {h.shape}")
+    if not p.sum() > 0:
+        raise HmapsearchError(f"{where}: p_launch holds no density (its sum is 0)")
+    return p, h
+
+
 def load_previous(prev: str | Path) -> tuple[Mission, dict, np.ndarray, np.ndarray]:
     """``(mission, plan.json, density at launch, map)`` of a previous plan's output folder.
 
@@ -37,10 +68,9 @@ def load_previous(prev: str | Path) -> tuple[Mission, dict, np.ndarray, np.ndarr
         if not p.is_file():
             raise HmapsearchError(f"--from {str(prev)!r}: not a plan's output folder ({p.name} "
                                   "is missing)")
+    p_launch, hmap = _state(state_path, prev)
     try:
         meta = json.loads(meta_path.read_text(encoding="utf-8"))
-        with np.load(state_path, allow_pickle=False) as z:
-            p_launch, hmap = z["p_launch"], z["hmap"]
     except (ValueError, KeyError, OSError) as exc:
         raise HmapsearchError(f"--from {str(prev)!r}: unreadable plan output: {exc}") from None
     return mission_from_dict(meta["mission"], base_dir=str(prev)), meta, p_launch, hmap
@@ -167,8 +197,10 @@ def replan(prev: str | Path, flown: str | Path, not_found_at: str | datetime,
     mission = mission if mission is not None else old
     fm = fmap if fmap is not None else field_map(mission)
     if fm.shape != hmap.shape or not np.array_equal(fm.tm.hmap.values, hmap):
+        same = " has the same size but other values than" if fm.shape == hmap.shape else (
+            " differs from")
         raise HmapsearchError(f"--from {str(prev)!r}: the mission's map ({fm.shape[1]} x "
-                              f"{fm.shape[0]} cells of {fm.cell:g} m) differs from the previous "
+                              f"{fm.shape[0]} cells of {fm.cell:g} m){same} the previous "
                               f"plan's ({hmap.shape[1]} x {hmap.shape[0]} cells of "
                               f"{meta['cell_m']:g} m); keep its map, footprint and target")
     t = timing(old, fm, float(meta.get("pace", 1.0)))

@@ -50,3 +50,30 @@ def test_time_varying_map_eq13():
 def test_builder_bad_arguments(n, width, match):
     with pytest.raises(HmapsearchError, match=match):
         cross(n, width)
+
+
+@pytest.mark.parametrize("build", [cross, three_roads])
+def test_roads_too_narrow_to_cover_a_cell_name_map_width(build):
+    with pytest.raises(HmapsearchError, match=r"^map\.width = 1e-09 is too narrow: the roads "
+                                              r"cover no cell of the map"):
+        build(20, 1e-9)
+    assert (build(20, 1.0).values > 0).any()  # a road 1 cell wide covers cells
+
+
+@pytest.mark.parametrize("c", [1e308, 1e101, float("inf"), float("nan"), 0.0, True])
+def test_a_hospitability_that_would_overflow_names_map_c(c):
+    with pytest.raises(HmapsearchError, match=r"^map\.c must be a number in \(0, 1e\+100\], "):
+        cross(20, 1, c=c)
+    assert cross(20, 1, c=1e100).c == 1e100
+
+
+def test_an_array_map_above_the_largest_hospitability_is_refused():
+    from hmapsearch.hmap import HospitabilityMap, validate_hmap_array
+
+    values = np.zeros((5, 5))
+    values[1, 2], values[3, 3] = 1e308, 1e101
+    with pytest.raises(HmapsearchError, match=r"^map\.file 'x\.npy' must be <= 1e\+100: 2 "
+                                              r"cell\(s\) are larger, first at \(row 1, col 2\)"):
+        validate_hmap_array(values, name="map.file 'x.npy'")
+    values[values > 1] = 1e100
+    assert HospitabilityMap(values=values).c == 1e100

@@ -16,6 +16,9 @@ import numpy as np
 from hmapsearch.errors import HmapsearchError
 from hmapsearch.grid import Grid
 
+#: The largest hospitability a map may hold: the density's sums over the cells stay finite.
+MAX_H = 1e100
+
 
 @dataclass(frozen=True, kw_only=True, slots=True)
 class RoadNetwork:
@@ -38,7 +41,8 @@ def validate_hmap_array(values: object, shape: tuple[int, int] | None = None,
     """Check that ``values`` is a usable hospitability map and return it as float64.
 
     Raises:
-        HmapsearchError: not 2-D, wrong shape, NaN or infinite, negative, or no positive cell.
+        HmapsearchError: not 2-D, wrong shape, NaN or infinite, negative, above
+            :data:`MAX_H`, or no positive cell.
     """
     arr = np.asarray(values, dtype=np.float64)
     if arr.ndim != 2:
@@ -57,6 +61,13 @@ def validate_hmap_array(values: object, shape: tuple[int, int] | None = None,
         raise HmapsearchError(
             f"{name} must be >= 0: {np.count_nonzero(arr < 0)} cell(s) are negative, "
             f"first at (row {r}, col {c}) = {arr[r, c]!r}"
+        )
+    if (arr > MAX_H).any():
+        r, c = np.argwhere(arr > MAX_H)[0]
+        raise HmapsearchError(
+            f"{name} must be <= {MAX_H:g}: {np.count_nonzero(arr > MAX_H)} cell(s) are larger, "
+            f"first at (row {r}, col {c}) = {arr[r, c]!r} (larger values overflow the density's "
+            "sums over the cells)"
         )
     if not (arr > 0).any():
         raise HmapsearchError(f"{name} has no positive cell: the target could be nowhere")
@@ -136,11 +147,24 @@ def _road_mask(grid: Grid, centre: tuple[float, float], angles_deg: tuple[float,
     return mask
 
 
-def _check_width(n: int, width: float) -> None:
+def _check_synthetic(n: int, width: float, c: float) -> None:
     if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 3:
         raise HmapsearchError(f"n must be an integer >= 3, got {n!r}")
     if not isinstance(width, (int, float)) or not math.isfinite(width) or not 0 < width <= n:
         raise HmapsearchError(f"width must be a number in (0, n={n}], got {width!r}")
+    if (isinstance(c, bool) or not isinstance(c, (int, float, np.integer, np.floating))
+            or not 0 < c <= MAX_H):
+        raise HmapsearchError(f"map.c must be a number in (0, {MAX_H:g}], got {c!r} (larger "
+                              "values overflow the density's sums over the cells)")
+
+
+def _on_roads(mask: np.ndarray, width: float, c: float) -> np.ndarray:
+    """``c`` on the road cells, 0 elsewhere; roads too narrow to cover a cell are refused."""
+    if not mask.any():
+        raise HmapsearchError(f"map.width = {width!r} is too narrow: the roads cover no cell of "
+                              "the map (a road covers the cells whose centre lies within half "
+                              "its width of its axis; width 1 covers a row of cells)")
+    return np.where(mask, float(c), 0.0)
 
 
 def _centre(n: int, width: float) -> tuple[float, float]:
@@ -160,13 +184,13 @@ def cross(n: int, width: float = 1, *, c: float = 1.0) -> HospitabilityMap:
         width: Road width in cells.
         c: Hospitability on the roads (eq. 11); ``0`` elsewhere.
     """
-    _check_width(n, width)
+    _check_synthetic(n, width, c)
     grid = Grid.square(n)
     centre = _centre(n, width)
     angles = (0.0, 90.0)
     mask = _road_mask(grid, centre, angles, width)
     roads = RoadNetwork(junction=centre, angles=(0.0, 90.0, 180.0, 270.0), width=float(width))
-    return HospitabilityMap(values=np.where(mask, float(c), 0.0), grid=grid, roads=roads)
+    return HospitabilityMap(values=_on_roads(mask, width, c), grid=grid, roads=roads)
 
 
 def three_roads(n: int, width: float = 1, *,
@@ -180,7 +204,7 @@ def three_roads(n: int, width: float = 1, *,
         angles: Directions of the three roads in degrees.
         c: Hospitability on the roads (eq. 11); ``0`` elsewhere.
     """
-    _check_width(n, width)
+    _check_synthetic(n, width, c)
     if len(angles) != 3:
         raise HmapsearchError(f"three_roads takes three angles, got {angles!r}")
     grid = Grid.square(n)
@@ -188,7 +212,7 @@ def three_roads(n: int, width: float = 1, *,
     mask = _road_mask(grid, centre, tuple(angles), width)
     arms = tuple(sorted({(a % 360.0) for a in angles} | {((a + 180.0) % 360.0) for a in angles}))
     roads = RoadNetwork(junction=centre, angles=arms, width=float(width))
-    return HospitabilityMap(values=np.where(mask, float(c), 0.0), grid=grid, roads=roads)
+    return HospitabilityMap(values=_on_roads(mask, width, c), grid=grid, roads=roads)
 
 
 def time_varying(hmap: HospitabilityMap | np.ndarray, sensed: np.ndarray,

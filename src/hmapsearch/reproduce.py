@@ -183,12 +183,11 @@ def markdown_from_records(meta: dict, records: list[dict[str, object]]) -> str:
     done: dict[str, tuple[object, ExperimentResult]] = {}
     for name in meta["tables"]:
         sc = study_scenario(name)
-        variants = list(SWEEP_VARIANTS) if "@speed=" in name else None
         by: dict[str, list[dict[str, object]]] = {}
         for r in sorted((r for r in records if r["scenario"] == name),
                         key=lambda r: int(r["trial"])):
             by.setdefault(str(r["variant"]), []).append(r)
-        done[name] = (sc, summarise_records(sc, by, variants))
+        done[name] = (sc, summarise_records(sc, by, study_variants(name)))
     if meta.get("block") == "particles":
         return particles_markdown(done, meta["trials"])
     rows = [r for name, (sc, res) in done.items() for r in study_rows(name, sc, res)]

@@ -42,28 +42,19 @@ def _demo(args: argparse.Namespace) -> int:
 
 def _run(args: argparse.Namespace) -> int:
     from hmapsearch.catalog import resolve
+    from hmapsearch.names import default_out
     from hmapsearch.outputs import check_output_dir
     from hmapsearch.runner import prepare, run_one, summary
 
     sc = prepare(resolve(args.scenario), variant=args.variant, planner=args.planner,
                  converging=args.converging, seed=args.seed)
-    out = Path(args.out) if args.out else _default_out(sc.name, sc.variant_name)
+    out = Path(args.out) if args.out else default_out(sc.name, sc.variant_name)
     check_output_dir(out, "--out")
     setup, result, written = run_one(sc, out, gif=not args.no_gif, index=args.trial)
     print(summary(sc, setup, result, index=args.trial))
     for w in written:
         print(f"wrote {w}")
     return 0
-
-
-def _default_out(name: str, variant: str | None) -> Path:
-    """``out/<scenario>``, and ``out/<scenario>/<variant>`` for a scenario with variants."""
-    import re
-
-    out = Path("out") / name
-    if variant:
-        out = out / (re.sub(r"[^A-Za-z0-9._=-]+", "_", variant).strip("_") or "variant")
-    return out
 
 
 def _mc(args: argparse.Namespace) -> int:
@@ -182,8 +173,12 @@ def _plan(args: argparse.Namespace) -> int:
     from hmapsearch.field.mission import load_mission
     from hmapsearch.field.outputs import write_outputs
     from hmapsearch.field.plan import plan_mission, summary
+    from hmapsearch.names import default_out
+    from hmapsearch.outputs import check_output_dir
 
     require_kml()  # before any work: the outputs need it
+    if args.out:
+        check_output_dir(args.out, "--out")
     mission = load_mission(resolve(args.mission, what="mission")) if args.mission else None
     if args.from_dir is not None:
         from hmapsearch.field.replan import replan
@@ -198,7 +193,8 @@ def _plan(args: argparse.Namespace) -> int:
         if args.flown is not None or args.not_found_at is not None:
             raise HmapsearchError("--flown and --not-found-at go with --from PREVIOUS_OUTPUT")
         plan = plan_mission(mission)
-    out = Path(args.out) if args.out else Path("out") / f"plan-{plan.mission.name}"
+    out = Path(args.out) if args.out else default_out(f"plan-{plan.mission.name}")
+    check_output_dir(out, "--out")
     print(summary(plan))
     for w in write_outputs(plan, out, replanned_from=args.from_dir):
         print(f"wrote {w}")

@@ -180,6 +180,7 @@ def from_command(scenario: str | Path, out: str | Path | None, *, trial: int = 0
     the output file (default ``out/<scenario>/cloud-trial<I>.png``) checked before any trial
     runs (a ``.png`` or ``.pdf`` file)."""
     from hmapsearch.catalog import resolve
+    from hmapsearch.names import default_out
     from hmapsearch.outputs import check_output_file
     from hmapsearch.scenario import load_scenario
 
@@ -187,7 +188,7 @@ def from_command(scenario: str | Path, out: str | Path | None, *, trial: int = 0
     sc = load_scenario(resolve(scenario))
     if seed is not None:
         sc = sc.override({"run.seed": seed})
-    path = Path(out) if out else Path("out") / sc.name / f"cloud-trial{trial}.png"
+    path = Path(out) if out else default_out(sc.name) / f"cloud-trial{trial}.png"
     if path.suffix.lower() not in FORMATS:
         raise HmapsearchError(f"--out {str(path)!r}: the figure is written as "
                               f"{' or '.join(f[1:].upper() for f in FORMATS)}; name a file "

@@ -33,6 +33,7 @@ from pathlib import Path
 from typing import Any
 
 from hmapsearch.errors import HmapsearchError
+from hmapsearch.names import clean_text
 from hmapsearch.searchmap import StaticTarget
 from hmapsearch.sections import (
     KIND_ONLY,
@@ -74,6 +75,8 @@ class Scenario:
     variant_name: str | None = None
 
     def __post_init__(self) -> None:
+        object.__setattr__(self, "name", clean_text(self.name))  # once, for every writer
+        object.__setattr__(self, "description", clean_text(self.description, keep="\n\t"))
         m = self.map
         if (m.last_known_lonlat is not None or m.last_known_xy is not None) and (
                 self.density.last_known is not None):

@@ -13,6 +13,7 @@ from typing import Any
 from hmapsearch.density.cloud import ParticleModel
 from hmapsearch.density.ftcs import BOUNDARIES, HMAP_MODES
 from hmapsearch.errors import HmapsearchError
+from hmapsearch.names import clean_text
 from hmapsearch.planners.registry import get_planner, import_planners, is_builtin, planner_class
 from hmapsearch.searchmap import StaticTarget
 from hmapsearch.sim.setup import CLOCKS
@@ -373,3 +374,6 @@ class Variant:
     planner: str | None = None
     converging: int | None = None
     set: tuple[tuple[str, Any], ...] = ()
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "name", clean_text(self.name))  # once, for every writer

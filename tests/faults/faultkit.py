@@ -68,3 +68,24 @@ def write_planner(folder: Path, body: str, name: str = "mine", extra: str = "") 
     sc.write_text(f'name = "mine"\n[planner]\nname = "{name}"\nmodule = "mine.py"\n'
                   '[run]\nmax_steps = 20\n')
     return sc
+
+
+def toml_str(text: str) -> str:
+    """``text`` as a TOML basic string (every character outside printable ASCII escaped)."""
+    out = []
+    for ch in text:
+        if ch in '"\\':
+            out.append("\\" + ch)
+        elif ch.isascii() and ch.isprintable():
+            out.append(ch)
+        else:
+            out.append(f"\\U{ord(ch):08X}")
+    return '"' + "".join(out) + '"'
+
+
+def written_outside(root: Path, inside: Path, before: set[Path]) -> list[Path]:
+    """Files and folders under ``root`` that are new since ``before`` (a set of paths) and not
+    under ``inside`` (nor ``inside``'s own folders)."""
+    keep = {inside, *inside.parents}
+    return sorted(p for p in root.rglob("*") if p not in before and p not in keep
+                  and not p.is_relative_to(inside))

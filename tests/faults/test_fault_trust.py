@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from faultkit import assert_one_line, cli, write_planner
+from faultkit import assert_one_line, cli, toml_str, write_planner, written_outside
 
 from hmapsearch.errors import HmapsearchError
 from hmapsearch.experiment import run_experiment, store_digest
@@ -122,3 +122,31 @@ def test_an_edited_planner_never_mixes_with_old_rows(tmp_path):
                         "--allow-code"),
                     "was written by scenario 'mine' with other parameters, input files")
     assert st.read_bytes() == before
+
+
+#: Scenario names and variant labels a hostile file could hold ({outside}: an absolute path
+#: beside the working folder).
+HOSTILE_NAMES = ["/../../../escaped", "{outside}", "..", "../../..", "\\..\\..\\x",
+                 "a\x00b", "a\x01b\x1b[2J", "\u2215..\u2215..\u2215x",
+                 "\uff0f\uff0e\uff0e\uff0f\uff0e\uff0e\uff0fx", "x" * 300, "\u00e9" * 200]
+
+
+@pytest.mark.parametrize("name", HOSTILE_NAMES)
+def test_run_writes_inside_out_whatever_the_names(name, tmp_path, monkeypatch):
+    """``run`` without ``--out`` writes ``out/<name>/<variant>``: the scenario's name and its
+    variant's label never lead outside ``out/``."""
+    from hmapsearch.cli import main
+
+    work = tmp_path / "w" / "a" / "b"
+    work.mkdir(parents=True)
+    name = name.replace("{outside}", str(tmp_path / "outside"))
+    (work / "s.toml").write_text(
+        f'name = {toml_str(name)}\n[map]\nkind = "cross"\nn = 12\n[run]\nmax_steps = 3\n'
+        f'[[variants]]\nname = {toml_str(name)}\nplanner = "random"\n', encoding="utf-8")
+    before = set(tmp_path.rglob("*"))
+    monkeypatch.chdir(work)
+    assert main(["run", "s.toml", "--no-gif"]) == 0
+    assert written_outside(tmp_path, work / "out", before) == []
+    (folder,) = (work / "out").iterdir()
+    assert len(list(folder.iterdir())) == 1  # out/<name>/<variant>/ and nothing beside
+    assert (next(folder.iterdir()) / "record.json").is_file()

@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from hmapsearch.errors import HmapsearchError
-from hmapsearch.outputs import atomic_path, write_text
+from hmapsearch.outputs import write_text
 from hmapsearch.terrain import require_geo
 
 
@@ -29,8 +29,9 @@ def make_dem(path: Path, bounds_lonlat: tuple[float, float, float, float],
              cell_deg: float = 0.0002, relief: float = 40.0) -> Path:
     """A smooth synthetic DEM (WGS 84, metres above sea level) over ``bounds_lonlat``: a few
     Gaussian hills of up to ``relief`` metres. Deterministic."""
-    import rasterio
     from rasterio.transform import from_origin
+
+    from hmapsearch.terrain.io import save_raster
 
     w, s, e, n = bounds_lonlat
     nx = math.ceil((e - w) / cell_deg) + 1
@@ -44,11 +45,8 @@ def make_dem(path: Path, bounds_lonlat: tuple[float, float, float, float],
         cx, cy = w + fx * (e - w), s + fy * (n - s)
         r = 0.18 * (e - w)
         z += relief * a * np.exp(-((lon - cx) ** 2 + ((lat - cy) * 2) ** 2) / (r * r))
-    with atomic_path(path) as tmp, rasterio.open(
-            tmp, "w", driver="GTiff", height=ny, width=nx, count=1, dtype="float32",
-            crs="EPSG:4326", transform=from_origin(w, n, cell_deg, cell_deg)) as dst:
-        dst.write(z.astype(np.float32)[None])
-    return path
+    return save_raster(path, z.astype(np.float32)[None], crs="EPSG:4326",
+                       transform=from_origin(w, n, cell_deg, cell_deg))
 
 
 LAYERS = """\

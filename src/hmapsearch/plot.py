@@ -32,9 +32,13 @@ def _road_cmap():
 
 
 def save_figure(fig, path: str | Path) -> Path:
+    import warnings
+
     path = Path(path)
     try:
-        with atomic_path(path) as tmp:
+        with atomic_path(path) as tmp, warnings.catch_warnings():
+            # a name from a file in a script the font lacks: boxes in a title, not an error
+            warnings.filterwarnings("ignore", "Glyph .* missing from font", UserWarning)
             fig.savefig(tmp, dpi=110, bbox_inches="tight", metadata={"Software": None})
     finally:
         pyplot().close(fig)

@@ -244,3 +244,116 @@ def _gis_writers(h):
             "d.nc": lambda p: write_netcdf(p, {0: h.values}, tm, **t),
             "p.geojson": lambda p: write_geojson(p, tm, np.zeros((2, 1, 2), int), ["converging"],
                                                 np.zeros((2, 2)), None, **t)}
+
+
+FIELD = "examples/field-mission"
+#: The order ``plan`` writes its files in (see hmapsearch.field.outputs).
+PLAN_ORDER = ("tracks.geojson", "tracks.kml", "uav1.plan", "uav2.plan", "success.csv",
+              "success.png", "density.tif", "density.nc")
+
+
+def _plan_files(folder: Path) -> dict[str, bytes]:
+    return {p.name: p.read_bytes() for p in sorted(folder.iterdir())}
+
+
+@pytest.fixture
+def field_plan(tmp_path):
+    """A plan of the shipped field mission in ``tmp_path / "plan"``: its files."""
+    for mod in ("simplekml", "rasterio", "netCDF4"):
+        pytest.importorskip(mod)
+    proc = cli("plan", FIELD, "--out", tmp_path / "plan")
+    assert proc.returncode == 0, proc.stderr
+    return _plan_files(tmp_path / "plan")
+
+
+def test_a_netcdf_file_size_limit_is_one_line_and_leaves_no_half_plan(field_plan, tmp_path):
+    """``ulimit -f`` below the NetCDF file's size (HDF5 says only "HDF error"): one line with
+    the real cause naming the file; no half plan folder, an earlier plan left whole."""
+    sizes = {n: len(b) for n, b in field_plan.items()}
+    limit = max(s for n, s in sizes.items() if n != "density.nc") + 4096
+    assert limit < sizes["density.nc"]  # the NetCDF file is the one that cannot be written
+    for out in (tmp_path / "new", tmp_path / "plan"):
+        proc = cli("plan", FIELD, "--out", out, preexec_fn=_fsize_limit(limit))
+        assert_one_line(proc, f"{out / 'density.nc'}: File too large")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["plan"]  # nothing half, no tmp
+    assert _plan_files(tmp_path / "plan") == field_plan
+
+
+def test_a_full_disk_under_a_netcdf_file_is_one_line_with_the_cause(field_plan, small_disk):
+    """A disk that fills while the NetCDF file is written (HDF5 reported it as "Permission
+    denied", naming the temporary file): one line, the real cause, no plan folder."""
+    page = 4096
+    before = sum(-(-len(field_plan[n]) // page) * page for n in PLAN_ORDER[:-1])
+    _fill(small_disk, before + len(field_plan["density.nc"]) // 2)
+    out = small_disk / "plan"
+    proc = cli("plan", FIELD, "--out", out)
+    assert_one_line(proc, f"{out}/", "No space left on device")
+    assert "Permission denied" not in proc.stderr and ".tmp" not in proc.stderr
+    assert sorted(p.name for p in small_disk.iterdir()) == ["filler"]
+
+
+def test_a_folder_is_written_whole_or_not_at_all(tmp_path, monkeypatch):
+    """``atomic_folder``: a new folder by one rename, files moved into an existing one (others
+    left), nothing left by an error, errors naming the folder's files, ``.`` as a target."""
+    from hmapsearch.outputs import atomic_folder, write_text
+
+    out = tmp_path / "o"
+    with atomic_folder(out) as tmp:
+        write_text(tmp / "a.txt", "1")
+    assert [p.name for p in tmp_path.iterdir()] == ["o"] and (out / "a.txt").read_text() == "1"
+    (out / "mine.txt").write_text("mine")
+    with pytest.raises(OSError, match="No space left") as exc, atomic_folder(out) as tmp:
+        write_text(tmp / "a.txt", "2")
+        raise OSError(28, "No space left on device", str(tmp / "b.txt"))
+    assert exc.value.filename == str(out / "b.txt")  # the folder's file, not the temporary one
+    assert (out / "a.txt").read_text() == "1" and [p.name for p in tmp_path.iterdir()] == ["o"]
+    with atomic_folder(out, stale=["a.txt", "../o", "mine.txt/.."]) as tmp:
+        write_text(tmp / "c.txt", "3")
+    assert sorted(p.name for p in out.iterdir()) == ["c.txt", "mine.txt"]
+    monkeypatch.chdir(out)
+    with atomic_folder(".") as tmp:
+        write_text(tmp / "d.txt", "4")
+    assert sorted(p.name for p in out.iterdir()) == ["c.txt", "d.txt", "mine.txt"]
+    assert [p.name for p in tmp_path.iterdir()] == ["o"]
+
+
+def test_a_folder_whose_parent_is_read_only_is_written_from_inside(tmp_path, make_readonly):
+    from hmapsearch.outputs import atomic_folder, write_text
+
+    parent = tmp_path / "ro"
+    out = parent / "o"
+    out.mkdir(parents=True)
+    make_readonly(parent)
+    with atomic_folder(out) as tmp:
+        write_text(tmp / "a.txt", "1")
+    assert [p.name for p in out.iterdir()] == ["a.txt"]
+
+
+def test_gis_writers_on_a_full_disk_raise_the_cause_and_leave_nothing(small_disk, capfd):
+    """GDAL went on after a full disk with messages on stderr and a broken GeoTIFF; HDF5 said
+    "Permission denied" or "HDF error". Each is an OSError naming the file, stderr quiet."""
+    pytest.importorskip("rasterio")
+    pytest.importorskip("netCDF4")
+    import errno
+
+    from hmapsearch.hmap import cross
+
+    writers = _gis_writers(cross(8, 1))
+    _fill(small_disk, 0)
+    capfd.readouterr()
+    for name in ("h.tif", "d.nc"):
+        with pytest.raises(OSError) as exc:
+            writers[name](small_disk / name)
+        assert exc.value.errno == errno.ENOSPC and exc.value.filename == str(small_disk / name)
+    assert sorted(p.name for p in small_disk.iterdir()) == ["filler"]
+    assert capfd.readouterr().err == ""
+
+
+def test_write_failure_finds_the_cause_or_names_the_library(tmp_path):
+    from hmapsearch.outputs import write_failure
+
+    exc = write_failure(tmp_path / "d.nc", tmp_path / ".d.tmp.nc", 10, RuntimeError("HDF error"),
+                        "the NetCDF library")
+    assert isinstance(exc, HmapsearchError)
+    assert str(exc) == (f"{tmp_path / 'd.nc'}: the NetCDF library could not write the file: "
+                        "HDF error")

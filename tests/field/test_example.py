@@ -25,7 +25,7 @@ def test_demo_field_on_the_osm_extract(tmp_path, capsys):
     rows = [line for line in text.splitlines() if line[:5] in ("   1 ", "   2 ", "   3 ")]
     assert len(rows) == 3
     again = json.loads((tmp_path / "replan" / "plan.json").read_text())
-    assert again["replanned_from"] == str(tmp_path / "plan-3uav")
+    assert again["replanned_from"] == "../plan-3uav"  # relative to the plan folder
     assert again["launch_time"] == "2024-06-01T10:12:00Z"
     s = np.loadtxt(tmp_path / "replan" / "success.csv", delimiter=",", skiprows=1,
                    usecols=4)

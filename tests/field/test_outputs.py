@@ -1,7 +1,10 @@
 import csv
+import dataclasses
 import itertools
 import json
+import os
 from datetime import datetime, timedelta
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -141,3 +144,152 @@ def test_success_csv_and_density_rasters(synth_plan):
     assert str(ds["time"].values[0]).startswith("2024-06-01T10:00:00")
     for name in ("map.png", "success.png", "state.npz"):
         assert (out / name).stat().st_size > 0
+
+
+def _named(plan, name):
+    """The plan, its mission renamed (the name as a file could give it)."""
+    return dataclasses.replace(plan, mission=dataclasses.replace(plan.mission, name=name))
+
+
+def _tree(folder: Path) -> dict[str, bytes]:
+    return {str(p.relative_to(folder)): p.read_bytes() for p in sorted(folder.rglob("*"))
+            if p.is_file()}
+
+
+@pytest.mark.parametrize("name", ["/../../../escaped", "{outside}", "..", "a\x00b",
+                                  "\u2215..\u2215x", "\uff0e\uff0e\uff0f\uff0e\uff0e", "m" * 300])
+def test_plan_writes_inside_out_whatever_the_mission_name(name, synth_plan, synth_mission,
+                                                          tmp_path, monkeypatch, capsys):
+    """``plan`` without ``--out`` writes ``out/plan-<name>``: no name leads outside ``out/``."""
+    from hmapsearch.cli import main
+    from hmapsearch.field import plan as plan_module
+
+    plan, _ = synth_plan
+    name = name.replace("{outside}", str(tmp_path / "outside"))
+    monkeypatch.setattr(plan_module, "plan_mission", lambda mission: _named(plan, name))
+    work = tmp_path / "w" / "a" / "b"
+    work.mkdir(parents=True)
+    before = set(tmp_path.rglob("*"))
+    monkeypatch.chdir(work)
+    assert main(["plan", str(synth_mission)]) == 0
+    keep = {work, *work.parents}
+    outside = [p for p in tmp_path.rglob("*") if p not in before and p not in keep
+               and not p.is_relative_to(work / "out")]
+    assert outside == []
+    (folder,) = (work / "out").iterdir()
+    assert folder.name.startswith("plan-") and (folder / "plan.json").is_file()
+
+
+def test_a_name_with_control_characters_reaches_every_writer_clean(synth_plan, tmp_path):
+    """The mission cleans its name once; the KML (XML), JSON and GeoJSON writers all take it."""
+    import xml.etree.ElementTree as ET
+
+    from hmapsearch.field.outputs import write_outputs
+
+    plan, _ = synth_plan
+    named = _named(plan, "a\x01b <&> \x1b[2J\ud800")
+    assert named.mission.name == "a\ufffdb <&> \ufffd[2J\ufffd"
+    write_outputs(named, tmp_path / "o")
+    root = ET.parse(tmp_path / "o" / "tracks.kml").getroot()
+    ns = {"k": "http://www.opengis.net/kml/2.2"}
+    assert root.find("k:Document/k:name", ns).text == named.mission.name
+    meta = json.loads((tmp_path / "o" / "plan.json").read_text(encoding="utf-8"))
+    assert meta["mission"]["name"] == named.mission.name
+    json.loads((tmp_path / "o" / "tracks.geojson").read_text(encoding="utf-8"))
+
+
+def test_every_field_writer_goes_through_a_temporary_file(synth_plan, tmp_path, monkeypatch):
+    """The rename that completes a write fails (as on a full disk): each target keeps its old
+    contents, an earlier plan stays whole, and no temporary file or folder is left."""
+    import types
+
+    from hmapsearch import outputs
+    from hmapsearch.export.kml import Route, write_kml
+    from hmapsearch.export.qgc import plan_document, write_plan_file
+    from hmapsearch.field.outputs import (
+        waypoints,
+        write_outputs,
+        write_success_csv,
+        write_tracks_geojson,
+    )
+
+    plan, _ = synth_plan
+    wps = [waypoints(plan, 0)]
+    route = Route(name="UAV 1", lonlat=[tuple(x) for x in wps[0].lonlat], times=wps[0].times,
+                  altitude=100.0)
+    writers = {
+        "tracks.geojson": lambda p: write_tracks_geojson(p, plan, wps),
+        "tracks.kml": lambda p: write_kml(p, "m", [route], (25.7, 61.0), "t", []),
+        "uav1.plan": lambda p: write_plan_file(p, plan_document([(25.7, 61.0)], 100.0,
+                                                                (25.7, 61.0, 0.0), speed=10.0)),
+        "success.csv": lambda p: write_success_csv(p, plan),
+    }
+    earlier = tmp_path / "plan"
+    write_outputs(plan, earlier)
+    old = _tree(earlier)
+
+    def refuse(src, dst):
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(outputs, "os", types.SimpleNamespace(**{**vars(os), "replace": refuse}))
+    for name, write in writers.items():
+        target = tmp_path / name
+        target.write_bytes(b"old")
+        with pytest.raises(OSError, match="No space left"):
+            write(target)
+        assert target.read_bytes() == b"old", name
+    with pytest.raises(OSError, match="No space left"):
+        write_outputs(_named(plan, "another"), earlier)
+    assert _tree(earlier) == old
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted([*writers, "plan"])
+
+
+@pytest.mark.parametrize("failure", [OSError(27, "File too large"), KeyboardInterrupt()])
+def test_a_plan_that_cannot_be_written_leaves_no_half_folder(failure, synth_plan, tmp_path,
+                                                             monkeypatch):
+    from hmapsearch.field.outputs import write_outputs
+    from hmapsearch.terrain import io
+
+    plan, _ = synth_plan
+    earlier = tmp_path / "earlier"
+    write_outputs(plan, earlier)
+    old = _tree(earlier)
+
+    def fail(*args, **kwargs):
+        raise failure
+
+    monkeypatch.setattr(io, "write_netcdf", fail)  # the tenth file of eleven
+    for out in (tmp_path / "new", earlier):
+        with pytest.raises(type(failure)):
+            write_outputs(_named(plan, "next"), out)
+    assert not (tmp_path / "new").exists()
+    assert _tree(earlier) == old  # the earlier plan, whole and unchanged
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["earlier"]  # no temporary folder
+
+
+def test_a_plan_over_an_earlier_one_replaces_its_files_and_nothing_else(synth_plan, tmp_path):
+    """A plan written where an earlier one is: its files replace the earlier ones, the earlier
+    plan's files it does not write go, other files stay; the earlier ``plan.json``'s list of
+    files is file content, so only plain names in it are ever removed."""
+    from hmapsearch.field.outputs import write_outputs
+
+    plan, _ = synth_plan
+    out = tmp_path / "w" / "plan"
+    write_outputs(plan, out)
+    meta = json.loads((out / "plan.json").read_text())
+    files = list(meta["files"])
+    victims = [tmp_path / "w" / "victim.txt", tmp_path / "victim2.txt"]
+    for v in victims:
+        v.write_text("mine")
+    (out / "uav3.plan").write_text("{}")
+    (out / "notes.txt").write_text("mine")
+    (out / "sub").mkdir()
+    meta["files"] += ["uav3.plan", "../victim.txt", str(victims[1]), "sub", "..", ".", ""]
+    (out / "plan.json").write_text(json.dumps(meta))
+    written = write_outputs(_named(plan, "again"), out)
+    assert sorted(p.name for p in written) == sorted([*files, "plan.json"])
+    assert not (out / "uav3.plan").exists()
+    assert (out / "notes.txt").read_text() == "mine" and (out / "sub").is_dir()
+    assert all(v.read_text() == "mine" for v in victims)
+    assert json.loads((out / "plan.json").read_text())["mission"]["name"] == "again"
+    assert sorted(p.name for p in out.parent.iterdir()) == ["plan", "victim.txt"]

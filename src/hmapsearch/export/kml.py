@@ -2,7 +2,8 @@
 
 One folder per UAV: the route as a ``LineString`` (altitude relative to the ground, with the
 sortie's time span) and the same route as a ``gx:Track`` with a time per vertex (Google Earth's
-time slider); then the last sighting and the launch points.
+time slider); then the last sighting and the launch points. Written atomically
+(:mod:`hmapsearch.outputs`); the names come cleaned from the mission (:mod:`hmapsearch.names`).
 """
 
 from __future__ import annotations
@@ -12,6 +13,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from hmapsearch.errors import HmapsearchError
+from hmapsearch.outputs import atomic_path
 
 COLOURS = ("ff1f77b4", "ff0e7fff", "ff2ca02c", "ff2827d6", "ffbd6794", "ff4b568c")  # aabbggrr
 
@@ -66,6 +68,6 @@ def write_kml(path: str | Path, title: str, routes: Sequence[Route],
     for i, ll in enumerate(launches):
         marks.newpoint(name=f"UAV {i + 1} launch", coords=[ll])
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    kml.save(str(path))
+    with atomic_path(path) as tmp:
+        kml.save(str(tmp))
     return path

@@ -16,6 +16,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from hmapsearch.errors import HmapsearchError
+from hmapsearch.outputs import write_text
 
 MAV_CMD_NAV_WAYPOINT = 16
 MAV_FRAME_GLOBAL_RELATIVE_ALT = 3
@@ -81,8 +82,5 @@ def plan_document(lonlat: Sequence[tuple[float, float]], altitude: float,
 
 
 def write_plan_file(path: str | Path, doc: dict) -> Path:
-    """Write a ``.plan`` document (QGC's own layout: 4-space indent)."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps(doc, indent=4, allow_nan=False) + "\n", encoding="utf-8")
-    return path
+    """Write a ``.plan`` document (QGC's own layout: 4-space indent), atomically."""
+    return write_text(path, json.dumps(doc, indent=4, allow_nan=False) + "\n")

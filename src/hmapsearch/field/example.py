@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from hmapsearch.field.mission import iso, load_mission, parse_time
+from hmapsearch.outputs import write_text
 
 LAYERS = """\
 # Made by `hmapsearch demo-field`: roads and land use from pyrosm's test.osm.pbf, a synthetic
@@ -85,16 +86,14 @@ def prepare(out: Path) -> Path:
     b = roads.total_bounds
     pad = 0.012
     make_dem(out / "dem.tif", (b[0] - pad, b[1] - pad / 2, b[2] + pad, b[3] + pad / 2))
-    (out / "layers.toml").write_text(LAYERS.format(pbf=str(pbf).replace("\\", "/")),
-                                     encoding="utf-8")
+    write_text(out / "layers.toml", LAYERS.format(pbf=str(pbf).replace("\\", "/")))
     centre = _frac(b, 0.5, 0.5)
     pts = np.array([c for g in roads.geometry for c in g.coords])
     k = int(np.argmin(np.hypot(pts[:, 0] - centre[0], (pts[:, 1] - centre[1]) * 2)))
     launch = [_frac(b, 0.0, 0.0), _frac(b, 1.0, 0.45), _frac(b, 0.35, 1.0)]
     text = MISSION.format(slon=pts[k, 0], slat=pts[k, 1],
                           launch=", ".join(f"[{lo:.6f}, {la:.6f}]" for lo, la in launch))
-    (out / "mission.toml").write_text(text, encoding="utf-8")
-    return out / "mission.toml"
+    return write_text(out / "mission.toml", text)
 
 
 def cut_tracks(src: Path, dst: Path, until: str) -> Path:
@@ -115,9 +114,7 @@ def cut_tracks(src: Path, dst: Path, until: str) -> Path:
         feats.append({"type": "Feature", "properties": {"kind": "uav", "times": times,
                                                         "uav": f["properties"]["uav"]},
                       "geometry": {"type": "LineString", "coordinates": coords}})
-    dst.write_text(json.dumps({"type": "FeatureCollection", "features": feats}) + "\n",
-                   encoding="utf-8")
-    return dst
+    return write_text(dst, json.dumps({"type": "FeatureCollection", "features": feats}) + "\n")
 
 
 def _curve_table(plans) -> str:

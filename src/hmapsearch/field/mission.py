@@ -36,6 +36,7 @@ from pathlib import Path
 from typing import Any
 
 from hmapsearch.errors import HmapsearchError
+from hmapsearch.names import clean_text
 from hmapsearch.sections import PlannerConfig
 from hmapsearch.validate import choice, load_toml, number, pair, plain, top_level
 
@@ -313,6 +314,10 @@ class Mission:
     output: OutputSpec = field(default_factory=OutputSpec)
     base_dir: str = "."
 
+    def __post_init__(self) -> None:
+        _set(self, "name", clean_text(self.name))  # once, for every writer (KML, JSON, ...)
+        _set(self, "description", clean_text(self.description, keep="\n\t"))
+
     def path(self, name: str) -> Path:
         """A path of the mission file, relative to its folder."""
         return Path(self.base_dir) / name
@@ -338,9 +343,22 @@ class Mission:
         uavs = dataclasses.replace(self.uavs, launch_time=iso(launch), launch=launches)
         return dataclasses.replace(self, sighting=sighting, uavs=uavs)
 
-    def to_dict(self) -> dict[str, Any]:
-        """Plain data that :func:`mission_from_dict` reads back from any folder: file paths
-        made absolute; the launch time is kept as given (pin it first with ``with_launch``)."""
+    def to_dict(self, relative_to: str | Path | None = None) -> dict[str, Any]:
+        """Plain data that :func:`mission_from_dict` reads back: the files it names (layers,
+        a scenario file, a planner module) made absolute, or relative to folder
+        ``relative_to`` (which then becomes the ``base_dir`` to read them back with); the
+        launch time is kept as given (pin it first with ``with_launch``)."""
+        import os
+
+        def where(name: str) -> str:
+            target = self.path(name).resolve()
+            if relative_to is None:
+                return str(target)
+            try:
+                return Path(os.path.relpath(target, Path(relative_to).resolve())).as_posix()
+            except ValueError:  # another drive
+                return str(target)
+
         out: dict[str, Any] = {"name": self.name, "description": self.description}
         for key in SECTIONS:
             d = {k: v for k, v in dataclasses.asdict(getattr(self, key)).items()
@@ -348,11 +366,26 @@ class Mission:
             out[key] = plain(d)
         m = out["map"]
         if "layers" in m:
-            m["layers"] = str(self.path(m["layers"]).resolve())
+            m["layers"] = where(m["layers"])
         if "scenario" in m and self.path(m["scenario"]).exists():
-            m["scenario"] = str(self.path(m["scenario"]).resolve())
+            m["scenario"] = where(m["scenario"])
         if "module" in out["planner"] and out["planner"]["module"].endswith(".py"):
-            out["planner"]["module"] = str(self.path(out["planner"]["module"]).resolve())
+            out["planner"]["module"] = where(out["planner"]["module"])
+        return out
+
+    def files(self) -> dict[str, str]:
+        """The files the mission names, ``{key: value as given}``: ``map.layers``, a
+        ``map.scenario`` that is not a shipped name, a ``planner.module`` file."""
+        from hmapsearch.catalog import shipped
+
+        out = {}
+        if self.map.layers is not None:
+            out["map.layers"] = self.map.layers
+        if self.map.scenario is not None and shipped(self.map.scenario) is None:
+            out["map.scenario"] = self.map.scenario
+        module = self.planner.module
+        if isinstance(module, str) and module.endswith(".py"):
+            out["planner.module"] = module
         return out
 
 

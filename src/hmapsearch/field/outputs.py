@@ -5,12 +5,19 @@
 ``density.nc`` (the density at launch and later), ``map.png``, and for ``plan --from``:
 ``plan.json`` (the mission and what was derived) and ``state.npz`` (the density at launch and
 the map).
+
+The plan is written as a whole: every file into a temporary folder beside ``out``, then moved
+in (:func:`hmapsearch.outputs.atomic_folder`), so a plan that cannot be written (a full disk,
+a file-size limit, an interruption) leaves an earlier plan there as it was, and no half plan.
+``plan.json`` names its files (the mission's layers, scenario, planner module, the plan it was
+re-planned from) relative to the plan folder: a folder moved or copied with them re-plans.
 """
 
 from __future__ import annotations
 
 import csv
 import json
+import os
 from dataclasses import dataclass
 from datetime import timedelta
 from pathlib import Path
@@ -19,6 +26,7 @@ import numpy as np
 
 from hmapsearch.field.mission import iso
 from hmapsearch.field.plan import Plan, move_lengths
+from hmapsearch.outputs import atomic_folder, atomic_path, write_text
 
 STATE = "state.npz"
 META = "plan.json"
@@ -89,14 +97,12 @@ def write_tracks_geojson(path: Path, plan: Plan, wps: list[Waypoints]) -> Path:
     for v, ll in enumerate(m.uavs.launch):
         feats.append({"type": "Feature", "properties": {"kind": "launch", "uav": v + 1},
                       "geometry": {"type": "Point", "coordinates": list(ll)}})
-    path.write_text(json.dumps({"type": "FeatureCollection", "features": feats}) + "\n",
-                    encoding="utf-8")
-    return path
+    return write_text(path, json.dumps({"type": "FeatureCollection", "features": feats}) + "\n")
 
 
 def write_success_csv(path: Path, plan: Plan) -> Path:
     t = plan.timing
-    with path.open("w", newline="", encoding="utf-8") as fh:
+    with atomic_path(path) as tmp, tmp.open("w", newline="", encoding="utf-8") as fh:
         w = csv.writer(fh)
         w.writerow(["step", "seconds", "time", "p_detect_step", "success"])
         for k, (q, s) in enumerate(zip(plan.q, plan.success, strict=True)):
@@ -104,36 +110,66 @@ def write_success_csv(path: Path, plan: Plan) -> Path:
     return path
 
 
-def _meta(plan: Plan, files: list[str], replanned_from: str | None) -> dict:
+def relative(path: str | Path, folder: str | Path) -> str:
+    """``path`` relative to ``folder`` (with ``/``), or absolute where it cannot be (another
+    drive)."""
+    target = Path(path).resolve()
+    try:
+        return Path(os.path.relpath(target, Path(folder).resolve())).as_posix()
+    except ValueError:
+        return str(target)
+
+
+def _meta(plan: Plan, files: list[str], replanned_from: str | None, folder: Path) -> dict:
     t, fm = plan.timing, plan.fmap
     return {
-        "mission": plan.mission.to_dict(),
+        "mission": plan.mission.to_dict(relative_to=folder),
         "sighting_time": iso(t.sighting), "launch_time": iso(t.launch),
         "cell_m": t.cell_m, "step_s": t.step_s, "steps": t.steps, "pace": t.pace,
         "target_cells_per_step": list(t.v_cells), "sigma_cells_per_sqrt_step": t.sigma,
         "grid": {"shape": list(fm.shape), "extent": list(fm.tm.extent), "crs": fm.tm.crs},
         "success": {"t50_s": plan.time_to(0.5), "t90_s": plan.time_to(0.9),
                     "final": float(plan.success[-1])},
-        "plan_seconds": round(plan.seconds, 3), "replanned_from": replanned_from,
+        "plan_seconds": round(plan.seconds, 3),
+        "replanned_from": None if replanned_from is None else relative(replanned_from, folder),
         "notes": list(plan.notes), "files": files,
     }
 
 
+def previous_files(out: Path) -> list[str]:
+    """The files an earlier plan in ``out`` wrote (its ``plan.json``'s list; none when there
+    is no readable one). Only plain names are ever used (see ``atomic_folder``)."""
+    try:
+        files = json.loads((out / META).read_text(encoding="utf-8")).get("files", [])
+    except (OSError, ValueError, AttributeError):
+        return []
+    return [f for f in files if isinstance(f, str)] if isinstance(files, list) else []
+
+
 def write_outputs(plan: Plan, out: Path, *, replanned_from: str | None = None) -> list[Path]:
-    """Write every output of a plan into folder ``out``; returns the paths written."""
+    """Write every output of a plan into folder ``out``, as a whole (see the module
+    docstring); returns the paths written. The files of an earlier plan there that this one
+    does not write (``uav3.plan`` after a plan for two) are removed."""
+    out = Path(out)
+    with atomic_folder(out, stale=previous_files(out)) as tmp:
+        names = _write_all(plan, tmp, out, replanned_from)
+    return [out / n for n in names]
+
+
+def _write_all(plan: Plan, tmp: Path, out: Path, replanned_from: str | None) -> list[str]:
+    """Write the plan's files into ``tmp`` (to be moved to ``out``); their names in order."""
     from hmapsearch.export.kml import Route, write_kml
     from hmapsearch.export.qgc import plan_document, write_plan_file
     from hmapsearch.field.figures import map_figure, success_figure
     from hmapsearch.terrain.io import write_geotiff, write_netcdf
 
-    out.mkdir(parents=True, exist_ok=True)
     m, t, fm = plan.mission, plan.timing, plan.fmap
     secs = flight_seconds(plan)
     wps = [waypoints(plan, v, secs) for v in range(plan.paths.shape[1])]
-    written = [write_tracks_geojson(out / "tracks.geojson", plan, wps)]
+    written = [write_tracks_geojson(tmp / "tracks.geojson", plan, wps)]
     routes = [Route(name=f"UAV {v + 1}", lonlat=[tuple(x) for x in w.lonlat], times=w.times,
                     altitude=m.uavs.altitude_m) for v, w in enumerate(wps)]
-    written.append(write_kml(out / "tracks.kml", m.name, routes, m.sighting.lonlat,
+    written.append(write_kml(tmp / "tracks.kml", m.name, routes, m.sighting.lonlat,
                              iso(t.sighting), m.uavs.launch))
     for v, (w, ll) in enumerate(zip(wps, m.uavs.launch, strict=True)):
         home = fm.elevation(ll)
@@ -141,21 +177,21 @@ def write_outputs(plan: Plan, out: Path, *, replanned_from: str | None = None) -
                             (ll[0], ll[1], 0.0 if home is None else home),
                             speed=m.uavs.speed_ms, firmware=m.uavs.firmware,
                             vehicle=m.uavs.vehicle, acceptance=round(fm.cell / 2, 2))
-        written.append(write_plan_file(out / f"uav{v + 1}.plan", doc))
-    written.append(write_success_csv(out / "success.csv", plan))
+        written.append(write_plan_file(tmp / f"uav{v + 1}.plan", doc))
+    written.append(write_success_csv(tmp / "success.csv", plan))
     minutes = np.arange(t.steps) * t.step_s / 60.0
     written.append(success_figure([(f"{len(wps)} UAV(s)", minutes, plan.success)],
-                                  out / "success.png"))
+                                  tmp / "success.png"))
     ks = sorted(plan.densities)
     desc = [f"{iso(t.at(k))} (+{k * t.step_s / 60:.1f} min)" for k in ks]
-    written.append(write_geotiff(out / "density.tif", [plan.densities[k] for k in ks], fm.tm,
+    written.append(write_geotiff(tmp / "density.tif", [plan.densities[k] for k in ks], fm.tm,
                                  desc))
-    written.append(write_netcdf(out / "density.nc", plan.densities, fm.tm,
+    written.append(write_netcdf(tmp / "density.nc", plan.densities, fm.tm,
                                 start_time=iso(t.launch), step_seconds=t.step_s))
-    written.append(map_figure(plan, out / "map.png"))
-    np.savez_compressed(out / STATE, p_launch=plan.p_launch, hmap=fm.tm.hmap.values)
-    written.append(out / STATE)
-    meta = _meta(plan, sorted(p.name for p in written), replanned_from)
-    (out / META).write_text(json.dumps(meta, indent=1) + "\n", encoding="utf-8")
-    written.append(out / META)
-    return written
+    written.append(map_figure(plan, tmp / "map.png"))
+    with atomic_path(tmp / STATE) as st, st.open("wb") as fh:
+        np.savez_compressed(fh, p_launch=plan.p_launch, hmap=fm.tm.hmap.values)
+    written.append(tmp / STATE)
+    meta = _meta(plan, sorted(p.name for p in written), replanned_from, out)
+    written.append(write_text(tmp / META, json.dumps(meta, indent=1) + "\n"))
+    return [p.name for p in written]

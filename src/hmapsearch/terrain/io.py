@@ -1,6 +1,9 @@
 """GIS outputs: GeoTIFF (maps, density snapshots), NetCDF (density over time), GeoJSON (paths).
 
 Arrays come in the package's orientation (row 0 at the south edge) and are written north-up.
+Each file is written atomically (:mod:`hmapsearch.outputs`). A GeoTIFF is made in memory and
+written by plain I/O (GDAL reports a full disk on stderr and goes on, leaving a broken file);
+a failed NetCDF write is reported with its real cause (:func:`~hmapsearch.outputs.write_failure`).
 """
 
 from __future__ import annotations
@@ -12,28 +15,35 @@ from pathlib import Path
 import numpy as np
 
 from hmapsearch.errors import HmapsearchError
-from hmapsearch.outputs import atomic_path, write_text
+from hmapsearch.outputs import atomic_path, write_bytes, write_failure, write_text
 from hmapsearch.terrain.build import TerrainMap
+
+
+def save_raster(path: str | Path, stack: np.ndarray, *, crs, transform,
+                descriptions: list[str] | None = None, **profile) -> Path:
+    """A ``(bands, rows, cols)`` raster (north-up) as a GeoTIFF: made in memory, then written
+    atomically with plain I/O (so a full disk is an ``OSError``, never a broken file)."""
+    from rasterio.io import MemoryFile
+
+    with MemoryFile() as mem:
+        with mem.open(driver="GTiff", height=stack.shape[1], width=stack.shape[2],
+                      count=stack.shape[0], dtype=stack.dtype.name, crs=crs,
+                      transform=transform, **profile) as dst:
+            dst.write(stack)
+            for i, d in enumerate(descriptions or []):
+                dst.set_band_description(i + 1, d)
+        data = mem.read()
+    return write_bytes(path, data)
 
 
 def write_geotiff(path: str | Path, bands: np.ndarray | list[np.ndarray], tm: TerrainMap,
                   descriptions: list[str] | None = None) -> Path:
     """One or several bands (each ``(ny, nx)``, package orientation) as a GeoTIFF."""
-    import rasterio
-
     stack = np.asarray(bands, dtype=np.float64)
     if stack.ndim == 2:
         stack = stack[None]
-    stack = tm.to_raster(stack)
-    path = Path(path)
-    with atomic_path(path) as tmp, rasterio.open(
-            tmp, "w", driver="GTiff", height=stack.shape[1], width=stack.shape[2],
-            count=stack.shape[0], dtype="float64", crs=tm.crs, transform=tm.transform,
-            compress="deflate") as dst:
-        dst.write(stack)
-        for i, d in enumerate(descriptions or []):
-            dst.set_band_description(i + 1, d)
-    return path
+    return save_raster(path, tm.to_raster(stack), crs=tm.crs, transform=tm.transform,
+                       descriptions=descriptions, compress="deflate")
 
 
 def read_geotiff(path: str | Path) -> tuple[np.ndarray, object, object]:
@@ -81,7 +91,10 @@ def write_netcdf(path: str | Path, snapshots: dict[int, np.ndarray], tm: Terrain
     )
     path = Path(path)
     with atomic_path(path) as tmp:
-        ds.to_netcdf(tmp, engine="netcdf4")
+        try:
+            ds.to_netcdf(tmp, engine="netcdf4")
+        except (RuntimeError, OSError) as exc:  # HDF5 hides the cause: find it
+            raise write_failure(path, tmp, data.nbytes, exc, "the NetCDF library") from None
     return path
 
 

@@ -177,9 +177,12 @@ def _plan(args: argparse.Namespace) -> int:
     from hmapsearch.outputs import check_output_dir
 
     require_kml()  # before any work: the outputs need it
+    if args.mission and args.mission_opt:
+        raise HmapsearchError("plan: give the mission once (MISSION or --mission MISSION)")
     if args.out:
         check_output_dir(args.out, "--out")
-    mission = load_mission(resolve(args.mission, what="mission")) if args.mission else None
+    given = args.mission or args.mission_opt
+    mission = load_mission(resolve(given, what="mission")) if given else None
     if args.from_dir is not None:
         from hmapsearch.field.replan import replan
 
@@ -268,6 +271,9 @@ def _demo_and_field_commands(sub) -> None:
                        "(GeoJSON, KML, QGroundControl .plan), success over time, density")
     p.add_argument("mission", nargs="?", help="mission TOML file (or a shipped name); with "
                    "--from, default the previous plan's mission")
+    p.add_argument("--mission", dest="mission_opt", metavar="MISSION",
+                   help="the mission file, as MISSION (with --from: one that names the "
+                   "mission's files where they are now)")
     p.add_argument("--out", help="output folder (default: out/plan-<mission name>)")
     p.add_argument("--from", dest="from_dir", metavar="PREVIOUS",
                    help="re-plan: a previous plan's output folder")
@@ -378,7 +384,8 @@ def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     _jitcache.announce_compiles()
-    source = getattr(args, "scenario", None) or getattr(args, "mission", None)
+    source = (getattr(args, "scenario", None) or getattr(args, "mission", None)
+              or getattr(args, "mission_opt", None))
     try:
         with (_stop_signals(), warnings.catch_warnings(), _jitcache.guard(),
               consent(getattr(args, "allow_code", False))):

@@ -134,3 +134,31 @@ def test_sighting_far_from_the_road_is_refused(tmp_path):
     with pytest.raises(HmapsearchError, match=r"sighting.lonlat .* lies 1\d\d m from the nearest "
                                               "hospitable cell"):
         plan_mission(load_mission(path))
+
+
+def test_the_shipped_field_example_launches_at_a_fixed_time():
+    """``examples/field-mission`` plans the same sortie whenever it is run (no "now")."""
+    from hmapsearch.catalog import shipped
+
+    m = load_mission(shipped("examples/field-mission"))
+    assert m.uavs.launch_time == "2024-06-01T10:00:00Z"
+    seen, launch = m.times()
+    assert (launch - seen).total_seconds() == 600.0
+
+
+def test_the_mission_cleans_its_name_once_for_every_writer(tmp_path):
+    path = road_mission(tmp_path)
+    path.write_text(path.read_text().replace('name = "road"',
+                                             'name = "a\\u0001b"\ndescription = "x\\ny\\u0007"'))
+    m = load_mission(path)
+    assert m.name == "a\ufffdb" and m.description == "x\ny\ufffd"
+    assert mission_from_dict(m.to_dict(), base_dir=str(tmp_path)).name == m.name
+
+
+def test_to_dict_names_the_files_relative_to_a_folder(tmp_path):
+    path = road_mission(tmp_path)
+    m = load_mission(path)
+    assert m.to_dict()["map"]["layers"] == str((tmp_path / "layers.toml").resolve())
+    rel = m.to_dict(relative_to=tmp_path / "out" / "plan")["map"]["layers"]
+    assert rel == "../../layers.toml"
+    assert m.files() == {"map.layers": "layers.toml"}

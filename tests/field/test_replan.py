@@ -1,5 +1,6 @@
 import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -50,7 +51,9 @@ def test_replan_from_flown_tracks(synth_plan, tmp_path, capsys):
                  "--out", str(out2)]) == 0
     assert "re-plan: 2 flown track(s)" in capsys.readouterr().out
     meta = json.loads((out2 / "plan.json").read_text())
-    assert meta["replanned_from"] == str(out) and meta["launch_time"] == "2024-06-01T10:06:00Z"
+    assert meta["launch_time"] == "2024-06-01T10:06:00Z"
+    assert not Path(meta["replanned_from"]).is_absolute()  # relative to the plan folder
+    assert (out2 / meta["replanned_from"]).resolve() == out.resolve()
     np.testing.assert_allclose(np.load(out2 / "state.npz")["p_launch"], again.p_launch)
 
 
@@ -80,3 +83,39 @@ def test_cut_tracks_interpolates_the_last_vertex(synth_plan, tmp_path):
     assert f["properties"]["times"][-1] == "2024-06-01T10:01:02.500000Z"
     assert len(f["geometry"]["coordinates"]) == len(f["properties"]["times"])
     assert not math.isnan(f["geometry"]["coordinates"][-1][0])
+
+
+def test_a_moved_plan_folder_replans_and_a_missing_file_names_mission(tmp_path, capsys):
+    """``plan.json`` names the mission's files relative to the plan folder: a folder moved
+    with them re-plans; one copied without them says which file is missing and that
+    ``--mission`` can name it."""
+    import shutil
+
+    from field_helpers import road_mission
+
+    here = tmp_path / "here"
+    here.mkdir()
+    first = here / "plans" / "first"
+    assert main(["plan", str(road_mission(here)), "--out", str(first)]) == 0
+    meta = json.loads((first / "plan.json").read_text())
+    assert meta["mission"]["map"]["layers"] == "../../layers.toml"
+    moved = tmp_path / "elsewhere"
+    shutil.move(here, moved)  # the mission's folder, with the plan in it
+    flown = cut_tracks(moved / "plans" / "first" / "tracks.geojson", tmp_path / "flown.geojson",
+                       "2024-06-01T10:02:00Z")
+    nf = "2024-06-01T10:03:00Z"
+    args = ["--flown", str(flown), "--not-found-at", nf]
+    assert main(["plan", "--from", str(moved / "plans" / "first"), *args, "--out",
+                 str(tmp_path / "next")]) == 0
+    alone = tmp_path / "alone"
+    shutil.copytree(moved / "plans" / "first", alone)  # the plan folder only
+    with pytest.raises(HmapsearchError, match=r"plan\.json names map\.layers = "
+                       r"'\.\./\.\./layers\.toml', which is missing \(.*\); give --mission"):
+        replan(alone, flown, nf)
+    capsys.readouterr()
+    assert main(["plan", "--from", str(alone), *args, "--out", str(tmp_path / "x")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "--mission" in err and "layers.toml" in err
+    assert main(["plan", "--mission", str(moved / "mission.toml"), "--from", str(alone), *args,
+                 "--out", str(tmp_path / "again")]) == 0
+    assert (tmp_path / "again" / "plan.json").is_file()

@@ -46,6 +46,21 @@ def load_previous(prev: str | Path) -> tuple[Mission, dict, np.ndarray, np.ndarr
     return mission_from_dict(meta["mission"], base_dir=str(prev)), meta, p_launch, hmap
 
 
+def check_files(mission: Mission, prev: str | Path) -> None:
+    """The files a previous plan's mission names (relative to its folder) are there.
+
+    Raises:
+        HmapsearchError: naming the key, the file, where it was looked for, and ``--mission``.
+    """
+    for key, name in mission.files().items():
+        path = mission.path(name)
+        if not path.is_file():
+            raise HmapsearchError(
+                f"--from {str(prev)!r}: {META} names {key} = {name!r}, which is missing "
+                f"({str(path)!r}); give --mission MISSION.toml, a mission that names it "
+                "where it is now")
+
+
 def _track_times(props: dict, n: int, i: int) -> np.ndarray:
     times = props.get("times")
     if not isinstance(times, list) or len(times) != n:
@@ -163,6 +178,8 @@ def replan(prev: str | Path, flown: str | Path, not_found_at: str | datetime,
             plan's, or a not-found time before the end of the flown tracks.
     """
     old, meta, p_launch, hmap = load_previous(prev)
+    if mission is None:
+        check_files(old, prev)
     old = old.with_launch(parse_time(meta["launch_time"], "plan.json launch_time"))
     mission = mission if mission is not None else old
     fm = fmap if fmap is not None else field_map(mission)

@@ -14,7 +14,7 @@ from hmapsearch.errors import HmapsearchError
 from hmapsearch.experiment import store_digest
 from hmapsearch.results import FIELDS, check_results, read_records
 from hmapsearch.scenario import load_scenario
-from hmapsearch.studies import READINGS, SWEEP_SPEEDS, SWEEP_VARIANTS
+from hmapsearch.studies import READINGS, SWEEP_SPEEDS, SWEEP_VARIANTS, study_scenario
 
 TRIALS = 2
 
@@ -180,6 +180,8 @@ def test_an_end_marker_before_its_begin_marker_is_no_block(tmp_path):
     ({"block": 5, "tables": {}}, "block must be the name of a README results block"),
     ({"block": None}, "got None"),
     ({"block": "../x"}, "got '../x'"),
+    ({"block": "\uff50articles"}, "got '\uff50articles'"),  # a look-alike of a word
+    ({"block": "a\x00b"}, "got 'a\\x00b'"),
     ({"tables": {"particles/table1": {}}},
      "block '' (the paper's tables) does not fit its tables (particles/table1), which belong "
      "in block 'particles'"),
@@ -236,3 +238,13 @@ def test_reproduce_does_not_write_over_another_blocks_results(which, meta, kept,
     assert {p.name: p.read_text() for p in out.iterdir()} == files
     check_out_block(out, meta.get("block", ""), f"reproduce {which}")  # a re-run: no error
     check_out_block(tmp_path / "empty", "particles", "reproduce particles")
+
+
+@pytest.mark.parametrize("name", ["..", "..\\..\\x", "table1\x00", "/etc/x", "paper/../../x",
+                                  "\uff54able1"])
+def test_a_study_name_from_a_results_folder_names_a_shipped_scenario_only(name):
+    """The scenario names in a results folder's files are file content: they pick a shipped
+    scenario, never a path."""
+    with pytest.raises(HmapsearchError, match="unknown scenario"):
+        study_scenario(name)
+    assert study_scenario("table1").name == "table1"

@@ -201,8 +201,8 @@ def folder_block(folder: str | Path) -> str:
     ``particles/table1`` belongs in block ``particles``).
 
     Raises:
-        HmapsearchError: no readable ``reproduce.json``, a ``block`` that is not a word, or one
-            its tables do not belong in.
+        HmapsearchError: no readable ``reproduce.json``, a ``block`` that is not a word (ASCII
+            letters, digits, ``_``: no look-alikes), or one its tables do not belong in.
     """
     where = Path(folder) / SUMMARY
     try:
@@ -216,7 +216,7 @@ def folder_block(folder: str | Path) -> str:
         raise HmapsearchError(f"{str(where)!r}: expected a JSON object, got "
                               f"{type(meta).__name__}")
     block = meta.get("block", "")
-    if not isinstance(block, str) or (block and not block.isidentifier()):
+    if not isinstance(block, str) or (block and not (block.isascii() and block.isidentifier())):
         raise HmapsearchError(f"{str(where)!r}: block must be the name of a README results "
                               f"block (a word, e.g. 'particles'), got {block!r}")
     tables = meta.get("tables")

@@ -35,9 +35,11 @@ def study_scenario(name: str) -> Scenario:
         HmapsearchError: an unknown table or change.
     """
     from hmapsearch.catalog import shipped
+    from hmapsearch.names import plain_file_name
 
-    table, *changes = name.split("@")
-    path = shipped(table) if "/" in table else paper_scenario(table)
+    table, *changes = name.split("@")  # from a results folder's files: a shipped name only
+    path = (shipped(table) if "/" in table
+            else paper_scenario(table) if plain_file_name(table) else None)
     if path is None or not path.exists():
         raise HmapsearchError(f"unknown scenario {name!r}")
     sc = load_scenario(path)

@@ -42,28 +42,19 @@ def _demo(args: argparse.Namespace) -> int:
 
 def _run(args: argparse.Namespace) -> int:
     from hmapsearch.catalog import resolve
+    from hmapsearch.names import default_out
     from hmapsearch.outputs import check_output_dir
     from hmapsearch.runner import prepare, run_one, summary
 
     sc = prepare(resolve(args.scenario), variant=args.variant, planner=args.planner,
                  converging=args.converging, seed=args.seed)
-    out = Path(args.out) if args.out else _default_out(sc.name, sc.variant_name)
+    out = Path(args.out) if args.out else default_out(sc.name, sc.variant_name)
     check_output_dir(out, "--out")
     setup, result, written = run_one(sc, out, gif=not args.no_gif, index=args.trial)
     print(summary(sc, setup, result, index=args.trial))
     for w in written:
         print(f"wrote {w}")
     return 0
-
-
-def _default_out(name: str, variant: str | None) -> Path:
-    """``out/<scenario>``, and ``out/<scenario>/<variant>`` for a scenario with variants."""
-    import re
-
-    out = Path("out") / name
-    if variant:
-        out = out / (re.sub(r"[^A-Za-z0-9._=-]+", "_", variant).strip("_") or "variant")
-    return out
 
 
 def _mc(args: argparse.Namespace) -> int:
@@ -182,9 +173,16 @@ def _plan(args: argparse.Namespace) -> int:
     from hmapsearch.field.mission import load_mission
     from hmapsearch.field.outputs import write_outputs
     from hmapsearch.field.plan import plan_mission, summary
+    from hmapsearch.names import default_out
+    from hmapsearch.outputs import check_output_dir
 
     require_kml()  # before any work: the outputs need it
-    mission = load_mission(resolve(args.mission, what="mission")) if args.mission else None
+    if args.mission and args.mission_opt:
+        raise HmapsearchError("plan: give the mission once (MISSION or --mission MISSION)")
+    if args.out:
+        check_output_dir(args.out, "--out")
+    given = args.mission or args.mission_opt
+    mission = load_mission(resolve(given, what="mission")) if given else None
     if args.from_dir is not None:
         from hmapsearch.field.replan import replan
 
@@ -198,7 +196,8 @@ def _plan(args: argparse.Namespace) -> int:
         if args.flown is not None or args.not_found_at is not None:
             raise HmapsearchError("--flown and --not-found-at go with --from PREVIOUS_OUTPUT")
         plan = plan_mission(mission)
-    out = Path(args.out) if args.out else Path("out") / f"plan-{plan.mission.name}"
+    out = Path(args.out) if args.out else default_out(f"plan-{plan.mission.name}")
+    check_output_dir(out, "--out")
     print(summary(plan))
     for w in write_outputs(plan, out, replanned_from=args.from_dir):
         print(f"wrote {w}")
@@ -273,6 +272,9 @@ def _demo_and_field_commands(sub) -> None:
                        "(GeoJSON, KML, QGroundControl .plan), success over time, density")
     p.add_argument("mission", nargs="?", help="mission TOML file (or a shipped name); with "
                    "--from, default the previous plan's mission")
+    p.add_argument("--mission", dest="mission_opt", metavar="MISSION",
+                   help="the mission file, as MISSION (with --from: one that names the "
+                   "mission's files where they are now)")
     p.add_argument("--out", help="output folder (default: out/plan-<mission name>)")
     p.add_argument("--from", dest="from_dir", metavar="PREVIOUS",
                    help="re-plan: a previous plan's output folder")
@@ -396,7 +398,8 @@ def main(argv: list[str] | None = None) -> int:
         args = parser.parse_args(argv)
     except KeyboardInterrupt as exc:
         return _interrupted(exc)
-    source = getattr(args, "scenario", None) or getattr(args, "mission", None)
+    source = (getattr(args, "scenario", None) or getattr(args, "mission", None)
+              or getattr(args, "mission_opt", None))
     try:
         with (_stop_signals(), warnings.catch_warnings(), _jitcache.announcing(),
               _jitcache.guard(), consent(getattr(args, "allow_code", False))):

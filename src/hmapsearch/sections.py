@@ -15,6 +15,7 @@ from hmapsearch.density.ftcs import BOUNDARIES, HMAP_MODES
 from hmapsearch.errors import HmapsearchError
 from hmapsearch.guards import planner_error
 from hmapsearch.mapkinds import kind_only, map_kind
+from hmapsearch.names import clean_text
 from hmapsearch.planners.registry import get_planner, import_planners, is_builtin, planner_class
 from hmapsearch.searchmap import StaticTarget
 from hmapsearch.sim.setup import CLOCKS
@@ -435,3 +436,6 @@ class Variant:
     planner: str | None = None
     converging: int | None = None
     set: tuple[tuple[str, Any], ...] = ()
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "name", clean_text(self.name))  # once, for every writer

@@ -130,3 +130,15 @@ def test_reproduce_chart_has_intervals_and_paper_bars_only_beside_its_planners(f
         # each paper bar stands right after our bars that read it
         xs = sorted((b.get_x(), bool(b.get_hatch())) for b in ax.patches if b.get_x() < 1.5)
         assert [h for _, h in xs] == [False, False, True, False, True, False]
+
+
+def test_a_title_with_characters_the_font_lacks_saves_without_a_warning(tmp_path):
+    import warnings
+
+    fig = plot.pyplot().figure()
+    fig.suptitle("plan \U00056dd8\x91")  # a scenario or mission name may hold any character
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        plot.save_figure(fig, tmp_path / "t.png")
+    assert (tmp_path / "t.png").stat().st_size > 0
+    assert [str(w.message) for w in caught] == []

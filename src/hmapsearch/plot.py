@@ -6,6 +6,7 @@ machine without a display (the Agg backend is used).
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -34,7 +35,9 @@ def _road_cmap():
 def save_figure(fig, path: str | Path) -> Path:
     path = Path(path)
     try:
-        with atomic_path(path) as tmp:
+        with atomic_path(path) as tmp, warnings.catch_warnings():
+            # a name in a title may hold characters the font lacks: drawn as boxes, no warning
+            warnings.filterwarnings("ignore", r"Glyph \d+ .* missing from font", UserWarning)
             fig.savefig(tmp, dpi=110, bbox_inches="tight", metadata={"Software": None})
     finally:
         pyplot().close(fig)

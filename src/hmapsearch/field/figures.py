@@ -90,7 +90,9 @@ def success_figure(curves: Sequence[tuple[str, np.ndarray, np.ndarray]], path: s
     for level in (50, 90):
         ax.axhline(level, color="0.6", lw=0.8, ls=":")
     ax.set_ylim(0, 100)
-    ax.set_xlim(0, max(float(m[-1]) for _, m, _ in curves))
+    right = max(float(m[-1]) for _, m, _ in curves)
+    if right > 0:  # a sortie of one step has no time axis to stretch
+        ax.set_xlim(0, right)
     ax.set_xlabel("minutes after launch")
     ax.set_ylabel("probability of success (%)")
     ax.set_title("Probability that the plan has seen the target (model)")

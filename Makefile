@@ -4,7 +4,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: demo demo-geo demo-field keys test bench lint results results-check clean
+.PHONY: demo demo-geo demo-field keys test fuzz bench lint results results-check clean
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -25,6 +25,11 @@ keys: $(STAMP)
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q
+
+# the fuzz suite (tests/fuzz) for FUZZ_MINUTES minutes, random seeds, many examples
+FUZZ_MINUTES ?= 30
+fuzz: $(STAMP)
+	$(BIN)/python tests/fuzz/long_run.py $(FUZZ_MINUTES)
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/run.py

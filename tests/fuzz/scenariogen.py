@@ -85,7 +85,7 @@ def scenario(draw, kinds=("cross", "three_roads", "cross", "three_roads", "array
         data["density"] = {"model": "particles", "particles": draw(st.integers(1, 300))}
     only = kind_only()
     keys = scenario_keys()
-    for key in draw(st.lists(st.sampled_from(keys), max_size=4, unique_by=lambda k: k.dotted)):
+    for key in draw(st.lists(st.sampled_from(keys), max_size=6, unique_by=lambda k: k.dotted)):
         kinds_ok = only.get(key.dotted)
         if kinds_ok and kind not in kinds_ok and draw(st.integers(0, 3)) > 0:
             continue  # mostly keys this kind reads; sometimes one it refuses

@@ -322,5 +322,8 @@ def test_bad_steps_and_scenarios_are_one_line_errors():
         env.reset(seed=-1)
     with pytest.raises(HmapsearchError, match="is not a converging UAV"):
         env.agent_of(1)
+    for bad in (object, "0", 1.5, None):  # not a vehicle index at all: the same one line
+        with pytest.raises(HmapsearchError, match="is not a converging UAV"):
+            env.agent_of(bad)
     with pytest.raises(HmapsearchError, match="variant"):
         SearchEnv(env.setup, variant="ppp/1")

@@ -92,6 +92,8 @@ def test_mission_cases_found_so_far(warm, case, default_out):
 @example(seq=[("reset", None, None), ("step", None)])
 @example(seq=[("reset", True, None)])
 @example(seq=[("reset", 0, None), ("step", {"uav_0": 3, "uav_1": 3, "uav_9": 3})])
+# found here: agent_of(object) was a TypeError
+@example(seq=[("agent_of", object), ("agent_of", "0"), ("agent_of", 1.5)])
 @given(seq=calls())
 def test_env_cases_found_so_far(seq):
     pytest.importorskip("pettingzoo")

@@ -187,8 +187,8 @@ class SearchEnv(ParallelEnv):
     def agent_of(self, vehicle: int) -> str:
         """The agent that flies vehicle ``vehicle`` (a converging one)."""
         try:
-            return self._agent[int(vehicle)]
-        except KeyError:
+            return self._agent[operator.index(vehicle)]
+        except (KeyError, TypeError):  # TypeError: not an integer (a class, a string, 1.5)
             raise HmapsearchError(f"vehicle {vehicle!r} is not a converging UAV; the agents fly "
                                   f"vehicles {sorted(self._agent)}") from None
 

@@ -59,6 +59,10 @@ def _scenario(kind="cross", name="fz", **tables):
 # issue 17 item 2: run wrote out/<name> with the name unsanitised, outside out/
 @example(case=_scenario(name="/../../@ROOT@/x"), command="run-default-out", trials=1)
 @example(case=_scenario(name="../../../escaped"), command="run-default-out", trials=1)
+# found here: an integer where a float is read (pd = 1, pfa = 0, speed = 1) compiled the trial
+# loop again, minutes per process before the first trial
+@example(case=_scenario("cross", vehicles={"pd": 1, "pfa": 0}, target={"speed": 1}),
+         command="mc", trials=1)
 @given(case=scenario(), command=st.just("mc"), trials=st.just(1))
 def test_scenario_cases_found_so_far(warm, case, command, trials):
     check_scenario(case[0], case[1], command, trials)
@@ -78,6 +82,8 @@ def test_scenario_cases_found_so_far(warm, case, command, trials):
 @example(case=_road_mission(name=":ë\U00056dd83f\x91\x9eÎ",
                             uavs={"altitude_m": 5e-324, "footprint_m": 447}),
          default_out=False)
+# found here: uavs.pd = 1 (an integer) compiled the plan's kernels again
+@example(case=_mission(uavs={"pd": 1}), default_out=False)
 @given(case=mission(), default_out=st.just(False))
 def test_mission_cases_found_so_far(warm, case, default_out):
     from test_fuzz_mission import check_mission

@@ -67,7 +67,7 @@ def mission(draw) -> tuple[dict, dict[str, str | bytes]]:
         if key.dotted == "uavs.fov_deg" and draw(st.booleans()):
             table.pop("footprint_m", None)
         table[key.name] = draw(_value(key))
-    extra = draw(st.integers(0, 12))
+    extra = draw(st.integers(0, 20))
     if extra == 0:
         data.setdefault(draw(st.sampled_from(["uavs", "sighting", "nosuch"])), {})["nosuch"] = 1
     elif extra == 1:

@@ -90,7 +90,7 @@ def scenario(draw, kinds=("cross", "three_roads", "cross", "three_roads", "array
         if kinds_ok and kind not in kinds_ok and draw(st.integers(0, 3)) > 0:
             continue  # mostly keys this kind reads; sometimes one it refuses
         data.setdefault(key.section, {})[key.name] = draw(key_value(key, n))
-    extra = draw(st.integers(0, 12))
+    extra = draw(st.integers(0, 20))
     if extra == 0:
         data.setdefault(draw(st.sampled_from(["map", "run", "nosuch"])), {})["nosuch"] = 1
     elif extra == 1:

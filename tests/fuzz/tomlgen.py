@@ -154,6 +154,7 @@ def wrong(key: Key) -> st.SearchStrategy:
 
 
 def mixed(key: Key) -> st.SearchStrategy:
-    """Mostly valid, sometimes an edge or a wrong value."""
-    return st.sampled_from(("valid", "valid", "valid", "edge", "wrong")).flatmap(
+    """Mostly valid (three in four), sometimes an edge or a wrong value: a case changes
+    several keys, and one refused key ends it before the run."""
+    return st.sampled_from(("valid",) * 6 + ("edge", "wrong")).flatmap(
         lambda how: {"valid": valid, "edge": edge, "wrong": wrong}[how](key))

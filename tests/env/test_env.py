@@ -318,6 +318,9 @@ def test_bad_steps_and_scenarios_are_one_line_errors():
     for bad in (7, -1, 2.5, "3"):
         with pytest.raises(HmapsearchError, match=r"must be an integer 0..6"):
             env.step({a: 3, b: bad})
+    for bad in (float("nan"), [("trial", 1)], "trial"):
+        with pytest.raises(HmapsearchError, match="options must be a dict"):
+            env.reset(options=bad)
     with pytest.raises(HmapsearchError, match="seed must be >= 0, got -1"):
         env.reset(seed=-1)
     with pytest.raises(HmapsearchError, match="is not a converging UAV"):

@@ -8,6 +8,8 @@ strategies; these run only the examples.
 
 from __future__ import annotations
 
+import math
+
 import pytest
 from hypothesis import Phase, example, given, settings
 from hypothesis import strategies as st
@@ -98,7 +100,8 @@ def test_mission_cases_found_so_far(warm, case, default_out):
 @example(seq=[("reset", None, None), ("step", None)])
 @example(seq=[("reset", True, None)])
 @example(seq=[("reset", 0, None), ("step", {"uav_0": 3, "uav_1": 3, "uav_9": 3})])
-# found here: agent_of(object) was a TypeError
+# found here: agent_of(object) was a TypeError, and so was reset(options=nan)
+@example(seq=[("reset", 3, math.nan)])
 @example(seq=[("agent_of", object), ("agent_of", "0"), ("agent_of", 1.5)])
 @given(seq=calls())
 def test_env_cases_found_so_far(seq):

@@ -14,6 +14,7 @@ where its planner is asked. Episode ``i`` after ``reset(seed=s)`` is trial
 from __future__ import annotations
 
 import operator
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, ClassVar
@@ -202,6 +203,9 @@ class SearchEnv(ParallelEnv):
             self.root_seed = _index(seed, "seed")
             self._next = 0
         index = self._next
+        if options is not None and not isinstance(options, Mapping):
+            raise HmapsearchError(f"options must be a dict such as {{'trial': 3}}, got "
+                                  f"{options!r}")
         if options and "trial" in options:
             index = _index(options["trial"], "options['trial']")
         self.trial_index, self._next = index, index + 1

@@ -26,8 +26,9 @@ settings.register_profile("default", max_examples=6, deadline=None, derandomize=
                           suppress_health_check=_QUIET, print_blob=True,
                           phases=(Phase.explicit, Phase.reuse, Phase.generate))
 # a round of make fuzz: each test this many cases (then a new round, with a new seed)
-# (no shrinking either: on this project a case costs seconds, shrinking one can take minutes)
-settings.register_profile("long", max_examples=60, deadline=None,
+# (no shrinking either: on this project a case costs seconds, shrinking one can take minutes;
+# no example database: a round replaying the last round's failure first would find only it)
+settings.register_profile("long", max_examples=60, deadline=None, database=None,
                           suppress_health_check=_QUIET, print_blob=True,
                           phases=(Phase.explicit, Phase.reuse, Phase.generate))
 settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "default"))

@@ -6,6 +6,7 @@ machine without a display (the Agg backend is used).
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Sequence
 from pathlib import Path
 

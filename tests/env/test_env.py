@@ -330,6 +330,9 @@ def test_bad_steps_and_scenarios_are_one_line_errors():
     for bad in (None, [3, 3], 3):
         with pytest.raises(HmapsearchError, match=r"actions must be a dict \{agent: action\}"):
             env.step(bad)
+    for bad in (float("nan"), [("trial", 1)], "trial"):
+        with pytest.raises(HmapsearchError, match="options must be a dict"):
+            env.reset(options=bad)
     with pytest.raises(HmapsearchError, match="seed must be >= 0, got -1"):
         env.reset(seed=-1)
     for bad in (True, np.True_, 1.0):
@@ -339,5 +342,8 @@ def test_bad_steps_and_scenarios_are_one_line_errors():
             env.reset(options={"trial": bad})
     with pytest.raises(HmapsearchError, match="is not a converging UAV"):
         env.agent_of(1)
+    for bad in (object, "0", 1.5, None):  # not a vehicle index at all: the same one line
+        with pytest.raises(HmapsearchError, match="is not a converging UAV"):
+            env.agent_of(bad)
     with pytest.raises(HmapsearchError, match="variant"):
         SearchEnv(env.setup, variant="ppp/1")

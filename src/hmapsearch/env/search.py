@@ -191,8 +191,8 @@ class SearchEnv(ParallelEnv):
     def agent_of(self, vehicle: int) -> str:
         """The agent that flies vehicle ``vehicle`` (a converging one)."""
         try:
-            return self._agent[int(vehicle)]
-        except KeyError:
+            return self._agent[operator.index(vehicle)]
+        except (KeyError, TypeError):  # TypeError: not an integer (a class, a string, 1.5)
             raise HmapsearchError(f"vehicle {vehicle!r} is not a converging UAV; the agents fly "
                                   f"vehicles {sorted(self._agent)}") from None
 
@@ -206,6 +206,9 @@ class SearchEnv(ParallelEnv):
             self.root_seed = _index(seed, "seed")
             self._next = 0
         index = self._next
+        if options is not None and not isinstance(options, Mapping):
+            raise HmapsearchError(f"options must be a dict such as {{'trial': 3}}, got "
+                                  f"{options!r}")
         if options and "trial" in options:
             index = _index(options["trial"], "options['trial']")
         self.trial_index, self._next = index, index + 1

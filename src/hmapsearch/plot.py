@@ -33,7 +33,6 @@ def _road_cmap():
 
 
 def save_figure(fig, path: str | Path) -> Path:
-    import warnings
 
     path = Path(path)
     try:

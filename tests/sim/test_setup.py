@@ -42,8 +42,8 @@ def test_integer_spellings_give_the_float_spellings_types(tmp_path, kind, model)
     for spelling in (0, 1):
         sc = _scenario(tmp_path, spelling, kind, density={"model": model})
         setup = build_setup(sc)
-        kinds = (-1, int(compiled_kind(setup.planner)))
-        types.append([numba.typeof(setup.params_for(k)) for k in kinds])
+        assert compiled_kind(setup.planner) is not None
+        types.append([numba.typeof(setup.params_for(c)) for c in (False, True)])
         assert type(setup.speed) is float and type(setup.pd) is float
     assert types[0] == types[1]
 
@@ -54,7 +54,7 @@ def test_a_setup_made_by_hand_is_typed_too(tmp_path):
     setup = build_setup(_scenario(tmp_path, 0, "cross"))
     hand = dataclasses.replace(setup, speed=0, pd=1, pfa=0, footprint=np.int32(1),
                                roads=np.bool_(True), p0=np.asfortranarray(setup.p0))
-    assert numba.typeof(hand.params_for(0)) == numba.typeof(setup.params_for(0))
+    assert numba.typeof(hand.params_for(True)) == numba.typeof(setup.params_for(True))
     assert np.array_equal(hand.p0, setup.p0)
 
 

@@ -230,7 +230,8 @@ def propagate(p: np.ndarray, *, steps: int, dt: float, sigma: float | tuple[floa
         if (s1 - s0) % 2:
             a, b = b, a
     if use_h and scale != 1.0:
-        a *= scale
+        with np.errstate(under="ignore"):  # cells far out of the spread: 0, as one piece gave
+            a *= scale
     return a
 
 

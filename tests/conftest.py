@@ -56,3 +56,28 @@ def engines_agree():
                 np.testing.assert_array_equal(a.target_path, b.target_path)
 
     return check
+
+
+@pytest.fixture
+def mc_on_one_and_two_workers():
+    """``mc_on_one_and_two_workers(scenario, engine=None)``: eight trials of ``mc`` give the
+    same records on one worker and on two (in chunks of 3), and each record is the one
+    ``run_trial`` gives for that trial's seed (on ``engine``, the default one if ``None``)."""
+    from hmapsearch.assemble import build_setup
+    from hmapsearch.experiment import run_experiment
+    from hmapsearch.sim import run_trial, trial_seed
+
+    def rows(r):
+        return [{k: v for k, v in d.items() if k != "seconds"} for d in r.records["default"]]
+
+    def check(sc, engine: str | None = None) -> None:
+        one = rows(run_experiment(sc, trials=8, workers=1, progress=False))
+        two = rows(run_experiment(sc, trials=8, workers=2, progress=False, chunk=3))
+        assert one == two and len(one) == 8
+        setup = build_setup(sc)
+        kw = {} if engine is None else {"engine": engine}
+        for i, row in enumerate(one):
+            want = run_trial(setup, trial_seed(sc.run.seed, i), **kw).record()
+            assert {k: row[k] for k in want} == want
+
+    return check

@@ -18,9 +18,8 @@ from hmapsearch.density.model import (
     look_normalise_accumulate,
     start_grid,
 )
-from hmapsearch.experiment import run_experiment
 from hmapsearch.scenario import Scenario
-from hmapsearch.sim import Trial, run_trial, trial_seed
+from hmapsearch.sim import Trial, trial_seed
 from hmapsearch.vehicle import footprint_bounds
 
 SHARE = 0.25  # the share of the mass spread evenly over the hospitable cells each step
@@ -90,19 +89,8 @@ def test_one_step_by_hand_and_the_shipped_check():
     check_propagator(model)
 
 
-def test_the_model_runs_in_mc_on_one_and_two_workers():
-    sc = _scenario()
-    one = run_experiment(sc, trials=8, workers=1, progress=False)
-    two = run_experiment(sc, trials=8, workers=2, progress=False, chunk=3)
-
-    def rows(r):
-        return [{k: v for k, v in d.items() if k != "seconds"} for d in r.records["default"]]
-
-    assert rows(one) == rows(two) and len(rows(one)) == 8
-    setup = build_setup(sc)
-    for i, row in enumerate(rows(one)):
-        want = run_trial(setup, trial_seed(sc.run.seed, i)).record()
-        assert {k: row[k] for k in want} == want
+def test_the_model_runs_in_mc_on_one_and_two_workers(mc_on_one_and_two_workers):
+    mc_on_one_and_two_workers(_scenario())
 
 
 def test_both_engines_agree_and_the_python_trial_steps_the_model(engines_agree):

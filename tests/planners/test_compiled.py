@@ -12,7 +12,6 @@ from numba import njit
 
 from hmapsearch.assemble import build_setup
 from hmapsearch.checks import check_planner
-from hmapsearch.experiment import run_experiment
 from hmapsearch.planners import Planner, compiled_kind
 from hmapsearch.planners.base import PlannerKernel
 from hmapsearch.planners.compiled import no_state, register_kernel
@@ -65,19 +64,8 @@ def test_the_planner_runs_compiled_and_equals_the_python_loop(engines_agree):
     assert (d[3] < d[0]).all() and (np.diff(d[1:], axis=0) <= 0).all()
 
 
-def test_the_planner_runs_in_mc_on_one_and_two_workers():
-    sc = _scenario()
-    one = run_experiment(sc, trials=8, workers=1, progress=False)
-    two = run_experiment(sc, trials=8, workers=2, progress=False, chunk=3)
-
-    def rows(r):
-        return [{k: v for k, v in d.items() if k != "seconds"} for d in r.records["default"]]
-
-    assert rows(one) == rows(two) and len(rows(one)) == 8
-    setup = build_setup(sc)
-    for i, row in enumerate(rows(one)):
-        want = run_trial(setup, trial_seed(sc.run.seed, i), engine="python").record()
-        assert {k: row[k] for k in want} == want
+def test_the_planner_runs_in_mc_on_one_and_two_workers(mc_on_one_and_two_workers):
+    mc_on_one_and_two_workers(_scenario(), engine="python")
 
 
 def test_a_parameter_class_belongs_to_one_kernel():

@@ -184,6 +184,7 @@ def _plan(args: argparse.Namespace) -> int:
     from hmapsearch.field.plan import plan_mission, summary
 
     require_kml()  # before any work: the outputs need it
+    n_check, check_seed = _check_args(args)
     mission = load_mission(resolve(args.mission, what="mission")) if args.mission else None
     if args.from_dir is not None:
         from hmapsearch.field.replan import replan
@@ -202,7 +203,29 @@ def _plan(args: argparse.Namespace) -> int:
     print(summary(plan))
     for w in write_outputs(plan, out, replanned_from=args.from_dir):
         print(f"wrote {w}")
+    if n_check is not None:
+        from hmapsearch.field.reach import check, check_table
+
+        print(check_table(check(plan, n_check, check_seed), plan.timing.step_s))
     return 0
+
+
+def _check_args(args: argparse.Namespace) -> tuple[int | None, int]:
+    """``--check N`` and ``--check-seed S`` of ``plan``, validated before any work."""
+    from hmapsearch.field.reach import check_count
+
+    if args.check is None:
+        return None, 0
+    if args.from_dir is not None:
+        raise HmapsearchError("--check goes with a plan from a sighting, not a re-plan (--from)")
+    try:
+        seed = int(args.check_seed)
+    except ValueError:
+        seed = -1
+    if seed < 0:
+        raise HmapsearchError(f"--check-seed must be a whole number >= 0, got "
+                              f"{args.check_seed!r}")
+    return check_count(args.check), seed
 
 
 def _demo_field(args: argparse.Namespace) -> int:
@@ -280,6 +303,10 @@ def _demo_and_field_commands(sub) -> None:
                    "flown since, a time per vertex")
     p.add_argument("--not-found-at", metavar="TIME", help="with --from: the target was still "
                    "not found at this ISO 8601 time (or 'now'); the next sortie launches then")
+    p.add_argument("--check", metavar="N", help="simulate N targets of the mission's motion "
+                   "model under the plan: predicted against simulated success per quarter")
+    p.add_argument("--check-seed", metavar="S", default="1",
+                   help="the seed of --check's targets (default 1)")
     p.set_defaults(func=_plan)
 
     p = sub.add_parser("scenarios", help="the shipped scenarios and missions, by name")

@@ -98,9 +98,11 @@ def write_success_csv(path: Path, plan: Plan) -> Path:
     t = plan.timing
     with path.open("w", newline="", encoding="utf-8") as fh:
         w = csv.writer(fh)
-        w.writerow(["step", "seconds", "time", "p_detect_step", "success"])
-        for k, (q, s) in enumerate(zip(plan.q, plan.success, strict=True)):
-            w.writerow([k, f"{k * t.step_s:.3f}", iso(t.at(k)), f"{q:.6g}", f"{s:.6f}"])
+        w.writerow(["step", "seconds", "time", "p_detect_step", "success", "rest_of_world"])
+        rest = plan.rest if plan.rest is not None else [None] * len(plan.q)
+        for k, (q, s, r) in enumerate(zip(plan.q, plan.success, rest, strict=True)):
+            w.writerow([k, f"{k * t.step_s:.3f}", iso(t.at(k)), f"{q:.6g}", f"{s:.6f}",
+                        "" if r is None else f"{r:.6f}"])
     return path
 
 
@@ -113,7 +115,10 @@ def _meta(plan: Plan, files: list[str], replanned_from: str | None) -> dict:
         "target_cells_per_step": list(t.v_cells), "sigma_cells_per_sqrt_step": t.sigma,
         "grid": {"shape": list(fm.shape), "extent": list(fm.tm.extent), "crs": fm.tm.crs},
         "success": {"t50_s": plan.time_to(0.5), "t90_s": plan.time_to(0.9),
-                    "final": float(plan.success[-1])},
+                    "final": float(plan.success[-1]),
+                    "whole_target": plan.rest is not None, "walkers": plan.walkers},
+        "rest_of_world": None if plan.rest is None else {
+            "launch": float(plan.rest[0]), "end": float(plan.rest[-1])},
         "plan_seconds": round(plan.seconds, 3), "replanned_from": replanned_from,
         "notes": list(plan.notes), "files": files,
     }

@@ -27,7 +27,10 @@ with the UAVs' on average. The waypoints' times are the times at that speed alon
 **The probability of success.** With :math:`p_k` the density at step ``k`` (conditioned on all
 earlier looks) and :math:`L_k` the cells looked at, the chance of a detection at step ``k``,
 not before, is :math:`q_k = P_d \sum_{L_k} p_k`, and the plan succeeds by step ``K`` with
-probability :math:`1 - \prod_{k \le K} (1 - q_k)`.
+probability :math:`1 - \prod_{k \le K} (1 - q_k)`. The planner plans on the diffusion; the
+success reported for a plan from a sighting is that of the whole target, from walkers of the
+mission's own motion model, the mass beyond the map kept as a rest-of-world share
+(:mod:`hmapsearch.field.reach`). A re-plan reports the diffusion's curve (on the map).
 """
 
 from __future__ import annotations
@@ -249,6 +252,9 @@ class Plan:
         seconds: Planning time.
         notes: Remarks to show the user.
         flown: Flown tracks of the earlier sortie (grid CRS ``(n, 2)`` arrays), for re-plans.
+        rest: Rest-of-world share at each step given no detection (``None``: the success is
+            conditional on the map, as in a re-plan).
+        walkers: Walkers of the whole-target forecast (0: none).
     """
 
     mission: Mission
@@ -262,6 +268,8 @@ class Plan:
     seconds: float
     notes: tuple[str, ...] = ()
     flown: tuple[np.ndarray, ...] = ()
+    rest: np.ndarray | None = None
+    walkers: int = 0
 
     def time_to(self, level: float) -> float | None:
         """Seconds after launch at which the success reaches ``level`` (``None``: never)."""
@@ -334,9 +342,10 @@ def _reach_note(mission: Mission, fm: FieldMap, t: Timing) -> str | None:
         (t.launch - t.sighting).total_seconds() + t.steps * t.step_s)
     if reach <= edge:
         return None
-    return (f"note: at {mission.target.speed_kmh[1]:g} km/h the target could have reached the "
-            f"map's edge by the end of the sortie ({reach / 1000:.2f} km; the nearest edge is "
-            f"{edge / 1000:.2f} km from the sighting): the plan assumes it is still on the map")
+    return (f"note: the map does not cover the target's reach: at {mission.target.speed_kmh[1]:g}"
+            f" km/h it could be {reach / 1000:.2f} km from the sighting by the end of the sortie,"
+            f" the nearest edge is {edge / 1000:.2f} km away; the mass beyond is counted as rest "
+            "of world")
 
 
 def plan_mission(mission: Mission, *, fmap: FieldMap | None = None,
@@ -379,10 +388,17 @@ def plan_mission(mission: Mission, *, fmap: FieldMap | None = None,
                          f"per step against {t.pace:.3f} planned): the longest route takes "
                          f"{100 * (measured / t.pace - 1):.1f} % longer than the endurance")
     note = _reach_note(mission, fm, t)
-    return Plan(mission=mission, fmap=fm, timing=t, paths=paths, q=tracker.q,
-                success=success_curve(tracker.q), densities=dict(tracker.kept),
+    q, rest, walkers = tracker.q, None, 0
+    if p_launch is None:  # from the sighting: the whole target's forecast
+        from hmapsearch.field.reach import forecast
+
+        fc = forecast(mission, fm, t, paths)
+        q, rest, walkers = fc.q, fc.rest, fc.walkers
+    return Plan(mission=mission, fmap=fm, timing=t, paths=paths, q=q,
+                success=success_curve(q), densities=dict(tracker.kept),
                 p_launch=p0, seconds=time.perf_counter() - t0,
-                notes=tuple(notes) + ((note,) if note else ()), flown=flown)
+                notes=tuple(notes) + ((note,) if note else ()), flown=flown, rest=rest,
+                walkers=walkers)
 
 
 def _sortie(mission: Mission, fm: FieldMap, t: Timing, p0: np.ndarray
@@ -413,6 +429,15 @@ def _minutes(s: float | None) -> str:
     return "not reached" if s is None else f"after {s / 60:.1f} min"
 
 
+def _rest_line(plan: Plan) -> str:
+    if plan.rest is None:
+        return ("whole target: not forecast (a re-plan: the success is conditional on the "
+                "target being on the map)")
+    return (f"whole target: success from {plan.walkers} walkers of the mission's motion model; "
+            f"rest of world (off the map) {100 * plan.rest[0]:.1f} % at launch, "
+            f"{100 * plan.rest[-1]:.1f} % at the end of the sortie given no find")
+
+
 def summary(plan: Plan) -> str:
     """What the plan derived and what it is worth, a few lines."""
     m, t, fm = plan.mission, plan.timing, plan.fmap
@@ -438,6 +463,7 @@ def summary(plan: Plan) -> str:
         f"{m.sighting.sigma_m:g} m",
         f"success: 50 % {_minutes(plan.time_to(0.5))}, 90 % {_minutes(plan.time_to(0.9))}; "
         f"{100 * plan.success[-1]:.1f} % at the end",
+        _rest_line(plan),
         f"planned in {plan.seconds:.2f} s",
     ]
     return "\n".join([*lines, *plan.notes])

@@ -1,0 +1,267 @@
+r"""The whole target: its own motion model, walked off the map as well as on it.
+
+**The forecast [choice].** The plan's success is computed from walkers of the mission's own
+motion model (SPEC §7, :mod:`hmapsearch.target`): a start drawn from the sighting's Gaussian
+(``sigma_m``, on ``H > 0``), a speed uniform in ``target.speed_kmh``, ``road`` or
+``random-heading`` as the mission says, walked over the time since the sighting and the
+sortie. A walker whose next position lies beyond the map's edge has left the map: it is
+counted in the **rest of world** from then on (the data end there; it is not found by a look
+on the map). A look lowers the on-map mass only: walker ``i`` keeps a weight
+:math:`w_i = (1 - P_d)^{n_i}`, ``n_i`` the looks that covered it, and
+
+.. math:: P(\text{found by } k) = 1 - \frac{1}{N}\sum_i w_i(k), \qquad
+          \text{rest of world}(k) = \frac{\sum_{i\ \text{gone}} w_i(k)}{\sum_i w_i(k)},
+
+so the rest-of-world share rises as the looks clear the map. This is the binned particle
+density with Bayes on negative looks, evaluated walker by walker (a look is a set of cells,
+so binning changes nothing).
+
+**The check.** :func:`check` draws ``N`` further walkers from a stated seed, flies the
+planned tracks open-loop over them, and detects a covered walker with probability ``P_d``
+per look: the simulated success, with its binomial standard error.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+from hmapsearch.errors import HmapsearchError
+from hmapsearch.guards import check_work
+from hmapsearch.target import (
+    COS,
+    N_STATE,
+    RANDOM_HEADING,
+    SIN,
+    X,
+    Y,
+    direction_table,
+    directions,
+    motion_code,
+    set_heading,
+    target_step,
+    turn_to,
+    uniform_heading,
+)
+
+#: Walkers of the forecast (chosen by measurement on a tuning seed; see the README).
+FORECAST_WALKERS = 20_000
+#: The forecast's seed (fixed: the same plan gives the same figures).
+FORECAST_SEED = 20_041_219
+#: Draws from the sighting's Gaussian per walker before it starts on the sighting's cell.
+START_TRIES = 100
+
+
+@njit(cache=True, nogil=True)
+def _start_heading(state, h, dirs, speed, motion, rng):  # pragma: no cover - compiled
+    if motion == RANDOM_HEADING:
+        uniform_heading(state, h, speed, rng)
+    elif not turn_to(state, h, dirs, speed, math.nan, rng):
+        set_heading(state, math.nan)
+
+
+@njit(cache=True, nogil=True)
+def _covered(paths, k, x, y, r, ny, nx):  # pragma: no cover - compiled
+    row, col = int(y), int(x)
+    half = r // 2
+    for v in range(paths.shape[1]):
+        pr, pc = paths[k, v, 0], paths[k, v, 1]
+        if (max(pr - half, 0) <= row < min(pr + half + 1, ny)
+                and max(pc - half, 0) <= col < min(pc + half + 1, nx)):
+            return True
+    return False
+
+
+@njit(cache=True, nogil=True)
+def walk(h, dirs, x0, y0, speeds, pre, frac, paths, r, motion, rng, seen, gone):
+    # pragma: no cover - compiled
+    """Walk each walker ``pre`` whole steps and a ``frac`` step before the launch, then one
+    step per sortie step; ``seen[k, i]`` whether a footprint of ``paths`` covers it at sortie
+    step ``k``, ``gone[i]`` the sortie step from which it is off the map (``-1``: never;
+    ``0``: off at launch)."""
+    ny, nx = h.shape
+    steps = paths.shape[0]
+    state = np.empty(N_STATE)
+    for i in range(x0.size):
+        state[X] = x0[i]
+        state[Y] = y0[i]
+        _start_heading(state, h, dirs, speeds[i], motion, rng)
+        gone[i] = -1
+        for k in range(-pre - 1, steps):
+            if k >= 0:
+                if gone[i] < 0:
+                    seen[k, i] = _covered(paths, k, state[X], state[Y], r, ny, nx)
+                if k == steps - 1:
+                    break
+            if gone[i] >= 0:
+                continue
+            sp = speeds[i] * (frac if k == -pre - 1 else 1.0)
+            if sp <= 0.0:
+                continue
+            if state[COS] == state[COS]:  # a heading: leaving the map is leaving
+                xn, yn = state[X] + sp * state[COS], state[Y] + sp * state[SIN]
+                if not (xn >= 0.0 and yn >= 0.0 and xn < nx and yn < ny):
+                    gone[i] = max(k + 1, 0)
+                    continue
+            target_step(state, h, dirs, 0.0, 0.0, 0.0, False, sp, rng, motion)
+
+
+@dataclass(frozen=True, kw_only=True)
+class Walk:
+    """Walkers flown over: ``seen`` ``(steps, n)`` covered by a look, ``gone`` ``(n,)`` the
+    step from which each is off the map (``-1`` never)."""
+
+    seen: np.ndarray
+    gone: np.ndarray
+
+    def off(self, k: int) -> np.ndarray:
+        """Which walkers are off the map at sortie step ``k``."""
+        return (self.gone >= 0) & (self.gone <= k)
+
+
+def _starts(mission, fm, n: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    """``n`` start points from the sighting's Gaussian on ``H > 0`` (cell units)."""
+    col, row = fm.tm.lonlat_to_cell(*mission.sighting.lonlat)
+    sigma0 = max(mission.sighting.sigma_m / fm.cell, 0.5)
+    h = fm.tm.hmap.values
+    ny, nx = h.shape
+    x = np.full(n, float(col))
+    y = np.full(n, float(row))
+    todo = np.arange(n)
+    for _ in range(START_TRIES):
+        if todo.size == 0:
+            break
+        cx = col + sigma0 * rng.standard_normal(todo.size)
+        cy = row + sigma0 * rng.standard_normal(todo.size)
+        inside = (cx >= 0) & (cy >= 0) & (cx < nx) & (cy < ny)
+        ok = np.zeros(todo.size, dtype=bool)
+        ok[inside] = h[cy[inside].astype(int), cx[inside].astype(int)] > 0
+        x[todo[ok]], y[todo[ok]] = cx[ok], cy[ok]
+        todo = todo[~ok]
+    return x, y
+
+
+def walk_targets(mission, fm, t, paths: np.ndarray, n: int,
+                 rng: np.random.Generator) -> Walk:
+    """``n`` walkers of the mission's motion model flown over by ``paths`` (see the module
+    docstring).
+
+    Raises:
+        HmapsearchError: more than :func:`hmapsearch.guards.work_limit` walker steps.
+    """
+    steps = paths.shape[0]
+    e = max(t.elapsed_steps, 0.0)
+    pre = math.floor(e)
+    check_work(n * (pre + 1 + steps), f"the forecast: {n} walkers over {pre + steps} steps",
+               "give a later sighting or a shorter uavs.endurance_min")
+    lo, hi = t.v_cells
+    x0, y0 = _starts(mission, fm, n, rng)
+    speeds = rng.uniform(lo, hi, n) if hi > lo else np.full(n, float(lo))
+    seen = np.zeros((steps, n), dtype=np.bool_)
+    gone = np.empty(n, dtype=np.int64)
+    dirs = direction_table(directions(None))
+    walk(np.ascontiguousarray(fm.tm.hmap.values, dtype=np.float64), dirs, x0, y0, speeds,
+         pre, e - pre, np.ascontiguousarray(paths, dtype=np.int64), 1,
+         motion_code(mission.target.motion), rng, seen, gone)
+    return Walk(seen=seen, gone=gone)
+
+
+@dataclass(frozen=True, kw_only=True)
+class Forecast:
+    """The plan's success for the whole target.
+
+    Attributes:
+        q: Probability of a detection at each step given none before.
+        success: ``P(found by k)`` for the whole target.
+        rest: Rest-of-world share of the density at each step, given no detection so far.
+        walkers: Walkers it was computed from.
+    """
+
+    q: np.ndarray
+    success: np.ndarray
+    rest: np.ndarray
+    walkers: int
+
+
+def forecast(mission, fm, t, paths: np.ndarray, n: int = FORECAST_WALKERS,
+             seed: int = FORECAST_SEED) -> Forecast:
+    """The success curve and rest-of-world share of ``paths`` from ``n`` walkers."""
+    return forecast_of(walk_targets(mission, fm, t, paths, n, np.random.default_rng(seed)),
+                       mission.uavs.pd)
+
+
+def forecast_of(w: Walk, pd: float) -> Forecast:
+    """The :class:`Forecast` of walkers ``w`` under looks of detection probability ``pd``."""
+    steps, n = w.seen.shape
+    weight = np.ones(n)
+    q, success, rest = np.empty(steps), np.empty(steps), np.empty(steps)
+    for k in range(steps):
+        before = weight.sum()
+        looked = w.seen[k]
+        weight[looked] *= 1.0 - pd
+        after = weight.sum()
+        q[k] = 0.0 if before <= 0.0 else 1.0 - after / before
+        success[k] = 1.0 - after / n
+        rest[k] = weight[w.off(k)].sum() / after if after > 0.0 else 0.0
+    return Forecast(q=q, success=success, rest=rest, walkers=n)
+
+
+def quarter_steps(steps: int) -> list[int]:
+    """The steps that end each quarter of the sortie."""
+    return sorted({max(0, math.ceil(f * steps) - 1) for f in (0.25, 0.5, 0.75, 1.0)})
+
+
+@dataclass(frozen=True, kw_only=True)
+class Check:
+    """Predicted against simulated success at the end of each quarter of the sortie."""
+
+    n: int
+    seed: int
+    steps: list[int]
+    predicted: list[float]
+    simulated: list[float]
+    stderr: list[float]
+
+
+def check_count(value, name: str = "--check") -> int:
+    """``value`` as a count of simulated targets (1 to 10^7).
+
+    Raises:
+        HmapsearchError: anything else (the message names ``name`` and the value).
+    """
+    try:
+        n = int(value)
+    except (TypeError, ValueError):
+        n = None
+    if n is None or isinstance(value, bool) or str(n) != str(value).strip() or not (
+            1 <= n <= 10_000_000):
+        raise HmapsearchError(f"{name} must be a whole number of targets from 1 to 10000000, "
+                              f"got {value!r}")
+    return n
+
+
+def check(plan, n: int, seed: int = 0) -> Check:
+    """Simulate ``n`` targets of the mission's motion model under the plan (open loop)."""
+    n = check_count(n)
+    rng = np.random.default_rng(seed)
+    w = walk_targets(plan.mission, plan.fmap, plan.timing, plan.paths, n, rng)
+    hit = w.seen & (rng.random(w.seen.shape) < plan.mission.uavs.pd)
+    found_by = np.logical_or.accumulate(hit, axis=0)
+    ks = quarter_steps(plan.paths.shape[0])
+    sim = [float(found_by[k].mean()) for k in ks]
+    return Check(n=n, seed=seed, steps=ks, predicted=[float(plan.success[k]) for k in ks],
+                 simulated=sim, stderr=[math.sqrt(p * (1 - p) / n) for p in sim])
+
+
+def check_table(c: Check, step_s: float) -> str:
+    """The check's lines: each quarter's predicted and simulated success."""
+    lines = [f"check: {c.n} targets of the mission's motion model (seed {c.seed}), the planned "
+             "tracks flown open-loop"]
+    for k, p, s, se in zip(c.steps, c.predicted, c.simulated, c.stderr, strict=True):
+        lines.append(f"  +{(k + 1) * step_s / 60:6.1f} min: predicted {100 * p:5.1f} %, "
+                     f"simulated {100 * s:5.1f} % +- {100 * se:.1f} (difference "
+                     f"{100 * (p - s):+.1f} points)")
+    return "\n".join(lines)

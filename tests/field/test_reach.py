@@ -1,0 +1,96 @@
+import dataclasses
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from field_helpers import ROAD_E, ROAD_LAT, ROAD_W, road_mission
+
+from hmapsearch.errors import HmapsearchError
+from hmapsearch.field.mission import load_mission
+from hmapsearch.field.plan import plan_mission
+from hmapsearch.field.reach import (
+    Walk,
+    check,
+    check_count,
+    forecast_of,
+    quarter_steps,
+    walk,
+)
+from hmapsearch.target import ROAD, direction_table
+
+
+def test_rest_of_world_bookkeeping_by_hand():
+    # four walkers, pd = 0.5: walker 0 looked at in steps 0 and 1, walker 1 in step 1,
+    # walker 2 leaves the map at step 1, walker 3 is off the map at launch
+    seen = np.array([[True, False, False, False], [True, True, False, False]])
+    fc = forecast_of(Walk(seen=seen, gone=np.array([-1, -1, 1, 0])), 0.5)
+    # step 0: weights 0.5 1 1 1 (sum 3.5); off the map: walker 3
+    # step 1: weights 0.25 0.5 1 1 (sum 2.75); off the map: walkers 2 and 3
+    np.testing.assert_allclose(fc.success, [1 - 3.5 / 4, 1 - 2.75 / 4])
+    np.testing.assert_allclose(fc.q, [0.5 / 4, 0.75 / 3.5])
+    np.testing.assert_allclose(fc.rest, [1 / 3.5, 2 / 2.75])
+    # the look lowered the on-map mass only: unnormalised, the rest of world kept its mass
+    assert fc.rest[1] * 2.75 == pytest.approx(2.0)
+
+
+def test_a_walker_leaves_through_the_edge_and_is_not_seen_after():
+    # a 3 x 5 map, all hospitable; one walker at x = 2.5 driving east (the only direction) at
+    # one cell a step: x = 2.5, 3.5, 4.5 at steps 0-2, then off the map (5.5) from step 3.
+    # A UAV sits on row 1 at columns 3, 3, 4, 4, 4 (footprint one cell).
+    h = np.ones((3, 5))
+    paths = np.array([[[1, 3]], [[1, 3]], [[1, 4]], [[1, 4]], [[1, 4]]], dtype=np.int64)
+    seen = np.zeros((5, 1), dtype=np.bool_)
+    gone = np.empty(1, dtype=np.int64)
+    walk(h, direction_table(np.array([0.0])), np.array([2.5]), np.array([1.5]),
+         np.array([1.0]), 0, 0.0, paths, 1, ROAD, np.random.default_rng(0), seen, gone)
+    assert seen[:, 0].tolist() == [False, True, True, False, False]
+    assert gone.tolist() == [3]
+    fc = forecast_of(Walk(seen=seen, gone=gone), 1.0)
+    np.testing.assert_allclose(fc.success, [0, 1, 1, 1, 1])
+
+
+def test_quarters():
+    assert quarter_steps(8) == [1, 3, 5, 7]
+    assert quarter_steps(1) == [0]
+
+
+def test_check_of_a_static_target_under_the_uav_is_one(tmp_path):
+    # the target stands still at the launch point (sigma 1 m: its cell), pd = 1: found at
+    # step 0 in every simulated trial, and the forecast says the same
+    m = load_mission(road_mission(tmp_path, target="speed_kmh = 0", sighting="minutes_ago = 0",
+                                  uavs=f"launch = [[{(ROAD_W + ROAD_E) / 2}, {ROAD_LAT}]]"))
+    m = dataclasses.replace(m, sighting=dataclasses.replace(m.sighting, sigma_m=1.0))
+    plan = plan_mission(m)
+    c = check(plan, 200, seed=3)
+    assert c.simulated == [1.0] * len(c.steps) and c.stderr == [0.0] * len(c.steps)
+    assert c.predicted == [1.0] * len(c.steps)
+    assert plan.rest is not None and plan.rest[0] == 0.0
+
+
+def test_check_agrees_with_the_forecast_on_the_road(tmp_path):
+    plan = plan_mission(load_mission(road_mission(tmp_path)))
+    c = check(plan, 1000, seed=5)
+    for p, s, se in zip(c.predicted, c.simulated, c.stderr, strict=True):
+        assert abs(p - s) <= 4 * se + 0.01
+
+
+@pytest.mark.parametrize("bad", ["0", "-3", "1.5", "x", "", "10000001", True])
+def test_bad_check_counts(bad):
+    with pytest.raises(HmapsearchError, match="--check must be a whole number"):
+        check_count(bad)
+
+
+@pytest.mark.parametrize(("argv", "expected"), [
+    (["--check", "0"], "--check must be a whole number of targets from 1 to 10000000, got '0'"),
+    (["--check", "many"], "--check must be a whole number"),
+    (["--check", "10", "--check-seed", "-1"], "--check-seed must be a whole number >= 0"),
+])
+def test_bad_check_on_the_command_line_is_one_line(tmp_path, argv, expected):
+    road_mission(tmp_path)
+    proc = subprocess.run([sys.executable, "-m", "hmapsearch.cli", "plan", "mission.toml",
+                           "--out", "out", *argv], cwd=tmp_path, capture_output=True,
+                          text=True, timeout=300)
+    assert proc.returncode == 2, proc.stderr
+    assert proc.stderr.count("\n") == 1 and expected in proc.stderr, proc.stderr
+    assert not (tmp_path / "out").exists()

@@ -80,8 +80,10 @@ def test_success_is_the_bayes_probability_for_a_static_target(tmp_path):
             for r, c in plan.paths[k]:
                 looks[r, c] += 1
             expected.append((p0 * (1.0 - (1.0 - pd) ** looks)).sum())
-        tol = 2e-3 if pd == 1.0 else 1e-9
-        np.testing.assert_allclose(plan.success, expected, atol=tol)
+        # the success is the whole target's forecast from 20 000 walkers drawn from the
+        # sighting's Gaussian (standard error at most 0.0035), the prior here that Gaussian
+        # taken at the cells' centres
+        np.testing.assert_allclose(plan.success, expected, atol=0.015)
 
 
 def test_success_curve_formula():

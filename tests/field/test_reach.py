@@ -15,6 +15,7 @@ from hmapsearch.field.reach import (
     check_count,
     forecast_of,
     quarter_steps,
+    survival,
     walk,
 )
 from hmapsearch.target import ROAD, direction_table
@@ -24,7 +25,7 @@ def test_rest_of_world_bookkeeping_by_hand():
     # four walkers, pd = 0.5: walker 0 looked at in steps 0 and 1, walker 1 in step 1,
     # walker 2 leaves the map at step 1, walker 3 is off the map at launch
     seen = np.array([[True, False, False, False], [True, True, False, False]])
-    fc = forecast_of(Walk(seen=seen, gone=np.array([-1, -1, 1, 0])), 0.5)
+    fc = forecast_of(*survival(Walk(seen=seen, gone=np.array([-1, -1, 1, 0])), 0.5), 4)
     # step 0: weights 0.5 1 1 1 (sum 3.5); off the map: walker 3
     # step 1: weights 0.25 0.5 1 1 (sum 2.75); off the map: walkers 2 and 3
     np.testing.assert_allclose(fc.success, [1 - 3.5 / 4, 1 - 2.75 / 4])
@@ -46,7 +47,7 @@ def test_a_walker_leaves_through_the_edge_and_is_not_seen_after():
          np.array([1.0]), 0, 0.0, paths, 1, ROAD, np.random.default_rng(0), seen, gone)
     assert seen[:, 0].tolist() == [False, True, True, False, False]
     assert gone.tolist() == [3]
-    fc = forecast_of(Walk(seen=seen, gone=gone), 1.0)
+    fc = forecast_of(*survival(Walk(seen=seen, gone=gone), 1.0), 1)
     np.testing.assert_allclose(fc.success, [0, 1, 1, 1, 1])
 
 

@@ -7,6 +7,7 @@ import pytest
 from hmapsearch.cli import main
 from hmapsearch.errors import HmapsearchError
 from hmapsearch.field.example import cut_tracks
+from hmapsearch.field.plan import success_curve
 from hmapsearch.field.replan import replan, replay
 
 
@@ -19,7 +20,7 @@ def test_replaying_the_planned_tracks_gives_the_trials_density(synth_plan):
     eps = 1e-3 * plan.fmap.tm.hmap.c
     p, q = replay(plan.p_launch, looks, plan.fmap, plan.mission, plan.timing.sigma, eps)
     np.testing.assert_allclose(p, plan.densities[k], rtol=1e-9, atol=1e-15)
-    np.testing.assert_allclose(q, plan.q[:k], rtol=1e-9, atol=1e-15)
+    np.testing.assert_allclose(q, plan.q_map[:k], rtol=1e-9, atol=1e-15)
 
 
 def test_replan_from_flown_tracks(synth_plan, tmp_path, capsys):
@@ -43,7 +44,8 @@ def test_replan_from_flown_tracks(synth_plan, tmp_path, capsys):
     assert again.p_launch.sum() == pytest.approx(1.0)
     assert "would have found the target with probability" in again.notes[0]
     p_flown = float(again.notes[0].split("probability ")[1].split(" %")[0]) / 100
-    assert p_flown == pytest.approx(plan.success[n4 - 1], abs=0.05)
+    # the re-plan's figure is the diffusion's (on the map), as the plan's own q_map
+    assert p_flown == pytest.approx(success_curve(plan.q_map)[n4 - 1], abs=0.05)
     # the command line writes the next sortie and names where it came from
     out2 = tmp_path / "next"
     assert main(["plan", "--from", str(out), "--flown", str(flown), "--not-found-at", nf,

@@ -255,6 +255,7 @@ class Plan:
         rest: Rest-of-world share at each step given no detection (``None``: the success is
             conditional on the map, as in a re-plan).
         walkers: Walkers of the whole-target forecast (0: none).
+        q_map: The diffusion's ``q`` (on the map, renormalised): the planner's own figure.
     """
 
     mission: Mission
@@ -270,6 +271,7 @@ class Plan:
     flown: tuple[np.ndarray, ...] = ()
     rest: np.ndarray | None = None
     walkers: int = 0
+    q_map: np.ndarray | None = None
 
     def time_to(self, level: float) -> float | None:
         """Seconds after launch at which the success reaches ``level`` (``None``: never)."""
@@ -398,7 +400,7 @@ def plan_mission(mission: Mission, *, fmap: FieldMap | None = None,
                 success=success_curve(q), densities=dict(tracker.kept),
                 p_launch=p0, seconds=time.perf_counter() - t0,
                 notes=tuple(notes) + ((note,) if note else ()), flown=flown, rest=rest,
-                walkers=walkers)
+                walkers=walkers, q_map=tracker.q)
 
 
 def _sortie(mission: Mission, fm: FieldMap, t: Timing, p0: np.ndarray

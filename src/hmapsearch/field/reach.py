@@ -49,6 +49,8 @@ from hmapsearch.target import (
 
 #: Walkers of the forecast (chosen by measurement on a tuning seed; see the README).
 FORECAST_WALKERS = 20_000
+#: Walkers walked at a time (memory ``steps x CHUNK`` booleans; signals seen between chunks).
+CHUNK = 4096
 #: The forecast's seed (fixed: the same plan gives the same figures).
 FORECAST_SEED = 20_041_219
 #: Draws from the sighting's Gaussian per walker before it starts on the sighting's cell.
@@ -144,8 +146,8 @@ def _starts(mission, fm, n: int, rng: np.random.Generator) -> tuple[np.ndarray, 
     return x, y
 
 
-def walk_targets(mission, fm, t, paths: np.ndarray, n: int,
-                 rng: np.random.Generator) -> Walk:
+def walk_targets(mission, fm, t, paths: np.ndarray, n: int, rng: np.random.Generator,
+                 total: int | None = None) -> Walk:
     """``n`` walkers of the mission's motion model flown over by ``paths`` (see the module
     docstring).
 
@@ -155,7 +157,8 @@ def walk_targets(mission, fm, t, paths: np.ndarray, n: int,
     steps = paths.shape[0]
     e = max(t.elapsed_steps, 0.0)
     pre = math.floor(e)
-    check_work(n * (pre + 1 + steps), f"the forecast: {n} walkers over {pre + steps} steps",
+    many = n if total is None else total
+    check_work(many * (pre + 1 + steps), f"{many} walkers over {pre + steps} steps",
                "give a later sighting or a shorter uavs.endurance_min")
     lo, hi = t.v_cells
     x0, y0 = _starts(mission, fm, n, rng)
@@ -188,25 +191,39 @@ class Forecast:
 
 def forecast(mission, fm, t, paths: np.ndarray, n: int = FORECAST_WALKERS,
              seed: int = FORECAST_SEED) -> Forecast:
-    """The success curve and rest-of-world share of ``paths`` from ``n`` walkers."""
-    return forecast_of(walk_targets(mission, fm, t, paths, n, np.random.default_rng(seed)),
-                       mission.uavs.pd)
+    """The success curve and rest-of-world share of ``paths`` from ``n`` walkers, walked
+    :data:`CHUNK` at a time (the sums add up; memory stays ``steps x CHUNK``)."""
+    rng = np.random.default_rng(seed)
+    steps = paths.shape[0]
+    kept, off = np.zeros(steps), np.zeros(steps)
+    for a in range(0, n, CHUNK):
+        w = walk_targets(mission, fm, t, paths, min(CHUNK, n - a), rng, total=n)
+        k_, o_ = survival(w, mission.uavs.pd)
+        kept += k_
+        off += o_
+    return forecast_of(kept, off, n)
 
 
-def forecast_of(w: Walk, pd: float) -> Forecast:
-    """The :class:`Forecast` of walkers ``w`` under looks of detection probability ``pd``."""
+def survival(w: Walk, pd: float) -> tuple[np.ndarray, np.ndarray]:
+    """Per step, the summed weight of the walkers ``w`` not found (Bayes with negative looks
+    of detection probability ``pd``), and that of those among them off the map."""
     steps, n = w.seen.shape
     weight = np.ones(n)
-    q, success, rest = np.empty(steps), np.empty(steps), np.empty(steps)
+    kept, off = np.empty(steps), np.empty(steps)
     for k in range(steps):
-        before = weight.sum()
-        looked = w.seen[k]
-        weight[looked] *= 1.0 - pd
-        after = weight.sum()
-        q[k] = 0.0 if before <= 0.0 else 1.0 - after / before
-        success[k] = 1.0 - after / n
-        rest[k] = weight[w.off(k)].sum() / after if after > 0.0 else 0.0
-    return Forecast(q=q, success=success, rest=rest, walkers=n)
+        weight[w.seen[k]] *= 1.0 - pd
+        kept[k] = weight.sum()
+        off[k] = weight[w.off(k)].sum()
+    return kept, off
+
+
+def forecast_of(kept: np.ndarray, off: np.ndarray, n: int) -> Forecast:
+    """The :class:`Forecast` of ``n`` walkers from their :func:`survival` sums."""
+    before = np.r_[float(n), kept[:-1]]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        q = np.where(before > 0, 1.0 - kept / before, 0.0)
+        rest = np.where(kept > 0, off / kept, 0.0)
+    return Forecast(q=q, success=1.0 - kept / n, rest=rest, walkers=n)
 
 
 def quarter_steps(steps: int) -> list[int]:
@@ -244,14 +261,18 @@ def check_count(value, name: str = "--check") -> int:
 
 
 def check(plan, n: int, seed: int = 0) -> Check:
-    """Simulate ``n`` targets of the mission's motion model under the plan (open loop)."""
+    """Simulate ``n`` targets of the mission's motion model under the plan (open loop),
+    :data:`CHUNK` at a time from one generator of ``seed``."""
     n = check_count(n)
     rng = np.random.default_rng(seed)
-    w = walk_targets(plan.mission, plan.fmap, plan.timing, plan.paths, n, rng)
-    hit = w.seen & (rng.random(w.seen.shape) < plan.mission.uavs.pd)
-    found_by = np.logical_or.accumulate(hit, axis=0)
     ks = quarter_steps(plan.paths.shape[0])
-    sim = [float(found_by[k].mean()) for k in ks]
+    found = np.zeros(len(ks))
+    for a in range(0, n, CHUNK):
+        w = walk_targets(plan.mission, plan.fmap, plan.timing, plan.paths, min(CHUNK, n - a),
+                         rng, total=n)
+        hit = w.seen & (rng.random(w.seen.shape) < plan.mission.uavs.pd)
+        found += np.logical_or.accumulate(hit, axis=0)[ks].sum(axis=1)
+    sim = [float(f / n) for f in found]
     return Check(n=n, seed=seed, steps=ks, predicted=[float(plan.success[k]) for k in ks],
                  simulated=sim, stderr=[math.sqrt(p * (1 - p) / n) for p in sim])
 

@@ -23,16 +23,16 @@ from hmapsearch.target import ROAD, direction_table
 
 def test_rest_of_world_bookkeeping_by_hand():
     # four walkers, pd = 0.5: walker 0 looked at in steps 0 and 1, walker 1 in step 1,
-    # walker 2 leaves the map at step 1, walker 3 is off the map at launch
-    seen = np.array([[True, False, False, False], [True, True, False, False]])
+    # walker 2 looked at in step 0 and off the map from step 1, walker 3 off the map at launch
+    seen = np.array([[True, False, True, False], [True, True, False, False]])
     fc = forecast_of(*survival(Walk(seen=seen, gone=np.array([-1, -1, 1, 0])), 0.5), 4)
-    # step 0: weights 0.5 1 1 1 (sum 3.5); off the map: walker 3
-    # step 1: weights 0.25 0.5 1 1 (sum 2.75); off the map: walkers 2 and 3
-    np.testing.assert_allclose(fc.success, [1 - 3.5 / 4, 1 - 2.75 / 4])
-    np.testing.assert_allclose(fc.q, [0.5 / 4, 0.75 / 3.5])
-    np.testing.assert_allclose(fc.rest, [1 / 3.5, 2 / 2.75])
-    # the look lowered the on-map mass only: unnormalised, the rest of world kept its mass
-    assert fc.rest[1] * 2.75 == pytest.approx(2.0)
+    # step 0: weights 0.5 1 0.5 1 (sum 3); off the map: walker 3 (1)
+    # step 1: weights 0.25 0.5 0.5 1 (sum 2.25); off the map: walkers 2 and 3 (1.5)
+    np.testing.assert_allclose(fc.success, [1 - 3 / 4, 1 - 2.25 / 4])
+    np.testing.assert_allclose(fc.q, [1 - 3 / 4, 1 - 2.25 / 3])
+    np.testing.assert_allclose(fc.rest, [1 / 3, 1.5 / 2.25])
+    # the look at step 1 lowered the on-map mass only: the rest of world kept its 1.5 and
+    # its share rose when renormalised
 
 
 def test_a_walker_leaves_through_the_edge_and_is_not_seen_after():

@@ -241,6 +241,7 @@ class Check:
     predicted: list[float]
     simulated: list[float]
     stderr: list[float]
+    on_map: list[float] | None = None
 
 
 def check_count(value, name: str = "--check") -> int:
@@ -273,16 +274,24 @@ def check(plan, n: int, seed: int = 0) -> Check:
         hit = w.seen & (rng.random(w.seen.shape) < plan.mission.uavs.pd)
         found += np.logical_or.accumulate(hit, axis=0)[ks].sum(axis=1)
     sim = [float(f / n) for f in found]
+    on_map = None
+    if plan.q_map is not None:
+        s = 1.0 - np.cumprod(1.0 - plan.q_map)
+        on_map = [float(s[k]) for k in ks]
     return Check(n=n, seed=seed, steps=ks, predicted=[float(plan.success[k]) for k in ks],
-                 simulated=sim, stderr=[math.sqrt(p * (1 - p) / n) for p in sim])
+                 simulated=sim, stderr=[math.sqrt(p * (1 - p) / n) for p in sim],
+                 on_map=on_map)
 
 
 def check_table(c: Check, step_s: float) -> str:
     """The check's lines: each quarter's predicted and simulated success."""
     lines = [f"check: {c.n} targets of the mission's motion model (seed {c.seed}), the planned "
              "tracks flown open-loop"]
-    for k, p, s, se in zip(c.steps, c.predicted, c.simulated, c.stderr, strict=True):
+    on_map = c.on_map or [None] * len(c.steps)
+    for k, p, s, se, d in zip(c.steps, c.predicted, c.simulated, c.stderr, on_map,
+                              strict=True):
         lines.append(f"  +{(k + 1) * step_s / 60:6.1f} min: predicted {100 * p:5.1f} %, "
                      f"simulated {100 * s:5.1f} % +- {100 * se:.1f} (difference "
-                     f"{100 * (p - s):+.1f} points)")
+                     f"{100 * (p - s):+.1f} points)"
+                     + ("" if d is None else f"; the diffusion on the map {100 * d:5.1f} %"))
     return "\n".join(lines)

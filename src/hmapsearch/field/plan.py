@@ -336,7 +336,7 @@ def plan_setup(mission: Mission, fm: FieldMap, t: Timing, p0: np.ndarray) -> Tri
     return dataclasses.replace(setup, p0=np.ascontiguousarray(p0), target_present=False)
 
 
-def _reach_note(mission: Mission, fm: FieldMap, t: Timing) -> str | None:
+def _reach_note(mission: Mission, fm: FieldMap, t: Timing, whole: bool) -> str | None:
     col, row = fm.tm.lonlat_to_cell(*mission.sighting.lonlat)
     ny, nx = fm.shape
     edge = min(col, row, nx - col, ny - row) * fm.cell
@@ -346,8 +346,9 @@ def _reach_note(mission: Mission, fm: FieldMap, t: Timing) -> str | None:
         return None
     return (f"note: the map does not cover the target's reach: at {mission.target.speed_kmh[1]:g}"
             f" km/h it could be {reach / 1000:.2f} km from the sighting by the end of the sortie,"
-            f" the nearest edge is {edge / 1000:.2f} km away; the mass beyond is counted as rest "
-            "of world")
+            f" the nearest edge is {edge / 1000:.2f} km away; "
+            + ("the mass beyond is counted as rest of world" if whole else
+               "this re-plan's figures assume it is still on the map"))
 
 
 def plan_mission(mission: Mission, *, fmap: FieldMap | None = None,
@@ -389,7 +390,7 @@ def plan_mission(mission: Mission, *, fmap: FieldMap | None = None,
         notes = (*notes, f"note: the routes' pace did not settle ({measured:.3f} footprints "
                          f"per step against {t.pace:.3f} planned): the longest route takes "
                          f"{100 * (measured / t.pace - 1):.1f} % longer than the endurance")
-    note = _reach_note(mission, fm, t)
+    note = _reach_note(mission, fm, t, p_launch is None)
     q, rest, walkers = tracker.q, None, 0
     if p_launch is None:  # from the sighting: the whole target's forecast
         from hmapsearch.field.reach import forecast

@@ -47,7 +47,10 @@ from hmapsearch.target import (
     uniform_heading,
 )
 
-#: Walkers of the forecast (chosen by measurement on a tuning seed; see the README).
+#: Walkers of the forecast, chosen on tuning seeds 7-12 (not the checks' seeds): against
+#: 200 000 walkers, the worst quarter of five forecasts was off by 2.2 / 1.3 / 0.8 / 0.4 points
+#: with 2 000 / 5 000 / 10 000 / 20 000 walkers on the demo-field mission, and within 0.6 points
+#: from 5 000 walkers up on that mission flown for 120 minutes (0.7 to 5 s a forecast at 20 000).
 FORECAST_WALKERS = 20_000
 #: Walkers walked at a time (memory ``steps x CHUNK`` booleans; signals seen between chunks).
 CHUNK = 4096

@@ -122,7 +122,16 @@ def _density_model(sc: Scenario, dirs: np.ndarray, junction: tuple[float, float]
                    roads: bool) -> DensityModel:
     """The scenario's density model: the diffusion of ``density.hmap_mode``, or a particle
     cloud whose road drivers see the road network as the true target does."""
-    d = sc.density
+    return _model_of(sc.density, dirs, junction, jrad, roads)
+
+
+def _model_of(d, dirs, junction, jrad, roads) -> DensityModel:
+    if d.model == "mixture":
+        from hmapsearch.density.mixture import Mixture
+
+        parts = d.component_configs()
+        return Mixture([_model_of(c, dirs, junction, jrad, roads) for _, c in parts],
+                       [w for w, _ in parts])
     if d.model == "particles":
         return ParticleCloud(d.particle_model(), dirs=dirs, junction=junction, jrad=jrad,
                              roads=roads)

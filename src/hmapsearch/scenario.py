@@ -92,6 +92,8 @@ class Scenario:
                 del d["planner"][key]
         if d["target"]["motion"] == "road":  # the motion before there was a choice: likewise
             del d["target"]["motion"]
+        if not d["density"]["components"]:  # absent when unset: digests of older ones stay
+            del d["density"]["components"]
         if d["density"]["model"] == "diffusion":  # the diffusion reads no particle key
             for key in ("model", *PARTICLE_KEYS):
                 del d["density"][key]
@@ -187,7 +189,7 @@ def digest(scenario: Scenario, purpose: str) -> str:
     elif purpose == "pairing":
         payload, separators = scenario.to_dict(), None
         payload.pop("planner", None)
-        for key in ("model", *PARTICLE_KEYS):  # present for the particle density only
+        for key in ("model", "components", *PARTICLE_KEYS):  # present for the particles only
             payload["density"].pop(key, None)
     else:
         raise ValueError(f"digest purpose must be one of {', '.join(PURPOSES)}, got {purpose!r}")
@@ -258,6 +260,12 @@ def _convert(section: str, key: str, value: Any) -> Any:
         return pair(value, name)
     if section == "density" and key == "last_known":
         return None if value is None else pair(value, name)
+    if section == "density" and key == "components":
+        def table(v: Any, n: str) -> tuple:
+            if not isinstance(v, (dict, tuple)):
+                raise HmapsearchError(f"{n} must be a table, got {v!r}")
+            return tuple(sorted((k, _convert("density", k, x)) for k, x in dict(v).items()))
+        return _tuple_of(value, name, table)
     if section == "map" and key == "angles":
         return _tuple_of(value, name, number)
     if section == "map" and key in ("last_known_lonlat", "last_known_xy"):

@@ -21,7 +21,11 @@ from hmapsearch.sim.setup import CLOCKS
 from hmapsearch.target import MOTIONS as TARGET_MOTIONS
 from hmapsearch.validate import boolean, choice, integer, number, pair
 
-DENSITY_MODELS = ("diffusion", "particles")
+DENSITY_MODELS = ("diffusion", "particles", "mixture")
+#: The keys of a ``[[density.components]]`` table of a mixture: its model, its prior weight
+#: and that model's own keys (a diffusion component uses the scenario's ``density.sigma``,
+#: ``dt`` and ``eps_rel``).
+COMPONENT_KEYS = ("model", "weight", "hmap_mode")
 #: The ``density.*`` keys of the particle model (:class:`ParticleModel`'s fields).
 PARTICLE_KEYS = ("particles", "motion", "speed", "turn_prob", "road_share", "ess", "resampler",
                  "regulariser", "jitter", "speed_jitter", "reseed_below", "reseed_from",
@@ -116,7 +120,11 @@ class DensityConfig:
         model: ``diffusion`` (the Fokker-Planck density of ``hmap_mode``), ``particles``
             (a cloud of hypothetical targets that move by a motion model; the keys below), or
             the name of a registered density model of your own
-            (:class:`hmapsearch.density.model.DensityModel`).
+            (:class:`hmapsearch.density.model.DensityModel`), or ``mixture`` (a weighted
+            sum of the models of ``components``: :mod:`hmapsearch.density.mixture`).
+        components: ``mixture``: the ``[[density.components]]`` tables, each a model
+            (``diffusion`` or ``particles``) with its prior ``weight`` and its own keys
+            (``hmap_mode`` or the particle keys); none: :data:`DEFAULT_COMPONENTS`.
         particles: ``particles``: the number of particles ``N`` (the default chosen by
             ``scenarios/particles/count.toml``).
         motion: ``particles``: their motion, ``road``, ``random-heading`` or ``mixed``.
@@ -163,6 +171,20 @@ class DensityConfig:
     reseed_below: float = _PARTICLE_DEFAULTS.reseed_below
     reseed_from: str = _PARTICLE_DEFAULTS.reseed_from
     predict_particles: int = _PARTICLE_DEFAULTS.predict_particles
+    components: tuple[tuple[tuple[str, Any], ...], ...] = ()
+
+    def component_configs(self) -> list[tuple[float, DensityConfig]]:
+        """``(weight, settings)`` of each component of a mixture (the default ones when the
+        scenario lists none)."""
+        from dataclasses import replace
+
+        out = []
+        for table in self.components or DEFAULT_COMPONENTS:
+            keys = dict(table)
+            weight = keys.pop("weight", 1.0)
+            out.append((weight, replace(self, model=keys.pop("model", "diffusion"),
+                                        components=(), **keys)))
+        return out
 
     def particle_model(self) -> ParticleModel:
         """The particle density's settings (validated)."""
@@ -183,6 +205,43 @@ class DensityConfig:
 
             choice(self.model, "density.model", (*DENSITY_MODELS, *registered_models()))
         self.particle_model()
+        for i, table in enumerate(self.components):
+            _check_component(self, i, table)
+
+
+def _check_component(d: DensityConfig, i: int, table: Any) -> None:
+    """One ``[[density.components]]`` table, its errors naming ``density.components[i]``."""
+    from dataclasses import replace
+
+    name = f"density.components[{i}]"
+    if not isinstance(table, (dict, tuple)):
+        raise HmapsearchError(f"{name} must be a table, got {table!r}")
+    keys = dict(table)
+    known = (*COMPONENT_KEYS, *PARTICLE_KEYS)
+    for key in keys:
+        if key not in known:
+            raise HmapsearchError(f"{name}: unknown key {key!r}; known: {', '.join(known)}")
+    if "weight" in keys:
+        number(keys["weight"], f"{name}.weight", lo=0, lo_open=True)
+    choice(keys.get("model", "diffusion"), f"{name}.model", ("diffusion", "particles"))
+    rest = {k: v for k, v in keys.items() if k != "weight"}
+    try:
+        replace(d, components=(), **rest)
+    except HmapsearchError as exc:
+        raise HmapsearchError(str(exc).replace("density.", f"{name}.", 1)) from None
+
+
+#: The mixture's components when the scenario lists none: road drivers and random-heading
+#: walkers as particles (the cell regulariser, re-seeded on the looks, the planners reading
+#: 1000 of each) and the paper's diffusion as the "unknown motion" hypothesis.
+DEFAULT_COMPONENTS: tuple[tuple[tuple[str, Any], ...], ...] = tuple(
+    tuple(sorted(t.items())) for t in (
+        {"model": "particles", "motion": "road", "particles": 2000, "regulariser": "cell",
+         "reseed_from": "looks", "predict_particles": 1000, "weight": 0.4},
+        {"model": "particles", "motion": "random-heading", "particles": 2000,
+         "regulariser": "cell", "reseed_from": "looks", "predict_particles": 1000,
+         "weight": 0.4},
+        {"model": "diffusion", "weight": 0.2}))
 
 
 @dataclass(frozen=True, kw_only=True, slots=True)

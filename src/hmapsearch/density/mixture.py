@@ -1,0 +1,266 @@
+r"""A multiple-model density (``density.model = "mixture"``): a weighted sum of density
+models, each advanced by its own stepper, the weights updated by Bayes from the looks.
+
+A mixture of components ``m_1 .. m_n`` with prior weights ``w_i`` is built as a chain of
+two-component nodes, ``(m_1, (m_2, (... m_n)))``: a node's parameters
+(:data:`MixtureParams`) hold its first component's parameters and the rest's (another node's
+or the last component's), and its compiled ``advance`` and ``predict`` call the generic
+:func:`hmapsearch.density.model.advance` and :func:`~hmapsearch.density.model.predict` on
+both, so that Numba specialises each node on its components' parameter types (a chain of
+Bayes updates on two hypotheses is the Bayes update on all ``n``).
+
+Each step every component takes the step's looks as it does alone. A node's weight ``w`` of
+its first component is then updated by Bayes from the probability each side gave to "not
+found yet" by the step's looks, :math:`w' = w\,q_a / (w\,q_a + (1 - w)\,q_b)`:
+
+- a particle cloud looks at the particles where they are before they move:
+  :math:`q = 1 - P_d \sum_{\text{looked}} p(k)`;
+- a diffusion multiplies the looked-at cells of its moved density by ``ε / H`` (eq. 13):
+  :math:`q` is the mass the looks left, read from the normalised ``p(k+1)`` as
+  :math:`1 / (1 + \sum_{\text{looked}} p(k+1)\,(H / ε - 1))`;
+- a node: its own :math:`w\,q_a + (1 - w)\,q_b`.
+
+The mixture's density is ``w p_a + (1 - w) p_b`` (the components' posteriors are normalised,
+so this is the posterior of the mixture); its search map follows eq. 12 with ``Mv = H``, the
+looks being in the posterior already (as for the particles). A component that loses all its
+mass gets weight 0 and is not advanced again.
+"""
+
+from __future__ import annotations
+
+from collections import namedtuple
+
+import numpy as np
+from numba import njit
+from numba.core import errors
+from numba.extending import overload
+
+from hmapsearch.density.diffusion import BarrierParams, MultiplyParams
+from hmapsearch.density.model import (
+    DensityModel,
+    Stepper,
+    advance,
+    look_normalise_accumulate,
+    predict,
+    start_density,
+)
+from hmapsearch.density.particle_model import ParticleParams
+
+#: A node's parameters: its first component's ``a`` and the rest's ``b``, the prior weight
+#: ``wa`` of ``a``, the map ``h`` and ``cinv = 1 / c`` (the search map).
+MixtureParams = namedtuple("MixtureParams", ["a", "b", "wa", "h", "cinv"])
+#: A node's state: the grid (``buf``, ``cur``, no counters in ``stats``), its components'
+#: states ``a`` and ``b``, ``w`` the weight of ``a`` now, ``q`` the node's "not found"
+#: probability of the last step's looks, ``alive`` whether each side still has mass,
+#: ``msm`` the components' scratch search map.
+MixtureState = namedtuple("MixtureState",
+                          ["buf", "cur", "stats", "a", "b", "w", "q", "alive", "msm"])
+
+_BEFORE = (ParticleParams,)  # looks on the density before it moves
+_AFTER = (MultiplyParams, BarrierParams)  # looks (eq. 13) on the moved density
+
+
+def looks_before(dp, ds, sensed, nsensed):
+    """The "not found" probability of a model that looks before it moves (1 for others)."""
+    raise NotImplementedError  # compiled only
+
+
+def looks_after(dp, ds, sensed, nsensed, before):
+    """The "not found" probability of the step just advanced (``before`` from
+    :func:`looks_before`)."""
+    raise NotImplementedError  # compiled only
+
+
+def _kind(dp) -> type:
+    cls = getattr(dp, "instance_class", None)
+    if cls in _BEFORE or cls in _AFTER or cls is MixtureParams:
+        return cls
+    raise errors.TypingError(f"a mixture component cannot be {dp}: its looks' probability of "
+                             "no find is known for the particles and the diffusions")
+
+
+@overload(looks_before, jit_options={"nogil": True})
+def _looks_before(dp, ds, sensed, nsensed):
+    if _kind(dp) in _BEFORE:
+        def impl(dp, ds, sensed, nsensed):  # pragma: no cover - compiled
+            p = ds.buf[ds.cur[0]]
+            seen = 0.0
+            for q in range(nsensed):
+                seen += p[sensed[q, 0], sensed[q, 1]]
+            return max(1.0 - dp.pd * seen, 0.0)
+        return impl
+
+    def one(dp, ds, sensed, nsensed):  # pragma: no cover - compiled
+        return 1.0
+    return one
+
+
+@overload(looks_after, jit_options={"nogil": True})
+def _looks_after(dp, ds, sensed, nsensed, before):
+    kind = _kind(dp)
+    if kind in _AFTER:
+        def impl(dp, ds, sensed, nsensed, before):  # pragma: no cover - compiled
+            p = ds.buf[ds.cur[0]]
+            s = 1.0
+            for q in range(nsensed):
+                i, j = sensed[q, 0], sensed[q, 1]
+                hv = dp.h[i, j]
+                if hv > dp.eps:
+                    s += p[i, j] * (hv / dp.eps - 1.0)
+            return 1.0 / s
+        return impl
+    if kind is MixtureParams:
+        def node(dp, ds, sensed, nsensed, before):  # pragma: no cover - compiled
+            return ds.q[0]
+        return node
+
+    def same(dp, ds, sensed, nsensed, before):  # pragma: no cover - compiled
+        return before
+    return same
+
+
+@njit(cache=True, nogil=True)
+def _blend(w, pa, pb, out):  # pragma: no cover - compiled
+    """``out = w pa + (1 - w) pb``; one side only when the other has weight 0."""
+    ny, nx = out.shape
+    if w == 1.0:
+        out[:] = pa
+    elif w == 0.0:
+        out[:] = pb
+    else:
+        for i in range(ny):
+            for j in range(nx):
+                out[i, j] = w * pa[i, j] + (1.0 - w) * pb[i, j]
+
+
+@njit(cache=True, nogil=True)
+def start_mixture(dp, p0, rng):  # pragma: no cover - compiled
+    """Both sides started from ``p0`` (``a`` first, then ``b``: their draws in that order)."""
+    ny, nx = p0.shape
+    a = start_density(dp.a, p0, rng)
+    b = start_density(dp.b, p0, rng)
+    ds = MixtureState(np.zeros((2, ny, nx)), np.zeros(1, dtype=np.int64),
+                      np.zeros(0, dtype=np.int64), a, b, np.full(1, dp.wa), np.ones(1),
+                      np.ones(2, dtype=np.bool_), np.zeros((ny, nx)))
+    _blend(dp.wa, a.buf[a.cur[0]], b.buf[b.cur[0]], ds.buf[0])
+    return ds
+
+
+@njit(cache=True, nogil=True)
+def advance_mixture(dp, ds, sensed, nsensed, msm, rng):  # pragma: no cover - compiled
+    """Each live side's step, the Bayes update of the weight, the blend and eq. 12."""
+    qa = 0.0
+    qb = 0.0
+    if ds.alive[0]:
+        pre = looks_before(dp.a, ds.a, sensed, nsensed)
+        ds.alive[0] = advance(dp.a, ds.a, sensed, nsensed, ds.msm, rng)
+        if ds.alive[0]:
+            qa = looks_after(dp.a, ds.a, sensed, nsensed, pre)
+    if ds.alive[1]:
+        pre = looks_before(dp.b, ds.b, sensed, nsensed)
+        ds.alive[1] = advance(dp.b, ds.b, sensed, nsensed, ds.msm, rng)
+        if ds.alive[1]:
+            qb = looks_after(dp.b, ds.b, sensed, nsensed, pre)
+    w = ds.w[0]
+    za = w * qa
+    z = za + (1.0 - w) * qb
+    ds.q[0] = z
+    if not z > 0.0:
+        return False
+    w = za / z
+    ds.w[0] = w
+    cur = 1 - ds.cur[0]
+    ds.cur[0] = cur
+    _blend(w, ds.a.buf[ds.a.cur[0]], ds.b.buf[ds.b.cur[0]], ds.buf[cur])
+    return look_normalise_accumulate(ds.buf[cur], 1.0, dp.h, np.inf, dp.cinv, sensed, nsensed,
+                                     msm)
+
+
+@njit(cache=True, nogil=True)
+def predict_mixture(dp, ds, horizon, out, rng):  # pragma: no cover - compiled
+    """Each live side's prediction, blended with the weight now."""
+    w = ds.w[0]
+    if w > 0.0:
+        predict(dp.a, ds.a, horizon, out, rng)
+    if w < 1.0:
+        tmp = np.empty((horizon, out.shape[1], out.shape[2]))
+        predict(dp.b, ds.b, horizon, tmp, rng)
+        for k in range(horizon):
+            _blend(w, out[k], tmp[k], out[k])
+
+
+class Mixture(DensityModel):
+    """A weighted sum of density models (see the module docstring).
+
+    Args:
+        components: The component models.
+        weights: Their prior weights (at least 0, not all 0; normalised here). A component
+            of weight 0 keeps weight 0: the mixture is then the others'.
+    """
+
+    name = "mixture"
+
+    def __init__(self, components, weights) -> None:
+        from hmapsearch.errors import HmapsearchError
+
+        self.components = tuple(components)
+        w = np.asarray(weights, dtype=np.float64)
+        if not self.components or w.shape != (len(self.components),) or not (
+                np.all(np.isfinite(w)) and np.all(w >= 0) and w.sum() > 0):
+            raise HmapsearchError(f"a mixture needs weights >= 0, not all 0, got "
+                                  f"{list(w)!r}")
+        self.weights = w / w.sum()
+
+    def params(self, h, **context):
+        """A chain of nodes over the components' own parameters (one component: its own)."""
+        h = np.ascontiguousarray(h, dtype=np.float64)
+        parts = [m.bundle(h, **context) for m in self.components]
+        dp = parts[-1]
+        rest = self.weights[-1]
+        for i in range(len(parts) - 2, -1, -1):
+            rest += self.weights[i]
+            wa = float(self.weights[i] / rest) if rest > 0 else 1.0
+            dp = MixtureParams(parts[i], dp, wa, h,
+                               1.0 / float(context["c"]))
+        return dp
+
+    def bundle(self, h, **context):
+        dp = self.params(h, **context)
+        if isinstance(dp, MixtureParams):
+            from hmapsearch.density.model import register_stepper
+
+            register_stepper(MixtureParams, self.stepper())
+        return dp
+
+    def stepper(self) -> Stepper:
+        if len(self.components) == 1:
+            return self.components[0].stepper()
+        return Stepper(start_mixture, advance_mixture, predict_mixture)
+
+    def component_weights(self, ds) -> np.ndarray:
+        """The components' weights now, from a trial's state (the priors' order)."""
+        out = []
+        rest = 1.0
+        while isinstance(ds, MixtureState):
+            w = float(ds.w[0])
+            out.append(rest * w)
+            rest *= 1.0 - w
+            ds = ds.b
+        out.append(rest)
+        return np.array(out)
+
+    def cloud(self, ds):
+        """The first particle component's cloud (``None`` if none has one)."""
+        node = ds
+        for m in self.components:
+            sub = node.a if isinstance(node, MixtureState) else node
+            got = m.cloud(sub)
+            if got is not None:
+                return got
+            if not isinstance(node, MixtureState):
+                break
+            node = node.b
+        return None
+
+    def __repr__(self) -> str:
+        return f"Mixture({list(self.components)!r}, weights={list(self.weights)!r})"

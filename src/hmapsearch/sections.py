@@ -205,6 +205,9 @@ class DensityConfig:
 
             choice(self.model, "density.model", (*DENSITY_MODELS, *registered_models()))
         self.particle_model()
+        if len(self.components) > 8:  # hmapsearch.density.mixture.MAX_COMPONENTS
+            raise HmapsearchError(f"density.components: at most 8 components, got "
+                                  f"{len(self.components)}")
         for i, table in enumerate(self.components):
             _check_component(self, i, table)
 

@@ -88,7 +88,7 @@ def test_the_mixture_runs_in_mc_on_one_and_two_workers_and_both_engines(engines_
     engines_agree(setup, 3, target_path=True)
     t = Trial(setup, trial_seed(1, 0), engine="python")
     t.run()
-    w = t.setup.model.component_weights(t._S.ds)
+    w = t.weights
     assert w.shape == (3,) and abs(w.sum() - 1) < 1e-12
 
 

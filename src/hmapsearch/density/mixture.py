@@ -3,11 +3,12 @@ models, each advanced by its own stepper, the weights updated by Bayes from the 
 
 A mixture of components ``m_1 .. m_n`` with prior weights ``w_i`` is built as a chain of
 two-component nodes, ``(m_1, (m_2, (... m_n)))``: a node's parameters
-(:data:`MixtureParams`) hold its first component's parameters and the rest's (another node's
-or the last component's), and its compiled ``advance`` and ``predict`` call the generic
-:func:`hmapsearch.density.model.advance` and :func:`~hmapsearch.density.model.predict` on
-both, so that Numba specialises each node on its components' parameter types (a chain of
-Bayes updates on two hypotheses is the Bayes update on all ``n``).
+(``MixtureParams<level>``, fields :data:`PARAM_FIELDS`) hold its first component's
+parameters and the rest's (another node's or the last component's), and its compiled
+``advance`` and ``predict`` call the generic :func:`hmapsearch.density.model.advance` and
+:func:`~hmapsearch.density.model.predict` on both, so that Numba specialises each node on
+its components' parameter types (a chain of Bayes updates on two hypotheses is the Bayes
+update on all ``n``).
 
 Each step every component takes the step's looks as it does alone. A node's weight ``w`` of
 its first component is then updated by Bayes from the probability each side gave to "not
@@ -23,7 +24,7 @@ found yet" by the step's looks, :math:`w' = w\,q_a / (w\,q_a + (1 - w)\,q_b)`:
 The mixture's density is ``w p_a + (1 - w) p_b`` (the components' posteriors are normalised,
 so this is the posterior of the mixture); its search map follows eq. 12 with ``Mv = H``, the
 looks being in the posterior already (as for the particles). A component that loses all its
-mass gets weight 0 and is not advanced again.
+mass gets weight 0 and is not advanced again. At most :data:`MAX_COMPONENTS` components.
 """
 
 from __future__ import annotations
@@ -46,16 +47,16 @@ from hmapsearch.density.model import (
 )
 from hmapsearch.density.particle_model import ParticleParams
 
+#: The most components a mixture takes (a chain of ``MAX_COMPONENTS - 1`` nodes).
+MAX_COMPONENTS = 8
 #: A node's parameters: its first component's ``a`` and the rest's ``b``, the prior weight
 #: ``wa`` of ``a``, the map ``h`` and ``cinv = 1 / c`` (the search map).
-MixtureParams = namedtuple("MixtureParams", ["a", "b", "wa", "h", "cinv"])
+PARAM_FIELDS = ("a", "b", "wa", "h", "cinv")
 #: A node's state: the grid (``buf``, ``cur``, no counters in ``stats``), its components'
 #: states ``a`` and ``b``, ``w`` the weight of ``a`` now, ``q`` the node's "not found"
 #: probability of the last step's looks, ``alive`` whether each side still has mass,
 #: ``msm`` the components' scratch search map.
-MixtureState = namedtuple("MixtureState",
-                          ["buf", "cur", "stats", "a", "b", "w", "q", "alive", "msm"])
-
+STATE_FIELDS = ("buf", "cur", "stats", "a", "b", "w", "q", "alive", "msm")
 _BEFORE = (ParticleParams,)  # looks on the density before it moves
 _AFTER = (MultiplyParams, BarrierParams)  # looks (eq. 13) on the moved density
 
@@ -73,7 +74,7 @@ def looks_after(dp, ds, sensed, nsensed, before):
 
 def _kind(dp) -> type:
     cls = getattr(dp, "instance_class", None)
-    if cls in _BEFORE or cls in _AFTER or cls is MixtureParams:
+    if cls in _BEFORE or cls in _AFTER or cls in NODE_PARAMS:
         return cls
     raise errors.TypingError(f"a mixture component cannot be {dp}: its looks' probability of "
                              "no find is known for the particles and the diffusions")
@@ -109,7 +110,7 @@ def _looks_after(dp, ds, sensed, nsensed, before):
                     s += p[i, j] * (hv / dp.eps - 1.0)
             return 1.0 / s
         return impl
-    if kind is MixtureParams:
+    if kind in NODE_PARAMS:
         def node(dp, ds, sensed, nsensed, before):  # pragma: no cover - compiled
             return ds.q[0]
         return node
@@ -133,34 +134,69 @@ def _blend(w, pa, pb, out):  # pragma: no cover - compiled
                 out[i, j] = w * pa[i, j] + (1.0 - w) * pb[i, j]
 
 
-@njit(cache=True, nogil=True)
-def start_mixture(dp, p0, rng):  # pragma: no cover - compiled
-    """Both sides started from ``p0`` (``a`` first, then ``b``: their draws in that order)."""
-    ny, nx = p0.shape
-    a = start_density(dp.a, p0, rng)
-    b = start_density(dp.b, p0, rng)
-    ds = MixtureState(np.zeros((2, ny, nx)), np.zeros(1, dtype=np.int64),
-                      np.zeros(0, dtype=np.int64), a, b, np.full(1, dp.wa), np.ones(1),
-                      np.ones(2, dtype=np.bool_), np.zeros((ny, nx)))
-    _blend(dp.wa, a.buf[a.cur[0]], b.buf[b.cur[0]], ds.buf[0])
-    return ds
+def _node(level: int):
+    """The parameter and state classes and the stepper of the nodes at ``level`` of the chain.
 
+    Each level has functions of its own (a node's ``advance`` calls the next level's through
+    the generic :func:`~hmapsearch.density.model.advance`): a compiled function that called
+    itself with other argument types would be a type recursion, which Numba's cache does not
+    link. They are compiled per process, not cached.
+    """
+    params = namedtuple(f"MixtureParams{level}", PARAM_FIELDS)
+    state = namedtuple(f"MixtureState{level}", STATE_FIELDS)
+    for cls in (params, state):
+        cls.__module__ = __name__
+        globals()[cls.__name__] = cls
 
-@njit(cache=True, nogil=True)
-def advance_mixture(dp, ds, sensed, nsensed, msm, rng):  # pragma: no cover - compiled
-    """Each live side's step, the Bayes update of the weight, the blend and eq. 12."""
-    qa = 0.0
-    qb = 0.0
-    if ds.alive[0]:
-        pre = looks_before(dp.a, ds.a, sensed, nsensed)
-        ds.alive[0] = advance(dp.a, ds.a, sensed, nsensed, ds.msm, rng)
+    @njit(nogil=True)
+    def start(dp, p0, rng):  # pragma: no cover - compiled
+        """Both sides started from ``p0`` (``a`` first, then ``b``: their draws in that
+        order)."""
+        ny, nx = p0.shape
+        a = start_density(dp.a, p0, rng)
+        b = start_density(dp.b, p0, rng)
+        ds = state(np.zeros((2, ny, nx)), np.zeros(1, dtype=np.int64),
+                   np.zeros(0, dtype=np.int64), a, b, np.full(1, dp.wa), np.ones(1),
+                   np.ones(2, dtype=np.bool_), np.zeros((ny, nx)))
+        _blend(dp.wa, a.buf[a.cur[0]], b.buf[b.cur[0]], ds.buf[0])
+        return ds
+
+    @njit(nogil=True)
+    def step(dp, ds, sensed, nsensed, msm, rng):  # pragma: no cover - compiled
+        """Each live side's step, the Bayes update of the weight, the blend and eq. 12."""
+        qa = 0.0
+        qb = 0.0
         if ds.alive[0]:
-            qa = looks_after(dp.a, ds.a, sensed, nsensed, pre)
-    if ds.alive[1]:
-        pre = looks_before(dp.b, ds.b, sensed, nsensed)
-        ds.alive[1] = advance(dp.b, ds.b, sensed, nsensed, ds.msm, rng)
+            pre = looks_before(dp.a, ds.a, sensed, nsensed)
+            ds.alive[0] = advance(dp.a, ds.a, sensed, nsensed, ds.msm, rng)
+            if ds.alive[0]:
+                qa = looks_after(dp.a, ds.a, sensed, nsensed, pre)
         if ds.alive[1]:
-            qb = looks_after(dp.b, ds.b, sensed, nsensed, pre)
+            pre = looks_before(dp.b, ds.b, sensed, nsensed)
+            ds.alive[1] = advance(dp.b, ds.b, sensed, nsensed, ds.msm, rng)
+            if ds.alive[1]:
+                qb = looks_after(dp.b, ds.b, sensed, nsensed, pre)
+        return _update(dp, ds, qa, qb, sensed, nsensed, msm)
+
+    @njit(nogil=True)
+    def ahead(dp, ds, horizon, out, rng):  # pragma: no cover - compiled
+        """Each side's prediction (those of weight > 0), blended with the weight now."""
+        w = ds.w[0]
+        if w > 0.0:
+            predict(dp.a, ds.a, horizon, out, rng)
+        if w < 1.0:
+            tmp = np.empty((horizon, out.shape[1], out.shape[2]))
+            predict(dp.b, ds.b, horizon, tmp, rng)
+            for k in range(horizon):
+                _blend(w, out[k], tmp[k], out[k])
+
+    return params, state, Stepper(start, step, ahead)
+
+
+@njit(cache=True, nogil=True)
+def _update(dp, ds, qa, qb, sensed, nsensed, msm):  # pragma: no cover - compiled
+    """The Bayes update of a node's weight from its sides' "not found" probabilities, the
+    blend into the node's other buffer and eq. 12 (``Mv = H``). False when no mass is left."""
     w = ds.w[0]
     za = w * qa
     z = za + (1.0 - w) * qb
@@ -176,17 +212,9 @@ def advance_mixture(dp, ds, sensed, nsensed, msm, rng):  # pragma: no cover - co
                                      msm)
 
 
-@njit(cache=True, nogil=True)
-def predict_mixture(dp, ds, horizon, out, rng):  # pragma: no cover - compiled
-    """Each live side's prediction, blended with the weight now."""
-    w = ds.w[0]
-    if w > 0.0:
-        predict(dp.a, ds.a, horizon, out, rng)
-    if w < 1.0:
-        tmp = np.empty((horizon, out.shape[1], out.shape[2]))
-        predict(dp.b, ds.b, horizon, tmp, rng)
-        for k in range(horizon):
-            _blend(w, out[k], tmp[k], out[k])
+_LEVELS = [_node(level) for level in range(MAX_COMPONENTS - 1)]
+NODE_PARAMS = tuple(p for p, _, _ in _LEVELS)
+NODE_STATES = tuple(s for _, s, _ in _LEVELS)
 
 
 class Mixture(DensityModel):
@@ -205,10 +233,11 @@ class Mixture(DensityModel):
 
         self.components = tuple(components)
         w = np.asarray(weights, dtype=np.float64)
-        if not self.components or w.shape != (len(self.components),) or not (
+        n = len(self.components)
+        if not 0 < n <= MAX_COMPONENTS or w.shape != (n,) or not (
                 np.all(np.isfinite(w)) and np.all(w >= 0) and w.sum() > 0):
-            raise HmapsearchError(f"a mixture needs weights >= 0, not all 0, got "
-                                  f"{list(w)!r}")
+            raise HmapsearchError(f"a mixture needs 1 to {MAX_COMPONENTS} components with "
+                                  f"weights >= 0, not all 0, got {list(w)!r}")
         self.weights = w / w.sum()
 
     def params(self, h, **context):
@@ -220,28 +249,27 @@ class Mixture(DensityModel):
         for i in range(len(parts) - 2, -1, -1):
             rest += self.weights[i]
             wa = float(self.weights[i] / rest) if rest > 0 else 1.0
-            dp = MixtureParams(parts[i], dp, wa, h,
-                               1.0 / float(context["c"]))
+            dp = NODE_PARAMS[i](parts[i], dp, wa, h, 1.0 / float(context["c"]))
         return dp
 
     def bundle(self, h, **context):
-        dp = self.params(h, **context)
-        if isinstance(dp, MixtureParams):
-            from hmapsearch.density.model import register_stepper
+        from hmapsearch.density.model import register_stepper
 
-            register_stepper(MixtureParams, self.stepper())
+        dp = self.params(h, **context)
+        for params, _, stepper in _LEVELS[:len(self.components) - 1]:
+            register_stepper(params, stepper)
         return dp
 
     def stepper(self) -> Stepper:
         if len(self.components) == 1:
             return self.components[0].stepper()
-        return Stepper(start_mixture, advance_mixture, predict_mixture)
+        return _LEVELS[0][2]
 
     def component_weights(self, ds) -> np.ndarray:
         """The components' weights now, from a trial's state (the priors' order)."""
         out = []
         rest = 1.0
-        while isinstance(ds, MixtureState):
+        while isinstance(ds, NODE_STATES):
             w = float(ds.w[0])
             out.append(rest * w)
             rest *= 1.0 - w
@@ -253,11 +281,11 @@ class Mixture(DensityModel):
         """The first particle component's cloud (``None`` if none has one)."""
         node = ds
         for m in self.components:
-            sub = node.a if isinstance(node, MixtureState) else node
+            sub = node.a if isinstance(node, NODE_STATES) else node
             got = m.cloud(sub)
             if got is not None:
                 return got
-            if not isinstance(node, MixtureState):
+            if not isinstance(node, NODE_STATES):
                 break
             node = node.b
         return None

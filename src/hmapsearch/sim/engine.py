@@ -108,6 +108,12 @@ class Trial:
         return self.setup.model.cloud(self._S.ds)
 
     @property
+    def weights(self) -> np.ndarray | None:
+        """A mixture density's component weights now (``None`` for another model)."""
+        get = getattr(self.setup.model, "component_weights", None)
+        return None if get is None else get(self._S.ds)
+
+    @property
     def search_map(self) -> np.ndarray:
         return _readonly(self._S.msm)
 

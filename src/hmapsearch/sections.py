@@ -7,7 +7,7 @@ values belong to the modules that implement them (density, planners, sim, target
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 from hmapsearch.density.cloud import ParticleModel
@@ -183,8 +183,6 @@ class DensityConfig:
     def component_configs(self) -> list[tuple[float, DensityConfig]]:
         """``(weight, settings)`` of each component of a mixture (the default ones when the
         scenario lists none)."""
-        from dataclasses import replace
-
         out = []
         for table in self.components or DEFAULT_COMPONENTS:
             keys = dict(table)
@@ -221,8 +219,6 @@ class DensityConfig:
 
 def _check_component(d: DensityConfig, i: int, table: Any) -> None:
     """One ``[[density.components]]`` table, its errors naming ``density.components[i]``."""
-    from dataclasses import replace
-
     name = f"density.components[{i}]"
     if not isinstance(table, (dict, tuple)):
         raise HmapsearchError(f"{name} must be a table, got {table!r}")

@@ -90,7 +90,30 @@ def dem_cell_m(path: Path) -> float:
     return max(dx, dy)
 
 
-def _from_layers(path: Path, cell: float) -> FieldMap:
+def reach_box(mission: Mission) -> tuple[float, float, float, float]:
+    """The ``(lon_min, lat_min, lon_max, lat_max)`` box a map of the mission needs: every
+    point the target can reach by the end of the sortie (its top speed for the time since
+    the sighting plus the endurance, beyond three sigma of the sighting) and every launch
+    point, with a footprint (and 2 %) to spare."""
+    seen, launch = mission.times()
+    u = mission.uavs
+    r = (mission.target.speed_kmh[1] / 3.6 * ((launch - seen).total_seconds()
+                                             + u.endurance_min * 60.0)
+         + 3.0 * mission.sighting.sigma_m + u.footprint) * 1.02
+    lon, lat = mission.sighting.lonlat
+    dlat = r / 110_540.0
+    dlon = r / (111_320.0 * max(math.cos(math.radians(lat)), 1e-6))
+    pad_lat = u.footprint / 110_540.0
+    pad_lon = u.footprint / (111_320.0 * max(math.cos(math.radians(lat)), 1e-6))
+    lons = [lon - dlon, lon + dlon, *(p[0] - pad_lon for p in u.launch),
+            *(p[0] + pad_lon for p in u.launch)]
+    lats = [lat - dlat, lat + dlat, *(p[1] - pad_lat for p in u.launch),
+            *(p[1] + pad_lat for p in u.launch)]
+    return (max(min(lons), -180.0), max(min(lats), -90.0), min(max(lons), 180.0),
+            min(max(lats), 90.0))
+
+
+def _from_layers(path: Path, cell: float, clip=None) -> FieldMap:
     from hmapsearch.terrain.build import build_terrain
     from hmapsearch.terrain.config import load_layers
 
@@ -106,7 +129,7 @@ def _from_layers(path: Path, cell: float) -> FieldMap:
                     f"the DEM ({dem.name}: {res:.1f} m); the map cannot be finer than its "
                     "elevation data: give a larger footprint or a finer DEM")
     cfg = dataclasses.replace(cfg, grid=dataclasses.replace(cfg.grid, cell=float(cell)))
-    tm = build_terrain(cfg)
+    tm = build_terrain(cfg, clip)
     return FieldMap(tm=tm, roads=tm.factors.get("roads", np.zeros(tm.shape)) > 0, dem=dem,
                     source=f"layers {path.name}")
 
@@ -136,14 +159,16 @@ def _from_scenario(name: str, mission: Mission, cell: float) -> FieldMap:
     sc = load_scenario(path).resolve()
     layers = map_kind(sc.map.kind).layers(sc.map, sc.base_dir)
     if layers is not None:
-        return _from_layers(layers, cell)
+        return _from_layers(layers, cell, reach_box(mission))
     h = build_map(sc)
     return FieldMap(tm=_placed(h, mission.map.origin_lonlat, cell), roads=h.values > 0,
                     dem=None, source=f"{sc.map.kind} map of {path.stem}")
 
 
 def field_map(mission: Mission) -> FieldMap:
-    """The map of a mission, one cell a footprint; cut to the roads for ``motion = "road"``.
+    """The map of a mission, one cell a footprint, no larger than the target can reach by
+    the end of the sortie (:func:`reach_box`, where the data extend that far); cut to the
+    roads for ``motion = "road"``.
 
     Raises:
         HmapsearchError: bad layers, a footprint finer than the DEM, no road for a road target.
@@ -153,7 +178,7 @@ def field_map(mission: Mission) -> FieldMap:
     require_geo("hmapsearch plan")
     cell = mission.uavs.footprint
     if mission.map.layers is not None:
-        fm = _from_layers(mission.path(mission.map.layers), cell)
+        fm = _from_layers(mission.path(mission.map.layers), cell, reach_box(mission))
     else:
         fm = _from_scenario(mission.map.scenario, mission, cell)
     if mission.target.motion == "road":

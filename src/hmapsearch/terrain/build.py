@@ -254,7 +254,7 @@ def _layer_bounds(cfg: LayersConfig, loaded: dict) -> list[tuple[str, Path, tupl
     return out
 
 
-def _make_grid(cfg: LayersConfig, loaded: dict):
+def _make_grid(cfg: LayersConfig, loaded: dict, clip=None):
     from rasterio.transform import from_origin
 
     bounds = _layer_bounds(cfg, loaded)
@@ -278,6 +278,11 @@ def _make_grid(cfg: LayersConfig, loaded: dict):
         e = _bounds_in(first[2], first[3], crs_obj)
         m = cfg.grid.margin
         extent = (e[0] - m, e[1] - m, e[2] + m, e[3] + m)
+    if clip is not None:  # a (lon, lat) box the map need not exceed (a target's reach)
+        c = _bounds_in(clip, "EPSG:4326", crs_obj)
+        if _overlap(c, extent):
+            extent = (max(extent[0], c[0]), max(extent[1], c[1]), min(extent[2], c[2]),
+                      min(extent[3], c[3]))
     for what, path, b, bcrs in bounds:
         if not _overlap(_bounds_in(b, bcrs, crs_obj), extent):
             raise HmapsearchError(f"{what}.file {str(path)!r} does not overlap the grid's extent "
@@ -387,8 +392,9 @@ def _water_layer(gdf, crs, transform, shape) -> np.ndarray:
 
 
 # ---------------------------------------------------------------------------- build
-def build_terrain(cfg: LayersConfig) -> TerrainMap:
-    """Build the hospitability map of a layers configuration (see :mod:`.config`).
+def build_terrain(cfg: LayersConfig, clip=None) -> TerrainMap:
+    """Build the hospitability map of a layers configuration (see :mod:`.config`), over
+    the grid's extent, cut to the ``(lon_min, lat_min, lon_max, lat_max)`` box ``clip``.
 
     Raises:
         HmapsearchError: a file that is missing, not a raster or vector, without a CRS, or
@@ -411,7 +417,7 @@ def build_terrain(cfg: LayersConfig) -> TerrainMap:
         w = read_vector(cfg.path(cfg.water.file), "water")
         if w is not None:
             loaded["water"] = ("vector", w)
-    crs, transform, extent, shape = _make_grid(cfg, loaded)
+    crs, transform, extent, shape = _make_grid(cfg, loaded, clip)
     factors: dict[str, np.ndarray] = {}
     off = np.full(shape, cfg.offroad_scale if cfg.offroad else 0.0)
     if "dem" in loaded:

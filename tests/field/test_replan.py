@@ -1,5 +1,7 @@
+import dataclasses
 import json
 import math
+from datetime import UTC, datetime, timedelta
 from pathlib import Path
 
 import numpy as np
@@ -9,6 +11,7 @@ from hmapsearch.cli import main
 from hmapsearch.errors import HmapsearchError
 from hmapsearch.field.example import cut_tracks
 from hmapsearch.field.plan import success_curve
+from hmapsearch.field.reach import forecast, history_paths
 from hmapsearch.field.replan import replan, replay
 
 
@@ -173,3 +176,52 @@ def test_a_moved_plan_folder_replans_and_a_missing_file_names_mission(tmp_path, 
     assert main(["plan", "--mission", str(moved / "mission.toml"), "--from", str(alone), *args,
                  "--out", str(tmp_path / "again")]) == 0
     assert (tmp_path / "again" / "plan.json").is_file()
+
+
+def test_flown_looks_condition_the_walkers_as_the_plans_own_looks(synth_plan):
+    # tracks that sit on the planned cells at the planned step times, flown for the whole
+    # sortie: the walkers they would have found are exactly the plan's success at its end
+    # (within the Monte Carlo error of 20 000 walkers: the longer walk draws other walkers)
+    plan, _ = synth_plan
+    t, fm = plan.timing, plan.fmap
+    times = t.launch.timestamp() + np.arange(t.steps) * t.step_s
+    tracks = [(times, np.c_[fm.tm.extent[0] + (plan.paths[:, v, 1] + 0.5) * fm.cell,
+                            fm.tm.extent[1] + (plan.paths[:, v, 0] + 0.5) * fm.cell])
+              for v in range(plan.paths.shape[1])]
+    nxt = dataclasses.replace(t, launch=t.launch + timedelta(seconds=t.steps * t.step_s))
+    nxt_paths = plan.paths[::-1][:5]  # the way back: its first looks where the last ones were
+    tw, allp, lead = history_paths(tracks, fm, nxt, nxt_paths)
+    assert lead == t.steps and tw.launch == t.launch
+    np.testing.assert_array_equal(allp[:lead, :2], plan.paths)
+    assert (allp[:lead, 2:] < 0).all() and (allp[lead:, :2] == nxt_paths).all()
+    fc = forecast(plan.mission, fm, tw, allp, lead=lead)
+    assert fc.flown == pytest.approx(plan.success[-1], abs=0.015)
+    # and the re-plan's curve is the same walkers' curve given no find in the lead steps
+    s = forecast(plan.mission, fm, tw, allp).success
+    assert fc.flown == pytest.approx(s[lead - 1], abs=1e-12)
+    np.testing.assert_allclose(fc.success, (s[lead:] - s[lead - 1]) / (1 - s[lead - 1]),
+                               atol=1e-12)
+    assert fc.success[0] > 0.001  # the first look of the way back finds some
+
+
+def test_a_replan_counts_the_whole_target_given_the_flown_tracks(synth_plan, tmp_path):
+    # the planned tracks as written (their times those of the flown legs, straight legs faster
+    # than diagonal ones), re-planned at the end of the sortie: the walkers they would have
+    # found are close to the plan's success (the looks a step off the plan's here and there)
+    plan, out = synth_plan
+    t = plan.timing
+    end = t.launch.timestamp() + t.steps * t.step_s
+    nf = datetime.fromtimestamp(end, UTC).strftime("%Y-%m-%dT%H:%M:%SZ")
+    again = replan(out, out / "tracks.geojson", nf)
+    assert again.rest is not None and again.walkers > 0
+    assert abs(again.lead - t.steps) <= 1
+    line = next(n for n in again.notes if n.startswith("whole target: the flown tracks"))
+    flown = float(line.split("probability ")[1].split(" %")[0]) / 100
+    assert flown == pytest.approx(plan.success[-1], abs=0.1)
+    # the re-plan's own success is that of the walkers left, and --check simulates the same
+    from hmapsearch.field.reach import check
+
+    c = check(again, 4000, seed=3)
+    for p, s, se in zip(c.predicted, c.simulated, c.stderr, strict=True):
+        assert abs(p - s) < 4 * se + 0.01
+    assert c.n < 4000  # only the targets the flown tracks did not find

@@ -30,7 +30,8 @@ not before, is :math:`q_k = P_d \sum_{L_k} p_k`, and the plan succeeds by step `
 probability :math:`1 - \prod_{k \le K} (1 - q_k)`. The planner plans on the diffusion; the
 success reported for a plan from a sighting is that of the whole target, from walkers of the
 mission's own motion model, the mass beyond the map kept as a rest-of-world share
-(:mod:`hmapsearch.field.reach`). A re-plan reports the diffusion's curve (on the map).
+(:mod:`hmapsearch.field.reach`); a re-plan's, from those walkers that the flown tracks did
+not find.
 """
 
 from __future__ import annotations
@@ -253,9 +254,11 @@ class Plan:
         notes: Remarks to show the user.
         flown: Flown tracks of the earlier sortie (grid CRS ``(n, 2)`` arrays), for re-plans.
         rest: Rest-of-world share at each step given no detection (``None``: the success is
-            conditional on the map, as in a re-plan).
+            conditional on the map).
         walkers: Walkers of the whole-target forecast (0: none).
         q_map: The diffusion's ``q`` (on the map, renormalised): the planner's own figure.
+        walk_paths, walk_timing, lead: A re-plan's walkers' looks (the ``lead`` flown steps,
+            then ``paths``) and their clock (:func:`hmapsearch.field.reach.history_paths`).
     """
 
     mission: Mission
@@ -272,6 +275,9 @@ class Plan:
     rest: np.ndarray | None = None
     walkers: int = 0
     q_map: np.ndarray | None = None
+    walk_paths: np.ndarray | None = None
+    walk_timing: Timing | None = None
+    lead: int = 0
 
     def time_to(self, level: float) -> float | None:
         """Seconds after launch at which the success reaches ``level`` (``None``: never)."""
@@ -353,7 +359,7 @@ def _reach_note(mission: Mission, fm: FieldMap, t: Timing, whole: bool) -> str |
 
 def plan_mission(mission: Mission, *, fmap: FieldMap | None = None,
                  p_launch: np.ndarray | None = None, notes: tuple[str, ...] = (),
-                 flown: tuple[np.ndarray, ...] = ()) -> Plan:
+                 flown: tuple[np.ndarray, ...] = (), history=None) -> Plan:
     """Plan a sortie.
 
     Args:
@@ -363,6 +369,9 @@ def plan_mission(mission: Mission, *, fmap: FieldMap | None = None,
             since (a re-plan gives the density updated by the flown tracks).
         notes: Remarks carried into the plan.
         flown: Tracks flown before (for the figure of a re-plan).
+        history: A re-plan's flown tracks with their times (``(times, xy)`` pairs): the
+            whole target's figures are those of walkers from the sighting that these tracks
+            did not find.
 
     Raises:
         HmapsearchError: a launch point or the sighting outside the map, and the errors of
@@ -390,18 +399,27 @@ def plan_mission(mission: Mission, *, fmap: FieldMap | None = None,
         notes = (*notes, f"note: the routes' pace did not settle ({measured:.3f} footprints "
                          f"per step against {t.pace:.3f} planned): the longest route takes "
                          f"{100 * (measured / t.pace - 1):.1f} % longer than the endurance")
-    note = _reach_note(mission, fm, t, p_launch is None)
-    q, rest, walkers = tracker.q, None, 0
-    if p_launch is None:  # from the sighting: the whole target's forecast
-        from hmapsearch.field.reach import forecast
+    whole = p_launch is None or history is not None
+    note = _reach_note(mission, fm, t, whole)
+    q, rest, walkers, walk = tracker.q, None, 0, (None, None, 0)
+    if whole:  # the whole target's forecast, from the sighting
+        from hmapsearch.field.reach import forecast, history_paths
 
-        fc = forecast(mission, fm, t, paths)
+        tw, allp, lead = (t, paths, 0) if history is None else history_paths(
+            history, fm, t, paths)
+        fc = forecast(mission, fm, tw, allp, lead=lead)
         q, rest, walkers = fc.q, fc.rest, fc.walkers
+        if history is not None:
+            walk = (allp, tw, lead)
+            notes = (*notes, f"whole target: the flown tracks would have found it with "
+                             f"probability {100 * fc.flown:.1f} % (walkers of the mission's "
+                             "motion model from the sighting)")
     return Plan(mission=mission, fmap=fm, timing=t, paths=paths, q=q,
                 success=success_curve(q), densities=dict(tracker.kept),
                 p_launch=p0, seconds=time.perf_counter() - t0,
                 notes=tuple(notes) + ((note,) if note else ()), flown=flown, rest=rest,
-                walkers=walkers, q_map=tracker.q)
+                walkers=walkers, q_map=tracker.q, walk_paths=walk[0], walk_timing=walk[1],
+                lead=walk[2])
 
 
 def _sortie(mission: Mission, fm: FieldMap, t: Timing, p0: np.ndarray

@@ -184,18 +184,28 @@ class Forecast:
         success: ``P(found by k)`` for the whole target.
         rest: Rest-of-world share of the density at each step, given no detection so far.
         walkers: Walkers it was computed from.
+        flown: A re-plan's: the probability that the tracks flown before found the target.
     """
 
     q: np.ndarray
     success: np.ndarray
     rest: np.ndarray
     walkers: int
+    flown: float | None = None
 
 
 def forecast(mission, fm, t, paths: np.ndarray, n: int = FORECAST_WALKERS,
-             seed: int = FORECAST_SEED) -> Forecast:
+             seed: int = FORECAST_SEED, lead: int = 0) -> Forecast:
     """The success curve and rest-of-world share of ``paths`` from ``n`` walkers, walked
-    :data:`CHUNK` at a time (the sums add up; memory stays ``steps x CHUNK``)."""
+    :data:`CHUNK` at a time (the sums add up; memory stays ``steps x CHUNK``).
+
+    ``lead``: the first ``lead`` steps of ``paths`` are looks flown before this sortie (a
+    re-plan's tracks, :func:`history_paths`); the figures are those of the steps after them,
+    given that those looks found nothing.
+
+    Raises:
+        HmapsearchError: flown looks that leave no walker unfound.
+    """
     rng = np.random.default_rng(seed)
     steps = paths.shape[0]
     kept, off = np.zeros(steps), np.zeros(steps)
@@ -204,7 +214,60 @@ def forecast(mission, fm, t, paths: np.ndarray, n: int = FORECAST_WALKERS,
         k_, o_ = survival(w, mission.uavs.pd)
         kept += k_
         off += o_
-    return forecast_of(kept, off, n)
+    if not lead:
+        return forecast_of(kept, off, n)
+    before = float(kept[lead - 1])
+    if before <= 0.0:
+        raise HmapsearchError(f"the flown tracks would have found every one of {n} walkers of "
+                              "the mission's motion model: no target is left to plan for")
+    fc = forecast_of(kept[lead:], off[lead:], before)
+    return Forecast(q=fc.q, success=fc.success, rest=fc.rest, walkers=n,
+                    flown=1.0 - before / n)
+
+
+def looks_per_step(tracks, fm, t, nsteps: int) -> list[np.ndarray]:
+    """The cells ``(n, 2)`` looked at in each step ``k < nsteps`` of the flown sortie: each
+    track's position at the step's time, where the track was flying and on the map."""
+    t0 = t.launch.timestamp()
+    x0, y0 = fm.tm.extent[0], fm.tm.extent[1]
+    ny, nx = fm.shape
+    out = [[] for _ in range(nsteps)]
+    for times, xy in tracks:
+        ks = np.arange(nsteps)
+        tk = t0 + ks * t.step_s
+        on = (tk >= times[0] - 1e-6) & (tk <= times[-1] + 1e-6)
+        if len(times) == 1:
+            x, y = np.full(ks.size, xy[0, 0]), np.full(ks.size, xy[0, 1])
+        else:
+            x, y = np.interp(tk, times, xy[:, 0]), np.interp(tk, times, xy[:, 1])
+        col = np.floor((x - x0) / fm.cell).astype(np.int64)
+        row = np.floor((y - y0) / fm.cell).astype(np.int64)
+        on &= (col >= 0) & (col < nx) & (row >= 0) & (row < ny)
+        for k in np.flatnonzero(on):
+            out[k].append((row[k], col[k]))
+    return [np.unique(np.array(c, dtype=np.int64).reshape(-1, 2), axis=0) for c in out]
+
+
+def history_paths(tracks, fm, t, paths: np.ndarray):
+    """The flown ``tracks`` (``(times, xy)`` of :func:`hmapsearch.field.replan.read_flown`)
+    as looks before the sortie ``paths`` of timing ``t``, on the sortie's own step grid:
+    ``(timing, all_paths, lead)``, the timing's launch moved back ``lead`` steps to the first
+    flown step (not before the sighting), each flown step's cells padded with cells off the
+    map (which cover nothing)."""
+    import dataclasses
+    from datetime import timedelta
+
+    first = min(float(times[0]) for times, _ in tracks)
+    lead = math.ceil((t.launch.timestamp() - first) / t.step_s - 1e-9)
+    lead = max(min(lead, math.floor(t.elapsed_steps + 1e-9)), 0)
+    tw = dataclasses.replace(t, launch=t.launch - timedelta(seconds=lead * t.step_s))
+    looks = looks_per_step(tracks, fm, tw, lead)
+    width = max([paths.shape[1], *(len(c) for c in looks)])
+    out = np.full((lead + paths.shape[0], width, 2), -(10**6), dtype=np.int64)
+    out[lead:, :paths.shape[1]] = paths
+    for k, c in enumerate(looks):
+        out[k, :len(c)] = c
+    return tw, out, lead
 
 
 def survival(w: Walk, pd: float) -> tuple[np.ndarray, np.ndarray]:
@@ -220,8 +283,9 @@ def survival(w: Walk, pd: float) -> tuple[np.ndarray, np.ndarray]:
     return kept, off
 
 
-def forecast_of(kept: np.ndarray, off: np.ndarray, n: int) -> Forecast:
-    """The :class:`Forecast` of ``n`` walkers from their :func:`survival` sums."""
+def forecast_of(kept: np.ndarray, off: np.ndarray, n: float) -> Forecast:
+    """The :class:`Forecast` of ``n`` walkers (or their weight) from their :func:`survival`
+    sums."""
     before = np.r_[float(n), kept[:-1]]
     with np.errstate(invalid="ignore", divide="ignore"):
         q = np.where(before > 0, 1.0 - kept / before, 0.0)
@@ -266,23 +330,30 @@ def check_count(value, name: str = "--check") -> int:
 
 def check(plan, n: int, seed: int = 0) -> Check:
     """Simulate ``n`` targets of the mission's motion model under the plan (open loop),
-    :data:`CHUNK` at a time from one generator of ``seed``."""
+    :data:`CHUNK` at a time from one generator of ``seed``; for a re-plan, over the tracks
+    flown before as well, counting the targets those did not find."""
     n = check_count(n)
     rng = np.random.default_rng(seed)
+    lead = plan.lead
+    t, paths = (plan.timing, plan.paths) if plan.walk_paths is None else (
+        plan.walk_timing, plan.walk_paths)
     ks = quarter_steps(plan.paths.shape[0])
     found = np.zeros(len(ks))
+    left = 0
     for a in range(0, n, CHUNK):
-        w = walk_targets(plan.mission, plan.fmap, plan.timing, plan.paths, min(CHUNK, n - a),
-                         rng, total=n)
-        hit = w.seen & (rng.random(w.seen.shape) < plan.mission.uavs.pd)
-        found += np.logical_or.accumulate(hit, axis=0)[ks].sum(axis=1)
-    sim = [float(f / n) for f in found]
+        w = walk_targets(plan.mission, plan.fmap, t, paths, min(CHUNK, n - a), rng, total=n)
+        hit = np.logical_or.accumulate(w.seen & (rng.random(w.seen.shape) < plan.mission.uavs.pd),
+                                       axis=0)
+        alive = ~hit[lead - 1] if lead else np.ones(hit.shape[1], dtype=bool)
+        left += int(alive.sum())
+        found += hit[lead:][ks][:, alive].sum(axis=1)
+    sim = [float(f / max(left, 1)) for f in found]
     on_map = None
     if plan.q_map is not None:
         s = 1.0 - np.cumprod(1.0 - plan.q_map)
         on_map = [float(s[k]) for k in ks]
-    return Check(n=n, seed=seed, steps=ks, predicted=[float(plan.success[k]) for k in ks],
-                 simulated=sim, stderr=[math.sqrt(p * (1 - p) / n) for p in sim],
+    return Check(n=left, seed=seed, steps=ks, predicted=[float(plan.success[k]) for k in ks],
+                 simulated=sim, stderr=[math.sqrt(p * (1 - p) / max(left, 1)) for p in sim],
                  on_map=on_map)
 
 

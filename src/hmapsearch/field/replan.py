@@ -23,7 +23,8 @@ from hmapsearch.errors import HmapsearchError
 from hmapsearch.field.geomap import FieldMap, field_map
 from hmapsearch.field.mission import Mission, iso, mission_from_dict, parse_time
 from hmapsearch.field.outputs import META, STATE
-from hmapsearch.field.plan import Plan, Timing, plan_mission, spread, timing
+from hmapsearch.field.plan import Plan, plan_mission, spread, timing
+from hmapsearch.field.reach import looks_per_step
 from hmapsearch.guards import check_work, format_duration
 
 
@@ -136,29 +137,6 @@ def read_flown(path: str | Path, fm: FieldMap) -> list[tuple[np.ndarray, np.ndar
     return out
 
 
-def looks_per_step(tracks, fm: FieldMap, t: Timing, nsteps: int) -> list[np.ndarray]:
-    """The cells ``(n, 2)`` looked at in each step ``k < nsteps`` of the flown sortie: each
-    track's position at the step's time, where the track was flying and on the map."""
-    t0 = t.launch.timestamp()
-    x0, y0 = fm.tm.extent[0], fm.tm.extent[1]
-    ny, nx = fm.shape
-    out = [[] for _ in range(nsteps)]
-    for times, xy in tracks:
-        ks = np.arange(nsteps)
-        tk = t0 + ks * t.step_s
-        on = (tk >= times[0] - 1e-6) & (tk <= times[-1] + 1e-6)
-        if len(times) == 1:
-            x, y = np.full(ks.size, xy[0, 0]), np.full(ks.size, xy[0, 1])
-        else:
-            x, y = np.interp(tk, times, xy[:, 0]), np.interp(tk, times, xy[:, 1])
-        col = np.floor((x - x0) / fm.cell).astype(np.int64)
-        row = np.floor((y - y0) / fm.cell).astype(np.int64)
-        on &= (col >= 0) & (col < nx) & (row >= 0) & (row < ny)
-        for k in np.flatnonzero(on):
-            out[k].append((row[k], col[k]))
-    return [np.unique(np.array(c, dtype=np.int64).reshape(-1, 2), axis=0) for c in out]
-
-
 def replay(p: np.ndarray, looks: list[np.ndarray], fm: FieldMap, mission: Mission,
            sigma: float, eps: float) -> tuple[np.ndarray, np.ndarray]:
     """Advance ``p`` one step per entry of ``looks`` (the trial's order: look at ``p(k)``,
@@ -256,4 +234,4 @@ def replan(prev: str | Path, flown: str | Path, not_found_at: str | datetime,
             f"min) would have found the target with probability {100 * flown_p:.1f} % under "
             f"the model; not found by {iso(nf)}")
     return plan_mission(mission.with_launch(nf), fmap=fm, p_launch=p, notes=(note,),
-                        flown=tuple(xy for _, xy in tracks))
+                        flown=tuple(xy for _, xy in tracks), history=tracks)

@@ -34,14 +34,15 @@ def env_rate(env, steps: int, policy=None) -> float:
 
 def main() -> None:
     try:
-        from hmapsearch.env import SearchEnv, baseline
+        from hmapsearch.env import baseline, search_v0
     except ImportError:  # pragma: no cover - the rl extra is missing
         print("\n## RL environment: skipped (pip install 'hmapsearch[rl]')")
         return
-    header("RL environment (hmapsearch.env.SearchEnv), one core, after warm-up; median of 5")
+    header("RL environment (hmapsearch.env.search_v0.parallel_env), one core, after warm-up; "
+           "median of 5")
     print(f"{'scenario':<16} {'agents':>6} {'what':<32} {'rate':>12}")
     for variant in ("ppp/1", "ppp/3"):
-        env = SearchEnv(paper_scenario("table1"), variant=variant)
+        env = search_v0.parallel_env(paper_scenario("table1"), variant=variant)
         n = len(env.possible_agents)
         name = f"table1 {variant}"
         env_rate(env, 500)  # warm-up: load the compiled kernels

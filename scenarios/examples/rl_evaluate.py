@@ -50,13 +50,13 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--seed", type=int, help="root seed (default: the scenario's)")
     args = p.parse_args(argv)
     try:
-        from hmapsearch.env import PlannerPolicy, SearchEnv, summarise_episodes
+        from hmapsearch.env import PlannerPolicy, search_v0, summarise_episodes
         from hmapsearch.experiment import ExperimentResult, format_table
         from hmapsearch.runner import prepare
 
         planner = None if args.policy == "masked-random" else args.policy
         sc = prepare(args.scenario, variant=args.variant, planner=planner, seed=args.seed)
-        env = SearchEnv(sc)
+        env = search_v0.parallel_env(sc)
         policy = (masked_random_policy(sc.run.seed) if planner is None
                   else PlannerPolicy(sc.planner.make(sc.base_dir)))
         summary = summarise_episodes(env, policy, args.episodes)

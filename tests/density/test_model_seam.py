@@ -135,10 +135,10 @@ def _looked_at(setup):
 
 def test_the_environment_steps_the_model():
     pytest.importorskip("pettingzoo")
-    from hmapsearch.env import SearchEnv
+    from hmapsearch.env import search_v0
 
     setup = build_setup(_scenario())
-    env = SearchEnv(setup)
+    env = search_v0.parallel_env(setup)
     env.reset(seed=3)
     p = env.trial.density.copy()
     free = setup.model.step(setup.density_params(), setup.p0, _looked_at(setup))[0]

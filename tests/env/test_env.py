@@ -1,5 +1,6 @@
-"""The reinforcement learning environment: the PettingZoo and Gymnasium API checks, seeding,
-observations, actions, rewards and the end of an episode."""
+"""The core of the reinforcement learning environment (:mod:`hmapsearch.env.search`): the
+Gymnasium API check of the single-agent env, seeding, actions, rewards, the end of an episode,
+rendering and the one-line errors."""
 
 from __future__ import annotations
 
@@ -11,11 +12,11 @@ import pytest
 pytest.importorskip("pettingzoo")  # the rl extra is part of the dev install; skip without it
 
 from gymnasium.utils.env_checker import check_env
-from pettingzoo.test import parallel_api_test, parallel_seed_test
 
 from hmapsearch.assemble import build_setup
 from hmapsearch.demo import paper_scenario
-from hmapsearch.env import SearchEnv, SingleAgentSearchEnv
+from hmapsearch.env import SingleAgentSearchEnv
+from hmapsearch.env.search_v0 import parallel_env
 from hmapsearch.errors import HmapsearchError
 from hmapsearch.runner import prepare
 from hmapsearch.vehicle import TURNS, admissible_turns, footprint_bounds, next_cell
@@ -30,17 +31,6 @@ def _setup(variant: str = "ppp/2", **sets):
 
 def _straight(env):
     return dict.fromkeys(env.agents, 3)
-
-
-def test_parallel_api_test_passes():
-    env = SearchEnv(TABLE1, variant="ppp/3")
-    with warnings.catch_warnings():
-        warnings.simplefilter("error")  # the API test warns where it does not fail
-        parallel_api_test(env, num_cycles=400)
-
-
-def test_parallel_seed_test_passes():
-    parallel_seed_test(lambda: SearchEnv(TABLE1, variant="ppp/2"))
 
 
 def test_single_agent_wrapper_passes_check_env():
@@ -84,7 +74,7 @@ def _same(a, b) -> bool:
 
 
 def test_same_seed_same_episode_and_reset_counts_trials():
-    e1, e2 = SearchEnv(_setup()), SearchEnv(_setup())
+    e1, e2 = parallel_env(_setup()), parallel_env(_setup())
     t1, r1 = _episode(e1, 5)
     t2, r2 = _episode(e2, 5)
     assert _same(t1, t2) and r1.record() == r2.record()
@@ -103,45 +93,23 @@ def test_same_seed_same_episode_and_reset_counts_trials():
     assert not np.array_equal(e1.trial.target, e2.trial.target)
 
 
-def test_observation_window_channels_padding_position_heading_and_mask():
+def test_observation_position_heading_and_mask():
     setup = _setup(**{"vehicles.footprint": 1})
-    env = SearchEnv(setup, window=7)
+    env = parallel_env(setup, window=7)
     obs, _ = env.reset(seed=1)
     t = env.trial
-    half = 3
     ny, nx = setup.hmap.shape
-    dens = np.pad(t.density, half, constant_values=0.0)
-    hn = np.pad(setup.hmap / setup.hmap.max(), half, constant_values=-1.0)
-    occ = np.zeros((ny + 2 * half, nx + 2 * half))
-    for r, c in t.positions:
-        occ[r + half, c + half] += 1
     for agent, o in obs.items():
         v = env.vehicle_of(agent)
         r, c = t.positions[v]
         h = t.headings[v]
-        win = o["window"]
-        assert win.dtype == np.float32 and win.shape == (3, 7, 7)
-        np.testing.assert_allclose(win[0], dens[r:r + 7, c:c + 7], rtol=1e-6, atol=1e-37)
-        np.testing.assert_allclose(win[1], hn[r:r + 7, c:c + 7], rtol=1e-6)
-        mine = occ[r:r + 7, c:c + 7].copy()
-        mine[half, half] -= 1  # not itself
-        np.testing.assert_array_equal(win[2], (mine > 0).astype(np.float32))
-        assert (win[1] == -1).any(), "a corner start sees off the map"
-        np.testing.assert_allclose(o["position"], [r / (ny - 1), c / (nx - 1)], rtol=1e-6)
-        assert o["heading"] == h
+        mine = o["observation"]
+        np.testing.assert_allclose(mine["position"], [r / (ny - 1), c / (nx - 1)], rtol=1e-6)
+        assert mine["heading"] == h
         ok = admissible_turns(int(r), int(c), int(h), setup.grid)
         np.testing.assert_array_equal(o["action_mask"], [int(a - 3 in ok) for a in range(7)])
+        assert o["action_mask"].dtype == np.int8
         assert o in env.observation_space(agent)
-    env2 = SearchEnv(setup, window=7, belief="search")
-    obs2, _ = env2.reset(seed=1)
-    sm = np.pad(env2.trial.search_map, half)
-    for agent, o in obs2.items():
-        r, c = env2.trial.positions[env2.vehicle_of(agent)]
-        np.testing.assert_allclose(o["window"][0], sm[r:r + 7, c:c + 7], rtol=1e-6, atol=1e-37)
-    state = env.state()
-    assert state.shape == (3, ny, nx) and state in env.state_space
-    np.testing.assert_allclose(state[0], t.density, rtol=1e-6, atol=1e-37)
-    assert state[2].sum() == setup.n_vehicles
 
 
 def _nearest(row, col, head, want, grid):
@@ -151,7 +119,7 @@ def _nearest(row, col, head, want, grid):
 
 def test_an_inadmissible_action_takes_the_nearest_admissible_turn():
     setup = _setup()
-    env = SearchEnv(setup)
+    env = parallel_env(setup)
     assert list(TURNS) == [0, -1, 1, -2, 2, -3, 3]
     seen_replaced = 0
     for action in range(7):
@@ -192,7 +160,7 @@ def _expected_rewards(env, density, pd):
 
 def test_reward_is_pd_times_the_mass_looked_at_plus_the_detection_bonus():
     setup = _setup("ppp/3", **{"vehicles.footprint": 3, "vehicles.pd": 0.7})
-    env = SearchEnv(setup, detection_bonus=5.0)
+    env = parallel_env(setup, detection_bonus=5.0)
     from hmapsearch.env import baseline
 
     policy = baseline("ppp")
@@ -218,7 +186,7 @@ def test_a_cell_under_several_footprints_is_shared_between_their_agents():
     # overlapping in two columns
     sets = {"vehicles.count": 2, "vehicles.converging": 2, "vehicles.footprint": 3,
             "vehicles.starts": [[27, 16, 0], [27, 17, 0]], "run.clock": "launch"}
-    env = SearchEnv(_setup(**sets), detection_bonus=0.0)
+    env = parallel_env(_setup(**sets), detection_bonus=0.0)
     env.reset(seed=0)
     shared = 0
     for _ in range(4):
@@ -237,7 +205,7 @@ def test_a_cell_under_several_footprints_is_shared_between_their_agents():
 def test_episode_ends_for_all_terminated_on_detection_truncated_at_the_horizon():
     from hmapsearch.env import baseline
 
-    env = SearchEnv(_setup("ppp/1", **{"run.max_steps": 30}))
+    env = parallel_env(_setup("ppp/1", **{"run.max_steps": 30}))
     policy = baseline("ppp")
     outcomes = []
     for trial in range(12):
@@ -276,7 +244,7 @@ def _frame(env, detection=None):
 
 
 def test_render_draws_the_gif_frame_of_the_current_state():
-    env = SearchEnv(_setup(), render_mode="rgb_array")
+    env = parallel_env(_setup(), render_mode="rgb_array")
     env.reset(seed=2)
     for _ in range(20):
         env.step(_straight(env))
@@ -297,7 +265,7 @@ def test_render_draws_the_gif_frame_of_the_current_state():
     np.testing.assert_array_equal(env.render(), marked)  # the detection is marked
     assert not np.array_equal(marked, _frame(env))
     env.close()
-    assert SearchEnv(_setup()).render_mode is None
+    assert parallel_env(_setup()).render_mode is None
 
 
 @pytest.mark.parametrize(("kwargs", "match"), [
@@ -309,13 +277,13 @@ def test_render_draws_the_gif_frame_of_the_current_state():
 ])
 def test_bad_options_are_one_line_errors(kwargs, match):
     with pytest.raises(HmapsearchError, match=match):
-        SearchEnv(_setup(), **kwargs)
+        parallel_env(_setup(), **kwargs)
 
 
 def test_bad_steps_and_scenarios_are_one_line_errors():
     with pytest.raises(HmapsearchError, match=r"vehicles\.converging = 0"):
-        SearchEnv(_setup(**{"vehicles.converging": 0}))
-    env = SearchEnv(_setup())
+        parallel_env(_setup(**{"vehicles.converging": 0}))
+    env = parallel_env(_setup())
     with pytest.raises(HmapsearchError, match="call reset"):
         env.step({"uav_0": 3})
     env.reset(seed=0)
@@ -346,4 +314,4 @@ def test_bad_steps_and_scenarios_are_one_line_errors():
         with pytest.raises(HmapsearchError, match="is not a converging UAV"):
             env.agent_of(bad)
     with pytest.raises(HmapsearchError, match="variant"):
-        SearchEnv(env.setup, variant="ppp/1")
+        parallel_env(env.setup, variant="ppp/1")

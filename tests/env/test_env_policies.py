@@ -15,7 +15,8 @@ pytest.importorskip("pettingzoo")  # the rl extra is part of the dev install; sk
 
 from hmapsearch.assemble import build_setup
 from hmapsearch.demo import paper_scenario
-from hmapsearch.env import BASELINES, PlannerPolicy, SearchEnv, baseline, evaluate
+from hmapsearch.env import BASELINES, PlannerPolicy, baseline, evaluate
+from hmapsearch.env.search_v0 import parallel_env
 from hmapsearch.errors import HmapsearchError
 from hmapsearch.runner import prepare
 from hmapsearch.sim import Trial, run_trial, trial_seed
@@ -38,7 +39,7 @@ def _play(env, policy, seed):
 @pytest.mark.parametrize("variant", ["ppp/1", "ppp/3"])
 def test_a_ppp_policy_in_the_env_reproduces_run_trial(variant):
     setup = build_setup(prepare(TABLE1, variant=variant))
-    env = SearchEnv(setup)
+    env = parallel_env(setup)
     policy = baseline("ppp", lookahead=3, map="search")
     found = 0
     for seed in range(6):
@@ -55,7 +56,7 @@ def test_a_ppp_policy_in_the_env_reproduces_run_trial(variant):
 def test_every_baseline_policy_reproduces_its_planner(name):
     sc = prepare(TABLE1, variant="ppp/2", planner=name)
     setup = build_setup(sc)
-    env = SearchEnv(setup)
+    env = parallel_env(setup)
     policy = PlannerPolicy(sc.planner.make(sc.base_dir))
     for seed in (1, 2):
         ref = run_trial(setup, trial_seed(seed, 0), record=True, engine="python")
@@ -66,7 +67,7 @@ def test_every_baseline_policy_reproduces_its_planner(name):
 
 def test_evaluate_runs_the_trials_mc_runs():
     setup = build_setup(prepare(TABLE1, variant="exhaustive-road/1"))
-    env = SearchEnv(setup)
+    env = parallel_env(setup)
     got = evaluate(env, baseline("exhaustive-road"), 5)
     root = setup.scenario.run.seed
     assert [r.record() for r in got] == [run_trial(setup, trial_seed(root, i)).record()

@@ -118,11 +118,11 @@ def test_a_raising_reset_or_constructor_is_one_line_and_exit_2_in_workers_too(tm
 
 
 def test_a_raising_planner_in_the_env_policy_is_one_error(tmp_path):
-    from hmapsearch.env import PlannerPolicy, SearchEnv, evaluate
+    from hmapsearch.env import PlannerPolicy, evaluate, search_v0
 
     sc = load_scenario(_planner_class(tmp_path, "def reset(self, setup, rng):\n"
                                                 "    raise RuntimeError('no')"))
-    env = SearchEnv(sc)
+    env = search_v0.parallel_env(sc)
     with pytest.raises(HmapsearchError, match=r"planner 'mine' \(Mine.reset\) raised "
                                               r"RuntimeError: no"):
         evaluate(env, PlannerPolicy("mine"), 1)

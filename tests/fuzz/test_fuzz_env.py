@@ -60,10 +60,10 @@ def _arg(x):
 
 
 def _drive(seq: list[tuple], scenario: Path) -> None:  # pragma: no cover - in the fork
-    from hmapsearch.env import SearchEnv
+    from hmapsearch.env.search_v0 import parallel_env
     from hmapsearch.errors import HmapsearchError
 
-    env = SearchEnv(str(scenario), render_mode="rgb_array")
+    env = parallel_env(str(scenario), render_mode="rgb_array")
     for call in seq:
         refuse = _must_refuse(call, env.agents)
         try:

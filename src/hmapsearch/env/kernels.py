@@ -6,7 +6,8 @@ costs more than the step itself on the paper's maps). :func:`env_step` is the st
 :mod:`hmapsearch.sim.steps` with the agents' actions as the converging vehicles' turns:
 ``move_target`` (step ``k`` ends), then ``sense_advance`` and ``plan_drive`` of step ``k + 1``,
 up to where a Python planner would be asked; the reward is read just before the looks and the
-observations just after them.
+observations just after them (the agents' own in :func:`observe`, the belief windows of a view
+in :func:`observe_window`).
 """
 
 from __future__ import annotations
@@ -39,22 +40,20 @@ class EnvCoreType(types.StructRef):
 
 class EnvCore(structref.StructRefProxy):
     """A trial as the environment steps it: ``P, S, trng, rng`` of
-    :attr:`hmapsearch.sim.Trial.compiled_parts`, the agents' vehicle ids, ``H / max H``, the
-    belief channel (``search``: the search map, else the density), the window's half side,
-    the detection bonus and a scratch count of footprints per cell."""
+    :attr:`hmapsearch.sim.Trial.compiled_parts`, the agents' vehicle ids, ``H / max H`` (for
+    the windows of :func:`observe_window`), the detection bonus and a scratch count of
+    footprints per cell."""
 
 
 structref.define_proxy(EnvCore, EnvCoreType,
-                       ["P", "S", "trng", "rng", "agents", "hnorm", "search", "half", "bonus",
-                        "count"])
+                       ["P", "S", "trng", "rng", "agents", "hnorm", "bonus", "count"])
 
 
 @njit(cache=True, nogil=True)
-def new_core(P, S, trng, rng, agents, hnorm, search, half, bonus):  # pragma: no cover
+def new_core(P, S, trng, rng, agents, hnorm, bonus):  # pragma: no cover
     """An :class:`EnvCore` over a trial's parts (shared, not copied)."""
     ny, nx = S.mp.shape
-    return EnvCore(P, S, trng, rng, agents, hnorm, search, half, bonus,
-                   np.zeros((ny, nx), dtype=np.int64))
+    return EnvCore(P, S, trng, rng, agents, hnorm, bonus, np.zeros((ny, nx), dtype=np.int64))
 
 
 @njit(cache=True, nogil=True)
@@ -101,12 +100,28 @@ def look_rewards(P, S, ag, cnt, out):  # pragma: no cover - compiled
 
 
 @njit(cache=True, nogil=True)
-def observe(S, ag, hn, search, half, win, where, head, mask):  # pragma: no cover - compiled
-    """Each agent's observation (``ag[a]`` the vehicle of agent ``a``): ``win[a]`` the
-    ``(3, w, w)`` window centred on its cell (``win[a, :, half + di, half + dj]`` is cell
-    ``(row + di, col + dj)``), ``where[a]`` its ``(row, col) / (ny - 1, nx - 1)``, ``head[a]``
-    its heading, ``mask[a, t]`` whether action ``t`` (turn ``t - 3``) stays on the map.
-    ``hn = H / max H``; ``search`` picks the search map as the belief, else the density."""
+def observe(S, ag, where, head, mask):  # pragma: no cover - compiled
+    """Each agent's own observation (``ag[a]`` the vehicle of agent ``a``): ``where[a]`` its
+    ``(row, col) / (ny - 1, nx - 1)``, ``head[a]`` its heading, ``mask[a, t]`` whether action
+    ``t`` (turn ``t - 3``) stays on the map."""
+    ny, nx = S.mp.shape
+    pos = S.pos
+    for a in range(ag.shape[0]):
+        v = ag[a]
+        rv, cv = pos[v, 0], pos[v, 1]
+        where[a, 0] = rv / max(ny - 1, 1)
+        where[a, 1] = cv / max(nx - 1, 1)
+        head[a] = S.head[v]
+        for t in range(NTURN):
+            mask[a, t] = 1 if next_cell(rv, cv, S.head[v], t - 3, ny, nx)[3] else 0
+
+
+@njit(cache=True, nogil=True)
+def observe_window(core, search, half, win):  # pragma: no cover - compiled
+    """Each agent's ``(3, w, w)`` window centred on its cell (``win[a, :, half + di, half +
+    dj]`` is cell ``(row + di, col + dj)``): the belief (``search``: the search map, else the
+    density), ``H / max H`` (-1 off the map), the other vehicles (1 where one stands)."""
+    S, ag, hn = core.S, core.agents, core.hnorm
     belief = S.msm if search else S.ds.buf[S.ds.cur[0]]
     ny, nx = hn.shape
     w = 2 * half + 1
@@ -130,11 +145,6 @@ def observe(S, ag, hn, search, half, win, where, head, mask):  # pragma: no cove
             dj = pos[u, 1] - cv + half
             if u != v and 0 <= di < w and 0 <= dj < w:
                 win[a, 2, di, dj] = 1.0
-        where[a, 0] = rv / max(ny - 1, 1)
-        where[a, 1] = cv / max(nx - 1, 1)
-        head[a] = S.head[v]
-        for t in range(NTURN):
-            mask[a, t] = 1 if next_cell(rv, cv, S.head[v], t - 3, ny, nx)[3] else 0
 
 
 @njit(cache=True, nogil=True)
@@ -151,17 +161,17 @@ def status(P, S):  # pragma: no cover - compiled
 
 
 @njit(cache=True, nogil=True)
-def env_begin(core, win, where, head, mask):  # pragma: no cover - compiled
+def env_begin(core, where, head, mask):  # pragma: no cover - compiled
     """Step 0 up to the converging vehicles' turns (the episode's first observation)."""
     P, S = core.P, core.S
     if st.sense_advance(P, S, core.rng):
         st.plan_drive(P, S)
-    observe(S, core.agents, core.hnorm, core.search, core.half, win, where, head, mask)
+    observe(S, core.agents, where, head, mask)
     return status(P, S)
 
 
 @njit(cache=True, nogil=True)
-def env_step(core, actions, turns, rewards, win, where, head, mask):  # pragma: no cover
+def env_step(core, actions, turns, rewards, where, head, mask):  # pragma: no cover
     """One agent step: actions ``0..6`` become turns ``-3..3`` (an inadmissible one replaced by
     :func:`nearest_turn`; ``turns`` gets the turns taken), step ``k`` ends, step ``k + 1``
     runs up to the converging vehicles' next turns. ``rewards`` gets :func:`look_rewards`
@@ -183,7 +193,7 @@ def env_step(core, actions, turns, rewards, win, where, head, mask):  # pragma: 
     if S.counters[st.FOUND] and not before:
         for a in range(ag.shape[0]):
             rewards[a] += core.bonus
-    observe(S, ag, core.hnorm, core.search, core.half, win, where, head, mask)
+    observe(S, ag, where, head, mask)
     return status(P, S)
 
 

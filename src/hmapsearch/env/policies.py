@@ -1,5 +1,6 @@
-"""Policies that act in a :class:`~hmapsearch.env.SearchEnv`, the baselines among them, and
-the evaluation of a policy over episodes with the summary ``mc`` prints."""
+"""Policies that act in the environment (:func:`hmapsearch.env.search_v0.parallel_env`), the
+baselines among them, and the evaluation of a policy over episodes with the summary ``mc``
+prints."""
 
 from __future__ import annotations
 
@@ -14,7 +15,8 @@ from hmapsearch.sim import TrialResult
 from hmapsearch.validate import integer
 
 if TYPE_CHECKING:
-    from hmapsearch.env.search import SearchEnv
+    from pettingzoo import ParallelEnv
+
     from hmapsearch.experiment import VariantSummary
 
 #: The planners offered as baseline policies.
@@ -33,7 +35,7 @@ class Policy:
 
     name = "policy"
 
-    def act(self, env: SearchEnv, observations: Mapping[str, Any]) -> dict[str, int]:
+    def act(self, env: ParallelEnv, observations: Mapping[str, Any]) -> dict[str, int]:
         raise NotImplementedError
 
 
@@ -53,7 +55,7 @@ class PlannerPolicy(Policy):
         self.name = self.planner.name
         self._episode: tuple[int, int] | None = None
 
-    def act(self, env: SearchEnv, observations: Mapping[str, Any]) -> dict[str, int]:
+    def act(self, env: ParallelEnv, observations: Mapping[str, Any]) -> dict[str, int]:
         state = env.sim_state()
         key = (id(env), env.episode)
         if self._episode != key:
@@ -73,7 +75,7 @@ def baseline(name: str, **params: Any) -> PlannerPolicy:
     return PlannerPolicy(name, **params)
 
 
-def evaluate(env: SearchEnv, policy: Policy, episodes: int, *, seed: int | None = None
+def evaluate(env: ParallelEnv, policy: Policy, episodes: int, *, seed: int | None = None
              ) -> list[TrialResult]:
     """Run episodes ``0..episodes-1`` (trial ``trial_seed(seed, i)``; ``seed`` defaults to the
     scenario's ``run.seed``, so these are the trials ``mc`` runs) and return their records."""
@@ -88,7 +90,7 @@ def evaluate(env: SearchEnv, policy: Policy, episodes: int, *, seed: int | None 
     return out
 
 
-def summarise_episodes(env: SearchEnv, policy: Policy, episodes: int, *,
+def summarise_episodes(env: ParallelEnv, policy: Policy, episodes: int, *,
                        seed: int | None = None) -> VariantSummary:
     """:func:`evaluate`, summarised as ``mc`` summarises a variant
     (:func:`hmapsearch.experiment.summarise`)."""

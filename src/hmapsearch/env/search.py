@@ -1,4 +1,8 @@
-"""The search as a PettingZoo ``ParallelEnv``: :class:`SearchEnv`.
+"""The core of the search environment, a PettingZoo ``ParallelEnv``: :class:`SearchCore`.
+
+The belief views over it (the agents' windows of the density or of the search map) are
+wrappers (:mod:`hmapsearch.env.views`); :mod:`hmapsearch.env.search_v0` composes them into the
+environment PettingZoo users make (``env()``, ``parallel_env()``, ``raw_env()``).
 
 Agents are the converging UAVs, named ``uav_<v>`` after their vehicle index ``v`` (the column
 of ``TrialResult.paths``); the drive-search vehicles, the density model and the true target
@@ -36,7 +40,8 @@ RENDER_MODES = ("rgb_array",)
 
 @dataclass(frozen=True, kw_only=True, slots=True)
 class EnvConfig:
-    """How the environment observes and rewards.
+    """How the environment observes and rewards (the options of
+    :func:`hmapsearch.env.search_v0.parallel_env`, checked).
 
     Attributes:
         window: Side of the egocentric observation window in cells (odd).
@@ -50,11 +55,17 @@ class EnvConfig:
     detection_bonus: float = 1.0
 
     def __post_init__(self) -> None:
-        integer(self.window, "env.window", lo=1, hi=1001)
-        if self.window % 2 == 0:
-            raise HmapsearchError(f"env.window must be odd, got {self.window!r}")
+        check_window(self.window)
         choice(self.belief, "env.belief", BELIEFS)
         number(self.detection_bonus, "env.detection_bonus")
+
+
+def check_window(window: Any) -> int:
+    """``window`` as the odd side of an observation window, else a one-line error."""
+    integer(window, "env.window", lo=1, hi=1001)
+    if window % 2 == 0:
+        raise HmapsearchError(f"env.window must be odd, got {window!r}")
+    return int(window)
 
 
 def as_setup(scenario: Any, variant: str | None = None) -> TrialSetup:
@@ -85,18 +96,15 @@ def _index(value: Any, name: str) -> int:
     return integer(int(x), name, lo=0)
 
 
-class SearchEnv(ParallelEnv):
-    """The search for a moving target as a multi-agent environment (PettingZoo Parallel API).
+class SearchCore(ParallelEnv):
+    """The search for a moving target as a multi-agent environment (PettingZoo Parallel API),
+    without a belief view: the core that the views of :mod:`hmapsearch.env.views` wrap.
 
-    Observation of each agent (a ``Dict``):
+    Observation of each agent (a ``Dict``, the masked form of PettingZoo's own envs):
 
-    - ``window``: float32 ``(3, w, w)`` centred on the agent's cell, map-aligned (not rotated):
-      ``window[:, w // 2 + di, w // 2 + dj]`` is cell ``(row + di, col + dj)`` (rows grow with
-      ``x2``). Channel 0 the belief (:attr:`EnvConfig.belief`, as the planners see it after
-      this step's looks), 1 ``H / max H``, 2 the other vehicles (1 where one stands). Off the
-      map: belief 0, hospitability -1, vehicles 0.
-    - ``position``: float32 ``(row / (ny - 1), col / (nx - 1))``.
-    - ``heading``: ``0..7`` (× 45°, counter-clockwise from ``+x1``).
+    - ``observation``: a ``Dict`` of ``position``, float32 ``(row / (ny - 1), col / (nx -
+      1))``, and ``heading``, ``0..7`` (× 45°, counter-clockwise from ``+x1``); a view adds its
+      ``window``.
     - ``action_mask``: int8 ``(7,)``, 1 where the action keeps the vehicle on the map.
 
     Action: ``Discrete(7)``, action ``a`` is the turn ``a - 3`` (× 45°; 3 = straight on) of
@@ -107,8 +115,7 @@ class SearchEnv(ParallelEnv):
     Reward of an agent: ``Pd`` times the density mass in its footprint at the cells it has
     just moved to, before the looks update it — the model's probability that this look finds
     the target given that every earlier one missed (a cell several agents cover is shared
-    between them) — plus :attr:`EnvConfig.detection_bonus` for every agent at the first
-    detection.
+    between them) — plus ``detection_bonus`` for every agent at the first detection.
 
     Episodes end for all agents at once: *terminated* when the target is detected (with
     ``run.stop_on_detection``, the default), *truncated* at the scenario's horizon on its own
@@ -119,18 +126,17 @@ class SearchEnv(ParallelEnv):
         scenario: A scenario file, a :class:`~hmapsearch.scenario.Scenario`, or a
             :class:`~hmapsearch.sim.TrialSetup`.
         variant: The scenario's variant (default: its first).
-        window, belief, detection_bonus: See :class:`EnvConfig`.
+        detection_bonus: See :class:`EnvConfig`.
         render_mode: ``None`` or ``"rgb_array"`` (the picture of the search's GIF frames).
     """
 
     metadata: ClassVar[dict[str, Any]] = {
-        "name": "hmapsearch_v0", "render_modes": list(RENDER_MODES), "render_fps": 10,
+        "name": "search_v0", "render_modes": list(RENDER_MODES), "render_fps": 10,
         "is_parallelizable": True}
 
-    def __init__(self, scenario: Any, *, variant: str | None = None, window: int = 11,
-                 belief: str = "density", detection_bonus: float = 1.0,
-                 render_mode: str | None = None) -> None:
-        self.config = EnvConfig(window=window, belief=belief, detection_bonus=detection_bonus)
+    def __init__(self, scenario: Any, *, variant: str | None = None,
+                 detection_bonus: float = 1.0, render_mode: str | None = None) -> None:
+        self.detection_bonus = float(number(detection_bonus, "env.detection_bonus"))
         if render_mode is not None:
             choice(render_mode, "render_mode", RENDER_MODES)
         self.render_mode = render_mode
@@ -157,25 +163,18 @@ class SearchEnv(ParallelEnv):
         self._scratch = (np.zeros(n, dtype=np.int64), np.zeros(n, dtype=np.int64), np.zeros(n))
 
     def _build_spaces(self) -> None:
-        w = self.config.window
-        low = np.zeros((ek.N_CHANNELS, w, w), dtype=np.float32)
-        low[1] = -1.0
-        high = np.ones_like(low)
-        if self.config.belief == "search":
-            high[0] = np.inf  # a cell never looked at gathers density without bound
         self._obs_spaces = {a: spaces.Dict({
-            "window": spaces.Box(low, high, dtype=np.float32),
-            "position": spaces.Box(0.0, 1.0, (2,), dtype=np.float32),
-            "heading": spaces.Discrete(8),
+            "observation": spaces.Dict({
+                "position": spaces.Box(0.0, 1.0, (2,), dtype=np.float32),
+                "heading": spaces.Discrete(8)}),
             "action_mask": spaces.MultiBinary(ek.NTURN),
         }) for a in self.possible_agents}
         self._act_spaces = {a: spaces.Discrete(ek.NTURN) for a in self.possible_agents}
         ny, nx = self.setup.hmap.shape
-        slow = np.zeros((ek.N_CHANNELS, ny, nx), dtype=np.float32)
-        shigh = np.ones_like(slow)
-        shigh[0] = high[0, 0, 0]
-        shigh[2] = self.setup.n_vehicles
-        self.state_space = spaces.Box(slow, shigh, dtype=np.float32)
+        low = np.zeros((ek.N_CHANNELS, ny, nx), dtype=np.float32)
+        high = np.ones_like(low)
+        high[2] = self.setup.n_vehicles
+        self.state_space = spaces.Box(low, high, dtype=np.float32)
 
     # ------------------------------------------------------------------ spaces
     def observation_space(self, agent: str) -> spaces.Dict:
@@ -214,9 +213,7 @@ class SearchEnv(ParallelEnv):
         self.trial_index, self._next = index, index + 1
         self._trial = Trial(self.setup, trial_seed(self.root_seed, index), engine="manual")
         P, S, trng, rng = self._trial.compiled_parts
-        c = self.config
-        self._core = ek.new_core(P, S, trng, rng, self._ids, self._hnorm, c.belief == "search",
-                                 c.window // 2, float(c.detection_bonus))
+        self._core = ek.new_core(P, S, trng, rng, self._ids, self._hnorm, self.detection_bonus)
         self.episode += 1
         self.agents = list(self.possible_agents)
         bufs = self._buffers()
@@ -281,15 +278,22 @@ class SearchEnv(ParallelEnv):
             out[i] = x
 
     def _buffers(self) -> tuple[np.ndarray, ...]:
-        n, w = self._ids.size, self.config.window
-        return (np.empty((n, ek.N_CHANNELS, w, w), dtype=np.float32),
-                np.empty((n, 2), dtype=np.float32), np.empty(n, dtype=np.int64),
+        n = self._ids.size  # new arrays every step: an observation handed out stays as it was
+        return (np.empty((n, 2), dtype=np.float32), np.empty(n, dtype=np.int64),
                 np.empty((n, ek.NTURN), dtype=np.int8))
 
     def _observations(self, bufs) -> dict[str, dict[str, Any]]:
-        win, where, head, mask = bufs
-        return {a: {"window": win[i], "position": where[i], "heading": head[i],
+        where, head, mask = bufs
+        return {a: {"observation": {"position": where[i], "heading": head[i]},
                     "action_mask": mask[i]} for i, a in enumerate(self.possible_agents)}
+
+    @property
+    def core(self) -> ek.EnvCore:
+        """The episode's compiled :class:`~hmapsearch.env.kernels.EnvCore` (for the views'
+        kernels)."""
+        if self._core is None:
+            raise HmapsearchError("no episode yet: call reset() first")
+        return self._core
 
     # ------------------------------------------------------------------ the trial
     @property
@@ -314,10 +318,11 @@ class SearchEnv(ParallelEnv):
         return self.trial.result()
 
     def state(self) -> np.ndarray:
-        """The whole map for a centralised critic: float32 ``(3, ny, nx)``: the belief,
-        ``H / max H``, the number of vehicles on each cell."""
+        """The whole map for a centralised critic: float32 ``(3, ny, nx)``: the density (a
+        view may put its own belief there), ``H / max H``, the number of vehicles on each
+        cell."""
         t = self.trial
-        belief = t.search_map if self.config.belief == "search" else t.density
+        belief = t.density
         occ = np.zeros(self._hnorm.shape, dtype=np.float32)
         np.add.at(occ, (t.positions[:, 0], t.positions[:, 1]), 1.0)
         with np.errstate(under="ignore"):  # tiny densities flush to zero in float32

@@ -6,7 +6,8 @@ from typing import Any
 
 import gymnasium
 
-from hmapsearch.env.search import SearchEnv
+from hmapsearch.env.search import SearchCore
+from hmapsearch.env.search_v0 import parallel_env
 from hmapsearch.errors import HmapsearchError
 
 #: The Gymnasium id of :class:`SingleAgentSearchEnv`.
@@ -25,23 +26,23 @@ def register() -> None:
 
 
 class SingleAgentSearchEnv(gymnasium.Env):
-    """:class:`~hmapsearch.env.SearchEnv` seen by its one agent: the same observation, action,
-    reward, termination, truncation, seeding and render.
+    """:func:`~hmapsearch.env.search_v0.parallel_env` seen by its one agent: the same
+    observation, action, reward, termination, truncation, seeding and render.
 
     Args:
-        scenario: As for :class:`~hmapsearch.env.SearchEnv`; it must have exactly one
-            converging UAV (``vehicles.converging = 1``).
-        **kwargs: The other arguments of :class:`~hmapsearch.env.SearchEnv`.
+        scenario: As for :func:`~hmapsearch.env.search_v0.parallel_env`; it must have exactly
+            one converging UAV (``vehicles.converging = 1``).
+        **kwargs: The other arguments of :func:`~hmapsearch.env.search_v0.parallel_env`.
     """
 
-    metadata = SearchEnv.metadata
+    metadata = SearchCore.metadata
 
     def __init__(self, scenario: Any, **kwargs: Any) -> None:
-        self.env = SearchEnv(scenario, **kwargs)
+        self.env = parallel_env(scenario, **kwargs)
         n = len(self.env.possible_agents)
         if n != 1:
             raise HmapsearchError(f"vehicles.converging = {n}: the single-agent environment "
-                                  "needs exactly one converging UAV (use SearchEnv for more)")
+                                  "needs exactly one converging UAV (use search_v0 for more)")
         self.agent = self.env.possible_agents[0]
         self.observation_space = self.env.observation_space(self.agent)
         self.action_space = self.env.action_space(self.agent)

@@ -53,7 +53,7 @@ class Trial:
         engine: ``auto`` (compiled when the planner's class declares a compiled kind),
             ``compiled`` or ``python``; or ``manual``: the converging vehicles' turns come from
             a driver that steps the trial's compiled halves itself through
-            :attr:`compiled_parts` (:class:`hmapsearch.env.SearchEnv`); the scenario's planner
+            :attr:`compiled_parts` (:mod:`hmapsearch.env.search_v0`); the scenario's planner
             is neither reset nor asked, and :meth:`run_until` refuses.
         trackers: Observers called live at every step (:class:`Tracker`).
     """

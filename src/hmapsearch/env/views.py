@@ -55,6 +55,10 @@ class BeliefWindow(BaseParallelWrapper):
         top = base.high.copy()
         top[0] = self.high
         self.state_space = spaces.Box(base.low, top, dtype=np.float32)
+        self._raw = env.unwrapped
+        self._agents = list(env.possible_agents)
+        self._shape = (len(self._agents), ek.N_CHANNELS, w, w)
+        self._search = self.belief == "search"
 
     def observation_space(self, agent: str) -> spaces.Dict:
         return self._spaces[agent]
@@ -80,12 +84,10 @@ class BeliefWindow(BaseParallelWrapper):
     def _add_windows(self, obs: dict[str, Any]) -> dict[str, Any]:
         if not obs:
             return obs
-        agents = self.env.possible_agents
-        w = self.window  # new arrays every step: a window handed out stays as it was
-        win = np.empty((len(agents), ek.N_CHANNELS, w, w), dtype=np.float32)
-        ek.observe_window(self.env.unwrapped.core, self.belief == "search", w // 2, win)
-        for i, a in enumerate(agents):
-            obs[a]["observation"]["window"] = win[i]
+        win = np.empty(self._shape, dtype=np.float32)  # new every step: a window handed out
+        ek.observe_window(self._raw.core, self._search, self.window // 2, win)  # stays
+        for a, one in zip(self._agents, win, strict=True):
+            obs[a]["observation"]["window"] = one
         return obs
 
 

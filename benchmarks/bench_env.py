@@ -48,6 +48,9 @@ def main() -> None:
         env_rate(env, 500)  # warm-up: load the compiled kernels
         rate = statistics.median(env_rate(env, 20_000) for _ in range(5))
         print(f"{name:<16} {n:>6} {'env, random actions':<32} {rate:>12,.0f} agent-steps/s")
+        rate = statistics.median(env_rate(env.unwrapped, 20_000) for _ in range(5))
+        print(f"{name:<16} {n:>6} {'core without its view, random':<32} {rate:>12,.0f} "
+              "agent-steps/s")
         ppp = baseline("ppp", lookahead=3, map="search")
         rate = statistics.median(env_rate(env, 5_000, ppp) for _ in range(3))
         print(f"{name:<16} {n:>6} {'env + PPP policy (Python)':<32} {rate:>12,.0f} agent-steps/s")

@@ -94,9 +94,9 @@ def test_the_mixture_runs_in_mc_on_one_and_two_workers_and_both_engines(engines_
 
 def test_the_environment_steps_the_mixture():
     pytest.importorskip("pettingzoo")
-    from hmapsearch.env import SearchEnv
+    from hmapsearch.env import search_v0
 
-    env = SearchEnv(build_setup(_scenario()))
+    env = search_v0.parallel_env(build_setup(_scenario()))
     env.reset(seed=3)
     while env.agents:
         env.step(dict.fromkeys(env.agents, 3))

@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
+from hmapsearch.animation import animation_frames, write_gif
 from hmapsearch.hmap import HospitabilityMap
 from hmapsearch.outputs import atomic_path
 
@@ -260,7 +261,8 @@ def search_animation(hmap: HospitabilityMap, densities: Sequence[np.ndarray], pa
                      target_path: np.ndarray, *, steps: Sequence[int] | None = None,
                      modes: Sequence[str] | None = None,
                      detection: tuple[int, tuple[float, float]] | None = None):
-    """The figure of an animated search and its frame function ``update(i)``.
+    """The figure of an animated search and its frame function ``update(i)``, which returns
+    the artists it changed.
 
     The density has one log colour scale for every frame (with its colour bar); each frame's
     title gives its step; converging and drive-search vehicles have their own markers; from the
@@ -325,7 +327,7 @@ def search_animation(hmap: HospitabilityMap, densities: Sequence[np.ndarray], pa
             det.set_visible(found)
         title.set_text(f"step k = {steps[i]}"
                        + (f"  (target detected at step {detection[0]})" if found else ""))
-        return im, tgt, title
+        return [im, *(line for _, line in groups.values()), tgt, title] + ([det] if det else [])
 
     return fig, update
 
@@ -341,19 +343,13 @@ def animate_search(hmap: HospitabilityMap, densities: Sequence[np.ndarray], path
                    steps: Sequence[int] | None = None, modes: Sequence[str] | None = None,
                    detection: tuple[int, tuple[float, float]] | None = None) -> Path:
     """An animated GIF of a search (see :func:`search_animation` for what it shows)."""
-    plt = pyplot()
-    from matplotlib.animation import FuncAnimation, PillowWriter
-
     fig, update = search_animation(hmap, densities, paths, target_path, steps=steps,
                                    modes=modes, detection=detection)
-    anim = FuncAnimation(fig, update, frames=len(densities), blit=False)
-    path = Path(path)
     try:
-        with atomic_path(path) as tmp:
-            anim.save(tmp, writer=PillowWriter(fps=fps))
+        frames = list(animation_frames(fig, update, len(densities)))
     finally:
-        plt.close(fig)
-    return path
+        pyplot().close(fig)
+    return write_gif(frames, path, fps)
 
 
 #: Bars of the reproduction chart in their order within a group: our planner, or the paper's

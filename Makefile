@@ -11,13 +11,19 @@ $(STAMP): pyproject.toml
 	$(BIN)/python -m pip install --quiet --disable-pip-version-check -e '.[dev]'
 	touch $(STAMP)
 
-demo: $(STAMP)
+# a target that needs only some extras installs only those (the demo: none)
+$(VENV)/.installed-%: pyproject.toml
+	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --disable-pip-version-check -e '.$(if $(filter base,$*),,[$*])'
+	touch $@
+
+demo: $(VENV)/.installed-base
 	$(BIN)/hmapsearch demo
 
-demo-geo: $(STAMP)
+demo-geo: $(VENV)/.installed-geo
 	$(BIN)/hmapsearch demo-geo
 
-demo-field: $(STAMP)
+demo-field: $(VENV)/.installed-field
 	$(BIN)/hmapsearch demo-field
 
 keys: $(STAMP)

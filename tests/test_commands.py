@@ -1,4 +1,5 @@
 import io
+import json
 import subprocess
 import sys
 from collections import namedtuple
@@ -14,37 +15,67 @@ def test_version():
     assert proc.returncode == 0 and proc.stdout.strip() == f"hmapsearch {__version__}"
 
 
-def test_compiling_is_announced_once(tmp_path, monkeypatch):
-    # a cache miss of one of the package's kernels prints one line, once per cache folder
-    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path))
+def _probe(module, offset=1):
+    def probe(x):
+        return x + offset
+
+    probe.__module__ = module
+    return probe
+
+
+def test_compiling_is_announced_once_per_kernel_group(tmp_path, monkeypatch):
+    # a cache miss of one of the package's kernels prints one line per group, once per cache
+    # folder, with the seconds the group took here the last time (kept beside the folders)
+    cache = tmp_path / "numba-x"
+    cache.mkdir()
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(cache))
     monkeypatch.setattr(_jitcache, "_registered", [])
+    (tmp_path / "compile-seconds.json").write_text('{"trial": 42.4}')
     err = io.StringIO()
     _jitcache.announce_compiles(err)
     try:
-        def probe(x):
-            return x + 1
+        assert njit(_probe("hmapsearch.probe"))(1) == 2  # compiled now: no cache
+        assert njit(_probe("hmapsearch.probe", 2))(2.5) == 4.5
+        assert err.getvalue() == ("hmapsearch: compiling the trial kernels once, about 42 s on "
+                                  "this machine; later runs start at once\n")
+        assert njit(_probe("hmapsearch.env.probe"))(1) == 2  # another group: its own line
+        assert err.getvalue().splitlines()[1] == (
+            "hmapsearch: compiling the environment kernels once, about "
+            f"{_jitcache.DEFAULT_SECONDS['environment']} s on 2 cores; later runs start at once")
+        assert {p.name for p in cache.glob("announced*")} == {"announced-trial",
+                                                              "announced-environment"}
+        inner = njit(_probe("hmapsearch.density.particles"))
 
-        probe.__module__ = "hmapsearch.probe"
-        assert njit(probe)(1) == 2  # compiled now: no cache
-        assert njit(probe)(2.5) == 3.5
-        assert err.getvalue() == _jitcache.MESSAGE + "\n"
-        assert (tmp_path / "announced").exists()
+        def calls(x):
+            return inner(x) + 1
 
-        def other(x):  # not the package's: no message
-            return x * 2
+        calls.__module__ = "hmapsearch.forecast.probe"
+        assert njit(calls)(1) == 3  # the inner kernel compiled for the outer: one line
+        assert [line.split()[3] for line in err.getvalue().splitlines()] == [
+            "trial", "environment", "forecast"]
+        times = json.loads((tmp_path / "compile-seconds.json").read_text())
+        assert set(times) == {"trial", "environment", "forecast"}
+        assert times["trial"] < 42  # measured now
 
         monkeypatch.setattr(_jitcache, "_registered", [])
         err2 = io.StringIO()
         _jitcache.announce_compiles(err2)
-        assert njit(other)(2) == 4
-        assert err2.getvalue() == ""
-        assert njit(probe)(3.0 + 1j) == 4.0 + 1j  # the package's, but announced already
+        assert njit(lambda x: x * 2)(2) == 4  # not the package's: no message
+        assert njit(_probe("hmapsearch.probe", 3))(3.0 + 1j) == 6.0 + 1j  # announced already
         assert err2.getvalue() == ""
     finally:
         from numba.core import event
 
         for listener in _jitcache._registered:
             event.unregister("numba:compile", listener)
+
+
+def test_kernel_groups_by_module():
+    assert _jitcache.group_of("hmapsearch.sim.steps") == "trial"
+    assert _jitcache.group_of("hmapsearch.env.kernels") == "environment"
+    assert _jitcache.group_of("hmapsearch.density.particles") == "particle"
+    assert _jitcache.group_of("hmapsearchx.y") is None
+    assert _jitcache.group_of("numba.core") is None
 
 
 def test_an_in_process_command_leaves_no_compile_listener(tmp_path, monkeypatch, capsys):
@@ -58,13 +89,9 @@ def test_an_in_process_command_leaves_no_compile_listener(tmp_path, monkeypatch,
     monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path))
     capsys.readouterr()
 
-    def probe(x):
-        return x + 1
-
-    probe.__module__ = "hmapsearch.probe"
-    assert njit(probe)(1) == 2  # a cache miss of the package's after the command
-    assert _jitcache.MESSAGE not in capsys.readouterr().err
-    assert not (tmp_path / "announced").exists()
+    assert njit(_probe("hmapsearch.probe"))(1) == 2  # a cache miss of the package's after it
+    assert "compiling" not in capsys.readouterr().err
+    assert not (tmp_path / "announced-trial").exists()
 
 
 Foreign = namedtuple("Foreign", ["x"])  # a class of this test module: foreign to the package

@@ -246,3 +246,30 @@ def test_a_worker_that_died_before_a_submit_is_one_error(tmp_path, table1, monke
                                               r"resumes$"):
         run_experiment(table1, trials=4, variants=["ppp/1"], workers=2, progress=False,
                        store=str(tmp_path / "s.sqlite"))
+
+
+def test_the_eta_counts_from_after_the_first_chunks():
+    # a first chunk that compiled kernels for 100 s, then 10 trials a second: 89 s left,
+    # where the rate over the whole run would say about 1000 s
+    import io
+
+    from tqdm import tqdm
+
+    from hmapsearch.experiment import restart_rate
+
+    clock = [0.0]
+    bar = tqdm(total=1000, file=io.StringIO(), smoothing=0, mininterval=0)
+    bar._time = lambda: clock[0]
+    bar.start_t = bar.last_print_t = 0.0
+    clock[0] = 100.0
+    bar.update(10)
+    restart_rate(bar)
+    for _ in range(10):
+        clock[0] += 1.0
+        bar.update(10)
+    d = bar.format_dict
+    assert d["n"] == 110 and d["total"] == 1000
+    rate = (d["n"] - d["initial"]) / d["elapsed"]
+    assert rate == pytest.approx(10.0)
+    assert (d["total"] - d["n"]) / rate == pytest.approx(89.0)
+    bar.close()

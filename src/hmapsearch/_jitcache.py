@@ -102,18 +102,73 @@ def package_only(namespace: dict) -> None:
             fn._cache = _PackageCache(fn.py_func)
 
 
-MESSAGE = "hmapsearch: compiling kernels (first run only)"
-_MARKER = "announced"
+#: Kernel groups by the module that starts a compile (the first prefix that matches).
+GROUPS = (("hmapsearch.env", "environment"), ("hmapsearch.forecast", "forecast"),
+          *((f"hmapsearch.density.{m}", "particle") for m in ("particles", "particle_model",
+                                                               "pfilter")),
+          ("hmapsearch", "trial"))
+#: Seconds a first compile of each group took on 2 cores (``hmapsearch run paper/fig4`` and
+#: the first ``SearchEnv.reset()`` on an empty cache, CPU time), until this machine has its own.
+DEFAULT_SECONDS = {"trial": 60, "environment": 45, "particle": 30, "forecast": 20}
 _registered: list[object] = []
 
 
-def _claim() -> bool:
-    """True for the first process of a cache folder to ask (a marker file, made atomically)."""
+def group_of(module: str) -> str | None:
+    """The kernel group of a compiled function's module, ``None`` outside the package."""
+    return next((g for prefix, g in GROUPS if module == prefix or module.startswith(prefix + ".")),
+                None)
+
+
+def _times_file() -> Path | None:
+    folder = os.environ.get("NUMBA_CACHE_DIR")
+    return Path(folder).parent / "compile-seconds.json" if folder else None
+
+
+def _measured(group: str) -> float | None:
+    """The seconds the last first compile of ``group`` took here (any version's cache)."""
+    import json
+
+    path = _times_file()
+    try:
+        return float(json.loads(path.read_text())[group]) if path else None
+    except (OSError, ValueError, KeyError, TypeError):
+        return None
+
+
+def _record(group: str, seconds: float) -> None:
+    import json
+
+    path = _times_file()
+    if path is None:
+        return
+    try:
+        times = json.loads(path.read_text()) if path.exists() else {}
+        times = times if isinstance(times, dict) else {}
+        times[group] = round(seconds, 1)
+        tmp = path.with_name(f".{path.name}.{os.getpid()}")
+        tmp.write_text(json.dumps(times, sort_keys=True))
+        os.replace(tmp, path)
+    except (OSError, ValueError):
+        pass  # only the estimate of the next message is lost
+
+
+def message(group: str) -> str:
+    """The line printed when ``group``'s kernels are first compiled."""
+    seconds = _measured(group)
+    where = "on this machine" if seconds is not None else "on 2 cores"
+    seconds = DEFAULT_SECONDS.get(group, 30) if seconds is None else seconds
+    return (f"hmapsearch: compiling the {group} kernels once, about {seconds:.0f} s {where}; "
+            "later runs start at once")
+
+
+def _claim(group: str) -> bool:
+    """True for the first process of a cache folder to ask for ``group`` (a marker file, made
+    atomically)."""
     folder = os.environ.get("NUMBA_CACHE_DIR")
     if not folder:
         return True
     try:
-        os.close(os.open(Path(folder) / _MARKER, os.O_CREAT | os.O_EXCL | os.O_WRONLY))
+        os.close(os.open(Path(folder) / f"announced-{group}", os.O_CREAT | os.O_EXCL | os.O_WRONLY))
     except FileExistsError:
         return False
     except OSError:
@@ -121,13 +176,41 @@ def _claim() -> bool:
     return True
 
 
+class _Ticker:
+    """The seconds spent compiling, rewritten on one line of a terminal once a second."""
+
+    def __init__(self, stream, label: str, before: float = 0.0):
+        import threading
+
+        self.stream, self.label, self.before = stream, label, before
+        self.stop = threading.Event()
+        self.thread = threading.Thread(target=self._run, daemon=True)
+        self.thread.start()
+
+    def _run(self) -> None:
+        import time
+
+        t0 = time.monotonic()
+        while not self.stop.wait(1.0):
+            seconds = self.before + time.monotonic() - t0
+            self.stream.write(f"\r  {self.label}: {seconds:.0f} s ")
+            self.stream.flush()
+
+    def close(self) -> None:
+        self.stop.set()
+        self.thread.join()
+        self.stream.write("\r\033[K")
+        self.stream.flush()
+
+
 def announce_compiles(stream=None):
-    """Print :data:`MESSAGE` once, when a kernel of this package is first compiled rather than
-    loaded from the cache (a Numba ``numba:compile`` event: a cache miss). Worker processes
-    forked from here inherit the listener; the marker file in the cache folder lets only the
-    first of them print. Returns the listener registered now (``None`` when one is already):
-    :func:`announcing` removes it again."""
-    import sys
+    """Print :func:`message` once per kernel group, when a kernel of this package is first
+    compiled rather than loaded from the cache (a Numba ``numba:compile`` event: a cache miss),
+    and on a terminal the seconds it has taken so far; the seconds are kept for the next
+    message. Worker processes forked from here inherit the listener; a marker file per group in
+    the cache folder lets only the first of them print. Returns the listener registered now
+    (``None`` when one is already): :func:`announcing` removes it again."""
+    import time
 
     from numba.core import event
 
@@ -135,21 +218,40 @@ def announce_compiles(stream=None):
         return None
 
     class _Announce(event.Listener):
-        done = False
+        def __init__(self):
+            self.depth, self.group, self.t0, self.ticker = 0, None, 0.0, None
+            self.asked: set[str] = set()
+            self.spent: dict[str, float] = {}  # the groups this process announced: seconds
 
         def on_start(self, ev) -> None:
-            if self.done:
-                return
+            self.depth += 1
+            if self.depth > 1:
+                return  # a callee compiled for the outermost compile: its group's
             disp = (ev.data or {}).get("dispatcher")
-            module = getattr(getattr(disp, "py_func", None), "__module__", "") or ""
-            if not module.startswith("hmapsearch"):
+            group = group_of(getattr(getattr(disp, "py_func", None), "__module__", "") or "")
+            out = stream or sys.stderr
+            if group is not None and group not in self.asked:
+                self.asked.add(group)
+                if _claim(group):
+                    print(message(group), file=out, flush=True)
+                    self.spent[group] = 0.0
+            self.group = group if group in self.spent else None
+            if self.group is None:
                 return
-            self.done = True
-            if _claim():
-                print(MESSAGE, file=stream or sys.stderr, flush=True)
+            self.t0 = time.monotonic()
+            if getattr(out, "isatty", lambda: False)():
+                self.ticker = _Ticker(out, f"compiling the {group} kernels", self.spent[group])
 
         def on_end(self, ev) -> None:
-            pass
+            self.depth -= 1
+            if self.depth or self.group is None:
+                return
+            if self.ticker is not None:
+                self.ticker.close()
+                self.ticker = None
+            self.spent[self.group] += time.monotonic() - self.t0
+            _record(self.group, self.spent[self.group])
+            self.group = None
 
     listener = _Announce()
     event.register("numba:compile", listener)

@@ -355,6 +355,7 @@ def _drive(backend, tasks: Iterator[tuple[str | None, list[int]]], db: Store,
         bar = tqdm(total=total, unit="trial", desc=scenario.name, leave=False, smoothing=0.1)
     window = max(2 * backend.workers, 2)
     pending: set = set()
+    chunks = 0
     dask_mode = isinstance(backend, DaskBackend)
     try:
         while True:
@@ -371,8 +372,11 @@ def _drive(backend, tasks: Iterator[tuple[str | None, list[int]]], db: Store,
                 rows = fut.result()
                 db.add(rows)
                 result.ran += len(rows)
+                chunks += 1
                 if bar is not None:
                     bar.update(len(rows))
+                    if chunks == backend.workers:
+                        restart_rate(bar)  # each worker's first chunk compiled or loaded kernels
     except BaseException as exc:
         backend.close(cancel=True)
         if bar is not None:
@@ -385,6 +389,15 @@ def _drive(backend, tasks: Iterator[tuple[str | None, list[int]]], db: Store,
     backend.close()
     if bar is not None:
         bar.close()
+
+
+def restart_rate(bar) -> None:
+    """Count a tqdm bar's rate, and so its ETA, from now on, keeping its count: the time of
+    the first chunks (kernels compiled or loaded in each worker) says nothing about the rest."""
+    done = bar.n
+    bar.reset(total=bar.total)
+    bar.initial = bar.n = bar.last_print_n = done
+    bar.refresh()
 
 
 def format_table(result: ExperimentResult) -> str:

@@ -23,6 +23,7 @@ import numpy as np
 from gymnasium import spaces
 from pettingzoo import ParallelEnv
 
+from hmapsearch import _jitcache
 from hmapsearch.env import kernels as ek
 from hmapsearch.errors import HmapsearchError
 from hmapsearch.planners.base import SimState
@@ -212,15 +213,17 @@ class SearchEnv(ParallelEnv):
         if options and "trial" in options:
             index = _index(options["trial"], "options['trial']")
         self.trial_index, self._next = index, index + 1
-        self._trial = Trial(self.setup, trial_seed(self.root_seed, index), engine="manual")
-        P, S, trng, rng = self._trial.compiled_parts
-        c = self.config
-        self._core = ek.new_core(P, S, trng, rng, self._ids, self._hnorm, c.belief == "search",
-                                 c.window // 2, float(c.detection_bonus))
-        self.episode += 1
-        self.agents = list(self.possible_agents)
-        bufs = self._buffers()
-        status = ek.env_begin(self._core, *bufs)
+        with _jitcache.announcing():  # the first reset compiles: it says so, on one line
+            self._trial = Trial(self.setup, trial_seed(self.root_seed, index), engine="manual")
+            P, S, trng, rng = self._trial.compiled_parts
+            c = self.config
+            self._core = ek.new_core(P, S, trng, rng, self._ids, self._hnorm,
+                                     c.belief == "search", c.window // 2,
+                                     float(c.detection_bonus))
+            self.episode += 1
+            self.agents = list(self.possible_agents)
+            bufs = self._buffers()
+            status = ek.env_begin(self._core, *bufs)
         obs = self._observations(bufs)
         infos: dict[str, dict] = {a: {} for a in self.agents}
         if status != ek.RUNNING:  # found at the very first look

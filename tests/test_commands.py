@@ -110,3 +110,11 @@ def test_a_signature_with_a_foreign_type_stays_out_of_the_cache():
     assert not _jitcache.foreign_signature(disp.signatures[0])
     cached = list(disp._cache._cache_file._load_index())
     assert [key[0] for key in cached] == [disp.signatures[0]]
+
+
+def test_a_group_never_measured_gets_no_figure(monkeypatch):
+    monkeypatch.delenv("NUMBA_CACHE_DIR", raising=False)  # no cache folder: nothing recorded
+    assert _jitcache.message("forecast") == ("hmapsearch: compiling the forecast kernels once; "
+                                             "later runs start at once")
+    assert _jitcache.message("trial").endswith(
+        f"about {_jitcache.DEFAULT_SECONDS['trial']} s on 2 cores; later runs start at once")

@@ -107,9 +107,11 @@ GROUPS = (("hmapsearch.env", "environment"), ("hmapsearch.forecast", "forecast")
           *((f"hmapsearch.density.{m}", "particle") for m in ("particles", "particle_model",
                                                                "pfilter")),
           ("hmapsearch", "trial"))
-#: Seconds a first compile of each group took on 2 cores (``hmapsearch run paper/fig4`` and
-#: the first ``SearchEnv.reset()`` on an empty cache, CPU time), until this machine has its own.
-DEFAULT_SECONDS = {"trial": 60, "environment": 45, "particle": 30, "forecast": 20}
+#: CPU seconds a first compile of a group took on the project's 2-core machine, until this
+#: machine has its own figure: ``hmapsearch run paper/fig4 --no-gif`` (trial) and the first
+#: ``SearchEnv("scenarios/paper/table1.toml", variant="ppp/3").reset()`` (environment, with
+#: its trial kernels), each on an empty ``NUMBA_CACHE_DIR``, user + sys time.
+DEFAULT_SECONDS = {"trial": 43, "environment": 37}
 _registered: list[object] = []
 
 
@@ -156,9 +158,9 @@ def message(group: str) -> str:
     """The line printed when ``group``'s kernels are first compiled."""
     seconds = _measured(group)
     where = "on this machine" if seconds is not None else "on 2 cores"
-    seconds = DEFAULT_SECONDS.get(group, 30) if seconds is None else seconds
-    return (f"hmapsearch: compiling the {group} kernels once, about {seconds:.0f} s {where}; "
-            "later runs start at once")
+    seconds = DEFAULT_SECONDS.get(group) if seconds is None else seconds
+    about = "" if seconds is None else f", about {seconds:.0f} s {where}"
+    return f"hmapsearch: compiling the {group} kernels once{about}; later runs start at once"
 
 
 def _claim(group: str) -> bool:

@@ -224,6 +224,11 @@ class SearchEnv(ParallelEnv):
             self.agents = list(self.possible_agents)
             bufs = self._buffers()
             status = ek.env_begin(self._core, *bufs)
+            if not ek.env_step.signatures:  # the first step's kernel too, under the message
+                from numba import typeof
+
+                ek.env_step.compile(tuple(typeof(a) for a in (self._core, *self._scratch,
+                                                              *bufs)))
         obs = self._observations(bufs)
         infos: dict[str, dict] = {a: {} for a in self.agents}
         if status != ek.RUNNING:  # found at the very first look

@@ -36,15 +36,20 @@ bench: $(STAMP)
 
 # the committed results: per-trial records, summaries, Markdown tables and the chart
 TRIALS ?= 1000
+# the comms studies run in the Python engine, a belief per vehicle: fewer trials (see README)
+COMMS_TRIALS ?= 100
 results: $(STAMP)
 	$(BIN)/hmapsearch reproduce all --trials $(TRIALS) --out results --store-dir results/stores
 	$(BIN)/hmapsearch reproduce particles --trials $(TRIALS) --out results/particles --store-dir results/stores
+	$(BIN)/hmapsearch reproduce comms --trials $(COMMS_TRIALS) --out results/comms --store-dir results/stores
 	$(BIN)/hmapsearch results readme README.md results
 	$(BIN)/hmapsearch results readme README.md results/particles
+	$(BIN)/hmapsearch results readme README.md results/comms
 
 results-check: $(STAMP)
 	$(BIN)/hmapsearch results check results
 	$(BIN)/hmapsearch results check results/particles
+	$(BIN)/hmapsearch results check results/comms
 
 lint: $(STAMP)
 	$(BIN)/ruff check src tests benchmarks scenarios

@@ -12,6 +12,7 @@ import numpy as np
 
 from hmapsearch import guards
 from hmapsearch import target as tgt
+from hmapsearch.comms.engine import comms_setup
 from hmapsearch.density import gaussian_initial, plan_step
 from hmapsearch.density.diffusion import density_model
 from hmapsearch.density.model import DensityModel, registered_models
@@ -158,10 +159,11 @@ def build_setup(scenario: Scenario, planner: Planner | None = None, *,
     v, t = sc.vehicles, sc.target
     dirs = tgt.direction_table(tgt.directions(angles))
     junction = (lk[0] / grid.dx, lk[1] / grid.dy)
+    model = _density_model(sc, dirs, junction, jrad, roads)
     return TrialSetup(
         scenario=sc, hmap_obj=h, hmap=np.ascontiguousarray(h.values),
         p0=gaussian_initial(grid, lk, d.sigma0 * grid.dx, h),
-        model=_density_model(sc, dirs, junction, jrad, roads),
+        model=model,
         nsub=step.nsub, cx=step.cx, cy=step.cy, absorbing=d.boundary == "absorb",
         eps=d.eps_rel * h.c, starts=starts, converging=conv, footprint=v.footprint, pd=v.pd,
         pfa=v.pfa, drive_detects=v.drive_detects_mobile, drive_lookahead=v.drive_lookahead,
@@ -174,4 +176,5 @@ def build_setup(scenario: Scenario, planner: Planner | None = None, *,
         max_steps=sc.run.max_steps,
         cap=_cap(sc, grid, starts, conv, lk_cell),
         planner=planner, snapshots=sc.run.snapshots,
+        comms=comms_setup(sc.comms, planner, model) if sc.comms.enabled else None,
     )

@@ -78,6 +78,14 @@ SCENARIO_META: dict[str, tuple[str, str]] = {
     "run.stop_on_detection": ("", ""),
     "run.seed": ("", "§9"),
     "run.snapshots": ("steps", "Fig. 3"),
+    "comms.enabled": ("", "§6: communication"),
+    "comms.range": ("cells", "§6: communication"),
+    "comms.range_m": ("world units (m)", "§6: communication"),
+    "comms.loss": ("1 (per link, per message)", "§6: communication"),
+    "comms.latency": ("steps", "§6: communication"),
+    "comms.period": ("steps", "§6: communication"),
+    "comms.relay": ("", "§6: communication"),
+    "comms.history": ("steps", "§6: communication (late looks)"),
 }
 
 VARIANTS = """\

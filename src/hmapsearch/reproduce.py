@@ -190,6 +190,10 @@ def markdown_from_records(meta: dict, records: list[dict[str, object]]) -> str:
         done[name] = (sc, summarise_records(sc, by, study_variants(name)))
     if meta.get("block") == "particles":
         return particles_markdown(done, meta["trials"])
+    if meta.get("block") == "comms":
+        from hmapsearch.comms_results import comms_markdown
+
+        return comms_markdown(done, meta["trials"])
     rows = [r for name, (sc, res) in done.items() for r in study_rows(name, sc, res)]
     both = {n.split("@")[0] for n in done} == {"table1", "table2"}  # reproduce all
     return paper_markdown(done, rows, meta["trials"], _trends(done, rows) if both else [])
@@ -227,6 +231,11 @@ def reproduce(which: str, *, trials: int = 50, out: Path, workers: int | None = 
     """
     from hmapsearch.plot import reproduce_chart
 
+    if which == "comms":
+        from hmapsearch.comms_results import reproduce_comms
+
+        return reproduce_comms(trials=trials, out=out, workers=workers, progress=progress,
+                               dask=dask, store_dir=store_dir)
     if which == "particles":
         return reproduce_particles(trials=trials, out=out, workers=workers, progress=progress,
                                    dask=dask, store_dir=store_dir)

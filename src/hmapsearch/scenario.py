@@ -33,6 +33,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from hmapsearch.comms.config import CommsConfig
 from hmapsearch.errors import HmapsearchError
 from hmapsearch.names import clean_text
 from hmapsearch.searchmap import StaticTarget
@@ -58,6 +59,7 @@ SECTIONS: dict[str, type] = {
     "target": TargetConfig,
     "planner": PlannerConfig,
     "run": RunConfig,
+    "comms": CommsConfig,
 }
 
 
@@ -73,6 +75,7 @@ class Scenario:
     target: TargetConfig = field(default_factory=TargetConfig)
     planner: PlannerConfig = field(default_factory=PlannerConfig)
     run: RunConfig = field(default_factory=RunConfig)
+    comms: CommsConfig = field(default_factory=CommsConfig)
     variants: tuple[Variant, ...] = ()
     base_dir: str = "."
     variant_name: str | None = None
@@ -101,6 +104,8 @@ class Scenario:
         for key, default in LATER_PARTICLE_DEFAULTS.items():  # at their defaults: absent
             if d["density"].get(key, default) == default:
                 d["density"].pop(key, None)
+        if not d["comms"]["enabled"]:  # one shared belief: as before there was a channel
+            del d["comms"]
         d["name"] = self.name
         return d
 
@@ -149,6 +154,8 @@ class Scenario:
                 raise HmapsearchError(f"override {key!r}: not a 'section.field' key; sections: "
                                       + ", ".join(SECTIONS))
             changes.setdefault(section, {})[fld] = value
+        if "comms" in changes:  # a comms.* key turns the channel on
+            changes["comms"].setdefault("enabled", True)
         out = self
         for section, values in changes.items():
             cls = SECTIONS[section]
@@ -190,6 +197,7 @@ def digest(scenario: Scenario, purpose: str) -> str:
     elif purpose == "pairing":
         payload, separators = scenario.to_dict(), None
         payload.pop("planner", None)
+        payload.pop("comms", None)  # the channel draws from a stream of its own
         for key in ("model", *PARTICLE_KEYS):  # present for the particle density only
             payload["density"].pop(key, None)
     else:
@@ -366,6 +374,8 @@ def scenario_from_dict(data: dict[str, Any], base_dir: str = ".") -> Scenario:
                                        ("name", "description", "variants", "sweep", *SECTIONS))
     for section, cls in SECTIONS.items():
         kwargs[section] = _build(cls, data.get(section, {}), section)
+    if isinstance(data.get("comms"), dict) and "enabled" not in data["comms"]:
+        kwargs["comms"] = dataclasses.replace(kwargs["comms"], enabled=True)  # [comms] given
     variants = data.get("variants", [])
     if not isinstance(variants, list):
         raise HmapsearchError(f"variants must be an array of tables, got {variants!r}")

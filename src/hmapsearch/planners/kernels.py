@@ -238,6 +238,11 @@ def _best_path(m, ahead, row, col, hd, horizon, r, blocked, bst, seen, stamp, pr
     return best, bturn
 
 
+#: The best path from one vehicle's cell (:func:`_best_path`), for planners that plan one
+#: vehicle at a time on a belief of its own (:mod:`hmapsearch.comms`).
+best_path = _best_path
+
+
 @njit(cache=True, nogil=True, inline="always")
 def _accumulate(prev, pq, h, cinv, oq):  # pragma: no cover - compiled
     ny, nx = oq.shape

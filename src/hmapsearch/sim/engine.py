@@ -36,6 +36,11 @@ def _engine_compiled(setup: TrialSetup, engine: str) -> bool:
     """Whether the converging planner runs compiled (else in the Python loop)."""
     if engine not in ENGINES:
         raise HmapsearchError(f"engine must be one of {', '.join(ENGINES)}; got {engine!r}")
+    if setup.comms is not None:  # a belief per vehicle: hmapsearch.comms, in Python
+        if engine == "compiled":
+            raise HmapsearchError("engine 'compiled' with [comms]: the decentralised engine "
+                                  "runs in Python (engine 'auto' or 'python')")
+        return False
     kernel = compiled_kind(setup.planner)
     if engine == "compiled" and kernel is None:
         raise HmapsearchError(f"planner {setup.planner.name!r} has no compiled form (its class "
@@ -62,6 +67,9 @@ class Trial:
                  trackers: Sequence[Tracker] = ()) -> None:
         self.setup = setup
         self.manual = engine == "manual"
+        if self.manual and setup.comms is not None:
+            raise HmapsearchError("[comms]: the environment's agents read the shared belief; a "
+                                  "belief per vehicle runs in run and mc only")
         self.compiled = not self.manual and _engine_compiled(setup, engine)
         self.trackers = tuple(trackers)
         self._trng, self._rng = generators(seed)
@@ -204,6 +212,12 @@ class Trial:
         return out
 
 
+def _trial_class(setup: TrialSetup) -> type[Trial]:
+    """:class:`Trial`, or with ``[comms]`` the decentralised trial the setup names
+    (:class:`hmapsearch.comms.CommsTrial`)."""
+    return Trial if setup.comms is None else setup.comms.trial_class
+
+
 def _result(setup: TrialSetup, res: np.ndarray, *, stopped: bool = False) -> TrialResult:
     if res[6] == st.NO_MASS:
         raise ZeroMassError("the density lost all its mass on hospitable cells during the trial")
@@ -245,12 +259,13 @@ def run_trial(setup: TrialSetup, seed: np.random.SeedSequence | np.random.Genera
     if not (record or trackers):
         if _engine_compiled(setup, engine):  # the whole trial in one compiled call
             return _result(setup, st.run_whole(setup.params_for(True), *generators(seed)))
-        return Trial(setup, seed, engine=engine).run()
+        return _trial_class(setup)(setup, seed, engine=engine).run()
     snaps = [s for s in setup.snapshots if s <= setup.cap]  # later ones never come
     ny, nx = setup.hmap.shape
     guards.check_recording(ny, nx, setup.n_vehicles, setup.cap, len(set(snaps)))
     paths, dens = PathTracker(), DensityTracker(snaps)
-    out = Trial(setup, seed, engine=engine, trackers=(paths, dens, *trackers)).run()
+    out = _trial_class(setup)(setup, seed, engine=engine,
+                              trackers=(paths, dens, *trackers)).run()
     return TrialResult(**out.record(), stopped=out.stopped, resamples=out.resamples,
                        reseeds=out.reseeds, paths=paths.paths,
                        target_path=paths.target_path, snapshots=dens.snapshots)

@@ -100,6 +100,9 @@ class TrialSetup:
     planner: Planner
     snapshots: tuple[int, ...] = field(default=())
     target_present: bool = True
+    #: ``[comms]``: a belief per vehicle over a channel (:class:`hmapsearch.comms.CommsSetup`:
+    #: its config and the trial class that runs it); ``None``: one shared belief.
+    comms: Any = None
 
     def __post_init__(self) -> None:
         """Every value the compiled loop reads gets one type, however the file spelt it: a

@@ -1,0 +1,104 @@
+"""One vehicle's belief: its own density, search map (eq. 12) and static prior, made of the looks
+it knows — its own and those that reached it.
+
+Looks that arrive late are merged exactly: the belief keeps the state it had before each of the
+last ``window`` steps; a look of step ``j`` heard at step ``k > j`` rewinds to step ``j`` and
+replays the steps ``j .. k - 1`` with the looks now known, each step's looks in the shared
+loop's order (by vehicle, each vehicle's footprint row by row). The diffusion draws nothing, so
+the replayed belief is the one the look would have given on time, to the last bit. A look older
+than the window is applied at the step it arrives, as if it had been made then (the one
+approximation; the default window, ``latency + period``, holds every look the channel can
+deliver). The static prior is cleared at the looked-at cells whenever they arrive, which is
+exact at any delay (eq. 12's ``Mp ⊙ Ms`` with ``Ms`` 0 or 1 commutes).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+_NO_LOOKS = np.zeros((0, 2), dtype=np.int64)
+
+
+class Belief:
+    """The belief of one vehicle (``density``: a converging vehicle, which plans on it)."""
+
+    def __init__(self, P, model_stepper, *, density: bool, window: int, rng) -> None:
+        self.mp = P.start.mp.copy()
+        self.window = window
+        self.density = density
+        #: step -> {(sender, step made): cells} of the looks without a find it knows
+        self.looks: dict[int, dict[tuple[int, int], np.ndarray]] = {}
+        self.k = 0
+        self.late = 0  # looks older than the window, applied when they arrived
+        self._dirty: int | None = None
+        self._hist: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+        self._dp = P.density
+        self._step = model_stepper
+        self._rng = rng
+        if density:
+            self.ds = model_stepper.start(P.density, P.start.p0, rng)
+            self.msm = P.start.msm.copy()
+
+    @property
+    def p(self) -> np.ndarray:
+        """The density now (a view)."""
+        return self.ds.buf[self.ds.cur[0]]
+
+    def add(self, sender: int, j: int, cells: np.ndarray, mobile: bool) -> None:
+        """A look of ``sender`` at step ``j`` (its footprint ``cells``) is known now."""
+        if cells.size:
+            self.mp[cells[:, 0], cells[:, 1]] = 0.0
+        if not (mobile and self.density):
+            return
+        at = j if j >= self.k or j in self._hist else self.k
+        known = self.looks.setdefault(at, {})
+        if (sender, j) in known:
+            return  # heard twice (relayed)
+        known[(sender, j)] = cells
+        if at < self.k:
+            self._dirty = at if self._dirty is None else min(self._dirty, at)
+        elif at != j:
+            self.late += 1
+
+    def sensed(self, j: int) -> np.ndarray:
+        """The cells looked at without a find in step ``j`` as the shared loop lists them."""
+        known = self.looks.get(j)
+        if not known:
+            return _NO_LOOKS
+        seen: set[tuple[int, int]] = set()
+        out = []
+        for key in sorted(known):
+            for i, c in known[key].tolist():
+                if (i, c) not in seen:
+                    seen.add((i, c))
+                    out.append((i, c))
+        return np.array(out, dtype=np.int64).reshape(-1, 2)
+
+    def _advance_one(self, j: int) -> bool:
+        self._hist[j] = (self.p.copy(), self.msm.copy())
+        looks = self.sensed(j)
+        return bool(self._step.advance(self._dp, self.ds, looks, looks.shape[0], self.msm,
+                                       self._rng))
+
+    def advance(self) -> bool:
+        """Step ``k`` with every look known (replaying from the earliest late one); False when
+        no mass is left."""
+        if not self.density:
+            self.k += 1
+            return True
+        k = self.k
+        if self._dirty is not None:
+            p, msm = self._hist[self._dirty]
+            self.p[...] = p
+            self.msm[...] = msm
+            for j in range(self._dirty, k):
+                if not self._advance_one(j):
+                    return False
+            self._dirty = None
+        if not self._advance_one(k):
+            return False
+        self.k = k + 1
+        for j in [j for j in self._hist if j < self.k - self.window]:
+            del self._hist[j]
+            self.looks.pop(j, None)  # no look can reach it exactly any more
+        return True

@@ -111,3 +111,14 @@ def test_the_compiled_engine_and_the_environment_are_refused_with_comms():
 def test_planners_without_a_decentralised_form_are_refused():
     with pytest.raises(HmapsearchError, match="planner 'lawnmower' has no decentralised form"):
         setup_of(PERFECT, planner={"name": "lawnmower", "lookahead": None})
+
+
+def test_a_trial_is_the_same_whatever_batch_or_order_it_runs_in():
+    """What one worker or many do: trial ``i`` depends on its seed alone."""
+    from hmapsearch.sim import run_trials
+
+    setup = setup_of({"loss": 0.3, "range": 8.0, "latency": 2})
+    seeds = [trial_seed(7, i) for i in (4, 5)]
+    alone = [run_trial(setup, s) for s in seeds]
+    batch = run_trials(setup, seeds[::-1])[::-1]
+    assert [(r.found, r.T, r.steps) for r in alone] == [(r.found, r.T, r.steps) for r in batch]

@@ -1,7 +1,7 @@
 """``hmapsearch reproduce comms``: PPP over a limited channel against perfect communication.
 
-The studies are the shipped scenarios ``comms/table2`` and ``comms/table1``
-(``scenarios/comms/``): the paper's tables with a belief per vehicle, every variant named
+The study is the shipped scenario ``comms/table2`` (``scenarios/comms/``; ``comms/table1``
+beside it): the paper's tables with a belief per vehicle, every variant named
 ``range=R,loss=L,latency=D/converging``. Each study's table gives ``P`` and ``T`` per channel
 and the paired comparison with the perfect channel (``range=inf,loss=0,latency=0``, the paper's
 PPP trial for trial) on the same targets. :func:`claims` checks the paper's "the level of
@@ -20,7 +20,10 @@ from pathlib import Path
 from hmapsearch.stats import PairedComparison, compare
 from hmapsearch.trends import Trend as Claim
 
-STUDIES = ("comms/table2", "comms/table1")
+#: The study ``reproduce comms`` runs: Table II. ``comms/table1`` (the same channels on roads one
+#: footprint wide) is shipped and runs with ``hmapsearch mc comms/table1``; the decentralised
+#: engine runs in Python, and the results hold Table II only.
+STUDIES = ("comms/table2",)
 TITLES = {"comms/table2": "Table II: roads 4 footprints wide",
           "comms/table1": "Table I: roads 1 footprint wide"}
 RANGES = ("1", "4", "16", "inf")

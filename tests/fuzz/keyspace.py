@@ -143,7 +143,8 @@ def scenario_keys() -> tuple[Key, ...]:
     from hmapsearch.scenario import SECTIONS
 
     return _keys(SECTIONS, ("hmapsearch.sections", "hmapsearch.density.cloud",
-                            "hmapsearch.planners.beam", "hmapsearch.planners.lookahead"))
+                            "hmapsearch.comms.config", "hmapsearch.planners.beam",
+                            "hmapsearch.planners.lookahead"))
 
 
 @cache

@@ -204,6 +204,12 @@ def _plan(args: argparse.Namespace) -> int:
     return 0
 
 
+def _check_plan(args: argparse.Namespace) -> int:
+    from hmapsearch.export.plancheck import run_check
+
+    return run_check(args.files)
+
+
 def _demo_field(args: argparse.Namespace) -> int:
     from hmapsearch.field.example import run_example
 
@@ -283,6 +289,12 @@ def _demo_and_field_commands(sub) -> None:
     p.add_argument("--not-found-at", metavar="TIME", help="with --from: the target was still "
                    "not found at this ISO 8601 time (or 'now'); the next sortie launches then")
     p.set_defaults(func=_plan)
+
+    p = sub.add_parser("check-plan", help="check QGroundControl .plan files against QGC's plan "
+                       "schema and the MAVLink command table (exit 1 when one fails)")
+    p.add_argument("files", nargs="+", metavar="FILE_OR_FOLDER",
+                   help=".plan files, or folders whose .plan files to check")
+    p.set_defaults(func=_check_plan)
 
     p = sub.add_parser("scenarios", help="the shipped scenarios and missions, by name")
     ssub = p.add_subparsers(dest="scenarios_command", required=True, parser_class=Parser)

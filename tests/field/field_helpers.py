@@ -67,6 +67,6 @@ launch = [[25.642, 60.977], [25.740, 61.025]]
 speed_ms = 20
 altitude_m = 120
 footprint_m = 100
-endurance_min = 8
+endurance_min = 14
 launch_time = "2024-06-01T10:00:00Z"
 """

@@ -30,10 +30,14 @@ def _cli(*argv, cwd):
      "uavs.footprint_m: the footprint (15 m) is smaller than a cell of the DEM (dem.tif: 22.1 m)"),
     ({"speed": -3}, "uavs.speed_ms must be > 0, got -3"),
     ({"endurance": 0}, "uavs.endurance_min must be > 0, got 0"),
+    ({"extra": "finish = \"foo\""}, "uavs.finish must be one of rtl, land; got 'foo'"),
+    ({"extra": "reserve_pct = 100"}, "uavs.reserve_pct must be < 100, got 100"),
+    ({"extra": "reserve_min = -2"}, "uavs.reserve_min must be >= 0, got -2"),
     ({"target": "speed_kmh = [-1, 3]"}, "target.speed_kmh[0] must be >= 0, got -1"),
 ])
 def test_bad_missions_get_one_line_errors(tmp_path, change, expected):
-    path = road_mission(tmp_path, uavs=change.get("uavs", ""), target=change.get("target", ""))
+    path = road_mission(tmp_path, uavs=change.get("uavs", ""), target=change.get("target", ""),
+                        extra=change.get("extra", ""))
     text = path.read_text()
     if "speed" in change:
         text = text.replace("speed_ms = 10", f"speed_ms = {change['speed']}")
@@ -97,6 +101,15 @@ def _mission(**sections):
     ({"target__speed_kmh": [5, 2]}, "target.speed_kmh must be [min, max] with min <= max"),
     ({"planner__lookahead": 9}, "planner.lookahead must be an integer 1..6, got 9"),
     ({"density__hmap_mode": "x"}, "density.hmap_mode must be one of multiply, barrier"),
+    ({"uavs__finish": "foo"}, "uavs.finish must be one of rtl, land; got 'foo'"),
+    ({"uavs__reserve_pct": -5}, "uavs.reserve_pct must be >= 0, got -5"),
+    ({"uavs__reserve_pct": 100}, "uavs.reserve_pct must be < 100, got 100"),
+    ({"uavs__reserve_min": -1}, "uavs.reserve_min must be >= 0, got -1"),
+    ({"uavs__reserve_min": 10}, "uavs.reserve_min must be < uavs.endurance_min (10), got 10"),
+    ({"uavs__reserve_min": 2, "uavs__reserve_pct": 10},
+     "uavs: give one of reserve_min or reserve_pct"),
+    ({"uavs__altitude_step_m": -10}, "uavs.altitude_step_m must be >= 0, got -10"),
+    ({"uavs__min_separation_m": "far"}, "uavs.min_separation_m must be a finite number"),
 ])
 def test_mission_values_are_checked(sections, message):
     with pytest.raises(HmapsearchError) as err:
@@ -122,8 +135,8 @@ def test_footprint_from_altitude_and_field_of_view():
 def test_endurance_shorter_than_a_step(tmp_path):
     path = road_mission(tmp_path)
     path.write_text(path.read_text().replace("endurance_min = 4", "endurance_min = 0.01"))
-    with pytest.raises(HmapsearchError, match=r"uavs.endurance_min = 0.01 is shorter than one "
-                                              r"step \(2.5 s"):
+    with pytest.raises(HmapsearchError, match=r"uavs.endurance_min = 0.01 leaves 0 s to search "
+                                              r".* less than one step \(2.5 s"):
         plan_mission(load_mission(path))
 
 

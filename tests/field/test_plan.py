@@ -18,7 +18,10 @@ from hmapsearch.sim import run_trial
 
 
 def test_straight_road_is_covered_and_success_reaches_one(tmp_path):
-    plan = plan_mission(load_mission(road_mission(tmp_path)))
+    # no reserve: 6 min for the take-off, the search of the 650 m road and the way home
+    path = road_mission(tmp_path, extra="reserve_min = 0")
+    path.write_text(path.read_text().replace("endurance_min = 4", "endurance_min = 6"))
+    plan = plan_mission(load_mission(path))
     h = plan.fmap.tm.hmap.values
     road = np.argwhere(h > 0)
     assert 20 <= len(road) <= 60  # the 650 m road at 25 m cells, a cell or two wide
@@ -38,12 +41,16 @@ def test_derived_scales(tmp_path):
     fm = field_map(m)
     t = timing(m, fm)
     assert fm.cell == 25.0 and t.step_s == pytest.approx(2.5)  # 25 m at 10 m/s
-    assert t.steps == 96  # 4 min / 2.5 s
-    assert t.elapsed_steps == pytest.approx(120.0)  # 5 min before launch
+    # the take-off: 30 m at 2.5 m/s = 12 s, then 12.3 m to the launch cell's centre at 10 m/s
+    # (the launch point 55 m west of the road's end): 13.2 s, in whole seconds 14 s
+    assert t.takeoff_s == 14.0
+    assert t.steps == 71  # (4 min - the 20 % reserve, 48 s - 14 s) / 2.5 s = 71.2
+    assert t.elapsed_steps == pytest.approx(120.0 + 14 / 2.5)  # 5 min before the search
     assert t.v_cells[1] == pytest.approx(3 / 3.6 * 2.5 / 25)
     # the sortie's sigma gives the straight-line variance at its end: kappa v^2 t^2 / 2 growth
     v2 = (m.target.rms_ms * 2.5 / 25) ** 2
-    assert t.sigma**2 * t.steps == pytest.approx(2.0 * v2 * ((120 + 96) ** 2 - 120**2) / 2)
+    k0 = t.elapsed_steps
+    assert t.sigma**2 * t.steps == pytest.approx(2.0 * v2 * ((k0 + 71) ** 2 - k0**2) / 2)
 
 
 def test_density_before_launch_spreads_as_a_straight_driving_target(tmp_path):
@@ -111,8 +118,8 @@ def test_an_old_sighting_is_refused_before_the_spread_naming_the_time_it_covers(
 
     # 10 000 min at 25 m cells and 2.5 s steps: 240 000 steps, ~2e10 sub-step cell updates
     m = load_mission(road_mission(tmp_path, sighting="minutes_ago = 10000"))
-    with pytest.raises(HmapsearchError, match=r"6\.94 days before the launch at "
-                       r"2024-06-01T10:00:00Z: spreading the density over that time: 240000 "
+    with pytest.raises(HmapsearchError, match=r"6\.94 days before the search starts at "
+                       r"2024-06-01T10:00:14Z: spreading the density over that time: 240006 "
                        r"steps .* more than the limit of 1e\+09.*HMAPSEARCH_MAX_CELL_UPDATES"):
         with pytest.MonkeyPatch.context() as mp:
             mp.setenv("HMAPSEARCH_MAX_CELL_UPDATES", "1e9")

@@ -30,12 +30,16 @@ def test_replan_from_flown_tracks(synth_plan, tmp_path, capsys):
     nf = "2024-06-01T10:06:00Z"
     again = replan(out, flown, nf)
     assert again.timing.launch.isoformat().startswith("2024-06-01T10:06:00")
-    assert again.timing.elapsed_steps == pytest.approx(16 * 60 / again.timing.step_s)
+    # the search starts after the take-off: 16 min and the take-off after the sighting
+    t1 = again.timing
+    assert t1.elapsed_steps == pytest.approx((16 * 60 + t1.takeoff_s) / t1.step_s)
     # the flown looks lowered the density where the UAVs flew, against no looks at all
     from hmapsearch.field.plan import spread
 
     t = plan.timing
-    n4, n6 = round(240 / t.step_s), 360 / t.step_s  # steps in 4 and 6 minutes
+    # steps flown by 10:04 (the search began after the take-off), and from one search's start
+    # to the next (6 min: the same take-off)
+    n4, n6 = round((240 - t.takeoff_s) / t.step_s), 360 / t.step_s
     blind = spread(plan.p_launch, plan.fmap, plan.mission,
                    t.tau(t.elapsed_steps, t.elapsed_steps + n6), n6)
     flown_cells = np.unique(plan.paths[:n4].reshape(-1, 2), axis=0)

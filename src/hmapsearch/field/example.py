@@ -119,7 +119,7 @@ def cut_tracks(src: Path, dst: Path, until: str) -> Path:
 
 def _curve_table(plans) -> str:
     step_min = 2.5
-    end = min(p.timing.steps * p.timing.step_s / 60 for p in plans)
+    end = min((p.timing.takeoff_s + p.timing.steps * p.timing.step_s) / 60 for p in plans)
     marks = [*np.arange(step_min, end - 0.5, step_min), end]
     head = "UAVs | " + " | ".join(f"{m:4.1f} min" for m in marks) + " | 50 % at | 90 % at"
     rows = [head, "-" * len(head)]
@@ -127,7 +127,7 @@ def _curve_table(plans) -> str:
         t = p.timing
         vals = []
         for m in marks:
-            k = min(max(round(m * 60 / t.step_s) - 1, 0), t.steps - 1)
+            k = min(max(round((m * 60 - t.takeoff_s) / t.step_s) - 1, 0), t.steps - 1)
             vals.append(f"{100 * p.success[k]:6.1f} %")
 
         def at(level, p=p):
@@ -163,7 +163,8 @@ def run_example(out: Path) -> int:
     print(summary(plans[-1]))
     print("\nProbability of success (under the model) after launch:")
     print(_curve_table(plans))
-    curves = [(f"{p.paths.shape[1]} UAV(s)", np.arange(p.timing.steps) * p.timing.step_s / 60,
+    curves = [(f"{p.paths.shape[1]} UAV(s)",
+               (p.timing.takeoff_s + np.arange(p.timing.steps) * p.timing.step_s) / 60,
                p.success) for p in plans]
     fig = success_figure(curves, out / "success_1_2_3.png")
     flown = cut_tracks(out / "plan-3uav" / "tracks.geojson", out / "flown.geojson",

@@ -43,6 +43,9 @@ from hmapsearch.validate import choice, load_toml, number, pair, plain, top_leve
 MOTIONS = ("random-heading", "road")
 FIRMWARE = ("px4", "ardupilot")
 VEHICLES = ("multirotor", "fixedwing")
+FINISH = ("rtl", "land")
+#: The reserve when neither ``uavs.reserve_min`` nor ``uavs.reserve_pct`` is given (%).
+DEFAULT_RESERVE_PCT = 20.0
 
 
 def _f(default: Any = MISSING, *, unit: str = "", eq: str = "") -> Any:
@@ -192,7 +195,8 @@ class UavsConfig:
     Attributes:
         launch: Launch point of each UAV, ``[[lon, lat], ...]``.
         speed_ms: Ground speed; one step of the plan is one footprint at this speed.
-        altitude_m: Flight altitude above the launch point (the waypoints' altitude).
+        altitude_m: Flight altitude above the launch point of the lowest altitude layer (see
+            ``altitude_step_m``); with ``fov_deg`` the footprint is taken there.
         footprint_m: Side of the square the sensor sees; one map cell.
         fov_deg: Instead of ``footprint_m``: the sensor's field of view, footprint
             ``2 altitude tan(fov / 2)``.
@@ -202,6 +206,14 @@ class UavsConfig:
             not been found until then.
         firmware: ``px4`` or ``ardupilot`` (the ``.plan`` files' firmware type).
         vehicle: ``multirotor`` or ``fixedwing`` (the ``.plan`` files' vehicle type).
+        finish: How each mission ends: ``rtl`` (return to launch) or ``land`` (a landing at
+            the launch point; a fixed-wing flies a landing approach).
+        reserve_min: Flight time kept in reserve at the landing; give this or
+            ``reserve_pct``.
+        reserve_pct: Instead: the reserve as a share of the endurance (default 20 %).
+        altitude_step_m: Each UAV flies its own altitude layer, ``altitude_m + i * step``.
+        min_separation_m: The least 3-D distance between two UAVs along the flown times; a
+            plan that cannot keep it is refused.
     """
 
     launch: tuple[tuple[float, float], ...] = _f(unit="degrees", eq="eq. 8: start cells")
@@ -214,6 +226,11 @@ class UavsConfig:
     launch_time: str = _f("now", unit="ISO 8601")
     firmware: str = _f("px4")
     vehicle: str = _f("multirotor")
+    finish: str = _f("rtl")
+    reserve_min: float | None = _f(None, unit="min")
+    reserve_pct: float | None = _f(None, unit="%")
+    altitude_step_m: float = _f(10.0, unit="m")
+    min_separation_m: float = _f(10.0, unit="m")
 
     def __post_init__(self) -> None:
         if not isinstance(self.launch, (list, tuple)) or not self.launch:
@@ -237,6 +254,35 @@ class UavsConfig:
         parse_time(self.launch_time, "uavs.launch_time")
         choice(self.firmware, "uavs.firmware", FIRMWARE)
         choice(self.vehicle, "uavs.vehicle", VEHICLES)
+        choice(self.finish, "uavs.finish", FINISH)
+        if self.reserve_min is not None and self.reserve_pct is not None:
+            raise HmapsearchError("uavs: give one of reserve_min or reserve_pct, got "
+                                  f"reserve_min = {self.reserve_min!r}, reserve_pct = "
+                                  f"{self.reserve_pct!r}")
+        if self.reserve_min is not None:
+            number(self.reserve_min, "uavs.reserve_min", lo=0)
+            if self.reserve_min >= self.endurance_min:
+                raise HmapsearchError(f"uavs.reserve_min must be < uavs.endurance_min "
+                                      f"({self.endurance_min:g}), got {self.reserve_min!r}")
+        if self.reserve_pct is not None:
+            number(self.reserve_pct, "uavs.reserve_pct", lo=0)
+            if self.reserve_pct >= 100:
+                raise HmapsearchError(f"uavs.reserve_pct must be < 100, got "
+                                      f"{self.reserve_pct!r}")
+        number(self.altitude_step_m, "uavs.altitude_step_m", lo=0, hi=1000)
+        number(self.min_separation_m, "uavs.min_separation_m", lo=0, hi=10_000)
+
+    @property
+    def reserve_s(self) -> float:
+        """The reserve in seconds (``reserve_min``, or ``reserve_pct`` of the endurance)."""
+        if self.reserve_min is not None:
+            return 60.0 * float(self.reserve_min)
+        pct = DEFAULT_RESERVE_PCT if self.reserve_pct is None else float(self.reserve_pct)
+        return 60.0 * float(self.endurance_min) * pct / 100.0
+
+    def altitude(self, layer: int) -> float:
+        """The altitude above the launch point of altitude layer ``layer`` (0: ``altitude_m``)."""
+        return float(self.altitude_m) + layer * float(self.altitude_step_m)
 
     @property
     def footprint(self) -> float:

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import csv
 import json
+import math
 import os
 from dataclasses import dataclass
 from datetime import timedelta
@@ -58,8 +59,8 @@ def turn_steps(cells: np.ndarray) -> np.ndarray:
 
 
 def flight_seconds(plan: Plan) -> np.ndarray:
-    """``(steps, m)`` seconds after launch at which each UAV, flying its route at the
-    mission's speed, reaches the cell of each step (a diagonal move is √2 footprints)."""
+    """``(steps, m)`` seconds after the search leg's start at which each UAV, flying its route
+    at the mission's speed, reaches the cell of each step (a diagonal move is √2 footprints)."""
     lengths = move_lengths(plan.paths) * plan.fmap.cell / plan.mission.uavs.speed_ms
     return np.vstack([np.zeros((1, plan.paths.shape[1])), np.cumsum(lengths, axis=0)])
 
@@ -70,24 +71,55 @@ def waypoints(plan: Plan, v: int, seconds: np.ndarray | None = None) -> Waypoint
     ks = turn_steps(cells)
     lon, lat = plan.fmap.tm.cell_to_lonlat(cells[ks, 1] + 0.5, cells[ks, 0] + 0.5)
     secs = flight_seconds(plan)[:, v] if seconds is None else seconds[:, v]
-    launch = plan.timing.launch
+    launch = plan.timing.start
     return Waypoints(steps=ks, lonlat=np.c_[lon, lat],
                      times=[iso(launch + timedelta(seconds=round(float(secs[k]), 3)))
                             for k in ks])
 
 
+def altitudes(plan: Plan) -> list[float]:
+    """Each UAV's altitude above its launch point (its layer)."""
+    if plan.sorties:
+        return [s.altitude for s in plan.sorties]
+    return [plan.mission.uavs.altitude_m] * plan.paths.shape[1]
+
+
+def homes(plan: Plan) -> list[float | None]:
+    """Each launch point's elevation AMSL from the DEM (``None``: no DEM there)."""
+    return [plan.fmap.elevation(ll) for ll in plan.mission.uavs.launch]
+
+
+def altitude_reference(plan: Plan) -> dict:
+    """The one altitude reference of the GeoJSON, KML and ``.plan`` files (see the README)."""
+    h = homes(plan)
+    amsl = all(x is not None for x in h)
+    return {"reference": "AMSL" if amsl else "launch point",
+            "home_amsl_m": h, "altitude_above_home_m": altitudes(plan),
+            "note": ("coordinates' heights are metres above mean sea level: the launch "
+                     "point's DEM elevation plus the altitude above home (.plan: relative to "
+                     "home, plannedHomePosition AMSL); the DEM's vertical datum, not the "
+                     "WGS 84 ellipsoid") if amsl else (
+                     "no DEM under every launch point, so no home elevation: heights are "
+                     "metres above the launch point in every file (.plan: relative to home, "
+                     "plannedHomePosition 0; KML: relative to the ground)")}
+
+
 def write_tracks_geojson(path: Path, plan: Plan, wps: list[Waypoints]) -> Path:
     """Planned routes (LineStrings with ``times`` per vertex: when the UAV, at the mission's
-    speed, gets there), the sighting, the launches."""
+    speed, gets there), the sighting, the launches; heights as :func:`altitude_reference`."""
     m = plan.mission
-    alt = m.uavs.altitude_m
+    ref = altitude_reference(plan)
     feats = []
     for v, w in enumerate(wps):
-        coords = [[round(float(lo), 8), round(float(la), 8), alt] for lo, la in w.lonlat]
-        feats.append({"type": "Feature",
-                      "properties": {"kind": "uav", "uav": v + 1, "times": w.times,
-                                     "steps": w.steps.tolist(), "altitude_m": alt,
-                                     "speed_ms": m.uavs.speed_ms},
+        alt = ref["altitude_above_home_m"][v]
+        z = alt + (ref["home_amsl_m"][v] if ref["reference"] == "AMSL" else 0.0)
+        coords = [[round(float(lo), 8), round(float(la), 8), round(z, 3)] for lo, la in w.lonlat]
+        props = {"kind": "uav", "uav": v + 1, "times": w.times, "steps": w.steps.tolist(),
+                 "altitude_m": alt, "altitude_reference": ref["reference"],
+                 "speed_ms": m.uavs.speed_ms}
+        if plan.sorties:
+            props["budget"] = plan.sorties[v].as_dict()
+        feats.append({"type": "Feature", "properties": props,
                       "geometry": {"type": "LineString", "coordinates": coords}})
     s = m.sighting
     feats.append({"type": "Feature",
@@ -100,13 +132,64 @@ def write_tracks_geojson(path: Path, plan: Plan, wps: list[Waypoints]) -> Path:
     return write_text(path, json.dumps({"type": "FeatureCollection", "features": feats}) + "\n")
 
 
+def mission_documents(plan: Plan, wps: list[Waypoints]) -> list[dict]:
+    """Each UAV's ``.plan`` document: take-off, its search leg, the finish (its sortie's)."""
+    from hmapsearch.export.qgc import plan_document
+
+    m, fm = plan.mission, plan.fmap
+    u = m.uavs
+
+    def lonlat(xy):
+        lon, lat = fm.tm.cell_to_lonlat(np.array([xy[0] / fm.cell]), np.array([xy[1] / fm.cell]))
+        return float(lon[0]), float(lat[0])
+
+    docs = []
+    for v, (w, ll, h) in enumerate(zip(wps, u.launch, homes(plan), strict=True)):
+        s = plan.sorties[v] if plan.sorties else None
+        approach = None
+        if s is not None and s.approach_xy is not None:
+            from hmapsearch.field.budget import APPROACH_ALT_M, LOITER_BANK_DEG, G
+
+            radius = u.speed_ms**2 / (G * math.tan(math.radians(LOITER_BANK_DEG)))
+            approach = (*lonlat(s.approach_xy), min(APPROACH_ALT_M, s.altitude), radius)
+        docs.append(plan_document(
+            [tuple(x) for x in w.lonlat], u.altitude_m if s is None else s.altitude,
+            (ll[0], ll[1], 0.0 if h is None else h), speed=u.speed_ms, firmware=u.firmware,
+            vehicle=u.vehicle, acceptance=round(fm.cell / 2, 2),
+            hold=0.0 if s is None else s.hold_s,
+            takeoff=None if s is None or u.vehicle != "fixedwing" else lonlat(s.takeoff_xy),
+            finish=u.finish, approach=approach))
+    return docs
+
+
+def write_missions(plan: Plan, folder: Path, wps: list[Waypoints]) -> list[Path]:
+    """Write ``uav<i>.plan``, each checked first (:mod:`hmapsearch.export.plancheck`).
+
+    Raises:
+        HmapsearchError: a document fails the check (a defect of this package: said so).
+    """
+    from hmapsearch.errors import HmapsearchError
+    from hmapsearch.export.plancheck import check_document
+    from hmapsearch.export.qgc import write_plan_file
+
+    out = []
+    for v, doc in enumerate(mission_documents(plan, wps)):
+        bad = check_document(doc)
+        if bad:
+            raise HmapsearchError(f"uav{v + 1}.plan fails the plan check (a defect of "
+                                  f"hmapsearch, please report it): {bad[0]}")
+        out.append(write_plan_file(folder / f"uav{v + 1}.plan", doc))
+    return out
+
+
 def write_success_csv(path: Path, plan: Plan) -> Path:
     t = plan.timing
     with atomic_path(path) as tmp, tmp.open("w", newline="", encoding="utf-8") as fh:
         w = csv.writer(fh)
         w.writerow(["step", "seconds", "time", "p_detect_step", "success"])
         for k, (q, s) in enumerate(zip(plan.q, plan.success, strict=True)):
-            w.writerow([k, f"{k * t.step_s:.3f}", iso(t.at(k)), f"{q:.6g}", f"{s:.6f}"])
+            w.writerow([k, f"{t.takeoff_s + k * t.step_s:.3f}", iso(t.at(k)), f"{q:.6g}",
+                        f"{s:.6f}"])
     return path
 
 
@@ -131,6 +214,9 @@ def _meta(plan: Plan, files: list[str], replanned_from: str | None, folder: Path
         "success": {"t50_s": plan.time_to(0.5), "t90_s": plan.time_to(0.9),
                     "final": float(plan.success[-1])},
         "plan_seconds": round(plan.seconds, 3),
+        "search_start_s": round(t.takeoff_s, 3),
+        "budget": [s.as_dict() for s in plan.sorties],
+        "altitude": altitude_reference(plan),
         "replanned_from": None if replanned_from is None else relative(replanned_from, folder),
         "notes": list(plan.notes), "files": files,
     }
@@ -159,7 +245,6 @@ def write_outputs(plan: Plan, out: Path, *, replanned_from: str | None = None) -
 def _write_all(plan: Plan, tmp: Path, out: Path, replanned_from: str | None) -> list[str]:
     """Write the plan's files into ``tmp`` (to be moved to ``out``); their names in order."""
     from hmapsearch.export.kml import Route, write_kml
-    from hmapsearch.export.qgc import plan_document, write_plan_file
     from hmapsearch.field.figures import map_figure, success_figure
     from hmapsearch.terrain.io import write_geotiff, write_netcdf
 
@@ -167,27 +252,25 @@ def _write_all(plan: Plan, tmp: Path, out: Path, replanned_from: str | None) -> 
     secs = flight_seconds(plan)
     wps = [waypoints(plan, v, secs) for v in range(plan.paths.shape[1])]
     written = [write_tracks_geojson(tmp / "tracks.geojson", plan, wps)]
+    ref = altitude_reference(plan)
+    amsl = ref["reference"] == "AMSL"
     routes = [Route(name=f"UAV {v + 1}", lonlat=[tuple(x) for x in w.lonlat], times=w.times,
-                    altitude=m.uavs.altitude_m) for v, w in enumerate(wps)]
+                    altitude=alt + (ref["home_amsl_m"][v] if amsl else 0.0))
+              for v, (w, alt) in enumerate(zip(wps, ref["altitude_above_home_m"], strict=True))]
     written.append(write_kml(tmp / "tracks.kml", m.name, routes, m.sighting.lonlat,
-                             iso(t.sighting), m.uavs.launch))
-    for v, (w, ll) in enumerate(zip(wps, m.uavs.launch, strict=True)):
-        home = fm.elevation(ll)
-        doc = plan_document([tuple(x) for x in w.lonlat], m.uavs.altitude_m,
-                            (ll[0], ll[1], 0.0 if home is None else home),
-                            speed=m.uavs.speed_ms, firmware=m.uavs.firmware,
-                            vehicle=m.uavs.vehicle, acceptance=round(fm.cell / 2, 2))
-        written.append(write_plan_file(tmp / f"uav{v + 1}.plan", doc))
+                             iso(t.sighting), m.uavs.launch,
+                             altitude_mode="absolute" if amsl else "relativeToGround"))
+    written += write_missions(plan, tmp, wps)
     written.append(write_success_csv(tmp / "success.csv", plan))
-    minutes = np.arange(t.steps) * t.step_s / 60.0
+    minutes = (t.takeoff_s + np.arange(t.steps) * t.step_s) / 60.0  # after the launch
     written.append(success_figure([(f"{len(wps)} UAV(s)", minutes, plan.success)],
                                   tmp / "success.png"))
     ks = sorted(plan.densities)
-    desc = [f"{iso(t.at(k))} (+{k * t.step_s / 60:.1f} min)" for k in ks]
+    desc = [f"{iso(t.at(k))} (+{(t.takeoff_s + k * t.step_s) / 60:.1f} min)" for k in ks]
     written.append(write_geotiff(tmp / "density.tif", [plan.densities[k] for k in ks], fm.tm,
                                  desc))
     written.append(write_netcdf(tmp / "density.nc", plan.densities, fm.tm,
-                                start_time=iso(t.launch), step_seconds=t.step_s))
+                                start_time=iso(t.start), step_seconds=t.step_s))
     written.append(map_figure(plan, tmp / "map.png"))
     with atomic_path(tmp / STATE) as st, st.open("wb") as fh:
         np.savez_compressed(fh, p_launch=plan.p_launch, hmap=fm.tm.hmap.values)

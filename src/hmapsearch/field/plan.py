@@ -20,9 +20,17 @@ The speed is the speed on the most hospitable cells; the barrier walk slows it e
 **The pace [choice].** The planners count a diagonal move as one step (SPEC §6), but a UAV at a
 constant speed needs √2 times as long for it. So a step lasts ``pace · footprint / speed``
 seconds, ``pace`` the longest route's mean flight length per move in footprints: the plan is
-made with ``pace = 1``, then again with the measured pace until it holds (to 1 %), so that every
-route fits the endurance when flown at the mission's speed, and the density's clock keeps up
-with the UAVs' on average. The waypoints' times are the times at that speed along the route.
+made with ``pace = 1``, then again with the measured pace until it holds (to 1 %), so that the
+density's clock keeps up with the UAVs' on average. The waypoints' times are the times at that
+speed along the route.
+
+**The search leg [choice].** Every UAV takes off, flies to its first cell, searches and flies
+home (:mod:`hmapsearch.field.budget`); step 0 is when every UAV can be at its first cell
+(``Timing.takeoff_s`` after the launch). The planners plan one search leg of ``steps`` for the
+whole team, and that leg is cut until take-off + search + the way home + the reserve fits the
+endurance for every UAV in any altitude layer (cut by the worst overshoot, lengthened by half
+the slack, until within 3 steps): the routes planned are the routes flown, and the success
+curve is theirs. The UAV farthest from home at the end sets the leg for all.
 
 **The probability of success.** With :math:`p_k` the density at step ``k`` (conditioned on all
 earlier looks) and :math:`L_k` the cells looked at, the chance of a detection at step ``k``,
@@ -37,7 +45,6 @@ import math
 import sys
 import tempfile
 import time
-import warnings
 from dataclasses import dataclass
 from datetime import datetime, timedelta
 from pathlib import Path
@@ -46,11 +53,23 @@ import numpy as np
 
 from hmapsearch.assemble import build_setup
 from hmapsearch.errors import HmapsearchError
+from hmapsearch.field.budget import (
+    Sortie,
+    budget_lines,
+    cell_xy,
+    geometry,
+    move_lengths,
+    search_seconds,
+    search_start,
+    separated_sorties,
+    worst_total,
+)
 from hmapsearch.field.geomap import FieldMap, field_map
+from hmapsearch.field.looks import LookTracker, sighting_density, spread, success_curve
 from hmapsearch.field.mission import Mission, iso
 from hmapsearch.guards import check_work, format_duration
-from hmapsearch.sim import Tracker, TrialSetup, run_trial
-from hmapsearch.vehicle import footprint_bounds, heading_towards
+from hmapsearch.sim import TrialSetup, run_trial
+from hmapsearch.vehicle import heading_towards
 
 #: The most density the recording of one plan may hold (bytes).
 MAX_RECORD_BYTES = 2 * 1024**3
@@ -58,6 +77,8 @@ MAX_RECORD_BYTES = 2 * 1024**3
 SIGMA_FLOOR = 1e-6
 #: Plans made at most to settle the pace, and the pace's tolerance.
 PACE_ROUNDS, PACE_TOL = 4, 0.01
+#: Plans made at most, beyond those, to fit the search leg to the endurance.
+CUT_ROUNDS = 6
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -74,6 +95,9 @@ class Timing:
         v_rms: Its root-mean-square speed in cells per step.
         kappa: 1 in the plane, 2 on roads (see the module docstring).
         pace: Footprints of flight per step (1 to √2; see the module docstring).
+        takeoff_s: Seconds from the launch to the search leg's first step
+            (:func:`hmapsearch.field.budget.search_start`): step 0 is at
+            ``launch + takeoff_s``.
     """
 
     cell_m: float
@@ -85,11 +109,17 @@ class Timing:
     v_rms: float
     kappa: float
     pace: float = 1.0
+    takeoff_s: float = 0.0
+
+    @property
+    def start(self) -> datetime:
+        """When the search leg begins (step 0): the launch and the take-off."""
+        return self.launch + timedelta(seconds=self.takeoff_s)
 
     @property
     def elapsed_steps(self) -> float:
-        """Steps from the sighting to the launch."""
-        return (self.launch - self.sighting).total_seconds() / self.step_s
+        """Steps from the sighting to the search leg's first step."""
+        return (self.start - self.sighting).total_seconds() / self.step_s
 
     def tau(self, t0: float, t1: float) -> float:
         """Integrated variance (cells²) of the density from ``t0`` to ``t1`` steps after the
@@ -104,34 +134,37 @@ class Timing:
 
     def at(self, k: float) -> datetime:
         """The time of step ``k`` of the sortie."""
-        return self.launch + timedelta(seconds=float(k) * self.step_s)
+        return self.start + timedelta(seconds=float(k) * self.step_s)
 
 
-def timing(mission: Mission, fm: FieldMap, pace: float = 1.0) -> Timing:
-    """The :class:`Timing` of a mission on its map, a step lasting ``pace`` footprints.
+def timing(mission: Mission, fm: FieldMap, pace: float = 1.0,
+           search_s: float | None = None) -> Timing:
+    """The :class:`Timing` of a mission on its map, a step lasting ``pace`` footprints, the
+    search leg ``search_s`` seconds long (default: the endurance less the take-off and the
+    reserve).
 
     Raises:
-        HmapsearchError: an endurance shorter than one step.
+        HmapsearchError: a search leg shorter than one step.
     """
     seen, launch = mission.times()
     u = mission.uavs
     step = pace * fm.cell / u.speed_ms
-    steps = math.floor(u.endurance_min * 60.0 / step + 1e-9)
+    t0 = search_start(geometry(mission, fm))
+    if search_s is None:
+        search_s = u.endurance_min * 60.0 - u.reserve_s - t0
+    steps = math.floor(search_s / step + 1e-9)
     if steps < 1:
-        raise HmapsearchError(f"uavs.endurance_min = {u.endurance_min!r} is shorter than one "
-                              f"step ({step:.3g} s: one {fm.cell:g} m footprint at "
-                              f"{u.speed_ms:g} m/s)")
+        raise HmapsearchError(
+            f"uavs.endurance_min = {u.endurance_min!r} leaves {max(search_s, 0):.0f} s to "
+            f"search after the take-off ({t0:.0f} s) and the reserve ({u.reserve_s:.0f} s), "
+            f"before the way home: less than one step ({step:.3g} s: one {fm.cell:g} m "
+            f"footprint at {u.speed_ms:g} m/s)")
     per = step / fm.cell / 3.6  # km/h -> cells per step
     lo, hi = mission.target.speed_kmh
     return Timing(cell_m=fm.cell, step_s=step, steps=steps, sighting=seen, launch=launch,
                   v_cells=(lo * per, hi * per), v_rms=mission.target.rms_ms * step / fm.cell,
-                  kappa=2.0 if mission.target.motion == "road" else 1.0, pace=pace)
-
-
-def move_lengths(paths: np.ndarray) -> np.ndarray:
-    """``(steps - 1, m)`` flight length of each move in footprints (1, or √2 diagonally)."""
-    d = np.abs(np.diff(paths, axis=0)).sum(axis=2)
-    return np.where(d == 2, math.sqrt(2.0), d.astype(np.float64))
+                  kappa=2.0 if mission.target.motion == "road" else 1.0, pace=pace,
+                  takeoff_s=t0)
 
 
 def route_pace(paths: np.ndarray) -> float:
@@ -141,96 +174,11 @@ def route_pace(paths: np.ndarray) -> float:
     return float(move_lengths(paths).mean(axis=0).max())
 
 
-def spread(p: np.ndarray, fm: FieldMap, mission: Mission, tau: float, steps: float,
-           what: str = "the spread") -> np.ndarray:
-    """Propagate ``p`` with integrated variance ``tau`` (cells²) over ``steps`` steps, with no
-    looks (eq. 6 and the map's update, once per step).
-
-    Raises:
-        HmapsearchError: it would take more than :func:`hmapsearch.guards.work_limit` cell
-            updates; the message begins with ``what`` (the time it covers, and from what).
-    """
-    from hmapsearch.density import propagate
-
-    if tau <= 0.0:
-        return p
-    n = max(1, round(steps))
-    # FTCS sub-steps per step (plan_step): dt·(σx² + σy²) = 2 tau / n; not held to the limit
-    # per step of a trial, the whole spread is held to the work limit instead
-    nsub = max(1.0, math.ceil(2.0 * tau / n - 1e-12))
-    ny, nx = fm.shape
-    check_work(n * nsub * nx * ny, f"{what}: {n} steps of {nsub:.3g} FTCS sub-steps on {nx} x "
-               f"{ny} cells", "a sighting or a gap that long leaves the target wherever the map "
-               "lets it be; give a later time")
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")  # the sub-steps are expected here
-        return propagate(p, steps=n, dt=1.0, sigma=math.sqrt(tau / n), hmap=fm.tm.hmap,
-                         hmap_mode=mission.density.hmap_mode,
-                         boundary=mission.density.boundary, max_substeps=sys.maxsize)
-
-
 def _since_sighting(t: Timing) -> str:
     """What the spread before the launch covers, for its messages."""
     return (f"the sighting at {iso(t.sighting)}, {format_duration(t.elapsed_steps * t.step_s)} "
-            f"before the launch at {iso(t.launch)}: spreading the density over that time")
-
-
-def sighting_density(mission: Mission, fm: FieldMap) -> np.ndarray:
-    """``p`` at the sighting: a Gaussian of ``sigma_m`` times ``H``, normalised (SPEC §3).
-
-    Raises:
-        HmapsearchError: the sighting lies outside the map or far from any hospitable cell.
-    """
-    from hmapsearch.density import gaussian_initial
-
-    s = mission.sighting
-    fm.cell_of(s.lonlat, "sighting.lonlat")
-    col, row = fm.tm.lonlat_to_cell(*s.lonlat)
-    h = fm.tm.hmap
-    rr, cc = np.nonzero(h.values > 0)
-    near = float(np.min(np.hypot(cc + 0.5 - col, rr + 0.5 - row))) * fm.cell
-    if near > 3.0 * s.sigma_m + fm.cell:
-        raise HmapsearchError(
-            f"sighting.lonlat {list(s.lonlat)!r} lies {near:.0f} m from the nearest hospitable "
-            f"cell, more than 3 sighting.sigma_m ({3 * s.sigma_m:g} m)"
-            + (" (target.motion = 'road': the map is cut to the roads)"
-               if mission.target.motion == "road" else ""))
-    sigma0 = max(s.sigma_m / fm.cell, 0.5)  # below half a cell the Gaussian is one cell
-    return gaussian_initial(h.grid, (col, row), sigma0, h)
-
-
-class LookTracker(Tracker):
-    """Per step: the probability ``q_k = Pd · (mass of p_k in the looked-at cells)`` of a
-    detection at step ``k`` given none before; and the density at the steps in ``keep``."""
-
-    def __init__(self, steps: int, keep, pd: float) -> None:
-        self.density_steps = range(steps)  # every step (a range: O(1) membership)
-        self.keep = {int(k) for k in keep}
-        self.pd = float(pd)
-
-    def start(self, setup: TrialSetup) -> None:
-        self._r = setup.footprint
-        self._q: list[float] = []
-        self.kept: dict[int, np.ndarray] = {}
-
-    def step(self, k, positions, target, density) -> None:
-        ny, nx = density.shape
-        looked = np.zeros(density.shape, dtype=bool)
-        for row, col in positions:
-            r0, r1, c0, c1 = footprint_bounds(row, col, self._r, ny, nx)
-            looked[r0:r1, c0:c1] = True
-        self._q.append(self.pd * min(float(density[looked].sum()), 1.0))
-        if k in self.keep:
-            self.kept[k] = density.copy()
-
-    @property
-    def q(self) -> np.ndarray:
-        return np.asarray(self._q)
-
-
-def success_curve(q: np.ndarray) -> np.ndarray:
-    """Cumulative probability of success ``1 - prod(1 - q_k)``."""
-    return 1.0 - np.cumprod(1.0 - np.asarray(q, dtype=np.float64))
+            f"before the search starts at {iso(t.start)}: spreading the density over that "
+            "time")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -249,6 +197,7 @@ class Plan:
         seconds: Planning time.
         notes: Remarks to show the user.
         flown: Flown tracks of the earlier sortie (grid CRS ``(n, 2)`` arrays), for re-plans.
+        sorties: Each UAV's sortie from take-off to landing: layer, budget, 3-D track.
     """
 
     mission: Mission
@@ -262,11 +211,13 @@ class Plan:
     seconds: float
     notes: tuple[str, ...] = ()
     flown: tuple[np.ndarray, ...] = ()
+    sorties: tuple[Sortie, ...] = ()
 
     def time_to(self, level: float) -> float | None:
         """Seconds after launch at which the success reaches ``level`` (``None``: never)."""
         hit = np.flatnonzero(self.success >= level)
-        return float(hit[0] * self.timing.step_s) if hit.size else None
+        t = self.timing
+        return float(t.takeoff_s + hit[0] * t.step_s) if hit.size else None
 
 
 def snapshot_steps(mission: Mission, t: Timing) -> list[int]:
@@ -331,7 +282,7 @@ def _reach_note(mission: Mission, fm: FieldMap, t: Timing) -> str | None:
     ny, nx = fm.shape
     edge = min(col, row, nx - col, ny - row) * fm.cell
     reach = mission.target.speed_kmh[1] / 3.6 * (
-        (t.launch - t.sighting).total_seconds() + t.steps * t.step_s)
+        (t.start - t.sighting).total_seconds() + t.steps * t.step_s)
     if reach <= edge:
         return None
     return (f"note: at {mission.target.speed_kmh[1]:g} km/h the target could have reached the "
@@ -361,28 +312,93 @@ def plan_mission(mission: Mission, *, fmap: FieldMap | None = None,
     mission = mission.with_launch(launch)  # pin "now"
     fm = fmap if fmap is not None else field_map(mission)
     timing(mission, fm)  # the checks first: endurance, launch points, sighting
-    _starts(mission, fm)
     seen = sighting_density(mission, fm) if p_launch is None else None
-    pace = 1.0
-    for _ in range(PACE_ROUNDS):
-        t = timing(mission, fm, pace)
-        p0 = p_launch if seen is None else spread(seen, fm, mission,
-                                                  t.tau(0.0, t.elapsed_steps), t.elapsed_steps,
-                                                  _since_sighting(t))
-        paths, tracker = _sortie(mission, fm, t, p0)
-        measured = route_pace(paths)
-        if measured <= pace * (1.0 + PACE_TOL):
-            break
-        pace = measured
-    else:
-        notes = (*notes, f"note: the routes' pace did not settle ({measured:.3f} footprints "
-                         f"per step against {t.pace:.3f} planned): the longest route takes "
-                         f"{100 * (measured / t.pace - 1):.1f} % longer than the endurance")
+    g = geometry(mission, fm)
+    r = _fit(mission, fm, g, seen, p_launch)
+    t, paths, tracker, p0 = r.t, r.paths, r.tracker, r.p0
+    if not r.settled:
+        notes = (*notes, f"note: the routes' pace did not settle ({r.measured:.3f} footprints "
+                         f"per step against {t.pace:.3f} planned): the density's clock runs "
+                         f"{100 * (r.measured / t.pace - 1):.1f} % ahead of the flown routes")
+    xys, secs = r.xys, r.secs
+    sorties = separated_sorties(g, xys, secs, t.takeoff_s, mission.uavs.min_separation_m,
+                                lambda x, y: _place(fm, x, y))
     note = _reach_note(mission, fm, t)
     return Plan(mission=mission, fmap=fm, timing=t, paths=paths, q=tracker.q,
                 success=success_curve(tracker.q), densities=dict(tracker.kept),
                 p_launch=p0, seconds=time.perf_counter() - t0,
-                notes=tuple(notes) + ((note,) if note else ()), flown=flown)
+                notes=tuple(notes) + ((note,) if note else ()), flown=flown,
+                sorties=tuple(sorties))
+
+
+def _place(fm: FieldMap, x: float, y: float) -> str:
+    lon, lat = fm.tm.cell_to_lonlat(np.array([x / fm.cell]), np.array([y / fm.cell]))
+    return f"[{float(lon[0]):.5f}, {float(lat[0]):.5f}]"
+
+
+@dataclass(frozen=True)
+class _Round:
+    """One plan of the search leg's fitting: its timing and routes, what the routes' pace
+    measured, each step's cell centres and times, and the worst overshoot of the endurance."""
+
+    t: Timing
+    paths: np.ndarray
+    tracker: LookTracker
+    p0: np.ndarray
+    measured: float
+    xys: list
+    secs: np.ndarray
+    over: float
+
+    @property
+    def settled(self) -> bool:
+        return self.measured <= self.t.pace * (1.0 + PACE_TOL)
+
+
+def _round(mission: Mission, fm: FieldMap, g, pace: float, search_s: float | None,
+           seen: np.ndarray | None, p_launch: np.ndarray | None) -> _Round:
+    t = timing(mission, fm, pace, search_s)
+    if seen is not None:
+        p0 = spread(seen, fm, mission, t.tau(0.0, t.elapsed_steps), t.elapsed_steps,
+                    _since_sighting(t))
+    else:  # a re-plan: the density at the launch, spread over the take-off
+        k0 = t.takeoff_s / t.step_s
+        p0 = spread(p_launch, fm, mission, t.tau(t.elapsed_steps - k0, t.elapsed_steps), k0,
+                    "the take-off")
+    paths, tracker = _sortie(mission, fm, t, p0)
+    xys = [cell_xy(paths[:, v], fm.cell) for v in range(paths.shape[1])]
+    secs = search_seconds(paths, fm.cell, mission.uavs.speed_ms)
+    over = worst_total(g, xys, secs, t.takeoff_s) - g.endurance_s
+    return _Round(t, paths, tracker, p0, route_pace(paths), xys, secs, over)
+
+
+def _fit(mission: Mission, fm: FieldMap, g, seen, p_launch) -> _Round:
+    """The longest search leg (of the plans tried) that fits the endurance with the take-off,
+    the way home and the reserve, its pace settled where it can be (see the module
+    docstring): cut by the overshoot, lengthened by half the slack, until within 3 steps."""
+    pace, search_s, best = 1.0, None, None
+    for _ in range(PACE_ROUNDS + CUT_ROUNDS):
+        r = _round(mission, fm, g, pace, search_s, seen, p_launch)
+        length = r.t.steps * r.t.step_s
+        fits = r.over <= 1e-6
+        if fits and (best is None or (r.settled, length) >= (
+                best.settled, best.t.steps * best.t.step_s)):
+            best = r
+        if fits and r.settled and -r.over < 3.0 * r.t.step_s:
+            break
+        pace = pace if r.settled else r.measured
+        # cut by the overshoot (at most by half: the way home shrinks with the leg), or
+        # lengthen by half the slack
+        search_s = max(length - r.over - r.t.step_s, length / 2.0) if not fits else (
+            length - r.over / 2.0)
+        if search_s < pace * fm.cell / mission.uavs.speed_ms:  # less than one step
+            break
+    if best is None:
+        raise HmapsearchError(
+            f"uavs.endurance_min = {mission.uavs.endurance_min:g}: no search leg was found "
+            f"that fits the take-off, the way home and the reserve ({r.over:.0f} s over after "
+            f"{PACE_ROUNDS + CUT_ROUNDS} plans); give a longer endurance or a smaller reserve")
+    return best
 
 
 def _sortie(mission: Mission, fm: FieldMap, t: Timing, p0: np.ndarray
@@ -439,5 +455,6 @@ def summary(plan: Plan) -> str:
         f"success: 50 % {_minutes(plan.time_to(0.5))}, 90 % {_minutes(plan.time_to(0.9))}; "
         f"{100 * plan.success[-1]:.1f} % at the end",
         f"planned in {plan.seconds:.2f} s",
+        *budget_lines(plan.sorties, u.min_separation_m),
     ]
     return "\n".join([*lines, *plan.notes])

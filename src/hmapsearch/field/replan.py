@@ -139,7 +139,7 @@ def read_flown(path: str | Path, fm: FieldMap) -> list[tuple[np.ndarray, np.ndar
 def looks_per_step(tracks, fm: FieldMap, t: Timing, nsteps: int) -> list[np.ndarray]:
     """The cells ``(n, 2)`` looked at in each step ``k < nsteps`` of the flown sortie: each
     track's position at the step's time, where the track was flying and on the map."""
-    t0 = t.launch.timestamp()
+    t0 = t.start.timestamp()  # step 0 of the search leg
     x0, y0 = fm.tm.extent[0], fm.tm.extent[1]
     ny, nx = fm.shape
     out = [[] for _ in range(nsteps)]
@@ -237,8 +237,8 @@ def replan(prev: str | Path, flown: str | Path, not_found_at: str | datetime,
     if last > nf.timestamp() + 1e-6:
         raise HmapsearchError(f"--not-found-at {iso(nf)!r} is before the end of the flown "
                               f"tracks ({iso(datetime.fromtimestamp(last, nf.tzinfo))})")
-    since = (nf - t.launch).total_seconds() / t.step_s  # steps from the old launch
-    n = min(math.floor((last - t.launch.timestamp()) / t.step_s) + 1, math.floor(since))
+    since = (nf - t.start).total_seconds() / t.step_s  # steps from the old search's start
+    n = min(math.floor((last - t.start.timestamp()) / t.step_s) + 1, math.floor(since))
     n = max(n, 0)
     looks = looks_per_step(tracks, fm, t, n)
     te = t.elapsed_steps

@@ -1,0 +1,374 @@
+r"""A sortie from take-off to landing: its legs, its time and distance budget, its 3-D track.
+
+Each UAV takes off from its launch point to its altitude layer (``altitude_m + layer ·
+altitude_step_m``), flies to the first cell of its search leg, searches, flies home and ends
+as ``uavs.finish`` says; the endurance must hold take-off + search + return + the reserve
+(``uavs.reserve_min`` or ``reserve_pct``). Distances are in the map's grid CRS (metres); the
+launch point is where the UAV takes off, the search leg runs through cell centres.
+
+**The flight model [choice].** Climbs and descents at fixed rates, the defaults of the
+firmware being conservative (:data:`PROFILES`): a multirotor climbs vertically at 2.5 m/s
+(PX4 ``MPC_Z_V_AUTO_UP`` 3 m/s, ArduCopter ``WPNAV_SPEED_UP`` 2.5 m/s) and descends at
+1 m/s (PX4 ``MPC_Z_V_AUTO_DN`` 1 m/s, ArduCopter ``WPNAV_SPEED_DN`` 1.5 m/s); a fixed-wing
+climbs at 3 m/s and sinks at 2 m/s at its cruise speed (below the TECS limits of both, 5 m/s
+climb) with a 15° minimum take-off pitch. A fixed-wing climbs out along the line from its
+launch point towards the sighting to its take-off waypoint, where it reaches its layer; a
+landing (``finish = "land"``) is an approach from the side of the last search cell: a loiter
+down to :data:`APPROACH_ALT_M` above home, :data:`GLIDE` metres out per metre of height from
+the landing point, then the glide to it. A fixed-wing's ``rtl`` ends loitering over home (both
+firmwares without a landing sequence); its budget counts the descent from its layer there.
+
+**One clock.** The search leg starts for every UAV at the same time ``T0`` after the launch:
+the time the slowest of them (the top layer, the longest way to its first cell) needs to get
+there (:func:`search_start`). A multirotor that gets there earlier holds at its first
+waypoint (the waypoint's hold time), so the search is flown as planned; a fixed-wing cannot
+hold and is early by the difference of its climbs (a few seconds per layer).
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from hmapsearch.errors import HmapsearchError
+
+#: Metres above home at which a fixed-wing's landing approach begins, and the glide's length
+#: per metre of height (a 1:10 slope, 5.7°).
+APPROACH_ALT_M, GLIDE = 30.0, 10.0
+#: Bank angle of a fixed-wing's loiters (degrees) and the acceleration of gravity.
+LOITER_BANK_DEG, G = 30.0, 9.80665
+#: Layer orders tried to keep the UAVs apart: every order up to this many UAVs, else a few.
+ALL_ORDERS_UP_TO = 5
+
+
+@dataclass(frozen=True)
+class Profile:
+    """How a vehicle type climbs and descends (see the module docstring)."""
+
+    climb_ms: float
+    sink_ms: float
+    takeoff_pitch_deg: float
+
+
+PROFILES = {"multirotor": Profile(2.5, 1.0, 0.0), "fixedwing": Profile(3.0, 2.0, 15.0)}
+
+
+@dataclass(frozen=True, kw_only=True)
+class Sortie:
+    """One UAV's sortie.
+
+    Attributes:
+        uav: Its index (0-based).
+        layer: Its altitude layer; ``altitude`` its altitude above home (m).
+        takeoff_s, takeoff_m: From the launch to the start of the search leg (``T0``, the
+            same for all UAVs; a hold included) and the path flown in it.
+        search_s, search_m: The search leg, from its first cell to its last.
+        return_s, return_m: From the last search cell to the ground at home.
+        reserve_s: The reserve.
+        endurance_s: The endurance.
+        hold_s: A multirotor's hold at its first waypoint (0 for a fixed-wing).
+        takeoff_xy: Where a fixed-wing's climb-out ends (grid CRS m), else the launch point.
+        approach_xy: Where a fixed-wing's landing approach begins (``finish = "land"``).
+        track: ``(n, 4)`` times after launch (s), grid CRS x, y and height above home (m).
+    """
+
+    uav: int
+    layer: int
+    altitude: float
+    takeoff_s: float
+    takeoff_m: float
+    search_s: float
+    search_m: float
+    return_s: float
+    return_m: float
+    reserve_s: float
+    endurance_s: float
+    hold_s: float
+    takeoff_xy: tuple[float, float]
+    approach_xy: tuple[float, float] | None
+    track: np.ndarray
+
+    @property
+    def total_s(self) -> float:
+        """Take-off + search + return + reserve."""
+        return self.takeoff_s + self.search_s + self.return_s + self.reserve_s
+
+    def as_dict(self) -> dict:
+        """The budget as plain data (``plan.json``)."""
+        r = 1
+        return {"uav": self.uav + 1, "altitude_m": self.altitude,
+                "takeoff_s": round(self.takeoff_s, r), "takeoff_m": round(self.takeoff_m, r),
+                "search_s": round(self.search_s, r), "search_m": round(self.search_m, r),
+                "return_s": round(self.return_s, r), "return_m": round(self.return_m, r),
+                "reserve_s": round(self.reserve_s, r), "total_s": round(self.total_s, r),
+                "endurance_s": round(self.endurance_s, r), "hold_s": round(self.hold_s, r),
+                "fits": bool(self.total_s <= self.endurance_s + 1e-6)}
+
+    def line(self) -> str:
+        """One line of the printed budget."""
+        km = (self.takeoff_m + self.search_m + self.return_m) / 1000.0
+        return (f"UAV {self.uav + 1} at {self.altitude:g} m: take-off {self.takeoff_s / 60:.1f} "
+                f"+ search {self.search_s / 60:.1f} + return {self.return_s / 60:.1f} + reserve "
+                f"{self.reserve_s / 60:.1f} = {self.total_s / 60:.1f} min of "
+                f"{self.endurance_s / 60:g} ({100 * self.total_s / self.endurance_s:.0f} %); "
+                f"{self.takeoff_m / 1000:.2f} + {self.search_m / 1000:.2f} + "
+                f"{self.return_m / 1000:.2f} = {km:.2f} km")
+
+
+@dataclass(frozen=True, kw_only=True)
+class Geometry:
+    """What the sorties of a team need of the mission and its map, in grid CRS metres.
+
+    Attributes:
+        launch: ``(m, 2)`` launch points.
+        first: ``(m, 2)`` the centres of their cells (each search leg's first cell).
+        heading: ``(m, 2)`` unit vectors from each launch point towards the sighting.
+        speed: Cruise speed (m/s).
+        vehicle: ``multirotor`` or ``fixedwing``; ``finish``: ``rtl`` or ``land``.
+        altitudes: The altitude of each layer (m above home).
+        reserve_s, endurance_s: The reserve and the endurance.
+    """
+
+    launch: np.ndarray
+    first: np.ndarray
+    heading: np.ndarray
+    speed: float
+    vehicle: str
+    finish: str
+    altitudes: tuple[float, ...]
+    reserve_s: float
+    endurance_s: float
+
+    @property
+    def profile(self) -> Profile:
+        return PROFILES[self.vehicle]
+
+    def climb_out(self, v: int, alt: float) -> np.ndarray:
+        """Where UAV ``v`` reaches altitude ``alt`` (a fixed-wing's take-off waypoint)."""
+        if self.vehicle != "fixedwing":
+            return self.launch[v]
+        return self.launch[v] + self.heading[v] * self.speed * alt / self.profile.climb_ms
+
+
+def geometry(mission, fm) -> Geometry:
+    """The :class:`Geometry` of a mission on its map."""
+    u = mission.uavs
+    cell = fm.cell
+    pts = np.array([fm.tm.lonlat_to_cell(*ll) for ll in u.launch], dtype=np.float64) * cell
+    seen = np.array(fm.tm.lonlat_to_cell(*mission.sighting.lonlat), dtype=np.float64) * cell
+    d = seen - pts
+    n = np.hypot(d[:, 0], d[:, 1])[:, None]
+    heading = np.where(n > 1e-9, d / np.maximum(n, 1e-9), np.array([0.0, 1.0]))
+    alts = tuple(u.altitude(i) for i in range(len(u.launch)))
+    first = np.floor(pts / cell) * cell + cell / 2.0
+    return Geometry(launch=pts, first=first, heading=heading, speed=float(u.speed_ms),
+                    vehicle=u.vehicle, finish=u.finish, altitudes=alts, reserve_s=u.reserve_s,
+                    endurance_s=60.0 * float(u.endurance_min))
+
+
+def move_lengths(paths: np.ndarray) -> np.ndarray:
+    """``(steps - 1, m)`` flight length of each move in footprints (1, or √2 diagonally)."""
+    d = np.abs(np.diff(paths, axis=0)).sum(axis=2)
+    return np.where(d == 2, math.sqrt(2.0), d.astype(np.float64))
+
+
+def search_seconds(paths: np.ndarray, cell: float, speed: float) -> np.ndarray:
+    """``(steps, m)`` seconds after the search leg's start at which each UAV, at ``speed``,
+    reaches the cell of each step of ``paths`` (``(steps, m, 2)``; a diagonal is √2 cells)."""
+    lengths = move_lengths(paths) * cell / speed
+    return np.vstack([np.zeros((1, paths.shape[1])), np.cumsum(lengths, axis=0)])
+
+
+def cell_xy(cells: np.ndarray, cell: float) -> np.ndarray:
+    """``(n, 2)`` grid-CRS ``x, y`` (from the map's corner) of the centres of ``(row, col)``
+    cells."""
+    cells = np.asarray(cells, dtype=np.float64)
+    return np.c_[cells[:, 1] + 0.5, cells[:, 0] + 0.5] * cell
+
+
+def _arrival(g: Geometry, v: int, alt: float, first: np.ndarray) -> tuple[float, float]:
+    """``(seconds, metres)`` from UAV ``v``'s launch to its first search cell at ``alt``."""
+    p = g.profile
+    top = g.climb_out(v, alt)
+    climb = alt / p.climb_ms
+    horiz = float(np.hypot(*(top - g.launch[v])))
+    on = float(np.hypot(*(first - top)))
+    return climb + on / g.speed, math.hypot(horiz, alt) + on
+
+
+def search_start(g: Geometry) -> float:
+    """``T0``: seconds from the launch until every UAV, in any layer, can be at its first
+    search cell (the centre of its launch cell), in whole seconds."""
+    top = max(g.altitudes)
+    return float(math.ceil(max(_arrival(g, v, top, g.first[v])[0] - 1e-9
+                               for v in range(len(g.first)))))
+
+
+def _home_legs(g: Geometry, v: int, alt: float, last: np.ndarray
+               ) -> tuple[list[tuple[float, float, float, float]], tuple[float, float] | None]:
+    """The way home from ``last`` as ``(dt, x, y, z)`` steps, and a landing approach's start."""
+    p, home = g.profile, g.launch[v]
+    legs = []
+    if g.vehicle == "fixedwing" and g.finish == "land":
+        away = last - home
+        n = float(np.hypot(*away))
+        u = away / n if n > 1e-9 else -g.heading[v]
+        low = min(APPROACH_ALT_M, alt)
+        app = home + u * GLIDE * low
+        legs.append((float(np.hypot(*(app - last))) / g.speed, *app, alt))
+        legs.append(((alt - low) / p.sink_ms, *app, low))  # loiter down
+        legs.append((GLIDE * low / g.speed, *home, 0.0))
+        return legs, (float(app[0]), float(app[1]))
+    legs.append((float(np.hypot(*(home - last))) / g.speed, *home, alt))
+    legs.append((alt / p.sink_ms, *home, 0.0))  # descend (a fixed-wing loiters down)
+    return legs, None
+
+
+def _leg_length(g: Geometry, dt: float, dxy: float, dz: float, loiter: bool) -> float:
+    return g.speed * dt if loiter else math.hypot(dxy, dz)
+
+
+def sortie(g: Geometry, v: int, layer: int, xy: np.ndarray, secs: np.ndarray,
+           t0: float) -> Sortie:
+    """UAV ``v``'s sortie in ``layer``: search cells ``xy`` (``(n, 2)`` grid CRS m) reached
+    ``secs`` after the search starts at ``t0``."""
+    alt, p = g.altitudes[layer], g.profile
+    top = g.climb_out(v, alt)
+    arrive, takeoff_m = _arrival(g, v, alt, xy[0])
+    hold = max(t0 - arrive, 0.0) if g.vehicle == "multirotor" else 0.0
+    early = 0.0 if g.vehicle == "multirotor" else max(t0 - arrive, 0.0)
+    climb = alt / p.climb_ms
+    pts = [(0.0, *g.launch[v], 0.0), (climb, *top, alt), (arrive, *xy[0], alt)]
+    if hold > 0.0:
+        pts.append((t0, *xy[0], alt))
+    pts += [(t0 - early + float(s), *c, alt) for s, c in zip(secs[1:], xy[1:], strict=True)]
+    legs, approach = _home_legs(g, v, alt, xy[-1])
+    ret_s = ret_m = 0.0
+    for dt, x, y, z in legs:
+        t, x0, y0, z0 = pts[-1]
+        loiter = g.vehicle == "fixedwing" and x == x0 and y == y0 and z != z0
+        ret_s += dt
+        ret_m += _leg_length(g, dt, math.hypot(x - x0, y - y0), z - z0, loiter)
+        pts.append((t + dt, x, y, z))
+    search_m = float(np.hypot(*np.diff(xy, axis=0).T).sum()) if len(xy) > 1 else 0.0
+    return Sortie(uav=v, layer=layer, altitude=alt, takeoff_s=t0, takeoff_m=takeoff_m,
+                  search_s=float(secs[-1]), search_m=search_m, return_s=ret_s,
+                  return_m=ret_m, reserve_s=g.reserve_s, endurance_s=g.endurance_s,
+                  hold_s=hold, takeoff_xy=(float(top[0]), float(top[1])),
+                  approach_xy=approach, track=np.array(pts, dtype=np.float64))
+
+
+def worst_total(g: Geometry, xys: list[np.ndarray], secs: np.ndarray, t0: float) -> float:
+    """The longest ``total_s`` of the team in any layer order (each UAV in the top layer,
+    the longest descent): what the search leg is cut to fit."""
+    top = int(np.argmax(g.altitudes))
+    return max(sortie(g, v, top, xy, secs[:, v], t0).total_s for v, xy in enumerate(xys))
+
+
+def budget_lines(sorties, min_sep: float) -> list[str]:
+    """The printed budget: a line per UAV, and the least separation."""
+    if not sorties:
+        return []
+    lines = ["budget (take-off + search + return + reserve, of the endurance):",
+             *("  " + s.line() for s in sorties)]
+    if len(sorties) > 1:
+        lines.append(f"separation: {least_separation(list(sorties)):.1f} m at least in 3-D "
+                     f"along the flown times (uavs.min_separation_m = {min_sep:g})")
+    return lines
+
+
+# ---------------------------------------------------------------------------- separation
+def closest(a: np.ndarray, b: np.ndarray) -> tuple[float, float]:
+    """``(least 3-D distance, time)`` of two tracks (``(n, 4)``: t, x, y, z; linear between
+    their points) over the time both are in the air."""
+    lo, hi = max(a[0, 0], b[0, 0]), min(a[-1, 0], b[-1, 0])
+    if hi < lo:
+        return math.inf, lo
+    ts = np.unique(np.r_[a[:, 0], b[:, 0]])
+    ts = np.unique(np.r_[lo, ts[(ts > lo) & (ts < hi)], hi])
+    pa = np.stack([np.interp(ts, a[:, 0], a[:, j]) for j in (1, 2, 3)], axis=1)
+    pb = np.stack([np.interp(ts, b[:, 0], b[:, j]) for j in (1, 2, 3)], axis=1)
+    d = pa - pb
+    if len(ts) == 1:
+        return float(np.linalg.norm(d[0])), float(ts[0])
+    d0, dd = d[:-1], np.diff(d, axis=0)  # per interval: d0 + s dd, s in [0, 1]
+    den = (dd * dd).sum(axis=1)
+    s = np.clip(-(d0 * dd).sum(axis=1) / np.where(den > 0, den, 1.0), 0.0, 1.0)
+    dist = np.linalg.norm(d0 + s[:, None] * dd, axis=1)
+    k = int(np.argmin(dist))
+    return float(dist[k]), float(ts[k] + s[k] * (ts[k + 1] - ts[k]))
+
+
+@dataclass(frozen=True)
+class Conflict:
+    """Two UAVs closer than the separation: ``(uav a, uav b, distance m, seconds after
+    launch, grid CRS x, y)``."""
+
+    a: int
+    b: int
+    distance: float
+    t: float
+    xy: tuple[float, float]
+
+
+def conflicts(sorties: list[Sortie], min_sep: float) -> list[Conflict]:
+    """Every pair of sorties that comes closer than ``min_sep`` (closest first)."""
+    out = []
+    for i, j in itertools.combinations(range(len(sorties)), 2):
+        d, t = closest(sorties[i].track, sorties[j].track)
+        if d < min_sep - 1e-9:
+            tr = sorties[i].track
+            xy = (float(np.interp(t, tr[:, 0], tr[:, 1])), float(np.interp(t, tr[:, 0], tr[:, 2])))
+            out.append(Conflict(i, j, d, t, xy))
+    return sorted(out, key=lambda c: c.distance)
+
+
+def least_separation(sorties: list[Sortie]) -> float:
+    """The least 3-D distance between any two sorties (inf for one UAV)."""
+    return min((closest(a.track, b.track)[0]
+                for a, b in itertools.combinations(sorties, 2)), default=math.inf)
+
+
+def _orders(m: int):
+    if m <= ALL_ORDERS_UP_TO:
+        yield from itertools.permutations(range(m))
+        return
+    base = list(range(m))
+    for k in range(m):
+        yield tuple(base[k:] + base[:k])
+        yield tuple(reversed(base[k:] + base[:k]))
+
+
+def separated_sorties(g: Geometry, xys: list[np.ndarray], secs: np.ndarray, t0: float,
+                      min_sep: float, where) -> list[Sortie]:
+    """The team's sorties in the first layer order (UAV ``i`` in layer ``i`` first) that keeps
+    every pair ``min_sep`` apart.
+
+    Raises:
+        HmapsearchError: no order tried keeps them apart; the message names the closest pair
+            of the first order, when and where (``where(x, y)`` gives the place as text).
+    """
+    m = len(xys)
+    cache: dict[tuple[int, int], Sortie] = {}
+
+    def get(v: int, layer: int) -> Sortie:
+        if (v, layer) not in cache:
+            cache[(v, layer)] = sortie(g, v, layer, xys[v], secs[:, v], t0)
+        return cache[(v, layer)]
+
+    first = None
+    for order in _orders(m):
+        team = [get(v, order[v]) for v in range(m)]
+        found = conflicts(team, min_sep)
+        if not found:
+            return team
+        first = first if first is not None else found[0]
+    c = first
+    raise HmapsearchError(
+        f"uavs.min_separation_m = {min_sep:g}: UAV {c.a + 1} and UAV {c.b + 1} come within "
+        f"{c.distance:.1f} m of each other {c.t / 60:.1f} min after the launch near "
+        f"{where(*c.xy)}, in every altitude order tried; give a larger uavs.altitude_step_m, "
+        "launch points farther apart, or a smaller uavs.min_separation_m")

@@ -1,0 +1,132 @@
+"""The sortie from take-off to landing: legs, budget, 3-D separation (worked by hand)."""
+
+import math
+
+import numpy as np
+import pytest
+
+from hmapsearch.errors import HmapsearchError
+from hmapsearch.field.budget import (
+    GLIDE,
+    Geometry,
+    closest,
+    conflicts,
+    search_start,
+    separated_sorties,
+    sortie,
+)
+
+
+def _geometry(vehicle="multirotor", finish="rtl", launch=((0.0, 0.0),), alts=(50.0,),
+              first=None, heading=((0.0, 1.0),)):
+    launch = np.array(launch, dtype=float)
+    return Geometry(launch=launch, first=launch if first is None else np.array(first, float),
+                    heading=np.array(heading, float), speed=10.0, vehicle=vehicle,
+                    finish=finish, altitudes=tuple(alts), reserve_s=120.0, endurance_s=600.0)
+
+
+def test_a_multirotor_sortie_by_hand():
+    # launch at (0, 0), first cell 30 m east, then 400 m east, 300 m north: home is 500 m away
+    g = _geometry(first=((30.0, 0.0),))
+    xy = np.array([[30.0, 0.0], [430.0, 0.0], [430.0, 300.0]])
+    secs = np.array([0.0, 40.0, 70.0])  # 400 m and 300 m at 10 m/s
+    t0 = search_start(g)
+    assert t0 == 23.0  # climb 50 m at 2.5 m/s: 20 s, 30 m at 10 m/s: 3 s
+    s = sortie(g, 0, 0, xy, secs, t0)
+    assert s.takeoff_s == 23.0 and s.takeoff_m == pytest.approx(math.hypot(0, 50) + 30)
+    assert s.search_s == 70.0 and s.search_m == pytest.approx(700.0)
+    # the way home: 430 m x 300 m straight (52.4 s), then 50 m down at 1 m/s
+    home = math.hypot(430.0, 300.0)
+    assert s.return_s == pytest.approx(home / 10.0 + 50.0)
+    assert s.return_m == pytest.approx(home + 50.0)
+    assert s.total_s == pytest.approx(23.0 + 70.0 + home / 10.0 + 50.0 + 120.0)
+    assert s.as_dict()["fits"] and s.hold_s == 0.0
+    # the 3-D track: up, across, the search, home, down
+    assert s.track[0].tolist() == [0.0, 0.0, 0.0, 0.0]
+    assert s.track[1].tolist() == [20.0, 0.0, 0.0, 50.0]
+    assert s.track[-1].tolist() == pytest.approx([s.total_s - 120.0, 0.0, 0.0, 0.0])
+
+
+def test_a_lower_multirotor_holds_until_the_search_starts():
+    g = _geometry(alts=(50.0, 60.0), launch=((0.0, 0.0), (1000.0, 0.0)),
+                  heading=((0.0, 1.0), (0.0, 1.0)))
+    t0 = search_start(g)
+    assert t0 == 24.0  # the top layer: 60 m at 2.5 m/s
+    s = sortie(g, 0, 0, g.first[:1], np.array([0.0]), t0)
+    assert s.hold_s == pytest.approx(4.0)  # 50 m takes 20 s: it waits 4 s at its first cell
+
+
+def test_a_fixed_wing_climbs_out_towards_the_sighting_and_lands_from_the_search_side():
+    g = _geometry(vehicle="fixedwing", finish="land", alts=(60.0,))
+    # climb 60 m at 3 m/s: 20 s at 10 m/s, 200 m north; then back to the first cell
+    t0 = search_start(g)
+    assert t0 == 40.0
+    xy = np.array([[0.0, 0.0], [0.0, -500.0]])  # the search ends 500 m south of home
+    s = sortie(g, 0, 0, xy, np.array([0.0, 50.0]), t0)
+    assert s.takeoff_xy == pytest.approx((0.0, 200.0))
+    # the approach: 30 m above home, 300 m out on the search's side (south)
+    assert s.approach_xy == pytest.approx((0.0, -30.0 * GLIDE))
+    # 200 m to the approach, a loiter from 60 m to 30 m at 2 m/s (15 s, 150 m flown), the
+    # glide: 300 m out and 30 m down
+    assert s.return_s == pytest.approx(20.0 + 15.0 + 30.0)
+    assert s.return_m == pytest.approx(200.0 + 150.0 + math.hypot(300.0, 30.0))
+
+
+def test_closest_approach_of_two_crossing_tracks():
+    # a flies east along y = 0 at 10 m/s, b north along x = 50 at 10 m/s, 10 m higher:
+    # both reach (50, 0) at t = 5 s, 10 m apart
+    a = np.array([[0.0, 0.0, 0.0, 40.0], [10.0, 100.0, 0.0, 40.0]])
+    b = np.array([[0.0, 50.0, -50.0, 50.0], [10.0, 50.0, 50.0, 50.0]])
+    d, t = closest(a, b)
+    assert d == pytest.approx(10.0) and t == pytest.approx(5.0)
+    # b one second later: (10t - 50, 60 - 10t, -10) is least at t = 5.5: sqrt(25 + 25 + 100)
+    b2 = b.copy()
+    b2[:, 0] += 1.0
+    d2, t2 = closest(a, b2)
+    assert d2 == pytest.approx(math.sqrt(100.0 + 50.0)) and t2 == pytest.approx(5.5)
+
+
+def _crossing_team():
+    # two UAVs cross the same point at the same time: in layers 50 and 55 m, 5 m apart
+    g = _geometry(alts=(50.0, 55.0), launch=((-500.0, 0.0), (0.0, -500.0)),
+                  heading=((1.0, 0.0), (0.0, 1.0)))
+    xys = [np.array([[-500.0, 0.0], [500.0, 0.0]]), np.array([[0.0, -500.0], [0.0, 500.0]])]
+    secs = np.array([[0.0, 0.0], [100.0, 100.0]])
+    return g, xys, secs, search_start(g)
+
+
+def test_a_conflict_no_layer_order_resolves_is_refused_in_one_line():
+    g, xys, secs, t0 = _crossing_team()
+    with pytest.raises(HmapsearchError) as err:
+        separated_sorties(g, xys, secs, t0, 10.0, lambda x, y: f"({x:.0f}, {y:.0f})")
+    msg = str(err.value)
+    assert "\n" not in msg
+    assert msg.startswith("uavs.min_separation_m = 10: UAV 1 and UAV 2 come within 5.0 m")
+    assert "near (0, 0)" in msg and "uavs.altitude_step_m" in msg
+    # a 5 m separation holds
+    team = separated_sorties(g, xys, secs, t0, 5.0, str)
+    assert [s.layer for s in team] == [0, 1]
+
+
+def test_a_conflict_is_resolved_by_another_layer_order():
+    # UAV 2 lands at its home (0, 0) while UAV 1 passes over it. In layers 50 m / 60 m (the
+    # first order) UAV 2 comes down from 60 m through UAV 1's 50 m just as UAV 1 passes
+    # (t = 36 s: UAV 2's search ends at 25 s, home at 26 s, 10 m down at 1 m/s; UAV 1 holds
+    # until the search starts at 24 s, then flies 120 m east at 10 m/s). Swapped, UAV 2
+    # descends from 50 m and is at 40 m when UAV 1 passes at 60 m: 20 m apart.
+    g = _geometry(alts=(50.0, 60.0), launch=((-120.0, 0.0), (0.0, 0.0)),
+                  heading=((1.0, 0.0), (1.0, 0.0)))
+    t0 = search_start(g)
+    assert t0 == 24.0
+    xys = [np.array([[-120.0, 0.0], [2000.0, 0.0]]), np.array([[0.0, 0.0], [10.0, 0.0]])]
+    secs = np.array([[0.0, 0.0], [212.0, 1.0]])
+    first = [sortie(g, 0, 0, xys[0], secs[:, 0], t0), sortie(g, 1, 1, xys[1], secs[:, 1], t0)]
+    c = conflicts(first, 10.0)
+    assert len(c) == 1 and c[0].distance == pytest.approx(0.0, abs=1e-6)
+    assert c[0].t == pytest.approx(36.0)
+    team = separated_sorties(g, xys, secs, t0, 10.0, str)
+    assert [s.layer for s in team] == [1, 0]
+    assert not conflicts(team, 10.0)
+    # 20 m apart at t = 36 s, a little less just before (UAV 1 at 10 m/s across, UAV 2 at
+    # 1 m/s down): the distance of a line from a point, 20 * 10 / sqrt(101)
+    assert closest(team[0].track, team[1].track)[0] == pytest.approx(200.0 / math.sqrt(101.0))

@@ -201,6 +201,9 @@ def _plan(args: argparse.Namespace) -> int:
     print(summary(plan))
     for w in write_outputs(plan, out, replanned_from=args.from_dir):
         print(f"wrote {w}")
+    from hmapsearch.field.outputs import budget_text
+
+    print("\n".join(x for x in budget_text(plan, out).splitlines() if x.startswith("plan check")))
     return 0
 
 

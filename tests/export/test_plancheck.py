@@ -111,3 +111,18 @@ def test_check_plan_command(tmp_path, capsys):
     assert run_check([tmp_path]) == 1
     out = capsys.readouterr().out
     assert "FAIL" in out and "item 1 must be MAV_CMD_NAV_TAKEOFF" in out
+
+
+def test_check_plan_from_the_command_line(tmp_path, capsys):
+    from hmapsearch.cli import main
+
+    good = tmp_path / "uav1.plan"
+    good.write_text(json.dumps(_doc(vehicle="fixedwing", takeoff=(25.70, 61.004))))
+    assert main(["check-plan", str(tmp_path)]) == 0
+    assert "ok" in capsys.readouterr().out
+    assert main(["check-plan", str(tmp_path / "missing.plan")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "does not exist" in err
+    (tmp_path / "uav2.plan").write_text("{not json")
+    assert main(["check-plan", str(tmp_path)]) == 1
+    assert "FAIL" in capsys.readouterr().out

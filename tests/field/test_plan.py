@@ -1,4 +1,5 @@
 import dataclasses
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -144,3 +145,62 @@ def test_the_sortie_runs_past_the_per_step_sub_step_limit_within_the_work_limit(
     assert 2 * t.sigma**2 > 10_000
     plan = plan_mission(m, fmap=fm)
     assert plan.success[-1] > 0.0
+
+
+# ---------------------------------------------------------------------------- whole sorties
+def _shipped_fixed_wing(tmp_path, **uavs):
+    from hmapsearch.catalog import resolve
+
+    text = Path(resolve("examples/field-mission", what="mission")).read_text()
+    for key, value in uavs.items():
+        text = text.replace('vehicle = "fixedwing"', f'vehicle = "fixedwing"\n{key} = {value}')
+    path = tmp_path / "fw.toml"
+    path.write_text(text)
+    return load_mission(path)
+
+
+@pytest.mark.parametrize("finish", ['"rtl"', '"land"'])
+def test_the_shipped_fixed_wing_example_fits_its_endurance_and_passes_the_plan_check(
+        tmp_path, finish):
+    import json
+
+    from hmapsearch.export.plancheck import check_document
+    from hmapsearch.field.outputs import write_outputs
+
+    m = _shipped_fixed_wing(tmp_path, finish=finish)
+    plan = plan_mission(m)
+    assert m.uavs.vehicle == "fixedwing" and len(plan.sorties) == 2
+    for s in plan.sorties:
+        # take-off + search + return + the 20 % reserve within the 20 min
+        assert s.reserve_s == pytest.approx(0.2 * 20 * 60)
+        assert s.total_s <= 20 * 60 and s.search_s > 0 and s.return_s > 0
+    assert sorted(s.altitude for s in plan.sorties) == [120.0, 130.0]  # a layer each
+    write_outputs(plan, tmp_path / "out")
+    for v in (1, 2):
+        doc = json.loads((tmp_path / "out" / f"uav{v}.plan").read_text())
+        assert check_document(doc) == []
+        items = doc["mission"]["items"]
+        assert items[0]["command"] == 22 and items[0]["params"][0] == 15.0  # minimum pitch
+        want = [20] if finish == '"rtl"' else [189, 31, 21]
+        assert [it["command"] for it in items[-len(want):]] == want
+    meta = json.loads((tmp_path / "out" / "plan.json").read_text())
+    assert [b["fits"] for b in meta["budget"]] == [True, True]
+    assert meta["altitude"]["reference"] == "launch point"  # the scenario map has no DEM
+
+
+def test_the_success_curve_is_that_of_the_search_leg_flown(tmp_path):
+    """The planned routes are the routes flown (cut to fit) and the curve is theirs: one
+    value per step of the leg; the leg's budget fits the endurance with the way home."""
+    from hmapsearch.field.budget import cell_xy, geometry, search_seconds, worst_total
+
+    m = load_mission(road_mission(tmp_path))
+    plan = plan_mission(m)
+    t = plan.timing
+    assert plan.paths.shape[0] == t.steps == len(plan.success) == len(plan.q)
+    xys = [cell_xy(plan.paths[:, v], plan.fmap.cell) for v in range(plan.paths.shape[1])]
+    secs = search_seconds(plan.paths, plan.fmap.cell, m.uavs.speed_ms)
+    assert worst_total(geometry(m, plan.fmap), xys, secs, t.takeoff_s) <= 4 * 60
+    # the reserve (48 s) and the take-off are not searched: fewer steps than 4 min of them
+    assert t.steps * t.step_s <= 4 * 60 - 48 - t.takeoff_s
+    s = plan.sorties[0]
+    assert s.search_s == pytest.approx(secs[-1, 0]) and s.total_s <= 4 * 60

@@ -143,7 +143,7 @@ def run_example(out: Path) -> int:
     """Plan with 1, 2 and 3 UAVs, print the success curves, write the outputs, re-plan."""
     from hmapsearch.field.figures import success_figure
     from hmapsearch.field.geomap import field_map
-    from hmapsearch.field.outputs import write_outputs
+    from hmapsearch.field.outputs import budget_text, write_outputs
     from hmapsearch.field.plan import plan_mission, summary
     from hmapsearch.field.replan import replan
 
@@ -160,6 +160,7 @@ def run_example(out: Path) -> int:
         written = write_outputs(plan, out / f"plan-{n}uav")
         print(f"-- {n} UAV(s): planned in {plan.seconds:.2f} s, {len(written)} files in "
               f"{out / f'plan-{n}uav'}")
+        print(budget_text(plan, out / f"plan-{n}uav"))
     print(summary(plans[-1]))
     print("\nProbability of success (under the model) after launch:")
     print(_curve_table(plans))

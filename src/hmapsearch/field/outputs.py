@@ -182,6 +182,20 @@ def write_missions(plan: Plan, folder: Path, wps: list[Waypoints]) -> list[Path]
     return out
 
 
+def budget_text(plan: Plan, folder: Path | None = None) -> str:
+    """Each UAV's budget and, for a written plan in ``folder``, the check of its ``.plan``
+    files (:mod:`hmapsearch.export.plancheck`), a line each."""
+    from hmapsearch.export.plancheck import check_file, describe
+    from hmapsearch.field.budget import budget_lines
+
+    lines = budget_lines(plan.sorties, plan.mission.uavs.min_separation_m)
+    for v in range(plan.paths.shape[1] if folder is not None else 0):
+        bad, doc = check_file(folder / f"uav{v + 1}.plan")
+        lines.append(f"plan check uav{v + 1}.plan: " + (
+            f"FAIL: {bad[0]}" if bad else f"passes ({describe(doc)})"))
+    return "\n".join(lines)
+
+
 def write_success_csv(path: Path, plan: Plan) -> Path:
     t = plan.timing
     with atomic_path(path) as tmp, tmp.open("w", newline="", encoding="utf-8") as fh:

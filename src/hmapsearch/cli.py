@@ -202,6 +202,9 @@ def _plan(args: argparse.Namespace) -> int:
     print(summary(plan))
     for w in write_outputs(plan, out, replanned_from=args.from_dir):
         print(f"wrote {w}")
+    from hmapsearch.field.outputs import budget_text
+
+    print("\n".join(x for x in budget_text(plan, out).splitlines() if x.startswith("plan check")))
     if n_check is not None:
         from hmapsearch.field.reach import check, check_table
 
@@ -215,8 +218,6 @@ def _check_args(args: argparse.Namespace) -> tuple[int | None, int]:
 
     if args.check is None:
         return None, 0
-    if args.from_dir is not None:
-        raise HmapsearchError("--check goes with a plan from a sighting, not a re-plan (--from)")
     try:
         seed = int(args.check_seed)
     except ValueError:
@@ -225,6 +226,12 @@ def _check_args(args: argparse.Namespace) -> tuple[int | None, int]:
         raise HmapsearchError(f"--check-seed must be a whole number >= 0, got "
                               f"{args.check_seed!r}")
     return check_count(args.check), seed
+
+
+def _check_plan(args: argparse.Namespace) -> int:
+    from hmapsearch.export.plancheck import run_check
+
+    return run_check(args.files)
 
 
 def _demo_field(args: argparse.Namespace) -> int:
@@ -310,6 +317,12 @@ def _demo_and_field_commands(sub) -> None:
     p.add_argument("--check-seed", metavar="S", default="1",
                    help="the seed of --check's targets (default 1)")
     p.set_defaults(func=_plan)
+
+    p = sub.add_parser("check-plan", help="check QGroundControl .plan files against QGC's plan "
+                       "schema and the MAVLink command table (exit 1 when one fails)")
+    p.add_argument("files", nargs="+", metavar="FILE_OR_FOLDER",
+                   help=".plan files, or folders whose .plan files to check")
+    p.set_defaults(func=_check_plan)
 
     p = sub.add_parser("scenarios", help="the shipped scenarios and missions, by name")
     ssub = p.add_subparsers(dest="scenarios_command", required=True, parser_class=Parser)

@@ -119,7 +119,7 @@ def cut_tracks(src: Path, dst: Path, until: str) -> Path:
 
 def _curve_table(plans) -> str:
     step_min = 2.5
-    end = min(p.timing.steps * p.timing.step_s / 60 for p in plans)
+    end = min((p.timing.takeoff_s + p.timing.steps * p.timing.step_s) / 60 for p in plans)
     marks = [*np.arange(step_min, end - 0.5, step_min), end]
     head = "UAVs | " + " | ".join(f"{m:4.1f} min" for m in marks) + " | 50 % at | 90 % at"
     rows = [head, "-" * len(head)]
@@ -127,7 +127,7 @@ def _curve_table(plans) -> str:
         t = p.timing
         vals = []
         for m in marks:
-            k = min(max(round(m * 60 / t.step_s) - 1, 0), t.steps - 1)
+            k = min(max(round((m * 60 - t.takeoff_s) / t.step_s) - 1, 0), t.steps - 1)
             vals.append(f"{100 * p.success[k]:6.1f} %")
 
         def at(level, p=p):
@@ -143,7 +143,7 @@ def run_example(out: Path) -> int:
     """Plan with 1, 2 and 3 UAVs, print the success curves, write the outputs, re-plan."""
     from hmapsearch.field.figures import success_figure
     from hmapsearch.field.geomap import field_map
-    from hmapsearch.field.outputs import write_outputs
+    from hmapsearch.field.outputs import budget_text, write_outputs
     from hmapsearch.field.plan import plan_mission, summary
     from hmapsearch.field.replan import replan
 
@@ -160,10 +160,12 @@ def run_example(out: Path) -> int:
         written = write_outputs(plan, out / f"plan-{n}uav")
         print(f"-- {n} UAV(s): planned in {plan.seconds:.2f} s, {len(written)} files in "
               f"{out / f'plan-{n}uav'}")
+        print(budget_text(plan, out / f"plan-{n}uav"))
     print(summary(plans[-1]))
     print("\nProbability of success (under the model) after launch:")
     print(_curve_table(plans))
-    curves = [(f"{p.paths.shape[1]} UAV(s)", np.arange(p.timing.steps) * p.timing.step_s / 60,
+    curves = [(f"{p.paths.shape[1]} UAV(s)",
+               (p.timing.takeoff_s + np.arange(p.timing.steps) * p.timing.step_s) / 60,
                p.success) for p in plans]
     fig = success_figure(curves, out / "success_1_2_3.png")
     flown = cut_tracks(out / "plan-3uav" / "tracks.geojson", out / "flown.geojson",

@@ -228,7 +228,7 @@ def forecast(mission, fm, t, paths: np.ndarray, n: int = FORECAST_WALKERS,
 def looks_per_step(tracks, fm, t, nsteps: int) -> list[np.ndarray]:
     """The cells ``(n, 2)`` looked at in each step ``k < nsteps`` of the flown sortie: each
     track's position at the step's time, where the track was flying and on the map."""
-    t0 = t.launch.timestamp()
+    t0 = t.start.timestamp()  # step 0 of the search leg
     x0, y0 = fm.tm.extent[0], fm.tm.extent[1]
     ny, nx = fm.shape
     out = [[] for _ in range(nsteps)]
@@ -248,6 +248,34 @@ def looks_per_step(tracks, fm, t, nsteps: int) -> list[np.ndarray]:
     return [np.unique(np.array(c, dtype=np.int64).reshape(-1, 2), axis=0) for c in out]
 
 
+def reach_note(mission, fm, t, whole: bool) -> str | None:
+    """The one line saying the map does not cover the target's reach, or ``None``."""
+    col, row = fm.tm.lonlat_to_cell(*mission.sighting.lonlat)
+    ny, nx = fm.shape
+    edge = min(col, row, nx - col, ny - row) * fm.cell
+    reach = mission.target.speed_kmh[1] / 3.6 * (
+        (t.start - t.sighting).total_seconds() + t.steps * t.step_s)
+    if reach <= edge:
+        return None
+    return (f"note: the map does not cover the target's reach: at {mission.target.speed_kmh[1]:g}"
+            f" km/h it could be {reach / 1000:.2f} km from the sighting by the end of the sortie,"
+            f" the nearest edge is {edge / 1000:.2f} km away; "
+            + ("the mass beyond is counted as rest of world" if whole else
+               "this re-plan's figures assume it is still on the map"))
+
+
+def whole_target(mission, fm, t, paths: np.ndarray, history=None):
+    """The whole target's ``(q, rest, walkers, (walk paths, their timing, lead), notes)`` for
+    the sortie ``paths`` of timing ``t``; a re-plan's ``history`` (its flown tracks) first."""
+    tw, allp, lead = (t, paths, 0) if history is None else history_paths(history, fm, t, paths)
+    fc = forecast(mission, fm, tw, allp, lead=lead)
+    if history is None:
+        return fc.q, fc.rest, fc.walkers, (None, None, 0), ()
+    note = (f"whole target: the flown tracks would have found it with probability "
+            f"{100 * fc.flown:.1f} % (walkers of the mission's motion model from the sighting)")
+    return fc.q, fc.rest, fc.walkers, (allp, tw, lead), (note,)
+
+
 def history_paths(tracks, fm, t, paths: np.ndarray):
     """The flown ``tracks`` (``(times, xy)`` of :func:`hmapsearch.field.replan.read_flown`)
     as looks before the sortie ``paths`` of timing ``t``, on the sortie's own step grid:
@@ -258,7 +286,7 @@ def history_paths(tracks, fm, t, paths: np.ndarray):
     from datetime import timedelta
 
     first = min(float(times[0]) for times, _ in tracks)
-    lead = math.ceil((t.launch.timestamp() - first) / t.step_s - 1e-9)
+    lead = math.ceil((t.start.timestamp() - first) / t.step_s - 1e-9)
     lead = max(min(lead, math.floor(t.elapsed_steps + 1e-9)), 0)
     tw = dataclasses.replace(t, launch=t.launch - timedelta(seconds=lead * t.step_s))
     looks = looks_per_step(tracks, fm, tw, lead)

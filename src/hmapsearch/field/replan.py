@@ -215,8 +215,8 @@ def replan(prev: str | Path, flown: str | Path, not_found_at: str | datetime,
     if last > nf.timestamp() + 1e-6:
         raise HmapsearchError(f"--not-found-at {iso(nf)!r} is before the end of the flown "
                               f"tracks ({iso(datetime.fromtimestamp(last, nf.tzinfo))})")
-    since = (nf - t.launch).total_seconds() / t.step_s  # steps from the old launch
-    n = min(math.floor((last - t.launch.timestamp()) / t.step_s) + 1, math.floor(since))
+    since = (nf - t.start).total_seconds() / t.step_s  # steps from the old search's start
+    n = min(math.floor((last - t.start.timestamp()) / t.step_s) + 1, math.floor(since))
     n = max(n, 0)
     looks = looks_per_step(tracks, fm, t, n)
     te = t.elapsed_steps

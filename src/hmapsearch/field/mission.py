@@ -36,6 +36,8 @@ from pathlib import Path
 from typing import Any
 
 from hmapsearch.errors import HmapsearchError
+from hmapsearch.field.rings import check_rings
+from hmapsearch.field.segspec import SegmentsSpec
 from hmapsearch.names import clean_text
 from hmapsearch.sections import PlannerConfig
 from hmapsearch.validate import choice, load_toml, number, pair, plain, top_level
@@ -130,10 +132,15 @@ class TargetSpec:
             root-mean-square speed of a uniform draw from the range.
         motion: ``random-heading``: it moves over all hospitable ground, in any direction;
             ``road``: it stays on the road network of the map (the map is cut to the roads).
+        distance_rings_km: ``[d25, d50, d75, d95]``: the distances from the last sighting
+            within which 25, 50, 75 and 95 % of such targets were found (a lost-person
+            behaviour table); the density at launch is shaped by them and the map
+            (:mod:`hmapsearch.field.rings`), the speed range still spreads it over the sortie.
     """
 
     speed_kmh: tuple[float, float] = _f((0.0, 5.0), unit="km/h", eq="§3: sigma (derived)")
     motion: str = _f("random-heading", eq="§7: the target's reading")
+    distance_rings_km: tuple[float, ...] | None = _f(None, unit="km", eq="§3: p(0) (ours)")
 
     def __post_init__(self) -> None:
         v = self.speed_kmh
@@ -145,6 +152,8 @@ class TargetSpec:
                                   f"{list(v)!r}")
         _set(self, "speed_kmh", (lo, hi))
         choice(self.motion, "target.motion", MOTIONS)
+        if self.distance_rings_km is not None:
+            _set(self, "distance_rings_km", check_rings(self.distance_rings_km))
 
     @property
     def rms_ms(self) -> float:
@@ -295,6 +304,7 @@ SECTIONS: dict[str, type] = {
     "planner": PlannerConfig,
     "density": DensitySpec,
     "output": OutputSpec,
+    "segments": SegmentsSpec,
 }
 REQUIRED = ("sighting", "map", "uavs")
 
@@ -312,6 +322,7 @@ class Mission:
     planner: PlannerConfig = field(default_factory=PlannerConfig)
     density: DensitySpec = field(default_factory=DensitySpec)
     output: OutputSpec = field(default_factory=OutputSpec)
+    segments: SegmentsSpec = field(default_factory=SegmentsSpec)
     base_dir: str = "."
 
     def __post_init__(self) -> None:
@@ -375,6 +386,8 @@ class Mission:
             m["layers"] = where(m["layers"])
         if "scenario" in m and self.path(m["scenario"]).exists():
             m["scenario"] = where(m["scenario"])
+        if "file" in out["segments"]:
+            out["segments"]["file"] = where(out["segments"]["file"])
         if "module" in out["planner"] and out["planner"]["module"].endswith(".py"):
             out["planner"]["module"] = where(out["planner"]["module"])
         return out
@@ -389,6 +402,8 @@ class Mission:
             out["map.layers"] = self.map.layers
         if self.map.scenario is not None and shipped(self.map.scenario) is None:
             out["map.scenario"] = self.map.scenario
+        if self.segments.file is not None:
+            out["segments.file"] = self.segments.file
         module = self.planner.module
         if isinstance(module, str) and module.endswith(".py"):
             out["planner.module"] = module

@@ -2,7 +2,8 @@
 
 ``tracks.geojson`` (WGS 84, a time per vertex), ``tracks.kml``, ``uav<i>.plan``
 (QGroundControl), ``success.csv`` and ``success.png``, ``density.tif`` (bands) and
-``density.nc`` (the density at launch and later), ``map.png``, and for ``plan --from``:
+``density.nc`` (the density at launch and later), ``segments.csv``, ``map.png`` and
+``plan.html``, and for ``plan --from``:
 ``plan.json`` (the mission and what was derived) and ``state.npz`` (the density at launch and
 the map).
 
@@ -156,11 +157,22 @@ def write_outputs(plan: Plan, out: Path, *, replanned_from: str | None = None) -
     return [out / n for n in names]
 
 
+def _segments(plan: Plan, replanned_from: str | None):
+    """The plan's segments and their table (``segments.csv``)."""
+    from hmapsearch.field.segments import segment_table, segments_of
+
+    seg = segments_of(plan.mission, plan.fmap)
+    return seg, segment_table(plan, seg, replanned_from)
+
+
 def _write_all(plan: Plan, tmp: Path, out: Path, replanned_from: str | None) -> list[str]:
     """Write the plan's files into ``tmp`` (to be moved to ``out``); their names in order."""
     from hmapsearch.export.kml import Route, write_kml
     from hmapsearch.export.qgc import plan_document, write_plan_file
-    from hmapsearch.field.figures import map_figure, success_figure
+    from hmapsearch.field.figures import success_figure
+    from hmapsearch.field.mapfig import map_figure
+    from hmapsearch.field.planpage import write_plan_page
+    from hmapsearch.field.segments import write_segments_csv
     from hmapsearch.terrain.io import write_geotiff, write_netcdf
 
     m, t, fm = plan.mission, plan.timing, plan.fmap
@@ -188,7 +200,10 @@ def _write_all(plan: Plan, tmp: Path, out: Path, replanned_from: str | None) -> 
                                  desc))
     written.append(write_netcdf(tmp / "density.nc", plan.densities, fm.tm,
                                 start_time=iso(t.launch), step_seconds=t.step_s))
-    written.append(map_figure(plan, tmp / "map.png"))
+    seg, table = _segments(plan, replanned_from)
+    written.append(write_segments_csv(tmp / "segments.csv", table))
+    written.append(map_figure(plan, tmp / "map.png", segments=seg, table=table))
+    written.append(write_plan_page(tmp / "plan.html", plan, secs, seg, table))
     with atomic_path(tmp / STATE) as st, st.open("wb") as fh:
         np.savez_compressed(fh, p_launch=plan.p_launch, hmap=fm.tm.hmap.values)
     written.append(tmp / STATE)

@@ -1,0 +1,348 @@
+r"""Segments and the search manager's numbers: POA, POD, POS per segment, per sortie.
+
+**Segments.** From a polygon file (``segments.file``, one segment per polygon named by
+``segments.name_field``; a cell belongs to the first polygon holding its centre) or an
+automatic split of the map (``segments.split``: ``grid`` squares, or the areas the ``roads``
+bound). Cells in no segment form the row ``(outside the segments)``.
+
+**The numbers [choice].** A segment is credited with the target *where it was at launch*:
+
+- ``poa``: the probability that the target is in the segment at launch
+  (:math:`(1 - r_0) \sum_{c \in s} p_0(c)`, :math:`r_0` the rest-of-world share at launch);
+- ``pos``: the probability that the target was in the segment at launch and the sortie finds
+  it, wherever it has moved by then: with :math:`u_s(k)` the density at step ``k`` of the
+  targets that were in ``s`` at launch (the sortie's own steps: spread, looks lowering the
+  looked-at cells, applied to each part; the parts add up to the plan's density),
+  :math:`P(\text{found at } k, s) = S(k-1) \, P_d \sum_{L_k} u_s(k) / \sum u(k)`, summed
+  over the sortie; ``S`` the chance of no find before;
+- ``pod = pos / poa``: the probability that the sortie finds a target that was in the segment
+  at launch, a true conditional probability (at most 1) even for a moving target.
+
+The ``pos`` of all rows add up to the plan's success at the end of the sortie, and the ``poa``
+to :math:`1 - r_0`: the row ``(rest of world)`` holds :math:`r_0` (``pod`` and ``pos`` 0).
+When the plan reports the whole target's success from walkers (a rest of world at launch),
+the segments share that success in the proportions of the diffusion's own figures.
+
+**Sorties.** ``cumulative_pos`` adds each sortie's ``pos`` (a re-plan's figures are given
+that the earlier sorties found nothing, so they count with the share :math:`1 - C` not yet
+found, ``C`` the total cumulative POS of the plan re-planned from, read from its
+``segments.csv``).
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import sys
+import warnings
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from hmapsearch.errors import HmapsearchError
+from hmapsearch.field.segspec import SegmentsSpec
+
+OUTSIDE = "(outside the segments)"
+REST = "(rest of world)"
+TOTAL = "(total)"
+FILE = "segments.csv"
+#: The most segments a plan keeps numbers for.
+MAX_SEGMENTS = 500
+
+
+@dataclass(frozen=True, kw_only=True)
+class Segments:
+    """Named areas on the plan's grid.
+
+    Attributes:
+        names: One name per segment.
+        labels: ``(ny, nx)`` the segment index of each cell (``-1``: in none).
+        outlines: Per segment, its outline rings in map metres.
+        anchors: Per segment, a point inside it (map metres) for its label.
+        source: What the segments come from.
+    """
+
+    names: list[str]
+    labels: np.ndarray
+    outlines: list[list[np.ndarray]]
+    anchors: list[tuple[float, float]]
+    source: str
+
+
+def _outlines_of(labels: np.ndarray, cell: float) -> tuple[list, list]:
+    from hmapsearch.field.basemap import cell_outlines
+
+    outs, anchors = [], []
+    for s in range(int(labels.max()) + 1):
+        mask = labels == s
+        outs.append(cell_outlines(mask, cell))
+        rr, cc = np.nonzero(mask)
+        k = int(np.argmin(np.hypot(rr - rr.mean(), cc - cc.mean()))) if rr.size else 0
+        anchors.append(((cc[k] + 0.5) * cell, (rr[k] + 0.5) * cell) if rr.size else (0, 0))
+    return outs, anchors
+
+
+def grid_split(shape: tuple[int, int], cell: float, size_m: float | None) -> Segments:
+    """Square segments of ``size_m`` (default a quarter of the longer side, rounded to a
+    whole number of cells), named ``A1`` (south-west) ... by row letter and column number."""
+    ny, nx = shape
+    n = max(1, round((size_m if size_m is not None else max(nx, ny) * cell / 4) / cell))
+    rows, cols = math.ceil(ny / n), math.ceil(nx / n)
+    if rows * cols > MAX_SEGMENTS:
+        raise HmapsearchError(f"segments.size_m = {size_m!r} makes {rows * cols} segments of "
+                              f"the {nx} x {ny} map; at most {MAX_SEGMENTS}")
+    r, c = np.meshgrid(np.arange(ny) // n, np.arange(nx) // n, indexing="ij")
+    labels = (r * cols + c).astype(np.int64)
+    names = [f"{_letters(i)}{j + 1}" for i in range(rows) for j in range(cols)]
+    outs, anchors = _outlines_of(labels, cell)
+    return Segments(names=names, labels=labels, outlines=outs, anchors=anchors,
+                    source=f"a grid of {n * cell:g} m squares")
+
+
+def _letters(i: int) -> str:
+    s = ""
+    i += 1
+    while i:
+        i, r = divmod(i - 1, 26)
+        s = chr(65 + r) + s
+    return s
+
+
+def road_split(roads: np.ndarray, hmap: np.ndarray, cell: float) -> Segments:
+    """The areas of the map the roads bound (4-connected non-road cells), small ones (under
+    a 50th of the map) and road cells joined to their largest neighbouring area."""
+    from scipy import ndimage
+
+    lab, n = ndimage.label(~roads)
+    lab = lab - 1  # -1: road
+    if n == 0:
+        lab = np.zeros(roads.shape, dtype=np.int64)
+        n = 1
+    sizes = np.bincount(lab[lab >= 0], minlength=n)
+    small = sizes < roads.size / 50
+    keep = np.flatnonzero(~small) if (~small).any() else np.array([int(np.argmax(sizes))])
+    remap = -np.ones(n, dtype=np.int64)
+    remap[keep] = np.arange(keep.size)
+    lab = np.where(lab >= 0, remap[np.maximum(lab, 0)], -1)
+    while (lab < 0).any():  # grow the kept areas over roads and small areas
+        grown = ndimage.grey_dilation(lab, size=3)
+        fill = (lab < 0) & (grown >= 0)
+        if not fill.any():
+            break
+        lab[fill] = grown[fill]
+    lab[lab < 0] = 0
+    if keep.size > MAX_SEGMENTS:
+        raise HmapsearchError(f"segments.split = 'roads' makes {keep.size} segments; at most "
+                              f"{MAX_SEGMENTS}: give split = 'grid'")
+    outs, anchors = _outlines_of(lab, cell)
+    return Segments(names=[f"R{i + 1}" for i in range(keep.size)], labels=lab, outlines=outs,
+                    anchors=anchors, source="the areas the roads bound")
+
+
+def from_file(path: Path, name_field: str, fm) -> Segments:
+    """One segment per polygon of a vector file, named by ``name_field``.
+
+    Raises:
+        HmapsearchError: an unreadable file, no polygon, a missing field, a repeated name, or
+            a polygon that covers no cell centre of the map.
+    """
+    from rasterio.features import rasterize
+    from shapely import clip_by_rect
+
+    from hmapsearch.field.basemap import geometry_lines
+    from hmapsearch.names import clean_text
+    from hmapsearch.terrain.build import read_vector
+
+    gdf = read_vector(path, "segments")
+    gdf = gdf[gdf.geometry.geom_type.isin(("Polygon", "MultiPolygon"))]
+    if gdf.empty:
+        raise HmapsearchError(f"segments.file {str(path)!r} holds no polygon")
+    if name_field not in gdf.columns:
+        fields = ", ".join(str(c) for c in gdf.columns if c != "geometry")
+        raise HmapsearchError(f"segments.name_field {name_field!r} is not a field of "
+                              f"{path.name} (its fields: {fields or 'none'})")
+    if len(gdf) > MAX_SEGMENTS:
+        raise HmapsearchError(f"segments.file {path.name} holds {len(gdf)} polygons; at most "
+                              f"{MAX_SEGMENTS}")
+    names = [clean_text(str(v)) for v in gdf[name_field]]
+    seen = set()
+    for v in names:
+        if v in seen:
+            raise HmapsearchError(f"segments.file {path.name}: the name {v!r} "
+                                  f"({name_field}) is given to two polygons")
+        seen.add(v)
+    tm = fm.tm
+    ny, nx = tm.shape
+    gdf = gdf.to_crs(tm.crs)
+    shapes = [(g, i + 1) for i, g in enumerate(gdf.geometry)][::-1]  # the first one on top
+    north_up = rasterize(shapes, out_shape=(ny, nx), transform=tm.transform, fill=0,
+                         dtype="int32")
+    labels = north_up[::-1].astype(np.int64) - 1
+    x0, y0, x1, y1 = tm.extent
+    outs, anchors = [], []
+    for i, (name, g) in enumerate(zip(names, gdf.geometry, strict=True)):
+        if not (labels == i).any():
+            raise HmapsearchError(f"segments.file {path.name}: segment {name!r} covers no cell "
+                                  "centre of the map (outside it, or smaller than a cell)")
+        clipped = clip_by_rect(g, x0, y0, x1, y1)
+        outs.append([a - (x0, y0) for a in geometry_lines(clipped)])
+        pt = clipped.representative_point()
+        anchors.append((pt.x - x0, pt.y - y0))
+    return Segments(names=names, labels=labels, outlines=outs, anchors=anchors,
+                    source=f"{path.name} ({name_field})")
+
+
+def segments_of(mission, fm) -> Segments:
+    """The segments of a mission on its map (its ``[segments]`` table, or a 4 x 4 grid)."""
+    spec = getattr(mission, "segments", None) or SegmentsSpec()
+    if spec.file is not None:
+        return from_file(mission.path(spec.file), spec.name_field, fm)
+    if spec.split == "roads":
+        return road_split(fm.roads, fm.tm.hmap.values, fm.cell)
+    return grid_split(fm.shape, fm.cell, spec.size_m)
+
+
+@dataclass(frozen=True, kw_only=True)
+class Row:
+    """One row of ``segments.csv``."""
+
+    name: str
+    area_km2: float
+    poa: float
+    pod: float
+    pos: float
+    cumulative: float
+
+
+@dataclass(frozen=True, kw_only=True)
+class SegmentTable:
+    """A sortie's numbers: the segment rows, then outside, rest of world and total."""
+
+    sortie: int
+    rows: list[Row]
+
+    def row(self, name: str) -> Row:
+        return next(r for r in self.rows if r.name == name)
+
+
+def split_success(plan, labels: np.ndarray, parts: int) -> tuple[np.ndarray, np.ndarray]:
+    """``(poa, pos)`` on the map per launch part (``labels`` ``0..parts-1``), from the
+    sortie's steps replayed on each part (see the module docstring); ``pos`` sums to the
+    diffusion's success at the end of the sortie."""
+    from hmapsearch.density import propagate
+    from hmapsearch.guards import check_work
+
+    fm, t, m = plan.fmap, plan.timing, plan.mission
+    h = fm.tm.hmap.values
+    p0 = plan.p_launch / plan.p_launch.sum()
+    u = np.stack([np.where(labels == s, p0, 0.0) for s in range(parts)])
+    poa = u.sum(axis=(1, 2))
+    d = m.density
+    eps = (d.eps_rel if d.eps_rel is not None else (
+        1.0 - m.uavs.pd if m.uavs.pd < 1.0 else 1e-3)) * fm.tm.hmap.c
+    pd = m.uavs.pd
+    nsub = max(1, math.ceil(2.0 * t.sigma**2 - 1e-12))
+    check_work(plan.paths.shape[0] * nsub * h.size * parts,
+               f"segments: {parts} parts of the density over {plan.paths.shape[0]} steps",
+               "give fewer segments (segments.size_m larger)")
+    pos = np.zeros(parts)
+    alive = 1.0
+    for k in range(plan.paths.shape[0]):
+        r, c = plan.paths[k, :, 0], plan.paths[k, :, 1]
+        cells = np.unique(np.c_[r, c], axis=0)
+        r, c = cells[:, 0], cells[:, 1]
+        total = u.sum()
+        found = pd * u[:, r, c].sum(axis=1) / total
+        q = min(float(found.sum()), 1.0)
+        pos += alive * found
+        alive *= 1.0 - q
+        u = _advance(u, h, t.sigma, d, r, c, eps, propagate)
+    return poa, pos
+
+
+def _advance(u, h, sigma, d, r, c, eps, propagate):
+    """One step of each part: spread, each part keeping its mass (exact for the barrier walk,
+    which is linear and conserves mass; under eq. 7 an approximation, as its normalisation is
+    not linear), then the looked-at cells lowered."""
+    out = np.empty_like(u)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        for s in range(u.shape[0]):
+            mass = u[s].sum()
+            if not mass > 0:
+                out[s] = 0.0
+                continue
+            v = propagate(u[s] / mass, steps=1, dt=1.0, sigma=sigma, hmap=h,
+                          hmap_mode=d.hmap_mode, boundary=d.boundary,
+                          max_substeps=sys.maxsize)
+            out[s] = v * mass
+    hv = h[r, c]
+    low = hv > eps
+    out[:, r[low], c[low]] *= eps / hv[low]
+    return out
+
+
+def previous_cumulative(folder: str | Path | None) -> tuple[int, dict[str, float]]:
+    """``(sortie, cumulative POS by row name)`` of a plan folder's ``segments.csv``
+    (``(0, {})`` when there is none)."""
+    if folder is None:
+        return 0, {}
+    try:
+        with (Path(folder) / FILE).open(encoding="utf-8", newline="") as fh:
+            rows = list(csv.DictReader(fh))
+        return (max(int(r["sortie"]) for r in rows),
+                {r["segment"]: float(r["cumulative_pos"]) for r in rows})
+    except (OSError, ValueError, KeyError):
+        return 0, {}
+
+
+def segment_table(plan, seg: Segments, replanned_from: str | Path | None = None
+                  ) -> SegmentTable:
+    """The sortie's :class:`SegmentTable` (see the module docstring)."""
+    n = len(seg.names)
+    labels = np.where(seg.labels >= 0, seg.labels, n)
+    poa_map, pos_map = split_success(plan, labels, n + 1)
+    rest = _rest_at_launch(plan)
+    success = float(plan.success[-1])
+    diff = float(pos_map.sum())
+    pos = pos_map * (success / diff) if diff > 0 else np.zeros_like(pos_map)
+    poa = poa_map * (1.0 - rest)
+    sortie, prev = previous_cumulative(replanned_from)
+    left = 1.0 - prev.get(TOTAL, 0.0)
+    cell_km2 = (plan.fmap.cell / 1000.0) ** 2
+    rows = []
+    for i, name in enumerate([*seg.names, OUTSIDE]):
+        area = float((labels == i).sum()) * cell_km2
+        if name == OUTSIDE and area == 0.0:
+            continue
+        rows.append(Row(name=name, area_km2=area, poa=float(poa[i]),
+                        pod=float(pos[i] / poa[i]) if poa[i] > 0 else 0.0, pos=float(pos[i]),
+                        cumulative=prev.get(name, 0.0) + left * float(pos[i])))
+    rows.append(Row(name=REST, area_km2=math.nan, poa=rest, pod=0.0, pos=0.0,
+                    cumulative=prev.get(REST, 0.0)))
+    rows.append(Row(name=TOTAL, area_km2=float(labels.size) * cell_km2, poa=1.0,
+                    pod=success, pos=success,
+                    cumulative=prev.get(TOTAL, 0.0) + left * success))
+    return SegmentTable(sortie=sortie + 1, rows=rows)
+
+
+def _rest_at_launch(plan) -> float:
+    rest = getattr(plan, "rest", None)
+    if rest is not None and len(rest):
+        return float(rest[0])
+    return float(getattr(plan, "rest_launch", 0.0) or 0.0)
+
+
+def write_segments_csv(path: Path, table: SegmentTable) -> Path:
+    """``segments.csv``: ``sortie, segment, area_km2, poa, pod, pos, cumulative_pos``."""
+    from hmapsearch.outputs import atomic_path
+
+    with atomic_path(path) as tmp, tmp.open("w", newline="", encoding="utf-8") as fh:
+        w = csv.writer(fh)
+        w.writerow(["sortie", "segment", "area_km2", "poa", "pod", "pos", "cumulative_pos"])
+        for r in table.rows:
+            w.writerow([table.sortie, r.name, "" if math.isnan(r.area_km2) else
+                        f"{r.area_km2:.4f}", f"{r.poa:.6f}", f"{r.pod:.6f}", f"{r.pos:.6f}",
+                        f"{r.cumulative:.6f}"])
+    return path

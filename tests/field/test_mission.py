@@ -31,6 +31,10 @@ def _cli(*argv, cwd):
     ({"speed": -3}, "uavs.speed_ms must be > 0, got -3"),
     ({"endurance": 0}, "uavs.endurance_min must be > 0, got 0"),
     ({"target": "speed_kmh = [-1, 3]"}, "target.speed_kmh[0] must be >= 0, got -1"),
+    ({"target": "distance_rings_km = [1, 3, 2, 4]"},
+     "target.distance_rings_km must be [d25, d50, d75, d95]"),
+    ({"append": '[segments]\nsplit = "hexagons"'}, "segments.split"),
+    ({"append": '[segments]\nfile = "road.geojson"'}, "holds no polygon"),
 ])
 def test_bad_missions_get_one_line_errors(tmp_path, change, expected):
     path = road_mission(tmp_path, uavs=change.get("uavs", ""), target=change.get("target", ""))
@@ -41,7 +45,7 @@ def test_bad_missions_get_one_line_errors(tmp_path, change, expected):
         text = text.replace("endurance_min = 4", f"endurance_min = {change['endurance']}")
     if "footprint" in change:
         text = text.replace("footprint_m = 25", f"footprint_m = {change['footprint']}")
-    path.write_text(text)
+    path.write_text(text + change.get("append", ""))
     if change.get("dem"):
         _with_dem(tmp_path)
     proc = _cli("plan", "mission.toml", "--out", "out", cwd=tmp_path)

@@ -295,3 +295,38 @@ def write_plan_page(path: Path, plan, seconds: np.ndarray, segments=None, table=
     from hmapsearch.outputs import write_text
 
     return write_text(path, plan_page(plan, seconds, segments, table))
+
+
+def check_page(page: Path, routes: int, segment_rows: int | None = None):
+    """Load ``page`` in headless Chromium and check it ran: no console message, nothing in
+    ``#errors``, ``data-ready`` set to the route count, ``routes`` route paths and (when
+    given) ``segment_rows`` rows in the segment table; returns the
+    :class:`hmapsearch.field.browser.Loaded` page.
+
+    Raises:
+        HmapsearchError: naming what does not hold.
+    """
+    import re
+
+    from hmapsearch.errors import HmapsearchError
+    from hmapsearch.field import browser
+
+    loaded = browser.load(page)
+    dom = loaded.dom
+    problems = [f"console: {m}" for m in browser.console_messages(loaded.log)]
+    errors = re.search(r'<pre id="errors"[^>]*>(.*?)</pre>', dom, re.S)
+    if errors is None or errors.group(1).strip():
+        problems.append(f"#errors: {errors.group(1).strip() if errors else 'missing'}")
+    ready = re.search(r'<body[^>]*data-ready="(\d+)"', dom)
+    if ready is None or int(ready.group(1)) != routes:
+        problems.append(f"data-ready {ready.group(1) if ready else 'not set'} (the script did "
+                        f"not finish), {routes} routes expected")
+    drawn = dom.count('class="route"')
+    if drawn != routes:
+        problems.append(f"{drawn} route paths, {routes} expected")
+    rows = dom.count('<tr class="seg">')
+    if segment_rows is not None and rows != segment_rows:
+        problems.append(f"{rows} segment table rows, {segment_rows} expected")
+    if problems:
+        raise HmapsearchError(f"{page}: " + "; ".join(problems))
+    return loaded

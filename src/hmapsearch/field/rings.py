@@ -17,7 +17,8 @@ percentiles does not fit these four keys.
 ``[d95, d95 + (d95 - d75))``. A band's probability is spread over its cells in proportion to
 their hospitability ``H`` (the terrain decides *where* in the band; the statistics *how far*),
 each cell's share of a band taken from 7 x 7 points within it. The part of a band that lies
-beyond the map keeps its share of the band's probability, by area, as the **rest of world**
+beyond the map (by area, the disc's overlap with the map integrated) keeps its share of the
+band's probability as the **rest of world**
 (:math:`r_0`): the map's cells then hold :math:`1 - r_0`. The rings replace the spread of the
 sighting's Gaussian over the time before the launch; the speed range still spreads the density
 over the sortie. A band with no hospitable cell on the map gives its mass to the other bands
@@ -29,6 +30,7 @@ from __future__ import annotations
 
 import dataclasses
 import itertools
+import math
 from typing import Any
 
 import numpy as np
@@ -85,6 +87,25 @@ def band_shares(shape: tuple[int, int], cell: float, centre: tuple[float, float]
     return out / (SUB * SUB)
 
 
+def disc_area_on_map(radius: float, cx: float, cy: float, width: float, height: float,
+                     n: int = 20_000) -> float:
+    """The area of the disc of ``radius`` about ``(cx, cy)`` that lies on the rectangle
+    ``[0, width] x [0, height]`` (exact when the disc is inside; else a midpoint rule over
+    ``n`` columns, with the endpoints' square-root behaviour substituted away)."""
+    if radius <= 0:
+        return 0.0
+    if cx - radius >= 0 and cx + radius <= width and cy - radius >= 0 and cy + radius <= height:
+        return math.pi * radius * radius
+    # x = cx + radius sin(theta): dx = radius cos(theta) dtheta, smooth at the disc's sides
+    theta = -math.pi / 2 + (np.arange(n) + 0.5) * math.pi / n
+    x = cx + radius * np.sin(theta)
+    half = radius * np.cos(theta)
+    lo, hi = np.maximum(cy - half, 0.0), np.minimum(cy + half, height)
+    inside = (x >= 0) & (x <= width)
+    dx = radius * np.cos(theta) * math.pi / n
+    return float((np.maximum(hi - lo, 0.0) * dx)[inside].sum())
+
+
 def ring_density(mission, fm) -> tuple[np.ndarray, float]:
     """``(p on the map, rest of world)`` at launch from the mission's rings (see the module
     docstring); ``p`` sums to 1 (the plan's density is conditional on the map).
@@ -96,8 +117,11 @@ def ring_density(mission, fm) -> tuple[np.ndarray, float]:
     col, row = fm.tm.lonlat_to_cell(*mission.sighting.lonlat)
     h = fm.tm.hmap.values
     shares = band_shares(h.shape, fm.cell, (col, row), edges)
+    ny, nx = h.shape
+    disc = [disc_area_on_map(e, col * fm.cell, row * fm.cell, nx * fm.cell, ny * fm.cell)
+            for e in edges]
     area = np.pi * (edges[1:] ** 2 - edges[:-1] ** 2)
-    on_map = np.minimum(shares.sum(axis=(1, 2)) * fm.cell**2 / area, 1.0)
+    on_map = np.clip(np.diff(disc) / area, 0.0, 1.0)
     mass = np.asarray(BAND_MASS) * on_map
     weights = shares * h[None]
     held = weights.sum(axis=(1, 2))

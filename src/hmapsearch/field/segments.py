@@ -253,7 +253,8 @@ def split_success(plan, labels: np.ndarray, parts: int) -> tuple[np.ndarray, np.
         cells = np.unique(np.c_[r, c], axis=0)
         r, c = cells[:, 0], cells[:, 1]
         total = u.sum()
-        found = pd * u[:, r, c].sum(axis=1) / total
+        with np.errstate(under="ignore"):
+            found = pd * u[:, r, c].sum(axis=1) / total
         q = min(float(found.sum()), 1.0)
         pos += alive * found
         alive *= 1.0 - q
@@ -266,7 +267,7 @@ def _advance(u, h, sigma, d, r, c, eps, propagate):
     which is linear and conserves mass; under eq. 7 an approximation, as its normalisation is
     not linear), then the looked-at cells lowered."""
     out = np.empty_like(u)
-    with warnings.catch_warnings():
+    with warnings.catch_warnings(), np.errstate(under="ignore"):  # far cells go to 0
         warnings.simplefilter("ignore")
         for s in range(u.shape[0]):
             mass = u[s].sum()
@@ -279,7 +280,8 @@ def _advance(u, h, sigma, d, r, c, eps, propagate):
             out[s] = v * mass
     hv = h[r, c]
     low = hv > eps
-    out[:, r[low], c[low]] *= eps / hv[low]
+    with np.errstate(under="ignore"):
+        out[:, r[low], c[low]] *= eps / hv[low]
     return out
 
 

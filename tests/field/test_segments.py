@@ -1,0 +1,147 @@
+"""segments.csv: POA, POD and POS per segment; a file of polygons, the automatic splits."""
+
+import csv
+import json
+
+import numpy as np
+import pytest
+from field_helpers import SYNTH, road_mission
+
+from hmapsearch.errors import HmapsearchError
+from hmapsearch.field.mission import load_mission
+from hmapsearch.field.outputs import write_outputs
+from hmapsearch.field.plan import plan_mission
+from hmapsearch.field.segments import (
+    OUTSIDE,
+    REST,
+    TOTAL,
+    grid_split,
+    segments_of,
+    split_success,
+)
+
+# two polygons on the synthetic map (its SW corner 25.64 E, 60.976 N; 5.6 km a side): the
+# sighting's quarter and a strip to the east; the rest of the map is outside the segments
+POLYS = {"type": "FeatureCollection", "features": [
+    {"type": "Feature", "properties": {"name": "junction"},
+     "geometry": {"type": "Polygon", "coordinates": [[[25.675, 60.99], [25.705, 60.99],
+                                                      [25.705, 61.012], [25.675, 61.012],
+                                                      [25.675, 60.99]]]}},
+    {"type": "Feature", "properties": {"name": "east"},
+     "geometry": {"type": "Polygon", "coordinates": [[[25.705, 60.98], [25.74, 60.98],
+                                                      [25.74, 61.02], [25.705, 61.02],
+                                                      [25.705, 60.98]]]}},
+]}
+
+
+def _mission(tmp_path, extra: str = "", segments: str = 'file = "segs.geojson"'):
+    (tmp_path / "segs.geojson").write_text(json.dumps(POLYS), encoding="utf-8")
+    text = SYNTH.replace('motion = "road"', f'motion = "road"\n{extra}')
+    path = tmp_path / "m.toml"
+    path.write_text(text + f"\n[segments]\n{segments}\n", encoding="utf-8")
+    return path
+
+
+def _rows(path):
+    with path.open(encoding="utf-8", newline="") as fh:
+        return {r["segment"]: r for r in csv.DictReader(fh)}
+
+
+def test_rings_and_a_segments_file_give_poa_to_one_minus_rest_and_pos_to_the_success(tmp_path):
+    # the issue's must-show: distance rings (their last band reaches past the map's edge)
+    # and a file of segments
+    m = load_mission(_mission(tmp_path, "distance_rings_km = [0.4, 0.9, 1.8, 3.2]"))
+    plan = plan_mission(m)
+    out = tmp_path / "out"
+    write_outputs(plan, out)
+    rows = _rows(out / "segments.csv")
+    assert list(rows) == ["junction", "east", OUTSIDE, REST, TOTAL]
+    rest = float(rows[REST]["poa"])
+    assert 0.005 < rest < 0.2 and rest == pytest.approx(plan.rest_launch, abs=1e-6)
+    on_map = [rows[k] for k in ("junction", "east", OUTSIDE)]
+    assert sum(float(r["poa"]) for r in on_map) == pytest.approx(1.0 - rest, abs=3e-6)
+    with (out / "success.csv").open(encoding="utf-8") as fh:
+        end = float(list(csv.DictReader(fh))[-1]["success"])
+    assert float(rows[TOTAL]["cumulative_pos"]) == pytest.approx(end, abs=1e-6)
+    assert sum(float(r["pos"]) for r in on_map) == pytest.approx(end, abs=3e-6)
+    for r in on_map:
+        assert 0.0 <= float(r["pod"]) <= 1.0
+        assert float(r["pos"]) == pytest.approx(float(r["poa"]) * float(r["pod"]), abs=2e-6)
+    # the parts replayed one by one add up to the plan's own success on the map, exactly
+    seg = segments_of(plan.mission, plan.fmap)
+    n = len(seg.names)
+    poa, pos = split_success(plan, np.where(seg.labels >= 0, seg.labels, n), n + 1)
+    assert pos.sum() == pytest.approx(plan.success[-1] / (1.0 - plan.rest_launch), rel=1e-9)
+    assert poa.sum() == pytest.approx(1.0)
+
+
+def test_a_static_target_segment_pos_is_the_prior_mass_looked_at(tmp_path):
+    # by hand: a static target and a perfect sensor; a segment's POS is the launch density's
+    # mass in the cells of that segment the sortie looks at (eq. 13's eps keeps 1e-3 of a
+    # looked-at cell, so a second look at it finds that share again: tolerance 1e-3)
+    m = load_mission(road_mission(tmp_path, target="speed_kmh = 0", sighting="minutes_ago = 0",
+                                  extra="[segments]\nsize_m = 200"))
+    plan = plan_mission(m)
+    seg = segments_of(plan.mission, plan.fmap)
+    assert len(seg.names) > 2
+    n = len(seg.names)
+    _, pos = split_success(plan, seg.labels, n)
+    looked = np.zeros(plan.p_launch.shape, dtype=bool)
+    looked[plan.paths[:, :, 0].ravel(), plan.paths[:, :, 1].ravel()] = True
+    p0 = plan.p_launch / plan.p_launch.sum()
+    for s in range(n):
+        assert pos[s] == pytest.approx(p0[(seg.labels == s) & looked].sum(), abs=1e-3)
+
+
+def test_grid_split_names_and_covers_the_map():
+    seg = grid_split((10, 7), 50.0, 200.0)  # 4 cells a side: 3 rows of 2 columns
+    assert seg.names == ["A1", "A2", "B1", "B2", "C1", "C2"]
+    assert seg.labels.min() == 0 and seg.labels[0, 0] == 0 and seg.labels[9, 6] == 5
+    assert np.bincount(seg.labels.ravel()).tolist() == [16, 12, 16, 12, 8, 6]
+
+
+def test_a_replan_adds_to_the_cumulative_pos(tmp_path):
+    from hmapsearch.field.example import cut_tracks
+    from hmapsearch.field.replan import replan
+
+    m = load_mission(_mission(tmp_path, segments="size_m = 2800"))
+    first = plan_mission(m)
+    write_outputs(first, tmp_path / "p1")
+    flown = cut_tracks(tmp_path / "p1" / "tracks.geojson", tmp_path / "flown.geojson",
+                       "2024-06-01T10:04:00Z")
+    again = replan(tmp_path / "p1", flown, "2024-06-01T10:06:00Z")
+    write_outputs(again, tmp_path / "p2", replanned_from=str(tmp_path / "p1"))
+    a, b = _rows(tmp_path / "p1" / "segments.csv"), _rows(tmp_path / "p2" / "segments.csv")
+    assert {r["sortie"] for r in b.values()} == {"2"}
+    c1 = float(a[TOTAL]["cumulative_pos"])
+    s2 = float(b[TOTAL]["pos"])
+    assert float(b[TOTAL]["cumulative_pos"]) == pytest.approx(c1 + (1 - c1) * s2, abs=2e-6)
+    for name in ("A1", "A2", "B1", "B2"):
+        assert float(b[name]["cumulative_pos"]) == pytest.approx(
+            float(a[name]["cumulative_pos"]) + (1 - c1) * float(b[name]["pos"]), abs=2e-6)
+
+
+@pytest.mark.parametrize(("segments", "message"), [
+    ('file = "segs.geojson"\nname_field = "label"',
+     "segments.name_field 'label' is not a field of segs.geojson"),
+    ('split = "hexagons"', "segments.split"),
+    ('split = "roads"\nsize_m = 100', "segments.size_m applies to split = 'grid'"),
+    ("size_m = -1", "segments.size_m"),
+    ('file = "missing.geojson"', "missing.geojson"),
+])
+def test_bad_segments_are_one_line(tmp_path, segments, message):
+    with pytest.raises(HmapsearchError, match=message.replace("(", r"\(")):
+        plan = plan_mission(load_mission(_mission(tmp_path, segments=segments)))
+        segments_of(plan.mission, plan.fmap)
+
+
+def test_a_name_given_twice_is_refused(tmp_path):
+    POLYS["features"][1]["properties"]["name"] = "junction"
+    try:
+        m = load_mission(_mission(tmp_path))
+        from hmapsearch.field.geomap import field_map
+
+        with pytest.raises(HmapsearchError, match=r"'junction' .* is given to two polygons"):
+            segments_of(m, field_map(m))
+    finally:
+        POLYS["features"][1]["properties"]["name"] = "east"

@@ -4,7 +4,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: demo demo-geo demo-field keys test fuzz bench lint results results-check clean
+.PHONY: demo demo-geo demo-field field-figures keys test fuzz bench lint results results-check clean
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -19,6 +19,10 @@ demo-geo: $(STAMP)
 
 demo-field: $(STAMP)
 	$(BIN)/hmapsearch demo-field
+
+# the README's map.png and plan.html screenshot (headless chromium), from one plan
+field-figures: $(STAMP)
+	$(BIN)/python -m hmapsearch.field.showcase docs/field
 
 keys: $(STAMP)
 	$(BIN)/python -m hmapsearch.keyref docs/keys.md
@@ -41,6 +45,7 @@ results: $(STAMP)
 	$(BIN)/hmapsearch reproduce particles --trials $(TRIALS) --out results/particles --store-dir results/stores
 	$(BIN)/hmapsearch results readme README.md results
 	$(BIN)/hmapsearch results readme README.md results/particles
+	$(MAKE) field-figures
 
 results-check: $(STAMP)
 	$(BIN)/hmapsearch results check results

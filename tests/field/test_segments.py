@@ -145,3 +145,19 @@ def test_a_name_given_twice_is_refused(tmp_path):
             segments_of(m, field_map(m))
     finally:
         POLYS["features"][1]["properties"]["name"] = "east"
+
+
+def test_roads_split_the_map_into_the_areas_they_bound():
+    from hmapsearch.field.segments import road_split
+
+    roads = np.zeros((20, 20), dtype=bool)
+    roads[9, :] = roads[:, 12] = True  # a cross: areas of 9 x 12, 9 x 7, 10 x 12, 10 x 7
+    seg = road_split(roads, np.ones((20, 20)), 50.0)
+    assert seg.names == ["R1", "R2", "R3", "R4"]
+    assert (seg.labels >= 0).all()  # road cells joined to an area beside them
+    off = ~roads
+    sizes = sorted(np.bincount(seg.labels[off]).tolist())
+    assert sizes == [63, 70, 108, 120]
+    for s in range(4):  # each area is one side of both roads
+        rr, cc = np.nonzero((seg.labels == s) & off)
+        assert len(set(rr < 9)) == 1 and len(set(cc < 12)) == 1

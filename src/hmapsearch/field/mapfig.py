@@ -124,7 +124,7 @@ def _base(ax, bm) -> list:
     if bm.water:
         handles.append(Patch(fc=WATER_COLOUR, label="water"))
     for line in bm.roads:
-        ax.plot(line[:, 0], line[:, 1], color=ROAD_COLOUR, lw=0.8, zorder=1.2)
+        ax.plot(line[:, 0], line[:, 1], color=ROAD_COLOUR, lw=0.8, zorder=2.5)  # over the density
     if bm.roads:
         handles.append(ax.plot([], [], color=ROAD_COLOUR, lw=0.8, label="road")[0])
     return handles

@@ -148,12 +148,12 @@ def _svg(plan, seconds: np.ndarray, segments, table) -> tuple[str, list[dict]]:
     if lines:
         out.append(f'<path class="water" fill="none" stroke="{WATER_COLOUR}" stroke-width="2" '
                    f'vector-effect="non-scaling-stroke" d="{_path(lines, H)}"/>')
-    if bm.roads:
-        out.append(f'<path class="road" fill="none" stroke="{ROAD_COLOUR}" stroke-width="1" '
-                   f'vector-effect="non-scaling-stroke" d="{_path(bm.roads, H)}"/>')
     out.append(f'<image class="density" x="0" y="0" width="{W:.1f}" height="{H:.1f}" '
                f'preserveAspectRatio="none" style="image-rendering: pixelated" '
                f'href="{_density_png(plan.p_launch)}"/>')
+    if bm.roads:  # over the density, as in map.png
+        out.append(f'<path class="road" fill="none" stroke="{ROAD_COLOUR}" stroke-width="1" '
+                   f'vector-effect="non-scaling-stroke" d="{_path(bm.roads, H)}"/>')
     levels = hdr_levels(plan.p_launch)
     for level, dash in zip(LEVELS, ("none", "6 4"), strict=True):
         rings = cell_outlines(levels < level, cell)

@@ -247,10 +247,10 @@ class Plan:
         densities: The density at chosen steps (0: at launch).
         p_launch: The density at launch.
         seconds: Planning time.
-        notes: Remarks to show the user.
-        flown: Flown tracks of the earlier sortie (grid CRS ``(n, 2)`` arrays), for re-plans.
         rest_launch: The rest-of-world share at launch of a density from distance rings
             (:mod:`hmapsearch.field.rings`).
+        notes: Remarks to show the user.
+        flown: Flown tracks of the earlier sortie (grid CRS ``(n, 2)`` arrays), for re-plans.
     """
 
     mission: Mission
@@ -262,9 +262,9 @@ class Plan:
     densities: dict[int, np.ndarray]
     p_launch: np.ndarray
     seconds: float
+    rest_launch: float = 0.0
     notes: tuple[str, ...] = ()
     flown: tuple[np.ndarray, ...] = ()
-    rest_launch: float = 0.0
 
     def time_to(self, level: float) -> float | None:
         """Seconds after launch at which the success reaches ``level`` (``None``: never)."""
@@ -365,13 +365,11 @@ def plan_mission(mission: Mission, *, fmap: FieldMap | None = None,
     fm = fmap if fmap is not None else field_map(mission)
     timing(mission, fm)  # the checks first: endurance, launch points, sighting
     _starts(mission, fm)
-    seen = sighting_density(mission, fm) if p_launch is None else None
-    rest_launch = 0.0
     if p_launch is None and mission.target.distance_rings_km is not None:
-        from hmapsearch.field.rings import ring_density
+        from hmapsearch.field.rings import ring_plan
 
-        p_launch, rest_launch = ring_density(mission, fm)
-        seen = None
+        return ring_plan(mission, fm, notes, flown, plan_mission)
+    seen = sighting_density(mission, fm) if p_launch is None else None
     pace = 1.0
     for _ in range(PACE_ROUNDS):
         t = timing(mission, fm, pace)
@@ -388,15 +386,10 @@ def plan_mission(mission: Mission, *, fmap: FieldMap | None = None,
                          f"per step against {t.pace:.3f} planned): the longest route takes "
                          f"{100 * (measured / t.pace - 1):.1f} % longer than the endurance")
     note = _reach_note(mission, fm, t)
-    plan = Plan(mission=mission, fmap=fm, timing=t, paths=paths, q=tracker.q,
+    return Plan(mission=mission, fmap=fm, timing=t, paths=paths, q=tracker.q,
                 success=success_curve(tracker.q), densities=dict(tracker.kept),
                 p_launch=p0, seconds=time.perf_counter() - t0,
                 notes=tuple(notes) + ((note,) if note else ()), flown=flown)
-    if mission.target.distance_rings_km is not None and rest_launch > 0:
-        from hmapsearch.field.rings import whole_target
-
-        plan = whole_target(plan, rest_launch)
-    return plan
 
 
 def _sortie(mission: Mission, fm: FieldMap, t: Timing, p0: np.ndarray

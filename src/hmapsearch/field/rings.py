@@ -137,14 +137,29 @@ def ring_density(mission, fm) -> tuple[np.ndarray, float]:
     return p / p.sum(), rest
 
 
+def ring_plan(mission, fm, notes, flown, plan_mission):
+    """Plan from the rings' density at launch (``plan_mission`` given it), the success then
+    made the whole target's (:func:`whole_target`)."""
+    from hmapsearch.field.plan import sighting_density
+
+    sighting_density(mission, fm)  # its checks: the sighting on the map, near H > 0
+    p, rest = ring_density(mission, fm)
+    plan = plan_mission(mission, fmap=fm, p_launch=p, notes=notes, flown=flown)
+    return whole_target(plan, rest)
+
+
 def whole_target(plan, rest: float):
     """The plan with its success for the whole target, ``(1 - rest)`` times the success on
-    the map, its ``q`` the chance of a find at each step given none before, and a note."""
+    the map, its ``q`` the chance of a find at each step given none before, and a note (and,
+    where the plan keeps one, the rest-of-world share given no find at each step)."""
     s = (1.0 - rest) * np.asarray(plan.success)
     before = np.r_[0.0, s[:-1]]
     q = 1.0 - (1.0 - s) / (1.0 - before)
     note = (f"distance rings {list(plan.mission.target.distance_rings_km)!r} km: "
             f"{100 * rest:.1f} % of the probability lies beyond the map at launch (rest of "
             "world); the success is the whole target's")
+    more = {}
+    if "rest" in {f.name for f in dataclasses.fields(plan)}:
+        more["rest"] = rest / (1.0 - s)
     return dataclasses.replace(plan, q=q, success=s, rest_launch=rest,
-                               notes=(*plan.notes, note))
+                               notes=(*plan.notes, note), **more)

@@ -330,10 +330,12 @@ def segment_table(plan, seg: Segments, replanned_from: str | Path | None = None
 
 
 def _rest_at_launch(plan) -> float:
+    """The rings' rest of world at launch, else that of a plan's whole-target forecast (its
+    first step), else 0."""
+    if plan.rest_launch > 0:
+        return float(plan.rest_launch)
     rest = getattr(plan, "rest", None)
-    if rest is not None and len(rest):
-        return float(rest[0])
-    return float(getattr(plan, "rest_launch", 0.0) or 0.0)
+    return float(rest[0]) if rest is not None and len(rest) else 0.0
 
 
 def write_segments_csv(path: Path, table: SegmentTable) -> Path:

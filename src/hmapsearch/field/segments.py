@@ -84,10 +84,11 @@ def _outlines_of(labels: np.ndarray, cell: float) -> tuple[list, list]:
 
 
 def grid_split(shape: tuple[int, int], cell: float, size_m: float | None) -> Segments:
-    """Square segments of ``size_m`` (default a quarter of the longer side, rounded to a
-    whole number of cells), named ``A1`` (south-west) ... by row letter and column number."""
+    """Square segments of ``size_m`` (a whole number of cells; default a quarter of the
+    longer side, rounded up: 4 x 4 or fewer), named ``A1`` (south-west) ... by row letter
+    and column number."""
     ny, nx = shape
-    n = max(1, round((size_m if size_m is not None else max(nx, ny) * cell / 4) / cell))
+    n = max(1, round(size_m / cell) if size_m is not None else math.ceil(max(nx, ny) / 4))
     rows, cols = math.ceil(ny / n), math.ceil(nx / n)
     if rows * cols > MAX_SEGMENTS:
         raise HmapsearchError(f"segments.size_m = {size_m!r} makes {rows * cols} segments of "

@@ -33,7 +33,8 @@ class SegmentsSpec:
         name_field: The field of ``file`` that names each segment.
         split: Without ``file``: ``grid`` (squares of ``size_m``) or ``roads`` (the areas
             the roads bound, each road cell joined to its largest neighbour).
-        size_m: Side of a grid segment; default a quarter of the map's longer side, rounded.
+        size_m: Side of a grid segment; default a quarter of the map's longer side (rounded up
+            to whole cells).
     """
 
     file: str | None = field(default=None, metadata={"unit": "", "eq": ""})

@@ -368,6 +368,7 @@ def plan_mission(mission: Mission, *, fmap: FieldMap | None = None,
     if p_launch is None and mission.target.distance_rings_km is not None:
         from hmapsearch.field.rings import ring_plan
 
+        sighting_density(mission, fm)  # its checks: the sighting on the map, near H > 0
         return ring_plan(mission, fm, notes, flown, plan_mission)
     seen = sighting_density(mission, fm) if p_launch is None else None
     pace = 1.0

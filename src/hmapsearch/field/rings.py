@@ -140,9 +140,6 @@ def ring_density(mission, fm) -> tuple[np.ndarray, float]:
 def ring_plan(mission, fm, notes, flown, plan_mission):
     """Plan from the rings' density at launch (``plan_mission`` given it), the success then
     made the whole target's (:func:`whole_target`)."""
-    from hmapsearch.field.plan import sighting_density
-
-    sighting_density(mission, fm)  # its checks: the sighting on the map, near H > 0
     p, rest = ring_density(mission, fm)
     plan = plan_mission(mission, fmap=fm, p_launch=p, notes=notes, flown=flown)
     return whole_target(plan, rest)

@@ -195,6 +195,9 @@ def _plan(args: argparse.Namespace) -> int:
                                   "output folder)")
         if args.flown is not None or args.not_found_at is not None:
             raise HmapsearchError("--flown and --not-found-at go with --from PREVIOUS_OUTPUT")
+        from hmapsearch.field.segments import check_segments
+
+        check_segments(mission)  # before the plan's work
         plan = plan_mission(mission)
     out = Path(args.out) if args.out else default_out(f"plan-{plan.mission.name}")
     check_output_dir(out, "--out")

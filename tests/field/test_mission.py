@@ -54,6 +54,8 @@ def test_bad_missions_get_one_line_errors(tmp_path, change, expected):
     assert proc.stderr.startswith("hmapsearch: error: mission.toml: ")
     assert expected in proc.stderr
     assert not (tmp_path / "out").exists()
+    if "append" in change:  # refused before the plan's work (nothing planned, no summary)
+        assert "mission 'road'" not in proc.stdout
 
 
 def test_a_footprint_at_the_dem_resolution_is_fine(tmp_path):

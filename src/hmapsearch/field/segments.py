@@ -141,17 +141,12 @@ def road_split(roads: np.ndarray, hmap: np.ndarray, cell: float) -> Segments:
                     anchors=anchors, source="the areas the roads bound")
 
 
-def from_file(path: Path, name_field: str, fm) -> Segments:
-    """One segment per polygon of a vector file, named by ``name_field``.
+def read_polygons(path: Path, name_field: str):
+    """``(polygons, names)`` of a segments file, before the map is known.
 
     Raises:
-        HmapsearchError: an unreadable file, no polygon, a missing field, a repeated name, or
-            a polygon that covers no cell centre of the map.
+        HmapsearchError: an unreadable file, no polygon, a missing field or a repeated name.
     """
-    from rasterio.features import rasterize
-    from shapely import clip_by_rect
-
-    from hmapsearch.field.basemap import geometry_lines
     from hmapsearch.names import clean_text
     from hmapsearch.terrain.build import read_vector
 
@@ -173,6 +168,29 @@ def from_file(path: Path, name_field: str, fm) -> Segments:
             raise HmapsearchError(f"segments.file {path.name}: the name {v!r} "
                                   f"({name_field}) is given to two polygons")
         seen.add(v)
+    return gdf, names
+
+
+def check_segments(mission) -> None:
+    """The mission's segments file, read before any planning (see :func:`read_polygons`)."""
+    spec = mission.segments
+    if spec.file is not None:
+        read_polygons(mission.path(spec.file), spec.name_field)
+
+
+def from_file(path: Path, name_field: str, fm) -> Segments:
+    """One segment per polygon of a vector file, named by ``name_field``.
+
+    Raises:
+        HmapsearchError: the errors of :func:`read_polygons`, or a polygon that covers no cell
+            centre of the map.
+    """
+    from rasterio.features import rasterize
+    from shapely import clip_by_rect
+
+    from hmapsearch.field.basemap import geometry_lines
+
+    gdf, names = read_polygons(path, name_field)
     tm = fm.tm
     ny, nx = tm.shape
     gdf = gdf.to_crs(tm.crs)

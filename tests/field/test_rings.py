@@ -63,3 +63,9 @@ def test_band_edges():
 def test_bad_rings_are_refused_in_one_line(bad):
     with pytest.raises(HmapsearchError, match=r"target.distance_rings_km must be \[d25"):
         check_rings(bad)
+
+
+@pytest.mark.parametrize("rings", [(1e-4, 2e-4, 3e-4, 4e-4), (1e-300, 2e-300, 3e-300, 4e-300)])
+def test_rings_finer_than_a_cell_put_the_target_in_the_sighting_cell(rings):
+    p, rest = ring_density(*_fake(np.ones((20, 20)), (10.5, 10.5), rings))
+    assert rest == pytest.approx(0.0, abs=1e-12) and p[10, 10] == pytest.approx(1.0)

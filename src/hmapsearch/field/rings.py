@@ -18,12 +18,12 @@ percentiles does not fit these four keys.
 their hospitability ``H`` (the terrain decides *where* in the band; the statistics *how far*),
 each cell's share of a band taken from 7 x 7 points within it. The part of a band that lies
 beyond the map (by area, the disc's overlap with the map integrated) keeps its share of the
-band's probability as the **rest of world**
-(:math:`r_0`): the map's cells then hold :math:`1 - r_0`. The rings replace the spread of the
-sighting's Gaussian over the time before the launch; the speed range still spreads the density
-over the sortie. A band with no hospitable cell on the map gives its mass to the other bands
-on the map. The plan's success is then the whole target's: :math:`(1 - r_0)` times the success
-on the map.
+band's probability as the **rest of world** (:math:`r_0`): the map's cells then hold
+:math:`1 - r_0`. The rings replace the spread of the sighting's Gaussian over the time before
+the launch; the speed range still spreads the density over the sortie. A band finer than the
+points goes to the sighting's cell; a band with no hospitable cell on the map gives its mass
+to the other bands on the map. The plan's success is then the whole target's:
+:math:`(1 - r_0)` times the success on the map.
 """
 
 from __future__ import annotations
@@ -118,17 +118,22 @@ def ring_density(mission, fm) -> tuple[np.ndarray, float]:
     h = fm.tm.hmap.values
     shares = band_shares(h.shape, fm.cell, (col, row), edges)
     ny, nx = h.shape
-    disc = [disc_area_on_map(e, col * fm.cell, row * fm.cell, nx * fm.cell, ny * fm.cell)
-            for e in edges]
-    area = np.pi * (edges[1:] ** 2 - edges[:-1] ** 2)
-    on_map = np.clip(np.diff(disc) / area, 0.0, 1.0)
+    with np.errstate(under="ignore"):  # rings far finer than a cell: their areas are 0
+        disc = [disc_area_on_map(e, col * fm.cell, row * fm.cell, nx * fm.cell, ny * fm.cell)
+                for e in edges]
+        area = np.pi * (edges[1:] ** 2 - edges[:-1] ** 2)
+    inside = np.divide(np.diff(disc), area, out=np.ones(area.size), where=area > 0)
+    on_map = np.clip(inside, 0.0, 1.0)
     mass = np.asarray(BAND_MASS) * on_map
     weights = shares * h[None]
     held = weights.sum(axis=(1, 2))
     p = np.zeros(h.shape)
+    r, c = min(max(int(row), 0), ny - 1), min(max(int(col), 0), nx - 1)
     for k in range(len(mass)):
         if held[k] > 0:
             p += mass[k] * weights[k] / held[k]
+        elif mass[k] > 0 and h[r, c] > 0:  # a band finer than the points: the sighting's cell
+            p[r, c] += mass[k]
     if not p.sum() > 0:
         raise HmapsearchError(
             f"target.distance_rings_km {list(mission.target.distance_rings_km)!r}: no "

@@ -34,6 +34,10 @@ def _cli(*argv, cwd):
     ({"extra": "reserve_pct = 100"}, "uavs.reserve_pct must be < 100, got 100"),
     ({"extra": "reserve_min = -2"}, "uavs.reserve_min must be >= 0, got -2"),
     ({"target": "speed_kmh = [-1, 3]"}, "target.speed_kmh[0] must be >= 0, got -1"),
+    ({"target": "distance_rings_km = [1, 3, 2, 4]"},
+     "target.distance_rings_km must be [d25, d50, d75, d95]"),
+    ({"append": '[segments]\nsplit = "hexagons"'}, "segments.split"),
+    ({"append": '[segments]\nfile = "road.geojson"'}, "holds no polygon"),
 ])
 def test_bad_missions_get_one_line_errors(tmp_path, change, expected):
     path = road_mission(tmp_path, uavs=change.get("uavs", ""), target=change.get("target", ""),
@@ -45,7 +49,7 @@ def test_bad_missions_get_one_line_errors(tmp_path, change, expected):
         text = text.replace("endurance_min = 4", f"endurance_min = {change['endurance']}")
     if "footprint" in change:
         text = text.replace("footprint_m = 25", f"footprint_m = {change['footprint']}")
-    path.write_text(text)
+    path.write_text(text + change.get("append", ""))
     if change.get("dem"):
         _with_dem(tmp_path)
     proc = _cli("plan", "mission.toml", "--out", "out", cwd=tmp_path)
@@ -54,6 +58,8 @@ def test_bad_missions_get_one_line_errors(tmp_path, change, expected):
     assert proc.stderr.startswith("hmapsearch: error: mission.toml: ")
     assert expected in proc.stderr
     assert not (tmp_path / "out").exists()
+    if "append" in change:  # refused before the plan's work (nothing planned, no summary)
+        assert "mission 'road'" not in proc.stdout
 
 
 def test_a_footprint_at_the_dem_resolution_is_fine(tmp_path):

@@ -199,6 +199,8 @@ class Plan:
         densities: The density at chosen steps (0: at launch).
         p_launch: The density at launch.
         seconds: Planning time.
+        rest_launch: The rest-of-world share at launch of a density from distance rings
+            (:mod:`hmapsearch.field.rings`).
         notes: Remarks to show the user.
         flown: Flown tracks of the earlier sortie (grid CRS ``(n, 2)`` arrays), for re-plans.
         rest: Rest-of-world share at each step given no detection (``None``: the success is
@@ -219,6 +221,7 @@ class Plan:
     densities: dict[int, np.ndarray]
     p_launch: np.ndarray
     seconds: float
+    rest_launch: float = 0.0
     notes: tuple[str, ...] = ()
     flown: tuple[np.ndarray, ...] = ()
     rest: np.ndarray | None = None
@@ -318,6 +321,12 @@ def plan_mission(mission: Mission, *, fmap: FieldMap | None = None,
     mission = mission.with_launch(launch)  # pin "now"
     fm = fmap if fmap is not None else field_map(mission)
     timing(mission, fm)  # the checks first: endurance, launch points, sighting
+    _starts(mission, fm)
+    if p_launch is None and mission.target.distance_rings_km is not None:
+        from hmapsearch.field.rings import ring_plan
+
+        sighting_density(mission, fm)  # its checks: the sighting on the map, near H > 0
+        return ring_plan(mission, fm, notes, flown, plan_mission)
     seen = sighting_density(mission, fm) if p_launch is None else None
     g = geometry(mission, fm)
     r = _fit(mission, fm, g, seen, p_launch)

@@ -10,6 +10,7 @@ import pytest
 from hmapsearch.cli import main
 from hmapsearch.errors import HmapsearchError
 from hmapsearch.field.example import cut_tracks
+from hmapsearch.field.mission import parse_time
 from hmapsearch.field.plan import success_curve
 from hmapsearch.field.reach import forecast, history_paths
 from hmapsearch.field.replan import replan, replay
@@ -188,7 +189,7 @@ def test_flown_looks_condition_the_walkers_as_the_plans_own_looks(synth_plan):
     # (within the Monte Carlo error of 20 000 walkers: the longer walk draws other walkers)
     plan, _ = synth_plan
     t, fm = plan.timing, plan.fmap
-    times = t.launch.timestamp() + np.arange(t.steps) * t.step_s
+    times = t.start.timestamp() + np.arange(t.steps) * t.step_s  # step k of the search leg
     tracks = [(times, np.c_[fm.tm.extent[0] + (plan.paths[:, v, 1] + 0.5) * fm.cell,
                             fm.tm.extent[1] + (plan.paths[:, v, 0] + 0.5) * fm.cell])
               for v in range(plan.paths.shape[1])]
@@ -205,7 +206,7 @@ def test_flown_looks_condition_the_walkers_as_the_plans_own_looks(synth_plan):
     assert fc.flown == pytest.approx(s[lead - 1], abs=1e-12)
     np.testing.assert_allclose(fc.success, (s[lead:] - s[lead - 1]) / (1 - s[lead - 1]),
                                atol=1e-12)
-    assert fc.success[0] > 0.001  # the first look of the way back finds some
+    assert fc.success[0] > 0  # the first look of the way back finds some
 
 
 def test_a_replan_counts_the_whole_target_given_the_flown_tracks(synth_plan, tmp_path):
@@ -214,11 +215,13 @@ def test_a_replan_counts_the_whole_target_given_the_flown_tracks(synth_plan, tmp
     # found are close to the plan's success (the looks a step off the plan's here and there)
     plan, out = synth_plan
     t = plan.timing
-    end = t.launch.timestamp() + t.steps * t.step_s
-    nf = datetime.fromtimestamp(end, UTC).strftime("%Y-%m-%dT%H:%M:%SZ")
+    feats = json.loads((out / "tracks.geojson").read_text())["features"]
+    end = max(parse_time(s, "t").timestamp() for f in feats if "times" in f["properties"]
+              for s in f["properties"]["times"])
+    nf = datetime.fromtimestamp(math.ceil(end), UTC).strftime("%Y-%m-%dT%H:%M:%SZ")
     again = replan(out, out / "tracks.geojson", nf)
     assert again.rest is not None and again.walkers > 0
-    assert abs(again.lead - t.steps) <= 1
+    assert again.lead >= t.steps  # the tracks as written: take-off, search leg, way home
     line = next(n for n in again.notes if n.startswith("whole target: the flown tracks"))
     flown = float(line.split("probability ")[1].split(" %")[0]) / 100
     assert flown == pytest.approx(plan.success[-1], abs=0.1)

@@ -4,7 +4,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: demo demo-geo demo-field keys test fuzz bench lint results results-check clean
+.PHONY: demo demo-geo demo-field field-figures keys test fuzz bench lint results results-check clean
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -25,6 +25,10 @@ demo-geo: $(VENV)/.installed-geo
 
 demo-field: $(VENV)/.installed-field
 	$(BIN)/hmapsearch demo-field
+
+# the README's map.png and plan.html screenshot (headless chromium), from one plan
+field-figures: $(STAMP)
+	$(BIN)/python -m hmapsearch.field.showcase docs/field
 
 keys: $(STAMP)
 	$(BIN)/python -m hmapsearch.keyref docs/keys.md
@@ -51,6 +55,7 @@ results: $(STAMP)
 	$(BIN)/hmapsearch results readme README.md results
 	$(BIN)/hmapsearch results readme README.md results/particles
 	$(BIN)/hmapsearch results readme README.md results/comms
+	$(MAKE) field-figures
 
 results-check: $(STAMP)
 	$(BIN)/hmapsearch results check results

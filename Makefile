@@ -36,15 +36,20 @@ bench: $(STAMP)
 
 # the committed results: per-trial records, summaries, Markdown tables and the chart
 TRIALS ?= 1000
+# the mixture study (scenarios/mixture/table2.toml, report seed 5119): trials per row
+MIXTURE_TRIALS ?= $(TRIALS)
 results: $(STAMP)
 	$(BIN)/hmapsearch reproduce all --trials $(TRIALS) --out results --store-dir results/stores
 	$(BIN)/hmapsearch reproduce particles --trials $(TRIALS) --out results/particles --store-dir results/stores
+	$(BIN)/hmapsearch reproduce mixture --trials $(MIXTURE_TRIALS) --out results/mixture --store-dir results/stores
 	$(BIN)/hmapsearch results readme README.md results
 	$(BIN)/hmapsearch results readme README.md results/particles
+	$(BIN)/hmapsearch results readme README.md results/mixture
 
 results-check: $(STAMP)
 	$(BIN)/hmapsearch results check results
 	$(BIN)/hmapsearch results check results/particles
+	$(BIN)/hmapsearch results check results/mixture
 
 lint: $(STAMP)
 	$(BIN)/ruff check src tests benchmarks scenarios

@@ -84,7 +84,7 @@ def test_mismatch_claims_pair_against_the_same_targets_exhaustive_search():
 
 def test_markdown_has_a_row_per_method_and_count_with_its_pairings():
     _, res = _result(GOOD)
-    md = pr.markdown("particles/table2", res, "reach")
+    md = pr.markdown("particles/table2", res, "reach", 2004)
     rows = [ln for ln in md.splitlines() if ln.startswith("| ") and ln[2].isdigit()]
     assert len(rows) == 2 * 3 * len(pr.METHODS)
     ti = [ln for ln in rows if "| ppp-ti-particles |" in ln]
@@ -103,3 +103,81 @@ def test_the_studies_are_shipped_scenarios_with_every_group_and_method():
             for m in ("ppp-particles", "ppp-ti-particles"):
                 assert {pr.variant(g, m, c) for c in pr.ROWS} <= names
         assert {pr.variant("fast", b, c) for b in pr.BASELINES for c in pr.ROWS} <= names
+
+
+def _found_first(k: int, n: int = N, t: int = 30) -> list[dict[str, object]]:
+    """Trials ``0 .. k-1`` found at step ``t``, the rest not: pairs are worked out by hand."""
+    return [{"trial": i, "found": i < k, "T": t if i < k else None} for i in range(n)]
+
+
+def _mixture(found: dict[str, int]) -> tuple[object, ExperimentResult]:
+    """The mixture study, every group and row, method ``m`` finding its first ``found[m]``."""
+    sc = study_scenario(pr.MIXTURE_STUDY)
+    res = ExperimentResult(scenario=sc)
+    for g in pr.MIXTURE_GROUPS:
+        for conv in pr.ROWS:
+            for m in pr.MIXTURE_METHODS:
+                name, recs = pr.variant(g, m, conv), _found_first(found[m])
+                res.records[name] = recs
+                res.variants.append(summarise(
+                    [bool(r["found"]) for r in recs], [r["T"] for r in recs if r["found"]],
+                    variant=name, planner=m.split("-")[0], converging=conv, wall_s=0.0))
+    return sc, res
+
+
+MIX = {"ppp-ti-mixture": 156, "ppp-ti-particles": 160, "ppp-diffusion": 100,
+       "exhaustive-road": 100}
+
+
+def test_the_mixture_two_points_below_the_cloud_still_holds_and_a_trial_more_does_not():
+    """156 against 160 of 200: ΔP = -2 points exactly, the bound; 155: -2.5, past it."""
+    claims = pr.claims({pr.MIXTURE_STUDY: _mixture(MIX)})
+    lower = [c for c in claims if "not lower than ppp-ti-particles" in c.claim]
+    assert len(lower) == 6 and all(c.holds for c in lower), [c.line() for c in lower]
+    assert "ΔP -2.0%" in lower[0].figures
+    claims = pr.claims({pr.MIXTURE_STUDY: _mixture({**MIX, "ppp-ti-mixture": 155})})
+    lower = [c for c in claims if "not lower than ppp-ti-particles" in c.claim]
+    assert not any(c.holds for c in lower)
+    assert "ΔP -2.5%" in lower[0].figures
+
+
+def test_the_mixture_beats_a_baseline_only_with_a_significant_gain_over_both():
+    claims = pr.claims({pr.MIXTURE_STUDY: _mixture(MIX)})
+    beats = [c for c in claims if "beats exhaustive-road and ppp-diffusion" in c.claim]
+    assert len(beats) == 6 and all(c.holds for c in beats)  # 156 against 100: b = 56, c = 0
+    assert [c.claim.split(", ")[1] for c in beats[:2]] == ["2 converging", "3 converging"]
+    assert "0.3 cells per step" in beats[0].claim
+    claims = pr.claims({pr.MIXTURE_STUDY: _mixture({**MIX, "ppp-diffusion": 156})})
+    beats = [c for c in claims if "beats exhaustive-road and ppp-diffusion" in c.claim]
+    assert not any(c.holds for c in beats)  # a tie with the diffusion: ΔP 0
+
+
+def test_mixture_markdown_pairs_the_mixture_row_with_the_three_others():
+    _, res = _mixture(MIX)
+    md = pr.markdown(pr.MIXTURE_STUDY, res, "reach", 5119)
+    rows = [ln for ln in md.splitlines() if ln.startswith("| ") and ln[2].isdigit()]
+    assert len(rows) == 3 * 3 * len(pr.MIXTURE_METHODS)
+    mix = [ln for ln in rows if "| ppp-ti-mixture |" in ln]
+    assert len(mix) == 9 and all(ln.count("p ") == 3 for ln in mix)
+    assert "-2%, p 0.12" in mix[0]  # b = 0, c = 4: exact two-sided p = 2 / 2^4
+    assert all(ln.endswith("|  |  |  |") for ln in rows if "| ppp-diffusion |" in ln)
+
+
+def test_each_study_says_its_report_seed_and_whether_a_choice_used_it():
+    assert "Report seed 5119, a seed that no choice used. Tuning seeds: 3141" in \
+        pr.seeds_line(pr.MIXTURE_STUDY, 5119)
+    assert "not held out" in pr.seeds_line(pr.MIXTURE_STUDY, 7301)
+    assert "not held out" in pr.seeds_line("particles/table2", 2004)
+
+
+def test_the_mixture_study_is_shipped_on_a_seed_no_choice_used():
+    sc = study_scenario(pr.MIXTURE_STUDY)
+    assert sc.run.seed not in {s for s, _ in pr.TUNED_ON[pr.MIXTURE_STUDY]}
+    assert set(sc.variant_names()) == {pr.variant(g, m, c) for g in pr.MIXTURE_GROUPS
+                                       for m in pr.MIXTURE_METHODS for c in pr.ROWS}
+    mix = sc.resolve(pr.variant("fast", "ppp-ti-mixture", 2))
+    assert (mix.target.speed, mix.density.model, mix.vehicles.converging) == (0.3, "mixture", 2)
+    assert not mix.density.components  # the shipped default components
+    cloud = sc.resolve(pr.variant("road", "ppp-ti-particles", 1))
+    assert (cloud.density.model, cloud.density.motion, cloud.density.particles) == \
+        ("particles", "road", 1000)

@@ -16,7 +16,7 @@ from pathlib import Path
 from hmapsearch.errors import HmapsearchError
 from hmapsearch.outputs import atomic_path
 
-GROUPS = ("paper", "examples", "particles")
+GROUPS = ("paper", "examples", "particles", "mixture")
 
 
 def _group_dir(group: str) -> Path:

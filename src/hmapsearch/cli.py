@@ -121,7 +121,7 @@ def _reproduce(args: argparse.Namespace) -> int:
     from hmapsearch.results import check_out_block
 
     check_output_dir(args.out, "--out")
-    check_out_block(args.out, "particles" if args.which == "particles" else "",
+    check_out_block(args.out, args.which if args.which in ("particles", "mixture") else "",
                     f"reproduce {args.which}")
     if args.store_dir:
         check_output_dir(args.store_dir, "--store-dir")
@@ -354,8 +354,9 @@ def _search_commands(sub) -> None:
     p.set_defaults(func=_mc)
 
     p = sub.add_parser("reproduce", help="the paper's Tables I and II beside ours; "
-                       "'particles': the particle density against the diffusion")
-    p.add_argument("which", choices=["table1", "table2", "all", "particles"])
+                       "'particles': the particle density against the diffusion; 'mixture': "
+                       "the mixture against the particles")
+    p.add_argument("which", choices=["table1", "table2", "all", "particles", "mixture"])
     p.add_argument("--trials", type=nonneg_int, default=50, help="trials per row (50)")
     p.add_argument("--workers", type=nonneg_int, help="worker processes (default: all cores)")
     p.add_argument("--dask", metavar="ADDRESS|local", help="run on a Dask scheduler")

@@ -161,17 +161,28 @@ def paper_markdown(done: dict[str, tuple[object, ExperimentResult]],
     if trends:
         md.append("### The paper's conclusions\n\n" + "\n".join(f"- {t.line()}"
                                                                  for t in trends) + "\n")
-    return f"## Reproduction of the paper's tables ({trials} trials per row)\n\n" + "\n".join(md)
+    seeds = ", ".join(str(s) for s in sorted({sc.run.seed for sc, _ in done.values()}))
+    note = (f"Report seed {seeds}. No tuning seed: the settings are the paper's own, and the few "
+            "it leaves open were chosen once for both tables (each scenario lists them), so "
+            "these tables stay on the seed the paper's runs have always used.\n\n")
+    return (f"## Reproduction of the paper's tables ({trials} trials per row)\n\n" + note
+            + "\n".join(md))
 
 
-def particles_markdown(done: dict[str, tuple[object, ExperimentResult]], trials: int) -> str:
-    """``reproduce.md`` of the particle studies: a table per study, then the claims."""
+#: The README blocks of the particle and mixture studies: their title, by block.
+BLOCKS = {"particles": "The particle density against the paper's diffusion",
+          "mixture": "The mixture density against the particles, on a held-out seed"}
+
+
+def particles_markdown(done: dict[str, tuple[object, ExperimentResult]], trials: int,
+                       block: str = "particles") -> str:
+    """``reproduce.md`` of the particle (or mixture) studies: a table per study, then the
+    claims."""
     from hmapsearch import particle_results as pr
 
-    md = [pr.markdown(name, res, sc.run.clock) for name, (sc, res) in done.items()]
+    md = [pr.markdown(name, res, sc.run.clock, sc.run.seed) for name, (sc, res) in done.items()]
     md.append("### Claims\n\n" + "\n".join(f"- {c.line()}" for c in pr.claims(done)) + "\n")
-    return (f"## The particle density against the paper's diffusion ({trials} trials per "
-            "row)\n\n" + "\n".join(md))
+    return f"## {BLOCKS[block]} ({trials} trials per row)\n\n" + "\n".join(md)
 
 
 def markdown_from_records(meta: dict, records: list[dict[str, object]]) -> str:
@@ -188,8 +199,8 @@ def markdown_from_records(meta: dict, records: list[dict[str, object]]) -> str:
                         key=lambda r: int(r["trial"])):
             by.setdefault(str(r["variant"]), []).append(r)
         done[name] = (sc, summarise_records(sc, by, study_variants(name)))
-    if meta.get("block") == "particles":
-        return particles_markdown(done, meta["trials"])
+    if meta.get("block") in BLOCKS:
+        return particles_markdown(done, meta["trials"], meta["block"])
     rows = [r for name, (sc, res) in done.items() for r in study_rows(name, sc, res)]
     both = {n.split("@")[0] for n in done} == {"table1", "table2"}  # reproduce all
     return paper_markdown(done, rows, meta["trials"], _trends(done, rows) if both else [])
@@ -227,9 +238,9 @@ def reproduce(which: str, *, trials: int = 50, out: Path, workers: int | None = 
     """
     from hmapsearch.plot import reproduce_chart
 
-    if which == "particles":
+    if which in BLOCKS:
         return reproduce_particles(trials=trials, out=out, workers=workers, progress=progress,
-                                   dask=dask, store_dir=store_dir)
+                                   dask=dask, store_dir=store_dir, block=which)
     tables = ["table1", "table2"] if which == "all" else [which]
     done, all_rows = _run_studies(tables, trials, workers=workers, progress=progress,
                                   dask=dask, store_dir=store_dir)
@@ -266,9 +277,11 @@ def reproduce(which: str, *, trials: int = 50, out: Path, workers: int | None = 
 
 def reproduce_particles(*, trials: int, out: Path, workers: int | None = None,
                         progress: bool = True, dask: str | None = None,
-                        store_dir: Path | None = None) -> tuple[str, list[Path]]:
-    """Run the particle studies (:data:`hmapsearch.particle_results.STUDIES`, every variant);
-    write records, summaries, the Markdown tables with the claims checked, and the particle
+                        store_dir: Path | None = None,
+                        block: str = "particles") -> tuple[str, list[Path]]:
+    """Run the particle studies (:data:`hmapsearch.particle_results.STUDIES`, every variant;
+    block ``mixture``: :data:`~hmapsearch.particle_results.MIXTURE_STUDIES`); write records,
+    summaries, the Markdown tables with the claims checked, and (particles) the particle
     cloud beside the diffusion for trial 0 of Table II with the road driver
     (:func:`hmapsearch.cloud_figure.cloud_figure`).
 
@@ -280,7 +293,7 @@ def reproduce_particles(*, trials: int, out: Path, workers: int | None = None,
     from hmapsearch.cloud_figure import cloud_figure
 
     done: dict[str, tuple[object, ExperimentResult]] = {}
-    for name in pr.STUDIES:
+    for name in pr.STUDIES if block == "particles" else pr.MIXTURE_STUDIES:
         sc = study_scenario(name)
         store = None if store_dir is None else str(Path(store_dir) /
                                                    f"{name.replace('/', '-')}.sqlite")
@@ -288,8 +301,8 @@ def reproduce_particles(*, trials: int, out: Path, workers: int | None = None,
                                          progress=progress, dask=dask, store=store))
     found = pr.claims(done)
     out.mkdir(parents=True, exist_ok=True)
-    written = [write_text(out / "reproduce.md", particles_markdown(done, trials))]
-    summary = {"version": hmapsearch.__version__, "trials": trials, "block": "particles",
+    written = [write_text(out / "reproduce.md", particles_markdown(done, trials, block))]
+    summary = {"version": hmapsearch.__version__, "trials": trials, "block": block,
                "tables": {name: {"scenario": sc.name, "digest": store_digest(sc),
                                  "seed": sc.run.seed, "clock": sc.run.clock,
                                  "max_steps": sc.run.max_steps,
@@ -300,8 +313,9 @@ def reproduce_particles(*, trials: int, out: Path, workers: int | None = None,
     written.append(write_text(out / SUMMARY, json.dumps(summary, indent=1) + "\n"))
     records = [row for name, (_, res) in done.items() for row in record_rows(name, res)]
     written.append(write_records(records, out / RECORDS))
-    written.append(cloud_figure(done["particles/table2"][0], out / "cloud-table2-road-trial0.png",
-                                trial=0).path)
+    if "particles/table2" in done:
+        written.append(cloud_figure(done["particles/table2"][0],
+                                    out / "cloud-table2-road-trial0.png", trial=0).path)
     texts = [f"{name}: {res.wall_s:.1f} s wall, {trials} trials per variant"
              for name, (_, res) in done.items()]
     texts.append("Claims:\n" + "\n".join(c.line() for c in found))

@@ -278,8 +278,8 @@ def mixture_claims(name: str, result) -> list[Claim]:
     for group in ("road", "heading"):
         for conv in ROWS:
             c = pair(result, variant(group, mix, conv), variant(group, cloud, conv))
-            out.append(Claim(number=0, claim=f"{mix} P not lower than {cloud}'s by more than "
-                             f"{MARGIN:.0%} points, {conv} converging, target "
+            out.append(Claim(number=0, claim=f"{mix} P not lower than {cloud}' by more than "
+                             f"{MARGIN * 100:g} points, {conv} converging, target "
                              f"{MIXTURE_GROUPS[group]}", reading=_table(name),
                              holds=c is not None and c.dP >= -MARGIN, figures=_paired(c, cloud)))
     for group in ("fast", "road", "heading"):

@@ -131,7 +131,8 @@ def test_the_committed_results_still_hold(capsys):
     from hmapsearch.results import readme_block
 
     readme = (ROOT / "README.md").read_text(encoding="utf-8")
-    for folder, block in ((COMMITTED, ""), (COMMITTED / "particles", "particles")):
+    for folder, block in ((COMMITTED, ""), (COMMITTED / "particles", "particles"),
+                          (COMMITTED / "mixture", "mixture")):
         assert main(["results", "check", str(folder), "--sample", "24", "--seed", "7"]) == 0, \
             capsys.readouterr().out
         md = (folder / "reproduce.md").read_text(encoding="utf-8").strip()

@@ -242,3 +242,18 @@ def test_a_scenario_without_variants_checks_its_planner_at_load_and_builds_it_on
     assert build_setup(sc).planner.name == "ppp" and built == ["ppp", "ppp"]  # a new trial set
     with pytest.raises(HmapsearchError, match=r"planner\.lookahead must be an integer 1\.\.6"):
         load_scenario(write(tmp_path, "[planner]\nlookahead = 9\n"))
+
+
+def test_a_store_of_the_default_mixture_is_keyed_by_the_default_components(monkeypatch):
+    """A mixture without [[density.components]] runs on sections.DEFAULT_COMPONENTS: a change
+    of them must refuse an old store, as an edit of the scenario does; others are untouched."""
+    from hmapsearch import scenario as scenario_module
+    from hmapsearch.experiment import store_digest
+    from hmapsearch.studies import study_scenario
+
+    mix, paper = study_scenario("mixture/table2"), study_scenario("particles/table2")
+    before = store_digest(mix), store_digest(paper)
+    changed = ((("model", "diffusion"), ("weight", 1.0)),)
+    monkeypatch.setattr(scenario_module, "DEFAULT_COMPONENTS", changed)
+    assert store_digest(mix) != before[0]
+    assert store_digest(paper) == before[1]

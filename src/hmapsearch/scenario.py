@@ -37,6 +37,7 @@ from hmapsearch.errors import HmapsearchError
 from hmapsearch.names import clean_text
 from hmapsearch.searchmap import StaticTarget
 from hmapsearch.sections import (
+    DEFAULT_COMPONENTS,
     KIND_ONLY,
     LATER_PARTICLE_DEFAULTS,
     PARTICLE_KEYS,
@@ -206,9 +207,22 @@ def _store_payload(scenario: Scenario) -> list[Any]:
     scs = [scenario] + [scenario.apply_variant(v) for v in scenario.variants
                         if any(k in _FILE_KEYS for k, _ in v.set)]
     files = {label: file_hash(path) for sc in scs for label, path in input_files(sc)}
+    extra: dict[str, Any] = {"version": __version__, "files": files}
+    if _default_mixture(scenario):  # the shipped components decide its trials too
+        extra["default_components"] = DEFAULT_COMPONENTS
     return [scenario.to_dict(), [(v.name, v.planner, v.converging, list(v.set))
-                                 for v in scenario.variants],
-            {"version": __version__, "files": files}]
+                                 for v in scenario.variants], extra]
+
+
+def _default_mixture(scenario: Scenario) -> bool:
+    """Whether the scenario or a variant runs a mixture without ``[[density.components]]``:
+    on :data:`~hmapsearch.sections.DEFAULT_COMPONENTS`."""
+    d = scenario.density
+    for sets in [{}, *(dict(v.set) for v in scenario.variants)]:
+        if (sets.get("density.model", d.model) == "mixture"
+                and not sets.get("density.components", d.components)):
+            return True
+    return False
 
 
 def file_hash(path: Path) -> str | None:

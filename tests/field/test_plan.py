@@ -1,4 +1,5 @@
 import dataclasses
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -18,7 +19,10 @@ from hmapsearch.sim import run_trial
 
 
 def test_straight_road_is_covered_and_success_reaches_one(tmp_path):
-    plan = plan_mission(load_mission(road_mission(tmp_path)))
+    # no reserve: 6 min for the take-off, the search of the 650 m road and the way home
+    path = road_mission(tmp_path, extra="reserve_min = 0")
+    path.write_text(path.read_text().replace("endurance_min = 4", "endurance_min = 6"))
+    plan = plan_mission(load_mission(path))
     h = plan.fmap.tm.hmap.values
     road = np.argwhere(h > 0)
     assert 20 <= len(road) <= 60  # the 650 m road at 25 m cells, a cell or two wide
@@ -38,12 +42,16 @@ def test_derived_scales(tmp_path):
     fm = field_map(m)
     t = timing(m, fm)
     assert fm.cell == 25.0 and t.step_s == pytest.approx(2.5)  # 25 m at 10 m/s
-    assert t.steps == 96  # 4 min / 2.5 s
-    assert t.elapsed_steps == pytest.approx(120.0)  # 5 min before launch
+    # the take-off: 30 m at 2.5 m/s = 12 s, then 12.3 m to the launch cell's centre at 10 m/s
+    # (the launch point 55 m west of the road's end): 13.2 s, in whole seconds 14 s
+    assert t.takeoff_s == 14.0
+    assert t.steps == 71  # (4 min - the 20 % reserve, 48 s - 14 s) / 2.5 s = 71.2
+    assert t.elapsed_steps == pytest.approx(120.0 + 14 / 2.5)  # 5 min before the search
     assert t.v_cells[1] == pytest.approx(3 / 3.6 * 2.5 / 25)
     # the sortie's sigma gives the straight-line variance at its end: kappa v^2 t^2 / 2 growth
     v2 = (m.target.rms_ms * 2.5 / 25) ** 2
-    assert t.sigma**2 * t.steps == pytest.approx(2.0 * v2 * ((120 + 96) ** 2 - 120**2) / 2)
+    k0 = t.elapsed_steps
+    assert t.sigma**2 * t.steps == pytest.approx(2.0 * v2 * ((k0 + 71) ** 2 - k0**2) / 2)
 
 
 def test_density_before_launch_spreads_as_a_straight_driving_target(tmp_path):
@@ -113,8 +121,8 @@ def test_an_old_sighting_is_refused_before_the_spread_naming_the_time_it_covers(
 
     # 10 000 min at 25 m cells and 2.5 s steps: 240 000 steps, ~2e10 sub-step cell updates
     m = load_mission(road_mission(tmp_path, sighting="minutes_ago = 10000"))
-    with pytest.raises(HmapsearchError, match=r"6\.94 days before the launch at "
-                       r"2024-06-01T10:00:00Z: spreading the density over that time: 240000 "
+    with pytest.raises(HmapsearchError, match=r"6\.94 days before the search starts at "
+                       r"2024-06-01T10:00:14Z: spreading the density over that time: 240006 "
                        r"steps .* more than the limit of 1e\+09.*HMAPSEARCH_MAX_CELL_UPDATES"):
         with pytest.MonkeyPatch.context() as mp:
             mp.setenv("HMAPSEARCH_MAX_CELL_UPDATES", "1e9")
@@ -139,3 +147,62 @@ def test_the_sortie_runs_past_the_per_step_sub_step_limit_within_the_work_limit(
     assert 2 * t.sigma**2 > 10_000
     plan = plan_mission(m, fmap=fm)
     assert plan.success[-1] > 0.0
+
+
+# ---------------------------------------------------------------------------- whole sorties
+def _shipped_fixed_wing(tmp_path, **uavs):
+    from hmapsearch.catalog import resolve
+
+    text = Path(resolve("examples/field-mission", what="mission")).read_text()
+    for key, value in uavs.items():
+        text = text.replace('vehicle = "fixedwing"', f'vehicle = "fixedwing"\n{key} = {value}')
+    path = tmp_path / "fw.toml"
+    path.write_text(text)
+    return load_mission(path)
+
+
+@pytest.mark.parametrize("finish", ['"rtl"', '"land"'])
+def test_the_shipped_fixed_wing_example_fits_its_endurance_and_passes_the_plan_check(
+        tmp_path, finish):
+    import json
+
+    from hmapsearch.export.plancheck import check_document
+    from hmapsearch.field.outputs import write_outputs
+
+    m = _shipped_fixed_wing(tmp_path, finish=finish)
+    plan = plan_mission(m)
+    assert m.uavs.vehicle == "fixedwing" and len(plan.sorties) == 2
+    for s in plan.sorties:
+        # take-off + search + return + the 20 % reserve within the 20 min
+        assert s.reserve_s == pytest.approx(0.2 * 20 * 60)
+        assert s.total_s <= 20 * 60 and s.search_s > 0 and s.return_s > 0
+    assert sorted(s.altitude for s in plan.sorties) == [120.0, 130.0]  # a layer each
+    write_outputs(plan, tmp_path / "out")
+    for v in (1, 2):
+        doc = json.loads((tmp_path / "out" / f"uav{v}.plan").read_text())
+        assert check_document(doc) == []
+        items = doc["mission"]["items"]
+        assert items[0]["command"] == 22 and items[0]["params"][0] == 15.0  # minimum pitch
+        want = [20] if finish == '"rtl"' else [189, 31, 21]
+        assert [it["command"] for it in items[-len(want):]] == want
+    meta = json.loads((tmp_path / "out" / "plan.json").read_text())
+    assert [b["fits"] for b in meta["budget"]] == [True, True]
+    assert meta["altitude"]["reference"] == "launch point"  # the scenario map has no DEM
+
+
+def test_the_success_curve_is_that_of_the_search_leg_flown(tmp_path):
+    """The planned routes are the routes flown (cut to fit) and the curve is theirs: one
+    value per step of the leg; the leg's budget fits the endurance with the way home."""
+    from hmapsearch.field.budget import cell_xy, geometry, search_seconds, worst_total
+
+    m = load_mission(road_mission(tmp_path))
+    plan = plan_mission(m)
+    t = plan.timing
+    assert plan.paths.shape[0] == t.steps == len(plan.success) == len(plan.q)
+    xys = [cell_xy(plan.paths[:, v], plan.fmap.cell) for v in range(plan.paths.shape[1])]
+    secs = search_seconds(plan.paths, plan.fmap.cell, m.uavs.speed_ms)
+    assert worst_total(geometry(m, plan.fmap), xys, secs, t.takeoff_s) <= 4 * 60
+    # the reserve (48 s) and the take-off are not searched: fewer steps than 4 min of them
+    assert t.steps * t.step_s <= 4 * 60 - 48 - t.takeoff_s
+    s = plan.sorties[0]
+    assert s.search_s == pytest.approx(secs[-1, 0]) and s.total_s <= 4 * 60

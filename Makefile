@@ -48,19 +48,24 @@ bench: $(STAMP)
 TRIALS ?= 1000
 # the comms studies run in the Python engine, a belief per vehicle: fewer trials (see README)
 COMMS_TRIALS ?= 100
+# the mixture study (scenarios/mixture/table2.toml, report seed 5119): trials per row
+MIXTURE_TRIALS ?= $(TRIALS)
 results: $(STAMP)
 	$(BIN)/hmapsearch reproduce all --trials $(TRIALS) --out results --store-dir results/stores
 	$(BIN)/hmapsearch reproduce particles --trials $(TRIALS) --out results/particles --store-dir results/stores
 	$(BIN)/hmapsearch reproduce comms --trials $(COMMS_TRIALS) --out results/comms --store-dir results/stores
+	$(BIN)/hmapsearch reproduce mixture --trials $(MIXTURE_TRIALS) --out results/mixture --store-dir results/stores
 	$(BIN)/hmapsearch results readme README.md results
 	$(BIN)/hmapsearch results readme README.md results/particles
 	$(BIN)/hmapsearch results readme README.md results/comms
+	$(BIN)/hmapsearch results readme README.md results/mixture
 	$(MAKE) field-figures
 
 results-check: $(STAMP)
 	$(BIN)/hmapsearch results check results
 	$(BIN)/hmapsearch results check results/particles
 	$(BIN)/hmapsearch results check results/comms
+	$(BIN)/hmapsearch results check results/mixture
 
 lint: $(STAMP)
 	$(BIN)/ruff check src tests benchmarks scenarios

@@ -272,7 +272,6 @@ def _segments(plan: Plan, replanned_from: str | None):
 def _write_all(plan: Plan, tmp: Path, out: Path, replanned_from: str | None) -> list[str]:
     """Write the plan's files into ``tmp`` (to be moved to ``out``); their names in order."""
     from hmapsearch.export.kml import Route, write_kml
-    from hmapsearch.export.qgc import plan_document, write_plan_file
     from hmapsearch.field.figures import success_figure
     from hmapsearch.field.mapfig import map_figure
     from hmapsearch.field.planpage import write_plan_page

@@ -4,7 +4,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: demo demo-geo demo-field keys test fuzz bench lint results results-check clean
+.PHONY: demo demo-geo demo-field keys test fuzz bench lint results results-check docs clean
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -47,13 +47,19 @@ results: $(STAMP)
 	$(BIN)/hmapsearch reproduce particles --trials $(TRIALS) --out results/particles --store-dir results/stores
 	$(BIN)/hmapsearch results readme README.md results
 	$(BIN)/hmapsearch results readme README.md results/particles
+	$(BIN)/hmapsearch results readme docs/results.md results
+	$(BIN)/hmapsearch results readme docs/results.md results/particles
 
 results-check: $(STAMP)
 	$(BIN)/hmapsearch results check results
 	$(BIN)/hmapsearch results check results/particles
 
+# the documentation site (docs/ -> site/), warnings are errors; the tutorials run as it builds
+docs: $(VENV)/.installed-docs
+	NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs build --strict
+
 lint: $(STAMP)
 	$(BIN)/ruff check src tests benchmarks scenarios
 
 clean:
-	rm -rf $(VENV) out build src/*.egg-info
+	rm -rf $(VENV) out build site src/*.egg-info

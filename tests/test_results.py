@@ -131,11 +131,14 @@ def test_the_committed_results_still_hold(capsys):
     from hmapsearch.results import readme_block
 
     readme = (ROOT / "README.md").read_text(encoding="utf-8")
+    site = (ROOT / "docs" / "results.md").read_text(encoding="utf-8")
     for folder, block in ((COMMITTED, ""), (COMMITTED / "particles", "particles")):
         assert main(["results", "check", str(folder), "--sample", "24", "--seed", "7"]) == 0, \
             capsys.readouterr().out
         md = (folder / "reproduce.md").read_text(encoding="utf-8").strip()
-        assert readme_block(readme, block) == md, f"README block {block!r} is not {folder}"
+        assert readme_block(site, block) == md, f"docs/results.md block {block!r} is not {folder}"
+        if readme_block(readme, block) is not None:  # the README may link to the site instead
+            assert readme_block(readme, block) == md, f"README block {block!r} is not {folder}"
 
 
 def test_readme_blocks_are_pasted_by_the_folders_block(tmp_path):

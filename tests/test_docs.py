@@ -1,0 +1,158 @@
+"""Every code block of the README and the docs site, so that no snippet can rot.
+
+- ``python`` blocks run, in page order, one namespace per page, from the repository root, with
+  the trial counts cut to a few (:data:`SMALL`); ``python no-run`` blocks are only compiled.
+- ``bash`` / ``sh`` blocks are never run (they start long jobs): each ``hmapsearch`` line is
+  parsed by the real argparse parser, each ``make`` target must exist in the Makefile, each
+  ``pip install 'hmapsearch[extra]'`` extra in pyproject.toml, each ``python FILE`` file in
+  the repository.
+- ``toml`` blocks parse.
+- Every public name the pages show (``from hmapsearch... import ...`` and dotted
+  ``hmapsearch.x.y`` names in backticks) imports.
+- Each tutorial script (``docs/tutorials/*.py``) runs.
+"""
+
+from __future__ import annotations
+
+import re
+import runpy
+import shlex
+import tomllib
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+PAGES = [ROOT / "README.md", *sorted((ROOT / "docs").rglob("*.md"))]
+FENCE = re.compile(r"^```([^\n`]*)\n(.*?)^```", re.S | re.M)
+#: Trial and episode counts cut to a few: the blocks show the real ones.
+SMALL = ((re.compile(r"trials=\d+"), "trials=2"), (re.compile(r"workers=\d+"), "workers=1"),
+         (re.compile(r"(summarise_episodes\([^)]*,\s*)\d+\)"), r"\g<1>2)"))
+
+
+def blocks(page: Path) -> list[tuple[str, str]]:
+    return [(m.group(1).strip(), m.group(2)) for m in FENCE.finditer(page.read_text("utf-8"))]
+
+
+def _id(page: Path) -> str:
+    return page.relative_to(ROOT).as_posix()
+
+
+PYTHON_PAGES = [p for p in PAGES if any(i.split()[:1] == ["python"] for i, _ in blocks(p))]
+
+
+@pytest.mark.parametrize("page", PYTHON_PAGES, ids=_id)
+def test_the_python_blocks_of_a_page_run(page, monkeypatch, tmp_path):
+    monkeypatch.chdir(ROOT)
+    monkeypatch.setenv("MPLBACKEND", "Agg")
+    namespace: dict[str, object] = {"__name__": "__docs__"}
+    for info, code in blocks(page):
+        words = info.split()
+        if words[:1] != ["python"]:
+            continue
+        for pattern, repl in SMALL:
+            code = pattern.sub(repl, code)
+        compiled = compile(code, f"{_id(page)} block", "exec")
+        if "no-run" not in words:
+            exec(compiled, namespace)
+
+
+def _check_shell_line(line: str, makefile: str, extras: set[str]) -> None:
+    from hmapsearch.cli import build_parser
+
+    words = shlex.split(line, comments=True)
+    if not words:
+        return
+    if words[0] == "hmapsearch":
+        try:
+            build_parser().parse_args(words[1:])
+        except SystemExit as exc:
+            raise AssertionError(f"does not parse: {line!r}") from exc
+    elif words[0] == "make":
+        for target in words[1:]:
+            assert re.search(rf"^{re.escape(target)}:", makefile, re.M), line
+    elif words[:2] == ["pip", "install"]:
+        for spec in words[2:]:
+            extra = re.fullmatch(r"hmapsearch\[([\w,-]+)\]", spec)
+            assert extra and set(extra.group(1).split(",")) <= extras, line
+    elif words[0] == "python":
+        assert (ROOT / words[1]).is_file(), line
+
+
+def test_the_shell_lines_name_commands_options_targets_and_files_that_exist():
+    makefile = (ROOT / "Makefile").read_text("utf-8")
+    pyproject = tomllib.loads((ROOT / "pyproject.toml").read_text("utf-8"))
+    extras = set(pyproject["project"]["optional-dependencies"])
+    seen = 0
+    for page in PAGES:
+        for info, code in blocks(page):
+            if info.split()[:1] not in (["bash"], ["sh"]):
+                continue
+            # a line ending in a backslash or an unfinished quote goes on
+            for line in re.sub(r"\\\n\s*", " ", code).splitlines():
+                if line.startswith(" ") and not line.strip().startswith(("hmapsearch", "make")):
+                    continue  # a comment's continuation
+                _check_shell_line(line, makefile, extras)
+                seen += 1
+    assert seen > 20
+
+
+def test_the_toml_blocks_parse():
+    for page in PAGES:
+        for info, code in blocks(page):
+            if info.split()[:1] == ["toml"]:
+                tomllib.loads(code)
+
+
+def shown_names() -> set[str]:
+    """``module:name`` or ``module`` of every public name the pages show."""
+    names: set[str] = set()
+    for page in PAGES:
+        text = page.read_text("utf-8")
+        for mod, what in re.findall(r"from (hmapsearch[\w.]*) import (\([^)]*\)|[^\n]+)", text):
+            for name in re.findall(r"\w+", what.split("#")[0]):
+                names.add(f"{mod}:{name}")
+        for dotted in re.findall(r"`(hmapsearch(?:\.\w+)+)", text):
+            names.add(dotted)
+        for dotted in re.findall(r"^::: (hmapsearch[\w.]*)", text, re.M):
+            names.add(dotted)
+    return names
+
+
+def _resolve(name: str) -> object:
+    import importlib
+
+    if ":" in name:
+        mod, attr = name.split(":")
+        return getattr(importlib.import_module(mod), attr)
+    parts = name.split(".")
+    for i in range(len(parts), 0, -1):
+        try:
+            obj = importlib.import_module(".".join(parts[:i]))
+        except ModuleNotFoundError:
+            continue
+        for attr in parts[i:]:
+            obj = getattr(obj, attr)
+        return obj
+    raise ImportError(name)
+
+
+def test_every_public_name_the_pages_show_imports():
+    names = shown_names()
+    assert "hmapsearch.sim:run_trial" in names and "hmapsearch.planners.Planner" in names
+    broken = []
+    for name in sorted(names):
+        try:
+            _resolve(name)
+        except (ImportError, AttributeError) as exc:
+            broken.append(f"{name}: {exc}")
+    assert not broken, broken
+
+
+@pytest.mark.parametrize("script", sorted((ROOT / "docs" / "tutorials").glob("*.py")),
+                         ids=lambda p: p.name)
+def test_a_tutorial_runs(script, monkeypatch, tmp_path):
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setenv("MPLBACKEND", "Agg")
+    runpy.run_path(str(script), run_name="__tutorial__")
+    assert list(tmp_path.glob("*.png"))

@@ -156,3 +156,14 @@ def test_a_tutorial_runs(script, monkeypatch, tmp_path):
     monkeypatch.setenv("MPLBACKEND", "Agg")
     runpy.run_path(str(script), run_name="__tutorial__")
     assert list(tmp_path.glob("*.png"))
+
+
+def test_a_wrong_option_target_extra_or_name_is_caught():
+    makefile = (ROOT / "Makefile").read_text("utf-8")
+    for line in ("hmapsearch mc scenarios/paper/table1.toml --trails 5", "make no-such-target",
+                 "pip install 'hmapsearch[nosuch]'", "python scenarios/examples/missing.py"):
+        with pytest.raises(AssertionError):
+            _check_shell_line(line, makefile, {"geo"})
+    _check_shell_line("hmapsearch mc scenarios/paper/table1.toml --trials 5", makefile, set())
+    with pytest.raises(AttributeError):
+        _resolve("hmapsearch.sim:run_trail")

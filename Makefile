@@ -4,7 +4,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: demo demo-geo demo-field field-figures keys test fuzz bench lint results results-check clean
+.PHONY: demo demo-geo demo-field field-figures keys test fuzz bench lint results results-check docs clean
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -59,6 +59,8 @@ results: $(STAMP)
 	$(BIN)/hmapsearch results readme README.md results/particles
 	$(BIN)/hmapsearch results readme README.md results/comms
 	$(BIN)/hmapsearch results readme README.md results/mixture
+	$(BIN)/hmapsearch results readme docs/results.md results
+	$(BIN)/hmapsearch results readme docs/results.md results/particles
 	$(MAKE) field-figures
 
 results-check: $(STAMP)
@@ -67,8 +69,12 @@ results-check: $(STAMP)
 	$(BIN)/hmapsearch results check results/comms
 	$(BIN)/hmapsearch results check results/mixture
 
+# the documentation site (docs/ -> site/), warnings are errors; the tutorials run as it builds
+docs: $(VENV)/.installed-docs
+	NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs build --strict
+
 lint: $(STAMP)
 	$(BIN)/ruff check src tests benchmarks scenarios
 
 clean:
-	rm -rf $(VENV) out build src/*.egg-info
+	rm -rf $(VENV) out build site src/*.egg-info

@@ -131,12 +131,17 @@ def test_the_committed_results_still_hold(capsys):
     from hmapsearch.results import readme_block
 
     readme = (ROOT / "README.md").read_text(encoding="utf-8")
+    site = (ROOT / "docs" / "results.md").read_text(encoding="utf-8")
     for folder, block in ((COMMITTED, ""), (COMMITTED / "particles", "particles"),
                           (COMMITTED / "mixture", "mixture")):
         assert main(["results", "check", str(folder), "--sample", "24", "--seed", "7"]) == 0, \
             capsys.readouterr().out
         md = (folder / "reproduce.md").read_text(encoding="utf-8").strip()
-        assert readme_block(readme, block) == md, f"README block {block!r} is not {folder}"
+        pasted = [(name, readme_block(text, block)) for name, text in
+                  (("docs/results.md", site), ("README", readme))]
+        assert any(b is not None for _, b in pasted), f"block {block!r} is pasted nowhere"
+        for name, b in pasted:  # the README may link to the site instead
+            assert b is None or b == md, f"{name} block {block!r} is not {folder}"
 
 
 def test_readme_blocks_are_pasted_by_the_folders_block(tmp_path):

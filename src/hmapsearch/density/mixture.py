@@ -140,7 +140,8 @@ def _node(level: int):
     Each level has functions of its own (a node's ``advance`` calls the next level's through
     the generic :func:`~hmapsearch.density.model.advance`): a compiled function that called
     itself with other argument types would be a type recursion, which Numba's cache does not
-    link. They are compiled per process, not cached.
+    link. Each level's functions are cached (one cache index per function, an entry per
+    level's parameter types), so a process that runs a mixture compiled before loads it.
     """
     params = namedtuple(f"MixtureParams{level}", PARAM_FIELDS)
     state = namedtuple(f"MixtureState{level}", STATE_FIELDS)
@@ -148,7 +149,7 @@ def _node(level: int):
         cls.__module__ = __name__
         globals()[cls.__name__] = cls
 
-    @njit(nogil=True)
+    @njit(cache=True, nogil=True)
     def start(dp, p0, rng):  # pragma: no cover - compiled
         """Both sides started from ``p0`` (``a`` first, then ``b``: their draws in that
         order)."""
@@ -161,7 +162,7 @@ def _node(level: int):
         _blend(dp.wa, a.buf[a.cur[0]], b.buf[b.cur[0]], ds.buf[0])
         return ds
 
-    @njit(nogil=True)
+    @njit(cache=True, nogil=True)
     def step(dp, ds, sensed, nsensed, msm, rng):  # pragma: no cover - compiled
         """Each live side's step, the Bayes update of the weight, the blend and eq. 12."""
         qa = 0.0
@@ -178,7 +179,7 @@ def _node(level: int):
                 qb = looks_after(dp.b, ds.b, sensed, nsensed, pre)
         return _update(dp, ds, qa, qb, sensed, nsensed, msm)
 
-    @njit(nogil=True)
+    @njit(cache=True, nogil=True)
     def ahead(dp, ds, horizon, out, rng):  # pragma: no cover - compiled
         """Each side's prediction (those of weight > 0), blended with the weight now."""
         w = ds.w[0]

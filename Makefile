@@ -41,6 +41,8 @@ results: $(STAMP)
 	$(BIN)/hmapsearch reproduce particles --trials $(TRIALS) --out results/particles --store-dir results/stores
 	$(BIN)/hmapsearch results readme README.md results
 	$(BIN)/hmapsearch results readme README.md results/particles
+	$(BIN)/hmapsearch reproduce forecast --trials $(TRIALS) --seed 5119 --out results/forecast
+	$(BIN)/hmapsearch results readme README.md results/forecast
 
 results-check: $(STAMP)
 	$(BIN)/hmapsearch results check results

@@ -121,8 +121,17 @@ def _reproduce(args: argparse.Namespace) -> int:
     from hmapsearch.results import check_out_block
 
     check_output_dir(args.out, "--out")
-    check_out_block(args.out, "particles" if args.which == "particles" else "",
+    check_out_block(args.out, args.which if args.which in ("particles", "forecast") else "",
                     f"reproduce {args.which}")
+    if args.which == "forecast":
+        from hmapsearch.forecast.study import REPORT_SEED, reproduce_forecast
+
+        seed = REPORT_SEED if args.seed is None else args.seed
+        text, written = reproduce_forecast(trials=args.trials, out=Path(args.out), seed=seed)
+        print(text)
+        for w in written:
+            print(f"wrote {w}")
+        return 0
     if args.store_dir:
         check_output_dir(args.store_dir, "--store-dir")
     text, written = reproduce(args.which, trials=args.trials, out=Path(args.out),
@@ -354,9 +363,12 @@ def _search_commands(sub) -> None:
     p.set_defaults(func=_mc)
 
     p = sub.add_parser("reproduce", help="the paper's Tables I and II beside ours; "
-                       "'particles': the particle density against the diffusion")
-    p.add_argument("which", choices=["table1", "table2", "all", "particles"])
+                       "'particles': the particle density against the diffusion; 'forecast': "
+                       "the forecast scores of the mixture, the particles and the diffusion")
+    p.add_argument("which", choices=["table1", "table2", "all", "particles", "forecast"])
     p.add_argument("--trials", type=nonneg_int, default=50, help="trials per row (50)")
+    p.add_argument("--seed", type=nonneg_int, help="forecast: the report seed (5119, never "
+                   "tuned on)")
     p.add_argument("--workers", type=nonneg_int, help="worker processes (default: all cores)")
     p.add_argument("--dask", metavar="ADDRESS|local", help="run on a Dask scheduler")
     p.add_argument("--out", default="out/reproduce",

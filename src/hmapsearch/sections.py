@@ -237,15 +237,10 @@ def _check_component(d: DensityConfig, i: int, table: Any) -> None:
         raise HmapsearchError(str(exc).replace("density.", f"{name}.", 1)) from None
 
 
-#: The mixture's components when the scenario lists none: road drivers and random-heading
-#: walkers as particles (the cell regulariser, re-seeded on the looks, the planners reading a
-#: 250-particle summary of each) and the paper's diffusion as the "unknown motion" hypothesis.
-#: Chosen on the tuning seed 3141 only (`hmapsearch forecast particles/mixture --variant
-#: road/ppp-ti-mixture/1 --trials 200 --steps 25,50,100,200 --seed 3141`, and heading/...):
-#: the diffusion at weight 0.2 made the 90 % region too wide at steps 25 and 50 (coverage
-#: 1.00) and, its weight growing with the looks, pulled the road driver's log score below the
-#: uniform's at step 200; 1000 particles and a 250-particle summary per cloud cost about half
-#: of 2000 and 1000 (benchmarks/bench_mixture.py).
+#: The mixture's components when the scenario lists none: road and random-heading particles
+#: (cell regulariser, re-seeded on the looks, the planners reading 250 of each) and the
+#: diffusion as the "unknown motion" hypothesis. Chosen on tuning seed 3141 only (`hmapsearch
+#: forecast particles/mixture --variant road/ppp-ti-mixture/1 --seed 3141`, and heading/...).
 DEFAULT_COMPONENTS: tuple[tuple[tuple[str, Any], ...], ...] = tuple(
     tuple(sorted(t.items())) for t in (
         {"model": "particles", "motion": "road", "particles": 1000, "regulariser": "cell",

@@ -54,5 +54,7 @@ def engines_agree():
             np.testing.assert_array_equal(a.paths, b.paths)
             if target_path:
                 np.testing.assert_array_equal(a.target_path, b.target_path)
+            if a.weights is not None or b.weights is not None:  # a mixture's weights
+                np.testing.assert_array_equal(a.weights, b.weights)
 
     return check

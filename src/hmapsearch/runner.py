@@ -128,6 +128,10 @@ def write_record(sc: Scenario, setup: TrialSetup, result: TrialResult, path: Pat
                         if result.target_path is not None else None),
         "parameters": sc.to_dict(),
     }
+    if result.weights is not None:  # a mixture: its component weights at every step
+        data["component_weights"] = {
+            "components": list(setup.model.labels()),
+            "weights": np.round(result.weights, 9).tolist()}
     return write_text(path, json.dumps(data, sort_keys=True, indent=1) + "\n")
 
 

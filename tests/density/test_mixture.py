@@ -112,3 +112,84 @@ def test_the_environment_steps_the_mixture():
 def test_a_bad_component_key_is_one_line(table, message):
     with pytest.raises(HmapsearchError, match=message.replace("[", r"\[").replace("]", r"\]")):
         _scenario(**{"density.components": [{"model": "diffusion"}, table]})
+
+
+def _leaves(dp, ds):
+    """The components' (parameters, state) pairs of a mixture's chain of nodes."""
+    if hasattr(dp, "wa"):
+        return [*_leaves(dp.a, ds.a), *_leaves(dp.b, ds.b)]
+    return [(dp, ds)]
+
+
+def _two_diffusions() -> Scenario:
+    """A mixture of two deterministic components (the barrier walk and the paper's multiply
+    diffusion), so that their predictions can be recomputed."""
+    return _scenario(**{"density.components": [
+        {"model": "diffusion", "hmap_mode": "barrier", "weight": 0.3},
+        {"model": "diffusion", "hmap_mode": "multiply", "weight": 0.7}]})
+
+
+def test_planners_and_trackers_see_the_binned_mixture_and_its_prediction():
+    from hmapsearch.sim import DensityTracker
+
+    setup = build_setup(_two_diffusions())
+    snaps = DensityTracker([6])
+    t = Trial(setup, trial_seed(2, 0), engine="python", trackers=(snaps,))
+    t.run_until(6)
+    w = t.weights
+    P, S, _, _ = t.compiled_parts
+    (da, sa), (db, sb) = _leaves(P.density, S.ds)
+    pa, pb = sa.buf[sa.cur[0]], sb.buf[sb.cur[0]]
+    state = t.sim_state()  # what a Python planner is given (views: copied before stepping)
+    dens, ahead = state.density.copy(), state.predicted.copy()
+    np.testing.assert_allclose(dens, w[0] * pa + w[1] * pb, rtol=1e-12, atol=1e-300)
+    # the planner's prediction ahead (made from p(6), after the looks of step 5) is the blend
+    # of the components' own predictions, each from its density then, with the weights then
+    ma, mb = setup.model.components
+    n = P.planner.npred
+    assert n >= 1
+    want = w[0] * ma.predict(da, pa, n) + w[1] * mb.predict(db, pb, n)
+    np.testing.assert_allclose(ahead, want, rtol=1e-9, atol=1e-300)
+    # the tracker saw p(6) at the start of step 6: the same blend
+    t.run_until(7)
+    np.testing.assert_array_equal(snaps.snapshots[6], dens)
+
+
+def test_the_record_holds_the_weights_at_every_step_on_both_engines():
+    setup = build_setup(_two_diffusions())
+    got = {e: run_trial(setup, trial_seed(3, 1), record=True, engine=e)
+           for e in ("compiled", "python")}
+    w = got["compiled"].weights
+    np.testing.assert_array_equal(w, got["python"].weights)
+    assert w.shape == (got["compiled"].steps, 2)
+    np.testing.assert_allclose(w[0], [0.3, 0.7])  # the priors before any look
+    np.testing.assert_allclose(w.sum(axis=1), 1.0, rtol=1e-12)
+    # row k is the weights at the start of step k, as the trial stepped by hand shows them
+    t = Trial(setup, trial_seed(3, 1), engine="python")
+    assert w.shape[0] >= 3 and not np.allclose(w[-1], w[0])  # the looks moved them
+    for k in (0, w.shape[0] // 2, w.shape[0] - 1):
+        t.run_until(k)
+        np.testing.assert_array_equal(w[k], t.weights)
+    assert setup.model.labels() == ("barrier", "multiply")
+    # another model records no weights
+    plain = build_setup(_scenario(**{"density.model": "diffusion"}))
+    assert run_trial(plain, trial_seed(3, 1), record=True).weights is None
+
+
+def test_the_trial_record_file_lists_the_weights(tmp_path):
+    import json
+
+    from hmapsearch.runner import write_record
+
+    sc = _two_diffusions()
+    setup = build_setup(sc)
+    result = run_trial(setup, trial_seed(sc.run.seed, 0), record=True)
+    data = json.loads(write_record(sc, setup, result, tmp_path / "r.json").read_text())
+    cw = data["component_weights"]
+    assert cw["components"] == ["barrier", "multiply"]
+    np.testing.assert_allclose(cw["weights"], result.weights, rtol=1e-8)
+    plain = _scenario(**{"density.model": "diffusion"})
+    ps = build_setup(plain)
+    data = json.loads(write_record(plain, ps, run_trial(ps, trial_seed(1, 0), record=True),
+                                   tmp_path / "p.json").read_text())
+    assert "component_weights" not in data

@@ -278,6 +278,15 @@ class Mixture(DensityModel):
         out.append(rest)
         return np.array(out)
 
+    def labels(self) -> tuple[str, ...]:
+        """A short name per component (the priors' order): ``road particles``,
+        ``random-heading particles``, ``barrier`` ..."""
+        out = []
+        for m in self.components:
+            settings = getattr(m, "settings", None)
+            out.append(f"{settings.motion} particles" if settings is not None else m.name)
+        return tuple(out)
+
     def cloud(self, ds):
         """The first particle component's cloud (``None`` if none has one)."""
         node = ds

@@ -8,7 +8,13 @@ from hmapsearch.sim.engine import ENGINES, Trial, run_trial, run_trials
 from hmapsearch.sim.result import TrialResult, first_arrival_share_on_roads
 from hmapsearch.sim.seeds import generators, trial_seed
 from hmapsearch.sim.setup import TrialParams, TrialSetup, trial_params
-from hmapsearch.sim.trackers import DensityTracker, DetectionTracker, PathTracker, Tracker
+from hmapsearch.sim.trackers import (
+    DensityTracker,
+    DetectionTracker,
+    PathTracker,
+    Tracker,
+    WeightTracker,
+)
 
 __all__ = [
     "ENGINES",
@@ -20,6 +26,7 @@ __all__ = [
     "TrialParams",
     "TrialResult",
     "TrialSetup",
+    "WeightTracker",
     "first_arrival_share_on_roads",
     "generators",
     "run_trial",

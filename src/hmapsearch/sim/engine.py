@@ -20,7 +20,7 @@ from hmapsearch.sim import steps as st
 from hmapsearch.sim.result import TrialResult
 from hmapsearch.sim.seeds import generators
 from hmapsearch.sim.setup import TrialSetup
-from hmapsearch.sim.trackers import DensityTracker, PathTracker, Tracker
+from hmapsearch.sim.trackers import DensityTracker, PathTracker, Tracker, WeightTracker
 
 ENGINES = ("auto", "compiled", "python")
 _FOREVER = np.iinfo(np.int64).max
@@ -243,8 +243,9 @@ def run_trial(setup: TrialSetup, seed: np.random.SeedSequence | np.random.Genera
         seed: The trial's seed (see :func:`hmapsearch.sim.trial_seed`), or a generator. It is
             split into two streams: one moves the true target, the other serves the sensors and
             planners, so that every planner meets the same target motion for the same seed.
-        record: Keep paths, the target's path and the density at the scenario's snapshot steps
-            in the result (given trackers, the trial records too).
+        record: Keep paths, the target's path, the density at the scenario's snapshot steps
+            and a mixture's component weights at every step in the result (given trackers,
+            the trial records too).
         engine: ``compiled`` (built-in planners only), ``python``, or ``auto``.
         trackers: :class:`Tracker` objects called live at every step.
     """
@@ -256,10 +257,14 @@ def run_trial(setup: TrialSetup, seed: np.random.SeedSequence | np.random.Genera
     ny, nx = setup.hmap.shape
     guards.check_recording(ny, nx, setup.n_vehicles, setup.cap, len(set(snaps)))
     paths, dens = PathTracker(), DensityTracker(snaps)
-    out = Trial(setup, seed, engine=engine, trackers=(paths, dens, *trackers)).run()
+    trial: list[Trial] = []  # the weights are read from the trial, made below
+    weights = WeightTracker(lambda: trial[0].weights if trial else None)
+    trial.append(Trial(setup, seed, engine=engine, trackers=(paths, dens, weights, *trackers)))
+    out = trial[0].run()
     return TrialResult(**out.record(), stopped=out.stopped, resamples=out.resamples,
                        reseeds=out.reseeds, paths=paths.paths,
-                       target_path=paths.target_path, snapshots=dens.snapshots)
+                       target_path=paths.target_path, snapshots=dens.snapshots,
+                       weights=weights.weights)
 
 
 def run_trials(setup: TrialSetup, seeds: list[np.random.SeedSequence]) -> list[TrialResult]:

@@ -33,6 +33,8 @@ class TrialResult:
         reseeds: A particle density's re-seeds (a look that left almost no weight: the cloud
             drawn afresh from the motion model); ``None`` for the diffusions; not in
             :meth:`record`.
+        weights: ``(steps, components)`` a mixture density's component weights at the start
+            of every step (the priors' order), when recorded; ``None`` for another model.
     """
 
     found: bool
@@ -48,6 +50,7 @@ class TrialResult:
     stopped: bool = False
     resamples: int | None = None
     reseeds: int | None = None
+    weights: np.ndarray | None = None
 
     def record(self) -> dict[str, object]:
         """The scalar fields, as plain data."""

@@ -70,6 +70,26 @@ class DensityTracker(Tracker):
             self.snapshots[k] = density.copy()
 
 
+class WeightTracker(Tracker):
+    """A mixture density's component weights at the start of every step (``weights``:
+    ``(steps, components)``), read by ``read()`` (``None`` for another model: no weights)."""
+
+    def __init__(self, read) -> None:
+        self._read = read
+        self.weights: np.ndarray | None = None
+
+    def start(self, setup: Any) -> None:
+        self._w: list[np.ndarray] = []
+
+    def step(self, k, positions, target, density) -> None:
+        w = self._read()
+        if w is not None:
+            self._w.append(np.asarray(w, dtype=np.float64))
+
+    def finish(self, result: Any) -> None:
+        self.weights = np.array(self._w) if self._w else None
+
+
 class DetectionTracker(Tracker):
     """The detection event: its step, the target's position and the vehicles' cells then."""
 

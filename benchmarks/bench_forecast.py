@@ -1,5 +1,6 @@
 """``hmapsearch forecast``: the cost of scoring a variant's densities, 1000 trials x 4 steps
-(Table II map, time-indexed particle PPP and PPP on the diffusion, one converging UAV)."""
+(Table II map, time-indexed particle PPP, PPP on the diffusion and time-indexed PPP on the
+default mixture, one converging UAV)."""
 
 from __future__ import annotations
 
@@ -13,16 +14,18 @@ from hmapsearch.scenario import load_scenario
 
 TRIALS = 1000
 STEPS = (25, 50, 100, 200)
-VARIANTS = ("road/ppp-ti-particles/1", "road/ppp-diffusion/1")
+#: (scenario, variant): the particle cloud, the diffusion and the default mixture.
+VARIANTS = (("particles/table2", "road/ppp-ti-particles/1"),
+            ("particles/table2", "road/ppp-diffusion/1"),
+            ("particles/mixture", "road/ppp-ti-mixture/1"))
 
 
 def main() -> None:
     header(f"Forecast scores: {TRIALS} trials x {len(STEPS)} steps ({', '.join(map(str, STEPS))})"
-           ", particles/table2, one run")
-    sc = load_scenario(resolve("particles/table2"))
+           ", Table II map, one run (target: under a minute)")
     print(f"{'variant':<26} {'wall s':>8} {'CPU s':>8} {'ms per trial':>13}")
-    for name in VARIANTS:
-        setup = build_setup(sc.resolve(name))
+    for scenario, name in VARIANTS:
+        setup = build_setup(load_scenario(resolve(scenario)).resolve(name))
         forecast(setup, seed=0, trials=2, steps=STEPS)  # warm-up: kernels loaded
         w0, c0 = time.perf_counter(), time.process_time()
         forecast(setup, seed=0, trials=TRIALS, steps=STEPS)

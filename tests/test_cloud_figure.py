@@ -163,3 +163,23 @@ def test_bad_input_is_one_line_naming_the_field(args, needle, tmp_path, capsys, 
     assert err.startswith("hmapsearch: error: ") and err.count("\n") == 1
     assert needle in err
     assert not (tmp_path / "x.png").exists() and not (tmp_path / "x.txt").exists()
+
+
+def test_a_mixture_row_draws_the_binned_mixture_with_its_weights(figures, tmp_path):
+    # the default mixture's variant of particles/mixture, beside its diffusion
+    sc = load_scenario(resolve("particles/mixture"))
+    mix = "road/ppp-ti-mixture/1"
+    steps = (27, 40)
+    out = cf.cloud_figure(sc, tmp_path / "m.png", trial=1, steps=steps, particles=mix)
+    (fig,) = figures
+    panels = fig.axes[:4]
+    assert "mixture of 3" in panels[2].get_ylabel()
+    setup = build_setup(sc.resolve(mix))
+    for c, step in enumerate(steps):
+        t = _state(sc, mix, 1, step)
+        names = [n.replace(" particles", "") for n in setup.model.labels()]
+        want = "w: " + ", ".join(f"{n} {w:.2f}" for n, w in zip(names, t.weights, strict=True))
+        assert panels[2 + c].get_title().splitlines()[1] == want
+        assert not panels[2 + c].collections  # no cloud of points: the binned density
+        np.testing.assert_array_equal(panels[2 + c].images[1].get_array().data, t.density)
+    assert out.results[mix].steps > 0

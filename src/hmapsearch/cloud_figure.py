@@ -72,18 +72,24 @@ def default_steps(setup: TrialSetup) -> tuple[int, ...]:
     return tuple(sorted({min(max(setup.k0, 1) + d, last) for d in AFTER_REACH}))
 
 
+#: The density models of the second row: a particle cloud, or a mixture (drawn binned, with
+#: its component weights).
+CLOUD_MODELS = ("particles", "mixture")
+
+
 def _variant(sc: Scenario, name: str, flag: str, particles: bool) -> Scenario:
-    """Variant ``name`` of ``sc``, which must use the particle density or a diffusion."""
-    kind = "a particle" if particles else "a diffusion"
+    """Variant ``name`` of ``sc``, which must use the particle density (or a mixture) or a
+    diffusion."""
+    kind = "a particle or mixture" if particles else "a diffusion"
     fits = [v for v in sc.variants
-            if (sc.apply_variant(v).density.model == "particles") == particles]
+            if (sc.apply_variant(v).density.model in CLOUD_MODELS) == particles]
     known = ", ".join(repr(v.name) for v in fits) or "none"
     v = next((v for v in sc.variants if v.name == name), None)
     if v is None:
         raise HmapsearchError(f"{flag}: unknown variant {name!r}; {kind} density in "
                               f"{sc.name}: {known}")
     out = sc.apply_variant(v)
-    if (out.density.model == "particles") != particles:
+    if (out.density.model in CLOUD_MODELS) != particles:
         raise HmapsearchError(f"{flag}: variant {name!r} has density.model "
                               f"{out.density.model!r}; name one with {kind} density: {known}")
     return out
@@ -126,8 +132,12 @@ def trial_panels(setup: TrialSetup, seed, steps: Sequence[int]
                 tpath.append(t.target.copy())
         k_det = t.result().k_detect
         pa = np.array(paths)
+        w = t.weights  # a mixture: drawn binned, its weights in the title
         out.append(CloudPanel(step=step, shown=t.k, density=t.density.copy(),
-                              particles=t.particles, paths=pa, target_path=np.array(tpath),
+                              particles=t.particles if w is None else None,
+                              weights=None if w is None else tuple(zip(
+                                  setup.model.labels(), (float(v) for v in w), strict=True)),
+                              paths=pa, target_path=np.array(tpath),
                               looked=looked_cells(setup, pa, t.k),
                               found_at=k_det if k_det is not None and k_det <= t.k else None))
     return tuple(out), t.run()
@@ -162,7 +172,8 @@ def cloud_figure(sc: Scenario, out: str | Path, *, trial: int = 0, diffusion: st
     for name, sc_v, setup in ((diffusion, a, setups[0]), (particles, b, setups[1])):
         panels, results[name] = trial_panels(setup, trial_seed(sc.run.seed, trial), steps)
         what = (f"particles, N = {sc_v.density.particles}" if sc_v.density.model == "particles"
-                else f"diffusion ({sc_v.density.hmap_mode})")
+                else f"mixture of {len(sc_v.density.component_configs())}"
+                if sc_v.density.model == "mixture" else f"diffusion ({sc_v.density.hmap_mode})")
         rows.append(CloudRow(label=f"{name}\n{what}", panels=panels, modes=tuple(setup.modes)))
     title = (f"{sc.name}, trial {trial} (seed {sc.run.seed}): the same target under both "
              "density models")

@@ -44,6 +44,8 @@ class CloudPanel:
             step ``k`` comes after the state ``p(k)``). A trial that stops on the detection
             stopped there: the drawn state is the one the detecting look was taken from
             (``shown == found_at``).
+        weights: A mixture's ``(component, weight)`` pairs then (its row draws the binned
+            mixture), or ``None``.
     """
 
     step: int
@@ -54,10 +56,15 @@ class CloudPanel:
     target_path: np.ndarray
     looked: np.ndarray
     found_at: int | None = None
+    weights: tuple[tuple[str, float], ...] | None = None
 
     def title(self) -> str:
-        """``step k = ...``, and what stopped the trial before it."""
+        """``step k = ...``, a mixture's component weights, and what stopped the trial
+        before it."""
         text = f"step k = {self.step}"
+        if self.weights is not None:
+            text += "\nw: " + ", ".join(f"{name.replace(' particles', '')} {w:.2f}"
+                                        for name, w in self.weights)
         if self.found_at is not None:
             return text + f"\nfound at step {self.found_at}" + (
                 " (state then)" if self.shown < self.step else "")

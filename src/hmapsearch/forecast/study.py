@@ -4,7 +4,7 @@ seed that no setting was chosen on, with the issue's checks ("holds" / "does not
 
 The variants are those of the shipped ``particles/mixture`` (time-indexed PPP on the mixture
 and on the particles, PPP on the diffusion, one converging UAV). The defaults of the mixture
-were chosen on the tuning seeds :data:`TUNING_SEEDS` (see
+were chosen on the tuning seed :data:`TUNING_SEEDS` (see
 :data:`hmapsearch.sections.DEFAULT_COMPONENTS`); the study runs on :data:`REPORT_SEED`.
 Writes ``forecast.json`` (every row of every variant, :func:`hmapsearch.forecast.report.as_dict`),
 ``reproduce.md`` (the tables and the checks: README block ``forecast``) and ``reproduce.json``.
@@ -22,8 +22,8 @@ from hmapsearch.forecast.report import as_dict
 SCENARIO = "particles/mixture"
 #: The seed of the published tables (no setting was chosen on it).
 REPORT_SEED = 5119
-#: The seeds the mixture's defaults were chosen on (scores; P).
-TUNING_SEEDS = (3141, 7301)
+#: The seed the mixture's defaults were chosen on (by their scores).
+TUNING_SEEDS = (3141,)
 STEPS = (25, 50, 100, 200)
 READINGS = ("road", "heading")
 #: (variant method, label): the mixture first.
@@ -147,9 +147,10 @@ def reproduce_forecast(*, trials: int, out: Path, seed: int = REPORT_SEED
 
     got = run(trials=trials, seed=seed)
     tuned = " and ".join(map(str, TUNING_SEEDS))
+    seeds = "seeds" if len(TUNING_SEEDS) > 1 else "seed"
     md = "\n\n".join(
         [f"Forecast scores (`hmapsearch reproduce forecast --trials {trials} --seed {seed}`; "
-         f"report seed {seed}, the mixture's defaults chosen on seeds {tuned}). Step k: the "
+         f"report seed {seed}, the mixture's defaults chosen on {seeds} {tuned}). Step k: the "
          "density before step k's looks against the true target's cell; \"looks = yes\": the "
          "trial's own density, over the trials still running at k; \"no\": the model "
          "advanced alone, every trial; uniform: on H > 0, the mixture's trials."]

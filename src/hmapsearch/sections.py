@@ -239,8 +239,8 @@ def _check_component(d: DensityConfig, i: int, table: Any) -> None:
 
 #: The mixture's components when the scenario lists none: road and random-heading particles
 #: (cell regulariser, re-seeded on the looks, the planners reading 250 of each) and the
-#: diffusion as the "unknown motion" hypothesis. Chosen on tuning seed 3141 only (`hmapsearch
-#: forecast particles/mixture --variant road/ppp-ti-mixture/1 --seed 3141`, and heading/...).
+#: diffusion as the "unknown motion" hypothesis. Chosen on tuning seed 3141 only: `hmapsearch
+#: forecast --trials 200 --seed 3141` of particles/mixture's variants, each candidate given.
 DEFAULT_COMPONENTS: tuple[tuple[tuple[str, Any], ...], ...] = tuple(
     tuple(sorted(t.items())) for t in (
         {"model": "particles", "motion": "road", "particles": 1000, "regulariser": "cell",

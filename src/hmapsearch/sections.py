@@ -237,10 +237,9 @@ def _check_component(d: DensityConfig, i: int, table: Any) -> None:
         raise HmapsearchError(str(exc).replace("density.", f"{name}.", 1)) from None
 
 
-#: The mixture's components when the scenario lists none: road and random-heading particles
-#: (cell regulariser, re-seeded on the looks, the planners reading 250 of each) and the
-#: diffusion as the "unknown motion" hypothesis. Chosen on tuning seed 3141 only: `hmapsearch
-#: forecast --trials 200 --seed 3141` of particles/mixture's variants, each candidate given.
+#: The mixture's components when none are listed: road and random-heading particles (the
+#: planners reading 250 of each) and the diffusion for "unknown motion". Chosen on tuning seed
+#: 3141 only, by `hmapsearch forecast --trials 200 --seed 3141` of each candidate.
 DEFAULT_COMPONENTS: tuple[tuple[tuple[str, Any], ...], ...] = tuple(
     tuple(sorted(t.items())) for t in (
         {"model": "particles", "motion": "road", "particles": 1000, "regulariser": "cell",

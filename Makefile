@@ -11,13 +11,19 @@ $(STAMP): pyproject.toml
 	$(BIN)/python -m pip install --quiet --disable-pip-version-check -e '.[dev]'
 	touch $(STAMP)
 
-demo: $(STAMP)
+# a target that needs only some extras installs only those (the demo: none)
+$(VENV)/.installed-%: pyproject.toml
+	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --disable-pip-version-check -e '.$(if $(filter base,$*),,[$*])'
+	touch $@
+
+demo: $(VENV)/.installed-base
 	$(BIN)/hmapsearch demo
 
-demo-geo: $(STAMP)
+demo-geo: $(VENV)/.installed-geo
 	$(BIN)/hmapsearch demo-geo
 
-demo-field: $(STAMP)
+demo-field: $(VENV)/.installed-field
 	$(BIN)/hmapsearch demo-field
 
 keys: $(STAMP)
@@ -36,17 +42,22 @@ bench: $(STAMP)
 
 # the committed results: per-trial records, summaries, Markdown tables and the chart
 TRIALS ?= 1000
+# the comms studies run in the Python engine, a belief per vehicle: fewer trials (see README)
+COMMS_TRIALS ?= 100
 results: $(STAMP)
 	$(BIN)/hmapsearch reproduce all --trials $(TRIALS) --out results --store-dir results/stores
 	$(BIN)/hmapsearch reproduce particles --trials $(TRIALS) --out results/particles --store-dir results/stores
+	$(BIN)/hmapsearch reproduce comms --trials $(COMMS_TRIALS) --out results/comms --store-dir results/stores
 	$(BIN)/hmapsearch results readme README.md results
 	$(BIN)/hmapsearch results readme README.md results/particles
+	$(BIN)/hmapsearch results readme README.md results/comms
 	$(BIN)/hmapsearch reproduce forecast --trials $(TRIALS) --seed 5119 --out results/forecast
 	$(BIN)/hmapsearch results readme README.md results/forecast
 
 results-check: $(STAMP)
 	$(BIN)/hmapsearch results check results
 	$(BIN)/hmapsearch results check results/particles
+	$(BIN)/hmapsearch results check results/comms
 
 lint: $(STAMP)
 	$(BIN)/ruff check src tests benchmarks scenarios

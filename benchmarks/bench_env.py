@@ -34,19 +34,23 @@ def env_rate(env, steps: int, policy=None) -> float:
 
 def main() -> None:
     try:
-        from hmapsearch.env import SearchEnv, baseline
+        from hmapsearch.env import baseline, search_v0
     except ImportError:  # pragma: no cover - the rl extra is missing
         print("\n## RL environment: skipped (pip install 'hmapsearch[rl]')")
         return
-    header("RL environment (hmapsearch.env.SearchEnv), one core, after warm-up; median of 5")
+    header("RL environment (hmapsearch.env.search_v0.parallel_env), one core, after warm-up; "
+           "median of 5")
     print(f"{'scenario':<16} {'agents':>6} {'what':<32} {'rate':>12}")
     for variant in ("ppp/1", "ppp/3"):
-        env = SearchEnv(paper_scenario("table1"), variant=variant)
+        env = search_v0.parallel_env(paper_scenario("table1"), variant=variant)
         n = len(env.possible_agents)
         name = f"table1 {variant}"
         env_rate(env, 500)  # warm-up: load the compiled kernels
         rate = statistics.median(env_rate(env, 20_000) for _ in range(5))
         print(f"{name:<16} {n:>6} {'env, random actions':<32} {rate:>12,.0f} agent-steps/s")
+        rate = statistics.median(env_rate(env.unwrapped, 20_000) for _ in range(5))
+        print(f"{name:<16} {n:>6} {'core without its view, random':<32} {rate:>12,.0f} "
+              "agent-steps/s")
         ppp = baseline("ppp", lookahead=3, map="search")
         rate = statistics.median(env_rate(env, 5_000, ppp) for _ in range(3))
         print(f"{name:<16} {n:>6} {'env + PPP policy (Python)':<32} {rate:>12,.0f} agent-steps/s")

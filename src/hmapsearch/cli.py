@@ -121,7 +121,8 @@ def _reproduce(args: argparse.Namespace) -> int:
     from hmapsearch.results import check_out_block
 
     check_output_dir(args.out, "--out")
-    check_out_block(args.out, args.which if args.which in ("particles", "forecast") else "",
+    check_out_block(args.out, args.which if args.which in ("particles", "comms", "forecast")
+                    else "",
                     f"reproduce {args.which}")
     if args.which == "forecast":
         from hmapsearch.forecast.study import REPORT_SEED, reproduce_forecast
@@ -211,6 +212,9 @@ def _plan(args: argparse.Namespace) -> int:
     print(summary(plan))
     for w in write_outputs(plan, out, replanned_from=args.from_dir):
         print(f"wrote {w}")
+    from hmapsearch.field.outputs import budget_text
+
+    print("\n".join(x for x in budget_text(plan, out).splitlines() if x.startswith("plan check")))
     if n_check is not None:
         from hmapsearch.field.reach import check, check_table
 
@@ -224,8 +228,6 @@ def _check_args(args: argparse.Namespace) -> tuple[int | None, int]:
 
     if args.check is None:
         return None, 0
-    if args.from_dir is not None:
-        raise HmapsearchError("--check goes with a plan from a sighting, not a re-plan (--from)")
     try:
         seed = int(args.check_seed)
     except ValueError:
@@ -234,6 +236,12 @@ def _check_args(args: argparse.Namespace) -> tuple[int | None, int]:
         raise HmapsearchError(f"--check-seed must be a whole number >= 0, got "
                               f"{args.check_seed!r}")
     return check_count(args.check), seed
+
+
+def _check_plan(args: argparse.Namespace) -> int:
+    from hmapsearch.export.plancheck import run_check
+
+    return run_check(args.files)
 
 
 def _demo_field(args: argparse.Namespace) -> int:
@@ -320,6 +328,12 @@ def _demo_and_field_commands(sub) -> None:
                    help="the seed of --check's targets (default 1)")
     p.set_defaults(func=_plan)
 
+    p = sub.add_parser("check-plan", help="check QGroundControl .plan files against QGC's plan "
+                       "schema and the MAVLink command table (exit 1 when one fails)")
+    p.add_argument("files", nargs="+", metavar="FILE_OR_FOLDER",
+                   help=".plan files, or folders whose .plan files to check")
+    p.set_defaults(func=_check_plan)
+
     p = sub.add_parser("scenarios", help="the shipped scenarios and missions, by name")
     ssub = p.add_subparsers(dest="scenarios_command", required=True, parser_class=Parser)
     q = ssub.add_parser("list", help="list them")
@@ -363,9 +377,11 @@ def _search_commands(sub) -> None:
     p.set_defaults(func=_mc)
 
     p = sub.add_parser("reproduce", help="the paper's Tables I and II beside ours; "
-                       "'particles': the particle density against the diffusion; 'forecast': "
-                       "the forecast scores of the mixture, the particles and the diffusion")
-    p.add_argument("which", choices=["table1", "table2", "all", "particles", "forecast"])
+                       "'particles': the particle density against the diffusion; "
+                       "'comms': PPP over a limited channel; 'forecast': the forecast scores "
+                       "of the mixture, the particles and the diffusion")
+    p.add_argument("which", choices=["table1", "table2", "all", "particles", "comms",
+                                     "forecast"])
     p.add_argument("--trials", type=nonneg_int, default=50, help="trials per row (50)")
     p.add_argument("--seed", type=nonneg_int, help="forecast: the report seed (5119, never "
                    "tuned on)")

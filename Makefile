@@ -61,6 +61,8 @@ results: $(STAMP)
 	$(BIN)/hmapsearch results readme README.md results/mixture
 	$(BIN)/hmapsearch results readme docs/results.md results
 	$(BIN)/hmapsearch results readme docs/results.md results/particles
+	$(BIN)/hmapsearch reproduce forecast --trials $(TRIALS) --seed 5119 --out results/forecast
+	$(BIN)/hmapsearch results readme README.md results/forecast
 	$(MAKE) field-figures
 
 results-check: $(STAMP)

@@ -237,17 +237,17 @@ def _check_component(d: DensityConfig, i: int, table: Any) -> None:
         raise HmapsearchError(str(exc).replace("density.", f"{name}.", 1)) from None
 
 
-#: The mixture's components when the scenario lists none: road drivers and random-heading
-#: walkers as particles (the cell regulariser, re-seeded on the looks, the planners reading
-#: 1000 of each) and the paper's diffusion as the "unknown motion" hypothesis.
+#: The mixture's components when none are listed: road and random-heading particles (the
+#: planners reading 250 of each) and the diffusion for "unknown motion". Chosen on tuning seed
+#: 3141 only, by `hmapsearch forecast --trials 200 --seed 3141` of each candidate.
 DEFAULT_COMPONENTS: tuple[tuple[tuple[str, Any], ...], ...] = tuple(
     tuple(sorted(t.items())) for t in (
-        {"model": "particles", "motion": "road", "particles": 2000, "regulariser": "cell",
-         "reseed_from": "looks", "predict_particles": 1000, "weight": 0.4},
-        {"model": "particles", "motion": "random-heading", "particles": 2000,
-         "regulariser": "cell", "reseed_from": "looks", "predict_particles": 1000,
-         "weight": 0.4},
-        {"model": "diffusion", "weight": 0.2}))
+        {"model": "particles", "motion": "road", "particles": 1000, "regulariser": "cell",
+         "reseed_from": "looks", "predict_particles": 250, "weight": 0.45},
+        {"model": "particles", "motion": "random-heading", "particles": 1000,
+         "regulariser": "cell", "reseed_from": "looks", "predict_particles": 250,
+         "weight": 0.45},
+        {"model": "diffusion", "weight": 0.1}))
 
 
 @dataclass(frozen=True, kw_only=True, slots=True)

@@ -238,16 +238,16 @@ def _check_component(d: DensityConfig, i: int, table: Any) -> None:
 
 
 #: The mixture's components when none are listed: road and random-heading particles (the
-#: planners reading 250 of each) and the diffusion for "unknown motion". Chosen on tuning seed
-#: 3141 only, by `hmapsearch forecast --trials 200 --seed 3141` of each candidate.
+#: planners reading 1000 of each) and the diffusion for "unknown motion", chosen on tuning
+#: seed 3141 (`hmapsearch forecast --trials 200 --seed 3141`); the held-out studies ran it.
 DEFAULT_COMPONENTS: tuple[tuple[tuple[str, Any], ...], ...] = tuple(
     tuple(sorted(t.items())) for t in (
-        {"model": "particles", "motion": "road", "particles": 1000, "regulariser": "cell",
-         "reseed_from": "looks", "predict_particles": 250, "weight": 0.45},
-        {"model": "particles", "motion": "random-heading", "particles": 1000,
-         "regulariser": "cell", "reseed_from": "looks", "predict_particles": 250,
-         "weight": 0.45},
-        {"model": "diffusion", "weight": 0.1}))
+        {"model": "particles", "motion": "road", "particles": 2000, "regulariser": "cell",
+         "reseed_from": "looks", "predict_particles": 1000, "weight": 0.4},
+        {"model": "particles", "motion": "random-heading", "particles": 2000,
+         "regulariser": "cell", "reseed_from": "looks", "predict_particles": 1000,
+         "weight": 0.4},
+        {"model": "diffusion", "weight": 0.2}))
 
 
 @dataclass(frozen=True, kw_only=True, slots=True)

@@ -3,7 +3,7 @@ import dataclasses
 import itertools
 import json
 import os
-from datetime import datetime, timedelta
+from datetime import datetime
 from pathlib import Path
 
 import numpy as np
@@ -37,20 +37,28 @@ def test_geojson_tracks_have_a_time_per_vertex(synth_plan):
         assert np.all((-180 <= coords[:, 0]) & (coords[:, 0] <= 180))
         assert np.all((60.9 < coords[:, 1]) & (coords[:, 1] < 61.1))  # WGS 84 lon, lat
         assert np.all(coords[:, 2] == 120.0)
-        # the time of a vertex: when the UAV gets there at 20 m/s along the route (a diagonal
-        # move is 1.41 footprints of 100 m)
-        d = np.abs(np.diff(plan.paths[:, v], axis=0)).sum(axis=1)
+        # the time of a vertex: when the UAV gets there at 20 m/s along its cells (a diagonal
+        # move is 1.41 footprints of 100 m), worked out here from the cells it reached
+        cells = plan.flights[v].cells
+        d = np.abs(np.diff(cells, axis=0)).sum(axis=1)
         flown = np.r_[0.0, np.cumsum(np.where(d == 2, np.sqrt(2), 1.0))] * 100.0 / 20.0
-        for s, t in zip(steps, times, strict=True):
-            got = datetime.fromisoformat(t.replace("Z", "+00:00"))
-            assert abs((got - t0 - timedelta(seconds=flown[s])).total_seconds()) < 1e-3
-        assert steps[0] == 0 and steps[-1] == plan.timing.steps - 1
-        # the pace makes every route fit the endurance (8 min) at the mission's speed
-        assert flown[-1] <= 8 * 60 * 1.01
-        assert flown[-1] / (plan.timing.steps - 1) <= plan.timing.step_s * 1.01
+        at = {tuple(c): [] for c in cells}
+        for c, t in zip(cells, flown, strict=True):
+            at[tuple(c)].append(t)
+        step_s = plan.timing.step_s
+        assert step_s == 5.0  # one 100 m cell at 20 m/s
+        for (lon, lat, _), s, t in zip(coords, steps, times, strict=True):
+            got = (datetime.fromisoformat(t.replace("Z", "+00:00")) - t0).total_seconds()
+            assert any(abs(got - x) < 1e-3 for x in flown)
+            # the plan's clock has the UAV in that cell at that step: at most half a step off
+            assert abs(s * step_s - got) <= step_s / 2 + 1e-9
+            col, row = plan.fmap.tm.lonlat_to_cell(lon, lat)
+            assert tuple(plan.paths[s, v]) == (int(row), int(col))
+        assert steps[0] == 0 and flown[-1] <= 8 * 60 + 1e-9  # within the endurance
         # the vertices are the route's turns: between two of them it flies straight
-        cells = plan.paths[:, v]
-        for a, b in itertools.pairwise(steps):
+        ks = [int(np.argmin(np.abs(flown - (datetime.fromisoformat(t.replace("Z", "+00:00"))
+                                            - t0).total_seconds()))) for t in times]
+        for a, b in itertools.pairwise(ks):
             d = np.diff(cells[a:b + 1], axis=0)
             assert (d == d[0]).all()
     kinds = [f["properties"]["kind"] for f in data["features"]]

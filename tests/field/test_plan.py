@@ -77,8 +77,9 @@ def test_success_is_the_bayes_probability_for_a_static_target(tmp_path):
         looks = np.zeros(p0.shape)
         expected = []
         for k in range(plan.paths.shape[0]):
-            for r, c in plan.paths[k]:
-                looks[r, c] += 1
+            for f in plan.flights:  # a UAV looks when it reaches a cell, on the flown clock
+                for r, c in f.cells[f.steps == k]:
+                    looks[r, c] += 1
             expected.append((p0 * (1.0 - (1.0 - pd) ** looks)).sum())
         tol = 2e-3 if pd == 1.0 else 1e-9
         np.testing.assert_allclose(plan.success, expected, atol=tol)

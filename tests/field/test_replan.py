@@ -16,7 +16,8 @@ def test_replaying_the_planned_tracks_gives_the_trials_density(synth_plan):
     # paths reproduces the density the trial had at the same step
     plan, _ = synth_plan
     k = sorted(plan.densities)[2]
-    looks = [np.unique(plan.paths[j], axis=0) for j in range(k)]
+    looks = [np.unique(np.concatenate([f.cells[f.steps == j] for f in plan.flights]), axis=0)
+             for j in range(k)]  # the UAVs that reach a cell at step j look at it
     eps = 1e-3 * plan.fmap.tm.hmap.c
     p, q = replay(plan.p_launch, looks, plan.fmap, plan.mission, plan.timing.sigma, eps)
     np.testing.assert_allclose(p, plan.densities[k], rtol=1e-9, atol=1e-15)

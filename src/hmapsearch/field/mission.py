@@ -36,13 +36,12 @@ from pathlib import Path
 from typing import Any
 
 from hmapsearch.errors import HmapsearchError
+from hmapsearch.field.team import FIRMWARE, VEHICLES, Aircraft, bank, fleet, lonlat
 from hmapsearch.names import clean_text
 from hmapsearch.sections import PlannerConfig
 from hmapsearch.validate import choice, load_toml, number, pair, plain, top_level
 
 MOTIONS = ("random-heading", "road")
-FIRMWARE = ("px4", "ardupilot")
-VEHICLES = ("multirotor", "fixedwing")
 
 
 def _f(default: Any = MISSING, *, unit: str = "", eq: str = "") -> Any:
@@ -64,10 +63,7 @@ def _str(value: Any, name: str, *, optional: bool = False) -> None:
 
 
 def _lonlat(value: Any, name: str) -> tuple[float, float]:
-    lon, lat = pair(value, name)
-    if not (-180.0 <= lon <= 180.0 and -90.0 <= lat <= 90.0):
-        raise HmapsearchError(f"{name} must be [lon, lat] in degrees, got {list(value)!r}")
-    return (lon, lat)
+    return lonlat(value, name)
 
 
 def parse_time(text: Any, name: str) -> datetime:
@@ -187,10 +183,11 @@ class MapSpec:
 
 @dataclass(frozen=True, kw_only=True, slots=True)
 class UavsConfig:
-    """The UAVs: one type, several launch points.
+    """The UAVs: one type from several launch points, or a mixed team (``aircraft``).
 
     Attributes:
-        launch: Launch point of each UAV, ``[[lon, lat], ...]``.
+        launch: Launch point of each UAV, ``[[lon, lat], ...]``; required unless ``aircraft``
+            lists the team.
         speed_ms: Ground speed; one step of the plan is one footprint at this speed.
         altitude_m: Flight altitude above the launch point (the waypoints' altitude).
         footprint_m: Side of the square the sensor sees; one map cell.
@@ -202,9 +199,15 @@ class UavsConfig:
             not been found until then.
         firmware: ``px4`` or ``ardupilot`` (the ``.plan`` files' firmware type).
         vehicle: ``multirotor`` or ``fixedwing`` (the ``.plan`` files' vehicle type).
+        bank_deg: The bank angle of a fixed-wing's turns (0 to 90, open): its turn radius is
+            ``speed² / (g tan bank)``; the routes are flown as curves of that radius.
+        aircraft: A mixed team, ``[[uavs.aircraft]]``: per aircraft its ``launch`` and any of
+            ``speed_ms``, ``altitude_m``, ``footprint_m`` or ``fov_deg``, ``endurance_min``,
+            ``firmware``, ``vehicle``, ``bank_deg`` (the others from ``[uavs]``); the map's cell
+            is the smallest footprint (see :mod:`hmapsearch.field.team`).
     """
 
-    launch: tuple[tuple[float, float], ...] = _f(unit="degrees", eq="eq. 8: start cells")
+    launch: tuple[tuple[float, float], ...] = _f((), unit="degrees", eq="eq. 8: start cells")
     speed_ms: float = _f(unit="m/s", eq="eq. 8: one cell per step")
     altitude_m: float = _f(unit="m")
     footprint_m: float | None = _f(None, unit="m", eq="§6: one cell = one footprint")
@@ -214,12 +217,30 @@ class UavsConfig:
     launch_time: str = _f("now", unit="ISO 8601")
     firmware: str = _f("px4")
     vehicle: str = _f("multirotor")
+    bank_deg: float = _f(30.0, unit="degrees", eq="r = v² / (g tan bank)")
+    aircraft: tuple[dict, ...] = _f((), eq="§6: one cell = the smallest footprint")
 
     def __post_init__(self) -> None:
-        if not isinstance(self.launch, (list, tuple)) or not self.launch:
+        from hmapsearch.field.team import check_entry
+
+        if not isinstance(self.aircraft, (list, tuple)):
+            raise HmapsearchError(f"uavs.aircraft must be [[uavs.aircraft]] tables, got "
+                                  f"{self.aircraft!r}")
+        _set(self, "aircraft", tuple(check_entry(e, i) for i, e in enumerate(self.aircraft)))
+        if self.aircraft and self.launch:
+            raise HmapsearchError("uavs.launch and [[uavs.aircraft]] both given: with aircraft "
+                                  "entries each gives its own launch")
+        if self.aircraft:
+            if len(self.aircraft) > 64:
+                raise HmapsearchError(f"uavs.aircraft lists {len(self.aircraft)} aircraft; at "
+                                      "most 64")
+        elif isinstance(self.launch, (list, tuple)) and not self.launch:
+            raise HmapsearchError("uavs.launch is required: [[lon, lat], ...] per UAV (or "
+                                  "[[uavs.aircraft]] entries, each with its launch)")
+        elif not isinstance(self.launch, (list, tuple)):
             raise HmapsearchError(f"uavs.launch must list [lon, lat] per UAV, got "
                                   f"{self.launch!r}")
-        if len(self.launch) > 64:
+        elif len(self.launch) > 64:
             raise HmapsearchError(f"uavs.launch lists {len(self.launch)} UAVs; at most 64")
         _set(self, "launch", tuple(_lonlat(p, f"uavs.launch[{i}]")
                                    for i, p in enumerate(self.launch)))
@@ -237,13 +258,30 @@ class UavsConfig:
         parse_time(self.launch_time, "uavs.launch_time")
         choice(self.firmware, "uavs.firmware", FIRMWARE)
         choice(self.vehicle, "uavs.vehicle", VEHICLES)
+        bank(self.bank_deg, "uavs.bank_deg")
+        self.fleet()  # every entry's values checked
 
     @property
-    def footprint(self) -> float:
-        """The footprint side in metres (given, or from the altitude and field of view)."""
+    def team_footprint(self) -> float:
+        """The team's footprint side in metres (given, or from the altitude and field of
+        view)."""
         if self.footprint_m is not None:
             return float(self.footprint_m)
         return 2.0 * self.altitude_m * math.tan(math.radians(self.fov_deg) / 2.0)
+
+    @property
+    def footprint(self) -> float:
+        """The map's cell: the smallest footprint of the team (m)."""
+        return min(a.footprint_m for a in self.fleet())
+
+    @property
+    def launches(self) -> tuple[tuple[float, float], ...]:
+        """Every aircraft's launch point."""
+        return tuple(a.launch for a in self.fleet())
+
+    def fleet(self) -> tuple[Aircraft, ...]:
+        """The aircraft, their values resolved (an entry's own, else the team's)."""
+        return fleet(self)
 
 
 @dataclass(frozen=True, kw_only=True, slots=True)
@@ -345,8 +383,11 @@ class Mission:
         the first ``count`` UAVs."""
         seen, _ = self.times()
         sighting = dataclasses.replace(self.sighting, time=iso(seen), minutes_ago=None)
-        launches = self.uavs.launch if count is None else self.uavs.launch[:count]
-        uavs = dataclasses.replace(self.uavs, launch_time=iso(launch), launch=launches)
+        u = self.uavs
+        launches = u.launch if count is None else u.launch[:count]
+        aircraft = u.aircraft if count is None else u.aircraft[:count]
+        uavs = dataclasses.replace(u, launch_time=iso(launch), launch=launches,
+                                   aircraft=aircraft)
         return dataclasses.replace(self, sighting=sighting, uavs=uavs)
 
     def to_dict(self, relative_to: str | Path | None = None) -> dict[str, Any]:

@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from hmapsearch.field.mission import iso
-from hmapsearch.field.plan import Plan, move_lengths
+from hmapsearch.field.plan import Plan
 from hmapsearch.outputs import atomic_folder, atomic_path, write_text
 
 STATE = "state.npz"
@@ -57,44 +57,44 @@ def turn_steps(cells: np.ndarray) -> np.ndarray:
     return np.unique(np.r_[0, turn, n - 1])
 
 
-def flight_seconds(plan: Plan) -> np.ndarray:
-    """``(steps, m)`` seconds after launch at which each UAV, flying its route at the
-    mission's speed, reaches the cell of each step (a diagonal move is √2 footprints)."""
-    lengths = move_lengths(plan.paths) * plan.fmap.cell / plan.mission.uavs.speed_ms
-    return np.vstack([np.zeros((1, plan.paths.shape[1])), np.cumsum(lengths, axis=0)])
+def waypoints(plan: Plan, v: int) -> Waypoints:
+    """UAV ``v``'s waypoints (:func:`hmapsearch.field.flight.waypoints_xy`: a multirotor's
+    turn points, a fixed-wing's flyable polygon of its curves), with their flown times."""
+    from hmapsearch.field.flight import waypoints_xy
+    from hmapsearch.field.sortie import arrival_step
 
-
-def waypoints(plan: Plan, v: int, seconds: np.ndarray | None = None) -> Waypoints:
-    """UAV ``v``'s turn points, with their times at the mission's speed."""
-    cells = plan.paths[:, v]
-    ks = turn_steps(cells)
-    lon, lat = plan.fmap.tm.cell_to_lonlat(cells[ks, 1] + 0.5, cells[ks, 0] + 0.5)
-    secs = flight_seconds(plan)[:, v] if seconds is None else seconds[:, v]
+    w = waypoints_xy(plan.flights[v])
+    cell = plan.fmap.cell
+    lon, lat = plan.fmap.tm.cell_to_lonlat(w[:, 0] / cell, w[:, 1] / cell)
     launch = plan.timing.launch
-    return Waypoints(steps=ks, lonlat=np.c_[lon, lat],
-                     times=[iso(launch + timedelta(seconds=round(float(secs[k]), 3)))
-                            for k in ks])
+    steps = np.array([arrival_step(s, plan.timing.step_s) for s in w[:, 2]], dtype=np.int64)
+    return Waypoints(steps=steps, lonlat=np.c_[lon, lat],
+                     times=[iso(launch + timedelta(seconds=round(float(s), 3)))
+                            for s in w[:, 2]])
 
 
 def write_tracks_geojson(path: Path, plan: Plan, wps: list[Waypoints]) -> Path:
-    """Planned routes (LineStrings with ``times`` per vertex: when the UAV, at the mission's
-    speed, gets there), the sighting, the launches."""
+    """Planned routes (LineStrings with ``times`` per vertex: when the UAV, flying its route
+    at its speed, gets there; ``steps``: the plan's step of that time), the sighting, the
+    launches."""
     m = plan.mission
-    alt = m.uavs.altitude_m
     feats = []
-    for v, w in enumerate(wps):
+    for a, w in zip(m.uavs.fleet(), wps, strict=False):  # a writer of some UAVs only
+        alt = a.altitude_m
         coords = [[round(float(lo), 8), round(float(la), 8), alt] for lo, la in w.lonlat]
         feats.append({"type": "Feature",
-                      "properties": {"kind": "uav", "uav": v + 1, "times": w.times,
+                      "properties": {"kind": "uav", "uav": a.index + 1, "times": w.times,
                                      "steps": w.steps.tolist(), "altitude_m": alt,
-                                     "speed_ms": m.uavs.speed_ms},
+                                     "speed_ms": a.speed_ms, "vehicle": a.vehicle,
+                                     "footprint_m": a.footprint_m,
+                                     "turn_radius_m": round(a.turn_radius, 3)},
                       "geometry": {"type": "LineString", "coordinates": coords}})
     s = m.sighting
     feats.append({"type": "Feature",
                   "properties": {"kind": "sighting", "time": iso(plan.timing.sighting),
                                  "sigma_m": s.sigma_m},
                   "geometry": {"type": "Point", "coordinates": list(s.lonlat)}})
-    for v, ll in enumerate(m.uavs.launch):
+    for v, ll in enumerate(m.uavs.launches):
         feats.append({"type": "Feature", "properties": {"kind": "launch", "uav": v + 1},
                       "geometry": {"type": "Point", "coordinates": list(ll)}})
     return write_text(path, json.dumps({"type": "FeatureCollection", "features": feats}) + "\n")
@@ -164,19 +164,21 @@ def _write_all(plan: Plan, tmp: Path, out: Path, replanned_from: str | None) -> 
     from hmapsearch.terrain.io import write_geotiff, write_netcdf
 
     m, t, fm = plan.mission, plan.timing, plan.fmap
-    secs = flight_seconds(plan)
-    wps = [waypoints(plan, v, secs) for v in range(plan.paths.shape[1])]
+    fleet = m.uavs.fleet()
+    wps = [waypoints(plan, v) for v in range(len(fleet))]
     written = [write_tracks_geojson(tmp / "tracks.geojson", plan, wps)]
     routes = [Route(name=f"UAV {v + 1}", lonlat=[tuple(x) for x in w.lonlat], times=w.times,
-                    altitude=m.uavs.altitude_m) for v, w in enumerate(wps)]
+                    altitude=a.altitude_m) for v, (a, w) in enumerate(zip(fleet, wps,
+                                                                           strict=True))]
     written.append(write_kml(tmp / "tracks.kml", m.name, routes, m.sighting.lonlat,
-                             iso(t.sighting), m.uavs.launch))
-    for v, (w, ll) in enumerate(zip(wps, m.uavs.launch, strict=True)):
+                             iso(t.sighting), m.uavs.launches))
+    for v, (w, a) in enumerate(zip(wps, fleet, strict=True)):
+        ll = a.launch
         home = fm.elevation(ll)
-        doc = plan_document([tuple(x) for x in w.lonlat], m.uavs.altitude_m,
+        doc = plan_document([tuple(x) for x in w.lonlat], a.altitude_m,
                             (ll[0], ll[1], 0.0 if home is None else home),
-                            speed=m.uavs.speed_ms, firmware=m.uavs.firmware,
-                            vehicle=m.uavs.vehicle, acceptance=round(fm.cell / 2, 2))
+                            speed=a.speed_ms, firmware=a.firmware, vehicle=a.vehicle,
+                            acceptance=round(fm.cell / 2, 2))
         written.append(write_plan_file(tmp / f"uav{v + 1}.plan", doc))
     written.append(write_success_csv(tmp / "success.csv", plan))
     minutes = np.arange(t.steps) * t.step_s / 60.0

@@ -1,9 +1,9 @@
 r"""A field plan: where the UAVs should fly now, and how likely they are to find the target.
 
-Units: one cell is one UAV footprint, one step the time a UAV needs to fly it
-(``step = footprint / speed``). There is no simulated target: the planners run against the
-density alone, and every look is negative information, as in a real search where nothing has
-been found yet.
+Units: one cell is one UAV footprint (the smallest of a mixed team), one step the time the
+fastest UAV needs to fly it (``step = footprint / speed``). There is no simulated target: the
+planners run against the density alone, and every look is negative information, as in a real
+search where nothing has been found yet.
 
 **The spread of the density [choice].** The density's variance grows as that of a target that
 set off from the sighting at a speed drawn uniformly from ``target.speed_kmh``, in a uniformly
@@ -17,12 +17,11 @@ density is propagated with the integrated variance
 :math:`\sigma^2 = \tau / T` over the sortie, which is exact at its end and wider in between.
 The speed is the speed on the most hospitable cells; the barrier walk slows it elsewhere.
 
-**The pace [choice].** The planners count a diagonal move as one step (SPEC §6), but a UAV at a
-constant speed needs √2 times as long for it. So a step lasts ``pace · footprint / speed``
-seconds, ``pace`` the longest route's mean flight length per move in footprints: the plan is
-made with ``pace = 1``, then again with the measured pace until it holds (to 1 %), so that every
-route fits the endurance when flown at the mission's speed, and the density's clock keeps up
-with the UAVs' on average. The waypoints' times are the times at that speed along the route.
+**The clock as flown [choice].** A step lasts the time the fastest aircraft needs to fly one
+footprint straight; each aircraft reaches its next cell at the step nearest the time its
+flight there takes (a diagonal 1.41 footprints, a fixed-wing's turn its Dubins curve), so the
+density's clock, the planner's present and future and the waypoints' times all follow the
+flown times, each arrival within half a step of it (:mod:`hmapsearch.field.sortie`).
 
 **The probability of success.** With :math:`p_k` the density at step ``k`` (conditioned on all
 earlier looks) and :math:`L_k` the cells looked at, the chance of a detection at step ``k``,
@@ -46,18 +45,18 @@ import numpy as np
 
 from hmapsearch.assemble import build_setup
 from hmapsearch.errors import HmapsearchError
+from hmapsearch.field.flight import Flight
 from hmapsearch.field.geomap import FieldMap, field_map
 from hmapsearch.field.mission import Mission, iso
+from hmapsearch.field.sortie import Sortie, fly
 from hmapsearch.guards import check_work, format_duration
-from hmapsearch.sim import Tracker, TrialSetup, run_trial
+from hmapsearch.sim import Tracker, TrialSetup
 from hmapsearch.vehicle import footprint_bounds, heading_towards
 
 #: The most density the recording of one plan may hold (bytes).
 MAX_RECORD_BYTES = 2 * 1024**3
 #: A static target (speed 0) still gets this diffusion (cells per sqrt(step)), as σ must be > 0.
 SIGMA_FLOOR = 1e-6
-#: Plans made at most to settle the pace, and the pace's tolerance.
-PACE_ROUNDS, PACE_TOL = 4, 0.01
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -66,14 +65,15 @@ class Timing:
 
     Attributes:
         cell_m: Cell side (the footprint), metres.
-        step_s: Seconds per step (``pace`` footprints at the UAVs' speed).
+        step_s: Seconds per step (``pace`` footprints at the fastest UAV's speed).
         steps: Steps of the sortie (the endurance).
         sighting: When the target was seen.
         launch: When the UAVs take off.
         v_cells: The target's speed range in cells per step.
         v_rms: Its root-mean-square speed in cells per step.
         kappa: 1 in the plane, 2 on roads (see the module docstring).
-        pace: Footprints of flight per step (1 to √2; see the module docstring).
+        pace: Footprints of flight per step: 1 (a plan of an earlier version, whose steps
+            were longer, is re-planned on its own clock).
     """
 
     cell_m: float
@@ -114,13 +114,15 @@ def timing(mission: Mission, fm: FieldMap, pace: float = 1.0) -> Timing:
         HmapsearchError: an endurance shorter than one step.
     """
     seen, launch = mission.times()
-    u = mission.uavs
-    step = pace * fm.cell / u.speed_ms
-    steps = math.floor(u.endurance_min * 60.0 / step + 1e-9)
+    fleet = mission.uavs.fleet()
+    speed = max(a.speed_ms for a in fleet)
+    endurance = max(a.endurance_min for a in fleet)
+    step = pace * fm.cell / speed
+    steps = math.floor(endurance * 60.0 / step + 1e-9)
     if steps < 1:
-        raise HmapsearchError(f"uavs.endurance_min = {u.endurance_min!r} is shorter than one "
+        raise HmapsearchError(f"uavs.endurance_min = {endurance!r} is shorter than one "
                               f"step ({step:.3g} s: one {fm.cell:g} m footprint at "
-                              f"{u.speed_ms:g} m/s)")
+                              f"{speed:g} m/s)")
     per = step / fm.cell / 3.6  # km/h -> cells per step
     lo, hi = mission.target.speed_kmh
     return Timing(cell_m=fm.cell, step_s=step, steps=steps, sighting=seen, launch=launch,
@@ -132,13 +134,6 @@ def move_lengths(paths: np.ndarray) -> np.ndarray:
     """``(steps - 1, m)`` flight length of each move in footprints (1, or √2 diagonally)."""
     d = np.abs(np.diff(paths, axis=0)).sum(axis=2)
     return np.where(d == 2, math.sqrt(2.0), d.astype(np.float64))
-
-
-def route_pace(paths: np.ndarray) -> float:
-    """The longest route's mean flight length per move, in footprints."""
-    if paths.shape[0] < 2:
-        return 1.0
-    return float(move_lengths(paths).mean(axis=0).max())
 
 
 def spread(p: np.ndarray, fm: FieldMap, mission: Mission, tau: float, steps: float,
@@ -249,6 +244,8 @@ class Plan:
         seconds: Planning time.
         notes: Remarks to show the user.
         flown: Flown tracks of the earlier sortie (grid CRS ``(n, 2)`` arrays), for re-plans.
+        flights: Each UAV's route as flown (:class:`hmapsearch.field.flight.Flight`): its
+            cells, headings, flown times and plan steps.
     """
 
     mission: Mission
@@ -262,6 +259,7 @@ class Plan:
     seconds: float
     notes: tuple[str, ...] = ()
     flown: tuple[np.ndarray, ...] = ()
+    flights: tuple[Flight, ...] = ()
 
     def time_to(self, level: float) -> float | None:
         """Seconds after launch at which the success reaches ``level`` (``None``: never)."""
@@ -281,14 +279,17 @@ def snapshot_steps(mission: Mission, t: Timing) -> list[int]:
 def _starts(mission: Mission, fm: FieldMap) -> tuple[tuple[int, int, int], ...]:
     col, row = fm.tm.lonlat_to_cell(*mission.sighting.lonlat)
     out = []
-    for i, ll in enumerate(mission.uavs.launch):
-        r, c = fm.cell_of(ll, f"uavs.launch[{i}]")
+    where = "uavs.aircraft[{}].launch" if mission.uavs.aircraft else "uavs.launch[{}]"
+    for i, ll in enumerate(mission.uavs.launches):
+        r, c = fm.cell_of(ll, where.format(i))
         out.append((r, c, heading_towards(r, c, (row - 0.5, col - 0.5))))
     return tuple(out)
 
 
-def plan_setup(mission: Mission, fm: FieldMap, t: Timing, p0: np.ndarray) -> TrialSetup:
-    """The trial of a plan: the mission's UAVs and planner on the map, no true target."""
+def plan_setup(mission: Mission, fm: FieldMap, t: Timing, p0: np.ndarray,
+               footprint: int = 1) -> TrialSetup:
+    """The trial of a plan: the mission's UAVs and planner on the map, no true target;
+    ``footprint`` the side in cells of the vehicles' footprint (the largest of the team's)."""
     from hmapsearch.scenario import (
         DensityConfig,
         MapConfig,
@@ -313,7 +314,7 @@ def plan_setup(mission: Mission, fm: FieldMap, t: Timing, p0: np.ndarray) -> Tri
                                   boundary=d.boundary, hmap_mode=d.hmap_mode,
                                   last_known=(col, row)),
             vehicles=VehiclesConfig(count=len(starts), converging=len(starts), starts=starts,
-                                    footprint=1, pd=u.pd),
+                                    footprint=footprint, pd=u.pd),
             # no simulated target: its start disc only has to reach a hospitable cell
             target=TargetConfig(speed=0.0, start_radius=float(nx + ny)),
             planner=mission.planner,
@@ -363,31 +364,20 @@ def plan_mission(mission: Mission, *, fmap: FieldMap | None = None,
     timing(mission, fm)  # the checks first: endurance, launch points, sighting
     _starts(mission, fm)
     seen = sighting_density(mission, fm) if p_launch is None else None
-    pace = 1.0
-    for _ in range(PACE_ROUNDS):
-        t = timing(mission, fm, pace)
-        p0 = p_launch if seen is None else spread(seen, fm, mission,
-                                                  t.tau(0.0, t.elapsed_steps), t.elapsed_steps,
-                                                  _since_sighting(t))
-        paths, tracker = _sortie(mission, fm, t, p0)
-        measured = route_pace(paths)
-        if measured <= pace * (1.0 + PACE_TOL):
-            break
-        pace = measured
-    else:
-        notes = (*notes, f"note: the routes' pace did not settle ({measured:.3f} footprints "
-                         f"per step against {t.pace:.3f} planned): the longest route takes "
-                         f"{100 * (measured / t.pace - 1):.1f} % longer than the endurance")
+    t = timing(mission, fm)
+    p0 = p_launch if seen is None else spread(seen, fm, mission, t.tau(0.0, t.elapsed_steps),
+                                              t.elapsed_steps, _since_sighting(t))
+    sortie = _sortie(mission, fm, t, p0)
     note = _reach_note(mission, fm, t)
-    return Plan(mission=mission, fmap=fm, timing=t, paths=paths, q=tracker.q,
-                success=success_curve(tracker.q), densities=dict(tracker.kept),
+    return Plan(mission=mission, fmap=fm, timing=t, paths=sortie.paths, q=sortie.q,
+                success=success_curve(sortie.q), densities=dict(sortie.kept),
                 p_launch=p0, seconds=time.perf_counter() - t0,
-                notes=tuple(notes) + ((note,) if note else ()), flown=flown)
+                notes=tuple(notes) + _team_notes(mission, fm) + ((note,) if note else ()),
+                flown=flown, flights=sortie.flights)
 
 
-def _sortie(mission: Mission, fm: FieldMap, t: Timing, p0: np.ndarray
-            ) -> tuple[np.ndarray, LookTracker]:
-    """Run the plan's trial: the UAVs' cells per step and the tracker of their looks."""
+def _sortie(mission: Mission, fm: FieldMap, t: Timing, p0: np.ndarray) -> Sortie:
+    """Run the plan's trial on the flown clock (:mod:`hmapsearch.field.sortie`)."""
     ny, nx = fm.shape
     need = t.steps * ny * nx * 8
     if need > MAX_RECORD_BYTES:
@@ -403,10 +393,23 @@ def _sortie(mission: Mission, fm: FieldMap, t: Timing, p0: np.ndarray
                f"seen {format_duration(t.elapsed_steps * t.step_s)} before the launch)",
                "give a lower target.speed_kmh, a later sighting or a shorter "
                "uavs.endurance_min")
-    setup = plan_setup(mission, fm, t, p0)
-    tracker = LookTracker(t.steps, snapshot_steps(mission, t), mission.uavs.pd)
-    result = run_trial(setup, 0, trackers=[tracker])
-    return result.paths, tracker
+    fleet = mission.uavs.fleet()
+    side = max(a.cells(fm.cell) for a in fleet)
+    setup = plan_setup(mission, fm, t, p0, footprint=side)
+    return fly(setup, fleet, _starts(mission, fm), fm.cell, t.step_s, t.steps, mission.uavs.pd,
+               snapshot_steps(mission, t))
+
+
+def _team_notes(mission: Mission, fm: FieldMap) -> tuple[str, ...]:
+    """A note for each footprint the grid holds only in part."""
+    out = []
+    for a in mission.uavs.fleet():
+        n = a.cells(fm.cell)
+        if a.footprint_m > n * fm.cell * (1 + 1e-9):
+            out.append(f"note: UAV {a.index + 1}'s footprint ({a.footprint_m:.4g} m) is "
+                       f"counted as {n} x {n} cells of {fm.cell:.4g} m (the largest odd square "
+                       "it holds whole); the rest of it is not claimed as looked at")
+    return tuple(out)
 
 
 def _minutes(s: float | None) -> str:
@@ -415,21 +418,24 @@ def _minutes(s: float | None) -> str:
 
 def summary(plan: Plan) -> str:
     """What the plan derived and what it is worth, a few lines."""
+    from hmapsearch.field.sortie import flight_lines
+
     m, t, fm = plan.mission, plan.timing, plan.fmap
-    u = m.uavs
+    fleet = m.uavs.fleet()
     ny, nx = fm.shape
     lo, hi = m.target.speed_kmh
     elapsed = (t.launch - t.sighting).total_seconds()
+    speeds = "/".join(sorted({f"{a.speed_ms:g}" for a in fleet}, key=float))
+    endurance = "/".join(sorted({f"{a.endurance_min:g}" for a in fleet}, key=float))
     lines = [
-        f"mission {m.name!r}: {len(u.launch)} UAV(s) at {u.speed_ms:g} m/s, footprint "
-        f"{fm.cell:.4g} m, {u.endurance_min:g} min endurance, planner {m.planner.name!r}, "
+        f"mission {m.name!r}: {len(fleet)} UAV(s) at {speeds} m/s, footprint "
+        f"{fm.cell:.4g} m, {endurance} min endurance, planner {m.planner.name!r}, "
         f"launch {iso(t.launch)}",
         f"map: {nx} x {ny} cells of {fm.cell:.4g} m ({fm.source}), "
         f"{100 * (fm.tm.hmap.values > 0).mean():.1f} % hospitable, "
         f"{100 * fm.roads.mean():.1f} % road",
-        f"step: {t.step_s:.3g} s ({t.pace:.3f} footprints of {fm.cell:.4g} m at "
-        f"{u.speed_ms:g} m/s: the routes' mean flight per move, diagonals being 1.41); the "
-        f"sortie: {t.steps} steps",
+        *flight_lines(fleet, plan.flights, t.step_s, fm.cell),
+        f"the sortie: {t.steps} steps",
         f"target: {lo:g}-{hi:g} km/h = {t.v_cells[0]:.3g}-{t.v_cells[1]:.3g} cells/step, "
         f"{m.target.motion}; seen {elapsed / 60:.1f} min before launch "
         f"({t.elapsed_steps:.0f} steps)",

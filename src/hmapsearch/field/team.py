@@ -1,0 +1,173 @@
+"""A mixed team: ``[[uavs.aircraft]]`` entries, each aircraft with its own launch, speed,
+footprint (or altitude and field of view), endurance, firmware, vehicle type and bank angle.
+
+.. code-block:: toml
+
+    [uavs]                        # the team's defaults
+    speed_ms = 15
+    altitude_m = 60
+    footprint_m = 50
+    endurance_min = 20
+    [[uavs.aircraft]]             # one entry per aircraft: its launch, and what differs
+    launch = [25.642, 60.977]
+    [[uavs.aircraft]]
+    launch = [25.740, 61.025]
+    speed_ms = 22
+    footprint_m = 150
+    vehicle = "fixedwing"
+
+A key an entry leaves out is the team's (``[uavs]``); an entry that gives ``footprint_m`` or
+``fov_deg`` replaces both of the team's. With entries, ``uavs.launch`` is not given.
+
+**How the planner handles them [choice].** The map's cell is the smallest footprint; an
+aircraft with a larger one looks at the largest odd square of cells its footprint holds
+(``r = 3`` for 150 m over 50 m cells; a footprint of 100 m over 50 m cells counts as one cell,
+its fringe unclaimed, and the plan says so). The plan's step is the time the fastest aircraft
+needs to fly one cell; each aircraft reaches its next cell at the step nearest the time its
+flight there takes (:mod:`hmapsearch.field.sortie`), so a slower aircraft moves less often,
+and a diagonal or a wide turn takes more steps.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+from hmapsearch.errors import HmapsearchError
+
+FIRMWARE = ("px4", "ardupilot")
+VEHICLES = ("multirotor", "fixedwing")
+#: The keys an ``[[uavs.aircraft]]`` entry may give.
+AIRCRAFT_KEYS = ("launch", "speed_ms", "altitude_m", "footprint_m", "fov_deg", "endurance_min",
+                 "firmware", "vehicle", "bank_deg")
+
+
+@dataclass(frozen=True, kw_only=True, slots=True)
+class Aircraft:
+    """One aircraft of the team, its values resolved.
+
+    Attributes:
+        index: Its number in the team (0-based).
+        launch: ``(lon, lat)``.
+        speed_ms: Ground speed.
+        altitude_m: Altitude above the launch point.
+        footprint_m: The footprint side.
+        endurance_min: Flight time.
+        firmware: ``px4`` or ``ardupilot``.
+        vehicle: ``multirotor`` or ``fixedwing``.
+        bank_deg: The bank angle of its turns (fixed-wing).
+    """
+
+    index: int
+    launch: tuple[float, float]
+    speed_ms: float
+    altitude_m: float
+    footprint_m: float
+    endurance_min: float
+    firmware: str
+    vehicle: str
+    bank_deg: float
+
+    @property
+    def fixed_wing(self) -> bool:
+        return self.vehicle == "fixedwing"
+
+    @property
+    def turn_radius(self) -> float:
+        """The radius of its turns (m): ``v² / (g tan bank)`` for a fixed-wing, 0 (sharp
+        turns) for a multirotor."""
+        from hmapsearch.field.flight import turn_radius
+
+        return turn_radius(self.speed_ms, self.bank_deg) if self.fixed_wing else 0.0
+
+    def cells(self, cell: float) -> int:
+        """The side of its footprint in cells of ``cell`` metres: the largest odd number of
+        whole cells it holds (at least 1)."""
+        n = math.floor(self.footprint_m / cell + 1e-9)
+        return max(1, n if n % 2 else n - 1)
+
+
+def lonlat(value: Any, name: str) -> tuple[float, float]:
+    """``[lon, lat]`` in degrees."""
+    from hmapsearch.validate import pair
+
+    lon, lat = pair(value, name)
+    if not (-180.0 <= lon <= 180.0 and -90.0 <= lat <= 90.0):
+        raise HmapsearchError(f"{name} must be [lon, lat] in degrees, got {list(value)!r}")
+    return (lon, lat)
+
+
+def footprint(entry: dict[str, Any], team: Any, name: str) -> float:
+    """The footprint of an entry: its own ``footprint_m`` or ``fov_deg`` (at its altitude), or
+    the team's."""
+    from hmapsearch.validate import number
+
+    fp, fov = entry.get("footprint_m"), entry.get("fov_deg")
+    if fp is not None and fov is not None:
+        raise HmapsearchError(f"{name}: give one of footprint_m or fov_deg, got footprint_m = "
+                              f"{fp!r}, fov_deg = {fov!r}")
+    alt = entry.get("altitude_m", team.altitude_m)
+    if fp is not None:
+        return number(fp, f"{name}.footprint_m", lo=0, lo_open=True)
+    if fov is not None:
+        number(fov, f"{name}.fov_deg", lo=0, lo_open=True, hi=170)
+        return 2.0 * alt * math.tan(math.radians(fov) / 2.0)
+    if team.footprint_m is None and "altitude_m" in entry:  # the team's fov at this altitude
+        return 2.0 * alt * math.tan(math.radians(team.fov_deg) / 2.0)
+    return team.team_footprint
+
+
+def check_entry(entry: Any, i: int) -> dict[str, Any]:
+    """An ``[[uavs.aircraft]]`` entry as a dict of known keys, with a launch."""
+    name = f"uavs.aircraft[{i}]"
+    if not isinstance(entry, dict):
+        raise HmapsearchError(f"{name} must be a table, got {entry!r}")
+    for key in entry:
+        if key not in AIRCRAFT_KEYS:
+            raise HmapsearchError(f"{name}: unknown key {key!r}; known: "
+                                  f"{', '.join(AIRCRAFT_KEYS)}")
+    if "launch" not in entry:
+        raise HmapsearchError(f"{name}.launch is required: the [lon, lat] it takes off from")
+    return dict(entry)
+
+
+def bank(value: Any, name: str) -> float:
+    """A bank angle in (0, 90) degrees."""
+    from hmapsearch.validate import number
+
+    v = number(value, name, lo=0, lo_open=True, hi=90)
+    if v >= 90:
+        raise HmapsearchError(f"{name} must be < 90 (a bank of 90 degrees holds no level "
+                              f"turn), got {value!r}")
+    return v
+
+
+def fleet(u: Any) -> tuple[Aircraft, ...]:
+    """The aircraft of ``u`` (a :class:`hmapsearch.field.mission.UavsConfig`), their values
+    resolved: an entry's own, else the team's."""
+    from hmapsearch.validate import choice, number
+
+    if not u.aircraft:
+        return tuple(Aircraft(index=i, launch=ll, speed_ms=float(u.speed_ms),
+                              altitude_m=float(u.altitude_m), footprint_m=u.team_footprint,
+                              endurance_min=float(u.endurance_min), firmware=u.firmware,
+                              vehicle=u.vehicle, bank_deg=float(u.bank_deg))
+                     for i, ll in enumerate(u.launch))
+    out = []
+    for i, e in enumerate(u.aircraft):
+        name = f"uavs.aircraft[{i}]"
+        get = e.get
+        out.append(Aircraft(
+            index=i, launch=lonlat(e["launch"], f"{name}.launch"),
+            speed_ms=number(get("speed_ms", u.speed_ms), f"{name}.speed_ms", lo=0,
+                            lo_open=True, hi=300),
+            altitude_m=number(get("altitude_m", u.altitude_m), f"{name}.altitude_m", lo=0,
+                              lo_open=True, hi=10_000),
+            footprint_m=footprint(e, u, name),
+            endurance_min=number(get("endurance_min", u.endurance_min),
+                                 f"{name}.endurance_min", lo=0, lo_open=True),
+            firmware=choice(get("firmware", u.firmware), f"{name}.firmware", FIRMWARE),
+            vehicle=choice(get("vehicle", u.vehicle), f"{name}.vehicle", VEHICLES),
+            bank_deg=bank(get("bank_deg", u.bank_deg), f"{name}.bank_deg")))
+    return tuple(out)

@@ -90,38 +90,46 @@ def advance(pose: tuple[float, float, float], kind: str, s: float, r: float
     return cx + sign * r * math.sin(th2), cy - sign * r * math.cos(th2), th2
 
 
+def _root(p2: float) -> float | None:
+    """``sqrt(p2)``, a rounding error below 0 taken as 0 (a path with no straight); ``None``
+    when the word does not exist."""
+    return math.sqrt(max(p2, 0.0)) if p2 >= -1e-9 else None
+
+
+def _acos(x: float) -> float | None:
+    return math.acos(min(max(x, -1.0), 1.0)) if abs(x) <= 1.0 + 1e-9 else None
+
+
 def _words(a: float, b: float, d: float) -> dict[str, tuple[float, float, float]]:
     """The normalised ``(t, p, q)`` of every word that exists (Shkel and Lumelsky 2001):
     arcs as angles, the straight in units of ``r``."""
     sa, sb, ca, cb = math.sin(a), math.sin(b), math.cos(a), math.cos(b)
     cab = math.cos(a - b)
     out: dict[str, tuple[float, float, float]] = {}
-    p2 = 2.0 + d * d - 2.0 * cab + 2.0 * d * (sa - sb)
-    if p2 >= 0.0:
+    p = _root(2.0 + d * d - 2.0 * cab + 2.0 * d * (sa - sb))
+    if p is not None:
         th = math.atan2(cb - ca, d + sa - sb)
-        out["LSL"] = (_mod(-a + th), math.sqrt(p2), _mod(b - th))
-    p2 = 2.0 + d * d - 2.0 * cab + 2.0 * d * (sb - sa)
-    if p2 >= 0.0:
+        out["LSL"] = (_mod(-a + th), p, _mod(b - th))
+    p = _root(2.0 + d * d - 2.0 * cab + 2.0 * d * (sb - sa))
+    if p is not None:
         th = math.atan2(ca - cb, d - sa + sb)
-        out["RSR"] = (_mod(a - th), math.sqrt(p2), _mod(-b + th))
-    p2 = -2.0 + d * d + 2.0 * cab + 2.0 * d * (sa + sb)
-    if p2 >= 0.0:
-        p = math.sqrt(p2)
+        out["RSR"] = (_mod(a - th), p, _mod(-b + th))
+    p = _root(-2.0 + d * d + 2.0 * cab + 2.0 * d * (sa + sb))
+    if p is not None:
         th = math.atan2(-ca - cb, d + sa + sb) - math.atan2(-2.0, p)
         out["LSR"] = (_mod(-a + th), p, _mod(-_mod(b) + th))
-    p2 = -2.0 + d * d + 2.0 * cab - 2.0 * d * (sa + sb)
-    if p2 >= 0.0:
-        p = math.sqrt(p2)
+    p = _root(-2.0 + d * d + 2.0 * cab - 2.0 * d * (sa + sb))
+    if p is not None:
         th = math.atan2(ca + cb, d - sa - sb) - math.atan2(2.0, p)
         out["RSL"] = (_mod(a - th), p, _mod(b - th))
-    tmp = (6.0 - d * d + 2.0 * cab + 2.0 * d * (sa - sb)) / 8.0
-    if abs(tmp) <= 1.0:
-        p = _mod(TWO_PI - math.acos(tmp))
+    c = _acos((6.0 - d * d + 2.0 * cab + 2.0 * d * (sa - sb)) / 8.0)
+    if c is not None:
+        p = _mod(TWO_PI - c)
         t = _mod(a - math.atan2(ca - cb, d - sa + sb) + p / 2.0)
         out["RLR"] = (t, p, _mod(a - b - t + p))
-    tmp = (6.0 - d * d + 2.0 * cab + 2.0 * d * (sb - sa)) / 8.0
-    if abs(tmp) <= 1.0:
-        p = _mod(TWO_PI - math.acos(tmp))
+    c = _acos((6.0 - d * d + 2.0 * cab + 2.0 * d * (sb - sa)) / 8.0)
+    if c is not None:
+        p = _mod(TWO_PI - c)
         t = _mod(-a - math.atan2(ca - cb, d + sa - sb) + p / 2.0)
         out["LRL"] = (t, p, _mod(_mod(b) - a - t + p))
     return out

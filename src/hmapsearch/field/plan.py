@@ -405,7 +405,7 @@ def _team_notes(mission: Mission, fm: FieldMap) -> tuple[str, ...]:
     out = []
     for a in mission.uavs.fleet():
         n = a.cells(fm.cell)
-        if a.footprint_m > n * fm.cell * (1 + 1e-9):
+        if a.footprint_m > (n + 0.01) * fm.cell:
             out.append(f"note: UAV {a.index + 1}'s footprint ({a.footprint_m:.4g} m) is "
                        f"counted as {n} x {n} cells of {fm.cell:.4g} m (the largest odd square "
                        "it holds whole); the rest of it is not claimed as looked at")

@@ -83,8 +83,8 @@ class Aircraft:
 
     def cells(self, cell: float) -> int:
         """The side of its footprint in cells of ``cell`` metres: the largest odd number of
-        whole cells it holds (at least 1)."""
-        n = math.floor(self.footprint_m / cell + 1e-9)
+        whole cells it holds, to 1 % of a cell (at least 1)."""
+        n = math.floor(self.footprint_m / cell + 0.01)
         return max(1, n if n % 2 else n - 1)
 
 

@@ -172,3 +172,23 @@ def test_a_moved_plan_folder_replans_and_a_missing_file_names_mission(tmp_path, 
     assert main(["plan", "--mission", str(moved / "mission.toml"), "--from", str(alone), *args,
                  "--out", str(tmp_path / "again")]) == 0
     assert (tmp_path / "again" / "plan.json").is_file()
+
+
+def test_flown_looks_on_reaching_a_cell_with_the_tracks_footprint():
+    from datetime import UTC, datetime
+    from types import SimpleNamespace
+
+    from hmapsearch.field.replan import looks_per_step
+
+    fm = SimpleNamespace(tm=SimpleNamespace(extent=(0.0, 0.0, 500.0, 500.0)), cell=50.0,
+                         shape=(10, 10))
+    t0 = datetime(2024, 6, 1, 10, tzinfo=UTC)
+    t = SimpleNamespace(launch=t0, step_s=2.5)
+    # 6.25 m/s east from x = 125 m in row 5: x = 125 + 15.625 k at step k, in columns
+    # 2, 2, 3, 3, 3, 4, 4, 4, 5: a look on reaching a cell, at steps 0, 2, 5 and 8
+    times = t0.timestamp() + np.array([0.0, 40.0])
+    xy = np.array([[125.0, 275.0], [375.0, 275.0]])
+    looks = looks_per_step([(times, xy, 3)], fm, t, 9, [3])
+    assert [len(c) for c in looks] == [9, 0, 9, 0, 0, 9, 0, 0, 9]
+    assert {tuple(c) for c in looks[0]} == {(r, c) for r in (4, 5, 6) for c in (1, 2, 3)}
+    assert [len(c) for c in looks_per_step([(times, xy, None)], fm, t, 3)] == [1, 0, 1]

@@ -130,20 +130,26 @@ def read_flown(path: str | Path, fm: FieldMap) -> list[tuple[np.ndarray, np.ndar
         if np.any(np.diff(t) < 0):
             raise HmapsearchError(f"--flown: track {len(out) + 1}: the times go backwards")
         x, y = to_grid.transform(coords[:, 0], coords[:, 1])
-        out.append((t, np.c_[x, y]))
+        uav = (f.get("properties") or {}).get("uav")
+        uav = uav if isinstance(uav, int) and not isinstance(uav, bool) else None
+        out.append((t, np.c_[x, y], uav))
     if not out:
         raise HmapsearchError(f"--flown {str(path)!r}: no LineString track in the file")
     return out
 
 
-def looks_per_step(tracks, fm: FieldMap, t: Timing, nsteps: int) -> list[np.ndarray]:
+def looks_per_step(tracks, fm: FieldMap, t: Timing, nsteps: int,
+                   sides: list[int] | None = None) -> list[np.ndarray]:
     """The cells ``(n, 2)`` looked at in each step ``k < nsteps`` of the flown sortie: each
-    track's position at the step's time, where the track was flying and on the map."""
+    track's position at the step's time, where the track was flying and on the map, when it
+    has reached a cell other than at the step before (as the plan's UAVs look: on reaching a
+    cell); with ``sides``, the ``side x side`` cells of each track's footprint around it."""
     t0 = t.launch.timestamp()
     x0, y0 = fm.tm.extent[0], fm.tm.extent[1]
     ny, nx = fm.shape
     out = [[] for _ in range(nsteps)]
-    for times, xy in tracks:
+    for i, (times, xy, *_) in enumerate(tracks):
+        side = 1 if sides is None else sides[i]
         ks = np.arange(nsteps)
         tk = t0 + ks * t.step_s
         on = (tk >= times[0] - 1e-6) & (tk <= times[-1] + 1e-6)
@@ -154,8 +160,12 @@ def looks_per_step(tracks, fm: FieldMap, t: Timing, nsteps: int) -> list[np.ndar
         col = np.floor((x - x0) / fm.cell).astype(np.int64)
         row = np.floor((y - y0) / fm.cell).astype(np.int64)
         on &= (col >= 0) & (col < nx) & (row >= 0) & (row < ny)
-        for k in np.flatnonzero(on):
-            out[k].append((row[k], col[k]))
+        moved = np.r_[True, (row[1:] != row[:-1]) | (col[1:] != col[:-1]) | ~on[:-1]]
+        h = side // 2
+        for k in np.flatnonzero(on & moved):
+            for i in range(max(row[k] - h, 0), min(row[k] + h + 1, ny)):
+                for j in range(max(col[k] - h, 0), min(col[k] + h + 1, nx)):
+                    out[k].append((i, j))
     return [np.unique(np.array(c, dtype=np.int64).reshape(-1, 2), axis=0) for c in out]
 
 
@@ -233,14 +243,17 @@ def replan(prev: str | Path, flown: str | Path, not_found_at: str | datetime,
         raise HmapsearchError(f"--not-found-at {iso(nf)!r} is before the previous launch "
                               f"{iso(t.launch)!r}")
     tracks = read_flown(flown, fm)
-    last = max(float(times[-1]) for times, _ in tracks)
+    last = max(float(times[-1]) for times, *_ in tracks)
     if last > nf.timestamp() + 1e-6:
         raise HmapsearchError(f"--not-found-at {iso(nf)!r} is before the end of the flown "
                               f"tracks ({iso(datetime.fromtimestamp(last, nf.tzinfo))})")
     since = (nf - t.launch).total_seconds() / t.step_s  # steps from the old launch
     n = min(math.floor((last - t.launch.timestamp()) / t.step_s) + 1, math.floor(since))
     n = max(n, 0)
-    looks = looks_per_step(tracks, fm, t, n)
+    fleet = old.uavs.fleet()
+    sides = [fleet[u - 1].cells(fm.cell) if u is not None and 1 <= u <= len(fleet) else 1
+             for _, _, u in tracks]  # each track's footprint, by its "uav" number
+    looks = looks_per_step(tracks, fm, t, n, sides)
     te = t.elapsed_steps
     sigma = math.sqrt(t.tau(te, te + n) / n) if n else 0.0
     d = mission.density
@@ -256,4 +269,4 @@ def replan(prev: str | Path, flown: str | Path, not_found_at: str | datetime,
             f"min) would have found the target with probability {100 * flown_p:.1f} % under "
             f"the model; not found by {iso(nf)}")
     return plan_mission(mission.with_launch(nf), fmap=fm, p_launch=p, notes=(note,),
-                        flown=tuple(xy for _, xy in tracks))
+                        flown=tuple(xy for _, xy, _ in tracks))

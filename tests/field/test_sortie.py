@@ -125,3 +125,18 @@ def test_the_mixed_team_example_plans_and_replans(tmp_path):
     assert len(again.flights) == 3 and again.timing.step_s == pytest.approx(2.5)
     assert again.success[-1] > 0 and "re-plan: 3 flown track(s)" in again.notes[0]
     assert math.isfinite(drift_seconds(again.flights, 2.5))
+
+
+@pytest.mark.parametrize(("line", "message"), [
+    ("bank_deg = 0", "uavs.bank_deg must be > 0, got 0"),
+    ("bank_deg = 90", "uavs.bank_deg must be < 90"),
+])
+def test_a_bad_bank_angle_is_one_line_and_exit_2(tmp_path, capsys, line, message):
+    from hmapsearch.cli import main
+
+    path = road_mission(tmp_path, extra=line)
+    out = tmp_path / "out"
+    assert main(["plan", str(path), "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert message in err and len(err.splitlines()) == 1
+    assert not out.exists()

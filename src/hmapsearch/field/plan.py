@@ -130,12 +130,6 @@ def timing(mission: Mission, fm: FieldMap, pace: float = 1.0) -> Timing:
                   kappa=2.0 if mission.target.motion == "road" else 1.0, pace=pace)
 
 
-def move_lengths(paths: np.ndarray) -> np.ndarray:
-    """``(steps - 1, m)`` flight length of each move in footprints (1, or √2 diagonally)."""
-    d = np.abs(np.diff(paths, axis=0)).sum(axis=2)
-    return np.where(d == 2, math.sqrt(2.0), d.astype(np.float64))
-
-
 def spread(p: np.ndarray, fm: FieldMap, mission: Mission, tau: float, steps: float,
            what: str = "the spread") -> np.ndarray:
     """Propagate ``p`` with integrated variance ``tau`` (cells²) over ``steps`` steps, with no

@@ -20,7 +20,8 @@ def test_replaying_the_planned_tracks_gives_the_trials_density(synth_plan):
     # paths reproduces the density the trial had at the same step
     plan, _ = synth_plan
     k = sorted(plan.densities)[2]
-    looks = [np.unique(plan.paths[j], axis=0) for j in range(k)]
+    looks = [np.unique(np.concatenate([f.cells[f.steps == j] for f in plan.flights]), axis=0)
+             for j in range(k)]  # the UAVs that reach a cell at step j look at it
     eps = 1e-3 * plan.fmap.tm.hmap.c
     p, q = replay(plan.p_launch, looks, plan.fmap, plan.mission, plan.timing.sigma, eps)
     np.testing.assert_allclose(p, plan.densities[k], rtol=1e-9, atol=1e-15)
@@ -229,3 +230,21 @@ def test_a_replan_counts_the_whole_target_given_the_flown_tracks(synth_plan, tmp
     for p, s, se in zip(c.predicted, c.simulated, c.stderr, strict=True):
         assert abs(p - s) < 4 * se + 0.01
     assert c.n < 4000  # only the targets the flown tracks did not find
+def test_flown_looks_on_reaching_a_cell_with_the_tracks_footprint():
+    from datetime import UTC, datetime
+    from types import SimpleNamespace
+
+    from hmapsearch.field.reach import looks_per_step
+
+    fm = SimpleNamespace(tm=SimpleNamespace(extent=(0.0, 0.0, 500.0, 500.0)), cell=50.0,
+                         shape=(10, 10))
+    t0 = datetime(2024, 6, 1, 10, tzinfo=UTC)
+    t = SimpleNamespace(start=t0, step_s=2.5)
+    # 6.25 m/s east from x = 125 m in row 5: x = 125 + 15.625 k at step k, in columns
+    # 2, 2, 3, 3, 3, 4, 4, 4, 5: a look on reaching a cell, at steps 0, 2, 5 and 8
+    times = t0.timestamp() + np.array([0.0, 40.0])
+    xy = np.array([[125.0, 275.0], [375.0, 275.0]])
+    looks = looks_per_step([(times, xy, 3)], fm, t, 9, [3])
+    assert [len(c) for c in looks] == [9, 0, 9, 0, 0, 9, 0, 0, 9]
+    assert {tuple(c) for c in looks[0]} == {(r, c) for r in (4, 5, 6) for c in (1, 2, 3)}
+    assert [len(c) for c in looks_per_step([(times, xy, None)], fm, t, 3)] == [1, 0, 1]

@@ -244,7 +244,7 @@ def map_figure(plan, path: str | Path, *, segments=None, table=None) -> Path:
     if plan.flown:
         handles.append(ax.plot([], [], "--", color="0.35", label="flown before")[0])
     home = []
-    for ll in plan.mission.uavs.launch:
+    for ll in plan.mission.uavs.launches:
         c, r = tm.lonlat_to_cell(*ll)
         home.append((c * cell, r * cell))
     colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]

@@ -27,7 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from hmapsearch.field.mission import iso
-from hmapsearch.field.plan import Plan, move_lengths
+from hmapsearch.field.plan import Plan
 from hmapsearch.outputs import atomic_folder, atomic_path, write_text
 
 STATE = "state.npz"
@@ -59,35 +59,42 @@ def turn_steps(cells: np.ndarray) -> np.ndarray:
     return np.unique(np.r_[0, turn, n - 1])
 
 
-def flight_seconds(plan: Plan) -> np.ndarray:
-    """``(steps, m)`` seconds after the search leg's start at which each UAV, flying its route
-    at the mission's speed, reaches the cell of each step (a diagonal move is √2 footprints)."""
-    lengths = move_lengths(plan.paths) * plan.fmap.cell / plan.mission.uavs.speed_ms
-    return np.vstack([np.zeros((1, plan.paths.shape[1])), np.cumsum(lengths, axis=0)])
+def waypoints(plan: Plan, v: int) -> Waypoints:
+    """UAV ``v``'s waypoints (:func:`hmapsearch.field.flight.waypoints_xy`: a multirotor's
+    turn points, a fixed-wing's flyable polygon of its curves), with their flown times."""
+    from hmapsearch.field.flight import waypoints_xy
+    from hmapsearch.field.sortie import arrival_step
+
+    w = waypoints_xy(plan.flights[v])
+    cell = plan.fmap.cell
+    lon, lat = plan.fmap.tm.cell_to_lonlat(w[:, 0] / cell, w[:, 1] / cell)
+    launch = plan.timing.start  # the flown times count from the search leg's start
+    steps = np.array([arrival_step(s, plan.timing.step_s) for s in w[:, 2]], dtype=np.int64)
+    return Waypoints(steps=steps, lonlat=np.c_[lon, lat],
+                     times=[iso(launch + timedelta(seconds=round(float(s), 3)))
+                            for s in w[:, 2]])
 
 
-def waypoints(plan: Plan, v: int, seconds: np.ndarray | None = None) -> Waypoints:
-    """UAV ``v``'s turn points, with their times at the mission's speed."""
-    cells = plan.paths[:, v]
-    ks = turn_steps(cells)
-    lon, lat = plan.fmap.tm.cell_to_lonlat(cells[ks, 1] + 0.5, cells[ks, 0] + 0.5)
-    secs = flight_seconds(plan)[:, v] if seconds is None else seconds[:, v]
-    launch = plan.timing.start
-    return Waypoints(steps=ks, lonlat=np.c_[lon, lat],
-                     times=[iso(launch + timedelta(seconds=round(float(secs[k]), 3)))
-                            for k in ks])
+def step_seconds(plan: Plan) -> np.ndarray:
+    """``(steps, m)`` each UAV's flown time (after the search leg's start) of the cell it holds
+    at each plan step: that of its last arrival by then."""
+    out = np.zeros(plan.paths.shape[:2])
+    for v, f in enumerate(plan.flights):
+        i = np.searchsorted(f.steps, np.arange(plan.paths.shape[0]), side="right") - 1
+        out[:, v] = f.seconds[np.maximum(i, 0)]
+    return out
 
 
 def altitudes(plan: Plan) -> list[float]:
     """Each UAV's altitude above its launch point (its layer)."""
     if plan.sorties:
         return [s.altitude for s in plan.sorties]
-    return [plan.mission.uavs.altitude_m] * plan.paths.shape[1]
+    return [a.altitude_m for a in plan.mission.uavs.fleet()]
 
 
 def homes(plan: Plan) -> list[float | None]:
     """Each launch point's elevation AMSL from the DEM (``None``: no DEM there)."""
-    return [plan.fmap.elevation(ll) for ll in plan.mission.uavs.launch]
+    return [plan.fmap.elevation(ll) for ll in plan.mission.uavs.launches]
 
 
 def altitude_reference(plan: Plan) -> dict:
@@ -106,18 +113,20 @@ def altitude_reference(plan: Plan) -> dict:
 
 
 def write_tracks_geojson(path: Path, plan: Plan, wps: list[Waypoints]) -> Path:
-    """Planned routes (LineStrings with ``times`` per vertex: when the UAV, at the mission's
-    speed, gets there), the sighting, the launches; heights as :func:`altitude_reference`."""
+    """Planned routes (LineStrings with ``times`` per vertex: when the UAV, flying its route
+    at its speed, gets there; ``steps``: the plan's step of that time), the sighting, the
+    launches; heights as :func:`altitude_reference`."""
     m = plan.mission
     ref = altitude_reference(plan)
     feats = []
-    for v, w in enumerate(wps):
+    for v, (a, w) in enumerate(zip(m.uavs.fleet(), wps, strict=False)):  # some UAVs only
         alt = ref["altitude_above_home_m"][v]
         z = alt + (ref["home_amsl_m"][v] if ref["reference"] == "AMSL" else 0.0)
         coords = [[round(float(lo), 8), round(float(la), 8), round(z, 3)] for lo, la in w.lonlat]
         props = {"kind": "uav", "uav": v + 1, "times": w.times, "steps": w.steps.tolist(),
                  "altitude_m": alt, "altitude_reference": ref["reference"],
-                 "speed_ms": m.uavs.speed_ms}
+                 "speed_ms": a.speed_ms, "vehicle": a.vehicle, "footprint_m": a.footprint_m,
+                 "turn_radius_m": round(a.turn_radius, 3)}
         if plan.sorties:
             props["budget"] = plan.sorties[v].as_dict()
         feats.append({"type": "Feature", "properties": props,
@@ -127,7 +136,7 @@ def write_tracks_geojson(path: Path, plan: Plan, wps: list[Waypoints]) -> Path:
                   "properties": {"kind": "sighting", "time": iso(plan.timing.sighting),
                                  "sigma_m": s.sigma_m},
                   "geometry": {"type": "Point", "coordinates": list(s.lonlat)}})
-    for v, ll in enumerate(m.uavs.launch):
+    for v, ll in enumerate(m.uavs.launches):
         feats.append({"type": "Feature", "properties": {"kind": "launch", "uav": v + 1},
                       "geometry": {"type": "Point", "coordinates": list(ll)}})
     return write_text(path, json.dumps({"type": "FeatureCollection", "features": feats}) + "\n")
@@ -145,20 +154,21 @@ def mission_documents(plan: Plan, wps: list[Waypoints]) -> list[dict]:
         return float(lon[0]), float(lat[0])
 
     docs = []
-    for v, (w, ll, h) in enumerate(zip(wps, u.launch, homes(plan), strict=True)):
+    for v, (w, a, h) in enumerate(zip(wps, u.fleet(), homes(plan), strict=True)):
+        ll = a.launch
         s = plan.sorties[v] if plan.sorties else None
         approach = None
         if s is not None and s.approach_xy is not None:
             from hmapsearch.field.budget import APPROACH_ALT_M, LOITER_BANK_DEG, G
 
-            radius = u.speed_ms**2 / (G * math.tan(math.radians(LOITER_BANK_DEG)))
+            radius = a.speed_ms**2 / (G * math.tan(math.radians(LOITER_BANK_DEG)))
             approach = (*lonlat(s.approach_xy), min(APPROACH_ALT_M, s.altitude), radius)
         docs.append(plan_document(
-            [tuple(x) for x in w.lonlat], u.altitude_m if s is None else s.altitude,
-            (ll[0], ll[1], 0.0 if h is None else h), speed=u.speed_ms, firmware=u.firmware,
-            vehicle=u.vehicle, acceptance=round(fm.cell / 2, 2),
+            [tuple(x) for x in w.lonlat], a.altitude_m if s is None else s.altitude,
+            (ll[0], ll[1], 0.0 if h is None else h), speed=a.speed_ms, firmware=a.firmware,
+            vehicle=a.vehicle, acceptance=round(fm.cell / 2, 2),
             hold=0.0 if s is None else s.hold_s,
-            takeoff=None if s is None or u.vehicle != "fixedwing" else lonlat(s.takeoff_xy),
+            takeoff=None if s is None or a.vehicle != "fixedwing" else lonlat(s.takeoff_xy),
             finish=u.finish, approach=approach))
     return docs
 
@@ -272,7 +282,6 @@ def _segments(plan: Plan, replanned_from: str | None):
 def _write_all(plan: Plan, tmp: Path, out: Path, replanned_from: str | None) -> list[str]:
     """Write the plan's files into ``tmp`` (to be moved to ``out``); their names in order."""
     from hmapsearch.export.kml import Route, write_kml
-    from hmapsearch.export.qgc import plan_document, write_plan_file
     from hmapsearch.field.figures import success_figure
     from hmapsearch.field.mapfig import map_figure
     from hmapsearch.field.planpage import write_plan_page
@@ -280,8 +289,8 @@ def _write_all(plan: Plan, tmp: Path, out: Path, replanned_from: str | None) -> 
     from hmapsearch.terrain.io import write_geotiff, write_netcdf
 
     m, t, fm = plan.mission, plan.timing, plan.fmap
-    secs = flight_seconds(plan)
-    wps = [waypoints(plan, v, secs) for v in range(plan.paths.shape[1])]
+    fleet = m.uavs.fleet()
+    wps = [waypoints(plan, v) for v in range(len(fleet))]
     written = [write_tracks_geojson(tmp / "tracks.geojson", plan, wps)]
     ref = altitude_reference(plan)
     amsl = ref["reference"] == "AMSL"
@@ -289,7 +298,7 @@ def _write_all(plan: Plan, tmp: Path, out: Path, replanned_from: str | None) -> 
                     altitude=alt + (ref["home_amsl_m"][v] if amsl else 0.0))
               for v, (w, alt) in enumerate(zip(wps, ref["altitude_above_home_m"], strict=True))]
     written.append(write_kml(tmp / "tracks.kml", m.name, routes, m.sighting.lonlat,
-                             iso(t.sighting), m.uavs.launch,
+                             iso(t.sighting), m.uavs.launches,
                              altitude_mode="absolute" if amsl else "relativeToGround"))
     written += write_missions(plan, tmp, wps)
     written.append(write_success_csv(tmp / "success.csv", plan))
@@ -305,7 +314,7 @@ def _write_all(plan: Plan, tmp: Path, out: Path, replanned_from: str | None) -> 
     seg, table = _segments(plan, replanned_from)
     written.append(write_segments_csv(tmp / "segments.csv", table))
     written.append(map_figure(plan, tmp / "map.png", segments=seg, table=table))
-    written.append(write_plan_page(tmp / "plan.html", plan, secs, seg, table))
+    written.append(write_plan_page(tmp / "plan.html", plan, step_seconds(plan), seg, table))
     with atomic_path(tmp / STATE) as st, st.open("wb") as fh:
         np.savez_compressed(fh, p_launch=plan.p_launch, hmap=fm.tm.hmap.values)
     written.append(tmp / STATE)

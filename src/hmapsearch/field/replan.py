@@ -131,7 +131,9 @@ def read_flown(path: str | Path, fm: FieldMap) -> list[tuple[np.ndarray, np.ndar
         if np.any(np.diff(t) < 0):
             raise HmapsearchError(f"--flown: track {len(out) + 1}: the times go backwards")
         x, y = to_grid.transform(coords[:, 0], coords[:, 1])
-        out.append((t, np.c_[x, y]))
+        uav = (f.get("properties") or {}).get("uav")
+        uav = uav if isinstance(uav, int) and not isinstance(uav, bool) else None
+        out.append((t, np.c_[x, y], uav))
     if not out:
         raise HmapsearchError(f"--flown {str(path)!r}: no LineString track in the file")
     return out
@@ -211,14 +213,17 @@ def replan(prev: str | Path, flown: str | Path, not_found_at: str | datetime,
         raise HmapsearchError(f"--not-found-at {iso(nf)!r} is before the previous launch "
                               f"{iso(t.launch)!r}")
     tracks = read_flown(flown, fm)
-    last = max(float(times[-1]) for times, _ in tracks)
+    last = max(float(times[-1]) for times, *_ in tracks)
     if last > nf.timestamp() + 1e-6:
         raise HmapsearchError(f"--not-found-at {iso(nf)!r} is before the end of the flown "
                               f"tracks ({iso(datetime.fromtimestamp(last, nf.tzinfo))})")
     since = (nf - t.start).total_seconds() / t.step_s  # steps from the old search's start
     n = min(math.floor((last - t.start.timestamp()) / t.step_s) + 1, math.floor(since))
     n = max(n, 0)
-    looks = looks_per_step(tracks, fm, t, n)
+    fleet = old.uavs.fleet()
+    sides = [fleet[u - 1].cells(fm.cell) if u is not None and 1 <= u <= len(fleet) else 1
+             for _, _, u in tracks]  # each track's footprint, by its "uav" number
+    looks = looks_per_step(tracks, fm, t, n, sides)
     te = t.elapsed_steps
     sigma = math.sqrt(t.tau(te, te + n) / n) if n else 0.0
     d = mission.density
@@ -234,4 +239,4 @@ def replan(prev: str | Path, flown: str | Path, not_found_at: str | datetime,
             f"min) would have found the target with probability {100 * flown_p:.1f} % under "
             f"the model; not found by {iso(nf)}")
     return plan_mission(mission.with_launch(nf), fmap=fm, p_launch=p, notes=(note,),
-                        flown=tuple(xy for _, xy in tracks), history=tracks)
+                        flown=tuple(xy for _, xy, _ in tracks), history=tracks)

@@ -45,6 +45,7 @@ from hmapsearch.field.team import (
     Aircraft,
     bank,
     check_reserve,
+    check_team,
     fleet,
     lonlat,
 )
@@ -76,10 +77,6 @@ def _str(value: Any, name: str, *, optional: bool = False) -> None:
     raise HmapsearchError(f"{name} must be a non-empty string, got {value!r}")
 
 
-def _lonlat(value: Any, name: str) -> tuple[float, float]:
-    return lonlat(value, name)
-
-
 # ---------------------------------------------------------------------------- sections
 @dataclass(frozen=True, kw_only=True, slots=True)
 class SightingConfig:
@@ -98,7 +95,7 @@ class SightingConfig:
     sigma_m: float = _f(30.0, unit="m", eq="§3: sigma0")
 
     def __post_init__(self) -> None:
-        _set(self, "lonlat", _lonlat(self.lonlat, "sighting.lonlat"))
+        _set(self, "lonlat", lonlat(self.lonlat, "sighting.lonlat"))
         if (self.time is None) == (self.minutes_ago is None):
             raise HmapsearchError("sighting: give one of time or minutes_ago, got "
                                   f"time = {self.time!r}, minutes_ago = {self.minutes_ago!r}")
@@ -177,7 +174,7 @@ class MapSpec:
             if self.origin_lonlat is None:
                 raise HmapsearchError("map.origin_lonlat is required with map.scenario: the "
                                       "[lon, lat] of the map's south-west corner")
-            _set(self, "origin_lonlat", _lonlat(self.origin_lonlat, "map.origin_lonlat"))
+            _set(self, "origin_lonlat", lonlat(self.origin_lonlat, "map.origin_lonlat"))
 
 
 @dataclass(frozen=True, kw_only=True, slots=True)
@@ -234,29 +231,7 @@ class UavsConfig:
     aircraft: tuple[dict, ...] = _f((), eq="§6: one cell = the smallest footprint")
 
     def __post_init__(self) -> None:
-        from hmapsearch.field.team import check_entry
-
-        if not isinstance(self.aircraft, (list, tuple)):
-            raise HmapsearchError(f"uavs.aircraft must be [[uavs.aircraft]] tables, got "
-                                  f"{self.aircraft!r}")
-        _set(self, "aircraft", tuple(check_entry(e, i) for i, e in enumerate(self.aircraft)))
-        if self.aircraft and self.launch:
-            raise HmapsearchError("uavs.launch and [[uavs.aircraft]] both given: with aircraft "
-                                  "entries each gives its own launch")
-        if self.aircraft:
-            if len(self.aircraft) > 64:
-                raise HmapsearchError(f"uavs.aircraft lists {len(self.aircraft)} aircraft; at "
-                                      "most 64")
-        elif isinstance(self.launch, (list, tuple)) and not self.launch:
-            raise HmapsearchError("uavs.launch is required: [[lon, lat], ...] per UAV (or "
-                                  "[[uavs.aircraft]] entries, each with its launch)")
-        elif not isinstance(self.launch, (list, tuple)):
-            raise HmapsearchError(f"uavs.launch must list [lon, lat] per UAV, got "
-                                  f"{self.launch!r}")
-        elif len(self.launch) > 64:
-            raise HmapsearchError(f"uavs.launch lists {len(self.launch)} UAVs; at most 64")
-        _set(self, "launch", tuple(_lonlat(p, f"uavs.launch[{i}]")
-                                   for i, p in enumerate(self.launch)))
+        check_team(self)
         number(self.speed_ms, "uavs.speed_ms", lo=0, lo_open=True, hi=300)
         number(self.altitude_m, "uavs.altitude_m", lo=0, lo_open=True, hi=10_000)
         if (self.footprint_m is None) == (self.fov_deg is None):

@@ -71,7 +71,7 @@ from hmapsearch.field.geomap import FieldMap, field_map
 from hmapsearch.field.looks import sighting_density, spread, success_curve
 from hmapsearch.field.mission import Mission, iso
 from hmapsearch.field.sortie import Sortie as FlownSortie
-from hmapsearch.field.sortie import fly, team_notes
+from hmapsearch.field.sortie import fly, look_paths, team_notes
 from hmapsearch.guards import check_work, format_duration
 from hmapsearch.sim import TrialSetup
 from hmapsearch.vehicle import heading_towards
@@ -203,8 +203,9 @@ class Plan:
             conditional on the map).
         walkers: Walkers of the whole-target forecast (0: none).
         q_map: The diffusion's ``q`` (on the map, renormalised): the planner's own figure.
-        walk_paths, walk_timing, lead: A re-plan's walkers' looks (the ``lead`` flown steps,
-            then ``paths``) and their clock (:func:`hmapsearch.field.reach.history_paths`).
+        walk_paths, walk_timing, lead: The walkers' looks (a re-plan's: the ``lead`` flown
+            steps first; each step the cells its arrivals look at) and their clock
+            (:func:`hmapsearch.field.reach.history_paths`).
         sorties: Each UAV's sortie from take-off to landing: layer, budget, 3-D track.
         flights: Each UAV's route as flown (:class:`hmapsearch.field.flight.Flight`): its
             cells, headings, flown times (from the search leg's start) and plan steps.
@@ -344,8 +345,11 @@ def plan_mission(mission: Mission, *, fmap: FieldMap | None = None,
     if whole:  # the whole target's forecast, from the sighting
         from hmapsearch.field.reach import whole_target
 
-        q, rest, walkers, walk, flown_note = whole_target(mission, fm, t, paths, history)
+        looks = look_paths(fl.flights, [a.cells(fm.cell) for a in mission.uavs.fleet()],
+                           t.steps)
+        q, rest, walkers, walk, flown_note = whole_target(mission, fm, t, looks, history)
         notes = (*notes, *flown_note)
+        walk = walk if walk[0] is not None else (looks, t, 0)
     return Plan(mission=mission, fmap=fm, timing=t, paths=paths, q=q,
                 success=success_curve(q), densities=dict(fl.kept),
                 p_launch=p0, seconds=time.perf_counter() - t0,

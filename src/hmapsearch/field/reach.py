@@ -275,7 +275,8 @@ def reach_note(mission, fm, t, whole: bool) -> str | None:
 def whole_target(mission, fm, t, paths: np.ndarray, history=None):
     """The whole target's ``(q, rest, walkers, (walk paths, their timing, lead), notes)`` for
     the sortie ``paths`` of timing ``t``; a re-plan's ``history`` (its flown tracks) first."""
-    tw, allp, lead = (t, paths, 0) if history is None else history_paths(history, fm, t, paths)
+    tw, allp, lead = (t, paths, 0) if history is None else history_paths(
+        history, fm, t, paths, track_sides(mission, fm, history))
     fc = forecast(mission, fm, tw, allp, lead=lead)
     if history is None:
         return fc.q, fc.rest, fc.walkers, (None, None, 0), ()
@@ -284,12 +285,22 @@ def whole_target(mission, fm, t, paths: np.ndarray, history=None):
     return fc.q, fc.rest, fc.walkers, (allp, tw, lead), (note,)
 
 
-def history_paths(tracks, fm, t, paths: np.ndarray):
+def track_sides(mission, fm, tracks) -> list[int]:
+    """Each flown track's footprint side in cells, by its ``uav`` number (1: none given)."""
+    fleet = mission.uavs.fleet()
+    out = []
+    for tr in tracks:
+        u = tr[2] if len(tr) > 2 else None
+        out.append(fleet[u - 1].cells(fm.cell) if u is not None and 1 <= u <= len(fleet) else 1)
+    return out
+
+
+def history_paths(tracks, fm, t, paths: np.ndarray, sides: list[int] | None = None):
     """The flown ``tracks`` (``(times, xy)`` of :func:`hmapsearch.field.replan.read_flown`)
     as looks before the sortie ``paths`` of timing ``t``, on the sortie's own step grid:
     ``(timing, all_paths, lead)``, the timing's launch moved back ``lead`` steps to the first
     flown step (not before the sighting), each flown step's cells padded with cells off the
-    map (which cover nothing)."""
+    map (which cover nothing); ``sides``: each track's footprint in cells."""
     import dataclasses
     from datetime import timedelta
 
@@ -297,7 +308,7 @@ def history_paths(tracks, fm, t, paths: np.ndarray):
     lead = math.ceil((t.start.timestamp() - first) / t.step_s - 1e-9)
     lead = max(min(lead, math.floor(t.elapsed_steps + 1e-9)), 0)
     tw = dataclasses.replace(t, launch=t.launch - timedelta(seconds=lead * t.step_s))
-    looks = looks_per_step(tracks, fm, tw, lead)
+    looks = looks_per_step(tracks, fm, tw, lead, sides)
     width = max([paths.shape[1], *(len(c) for c in looks)])
     out = np.full((lead + paths.shape[0], width, 2), -(10**6), dtype=np.int64)
     out[lead:, :paths.shape[1]] = paths

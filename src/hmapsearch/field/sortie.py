@@ -223,3 +223,20 @@ def team_notes(mission, fm) -> tuple[str, ...]:
                        f"counted as {n} x {n} cells of {fm.cell:.4g} m (the largest odd square "
                        "it holds whole); the rest of it is not claimed as looked at")
     return tuple(out)
+
+
+def look_paths(flights, sides, steps: int) -> np.ndarray:
+    """``(steps, width, 2)`` the cells the arrivals of each step look at (each aircraft's
+    footprint of ``sides[v]`` cells about the cell it reaches), padded with cells off the map
+    (which cover nothing): the plan's own looks, for the walkers of the whole target."""
+    per = [[] for _ in range(steps)]
+    for f, side in zip(flights, sides, strict=True):
+        h = side // 2
+        for (r, c), k in zip(f.cells, f.steps, strict=True):
+            if k < steps:
+                per[k] += [(r + i, c + j) for i in range(-h, h + 1) for j in range(-h, h + 1)]
+    out = np.full((steps, max(1, *(len(c) for c in per)), 2), -(10**6), dtype=np.int64)
+    for k, c in enumerate(per):
+        if c:
+            out[k, :len(c)] = c
+    return out

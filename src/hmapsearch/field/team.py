@@ -191,3 +191,29 @@ def check_reserve(u: Any) -> None:
         if u.reserve_pct >= 100:
             raise HmapsearchError(f"uavs.reserve_pct must be < 100, got "
                                   f"{u.reserve_pct!r}")
+
+
+def check_team(u: Any) -> None:
+    """``uavs.launch`` or ``[[uavs.aircraft]]`` (one of them, at most 64 UAVs), each entry
+    checked; the launch points set as ``(lon, lat)`` tuples."""
+    if not isinstance(u.aircraft, (list, tuple)):
+        raise HmapsearchError(f"uavs.aircraft must be [[uavs.aircraft]] tables, got "
+                              f"{u.aircraft!r}")
+    object.__setattr__(u, "aircraft", tuple(check_entry(e, i) for i, e in enumerate(u.aircraft)))
+    if u.aircraft and u.launch:
+        raise HmapsearchError("uavs.launch and [[uavs.aircraft]] both given: with aircraft "
+                              "entries each gives its own launch")
+    if u.aircraft:
+        if len(u.aircraft) > 64:
+            raise HmapsearchError(f"uavs.aircraft lists {len(u.aircraft)} aircraft; at "
+                                  "most 64")
+    elif isinstance(u.launch, (list, tuple)) and not u.launch:
+        raise HmapsearchError("uavs.launch is required: [[lon, lat], ...] per UAV (or "
+                              "[[uavs.aircraft]] entries, each with its launch)")
+    elif not isinstance(u.launch, (list, tuple)):
+        raise HmapsearchError(f"uavs.launch must list [lon, lat] per UAV, got "
+                              f"{u.launch!r}")
+    elif len(u.launch) > 64:
+        raise HmapsearchError(f"uavs.launch lists {len(u.launch)} UAVs; at most 64")
+    object.__setattr__(u, "launch", tuple(lonlat(p, f"uavs.launch[{i}]")
+                                             for i, p in enumerate(u.launch)))

@@ -194,16 +194,17 @@ def test_the_shipped_fixed_wing_example_fits_its_endurance_and_passes_the_plan_c
 def test_the_success_curve_is_that_of_the_search_leg_flown(tmp_path):
     """The planned routes are the routes flown (cut to fit) and the curve is theirs: one
     value per step of the leg; the leg's budget fits the endurance with the way home."""
-    from hmapsearch.field.budget import cell_xy, geometry, search_seconds, worst_total
+    from hmapsearch.field.budget import cell_xy, geometry, overshoots
 
     m = load_mission(road_mission(tmp_path))
     plan = plan_mission(m)
     t = plan.timing
     assert plan.paths.shape[0] == t.steps == len(plan.success) == len(plan.q)
-    xys = [cell_xy(plan.paths[:, v], plan.fmap.cell) for v in range(plan.paths.shape[1])]
-    secs = search_seconds(plan.paths, plan.fmap.cell, m.uavs.speed_ms)
-    assert worst_total(geometry(m, plan.fmap), xys, secs, t.takeoff_s) <= 4 * 60
+    # each UAV's flown times (at its speed, a diagonal 1.41 cells) fit with the way home
+    xys = [cell_xy(f.cells, plan.fmap.cell) for f in plan.flights]
+    secs = [f.seconds for f in plan.flights]
+    assert (overshoots(geometry(m, plan.fmap), xys, secs, t.takeoff_s) <= 1e-6).all()
     # the reserve (48 s) and the take-off are not searched: fewer steps than 4 min of them
     assert t.steps * t.step_s <= 4 * 60 - 48 - t.takeoff_s
     s = plan.sorties[0]
-    assert s.search_s == pytest.approx(secs[-1, 0]) and s.total_s <= 4 * 60
+    assert s.search_s == pytest.approx(secs[0][-1]) and s.total_s <= 4 * 60

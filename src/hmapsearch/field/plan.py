@@ -28,7 +28,7 @@ home (:mod:`hmapsearch.field.budget`); step 0 is when every UAV can be at its fi
 (``Timing.takeoff_s`` after the launch). The planners plan one search leg of ``steps`` for the
 whole team; each UAV's own part of it (its flown time, at its own speed, to its own
 endurance) is cut until take-off + search + its way home + the reserve fits its endurance in
-any altitude layer (cut by its overshoot, lengthened by half its slack, until within 3 steps):
+any altitude layer (cut by twice its overshoot, lengthened by half its slack, until within 3 steps):
 the routes planned are the routes flown, and the success curve is theirs. The leg's steps are
 those of the UAV that may search longest; the others stop where their own cut ends.
 
@@ -81,7 +81,7 @@ MAX_RECORD_BYTES = 2 * 1024**3
 #: A static target (speed 0) still gets this diffusion (cells per sqrt(step)), as σ must be > 0.
 SIGMA_FLOOR = 1e-6
 #: Plans made at most to fit the search leg to the endurance.
-CUT_ROUNDS = 8
+CUT_ROUNDS = 10
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -394,7 +394,7 @@ def _round(mission: Mission, fm: FieldMap, g, limits: np.ndarray, seen: np.ndarr
 
 def _fit(mission: Mission, fm: FieldMap, g, seen, p_launch) -> _Round:
     """The longest search legs (of the plans tried) that fit each UAV's endurance with the
-    take-off, its way home and the reserve (see the module docstring): each UAV's cut by its
+    take-off, its way home and the reserve (see the module docstring): each UAV's cut by twice its
     overshoot, lengthened by half its slack, until every one is within 3 steps."""
     t0 = search_start(g)
     limits = np.array([e - g.reserve_s - t0 for e in g.endurances])
@@ -410,10 +410,11 @@ def _fit(mission: Mission, fm: FieldMap, g, seen, p_launch) -> _Round:
             best = r
         if fits and (-r.over < 3.0 * step).all():
             break
-        # cut by the overshoot (at most by half: the way home shrinks with the leg), or
-        # lengthen by half the slack
-        limits = np.where(r.over > 1e-6, np.maximum(limits - r.over - step, limits / 2.0),
-                          limits - r.over / 2.0)
+        # cut each UAV over by twice its overshoot (at most by half: a shorter leg can end
+        # farther from home); only when all fit, lengthen each by half its slack
+        limits = (limits - r.over / 2.0 if fits else
+                  np.where(r.over > 1e-6, np.maximum(limits - 2.0 * r.over - step, limits / 2.0),
+                           limits))
     if best is None:
         over = "" if r is None else f" ({float(r.over.max()):.0f} s over after {CUT_ROUNDS} plans)"
         raise HmapsearchError(

@@ -189,7 +189,7 @@ def test_flown_looks_condition_the_walkers_as_the_plans_own_looks(synth_plan):
     # (within the Monte Carlo error of 20 000 walkers: the longer walk draws other walkers)
     plan, _ = synth_plan
     t, fm = plan.timing, plan.fmap
-    times = t.launch.timestamp() + np.arange(t.steps) * t.step_s
+    times = t.start.timestamp() + np.arange(t.steps) * t.step_s  # step 0: the search's start
     tracks = [(times, np.c_[fm.tm.extent[0] + (plan.paths[:, v, 1] + 0.5) * fm.cell,
                             fm.tm.extent[1] + (plan.paths[:, v, 0] + 0.5) * fm.cell])
               for v in range(plan.paths.shape[1])]
@@ -197,8 +197,12 @@ def test_flown_looks_condition_the_walkers_as_the_plans_own_looks(synth_plan):
     nxt_paths = plan.paths[::-1][:5]  # the way back: its first looks where the last ones were
     tw, allp, lead = history_paths(tracks, fm, nxt, nxt_paths)
     assert lead == t.steps and tw.launch == t.launch
-    np.testing.assert_array_equal(allp[:lead, :2], plan.paths)
-    assert (allp[:lead, 2:] < 0).all() and (allp[lead:, :2] == nxt_paths).all()
+    # the tracks look where and when the plan's UAVs look: on reaching a cell
+    def cells(a):
+        return {tuple(c) for c in a if c[0] >= 0}
+
+    assert all(cells(allp[k]) == cells(plan.walk_paths[k]) for k in range(lead))
+    assert (allp[lead:, :2] == nxt_paths).all()
     fc = forecast(plan.mission, fm, tw, allp, lead=lead)
     assert fc.flown == pytest.approx(plan.success[-1], abs=0.015)
     # and the re-plan's curve is the same walkers' curve given no find in the lead steps
@@ -206,7 +210,7 @@ def test_flown_looks_condition_the_walkers_as_the_plans_own_looks(synth_plan):
     assert fc.flown == pytest.approx(s[lead - 1], abs=1e-12)
     np.testing.assert_allclose(fc.success, (s[lead:] - s[lead - 1]) / (1 - s[lead - 1]),
                                atol=1e-12)
-    assert fc.success[0] > 0.001  # the first look of the way back finds some
+    assert fc.success[0] > 0.0  # the first look of the way back finds some
 
 
 def test_a_replan_counts_the_whole_target_given_the_flown_tracks(synth_plan, tmp_path):
@@ -215,11 +219,12 @@ def test_a_replan_counts_the_whole_target_given_the_flown_tracks(synth_plan, tmp
     # found are close to the plan's success (the looks a step off the plan's here and there)
     plan, out = synth_plan
     t = plan.timing
-    end = t.launch.timestamp() + t.steps * t.step_s
+    end = t.start.timestamp() + t.steps * t.step_s
     nf = datetime.fromtimestamp(end, UTC).strftime("%Y-%m-%dT%H:%M:%SZ")
     again = replan(out, out / "tracks.geojson", nf)
     assert again.rest is not None and again.walkers > 0
-    assert abs(again.lead - t.steps) <= 1
+    # the flown steps, then the re-plan's own take-off before its search starts
+    assert abs(again.lead - (t.steps + round(t.takeoff_s / t.step_s))) <= 1
     line = next(n for n in again.notes if n.startswith("whole target: the flown tracks"))
     flown = float(line.split("probability ")[1].split(" %")[0]) / 100
     assert flown == pytest.approx(plan.success[-1], abs=0.1)

@@ -23,7 +23,8 @@ def _team(tmp_path):
     # two multirotors on the road: 10 m/s with a 25 m footprint, 5 m/s with a 75 m one
     launch = f"[{ROAD_W - 0.001}, {ROAD_LAT}]"
     uavs = (f"[[uavs.aircraft]]\nlaunch = {launch}\n"
-            f"[[uavs.aircraft]]\nlaunch = {launch}\nspeed_ms = 5\nfootprint_m = 75\n")
+            f"[[uavs.aircraft]]\nlaunch = [{ROAD_W - 0.0005}, {ROAD_LAT}]\nspeed_ms = 5\n"
+            "footprint_m = 75\n")  # launch points 27 m apart: the separation holds
     text = road_mission(tmp_path).read_text().replace(f"launch = [{launch}]\n", "")
     path = tmp_path / "mission.toml"
     path.write_text(text + "\n" + uavs, encoding="utf-8")
@@ -47,10 +48,10 @@ def test_a_slower_uav_reaches_its_cells_on_its_own_clock(tmp_path):
     for v, f in enumerate(plan.flights):
         for c, k in zip(f.cells, f.steps, strict=True):
             assert tuple(plan.paths[k, v]) == tuple(c)
-    # at the launch both look: the 75 m footprint at 3 x 3 cells of 25 m around its cell
+    # at the launch both look (the diffusion's own q): the 75 m footprint at 3 x 3 cells of 25 m
     r, c = plan.flights[1].cells[0]
     p = plan.p_launch
-    assert plan.q[0] == pytest.approx(min(p[r - 1:r + 2, c - 1:c + 2].sum(), 1.0), rel=1e-9)
+    assert plan.q_map[0] == pytest.approx(min(p[r - 1:r + 2, c - 1:c + 2].sum(), 1.0), rel=1e-9)
     assert "team: UAV 1 multirotor" in summary(plan)
 
 

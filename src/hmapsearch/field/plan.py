@@ -341,15 +341,14 @@ def plan_mission(mission: Mission, *, fmap: FieldMap | None = None,
     from hmapsearch.field.reach import reach_note
 
     note = reach_note(mission, fm, t, whole)
-    q, rest, walkers, walk = fl.q, None, 0, (None, None, 0)
+    looks = look_paths(fl.flights, [a.cells(fm.cell) for a in mission.uavs.fleet()], t.steps)
+    q, rest, walkers, walk = fl.q, None, 0, (looks, t, 0)
     if whole:  # the whole target's forecast, from the sighting
         from hmapsearch.field.reach import whole_target
 
-        looks = look_paths(fl.flights, [a.cells(fm.cell) for a in mission.uavs.fleet()],
-                           t.steps)
-        q, rest, walkers, walk, flown_note = whole_target(mission, fm, t, looks, history)
+        q, rest, walkers, w, flown_note = whole_target(mission, fm, t, looks, history)
         notes = (*notes, *flown_note)
-        walk = walk if walk[0] is not None else (looks, t, 0)
+        walk = w if w[0] is not None else walk
     return Plan(mission=mission, fmap=fm, timing=t, paths=paths, q=q,
                 success=success_curve(q), densities=dict(fl.kept),
                 p_launch=p0, seconds=time.perf_counter() - t0,

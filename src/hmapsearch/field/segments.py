@@ -267,9 +267,13 @@ def split_success(plan, labels: np.ndarray, parts: int) -> tuple[np.ndarray, np.
                "give fewer segments (segments.size_m larger)")
     pos = np.zeros(parts)
     alive = 1.0
+    looks = plan.paths if plan.walk_paths is None else plan.walk_paths[plan.lead:]
+    ny, nx = h.shape
     for k in range(plan.paths.shape[0]):
-        r, c = plan.paths[k, :, 0], plan.paths[k, :, 1]
-        cells = np.unique(np.c_[r, c], axis=0)
+        # the cells the plan looks at in step k (its arrivals' footprints, on the map)
+        cells = looks[k][(looks[k, :, 0] >= 0) & (looks[k, :, 0] < ny)
+                         & (looks[k, :, 1] >= 0) & (looks[k, :, 1] < nx)]
+        cells = np.unique(cells.reshape(-1, 2), axis=0)
         r, c = cells[:, 0], cells[:, 1]
         total = u.sum()
         with np.errstate(under="ignore"):

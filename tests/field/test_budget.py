@@ -21,8 +21,9 @@ def _geometry(vehicle="multirotor", finish="rtl", launch=((0.0, 0.0),), alts=(50
               first=None, heading=((0.0, 1.0),)):
     launch = np.array(launch, dtype=float)
     return Geometry(launch=launch, first=launch if first is None else np.array(first, float),
-                    heading=np.array(heading, float), speed=10.0, vehicle=vehicle,
-                    finish=finish, altitudes=tuple(alts), reserve_s=120.0, endurance_s=600.0)
+                    heading=np.array(heading, float), speeds=(10.0,) * len(launch),
+                    vehicles=(vehicle,) * len(launch), finish=finish, altitudes=tuple(alts),
+                    reserve_s=120.0, endurances=(600.0,) * len(launch))
 
 
 def test_a_multirotor_sortie_by_hand():
@@ -91,7 +92,7 @@ def _crossing_team():
     g = _geometry(alts=(50.0, 55.0), launch=((-500.0, 0.0), (0.0, -500.0)),
                   heading=((1.0, 0.0), (0.0, 1.0)))
     xys = [np.array([[-500.0, 0.0], [500.0, 0.0]]), np.array([[0.0, -500.0], [0.0, 500.0]])]
-    secs = np.array([[0.0, 0.0], [100.0, 100.0]])
+    secs = list(np.array([[0.0, 0.0], [100.0, 100.0]]).T)  # each UAV's flown times
     return g, xys, secs, search_start(g)
 
 
@@ -119,8 +120,8 @@ def test_a_conflict_is_resolved_by_another_layer_order():
     t0 = search_start(g)
     assert t0 == 24.0
     xys = [np.array([[-120.0, 0.0], [2000.0, 0.0]]), np.array([[0.0, 0.0], [10.0, 0.0]])]
-    secs = np.array([[0.0, 0.0], [212.0, 1.0]])
-    first = [sortie(g, 0, 0, xys[0], secs[:, 0], t0), sortie(g, 1, 1, xys[1], secs[:, 1], t0)]
+    secs = list(np.array([[0.0, 0.0], [212.0, 1.0]]).T)
+    first = [sortie(g, 0, 0, xys[0], secs[0], t0), sortie(g, 1, 1, xys[1], secs[1], t0)]
     c = conflicts(first, 10.0)
     assert len(c) == 1 and c[0].distance == pytest.approx(0.0, abs=1e-6)
     assert c[0].t == pytest.approx(36.0)

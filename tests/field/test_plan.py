@@ -85,8 +85,9 @@ def test_success_is_the_bayes_probability_for_a_static_target(tmp_path):
         looks = np.zeros(p0.shape)
         expected = []
         for k in range(plan.paths.shape[0]):
-            for r, c in plan.paths[k]:
-                looks[r, c] += 1
+            for f in plan.flights:  # a UAV looks when it reaches a cell, on the flown clock
+                for r, c in f.cells[f.steps == k]:
+                    looks[r, c] += 1
             expected.append((p0 * (1.0 - (1.0 - pd) ** looks)).sum())
         # the success is the whole target's forecast from 20 000 walkers drawn from the
         # sighting's Gaussian (standard error at most 0.0035), the prior here that Gaussian
@@ -193,16 +194,17 @@ def test_the_shipped_fixed_wing_example_fits_its_endurance_and_passes_the_plan_c
 def test_the_success_curve_is_that_of_the_search_leg_flown(tmp_path):
     """The planned routes are the routes flown (cut to fit) and the curve is theirs: one
     value per step of the leg; the leg's budget fits the endurance with the way home."""
-    from hmapsearch.field.budget import cell_xy, geometry, search_seconds, worst_total
+    from hmapsearch.field.budget import cell_xy, geometry, overshoots
 
     m = load_mission(road_mission(tmp_path))
     plan = plan_mission(m)
     t = plan.timing
     assert plan.paths.shape[0] == t.steps == len(plan.success) == len(plan.q)
-    xys = [cell_xy(plan.paths[:, v], plan.fmap.cell) for v in range(plan.paths.shape[1])]
-    secs = search_seconds(plan.paths, plan.fmap.cell, m.uavs.speed_ms)
-    assert worst_total(geometry(m, plan.fmap), xys, secs, t.takeoff_s) <= 4 * 60
+    # each UAV's flown times (at its speed, a diagonal 1.41 cells) fit with the way home
+    xys = [cell_xy(f.cells, plan.fmap.cell) for f in plan.flights]
+    secs = [f.seconds for f in plan.flights]
+    assert (overshoots(geometry(m, plan.fmap), xys, secs, t.takeoff_s) <= 1e-6).all()
     # the reserve (48 s) and the take-off are not searched: fewer steps than 4 min of them
     assert t.steps * t.step_s <= 4 * 60 - 48 - t.takeoff_s
     s = plan.sorties[0]
-    assert s.search_s == pytest.approx(secs[-1, 0]) and s.total_s <= 4 * 60
+    assert s.search_s == pytest.approx(secs[0][-1]) and s.total_s <= 4 * 60

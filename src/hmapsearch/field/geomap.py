@@ -98,17 +98,17 @@ def reach_box(mission: Mission) -> tuple[float, float, float, float]:
     seen, launch = mission.times()
     u = mission.uavs
     r = (mission.target.speed_kmh[1] / 3.6 * ((launch - seen).total_seconds()
-                                             + u.endurance_min * 60.0)
+                                             + max(a.endurance_min for a in u.fleet()) * 60.0)
          + 3.0 * mission.sighting.sigma_m + u.footprint) * 1.02
     lon, lat = mission.sighting.lonlat
     dlat = r / 110_540.0
     dlon = r / (111_320.0 * max(math.cos(math.radians(lat)), 1e-6))
     pad_lat = u.footprint / 110_540.0
     pad_lon = u.footprint / (111_320.0 * max(math.cos(math.radians(lat)), 1e-6))
-    lons = [lon - dlon, lon + dlon, *(p[0] - pad_lon for p in u.launch),
-            *(p[0] + pad_lon for p in u.launch)]
-    lats = [lat - dlat, lat + dlat, *(p[1] - pad_lat for p in u.launch),
-            *(p[1] + pad_lat for p in u.launch)]
+    lons = [lon - dlon, lon + dlon, *(p[0] - pad_lon for p in u.launches),
+            *(p[0] + pad_lon for p in u.launches)]
+    lats = [lat - dlat, lat + dlat, *(p[1] - pad_lat for p in u.launches),
+            *(p[1] + pad_lat for p in u.launches)]
     return (max(min(lons), -180.0), max(min(lats), -90.0), min(max(lons), 180.0),
             min(max(lats), 90.0))
 

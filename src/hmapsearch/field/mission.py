@@ -31,20 +31,29 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import MISSING, dataclass, field
-from datetime import UTC, datetime, timedelta
+from datetime import datetime, timedelta
 from pathlib import Path
 from typing import Any
 
 from hmapsearch.errors import HmapsearchError
+from hmapsearch.field.clock import iso, parse_time
 from hmapsearch.field.rings import check_rings
 from hmapsearch.field.segspec import SegmentsSpec
+from hmapsearch.field.team import (
+    FIRMWARE,
+    VEHICLES,
+    Aircraft,
+    bank,
+    check_reserve,
+    check_team,
+    fleet,
+    lonlat,
+)
 from hmapsearch.names import clean_text
 from hmapsearch.sections import PlannerConfig
 from hmapsearch.validate import choice, load_toml, number, pair, plain, top_level
 
 MOTIONS = ("random-heading", "road")
-FIRMWARE = ("px4", "ardupilot")
-VEHICLES = ("multirotor", "fixedwing")
 FINISH = ("rtl", "land")
 #: The reserve when neither ``uavs.reserve_min`` nor ``uavs.reserve_pct`` is given (%).
 DEFAULT_RESERVE_PCT = 20.0
@@ -68,35 +77,6 @@ def _str(value: Any, name: str, *, optional: bool = False) -> None:
     raise HmapsearchError(f"{name} must be a non-empty string, got {value!r}")
 
 
-def _lonlat(value: Any, name: str) -> tuple[float, float]:
-    lon, lat = pair(value, name)
-    if not (-180.0 <= lon <= 180.0 and -90.0 <= lat <= 90.0):
-        raise HmapsearchError(f"{name} must be [lon, lat] in degrees, got {list(value)!r}")
-    return (lon, lat)
-
-
-def parse_time(text: Any, name: str) -> datetime:
-    """An ISO 8601 time with a zone (``Z`` or ``+hh:mm``), or ``now``, as an aware datetime."""
-    if text == "now":
-        return datetime.now(UTC).replace(microsecond=0)
-    if not isinstance(text, str):
-        raise HmapsearchError(f"{name} must be an ISO 8601 time such as "
-                              f"'2024-06-01T10:00:00Z', got {text!r}")
-    try:
-        t = datetime.fromisoformat(text.replace("Z", "+00:00"))
-    except ValueError:
-        raise HmapsearchError(f"{name} must be an ISO 8601 time such as "
-                              f"'2024-06-01T10:00:00Z', got {text!r}") from None
-    if t.tzinfo is None:
-        raise HmapsearchError(f"{name} {text!r} has no time zone: add 'Z' for UTC or '+hh:mm'")
-    return t.astimezone(UTC)
-
-
-def iso(t: datetime) -> str:
-    """``t`` as ISO 8601 UTC with a ``Z``."""
-    return t.astimezone(UTC).isoformat().replace("+00:00", "Z")
-
-
 # ---------------------------------------------------------------------------- sections
 @dataclass(frozen=True, kw_only=True, slots=True)
 class SightingConfig:
@@ -115,7 +95,7 @@ class SightingConfig:
     sigma_m: float = _f(30.0, unit="m", eq="§3: sigma0")
 
     def __post_init__(self) -> None:
-        _set(self, "lonlat", _lonlat(self.lonlat, "sighting.lonlat"))
+        _set(self, "lonlat", lonlat(self.lonlat, "sighting.lonlat"))
         if (self.time is None) == (self.minutes_ago is None):
             raise HmapsearchError("sighting: give one of time or minutes_ago, got "
                                   f"time = {self.time!r}, minutes_ago = {self.minutes_ago!r}")
@@ -194,15 +174,16 @@ class MapSpec:
             if self.origin_lonlat is None:
                 raise HmapsearchError("map.origin_lonlat is required with map.scenario: the "
                                       "[lon, lat] of the map's south-west corner")
-            _set(self, "origin_lonlat", _lonlat(self.origin_lonlat, "map.origin_lonlat"))
+            _set(self, "origin_lonlat", lonlat(self.origin_lonlat, "map.origin_lonlat"))
 
 
 @dataclass(frozen=True, kw_only=True, slots=True)
 class UavsConfig:
-    """The UAVs: one type, several launch points.
+    """The UAVs: one type from several launch points, or a mixed team (``aircraft``).
 
     Attributes:
-        launch: Launch point of each UAV, ``[[lon, lat], ...]``.
+        launch: Launch point of each UAV, ``[[lon, lat], ...]``; required unless ``aircraft``
+            lists the team.
         speed_ms: Ground speed; one step of the plan is one footprint at this speed.
         altitude_m: Flight altitude above the launch point of the lowest altitude layer (see
             ``altitude_step_m``); with ``fov_deg`` the footprint is taken there.
@@ -223,9 +204,15 @@ class UavsConfig:
         altitude_step_m: Each UAV flies its own altitude layer, ``altitude_m + i * step``.
         min_separation_m: The least 3-D distance between two UAVs along the flown times; a
             plan that cannot keep it is refused.
+        bank_deg: The bank angle of a fixed-wing's turns (0 to 90, open): its turn radius is
+            ``speed² / (g tan bank)``; the routes are flown as curves of that radius.
+        aircraft: A mixed team, ``[[uavs.aircraft]]``: per aircraft its ``launch`` and any of
+            ``speed_ms``, ``altitude_m``, ``footprint_m`` or ``fov_deg``, ``endurance_min``,
+            ``firmware``, ``vehicle``, ``bank_deg`` (the others from ``[uavs]``); the map's cell
+            is the smallest footprint (see :mod:`hmapsearch.field.team`).
     """
 
-    launch: tuple[tuple[float, float], ...] = _f(unit="degrees", eq="eq. 8: start cells")
+    launch: tuple[tuple[float, float], ...] = _f((), unit="degrees", eq="eq. 8: start cells")
     speed_ms: float = _f(unit="m/s", eq="eq. 8: one cell per step")
     altitude_m: float = _f(unit="m")
     footprint_m: float | None = _f(None, unit="m", eq="§6: one cell = one footprint")
@@ -240,15 +227,11 @@ class UavsConfig:
     reserve_pct: float | None = _f(None, unit="%")
     altitude_step_m: float = _f(10.0, unit="m")
     min_separation_m: float = _f(10.0, unit="m")
+    bank_deg: float = _f(30.0, unit="degrees", eq="r = v² / (g tan bank)")
+    aircraft: tuple[dict, ...] = _f((), eq="§6: one cell = the smallest footprint")
 
     def __post_init__(self) -> None:
-        if not isinstance(self.launch, (list, tuple)) or not self.launch:
-            raise HmapsearchError(f"uavs.launch must list [lon, lat] per UAV, got "
-                                  f"{self.launch!r}")
-        if len(self.launch) > 64:
-            raise HmapsearchError(f"uavs.launch lists {len(self.launch)} UAVs; at most 64")
-        _set(self, "launch", tuple(_lonlat(p, f"uavs.launch[{i}]")
-                                   for i, p in enumerate(self.launch)))
+        check_team(self)
         number(self.speed_ms, "uavs.speed_ms", lo=0, lo_open=True, hi=300)
         number(self.altitude_m, "uavs.altitude_m", lo=0, lo_open=True, hi=10_000)
         if (self.footprint_m is None) == (self.fov_deg is None):
@@ -264,22 +247,11 @@ class UavsConfig:
         choice(self.firmware, "uavs.firmware", FIRMWARE)
         choice(self.vehicle, "uavs.vehicle", VEHICLES)
         choice(self.finish, "uavs.finish", FINISH)
-        if self.reserve_min is not None and self.reserve_pct is not None:
-            raise HmapsearchError("uavs: give one of reserve_min or reserve_pct, got "
-                                  f"reserve_min = {self.reserve_min!r}, reserve_pct = "
-                                  f"{self.reserve_pct!r}")
-        if self.reserve_min is not None:
-            number(self.reserve_min, "uavs.reserve_min", lo=0)
-            if self.reserve_min >= self.endurance_min:
-                raise HmapsearchError(f"uavs.reserve_min must be < uavs.endurance_min "
-                                      f"({self.endurance_min:g}), got {self.reserve_min!r}")
-        if self.reserve_pct is not None:
-            number(self.reserve_pct, "uavs.reserve_pct", lo=0)
-            if self.reserve_pct >= 100:
-                raise HmapsearchError(f"uavs.reserve_pct must be < 100, got "
-                                      f"{self.reserve_pct!r}")
+        check_reserve(self)
         number(self.altitude_step_m, "uavs.altitude_step_m", lo=0, hi=1000)
         number(self.min_separation_m, "uavs.min_separation_m", lo=0, hi=10_000)
+        bank(self.bank_deg, "uavs.bank_deg")
+        self.fleet()  # every entry's values checked
 
     @property
     def reserve_s(self) -> float:
@@ -294,11 +266,26 @@ class UavsConfig:
         return float(self.altitude_m) + layer * float(self.altitude_step_m)
 
     @property
-    def footprint(self) -> float:
-        """The footprint side in metres (given, or from the altitude and field of view)."""
+    def team_footprint(self) -> float:
+        """The team's footprint side in metres (given, or from the altitude and field of
+        view)."""
         if self.footprint_m is not None:
             return float(self.footprint_m)
         return 2.0 * self.altitude_m * math.tan(math.radians(self.fov_deg) / 2.0)
+
+    @property
+    def footprint(self) -> float:
+        """The map's cell: the smallest footprint of the team (m)."""
+        return min(a.footprint_m for a in self.fleet())
+
+    @property
+    def launches(self) -> tuple[tuple[float, float], ...]:
+        """Every aircraft's launch point."""
+        return tuple(a.launch for a in self.fleet())
+
+    def fleet(self) -> tuple[Aircraft, ...]:
+        """The aircraft, their values resolved (an entry's own, else the team's)."""
+        return fleet(self)
 
 
 @dataclass(frozen=True, kw_only=True, slots=True)
@@ -402,8 +389,11 @@ class Mission:
         the first ``count`` UAVs."""
         seen, _ = self.times()
         sighting = dataclasses.replace(self.sighting, time=iso(seen), minutes_ago=None)
-        launches = self.uavs.launch if count is None else self.uavs.launch[:count]
-        uavs = dataclasses.replace(self.uavs, launch_time=iso(launch), launch=launches)
+        u = self.uavs
+        launches = u.launch if count is None else u.launch[:count]
+        aircraft = u.aircraft if count is None else u.aircraft[:count]
+        uavs = dataclasses.replace(u, launch_time=iso(launch), launch=launches,
+                                   aircraft=aircraft)
         return dataclasses.replace(self, sighting=sighting, uavs=uavs)
 
     def to_dict(self, relative_to: str | Path | None = None) -> dict[str, Any]:

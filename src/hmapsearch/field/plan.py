@@ -1,9 +1,9 @@
 r"""A field plan: where the UAVs should fly now, and how likely they are to find the target.
 
-Units: one cell is one UAV footprint, one step the time a UAV needs to fly it
-(``step = footprint / speed``). There is no simulated target: the planners run against the
-density alone, and every look is negative information, as in a real search where nothing has
-been found yet.
+Units: one cell is one UAV footprint (the smallest of a mixed team), one step the time the
+fastest UAV needs to fly it (``step = footprint / speed``). There is no simulated target: the
+planners run against the density alone, and every look is negative information, as in a real
+search where nothing has been found yet.
 
 **The spread of the density [choice].** The density's variance grows as that of a target that
 set off from the sighting at a speed drawn uniformly from ``target.speed_kmh``, in a uniformly
@@ -17,20 +17,20 @@ density is propagated with the integrated variance
 :math:`\sigma^2 = \tau / T` over the sortie, which is exact at its end and wider in between.
 The speed is the speed on the most hospitable cells; the barrier walk slows it elsewhere.
 
-**The pace [choice].** The planners count a diagonal move as one step (SPEC §6), but a UAV at a
-constant speed needs √2 times as long for it. So a step lasts ``pace · footprint / speed``
-seconds, ``pace`` the longest route's mean flight length per move in footprints: the plan is
-made with ``pace = 1``, then again with the measured pace until it holds (to 1 %), so that the
-density's clock keeps up with the UAVs' on average. The waypoints' times are the times at that
-speed along the route.
+**The clock as flown [choice].** A step lasts the time the fastest aircraft needs to fly one
+footprint straight; each aircraft reaches its next cell at the step nearest the time its
+flight there takes (a diagonal 1.41 footprints, a fixed-wing's turn its Dubins curve), so the
+density's clock, the planner's present and future and the waypoints' times all follow the
+flown times, each arrival within half a step of it (:mod:`hmapsearch.field.sortie`).
 
 **The search leg [choice].** Every UAV takes off, flies to its first cell, searches and flies
 home (:mod:`hmapsearch.field.budget`); step 0 is when every UAV can be at its first cell
 (``Timing.takeoff_s`` after the launch). The planners plan one search leg of ``steps`` for the
-whole team, and that leg is cut until take-off + search + the way home + the reserve fits the
-endurance for every UAV in any altitude layer (cut by the worst overshoot, lengthened by half
-the slack, until within 3 steps): the routes planned are the routes flown, and the success
-curve is theirs. The UAV farthest from home at the end sets the leg for all.
+whole team; each UAV's own part of it (its flown time, at its own speed, to its own
+endurance) is cut until take-off + search + its way home + the reserve fits its endurance in
+any altitude layer (cut by twice its overshoot, lengthened by half its slack, until within 3 steps):
+the routes planned are the routes flown, and the success curve is theirs. The leg's steps are
+those of the UAV that may search longest; the others stop where their own cut ends.
 
 **The probability of success.** With :math:`p_k` the density at step ``k`` (conditioned on all
 earlier looks) and :math:`L_k` the cells looked at, the chance of a detection at step ``k``,
@@ -62,27 +62,26 @@ from hmapsearch.field.budget import (
     budget_lines,
     cell_xy,
     geometry,
-    move_lengths,
-    search_seconds,
+    overshoots,
     search_start,
     separated_sorties,
-    worst_total,
 )
+from hmapsearch.field.flight import Flight
 from hmapsearch.field.geomap import FieldMap, field_map
-from hmapsearch.field.looks import LookTracker, sighting_density, spread, success_curve
+from hmapsearch.field.looks import sighting_density, spread, success_curve
 from hmapsearch.field.mission import Mission, iso
+from hmapsearch.field.sortie import Sortie as FlownSortie
+from hmapsearch.field.sortie import fly, look_paths, team_notes
 from hmapsearch.guards import check_work, format_duration
-from hmapsearch.sim import TrialSetup, run_trial
+from hmapsearch.sim import TrialSetup
 from hmapsearch.vehicle import heading_towards
 
 #: The most density the recording of one plan may hold (bytes).
 MAX_RECORD_BYTES = 2 * 1024**3
 #: A static target (speed 0) still gets this diffusion (cells per sqrt(step)), as σ must be > 0.
 SIGMA_FLOOR = 1e-6
-#: Plans made at most to settle the pace, and the pace's tolerance.
-PACE_ROUNDS, PACE_TOL = 4, 0.01
-#: Plans made at most, beyond those, to fit the search leg to the endurance.
-CUT_ROUNDS = 6
+#: Plans made at most to fit the search leg to the endurance.
+CUT_ROUNDS = 10
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -91,14 +90,15 @@ class Timing:
 
     Attributes:
         cell_m: Cell side (the footprint), metres.
-        step_s: Seconds per step (``pace`` footprints at the UAVs' speed).
+        step_s: Seconds per step (one footprint at the fastest UAV's speed).
         steps: Steps of the sortie (the endurance).
         sighting: When the target was seen.
         launch: When the UAVs take off.
         v_cells: The target's speed range in cells per step.
         v_rms: Its root-mean-square speed in cells per step.
         kappa: 1 in the plane, 2 on roads (see the module docstring).
-        pace: Footprints of flight per step (1 to √2; see the module docstring).
+        pace: Footprints of flight per step: 1 (a plan of an earlier version, whose steps
+            were longer, is re-planned on its own clock).
         takeoff_s: Seconds from the launch to the search leg's first step
             (:func:`hmapsearch.field.budget.search_start`): step 0 is at
             ``launch + takeoff_s``.
@@ -152,30 +152,26 @@ def timing(mission: Mission, fm: FieldMap, pace: float = 1.0,
     """
     seen, launch = mission.times()
     u = mission.uavs
-    step = pace * fm.cell / u.speed_ms
+    fleet = u.fleet()
+    speed = max(a.speed_ms for a in fleet)
+    endurance = max(a.endurance_min for a in fleet)
+    step = pace * fm.cell / speed
     t0 = search_start(geometry(mission, fm))
     if search_s is None:
-        search_s = u.endurance_min * 60.0 - u.reserve_s - t0
+        search_s = endurance * 60.0 - u.reserve_s - t0
     steps = math.floor(search_s / step + 1e-9)
     if steps < 1:
         raise HmapsearchError(
-            f"uavs.endurance_min = {u.endurance_min!r} leaves {max(search_s, 0):.0f} s to "
+            f"uavs.endurance_min = {endurance!r} leaves {max(search_s, 0):.0f} s to "
             f"search after the take-off ({t0:.0f} s) and the reserve ({u.reserve_s:.0f} s), "
             f"before the way home: less than one step ({step:.3g} s: one {fm.cell:g} m "
-            f"footprint at {u.speed_ms:g} m/s)")
+            f"footprint at {speed:g} m/s)")
     per = step / fm.cell / 3.6  # km/h -> cells per step
     lo, hi = mission.target.speed_kmh
     return Timing(cell_m=fm.cell, step_s=step, steps=steps, sighting=seen, launch=launch,
                   v_cells=(lo * per, hi * per), v_rms=mission.target.rms_ms * step / fm.cell,
                   kappa=2.0 if mission.target.motion == "road" else 1.0, pace=pace,
                   takeoff_s=t0)
-
-
-def route_pace(paths: np.ndarray) -> float:
-    """The longest route's mean flight length per move, in footprints."""
-    if paths.shape[0] < 2:
-        return 1.0
-    return float(move_lengths(paths).mean(axis=0).max())
 
 
 def _since_sighting(t: Timing) -> str:
@@ -207,9 +203,12 @@ class Plan:
             conditional on the map).
         walkers: Walkers of the whole-target forecast (0: none).
         q_map: The diffusion's ``q`` (on the map, renormalised): the planner's own figure.
-        walk_paths, walk_timing, lead: A re-plan's walkers' looks (the ``lead`` flown steps,
-            then ``paths``) and their clock (:func:`hmapsearch.field.reach.history_paths`).
+        walk_paths, walk_timing, lead: The walkers' looks (a re-plan's: the ``lead`` flown
+            steps first; each step the cells its arrivals look at) and their clock
+            (:func:`hmapsearch.field.reach.history_paths`).
         sorties: Each UAV's sortie from take-off to landing: layer, budget, 3-D track.
+        flights: Each UAV's route as flown (:class:`hmapsearch.field.flight.Flight`): its
+            cells, headings, flown times (from the search leg's start) and plan steps.
     """
 
     mission: Mission
@@ -231,6 +230,7 @@ class Plan:
     walk_timing: Timing | None = None
     lead: int = 0
     sorties: tuple[Sortie, ...] = ()
+    flights: tuple[Flight, ...] = ()
 
     def time_to(self, level: float) -> float | None:
         """Seconds after launch at which the success reaches ``level`` (``None``: never)."""
@@ -251,14 +251,17 @@ def snapshot_steps(mission: Mission, t: Timing) -> list[int]:
 def _starts(mission: Mission, fm: FieldMap) -> tuple[tuple[int, int, int], ...]:
     col, row = fm.tm.lonlat_to_cell(*mission.sighting.lonlat)
     out = []
-    for i, ll in enumerate(mission.uavs.launch):
-        r, c = fm.cell_of(ll, f"uavs.launch[{i}]")
+    where = "uavs.aircraft[{}].launch" if mission.uavs.aircraft else "uavs.launch[{}]"
+    for i, ll in enumerate(mission.uavs.launches):
+        r, c = fm.cell_of(ll, where.format(i))
         out.append((r, c, heading_towards(r, c, (row - 0.5, col - 0.5))))
     return tuple(out)
 
 
-def plan_setup(mission: Mission, fm: FieldMap, t: Timing, p0: np.ndarray) -> TrialSetup:
-    """The trial of a plan: the mission's UAVs and planner on the map, no true target."""
+def plan_setup(mission: Mission, fm: FieldMap, t: Timing, p0: np.ndarray,
+               footprint: int = 1) -> TrialSetup:
+    """The trial of a plan: the mission's UAVs and planner on the map, no true target;
+    ``footprint`` the side in cells of the vehicles' footprint (the largest of the team's)."""
     from hmapsearch.scenario import (
         DensityConfig,
         MapConfig,
@@ -283,7 +286,7 @@ def plan_setup(mission: Mission, fm: FieldMap, t: Timing, p0: np.ndarray) -> Tri
                                   boundary=d.boundary, hmap_mode=d.hmap_mode,
                                   last_known=(col, row)),
             vehicles=VehiclesConfig(count=len(starts), converging=len(starts), starts=starts,
-                                    footprint=1, pd=u.pd),
+                                    footprint=footprint, pd=u.pd),
             # no simulated target: its start disc only has to reach a hospitable cell
             target=TargetConfig(speed=0.0, start_radius=float(nx + ny)),
             planner=mission.planner,
@@ -330,11 +333,7 @@ def plan_mission(mission: Mission, *, fmap: FieldMap | None = None,
     seen = sighting_density(mission, fm) if p_launch is None else None
     g = geometry(mission, fm)
     r = _fit(mission, fm, g, seen, p_launch)
-    t, paths, tracker, p0 = r.t, r.paths, r.tracker, r.p0
-    if not r.settled:
-        notes = (*notes, f"note: the routes' pace did not settle ({r.measured:.3f} footprints "
-                         f"per step against {t.pace:.3f} planned): the density's clock runs "
-                         f"{100 * (r.measured / t.pace - 1):.1f} % ahead of the flown routes")
+    t, paths, fl, p0 = r.t, r.sortie.paths, r.sortie, r.p0
     xys, secs = r.xys, r.secs
     sorties = separated_sorties(g, xys, secs, t.takeoff_s, mission.uavs.min_separation_m,
                                 lambda x, y: _place(fm, x, y))
@@ -342,18 +341,20 @@ def plan_mission(mission: Mission, *, fmap: FieldMap | None = None,
     from hmapsearch.field.reach import reach_note
 
     note = reach_note(mission, fm, t, whole)
-    q, rest, walkers, walk = tracker.q, None, 0, (None, None, 0)
+    looks = look_paths(fl.flights, [a.cells(fm.cell) for a in mission.uavs.fleet()], t.steps)
+    q, rest, walkers, walk = fl.q, None, 0, (looks, t, 0)
     if whole:  # the whole target's forecast, from the sighting
         from hmapsearch.field.reach import whole_target
 
-        q, rest, walkers, walk, flown_note = whole_target(mission, fm, t, paths, history)
+        q, rest, walkers, w, flown_note = whole_target(mission, fm, t, looks, history)
         notes = (*notes, *flown_note)
+        walk = w if w[0] is not None else walk
     return Plan(mission=mission, fmap=fm, timing=t, paths=paths, q=q,
-                success=success_curve(q), densities=dict(tracker.kept),
+                success=success_curve(q), densities=dict(fl.kept),
                 p_launch=p0, seconds=time.perf_counter() - t0,
-                notes=tuple(notes) + ((note,) if note else ()), flown=flown,
-                sorties=tuple(sorties), rest=rest, walkers=walkers, q_map=tracker.q,
-                walk_paths=walk[0], walk_timing=walk[1], lead=walk[2])
+                notes=tuple(notes) + team_notes(mission, fm) + ((note,) if note else ()),
+                flown=flown, sorties=tuple(sorties), rest=rest, walkers=walkers, q_map=fl.q,
+                walk_paths=walk[0], walk_timing=walk[1], lead=walk[2], flights=fl.flights)
 
 
 def _place(fm: FieldMap, x: float, y: float) -> str:
@@ -363,26 +364,20 @@ def _place(fm: FieldMap, x: float, y: float) -> str:
 
 @dataclass(frozen=True)
 class _Round:
-    """One plan of the search leg's fitting: its timing and routes, what the routes' pace
-    measured, each step's cell centres and times, and the worst overshoot of the endurance."""
+    """One plan of the search leg's fitting: its timing and flown sortie, each UAV's search
+    cells' centres and flown times, and each UAV's overshoot of its endurance."""
 
     t: Timing
-    paths: np.ndarray
-    tracker: LookTracker
+    sortie: FlownSortie
     p0: np.ndarray
-    measured: float
     xys: list
-    secs: np.ndarray
-    over: float
-
-    @property
-    def settled(self) -> bool:
-        return self.measured <= self.t.pace * (1.0 + PACE_TOL)
+    secs: list
+    over: np.ndarray
 
 
-def _round(mission: Mission, fm: FieldMap, g, pace: float, search_s: float | None,
-           seen: np.ndarray | None, p_launch: np.ndarray | None) -> _Round:
-    t = timing(mission, fm, pace, search_s)
+def _round(mission: Mission, fm: FieldMap, g, limits: np.ndarray, seen: np.ndarray | None,
+           p_launch: np.ndarray | None) -> _Round:
+    t = timing(mission, fm, 1.0, float(limits.max()))
     if seen is not None:
         p0 = spread(seen, fm, mission, t.tau(0.0, t.elapsed_steps), t.elapsed_steps,
                     _since_sighting(t))
@@ -390,45 +385,48 @@ def _round(mission: Mission, fm: FieldMap, g, pace: float, search_s: float | Non
         k0 = t.takeoff_s / t.step_s
         p0 = spread(p_launch, fm, mission, t.tau(t.elapsed_steps - k0, t.elapsed_steps), k0,
                     "the take-off")
-    paths, tracker = _sortie(mission, fm, t, p0)
-    xys = [cell_xy(paths[:, v], fm.cell) for v in range(paths.shape[1])]
-    secs = search_seconds(paths, fm.cell, mission.uavs.speed_ms)
-    over = worst_total(g, xys, secs, t.takeoff_s) - g.endurance_s
-    return _Round(t, paths, tracker, p0, route_pace(paths), xys, secs, over)
+    fl = _sortie(mission, fm, t, p0, limits)
+    xys = [cell_xy(f.cells, fm.cell) for f in fl.flights]
+    secs = [np.asarray(f.seconds, dtype=np.float64) for f in fl.flights]
+    return _Round(t, fl, p0, xys, secs, overshoots(g, xys, secs, t.takeoff_s))
 
 
 def _fit(mission: Mission, fm: FieldMap, g, seen, p_launch) -> _Round:
-    """The longest search leg (of the plans tried) that fits the endurance with the take-off,
-    the way home and the reserve, its pace settled where it can be (see the module
-    docstring): cut by the overshoot, lengthened by half the slack, until within 3 steps."""
-    pace, search_s, best = 1.0, None, None
-    for _ in range(PACE_ROUNDS + CUT_ROUNDS):
-        r = _round(mission, fm, g, pace, search_s, seen, p_launch)
-        length = r.t.steps * r.t.step_s
-        fits = r.over <= 1e-6
-        if fits and (best is None or (r.settled, length) >= (
-                best.settled, best.t.steps * best.t.step_s)):
+    """The longest search legs (of the plans tried) that fit each UAV's endurance with the
+    take-off, its way home and the reserve (see the module docstring): each UAV's cut by twice its
+    overshoot, lengthened by half its slack, until every one is within 3 steps."""
+    t0 = search_start(g)
+    limits = np.array([e - g.reserve_s - t0 for e in g.endurances])
+    step = fm.cell / max(g.speeds)
+    best = r = None
+    for _ in range(CUT_ROUNDS):
+        if limits.max() < step:  # less than one step
+            break
+        r = _round(mission, fm, g, limits, seen, p_launch)
+        fits = bool((r.over <= 1e-6).all())
+        flown = sum(float(x[-1]) for x in r.secs)
+        if fits and (best is None or flown >= sum(float(x[-1]) for x in best.secs)):
             best = r
-        if fits and r.settled and -r.over < 3.0 * r.t.step_s:
+        if fits and (-r.over < 3.0 * step).all():
             break
-        pace = pace if r.settled else r.measured
-        # cut by the overshoot (at most by half: the way home shrinks with the leg), or
-        # lengthen by half the slack
-        search_s = max(length - r.over - r.t.step_s, length / 2.0) if not fits else (
-            length - r.over / 2.0)
-        if search_s < pace * fm.cell / mission.uavs.speed_ms:  # less than one step
-            break
+        # cut each UAV over by twice its overshoot (at most by half: a shorter leg can end
+        # farther from home); only when all fit, lengthen each by half its slack
+        limits = (limits - r.over / 2.0 if fits else
+                  np.where(r.over > 1e-6, np.maximum(limits - 2.0 * r.over - step, limits / 2.0),
+                           limits))
     if best is None:
+        over = "" if r is None else f" ({float(r.over.max()):.0f} s over after {CUT_ROUNDS} plans)"
         raise HmapsearchError(
             f"uavs.endurance_min = {mission.uavs.endurance_min:g}: no search leg was found "
-            f"that fits the take-off, the way home and the reserve ({r.over:.0f} s over after "
-            f"{PACE_ROUNDS + CUT_ROUNDS} plans); give a longer endurance or a smaller reserve")
+            f"that fits the take-off, the way home and the reserve{over}; give a longer "
+            "endurance or a smaller reserve")
     return best
 
 
-def _sortie(mission: Mission, fm: FieldMap, t: Timing, p0: np.ndarray
-            ) -> tuple[np.ndarray, LookTracker]:
-    """Run the plan's trial: the UAVs' cells per step and the tracker of their looks."""
+def _sortie(mission: Mission, fm: FieldMap, t: Timing, p0: np.ndarray,
+            limits: np.ndarray | None = None) -> FlownSortie:
+    """Run the plan's trial on the flown clock (:mod:`hmapsearch.field.sortie`), each UAV's
+    flight to its own limit of seconds (``limits``; default: its endurance)."""
     ny, nx = fm.shape
     need = t.steps * ny * nx * 8
     if need > MAX_RECORD_BYTES:
@@ -444,10 +442,11 @@ def _sortie(mission: Mission, fm: FieldMap, t: Timing, p0: np.ndarray
                f"seen {format_duration(t.elapsed_steps * t.step_s)} before the launch)",
                "give a lower target.speed_kmh, a later sighting or a shorter "
                "uavs.endurance_min")
-    setup = plan_setup(mission, fm, t, p0)
-    tracker = LookTracker(t.steps, snapshot_steps(mission, t), mission.uavs.pd)
-    result = run_trial(setup, 0, trackers=[tracker])
-    return result.paths, tracker
+    fleet = mission.uavs.fleet()
+    side = max(a.cells(fm.cell) for a in fleet)
+    setup = plan_setup(mission, fm, t, p0, footprint=side)
+    return fly(setup, fleet, _starts(mission, fm), fm.cell, t.step_s, t.steps, mission.uavs.pd,
+               snapshot_steps(mission, t), limits)
 
 
 def _minutes(s: float | None) -> str:
@@ -465,21 +464,25 @@ def _rest_line(plan: Plan) -> str:
 
 def summary(plan: Plan) -> str:
     """What the plan derived and what it is worth, a few lines."""
+    from hmapsearch.field.sortie import flight_lines
+
     m, t, fm = plan.mission, plan.timing, plan.fmap
     u = m.uavs
+    fleet = u.fleet()
     ny, nx = fm.shape
     lo, hi = m.target.speed_kmh
     elapsed = (t.launch - t.sighting).total_seconds()
+    speeds = "/".join(sorted({f"{a.speed_ms:g}" for a in fleet}, key=float))
+    endurance = "/".join(sorted({f"{a.endurance_min:g}" for a in fleet}, key=float))
     lines = [
-        f"mission {m.name!r}: {len(u.launch)} UAV(s) at {u.speed_ms:g} m/s, footprint "
-        f"{fm.cell:.4g} m, {u.endurance_min:g} min endurance, planner {m.planner.name!r}, "
+        f"mission {m.name!r}: {len(fleet)} UAV(s) at {speeds} m/s, footprint "
+        f"{fm.cell:.4g} m, {endurance} min endurance, planner {m.planner.name!r}, "
         f"launch {iso(t.launch)}",
         f"map: {nx} x {ny} cells of {fm.cell:.4g} m ({fm.source}), "
         f"{100 * (fm.tm.hmap.values > 0).mean():.1f} % hospitable, "
         f"{100 * fm.roads.mean():.1f} % road",
-        f"step: {t.step_s:.3g} s ({t.pace:.3f} footprints of {fm.cell:.4g} m at "
-        f"{u.speed_ms:g} m/s: the routes' mean flight per move, diagonals being 1.41); the "
-        f"sortie: {t.steps} steps",
+        *flight_lines(fleet, plan.flights, t.step_s, fm.cell),
+        f"the search leg: {t.steps} steps",
         f"target: {lo:g}-{hi:g} km/h = {t.v_cells[0]:.3g}-{t.v_cells[1]:.3g} cells/step, "
         f"{m.target.motion}; seen {elapsed / 60:.1f} min before launch "
         f"({t.elapsed_steps:.0f} steps)",

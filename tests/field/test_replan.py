@@ -10,7 +10,6 @@ import pytest
 from hmapsearch.cli import main
 from hmapsearch.errors import HmapsearchError
 from hmapsearch.field.example import cut_tracks
-from hmapsearch.field.mission import parse_time
 from hmapsearch.field.plan import success_curve
 from hmapsearch.field.reach import forecast, history_paths
 from hmapsearch.field.replan import replan, replay
@@ -21,7 +20,8 @@ def test_replaying_the_planned_tracks_gives_the_trials_density(synth_plan):
     # paths reproduces the density the trial had at the same step
     plan, _ = synth_plan
     k = sorted(plan.densities)[2]
-    looks = [np.unique(plan.paths[j], axis=0) for j in range(k)]
+    looks = [np.unique(np.concatenate([f.cells[f.steps == j] for f in plan.flights]), axis=0)
+             for j in range(k)]  # the UAVs that reach a cell at step j look at it
     eps = 1e-3 * plan.fmap.tm.hmap.c
     p, q = replay(plan.p_launch, looks, plan.fmap, plan.mission, plan.timing.sigma, eps)
     np.testing.assert_allclose(p, plan.densities[k], rtol=1e-9, atol=1e-15)
@@ -189,7 +189,7 @@ def test_flown_looks_condition_the_walkers_as_the_plans_own_looks(synth_plan):
     # (within the Monte Carlo error of 20 000 walkers: the longer walk draws other walkers)
     plan, _ = synth_plan
     t, fm = plan.timing, plan.fmap
-    times = t.start.timestamp() + np.arange(t.steps) * t.step_s  # step k of the search leg
+    times = t.start.timestamp() + np.arange(t.steps) * t.step_s  # step 0: the search's start
     tracks = [(times, np.c_[fm.tm.extent[0] + (plan.paths[:, v, 1] + 0.5) * fm.cell,
                             fm.tm.extent[1] + (plan.paths[:, v, 0] + 0.5) * fm.cell])
               for v in range(plan.paths.shape[1])]
@@ -197,8 +197,12 @@ def test_flown_looks_condition_the_walkers_as_the_plans_own_looks(synth_plan):
     nxt_paths = plan.paths[::-1][:5]  # the way back: its first looks where the last ones were
     tw, allp, lead = history_paths(tracks, fm, nxt, nxt_paths)
     assert lead == t.steps and tw.launch == t.launch
-    np.testing.assert_array_equal(allp[:lead, :2], plan.paths)
-    assert (allp[:lead, 2:] < 0).all() and (allp[lead:, :2] == nxt_paths).all()
+    # the tracks look where and when the plan's UAVs look: on reaching a cell
+    def cells(a):
+        return {tuple(c) for c in a if c[0] >= 0}
+
+    assert all(cells(allp[k]) == cells(plan.walk_paths[k]) for k in range(lead))
+    assert (allp[lead:, :2] == nxt_paths).all()
     fc = forecast(plan.mission, fm, tw, allp, lead=lead)
     assert fc.flown == pytest.approx(plan.success[-1], abs=0.015)
     # and the re-plan's curve is the same walkers' curve given no find in the lead steps
@@ -206,7 +210,7 @@ def test_flown_looks_condition_the_walkers_as_the_plans_own_looks(synth_plan):
     assert fc.flown == pytest.approx(s[lead - 1], abs=1e-12)
     np.testing.assert_allclose(fc.success, (s[lead:] - s[lead - 1]) / (1 - s[lead - 1]),
                                atol=1e-12)
-    assert fc.success[0] > 0  # the first look of the way back finds some
+    assert fc.success[0] > 0.0  # the first look of the way back finds some
 
 
 def test_a_replan_counts_the_whole_target_given_the_flown_tracks(synth_plan, tmp_path):
@@ -215,13 +219,12 @@ def test_a_replan_counts_the_whole_target_given_the_flown_tracks(synth_plan, tmp
     # found are close to the plan's success (the looks a step off the plan's here and there)
     plan, out = synth_plan
     t = plan.timing
-    feats = json.loads((out / "tracks.geojson").read_text())["features"]
-    end = max(parse_time(s, "t").timestamp() for f in feats if "times" in f["properties"]
-              for s in f["properties"]["times"])
-    nf = datetime.fromtimestamp(math.ceil(end), UTC).strftime("%Y-%m-%dT%H:%M:%SZ")
+    end = t.start.timestamp() + t.steps * t.step_s
+    nf = datetime.fromtimestamp(end, UTC).strftime("%Y-%m-%dT%H:%M:%SZ")
     again = replan(out, out / "tracks.geojson", nf)
     assert again.rest is not None and again.walkers > 0
-    assert again.lead >= t.steps  # the tracks as written: take-off, search leg, way home
+    # the flown steps, then the re-plan's own take-off before its search starts
+    assert abs(again.lead - (t.steps + round(t.takeoff_s / t.step_s))) <= 1
     line = next(n for n in again.notes if n.startswith("whole target: the flown tracks"))
     flown = float(line.split("probability ")[1].split(" %")[0]) / 100
     assert flown == pytest.approx(plan.success[-1], abs=0.1)
@@ -232,3 +235,21 @@ def test_a_replan_counts_the_whole_target_given_the_flown_tracks(synth_plan, tmp
     for p, s, se in zip(c.predicted, c.simulated, c.stderr, strict=True):
         assert abs(p - s) < 4 * se + 0.01
     assert c.n < 4000  # only the targets the flown tracks did not find
+def test_flown_looks_on_reaching_a_cell_with_the_tracks_footprint():
+    from datetime import UTC, datetime
+    from types import SimpleNamespace
+
+    from hmapsearch.field.reach import looks_per_step
+
+    fm = SimpleNamespace(tm=SimpleNamespace(extent=(0.0, 0.0, 500.0, 500.0)), cell=50.0,
+                         shape=(10, 10))
+    t0 = datetime(2024, 6, 1, 10, tzinfo=UTC)
+    t = SimpleNamespace(start=t0, step_s=2.5)
+    # 6.25 m/s east from x = 125 m in row 5: x = 125 + 15.625 k at step k, in columns
+    # 2, 2, 3, 3, 3, 4, 4, 4, 5: a look on reaching a cell, at steps 0, 2, 5 and 8
+    times = t0.timestamp() + np.array([0.0, 40.0])
+    xy = np.array([[125.0, 275.0], [375.0, 275.0]])
+    looks = looks_per_step([(times, xy, 3)], fm, t, 9, [3])
+    assert [len(c) for c in looks] == [9, 0, 9, 0, 0, 9, 0, 0, 9]
+    assert {tuple(c) for c in looks[0]} == {(r, c) for r in (4, 5, 6) for c in (1, 2, 3)}
+    assert [len(c) for c in looks_per_step([(times, xy, None)], fm, t, 3)] == [1, 0, 1]

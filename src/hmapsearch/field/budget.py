@@ -126,60 +126,60 @@ class Geometry:
         launch: ``(m, 2)`` launch points.
         first: ``(m, 2)`` the centres of their cells (each search leg's first cell).
         heading: ``(m, 2)`` unit vectors from each launch point towards the sighting.
-        speed: Cruise speed (m/s).
-        vehicle: ``multirotor`` or ``fixedwing``; ``finish``: ``rtl`` or ``land``.
+        speeds: Each UAV's cruise speed (m/s).
+        vehicles: Each UAV's ``multirotor`` or ``fixedwing``; ``finish``: ``rtl`` or ``land``.
         altitudes: The altitude of each layer (m above home).
-        reserve_s, endurance_s: The reserve and the endurance.
+        reserve_s: The reserve; ``endurances``: each UAV's endurance (s).
     """
 
     launch: np.ndarray
     first: np.ndarray
     heading: np.ndarray
-    speed: float
-    vehicle: str
+    speeds: tuple[float, ...]
+    vehicles: tuple[str, ...]
     finish: str
     altitudes: tuple[float, ...]
     reserve_s: float
-    endurance_s: float
+    endurances: tuple[float, ...]
 
-    @property
-    def profile(self) -> Profile:
-        return PROFILES[self.vehicle]
+    def profile(self, v: int) -> Profile:
+        return PROFILES[self.vehicles[v]]
+
+    def fixed(self, v: int) -> bool:
+        """Whether UAV ``v`` is a fixed-wing."""
+        return self.vehicles[v] == "fixedwing"
 
     def climb_out(self, v: int, alt: float) -> np.ndarray:
         """Where UAV ``v`` reaches altitude ``alt`` (a fixed-wing's take-off waypoint)."""
-        if self.vehicle != "fixedwing":
+        if not self.fixed(v):
             return self.launch[v]
-        return self.launch[v] + self.heading[v] * self.speed * alt / self.profile.climb_ms
+        return self.launch[v] + self.heading[v] * self.speeds[v] * alt / self.profile(v).climb_ms
 
 
 def geometry(mission, fm) -> Geometry:
     """The :class:`Geometry` of a mission on its map."""
     u = mission.uavs
+    fleet = u.fleet()
     cell = fm.cell
-    pts = np.array([fm.tm.lonlat_to_cell(*ll) for ll in u.launch], dtype=np.float64) * cell
+    pts = np.array([fm.tm.lonlat_to_cell(*a.launch) for a in fleet], dtype=np.float64) * cell
     seen = np.array(fm.tm.lonlat_to_cell(*mission.sighting.lonlat), dtype=np.float64) * cell
     d = seen - pts
     n = np.hypot(d[:, 0], d[:, 1])[:, None]
     heading = np.where(n > 1e-9, d / np.maximum(n, 1e-9), np.array([0.0, 1.0]))
-    alts = tuple(u.altitude(i) for i in range(len(u.launch)))
+    base = min(a.altitude_m for a in fleet)
+    alts = tuple(base + i * float(u.altitude_step_m) for i in range(len(fleet)))
     first = np.floor(pts / cell) * cell + cell / 2.0
-    return Geometry(launch=pts, first=first, heading=heading, speed=float(u.speed_ms),
-                    vehicle=u.vehicle, finish=u.finish, altitudes=alts, reserve_s=u.reserve_s,
-                    endurance_s=60.0 * float(u.endurance_min))
+    return Geometry(launch=pts, first=first, heading=heading,
+                    speeds=tuple(float(a.speed_ms) for a in fleet),
+                    vehicles=tuple(a.vehicle for a in fleet), finish=u.finish, altitudes=alts,
+                    reserve_s=u.reserve_s,
+                    endurances=tuple(60.0 * float(a.endurance_min) for a in fleet))
 
 
 def move_lengths(paths: np.ndarray) -> np.ndarray:
     """``(steps - 1, m)`` flight length of each move in footprints (1, or √2 diagonally)."""
     d = np.abs(np.diff(paths, axis=0)).sum(axis=2)
     return np.where(d == 2, math.sqrt(2.0), d.astype(np.float64))
-
-
-def search_seconds(paths: np.ndarray, cell: float, speed: float) -> np.ndarray:
-    """``(steps, m)`` seconds after the search leg's start at which each UAV, at ``speed``,
-    reaches the cell of each step of ``paths`` (``(steps, m, 2)``; a diagonal is √2 cells)."""
-    lengths = move_lengths(paths) * cell / speed
-    return np.vstack([np.zeros((1, paths.shape[1])), np.cumsum(lengths, axis=0)])
 
 
 def cell_xy(cells: np.ndarray, cell: float) -> np.ndarray:
@@ -191,12 +191,12 @@ def cell_xy(cells: np.ndarray, cell: float) -> np.ndarray:
 
 def _arrival(g: Geometry, v: int, alt: float, first: np.ndarray) -> tuple[float, float]:
     """``(seconds, metres)`` from UAV ``v``'s launch to its first search cell at ``alt``."""
-    p = g.profile
+    p = g.profile(v)
     top = g.climb_out(v, alt)
     climb = alt / p.climb_ms
     horiz = float(np.hypot(*(top - g.launch[v])))
     on = float(np.hypot(*(first - top)))
-    return climb + on / g.speed, math.hypot(horiz, alt) + on
+    return climb + on / g.speeds[v], math.hypot(horiz, alt) + on
 
 
 def search_start(g: Geometry) -> float:
@@ -210,36 +210,36 @@ def search_start(g: Geometry) -> float:
 def _home_legs(g: Geometry, v: int, alt: float, last: np.ndarray
                ) -> tuple[list[tuple[float, float, float, float]], tuple[float, float] | None]:
     """The way home from ``last`` as ``(dt, x, y, z)`` steps, and a landing approach's start."""
-    p, home = g.profile, g.launch[v]
+    p, home, speed = g.profile(v), g.launch[v], g.speeds[v]
     legs = []
-    if g.vehicle == "fixedwing" and g.finish == "land":
+    if g.fixed(v) and g.finish == "land":
         away = last - home
         n = float(np.hypot(*away))
         u = away / n if n > 1e-9 else -g.heading[v]
         low = min(APPROACH_ALT_M, alt)
         app = home + u * GLIDE * low
-        legs.append((float(np.hypot(*(app - last))) / g.speed, *app, alt))
+        legs.append((float(np.hypot(*(app - last))) / speed, *app, alt))
         legs.append(((alt - low) / p.sink_ms, *app, low))  # loiter down
-        legs.append((GLIDE * low / g.speed, *home, 0.0))
+        legs.append((GLIDE * low / speed, *home, 0.0))
         return legs, (float(app[0]), float(app[1]))
-    legs.append((float(np.hypot(*(home - last))) / g.speed, *home, alt))
+    legs.append((float(np.hypot(*(home - last))) / speed, *home, alt))
     legs.append((alt / p.sink_ms, *home, 0.0))  # descend (a fixed-wing loiters down)
     return legs, None
 
 
-def _leg_length(g: Geometry, dt: float, dxy: float, dz: float, loiter: bool) -> float:
-    return g.speed * dt if loiter else math.hypot(dxy, dz)
+def _leg_length(speed: float, dt: float, dxy: float, dz: float, loiter: bool) -> float:
+    return speed * dt if loiter else math.hypot(dxy, dz)
 
 
 def sortie(g: Geometry, v: int, layer: int, xy: np.ndarray, secs: np.ndarray,
            t0: float) -> Sortie:
     """UAV ``v``'s sortie in ``layer``: search cells ``xy`` (``(n, 2)`` grid CRS m) reached
     ``secs`` after the search starts at ``t0``."""
-    alt, p = g.altitudes[layer], g.profile
+    alt, p = g.altitudes[layer], g.profile(v)
     top = g.climb_out(v, alt)
     arrive, takeoff_m = _arrival(g, v, alt, xy[0])
-    hold = max(t0 - arrive, 0.0) if g.vehicle == "multirotor" else 0.0
-    early = 0.0 if g.vehicle == "multirotor" else max(t0 - arrive, 0.0)
+    hold = max(t0 - arrive, 0.0) if not g.fixed(v) else 0.0
+    early = 0.0 if not g.fixed(v) else max(t0 - arrive, 0.0)
     climb = alt / p.climb_ms
     pts = [(0.0, *g.launch[v], 0.0), (climb, *top, alt), (arrive, *xy[0], alt)]
     if hold > 0.0:
@@ -249,23 +249,25 @@ def sortie(g: Geometry, v: int, layer: int, xy: np.ndarray, secs: np.ndarray,
     ret_s = ret_m = 0.0
     for dt, x, y, z in legs:
         t, x0, y0, z0 = pts[-1]
-        loiter = g.vehicle == "fixedwing" and x == x0 and y == y0 and z != z0
+        loiter = g.fixed(v) and x == x0 and y == y0 and z != z0
         ret_s += dt
-        ret_m += _leg_length(g, dt, math.hypot(x - x0, y - y0), z - z0, loiter)
+        ret_m += _leg_length(g.speeds[v], dt, math.hypot(x - x0, y - y0), z - z0, loiter)
         pts.append((t + dt, x, y, z))
     search_m = float(np.hypot(*np.diff(xy, axis=0).T).sum()) if len(xy) > 1 else 0.0
     return Sortie(uav=v, layer=layer, altitude=alt, takeoff_s=t0, takeoff_m=takeoff_m,
                   search_s=float(secs[-1]), search_m=search_m, return_s=ret_s,
-                  return_m=ret_m, reserve_s=g.reserve_s, endurance_s=g.endurance_s,
+                  return_m=ret_m, reserve_s=g.reserve_s, endurance_s=g.endurances[v],
                   hold_s=hold, takeoff_xy=(float(top[0]), float(top[1])),
                   approach_xy=approach, track=np.array(pts, dtype=np.float64))
 
 
-def worst_total(g: Geometry, xys: list[np.ndarray], secs: np.ndarray, t0: float) -> float:
-    """The longest ``total_s`` of the team in any layer order (each UAV in the top layer,
-    the longest descent): what the search leg is cut to fit."""
+def overshoots(g: Geometry, xys: list[np.ndarray], secs: list[np.ndarray],
+               t0: float) -> np.ndarray:
+    """Each UAV's ``total_s`` less its endurance in the top layer (the longest descent, so in
+    any layer order): what its search leg is cut to fit (``secs[v]``: its flown times)."""
     top = int(np.argmax(g.altitudes))
-    return max(sortie(g, v, top, xy, secs[:, v], t0).total_s for v, xy in enumerate(xys))
+    return np.array([sortie(g, v, top, xy, secs[v], t0).total_s - g.endurances[v]
+                     for v, xy in enumerate(xys)])
 
 
 def budget_lines(sorties, min_sep: float) -> list[str]:
@@ -342,7 +344,7 @@ def _orders(m: int):
         yield tuple(reversed(base[k:] + base[:k]))
 
 
-def separated_sorties(g: Geometry, xys: list[np.ndarray], secs: np.ndarray, t0: float,
+def separated_sorties(g: Geometry, xys: list[np.ndarray], secs: list[np.ndarray], t0: float,
                       min_sep: float, where) -> list[Sortie]:
     """The team's sorties in the first layer order (UAV ``i`` in layer ``i`` first) that keeps
     every pair ``min_sep`` apart.
@@ -356,7 +358,7 @@ def separated_sorties(g: Geometry, xys: list[np.ndarray], secs: np.ndarray, t0: 
 
     def get(v: int, layer: int) -> Sortie:
         if (v, layer) not in cache:
-            cache[(v, layer)] = sortie(g, v, layer, xys[v], secs[:, v], t0)
+            cache[(v, layer)] = sortie(g, v, layer, xys[v], secs[v], t0)
         return cache[(v, layer)]
 
     first = None

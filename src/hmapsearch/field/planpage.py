@@ -167,7 +167,7 @@ def _svg(plan, seconds: np.ndarray, segments, table) -> tuple[str, list[dict]]:
         c = COLOURS[v % len(COLOURS)]
         xs = (plan.paths[:, v, 1] + 0.5) * cell
         ys = (plan.paths[:, v, 0] + 0.5) * cell
-        col, row = tm.lonlat_to_cell(*plan.mission.uavs.launch[v])
+        col, row = tm.lonlat_to_cell(*plan.mission.uavs.launches[v])
         hx, hy = col * cell, row * cell
         line = np.c_[np.r_[hx, xs], np.r_[hy, ys]]
         out.append(f'<path class="route" data-uav="{v + 1}" fill="none" stroke="{c}" '

@@ -225,14 +225,18 @@ def forecast(mission, fm, t, paths: np.ndarray, n: int = FORECAST_WALKERS,
                     flown=1.0 - before / n)
 
 
-def looks_per_step(tracks, fm, t, nsteps: int) -> list[np.ndarray]:
+def looks_per_step(tracks, fm, t, nsteps: int,
+                   sides: list[int] | None = None) -> list[np.ndarray]:
     """The cells ``(n, 2)`` looked at in each step ``k < nsteps`` of the flown sortie: each
-    track's position at the step's time, where the track was flying and on the map."""
+    track's position at the step's time, where the track was flying and on the map, when it
+    has reached a cell other than at the step before (as the plan's UAVs look: on reaching a
+    cell); with ``sides``, the ``side x side`` cells of each track's footprint around it."""
     t0 = t.start.timestamp()  # step 0 of the search leg
     x0, y0 = fm.tm.extent[0], fm.tm.extent[1]
     ny, nx = fm.shape
     out = [[] for _ in range(nsteps)]
-    for times, xy in tracks:
+    for n, (times, xy, *_) in enumerate(tracks):
+        side = 1 if sides is None else sides[n]
         ks = np.arange(nsteps)
         tk = t0 + ks * t.step_s
         on = (tk >= times[0] - 1e-6) & (tk <= times[-1] + 1e-6)
@@ -243,8 +247,12 @@ def looks_per_step(tracks, fm, t, nsteps: int) -> list[np.ndarray]:
         col = np.floor((x - x0) / fm.cell).astype(np.int64)
         row = np.floor((y - y0) / fm.cell).astype(np.int64)
         on &= (col >= 0) & (col < nx) & (row >= 0) & (row < ny)
-        for k in np.flatnonzero(on):
-            out[k].append((row[k], col[k]))
+        moved = np.r_[True, (row[1:] != row[:-1]) | (col[1:] != col[:-1]) | ~on[:-1]]
+        h = side // 2
+        for k in np.flatnonzero(on & moved):
+            for i in range(max(row[k] - h, 0), min(row[k] + h + 1, ny)):
+                for j in range(max(col[k] - h, 0), min(col[k] + h + 1, nx)):
+                    out[k].append((i, j))
     return [np.unique(np.array(c, dtype=np.int64).reshape(-1, 2), axis=0) for c in out]
 
 
@@ -267,7 +275,8 @@ def reach_note(mission, fm, t, whole: bool) -> str | None:
 def whole_target(mission, fm, t, paths: np.ndarray, history=None):
     """The whole target's ``(q, rest, walkers, (walk paths, their timing, lead), notes)`` for
     the sortie ``paths`` of timing ``t``; a re-plan's ``history`` (its flown tracks) first."""
-    tw, allp, lead = (t, paths, 0) if history is None else history_paths(history, fm, t, paths)
+    tw, allp, lead = (t, paths, 0) if history is None else history_paths(
+        history, fm, t, paths, track_sides(mission, fm, history))
     fc = forecast(mission, fm, tw, allp, lead=lead)
     if history is None:
         return fc.q, fc.rest, fc.walkers, (None, None, 0), ()
@@ -276,20 +285,30 @@ def whole_target(mission, fm, t, paths: np.ndarray, history=None):
     return fc.q, fc.rest, fc.walkers, (allp, tw, lead), (note,)
 
 
-def history_paths(tracks, fm, t, paths: np.ndarray):
+def track_sides(mission, fm, tracks) -> list[int]:
+    """Each flown track's footprint side in cells, by its ``uav`` number (1: none given)."""
+    fleet = mission.uavs.fleet()
+    out = []
+    for tr in tracks:
+        u = tr[2] if len(tr) > 2 else None
+        out.append(fleet[u - 1].cells(fm.cell) if u is not None and 1 <= u <= len(fleet) else 1)
+    return out
+
+
+def history_paths(tracks, fm, t, paths: np.ndarray, sides: list[int] | None = None):
     """The flown ``tracks`` (``(times, xy)`` of :func:`hmapsearch.field.replan.read_flown`)
     as looks before the sortie ``paths`` of timing ``t``, on the sortie's own step grid:
     ``(timing, all_paths, lead)``, the timing's launch moved back ``lead`` steps to the first
     flown step (not before the sighting), each flown step's cells padded with cells off the
-    map (which cover nothing)."""
+    map (which cover nothing); ``sides``: each track's footprint in cells."""
     import dataclasses
     from datetime import timedelta
 
-    first = min(float(times[0]) for times, _ in tracks)
+    first = min(float(times[0]) for times, *_ in tracks)
     lead = math.ceil((t.start.timestamp() - first) / t.step_s - 1e-9)
     lead = max(min(lead, math.floor(t.elapsed_steps + 1e-9)), 0)
     tw = dataclasses.replace(t, launch=t.launch - timedelta(seconds=lead * t.step_s))
-    looks = looks_per_step(tracks, fm, tw, lead)
+    looks = looks_per_step(tracks, fm, tw, lead, sides)
     width = max([paths.shape[1], *(len(c) for c in looks)])
     out = np.full((lead + paths.shape[0], width, 2), -(10**6), dtype=np.int64)
     out[lead:, :paths.shape[1]] = paths

@@ -17,6 +17,7 @@ import dataclasses
 from itertools import pairwise
 from pathlib import Path
 
+from hmapsearch.particle_results import versus
 from hmapsearch.stats import PairedComparison, compare
 from hmapsearch.trends import Trend as Claim
 
@@ -58,15 +59,6 @@ def _pct(x: float) -> str:
     return f"{x:.0%}"
 
 
-def _versus(c: PairedComparison | None) -> str:
-    if c is None:
-        return "—"
-    dt = "—" if c.dT_mean is None else f"{c.dT_mean:+.1f}"
-    if c.dT_ci95 is not None:
-        dt += f" ({c.dT_ci95[0]:+.1f} to {c.dT_ci95[1]:+.1f})"
-    return f"{c.dP:+.0%}, p {c.p_mcnemar:.2g}; ΔT {dt}"
-
-
 def markdown(name: str, result, clock: str) -> str:
     """One study's table: P and T per channel and converging count, paired with perfect."""
     by = {v.variant: v for v in result.variants}
@@ -85,7 +77,7 @@ def markdown(name: str, result, clock: str) -> str:
             t = "—" if v.T_mean is None else f"{v.T_mean:.1f}"
             if v.T_ci95 is not None:
                 t += f" ({v.T_ci95[0]:.1f}-{v.T_ci95[1]:.1f})"
-            vs = "(itself)" if ch == PERFECT else _versus(_pair(result, ch, PERFECT, conv))
+            vs = "(itself)" if ch == PERFECT else versus(_pair(result, ch, PERFECT, conv))
             out.append(f"| {conv} | {ch[0]} | {ch[1]} | {ch[2]} | {_pct(v.P)} "
                        f"({_pct(v.P_ci95[0])}-{_pct(v.P_ci95[1])}) | {t} | {vs} |")
     out.append("")
@@ -193,35 +185,13 @@ def reproduce_comms(*, trials: int, out: Path, workers: int | None = None,
     Returns:
         The text to print and the files written.
     """
-    import json
+    from hmapsearch.studies import run_studies, write_study
 
-    import hmapsearch
-    from hmapsearch.experiment import run_experiment, store_digest
-    from hmapsearch.outputs import write_text
-    from hmapsearch.records import RECORDS, SUMMARY, record_rows, write_records
-    from hmapsearch.studies import study_scenario
-
-    done: dict[str, tuple[object, object]] = {}
-    for name in STUDIES:
-        sc = study_scenario(name)
-        store = None if store_dir is None else str(Path(store_dir) /
-                                                   f"{name.replace('/', '-')}.sqlite")
-        done[name] = (sc, run_experiment(sc, trials=trials, workers=workers,
-                                         progress=progress, dask=dask, store=store))
+    done = run_studies(STUDIES, trials=trials, workers=workers, progress=progress, dask=dask,
+                       store_dir=store_dir)
     found = claims(done)
-    out.mkdir(parents=True, exist_ok=True)
-    written = [write_text(out / "reproduce.md", comms_markdown(done, trials))]
-    summary = {"version": hmapsearch.__version__, "trials": trials, "block": "comms",
-               "tables": {name: {"scenario": sc.name, "digest": store_digest(sc),
-                                 "seed": sc.run.seed, "clock": sc.run.clock,
-                                 "max_steps": sc.run.max_steps,
-                                 "summaries": [v.as_dict() for v in res.variants]}
-                          for name, (sc, res) in done.items()},
-               "claims": [{"number": c.number, "claim": c.claim, "table": c.reading,
-                           "holds": c.holds, "figures": c.figures} for c in found]}
-    written.append(write_text(out / SUMMARY, json.dumps(summary, indent=1) + "\n"))
-    records = [row for name, (_, res) in done.items() for row in record_rows(name, res)]
-    written.append(write_records(records, out / RECORDS))
+    written = write_study(done, found, out, trials=trials, block="comms",
+                          markdown=comms_markdown(done, trials))
     written += [range_figure(name, res, out / _figure_name(name))
                 for name, (_, res) in done.items()]
     texts = [f"{name}: {res.wall_s:.1f} s wall, {trials} trials per variant"

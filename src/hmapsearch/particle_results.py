@@ -99,7 +99,8 @@ def _summaries(result) -> dict[str, object]:
     return {v.variant: v for v in result.variants}
 
 
-def _versus(c: PairedComparison | None) -> str:
+def versus(c: PairedComparison | None) -> str:
+    """A paired comparison in a table cell: ΔP, McNemar p, ΔT and its 95 % interval."""
     if c is None:
         return "—"
     dt = "—" if c.dT_mean is None else f"{c.dT_mean:+.1f}"
@@ -145,7 +146,7 @@ def markdown(name: str, result, clock: str, seed: int) -> str:
                     continue
                 vs = [""] * len(SHOWN)
                 if m in PARTICLE_METHODS:
-                    vs = [_versus(pair(result, v.variant, variant(base, b, conv)))
+                    vs = [versus(pair(result, v.variant, variant(base, b, conv)))
                           for b in SHOWN]
                 out.append(f"| {conv} | {m} | {_p_t(v)} | " + " | ".join(vs) + " |")
         out.append("")
@@ -251,7 +252,7 @@ def mixture_markdown(name: str, result, clock: str, seed: int) -> str:
                     continue
                 vs = [""] * len(MIXTURE_VS)
                 if m == MIXTURE_METHODS[0]:
-                    vs = [_versus(pair(result, v.variant, variant(group, b, conv)))
+                    vs = [versus(pair(result, v.variant, variant(group, b, conv)))
                           for b in MIXTURE_VS]
                 out.append(f"| {conv} | {m} | {_p_t(v)} | " + " | ".join(vs) + " |")
         out.append("")

@@ -21,8 +21,10 @@ from hmapsearch.studies import (
     SWEEP_SPEEDS,
     SWEEP_VARIANTS,
     planned_studies,
+    run_studies,
     study_name,
     study_scenario,
+    write_study,
 )
 
 #: The paper's numbers: {table: {converging: {"exhaustive": (T, P), "ppp": (T, P)}}}.
@@ -297,31 +299,15 @@ def reproduce_particles(*, trials: int, out: Path, workers: int | None = None,
     Returns:
         The text to print and the files written.
     """
-    import hmapsearch
     from hmapsearch import particle_results as pr
     from hmapsearch.cloud_figure import cloud_figure
 
-    done: dict[str, tuple[object, ExperimentResult]] = {}
-    for name in pr.STUDIES if block == "particles" else pr.MIXTURE_STUDIES:
-        sc = study_scenario(name)
-        store = None if store_dir is None else str(Path(store_dir) /
-                                                   f"{name.replace('/', '-')}.sqlite")
-        done[name] = (sc, run_experiment(sc, trials=trials, workers=workers,
-                                         progress=progress, dask=dask, store=store))
+    done = run_studies(pr.STUDIES if block == "particles" else pr.MIXTURE_STUDIES,
+                       trials=trials, workers=workers, progress=progress, dask=dask,
+                       store_dir=store_dir)
     found = pr.claims(done)
-    out.mkdir(parents=True, exist_ok=True)
-    written = [write_text(out / "reproduce.md", particles_markdown(done, trials, block))]
-    summary = {"version": hmapsearch.__version__, "trials": trials, "block": block,
-               "tables": {name: {"scenario": sc.name, "digest": store_digest(sc),
-                                 "seed": sc.run.seed, "clock": sc.run.clock,
-                                 "max_steps": sc.run.max_steps,
-                                 "summaries": [v.as_dict() for v in res.variants]}
-                          for name, (sc, res) in done.items()},
-               "claims": [{"number": c.number, "claim": c.claim, "table": c.reading,
-                           "holds": c.holds, "figures": c.figures} for c in found]}
-    written.append(write_text(out / SUMMARY, json.dumps(summary, indent=1) + "\n"))
-    records = [row for name, (_, res) in done.items() for row in record_rows(name, res)]
-    written.append(write_records(records, out / RECORDS))
+    written = write_study(done, found, out, trials=trials, block=block,
+                          markdown=particles_markdown(done, trials, block))
     if "particles/table2" in done:
         written.append(cloud_figure(done["particles/table2"][0],
                                     out / "cloud-table2-road-trial0.png", trial=0).path)

@@ -64,3 +64,47 @@ def planned_studies(tables: list[str]) -> list[tuple[str, str, float | None, lis
     out += [(t, r, s, list(SWEEP_VARIANTS)) for r in READINGS for t in tables
             for s in SWEEP_SPEEDS]
     return out
+
+
+def run_studies(names, *, trials: int, workers: int | None = None, progress: bool = True,
+                dask: str | None = None, store_dir=None) -> dict:
+    """``{name: (scenario, result)}``: every variant of each study in ``names``, each in its
+    own store ``<store_dir>/<name with / as ->.sqlite`` when ``store_dir`` is given."""
+    from pathlib import Path
+
+    from hmapsearch.experiment import run_experiment
+
+    done = {}
+    for name in names:
+        sc = study_scenario(name)
+        store = None if store_dir is None else str(Path(store_dir) /
+                                                   f"{name.replace('/', '-')}.sqlite")
+        done[name] = (sc, run_experiment(sc, trials=trials, workers=workers,
+                                         progress=progress, dask=dask, store=store))
+    return done
+
+
+def write_study(done: dict, found, out, *, trials: int, block: str, markdown: str) -> list:
+    """Write a block's ``reproduce.md`` (``markdown``), its summary (scenarios, digests,
+    variant summaries, the claims ``found``) and its trial records into ``out``; the paths."""
+    import json
+
+    import hmapsearch
+    from hmapsearch.experiment import store_digest
+    from hmapsearch.outputs import write_text
+    from hmapsearch.records import RECORDS, SUMMARY, record_rows, write_records
+
+    out.mkdir(parents=True, exist_ok=True)
+    written = [write_text(out / "reproduce.md", markdown)]
+    summary = {"version": hmapsearch.__version__, "trials": trials, "block": block,
+               "tables": {name: {"scenario": sc.name, "digest": store_digest(sc),
+                                 "seed": sc.run.seed, "clock": sc.run.clock,
+                                 "max_steps": sc.run.max_steps,
+                                 "summaries": [v.as_dict() for v in res.variants]}
+                          for name, (sc, res) in done.items()},
+               "claims": [{"number": c.number, "claim": c.claim, "table": c.reading,
+                           "holds": c.holds, "figures": c.figures} for c in found]}
+    written.append(write_text(out / SUMMARY, json.dumps(summary, indent=1) + "\n"))
+    records = [row for name, (_, res) in done.items() for row in record_rows(name, res)]
+    written.append(write_records(records, out / RECORDS))
+    return written

@@ -52,6 +52,7 @@ SCENARIO_META: dict[str, tuple[str, str]] = {
     "density.reseed_from": ("", "SPEC §11 (re-seeding)"),
     "density.predict_particles": ("particles", "SPEC §11 (prediction)"),
     "density.components": ("tables (model, weight, its keys)", "multiple-model density"),
+    "density.smooth": ("passes", "multiple-model density"),
     "vehicles.count": ("", "§6"),
     "vehicles.converging": ("", "§8: converging mode"),
     "vehicles.starts": ("cells; heading x 45°", "eq. 8"),

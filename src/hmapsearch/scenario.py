@@ -101,6 +101,8 @@ class Scenario:
             del d["target"]["motion"]
         if not d["density"]["components"]:  # absent when unset: digests of older ones stay
             del d["density"]["components"]
+        if d["density"]["model"] != "mixture":  # only a mixture reads it
+            del d["density"]["smooth"]
         if d["density"]["model"] == "diffusion":  # the diffusion reads no particle key
             for key in ("model", *PARTICLE_KEYS):
                 del d["density"][key]
@@ -201,7 +203,7 @@ def digest(scenario: Scenario, purpose: str) -> str:
         payload, separators = scenario.to_dict(), None
         payload.pop("planner", None)
         payload.pop("comms", None)  # the channel draws from a stream of its own
-        for key in ("model", "components", *PARTICLE_KEYS):  # present for the particles only
+        for key in ("model", "components", "smooth", *PARTICLE_KEYS):  # the density's model
             payload["density"].pop(key, None)
     else:
         raise ValueError(f"digest purpose must be one of {', '.join(PURPOSES)}, got {purpose!r}")

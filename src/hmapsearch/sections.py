@@ -11,6 +11,7 @@ from dataclasses import dataclass, replace
 from typing import Any
 
 from hmapsearch.density.cloud import ParticleModel
+from hmapsearch.density.defaults import DEFAULT_COMPONENTS, DEFAULT_SMOOTH
 from hmapsearch.density.ftcs import BOUNDARIES, HMAP_MODES
 from hmapsearch.errors import HmapsearchError
 from hmapsearch.guards import planner_error
@@ -132,6 +133,9 @@ class DensityConfig:
         components: ``mixture``: the ``[[density.components]]`` tables, each a model
             (``diffusion`` or ``particles``) with its prior ``weight`` and its own keys
             (``hmap_mode`` or the particle keys); none: :data:`DEFAULT_COMPONENTS`.
+        smooth: ``mixture``: passes of the 3 × 3 binomial kernel over the mixture's density
+            and its predictions, on ``H > 0`` (each pass adds variance 1/2 cell² per axis;
+            0: none); default :data:`DEFAULT_SMOOTH`.
         particles: ``particles``: the number of particles ``N`` (the default chosen by
             ``scenarios/particles/count.toml``).
         motion: ``particles``: their motion, ``road``, ``random-heading`` or ``mixed``.
@@ -179,6 +183,7 @@ class DensityConfig:
     reseed_from: str = _PARTICLE_DEFAULTS.reseed_from
     predict_particles: int = _PARTICLE_DEFAULTS.predict_particles
     components: tuple[tuple[tuple[str, Any], ...], ...] = ()
+    smooth: int = DEFAULT_SMOOTH
 
     def component_configs(self) -> list[tuple[float, DensityConfig]]:
         """``(weight, settings)`` of each component of a mixture (the default ones when the
@@ -210,6 +215,7 @@ class DensityConfig:
 
             choice(self.model, "density.model", (*DENSITY_MODELS, *registered_models()))
         self.particle_model()
+        integer(self.smooth, "density.smooth", lo=0, hi=50)
         if len(self.components) > 8:  # hmapsearch.density.mixture.MAX_COMPONENTS
             raise HmapsearchError(f"density.components: at most 8 components, got "
                                   f"{len(self.components)}")
@@ -235,19 +241,6 @@ def _check_component(d: DensityConfig, i: int, table: Any) -> None:
         replace(d, components=(), **rest)
     except HmapsearchError as exc:
         raise HmapsearchError(str(exc).replace("density.", f"{name}.", 1)) from None
-
-
-#: The mixture's components when none are listed: road and random-heading particles (the
-#: planners reading 1000 of each) and the diffusion for "unknown motion", chosen on tuning
-#: seed 3141 (`hmapsearch forecast --trials 200 --seed 3141`); the held-out studies ran it.
-DEFAULT_COMPONENTS: tuple[tuple[tuple[str, Any], ...], ...] = tuple(
-    tuple(sorted(t.items())) for t in (
-        {"model": "particles", "motion": "road", "particles": 2000, "regulariser": "cell",
-         "reseed_from": "looks", "predict_particles": 1000, "weight": 0.4},
-        {"model": "particles", "motion": "random-heading", "particles": 2000,
-         "regulariser": "cell", "reseed_from": "looks", "predict_particles": 1000,
-         "weight": 0.4},
-        {"model": "diffusion", "weight": 0.2}))
 
 
 @dataclass(frozen=True, kw_only=True, slots=True)

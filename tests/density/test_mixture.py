@@ -12,7 +12,7 @@ import pytest
 from hmapsearch.assemble import build_setup
 from hmapsearch.density.cloud import ParticleModel
 from hmapsearch.density.diffusion import BarrierDiffusion
-from hmapsearch.density.mixture import Mixture
+from hmapsearch.density.mixture import Mixture, smooth
 from hmapsearch.density.particle_model import ParticleCloud
 from hmapsearch.errors import HmapsearchError
 from hmapsearch.experiment import run_experiment
@@ -29,10 +29,10 @@ def _cloud(n: int = 50) -> ParticleCloud:
                          dirs=np.zeros((0, 3)), junction=(0.5, 0.5), jrad=0.5, roads=False)
 
 
-def _mix(pd: float):
+def _mix(pd: float, smooth: int = 0):
     """Particles (all in cell (0, 0), standing still) and a barrier walk that does not move
     (``cx = cy = 0``) from a point mass on (0, 0), half and half; one look at (0, 0)."""
-    m = Mixture([_cloud(), BarrierDiffusion()], [1.0, 1.0])
+    m = Mixture([_cloud(), BarrierDiffusion()], [1.0, 1.0], smooth=smooth)
     dp = m.bundle(H, cx=0.0, cy=0.0, nsub=1, absorbing=False, eps=EPS, c=1.0, pd=pd,
                   p0=np.array([[1.0, 0.0], [0.0, 0.0]]))
     ds = m.start(dp, np.array([[1.0, 0.0], [0.0, 0.0]]), np.random.default_rng(1))
@@ -41,9 +41,11 @@ def _mix(pd: float):
     return m, ds, ok
 
 
-def test_the_weights_by_hand():
+@pytest.mark.parametrize("smooth", [0, 1])
+def test_the_weights_by_hand(smooth):
     # the cloud's look removes Pd of its mass: q = 1 - 0.5; the walk's keeps eps / H: q = eps
-    m, ds, ok = _mix(0.5)
+    # (the smoothing of the mixture's density does not enter the weights)
+    m, ds, ok = _mix(0.5, smooth)
     assert ok
     w = 0.5 * 0.5 / (0.5 * 0.5 + 0.5 * EPS)
     np.testing.assert_allclose(m.component_weights(ds), [w, 1 - w], rtol=1e-12)
@@ -51,6 +53,38 @@ def test_the_weights_by_hand():
     m, ds, ok = _mix(1.0)
     np.testing.assert_array_equal(m.component_weights(ds), [0.0, 1.0])
     np.testing.assert_array_equal(ds.buf[ds.cur[0]], ds.b.buf[ds.b.cur[0]])
+
+
+def test_the_smoothing_by_hand():
+    # a point mass in the middle of an open 3 x 3 map: [1, 2, 1] / 4 along each axis
+    p = np.zeros((3, 3))
+    p[1, 1] = 1.0
+    smooth(p, np.ones((3, 3)), 1)
+    np.testing.assert_allclose(p, np.outer([1, 2, 1], [1, 2, 1]) / 16, rtol=1e-12)
+    # on H = [[1, 1], [1, 0]] from (0, 0): columns [2, 1] / 4, then rows; (1, 1) has H = 0
+    # and gets nothing; what left the map is dropped, the rest renormalised to the mass 1
+    p = np.array([[1.0, 0.0], [0.0, 0.0]])
+    smooth(p, H, 1)
+    np.testing.assert_allclose(p, [[0.5, 0.25], [0.25, 0.0]], rtol=1e-12)
+    q = p.copy()
+    smooth(q, H, 0)  # no pass: unchanged
+    np.testing.assert_array_equal(q, p)
+
+
+def test_the_mixture_density_is_its_blend_smoothed():
+    # both components start on (0, 0): the blend is that point mass, smoothed as by hand above
+    m = Mixture([_cloud(), BarrierDiffusion()], [1.0, 1.0], smooth=1)
+    p0 = np.array([[1.0, 0.0], [0.0, 0.0]])
+    dp = m.bundle(H, cx=0.0, cy=0.0, nsub=1, absorbing=False, eps=EPS, c=1.0, pd=1.0, p0=p0)
+    ds = m.start(dp, p0, np.random.default_rng(1))
+    np.testing.assert_allclose(ds.buf[0], [[0.5, 0.25], [0.25, 0.0]], rtol=1e-12)
+    np.testing.assert_allclose(ds.a.buf[ds.a.cur[0]], p0, rtol=1e-12)  # the component: not
+    out = np.zeros((2, 2, 2))
+    m.stepper().predict(dp, ds, 2, out, np.random.default_rng(3))
+    np.testing.assert_allclose(out.sum(axis=(1, 2)), 1.0)
+    assert np.all(out[:, 1, 1] == 0.0) and np.all(out[:, 0, 1] > 0.0)  # smoothed, on H > 0
+    with pytest.raises(HmapsearchError, match="smooth"):
+        Mixture([_cloud()], [1.0], smooth=-1)
 
 
 def _scenario(**sets) -> Scenario:

@@ -22,8 +22,14 @@ found yet" by the step's looks, :math:`w' = w\,q_a / (w\,q_a + (1 - w)\,q_b)`:
 - a node: its own :math:`w\,q_a + (1 - w)\,q_b`.
 
 The mixture's density is ``w p_a + (1 - w) p_b`` (the components' posteriors are normalised,
-so this is the posterior of the mixture); its search map follows eq. 12 with ``Mv = H``, the
-looks being in the posterior already (as for the particles). A component that loses all its
+so this is the posterior of the mixture), smoothed at the top of the chain by ``smooth``
+passes of the 3 × 3 binomial kernel (``[1, 2, 1] / 4`` along each axis: variance 1/2 cell²
+per axis and pass) kept on ``H > 0`` and renormalised (:func:`smooth`): a kernel density
+estimate of the particle components' histograms, which otherwise give the true cell no mass
+wherever no particle happens to be (1000 particles on a few hundred cells). The weights'
+update reads the components' own densities, not the smoothed one; so do their looks. Its
+search map follows eq. 12 with ``Mv = H``, the looks being in the posterior already (as for
+the particles). A component that loses all its
 mass gets weight 0 and is not advanced again. At most :data:`MAX_COMPONENTS` components.
 """
 
@@ -50,8 +56,9 @@ from hmapsearch.density.particle_model import ParticleParams
 #: The most components a mixture takes (a chain of ``MAX_COMPONENTS - 1`` nodes).
 MAX_COMPONENTS = 8
 #: A node's parameters: its first component's ``a`` and the rest's ``b``, the prior weight
-#: ``wa`` of ``a``, the map ``h`` and ``cinv = 1 / c`` (the search map).
-PARAM_FIELDS = ("a", "b", "wa", "h", "cinv")
+#: ``wa`` of ``a``, the map ``h``, ``cinv = 1 / c`` (the search map) and ``smooth`` the
+#: passes of :func:`smooth` over the node's density (the top node's only; 0 below it).
+PARAM_FIELDS = ("a", "b", "wa", "h", "cinv", "smooth")
 #: A node's state: the grid (``buf``, ``cur``, no counters in ``stats``), its components'
 #: states ``a`` and ``b``, ``w`` the weight of ``a`` now, ``q`` the node's "not found"
 #: probability of the last step's looks, ``alive`` whether each side still has mass,
@@ -134,6 +141,51 @@ def _blend(w, pa, pb, out):  # pragma: no cover - compiled
                 out[i, j] = w * pa[i, j] + (1.0 - w) * pb[i, j]
 
 
+@njit(cache=True, nogil=True)
+def smooth(p, h, passes):  # pragma: no cover - compiled
+    """``passes`` passes of the binomial kernel ``[1, 2, 1] / 4`` along the columns, then the
+    rows, over ``p`` in place, kept on ``H > 0`` (mass moved onto ``H = 0`` or off the map is
+    dropped) and renormalised to the mass ``p`` had. A cell with ``H > 0`` keeps at least a
+    sixteenth of its own mass each pass, so the total stays > 0."""
+    if passes <= 0:
+        return
+    ny, nx = p.shape
+    before = 0.0
+    for i in range(ny):
+        for j in range(nx):
+            before += p[i, j]
+    tmp = np.empty((ny, nx))
+    for _ in range(passes):
+        for i in range(ny):
+            for j in range(nx):
+                s = 2.0 * p[i, j]
+                if j > 0:
+                    s += p[i, j - 1]
+                if j < nx - 1:
+                    s += p[i, j + 1]
+                tmp[i, j] = 0.25 * s
+        for i in range(ny):
+            for j in range(nx):
+                if h[i, j] > 0.0:
+                    s = 2.0 * tmp[i, j]
+                    if i > 0:
+                        s += tmp[i - 1, j]
+                    if i < ny - 1:
+                        s += tmp[i + 1, j]
+                    p[i, j] = 0.25 * s
+                else:
+                    p[i, j] = 0.0
+    after = 0.0
+    for i in range(ny):
+        for j in range(nx):
+            after += p[i, j]
+    if after > 0.0:
+        scale = before / after
+        for i in range(ny):
+            for j in range(nx):
+                p[i, j] *= scale
+
+
 def _node(level: int):
     """The parameter and state classes and the stepper of the nodes at ``level`` of the chain.
 
@@ -160,6 +212,7 @@ def _node(level: int):
                    np.zeros(0, dtype=np.int64), a, b, np.full(1, dp.wa), np.ones(1),
                    np.ones(2, dtype=np.bool_), np.zeros((ny, nx)))
         _blend(dp.wa, a.buf[a.cur[0]], b.buf[b.cur[0]], ds.buf[0])
+        smooth(ds.buf[0], dp.h, dp.smooth)
         return ds
 
     @njit(cache=True, nogil=True)
@@ -190,6 +243,8 @@ def _node(level: int):
             predict(dp.b, ds.b, horizon, tmp, rng)
             for k in range(horizon):
                 _blend(w, out[k], tmp[k], out[k])
+        for k in range(horizon):
+            smooth(out[k], dp.h, dp.smooth)
 
     return params, state, Stepper(start, step, ahead)
 
@@ -209,6 +264,7 @@ def _update(dp, ds, qa, qb, sensed, nsensed, msm):  # pragma: no cover - compile
     cur = 1 - ds.cur[0]
     ds.cur[0] = cur
     _blend(w, ds.a.buf[ds.a.cur[0]], ds.b.buf[ds.b.cur[0]], ds.buf[cur])
+    smooth(ds.buf[cur], dp.h, dp.smooth)
     return look_normalise_accumulate(ds.buf[cur], 1.0, dp.h, np.inf, dp.cinv, sensed, nsensed,
                                      msm)
 
@@ -225,11 +281,13 @@ class Mixture(DensityModel):
         components: The component models.
         weights: Their prior weights (at least 0, not all 0; normalised here). A component
             of weight 0 keeps weight 0: the mixture is then the others'.
+        smooth: Passes of :func:`smooth` over the mixture's density and its predictions
+            (0: the blend as it is; a one-component mixture is its component, unsmoothed).
     """
 
     name = "mixture"
 
-    def __init__(self, components, weights) -> None:
+    def __init__(self, components, weights, smooth: int = 0) -> None:
         from hmapsearch.errors import HmapsearchError
 
         self.components = tuple(components)
@@ -240,6 +298,9 @@ class Mixture(DensityModel):
             raise HmapsearchError(f"a mixture needs 1 to {MAX_COMPONENTS} components with "
                                   f"weights >= 0, not all 0, got {list(w)!r}")
         self.weights = w / w.sum()
+        if isinstance(smooth, bool) or not isinstance(smooth, (int, np.integer)) or smooth < 0:
+            raise HmapsearchError(f"a mixture's smooth must be an integer >= 0, got {smooth!r}")
+        self.smooth = int(smooth)
 
     def params(self, h, **context):
         """A chain of nodes over the components' own parameters (one component: its own)."""
@@ -250,7 +311,8 @@ class Mixture(DensityModel):
         for i in range(len(parts) - 2, -1, -1):
             rest += self.weights[i]
             wa = float(self.weights[i] / rest) if rest > 0 else 1.0
-            dp = NODE_PARAMS[i](parts[i], dp, wa, h, 1.0 / float(context["c"]))
+            dp = NODE_PARAMS[i](parts[i], dp, wa, h, 1.0 / float(context["c"]),
+                                np.int64(self.smooth if i == 0 else 0))
         return dp
 
     def bundle(self, h, **context):
@@ -301,4 +363,5 @@ class Mixture(DensityModel):
         return None
 
     def __repr__(self) -> str:
-        return f"Mixture({list(self.components)!r}, weights={list(self.weights)!r})"
+        return (f"Mixture({list(self.components)!r}, weights={list(self.weights)!r}, "
+                f"smooth={self.smooth})")

@@ -9,21 +9,25 @@ from hmapsearch.errors import HmapsearchError
 from hmapsearch.field.budget import (
     GLIDE,
     Geometry,
-    closest,
-    conflicts,
     search_start,
     separated_sorties,
     sortie,
 )
+from hmapsearch.field.separation import (
+    closest,
+    conflicts,
+    least_separation,
+)
 
 
 def _geometry(vehicle="multirotor", finish="rtl", launch=((0.0, 0.0),), alts=(50.0,),
-              first=None, heading=((0.0, 1.0),)):
+              first=None, heading=((0.0, 1.0),), **pads):
     launch = np.array(launch, dtype=float)
     return Geometry(launch=launch, first=launch if first is None else np.array(first, float),
                     heading=np.array(heading, float), speeds=(10.0,) * len(launch),
                     vehicles=(vehicle,) * len(launch), finish=finish, altitudes=tuple(alts),
-                    reserve_s=120.0, endurances=(600.0,) * len(launch))
+                    reserves=(120.0,) * len(launch), endurances=(600.0,) * len(launch),
+                    **pads)
 
 
 def test_a_multirotor_sortie_by_hand():
@@ -131,3 +135,39 @@ def test_a_conflict_is_resolved_by_another_layer_order():
     # 20 m apart at t = 36 s, a little less just before (UAV 1 at 10 m/s across, UAV 2 at
     # 1 m/s down): the distance of a line from a point, 20 * 10 / sqrt(101)
     assert closest(team[0].track, team[1].track)[0] == pytest.approx(200.0 / math.sqrt(101.0))
+
+
+def test_uavs_from_one_launch_point_take_off_and_land_in_turn():
+    # two multirotors from (0, 0), 30 s apart; layers 50 and 60 m; first cell over the pad
+    g = _geometry(alts=(50.0, 60.0), launch=((0.0, 0.0), (0.0, 0.0)),
+                  heading=((0.0, 1.0), (0.0, 1.0)), pad=(0, 0), delays=(0.0, 30.0),
+                  interval=30.0)
+    t0 = search_start(g)
+    assert t0 == 54.0  # UAV 2 off at 30 s, 60 m up at 2.5 m/s: 24 s
+    xys = [np.array([[0.0, 0.0], [400.0, 0.0]])] * 2
+    secs = [np.array([0.0, 40.0])] * 2
+    team = separated_sorties(g, xys, secs, t0, 10.0, str)
+    # UAV 1 in the lower layer would hover over the pad at 50 m while UAV 2 climbs through
+    # it: the first to take off flies the upper layer
+    assert [s.layer for s in team] == [1, 0]
+    a, b = team
+    assert b.takeoff_at_s == 30.0 and b.track[0].tolist() == [30.0, 0.0, 0.0, 0.0]
+    assert b.takeoff_s == 24.0 and b.hold_s == pytest.approx(4.0)  # 50 m in 20 s, then waits
+    assert a.takeoff_s == 54.0 and a.hold_s == pytest.approx(30.0)
+    # both home at 54 + 40 + 40 = 134 s; UAV 2 down from 50 m at 184 s; UAV 1 would be down
+    # from 60 m at 194 s, less than 30 s later: it holds 20 s over the pad, down at 214 s
+    assert b.land_hold_s == 0.0 and b.track[-1, 0] == pytest.approx(184.0)
+    assert a.land_hold_s == pytest.approx(20.0) and a.track[-1, 0] == pytest.approx(214.0)
+    assert a.return_s == pytest.approx(40.0 + 20.0 + 60.0)
+    assert a.total_s == pytest.approx(54.0 + 40.0 + 120.0 + 120.0)
+    assert a.as_dict()["land_hold_s"] == 20.0 and b.as_dict()["takeoff_at_s"] == 30.0
+    # in the air they keep 10 m: UAV 2 climbs to 50 m under UAV 1 hovering at 60 m
+    assert least_separation(team) == pytest.approx(10.0)
+    assert "off at +30 s from a shared launch point" in b.line()
+    # taking off together from the one point: refused in one line
+    g0 = _geometry(alts=(50.0, 60.0), launch=((0.0, 0.0), (0.0, 0.0)),
+                   heading=((0.0, 1.0), (0.0, 1.0)), pad=(0, 0), delays=(0.0, 0.0),
+                   interval=0.0)
+    with pytest.raises(HmapsearchError, match=r"come within 0.0 m .* 0.0 min after"):
+        separated_sorties(g0, xys, secs, search_start(g0), 10.0, lambda x, y: "here")
+

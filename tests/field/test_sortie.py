@@ -111,6 +111,14 @@ def test_the_mixed_team_example_plans_and_replans(tmp_path):
     assert plan.flights[2].radius == pytest.approx(turn_radius(20.0, 35.0))
     for a, f in zip(fleet, plan.flights, strict=True):
         assert f.seconds[-1] <= a.endurance_min * 60 + 1e-9
+    # each aircraft's own reserve (20 % of its own endurance) and its own cut of the leg:
+    # take-off + search + return + reserve within its own endurance
+    assert [s.reserve_s for s in plan.sorties] == pytest.approx([144.0, 144.0, 240.0])
+    assert [s.endurance_s for s in plan.sorties] == [720.0, 720.0, 1200.0]
+    for s in plan.sorties:
+        assert s.total_s <= s.endurance_s + 1e-6
+    # the fixed-wing searches on past the multirotors' cut (its endurance is 8 min longer)
+    assert plan.sorties[2].search_s > max(s.search_s for s in plan.sorties[:2]) + 240
     # the multirotors reach a cell every 50 / 12 s (or 1.41 times that), 1.67 steps or more
     assert np.diff(plan.flights[0].steps).min() >= 1
     assert np.mean(np.diff(plan.flights[0].steps)) >= 50 / 12 / 2.5 - 0.1

@@ -2,6 +2,7 @@ import math
 
 import pytest
 
+from hmapsearch.errors import HmapsearchError
 from hmapsearch.field.mission import mission_from_dict
 from hmapsearch.field.team import Aircraft
 
@@ -41,3 +42,21 @@ def test_entries_take_the_teams_values_where_they_give_none():
     # written to plan.json and read back, the team is the same
     again = mission_from_dict(m.to_dict())
     assert again.uavs.fleet() == m.uavs.fleet()
+
+
+def test_each_aircraft_keeps_its_own_reserve():
+    m = mission_from_dict({
+        "sighting": {"lonlat": [25.0, 61.0], "minutes_ago": 10},
+        "map": {"scenario": "paper/table1", "origin_lonlat": [24.9, 60.9]},
+        "uavs": {"speed_ms": 12, "altitude_m": 40, "footprint_m": 50, "endurance_min": 10,
+                 "launch_time": "2024-06-01T10:00:00Z",
+                 "aircraft": [{"launch": [25.0, 61.0]},
+                              {"launch": [25.1, 61.0], "endurance_min": 30},
+                              {"launch": [25.1, 61.0], "endurance_min": 30,
+                               "reserve_min": 3}]}})
+    # 20 % of each one's own endurance (2 and 6 min), or the entry's own 3 min
+    assert [a.reserve_s for a in m.uavs.fleet()] == [120.0, 360.0, 180.0]
+    with pytest.raises(HmapsearchError, match=r"uavs.aircraft\[0\].reserve_min must be < "
+                                              r"uavs.aircraft\[0\].endurance_min \(10\)"):
+        mission_from_dict({**m.to_dict(), "uavs": {**m.to_dict()["uavs"], "aircraft": [
+            {"launch": [25.0, 61.0], "reserve_min": 12}]}})

@@ -88,6 +88,11 @@ COMMANDS = {c.id: c for c in (
         Param("acceptance radius, m", _ge0, ">= 0"),
         Param("pass radius, m (0: through the waypoint)", _empty, "0 (fly through)"),
         YAW, LAT, LON, Param("altitude, m above home", _alt_above, "> 0"))),
+    Command(19, "MAV_CMD_NAV_LOITER_TIME", (3,), (
+        Param("loiter time, s", lambda v: _num(v) and v > 0, "> 0"),
+        EMPTY, Param("loiter radius, m (0: the default)", _num, "a number"),
+        Param("exit xtrack location", lambda v: v in (0, 1), "0 or 1"), LAT, LON,
+        Param("altitude, m above home", _alt_above, "> 0"))),
     Command(20, "MAV_CMD_NAV_RETURN_TO_LAUNCH", (2,), (EMPTY,) * 7),
     Command(21, "MAV_CMD_NAV_LAND", (3,), (
         Param("abort altitude, m (0: the default)", _ge0, ">= 0"),

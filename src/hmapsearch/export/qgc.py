@@ -15,7 +15,10 @@ seven (``common.xml``; a NaN yaw is written ``null``, as QGC does); positions in
 2. ``MAV_CMD_NAV_WAYPOINT`` (16) per turn of the search leg: ``[hold s, acceptance radius m,
    pass radius m (0: through), yaw, lat, lon, alt]``; the first one holds a multirotor until
    the search's start.
-3. The finish: ``MAV_CMD_NAV_RETURN_TO_LAUNCH`` (20, every param empty, ``MAV_FRAME_MISSION``
+3. A UAV that waits for its shared launch point to clear holds over it at its altitude with
+   ``MAV_CMD_NAV_LOITER_TIME`` (19: ``[time s, 0 (empty), radius m (0: the default),
+   0 (exit at the centre), lat, lon, alt]``), over the approach's start for a fixed-wing that lands.
+4. The finish: ``MAV_CMD_NAV_RETURN_TO_LAUNCH`` (20, every param empty, ``MAV_FRAME_MISSION``
    = 2); or ``MAV_CMD_NAV_LAND`` (21) at the launch point, ``[abort altitude 0 (the
    default), precision mode 0 (off), 0, yaw, lat, lon, 0 (the ground)]``; a fixed-wing lands
    through the sequence both firmwares use: ``MAV_CMD_DO_LAND_START`` (189, its position the
@@ -35,6 +38,7 @@ from hmapsearch.errors import HmapsearchError
 from hmapsearch.outputs import write_text
 
 MAV_CMD_NAV_WAYPOINT = 16
+MAV_CMD_NAV_LOITER_TIME = 19
 MAV_CMD_NAV_RETURN_TO_LAUNCH = 20
 MAV_CMD_NAV_LAND = 21
 MAV_CMD_NAV_TAKEOFF = 22
@@ -90,7 +94,8 @@ def plan_document(lonlat: Sequence[tuple[float, float]], altitude: float,
                   home: tuple[float, float, float], *, speed: float, firmware: str = "px4",
                   vehicle: str = "multirotor", acceptance: float = 0.0, hold: float = 0.0,
                   takeoff: tuple[float, float] | None = None, finish: str = "rtl",
-                  approach: tuple[float, float, float, float] | None = None) -> dict:
+                  approach: tuple[float, float, float, float] | None = None,
+                  land_hold: float = 0.0) -> dict:
     """The ``.plan`` document of one vehicle: take-off, the search leg, the finish.
 
     Args:
@@ -106,6 +111,8 @@ def plan_document(lonlat: Sequence[tuple[float, float]], altitude: float,
         finish: ``rtl`` or ``land`` (at the launch point).
         approach: A fixed-wing landing's approach ``(lon, lat, alt above home, loiter
             radius)``.
+        land_hold: Seconds to hold over home (or the approach) before the finish, waiting
+            for a shared launch point to clear.
     """
     if not lonlat:
         raise HmapsearchError("a .plan mission needs at least one waypoint")
@@ -121,6 +128,11 @@ def plan_document(lonlat: Sequence[tuple[float, float]], altitude: float,
     for i, (lon, lat) in enumerate(lonlat):
         wait = round(float(hold), 1) if i == 0 and vehicle == "multirotor" else 0.0
         items.append(waypoint_item(i + 2, lat, lon, alt, hold=wait, acceptance=acceptance))
+    if land_hold > 0.0:
+        lon, lat = approach[:2] if approach is not None else home[:2]
+        items.append(_item(len(items) + 1, MAV_CMD_NAV_LOITER_TIME,
+                           [round(float(land_hold), 1), 0.0, 0.0, 0.0, round(lat, 8),
+                            round(lon, 8), alt]))
     items += _finish_items(len(items) + 1, finish, vehicle, home, approach)
     return {
         "fileType": "Plan",

@@ -27,21 +27,24 @@ hold and is early by the difference of its climbs (a few seconds per layer).
 
 from __future__ import annotations
 
-import itertools
 import math
 from dataclasses import dataclass
 
 import numpy as np
 
-from hmapsearch.errors import HmapsearchError
+from hmapsearch.field.separation import (
+    least_separation,
+    pads,
+    separated,
+    takeoff_delays,
+    with_holds,
+)
 
 #: Metres above home at which a fixed-wing's landing approach begins, and the glide's length
 #: per metre of height (a 1:10 slope, 5.7°).
 APPROACH_ALT_M, GLIDE = 30.0, 10.0
 #: Bank angle of a fixed-wing's loiters (degrees) and the acceleration of gravity.
 LOITER_BANK_DEG, G = 30.0, 9.80665
-#: Layer orders tried to keep the UAVs apart: every order up to this many UAVs, else a few.
-ALL_ORDERS_UP_TO = 5
 
 
 @dataclass(frozen=True)
@@ -63,16 +66,21 @@ class Sortie:
     Attributes:
         uav: Its index (0-based).
         layer: Its altitude layer; ``altitude`` its altitude above home (m).
-        takeoff_s, takeoff_m: From the launch to the start of the search leg (``T0``, the
-            same for all UAVs; a hold included) and the path flown in it.
+        takeoff_at_s: Its take-off after the launch (s; later at a shared launch point:
+            :mod:`hmapsearch.field.separation`).
+        takeoff_s, takeoff_m: From its take-off to the start of the search leg (at ``T0``
+            after the launch, the same for all UAVs; a hold included) and the path flown.
         search_s, search_m: The search leg, from its first cell to its last.
-        return_s, return_m: From the last search cell to the ground at home.
+        return_s, return_m: From the last search cell to the ground at home (a landing
+            hold included).
+        land_hold_s: Its hold over a shared launch point before it lands (s).
         reserve_s: The reserve.
         endurance_s: The endurance.
         hold_s: A multirotor's hold at its first waypoint (0 for a fixed-wing).
         takeoff_xy: Where a fixed-wing's climb-out ends (grid CRS m), else the launch point.
         approach_xy: Where a fixed-wing's landing approach begins (``finish = "land"``).
-        track: ``(n, 4)`` times after launch (s), grid CRS x, y and height above home (m).
+        track: ``(n, 4)`` times after launch (s), grid CRS x, y and height above home (m),
+            from its take-off to its touch-down.
     """
 
     uav: int
@@ -90,6 +98,8 @@ class Sortie:
     takeoff_xy: tuple[float, float]
     approach_xy: tuple[float, float] | None
     track: np.ndarray
+    takeoff_at_s: float = 0.0
+    land_hold_s: float = 0.0
 
     @property
     def total_s(self) -> float:
@@ -105,12 +115,19 @@ class Sortie:
                 "return_s": round(self.return_s, r), "return_m": round(self.return_m, r),
                 "reserve_s": round(self.reserve_s, r), "total_s": round(self.total_s, r),
                 "endurance_s": round(self.endurance_s, r), "hold_s": round(self.hold_s, r),
+                "takeoff_at_s": round(self.takeoff_at_s, r),
+                "land_hold_s": round(self.land_hold_s, r),
                 "fits": bool(self.total_s <= self.endurance_s + 1e-6)}
 
     def line(self) -> str:
         """One line of the printed budget."""
         km = (self.takeoff_m + self.search_m + self.return_m) / 1000.0
-        return (f"UAV {self.uav + 1} at {self.altitude:g} m: take-off {self.takeoff_s / 60:.1f} "
+        turn = ""
+        if self.takeoff_at_s > 0.0 or self.land_hold_s > 0.0:
+            turn = (f" (off at +{self.takeoff_at_s:.0f} s from a shared launch point, a "
+                    f"{self.land_hold_s:.0f} s hold over it before landing)")
+        return (f"UAV {self.uav + 1} at {self.altitude:g} m{turn}: take-off "
+                f"{self.takeoff_s / 60:.1f} "
                 f"+ search {self.search_s / 60:.1f} + return {self.return_s / 60:.1f} + reserve "
                 f"{self.reserve_s / 60:.1f} = {self.total_s / 60:.1f} min of "
                 f"{self.endurance_s / 60:g} ({100 * self.total_s / self.endurance_s:.0f} %); "
@@ -129,7 +146,9 @@ class Geometry:
         speeds: Each UAV's cruise speed (m/s).
         vehicles: Each UAV's ``multirotor`` or ``fixedwing``; ``finish``: ``rtl`` or ``land``.
         altitudes: The altitude of each layer (m above home).
-        reserve_s: The reserve; ``endurances``: each UAV's endurance (s).
+        reserves: Each UAV's reserve; ``endurances``: each UAV's endurance (s).
+        pad: Each UAV's launch pad (the first UAV sharing its launch point); ``delays``: its
+            take-off after the launch (s); ``interval``: ``uavs.takeoff_interval_s``.
     """
 
     launch: np.ndarray
@@ -139,8 +158,18 @@ class Geometry:
     vehicles: tuple[str, ...]
     finish: str
     altitudes: tuple[float, ...]
-    reserve_s: float
+    reserves: tuple[float, ...]
     endurances: tuple[float, ...]
+    pad: tuple[int, ...] = ()
+    delays: tuple[float, ...] = ()
+    interval: float = 0.0
+
+    def delay(self, v: int) -> float:
+        """UAV ``v``'s take-off after the launch (s)."""
+        return self.delays[v] if self.delays else 0.0
+
+    def pads(self) -> tuple[int, ...]:
+        return self.pad if self.pad else tuple(range(len(self.launch)))
 
     def profile(self, v: int) -> Profile:
         return PROFILES[self.vehicles[v]]
@@ -169,10 +198,12 @@ def geometry(mission, fm) -> Geometry:
     base = min(a.altitude_m for a in fleet)
     alts = tuple(base + i * float(u.altitude_step_m) for i in range(len(fleet)))
     first = np.floor(pts / cell) * cell + cell / 2.0
-    return Geometry(launch=pts, first=first, heading=heading,
+    pad = pads(pts, u.min_separation_m)
+    return Geometry(pad=pad, delays=takeoff_delays(pad, u.takeoff_interval_s),
+                    interval=float(u.takeoff_interval_s),launch=pts, first=first, heading=heading,
                     speeds=tuple(float(a.speed_ms) for a in fleet),
                     vehicles=tuple(a.vehicle for a in fleet), finish=u.finish, altitudes=alts,
-                    reserve_s=u.reserve_s,
+                    reserves=tuple(a.reserve_s for a in fleet),
                     endurances=tuple(60.0 * float(a.endurance_min) for a in fleet))
 
 
@@ -201,15 +232,16 @@ def _arrival(g: Geometry, v: int, alt: float, first: np.ndarray) -> tuple[float,
 
 def search_start(g: Geometry) -> float:
     """``T0``: seconds from the launch until every UAV, in any layer, can be at its first
-    search cell (the centre of its launch cell), in whole seconds."""
+    search cell (the centre of its launch cell) after its take-off, in whole seconds."""
     top = max(g.altitudes)
-    return float(math.ceil(max(_arrival(g, v, top, g.first[v])[0] - 1e-9
+    return float(math.ceil(max(g.delay(v) + _arrival(g, v, top, g.first[v])[0] - 1e-9
                                for v in range(len(g.first)))))
 
 
-def _home_legs(g: Geometry, v: int, alt: float, last: np.ndarray
+def _home_legs(g: Geometry, v: int, alt: float, last: np.ndarray, hold: float = 0.0
                ) -> tuple[list[tuple[float, float, float, float]], tuple[float, float] | None]:
-    """The way home from ``last`` as ``(dt, x, y, z)`` steps, and a landing approach's start."""
+    """The way home from ``last`` as ``(dt, x, y, z)`` steps (a ``hold`` over the pad, or the
+    approach, before the descent), and a landing approach's start."""
     p, home, speed = g.profile(v), g.launch[v], g.speeds[v]
     legs = []
     if g.fixed(v) and g.finish == "land":
@@ -219,10 +251,14 @@ def _home_legs(g: Geometry, v: int, alt: float, last: np.ndarray
         low = min(APPROACH_ALT_M, alt)
         app = home + u * GLIDE * low
         legs.append((float(np.hypot(*(app - last))) / speed, *app, alt))
+        if hold > 0.0:
+            legs.append((hold, *app, alt))
         legs.append(((alt - low) / p.sink_ms, *app, low))  # loiter down
         legs.append((GLIDE * low / speed, *home, 0.0))
         return legs, (float(app[0]), float(app[1]))
     legs.append((float(np.hypot(*(home - last))) / speed, *home, alt))
+    if hold > 0.0:
+        legs.append((hold, *home, alt))
     legs.append((alt / p.sink_ms, *home, 0.0))  # descend (a fixed-wing loiters down)
     return legs, None
 
@@ -232,20 +268,23 @@ def _leg_length(speed: float, dt: float, dxy: float, dz: float, loiter: bool) ->
 
 
 def sortie(g: Geometry, v: int, layer: int, xy: np.ndarray, secs: np.ndarray,
-           t0: float) -> Sortie:
+           t0: float, land_hold: float = 0.0) -> Sortie:
     """UAV ``v``'s sortie in ``layer``: search cells ``xy`` (``(n, 2)`` grid CRS m) reached
-    ``secs`` after the search starts at ``t0``."""
+    ``secs`` after the search starts at ``t0`` (after the launch), a ``land_hold`` over its
+    pad before it lands."""
     alt, p = g.altitudes[layer], g.profile(v)
     top = g.climb_out(v, alt)
+    off = g.delay(v)
     arrive, takeoff_m = _arrival(g, v, alt, xy[0])
+    arrive += off
     hold = max(t0 - arrive, 0.0) if not g.fixed(v) else 0.0
     early = 0.0 if not g.fixed(v) else max(t0 - arrive, 0.0)
     climb = alt / p.climb_ms
-    pts = [(0.0, *g.launch[v], 0.0), (climb, *top, alt), (arrive, *xy[0], alt)]
+    pts = [(off, *g.launch[v], 0.0), (off + climb, *top, alt), (arrive, *xy[0], alt)]
     if hold > 0.0:
         pts.append((t0, *xy[0], alt))
     pts += [(t0 - early + float(s), *c, alt) for s, c in zip(secs[1:], xy[1:], strict=True)]
-    legs, approach = _home_legs(g, v, alt, xy[-1])
+    legs, approach = _home_legs(g, v, alt, xy[-1], land_hold)
     ret_s = ret_m = 0.0
     for dt, x, y, z in legs:
         t, x0, y0, z0 = pts[-1]
@@ -254,20 +293,42 @@ def sortie(g: Geometry, v: int, layer: int, xy: np.ndarray, secs: np.ndarray,
         ret_m += _leg_length(g.speeds[v], dt, math.hypot(x - x0, y - y0), z - z0, loiter)
         pts.append((t + dt, x, y, z))
     search_m = float(np.hypot(*np.diff(xy, axis=0).T).sum()) if len(xy) > 1 else 0.0
-    return Sortie(uav=v, layer=layer, altitude=alt, takeoff_s=t0, takeoff_m=takeoff_m,
+    return Sortie(uav=v, layer=layer, altitude=alt, takeoff_s=t0 - off, takeoff_m=takeoff_m,
                   search_s=float(secs[-1]), search_m=search_m, return_s=ret_s,
-                  return_m=ret_m, reserve_s=g.reserve_s, endurance_s=g.endurances[v],
+                  return_m=ret_m, reserve_s=g.reserves[v], endurance_s=g.endurances[v],
                   hold_s=hold, takeoff_xy=(float(top[0]), float(top[1])),
-                  approach_xy=approach, track=np.array(pts, dtype=np.float64))
+                  approach_xy=approach, track=np.array(pts, dtype=np.float64),
+                  takeoff_at_s=off, land_hold_s=float(land_hold))
 
 
 def overshoots(g: Geometry, xys: list[np.ndarray], secs: list[np.ndarray],
                t0: float) -> np.ndarray:
     """Each UAV's ``total_s`` less its endurance in the top layer (the longest descent, so in
-    any layer order): what its search leg is cut to fit (``secs[v]``: its flown times)."""
+    any layer order), a hold over a shared pad included: what its search leg is cut to fit
+    (``secs[v]``: its flown times)."""
     top = int(np.argmax(g.altitudes))
-    return np.array([sortie(g, v, top, xy, secs[v], t0).total_s - g.endurances[v]
-                     for v, xy in enumerate(xys)])
+    team = with_holds(lambda v, layer, h: sortie(g, v, layer, xys[v], secs[v], t0, h),
+                      [top] * len(xys), g.pads(), g.interval)
+    return np.array([s.total_s - s.endurance_s for s in team])
+
+
+def separated_sorties(g: Geometry, xys: list[np.ndarray], secs: list[np.ndarray], t0: float,
+                      min_sep: float, where) -> list[Sortie]:
+    """The team's sorties in the first layer order (UAV ``i`` in layer ``i`` first) that keeps
+    every pair ``min_sep`` apart (:func:`hmapsearch.field.separation.separated`).
+
+    Raises:
+        HmapsearchError: no order tried keeps them apart (one line: the closest pair of the
+            first order, when and where, ``where(x, y)`` giving the place as text).
+    """
+    cache: dict[tuple[int, int, float], Sortie] = {}
+
+    def make(v: int, layer: int, hold: float) -> Sortie:
+        if (v, layer, hold) not in cache:
+            cache[(v, layer, hold)] = sortie(g, v, layer, xys[v], secs[v], t0, hold)
+        return cache[(v, layer, hold)]
+
+    return separated(make, len(xys), g.pads(), g.interval, min_sep, where)
 
 
 def budget_lines(sorties, min_sep: float) -> list[str]:
@@ -282,95 +343,3 @@ def budget_lines(sorties, min_sep: float) -> list[str]:
     return lines
 
 
-# ---------------------------------------------------------------------------- separation
-def closest(a: np.ndarray, b: np.ndarray) -> tuple[float, float]:
-    """``(least 3-D distance, time)`` of two tracks (``(n, 4)``: t, x, y, z; linear between
-    their points) over the time both are in the air."""
-    lo, hi = max(a[0, 0], b[0, 0]), min(a[-1, 0], b[-1, 0])
-    if hi < lo:
-        return math.inf, lo
-    ts = np.unique(np.r_[a[:, 0], b[:, 0]])
-    ts = np.unique(np.r_[lo, ts[(ts > lo) & (ts < hi)], hi])
-    pa = np.stack([np.interp(ts, a[:, 0], a[:, j]) for j in (1, 2, 3)], axis=1)
-    pb = np.stack([np.interp(ts, b[:, 0], b[:, j]) for j in (1, 2, 3)], axis=1)
-    d = pa - pb
-    if len(ts) == 1:
-        return float(np.linalg.norm(d[0])), float(ts[0])
-    d0, dd = d[:-1], np.diff(d, axis=0)  # per interval: d0 + s dd, s in [0, 1]
-    den = (dd * dd).sum(axis=1)
-    s = np.clip(-(d0 * dd).sum(axis=1) / np.where(den > 0, den, 1.0), 0.0, 1.0)
-    dist = np.linalg.norm(d0 + s[:, None] * dd, axis=1)
-    k = int(np.argmin(dist))
-    return float(dist[k]), float(ts[k] + s[k] * (ts[k + 1] - ts[k]))
-
-
-@dataclass(frozen=True)
-class Conflict:
-    """Two UAVs closer than the separation: ``(uav a, uav b, distance m, seconds after
-    launch, grid CRS x, y)``."""
-
-    a: int
-    b: int
-    distance: float
-    t: float
-    xy: tuple[float, float]
-
-
-def conflicts(sorties: list[Sortie], min_sep: float) -> list[Conflict]:
-    """Every pair of sorties that comes closer than ``min_sep`` (closest first)."""
-    out = []
-    for i, j in itertools.combinations(range(len(sorties)), 2):
-        d, t = closest(sorties[i].track, sorties[j].track)
-        if d < min_sep - 1e-9:
-            tr = sorties[i].track
-            xy = (float(np.interp(t, tr[:, 0], tr[:, 1])), float(np.interp(t, tr[:, 0], tr[:, 2])))
-            out.append(Conflict(i, j, d, t, xy))
-    return sorted(out, key=lambda c: c.distance)
-
-
-def least_separation(sorties: list[Sortie]) -> float:
-    """The least 3-D distance between any two sorties (inf for one UAV)."""
-    return min((closest(a.track, b.track)[0]
-                for a, b in itertools.combinations(sorties, 2)), default=math.inf)
-
-
-def _orders(m: int):
-    if m <= ALL_ORDERS_UP_TO:
-        yield from itertools.permutations(range(m))
-        return
-    base = list(range(m))
-    for k in range(m):
-        yield tuple(base[k:] + base[:k])
-        yield tuple(reversed(base[k:] + base[:k]))
-
-
-def separated_sorties(g: Geometry, xys: list[np.ndarray], secs: list[np.ndarray], t0: float,
-                      min_sep: float, where) -> list[Sortie]:
-    """The team's sorties in the first layer order (UAV ``i`` in layer ``i`` first) that keeps
-    every pair ``min_sep`` apart.
-
-    Raises:
-        HmapsearchError: no order tried keeps them apart; the message names the closest pair
-            of the first order, when and where (``where(x, y)`` gives the place as text).
-    """
-    m = len(xys)
-    cache: dict[tuple[int, int], Sortie] = {}
-
-    def get(v: int, layer: int) -> Sortie:
-        if (v, layer) not in cache:
-            cache[(v, layer)] = sortie(g, v, layer, xys[v], secs[v], t0)
-        return cache[(v, layer)]
-
-    first = None
-    for order in _orders(m):
-        team = [get(v, order[v]) for v in range(m)]
-        found = conflicts(team, min_sep)
-        if not found:
-            return team
-        first = first if first is not None else found[0]
-    c = first
-    raise HmapsearchError(
-        f"uavs.min_separation_m = {min_sep:g}: UAV {c.a + 1} and UAV {c.b + 1} come within "
-        f"{c.distance:.1f} m of each other {c.t / 60:.1f} min after the launch near "
-        f"{where(*c.xy)}, in every altitude order tried; give a larger uavs.altitude_step_m, "
-        "launch points farther apart, or a smaller uavs.min_separation_m")

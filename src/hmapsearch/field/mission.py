@@ -40,6 +40,7 @@ from hmapsearch.field.clock import iso, parse_time
 from hmapsearch.field.rings import check_rings
 from hmapsearch.field.segspec import SegmentsSpec
 from hmapsearch.field.team import (
+    DEFAULT_RESERVE_PCT,
     FIRMWARE,
     VEHICLES,
     Aircraft,
@@ -55,8 +56,6 @@ from hmapsearch.validate import choice, load_toml, number, pair, plain, top_leve
 
 MOTIONS = ("random-heading", "road")
 FINISH = ("rtl", "land")
-#: The reserve when neither ``uavs.reserve_min`` nor ``uavs.reserve_pct`` is given (%).
-DEFAULT_RESERVE_PCT = 20.0
 
 
 def _f(default: Any = MISSING, *, unit: str = "", eq: str = "") -> Any:
@@ -202,14 +201,18 @@ class UavsConfig:
             ``reserve_pct``.
         reserve_pct: Instead: the reserve as a share of the endurance (default 20 %).
         altitude_step_m: Each UAV flies its own altitude layer, ``altitude_m + i * step``.
-        min_separation_m: The least 3-D distance between two UAVs along the flown times; a
-            plan that cannot keep it is refused.
+        min_separation_m: The least 3-D distance between two UAVs in the air along the
+            flown times; a plan that cannot keep it is refused.
+        takeoff_interval_s: UAVs that share a launch point take off (and land) in turn, this
+            long after one another (:mod:`hmapsearch.field.separation`).
         bank_deg: The bank angle of a fixed-wing's turns (0 to 90, open): its turn radius is
             ``speed² / (g tan bank)``; the routes are flown as curves of that radius.
         aircraft: A mixed team, ``[[uavs.aircraft]]``: per aircraft its ``launch`` and any of
             ``speed_ms``, ``altitude_m``, ``footprint_m`` or ``fov_deg``, ``endurance_min``,
-            ``firmware``, ``vehicle``, ``bank_deg`` (the others from ``[uavs]``); the map's cell
-            is the smallest footprint (see :mod:`hmapsearch.field.team`).
+            ``firmware``, ``vehicle``, ``bank_deg``, ``reserve_min`` or ``reserve_pct``
+            (the others from ``[uavs]``; the reserve a share of the aircraft's own
+            endurance); the map's cell is the smallest footprint (see
+            :mod:`hmapsearch.field.team`).
     """
 
     launch: tuple[tuple[float, float], ...] = _f((), unit="degrees", eq="eq. 8: start cells")
@@ -227,6 +230,7 @@ class UavsConfig:
     reserve_pct: float | None = _f(None, unit="%")
     altitude_step_m: float = _f(10.0, unit="m")
     min_separation_m: float = _f(10.0, unit="m")
+    takeoff_interval_s: float = _f(30.0, unit="s")
     bank_deg: float = _f(30.0, unit="degrees", eq="r = v² / (g tan bank)")
     aircraft: tuple[dict, ...] = _f((), eq="§6: one cell = the smallest footprint")
 
@@ -250,6 +254,7 @@ class UavsConfig:
         check_reserve(self)
         number(self.altitude_step_m, "uavs.altitude_step_m", lo=0, hi=1000)
         number(self.min_separation_m, "uavs.min_separation_m", lo=0, hi=10_000)
+        number(self.takeoff_interval_s, "uavs.takeoff_interval_s", lo=0, hi=3600)
         bank(self.bank_deg, "uavs.bank_deg")
         self.fleet()  # every entry's values checked
 

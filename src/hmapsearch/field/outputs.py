@@ -169,7 +169,8 @@ def mission_documents(plan: Plan, wps: list[Waypoints]) -> list[dict]:
             vehicle=a.vehicle, acceptance=round(fm.cell / 2, 2),
             hold=0.0 if s is None else s.hold_s,
             takeoff=None if s is None or a.vehicle != "fixedwing" else lonlat(s.takeoff_xy),
-            finish=u.finish, approach=approach))
+            finish=u.finish, approach=approach,
+            land_hold=0.0 if s is None else s.land_hold_s))
     return docs
 
 

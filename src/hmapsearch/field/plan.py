@@ -50,7 +50,6 @@ import sys
 import tempfile
 import time
 from dataclasses import dataclass
-from datetime import datetime, timedelta
 from pathlib import Path
 
 import numpy as np
@@ -72,113 +71,15 @@ from hmapsearch.field.looks import sighting_density, spread, success_curve
 from hmapsearch.field.mission import Mission, iso
 from hmapsearch.field.sortie import Sortie as FlownSortie
 from hmapsearch.field.sortie import fly, look_paths, team_notes
+from hmapsearch.field.timing import Timing, since_sighting, snapshot_steps, timing
 from hmapsearch.guards import check_work, format_duration
 from hmapsearch.sim import TrialSetup
 from hmapsearch.vehicle import heading_towards
 
 #: The most density the recording of one plan may hold (bytes).
 MAX_RECORD_BYTES = 2 * 1024**3
-#: A static target (speed 0) still gets this diffusion (cells per sqrt(step)), as σ must be > 0.
-SIGMA_FLOOR = 1e-6
 #: Plans made at most to fit the search leg to the endurance.
 CUT_ROUNDS = 10
-
-
-@dataclass(frozen=True, kw_only=True)
-class Timing:
-    """The plan's clock and scales, derived from the mission and the map.
-
-    Attributes:
-        cell_m: Cell side (the footprint), metres.
-        step_s: Seconds per step (one footprint at the fastest UAV's speed).
-        steps: Steps of the sortie (the endurance).
-        sighting: When the target was seen.
-        launch: When the UAVs take off.
-        v_cells: The target's speed range in cells per step.
-        v_rms: Its root-mean-square speed in cells per step.
-        kappa: 1 in the plane, 2 on roads (see the module docstring).
-        pace: Footprints of flight per step: 1 (a plan of an earlier version, whose steps
-            were longer, is re-planned on its own clock).
-        takeoff_s: Seconds from the launch to the search leg's first step
-            (:func:`hmapsearch.field.budget.search_start`): step 0 is at
-            ``launch + takeoff_s``.
-    """
-
-    cell_m: float
-    step_s: float
-    steps: int
-    sighting: datetime
-    launch: datetime
-    v_cells: tuple[float, float]
-    v_rms: float
-    kappa: float
-    pace: float = 1.0
-    takeoff_s: float = 0.0
-
-    @property
-    def start(self) -> datetime:
-        """When the search leg begins (step 0): the launch and the take-off."""
-        return self.launch + timedelta(seconds=self.takeoff_s)
-
-    @property
-    def elapsed_steps(self) -> float:
-        """Steps from the sighting to the search leg's first step."""
-        return (self.start - self.sighting).total_seconds() / self.step_s
-
-    def tau(self, t0: float, t1: float) -> float:
-        """Integrated variance (cells²) of the density from ``t0`` to ``t1`` steps after the
-        sighting."""
-        return self.kappa * self.v_rms**2 * (t1 * t1 - t0 * t0) / 2.0
-
-    @property
-    def sigma(self) -> float:
-        """The constant σ (cells per sqrt(step)) of the sortie."""
-        t0 = self.elapsed_steps
-        return max(math.sqrt(self.tau(t0, t0 + self.steps) / self.steps), SIGMA_FLOOR)
-
-    def at(self, k: float) -> datetime:
-        """The time of step ``k`` of the sortie."""
-        return self.start + timedelta(seconds=float(k) * self.step_s)
-
-
-def timing(mission: Mission, fm: FieldMap, pace: float = 1.0,
-           search_s: float | None = None) -> Timing:
-    """The :class:`Timing` of a mission on its map, a step lasting ``pace`` footprints, the
-    search leg ``search_s`` seconds long (default: the endurance less the take-off and the
-    reserve).
-
-    Raises:
-        HmapsearchError: a search leg shorter than one step.
-    """
-    seen, launch = mission.times()
-    u = mission.uavs
-    fleet = u.fleet()
-    speed = max(a.speed_ms for a in fleet)
-    endurance = max(a.endurance_min for a in fleet)
-    step = pace * fm.cell / speed
-    t0 = search_start(geometry(mission, fm))
-    if search_s is None:
-        search_s = endurance * 60.0 - u.reserve_s - t0
-    steps = math.floor(search_s / step + 1e-9)
-    if steps < 1:
-        raise HmapsearchError(
-            f"uavs.endurance_min = {endurance!r} leaves {max(search_s, 0):.0f} s to "
-            f"search after the take-off ({t0:.0f} s) and the reserve ({u.reserve_s:.0f} s), "
-            f"before the way home: less than one step ({step:.3g} s: one {fm.cell:g} m "
-            f"footprint at {speed:g} m/s)")
-    per = step / fm.cell / 3.6  # km/h -> cells per step
-    lo, hi = mission.target.speed_kmh
-    return Timing(cell_m=fm.cell, step_s=step, steps=steps, sighting=seen, launch=launch,
-                  v_cells=(lo * per, hi * per), v_rms=mission.target.rms_ms * step / fm.cell,
-                  kappa=2.0 if mission.target.motion == "road" else 1.0, pace=pace,
-                  takeoff_s=t0)
-
-
-def _since_sighting(t: Timing) -> str:
-    """What the spread before the launch covers, for its messages."""
-    return (f"the sighting at {iso(t.sighting)}, {format_duration(t.elapsed_steps * t.step_s)} "
-            f"before the search starts at {iso(t.start)}: spreading the density over that "
-            "time")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -237,15 +138,6 @@ class Plan:
         hit = np.flatnonzero(self.success >= level)
         t = self.timing
         return float(t.takeoff_s + hit[0] * t.step_s) if hit.size else None
-
-
-def snapshot_steps(mission: Mission, t: Timing) -> list[int]:
-    """The steps at which the density is written."""
-    if mission.output.snapshots_min:
-        ks = [round(m * 60.0 / t.step_s) for m in mission.output.snapshots_min]
-    else:
-        ks = [round(f * (t.steps - 1)) for f in (0.0, 0.25, 0.5, 0.75, 1.0)]
-    return sorted({min(max(k, 0), t.steps - 1) for k in ks})
 
 
 def _starts(mission: Mission, fm: FieldMap) -> tuple[tuple[int, int, int], ...]:
@@ -380,7 +272,7 @@ def _round(mission: Mission, fm: FieldMap, g, limits: np.ndarray, seen: np.ndarr
     t = timing(mission, fm, 1.0, float(limits.max()))
     if seen is not None:
         p0 = spread(seen, fm, mission, t.tau(0.0, t.elapsed_steps), t.elapsed_steps,
-                    _since_sighting(t))
+                    since_sighting(t))
     else:  # a re-plan: the density at the launch, spread over the take-off
         k0 = t.takeoff_s / t.step_s
         p0 = spread(p_launch, fm, mission, t.tau(t.elapsed_steps - k0, t.elapsed_steps), k0,
@@ -396,7 +288,7 @@ def _fit(mission: Mission, fm: FieldMap, g, seen, p_launch) -> _Round:
     take-off, its way home and the reserve (see the module docstring): each UAV's cut by twice its
     overshoot, lengthened by half its slack, until every one is within 3 steps."""
     t0 = search_start(g)
-    limits = np.array([e - g.reserve_s - t0 for e in g.endurances])
+    limits = np.array([e - r - t0 for e, r in zip(g.endurances, g.reserves, strict=True)])
     step = fm.cell / max(g.speeds)
     best = r = None
     for _ in range(CUT_ROUNDS):

@@ -40,7 +40,9 @@ FIRMWARE = ("px4", "ardupilot")
 VEHICLES = ("multirotor", "fixedwing")
 #: The keys an ``[[uavs.aircraft]]`` entry may give.
 AIRCRAFT_KEYS = ("launch", "speed_ms", "altitude_m", "footprint_m", "fov_deg", "endurance_min",
-                 "firmware", "vehicle", "bank_deg")
+                 "firmware", "vehicle", "bank_deg", "reserve_min", "reserve_pct")
+#: The reserve when neither ``reserve_min`` nor ``reserve_pct`` is given (% of the endurance).
+DEFAULT_RESERVE_PCT = 20.0
 
 
 @dataclass(frozen=True, kw_only=True, slots=True)
@@ -57,6 +59,8 @@ class Aircraft:
         firmware: ``px4`` or ``ardupilot``.
         vehicle: ``multirotor`` or ``fixedwing``.
         bank_deg: The bank angle of its turns (fixed-wing).
+        reserve_s: Its reserve (s): ``reserve_min``, or ``reserve_pct`` of its own endurance
+            (its entry's, else the team's; default 20 %).
     """
 
     index: int
@@ -68,6 +72,7 @@ class Aircraft:
     firmware: str
     vehicle: str
     bank_deg: float
+    reserve_s: float = 0.0
 
     @property
     def fixed_wing(self) -> bool:
@@ -143,6 +148,28 @@ def bank(value: Any, name: str) -> float:
     return v
 
 
+def reserve_seconds(entry: dict[str, Any], team: Any, endurance_min: float, name: str) -> float:
+    """An aircraft's reserve (s): its entry's ``reserve_min`` or ``reserve_pct`` (one of them
+    replaces both of the team's), else the team's; a share of its own endurance."""
+    mins, pct = team.reserve_min, team.reserve_pct
+    if "reserve_min" in entry or "reserve_pct" in entry:
+        mins, pct = entry.get("reserve_min"), entry.get("reserve_pct")
+        check_reserve(_Reserve(mins, pct, endurance_min), name)
+    elif mins is not None and mins >= endurance_min:
+        raise HmapsearchError(f"{name}: the team's uavs.reserve_min ({mins:g}) must be < its "
+                              f"endurance_min ({endurance_min:g})")
+    if mins is not None:
+        return 60.0 * float(mins)
+    return 60.0 * float(endurance_min) * (DEFAULT_RESERVE_PCT if pct is None else pct) / 100.0
+
+
+@dataclass(frozen=True)
+class _Reserve:
+    reserve_min: Any
+    reserve_pct: Any
+    endurance_min: float
+
+
 def fleet(u: Any) -> tuple[Aircraft, ...]:
     """The aircraft of ``u`` (a :class:`hmapsearch.field.mission.UavsConfig`), their values
     resolved: an entry's own, else the team's."""
@@ -152,12 +179,15 @@ def fleet(u: Any) -> tuple[Aircraft, ...]:
         return tuple(Aircraft(index=i, launch=ll, speed_ms=float(u.speed_ms),
                               altitude_m=float(u.altitude_m), footprint_m=u.team_footprint,
                               endurance_min=float(u.endurance_min), firmware=u.firmware,
-                              vehicle=u.vehicle, bank_deg=float(u.bank_deg))
+                              vehicle=u.vehicle, bank_deg=float(u.bank_deg),
+                              reserve_s=reserve_seconds({}, u, float(u.endurance_min), "uavs"))
                      for i, ll in enumerate(u.launch))
     out = []
     for i, e in enumerate(u.aircraft):
         name = f"uavs.aircraft[{i}]"
         get = e.get
+        endurance = number(get("endurance_min", u.endurance_min), f"{name}.endurance_min",
+                           lo=0, lo_open=True)
         out.append(Aircraft(
             index=i, launch=lonlat(e["launch"], f"{name}.launch"),
             speed_ms=number(get("speed_ms", u.speed_ms), f"{name}.speed_ms", lo=0,
@@ -165,31 +195,31 @@ def fleet(u: Any) -> tuple[Aircraft, ...]:
             altitude_m=number(get("altitude_m", u.altitude_m), f"{name}.altitude_m", lo=0,
                               lo_open=True, hi=10_000),
             footprint_m=footprint(e, u, name),
-            endurance_min=number(get("endurance_min", u.endurance_min),
-                                 f"{name}.endurance_min", lo=0, lo_open=True),
+            endurance_min=endurance, reserve_s=reserve_seconds(e, u, endurance, name),
             firmware=choice(get("firmware", u.firmware), f"{name}.firmware", FIRMWARE),
             vehicle=choice(get("vehicle", u.vehicle), f"{name}.vehicle", VEHICLES),
             bank_deg=bank(get("bank_deg", u.bank_deg), f"{name}.bank_deg")))
     return tuple(out)
 
 
-def check_reserve(u: Any) -> None:
-    """``uavs.reserve_min`` or ``reserve_pct``, at most one, below the endurance."""
+def check_reserve(u: Any, name: str = "uavs") -> None:
+    """``reserve_min`` or ``reserve_pct`` of ``u`` (``[uavs]`` or an entry: ``name``), at most
+    one, below the endurance."""
     from hmapsearch.validate import number
 
     if u.reserve_min is not None and u.reserve_pct is not None:
-        raise HmapsearchError("uavs: give one of reserve_min or reserve_pct, got "
+        raise HmapsearchError(f"{name}: give one of reserve_min or reserve_pct, got "
                               f"reserve_min = {u.reserve_min!r}, reserve_pct = "
                               f"{u.reserve_pct!r}")
     if u.reserve_min is not None:
-        number(u.reserve_min, "uavs.reserve_min", lo=0)
+        number(u.reserve_min, f"{name}.reserve_min", lo=0)
         if u.reserve_min >= u.endurance_min:
-            raise HmapsearchError(f"uavs.reserve_min must be < uavs.endurance_min "
+            raise HmapsearchError(f"{name}.reserve_min must be < {name}.endurance_min "
                                   f"({u.endurance_min:g}), got {u.reserve_min!r}")
     if u.reserve_pct is not None:
-        number(u.reserve_pct, "uavs.reserve_pct", lo=0)
+        number(u.reserve_pct, f"{name}.reserve_pct", lo=0)
         if u.reserve_pct >= 100:
-            raise HmapsearchError(f"uavs.reserve_pct must be < 100, got "
+            raise HmapsearchError(f"{name}.reserve_pct must be < 100, got "
                                   f"{u.reserve_pct!r}")
 
 

@@ -1,5 +1,6 @@
 """The sortie from take-off to landing: legs, budget, 3-D separation (worked by hand)."""
 
+import dataclasses
 import math
 
 import numpy as np
@@ -8,10 +9,12 @@ import pytest
 from hmapsearch.errors import HmapsearchError
 from hmapsearch.field.budget import (
     GLIDE,
+    Flown,
     Geometry,
     search_start,
     separated_sorties,
     sortie,
+    to_point,
 )
 from hmapsearch.field.separation import (
     closest,
@@ -171,3 +174,45 @@ def test_uavs_from_one_launch_point_take_off_and_land_in_turn():
     with pytest.raises(HmapsearchError, match=r"come within 0.0 m .* 0.0 min after"):
         separated_sorties(g0, xys, secs, search_start(g0), 10.0, lambda x, y: "here")
 
+
+
+def test_a_fixed_wing_budget_flies_its_curves_worked_by_hand():
+    # 20 m cells, turn radius 20 m, 10 m/s; launch at the first cell's centre (10, 10), the
+    # sighting east: the climb-out (60 m at 3 m/s: 20 s) ends 200 m east, at (210, 10)
+    g = Geometry(launch=np.array([[10.0, 10.0]]), first=np.array([[10.0, 10.0]]),
+                 heading=np.array([[1.0, 0.0]]), speeds=(10.0,), vehicles=("fixedwing",),
+                 finish="rtl", altitudes=(60.0,), reserves=(120.0,), endurances=(600.0,),
+                 radii=(20.0,))
+    straight_g = dataclasses.replace(g, radii=())
+    # the search leg: one move from cell (0, 0) flying east to cell (1, 1) flying north, a
+    # quarter circle of radius 20 m about (10, 30): 10 pi m (the straight line: 20 sqrt 2)
+    xy = np.array([[10.0, 10.0], [30.0, 30.0]])
+    secs = np.array([0.0, math.pi])
+    leg = Flown(psi0=0.0, psi_end=math.pi / 2, metres=10 * math.pi)
+    curved = sortie(g, 0, 0, xy, secs, 60.0, flown=leg)
+    straight = sortie(straight_g, 0, 0, xy, secs, 60.0)
+    # take-off: back from (210, 10) to (10, 10), flying east again: a half turn (20 pi), 200 m
+    # west, a half turn: 200 + 40 pi m instead of 200 m
+    assert curved.takeoff_m == pytest.approx(math.hypot(200, 60) + 200 + 40 * math.pi)
+    assert straight.takeoff_m == pytest.approx(math.hypot(200, 60) + 200)
+    assert search_start(straight_g) == 40.0  # 20 s up, 200 m at 10 m/s
+    assert search_start(g) >= math.ceil(20 + (200 + 40 * math.pi) / 10)  # 53 s at least
+    assert curved.search_m == pytest.approx(10 * math.pi)
+    assert straight.search_m == pytest.approx(20 * math.sqrt(2))
+    # home: from (30, 30) flying north, (10, 10) lies on the left turn's circle about (10, 30):
+    # three quarters of it, 30 pi m; then the loiter down from 60 m at 2 m/s (30 s, 300 m)
+    assert curved.return_m == pytest.approx(30 * math.pi + 300.0)
+    assert curved.return_s == pytest.approx(3 * math.pi + 30.0)
+    assert straight.return_s == pytest.approx(2 * math.sqrt(2) + 30.0)
+    # the sharp turns make the budget longer than the straight lines'
+    assert curved.total_s - straight.total_s == pytest.approx(3 * math.pi - 2 * math.sqrt(2))
+    km = lambda s: s.takeoff_m + s.search_m + s.return_m  # noqa: E731
+    assert km(curved) - km(straight) == pytest.approx(
+        40 * math.pi + 10 * math.pi - 20 * math.sqrt(2) + 30 * math.pi - 20 * math.sqrt(2))
+
+
+def test_the_way_home_to_a_point_on_any_heading():
+    # straight ahead: the distance; behind, on the left circle: three quarters of it
+    assert to_point((0.0, 0.0, 0.0), np.array([100.0, 0.0]), 20.0) == pytest.approx(100.0)
+    assert to_point((30.0, 30.0, math.pi / 2), np.array([10.0, 10.0]), 20.0) == pytest.approx(
+        30 * math.pi)

@@ -4,8 +4,11 @@ import numpy as np
 import pytest
 
 from hmapsearch.field.flight import (
+    FLYABLE,
     Flight,
+    bisector,
     fillet_curve,
+    fixed_wing_turn,
     move_seconds,
     tightest_radius,
     turn_angles,
@@ -78,3 +81,39 @@ def test_tightest_radius_of_a_right_angle():
     xy = np.array([[0.0, 0.0], [100.0, 0.0], [100.0, 100.0]])
     assert tightest_radius(xy) == pytest.approx(100.0)
     assert math.isinf(tightest_radius(np.array([[0.0, 0.0], [1.0, 0.0], [2.0, 0.0]])))
+
+
+def _ask(cells, heads, psi, want):
+    r = turn_radius(20.0, 30.0)  # 70.6 m over 100 m cells
+    return fixed_wing_turn(want, cells, heads, psi, 100.0, r, (50, 50))
+
+
+def test_a_fixed_wing_turns_through_the_bisector_and_makes_only_flyable_moves():
+    # from a diagonal to a straight move (45 deg): on the grid headings a sideways step,
+    # flown as a loop 5.4 times the move; through the bisector (22.5 deg at the cell) an arc
+    cells, heads = [(0, 0), (1, 1)], [1, 1]
+    assert move_seconds((1, 1), 1, (1, 2), 0, 100.0, 20.0, turn_radius(20.0, 30.0)) > 5 * 5.0
+    mv = _ask(cells, heads, [math.pi / 4, math.pi / 4], -1)
+    assert (mv.turn, mv.cell, mv.head) == (-1, (1, 2), 0)
+    assert mv.psi == pytest.approx(math.pi / 8)
+    assert mv.ahead <= FLYABLE * 100.0 and mv.back <= FLYABLE * 100.0 * math.sqrt(2)
+    # a 90 deg turn between 100 m cells cannot be made: the nearest flyable turn, 45 deg
+    cells, heads = [(5, 4), (5, 5)], [0, 0]
+    assert _ask(cells, heads, [0.0, 0.0], 2).turn == 1
+    assert _ask(cells, heads, [0.0, 0.0], -3).turn == -1
+    # after a turn right (flown through 22.5 deg), a turn back left is an S in one cell: a
+    # loop; the nearest flyable is straight on
+    cells, heads = [(0, 0), (1, 1), (1, 2)], [1, 1, 0]
+    mv = _ask(cells, heads, [math.pi / 4, math.pi / 8, 0.0], 1)
+    assert mv.turn == 0 and mv.psi == pytest.approx(0.0)
+    # at the map's edge (row 49, flying north) with no flyable move on the map: the shortest
+    edge = fixed_wing_turn(0, [(48, 10), (49, 10)], [2, 2], [math.pi / 2] * 2, 100.0,
+                           turn_radius(20.0, 30.0), (50, 50))
+    assert edge.turn in (-3, 3, -2, 2) and 0 <= edge.cell[0] < 50
+    assert edge.back is None and edge.psi == pytest.approx(math.pi / 2)  # its time stands
+
+
+def test_bisector():
+    assert bisector(0.0, math.pi / 2) == pytest.approx(math.pi / 4)
+    assert bisector(7 * math.pi / 4, math.pi / 4) == pytest.approx(2 * math.pi)
+    assert bisector(0.0, math.pi) == 0.0  # a U-turn keeps the heading in

@@ -9,7 +9,13 @@ import pytest
 from field_helpers import ROAD_LAT, ROAD_W, road_mission
 
 from hmapsearch.catalog import shipped
-from hmapsearch.field.flight import fillet_curve, tightest_radius, turn_radius
+from hmapsearch.field.flight import (
+    FLYABLE,
+    fillet_curve,
+    tightest_radius,
+    turn_radius,
+    waypoints_xy,
+)
 from hmapsearch.field.mission import load_mission
 from hmapsearch.field.plan import plan_mission, summary
 from hmapsearch.field.sortie import arrival_step, drift_seconds
@@ -82,16 +88,22 @@ def test_the_fixed_wing_example_is_flyable_at_its_turn_radius(fixed_wing):
     for v, f in enumerate(plan.flights):
         assert f.radius == pytest.approx(r)
         xy = _plan_xy(plan, out / f"uav{v + 1}.plan")
+        # the file's waypoints are the flight's, to the rounding of 1e-8 degrees (a few mm:
+        # on the legs of a few metres about a shallow arc, 0.1 % of the radius)
+        exact = waypoints_xy(f)[:, :2]
+        assert np.abs(xy - exact).max() < 5e-3
         # every pair of consecutive legs: the turns at r tangent to both fit on the leg
-        # between them (to 1 cm: the file's coordinates are rounded to 1e-8 degrees)
-        assert tightest_radius(xy) >= r - 0.01
+        # between them
+        assert tightest_radius(exact) >= r - 1e-6
         # flown so, the route passes through the centre of every planned cell
-        curve = fillet_curve(xy, r - 0.01, 2.0)
+        curve = fillet_curve(exact, r - 1e-6, 2.0)
         centres = (f.cells[:, ::-1] + 0.5) * plan.fmap.cell
         for cx, cy in centres:
             assert np.hypot(curve[:, 0] - cx, curve[:, 1] - cy).min() < 2.0
-        # the time flown to each cell is its plan step's time, to half a step
-        assert np.abs(f.steps * plan.timing.step_s - f.seconds).max() <= 2.5 + 1e-9
+        # the time flown to each cell is its plan step's time, to half a step and the
+        # re-timing through the bisector (at most a quarter of a diagonal): within one step
+        bound = 2.5 + (FLYABLE - 1.0) * math.sqrt(2) * 5.0
+        assert np.abs(f.steps * plan.timing.step_s - f.seconds).max() <= bound + 1e-9
         assert f.seconds[-1] <= 20 * 60  # within the endurance
 
 

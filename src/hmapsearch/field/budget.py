@@ -32,6 +32,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from hmapsearch.field.dubins import shortest
 from hmapsearch.field.separation import (
     least_separation,
     pads,
@@ -149,6 +150,7 @@ class Geometry:
         reserves: Each UAV's reserve; ``endurances``: each UAV's endurance (s).
         pad: Each UAV's launch pad (the first UAV sharing its launch point); ``delays``: its
             take-off after the launch (s); ``interval``: ``uavs.takeoff_interval_s``.
+        radii: Each UAV's turn radius (m; 0: a multirotor's sharp turns).
     """
 
     launch: np.ndarray
@@ -163,6 +165,11 @@ class Geometry:
     pad: tuple[int, ...] = ()
     delays: tuple[float, ...] = ()
     interval: float = 0.0
+    radii: tuple[float, ...] = ()
+
+    def radius(self, v: int) -> float:
+        """UAV ``v``'s turn radius (m): the curves it flies from its take-off to home."""
+        return self.radii[v] if self.radii and self.fixed(v) else 0.0
 
     def delay(self, v: int) -> float:
         """UAV ``v``'s take-off after the launch (s)."""
@@ -200,11 +207,12 @@ def geometry(mission, fm) -> Geometry:
     first = np.floor(pts / cell) * cell + cell / 2.0
     pad = pads(pts, u.min_separation_m)
     return Geometry(pad=pad, delays=takeoff_delays(pad, u.takeoff_interval_s),
-                    interval=float(u.takeoff_interval_s),launch=pts, first=first, heading=heading,
+                    interval=float(u.takeoff_interval_s), launch=pts, first=first, heading=heading,
                     speeds=tuple(float(a.speed_ms) for a in fleet),
                     vehicles=tuple(a.vehicle for a in fleet), finish=u.finish, altitudes=alts,
                     reserves=tuple(a.reserve_s for a in fleet),
-                    endurances=tuple(60.0 * float(a.endurance_min) for a in fleet))
+                    endurances=tuple(60.0 * float(a.endurance_min) for a in fleet),
+                    radii=tuple(a.turn_radius for a in fleet))
 
 
 def move_lengths(paths: np.ndarray) -> np.ndarray:
@@ -220,62 +228,109 @@ def cell_xy(cells: np.ndarray, cell: float) -> np.ndarray:
     return np.c_[cells[:, 1] + 0.5, cells[:, 0] + 0.5] * cell
 
 
-def _arrival(g: Geometry, v: int, alt: float, first: np.ndarray) -> tuple[float, float]:
-    """``(seconds, metres)`` from UAV ``v``'s launch to its first search cell at ``alt``."""
+@dataclass(frozen=True)
+class Flown:
+    """A fixed-wing's search leg as flown: its heading at the first cell and at the last
+    (radians) and its length along the curves (m)."""
+
+    psi0: float
+    psi_end: float
+    metres: float
+
+
+def flown_of(flight) -> Flown | None:
+    """The :class:`Flown` of a :class:`~hmapsearch.field.flight.Flight` (``None``: a
+    multirotor, whose legs are straight)."""
+    if flight.psi is None or flight.radius <= 0.0:
+        return None
+    return Flown(float(flight.psi[0]), float(flight.psi[-1]), flight.search_metres())
+
+
+#: Headings tried for the end of a curve to a point (any heading): every 5°.
+FREE_HEADINGS = np.radians(np.arange(0.0, 360.0, 5.0))
+
+
+def to_point(start: tuple[float, float, float], goal: np.ndarray, r: float) -> float:
+    """The length (m) of the shortest curve of radius ``r`` from pose ``start`` to the point
+    ``goal``, arriving on any heading (the best of :data:`FREE_HEADINGS`)."""
+    gx, gy = float(goal[0]), float(goal[1])
+    if math.hypot(gx - start[0], gy - start[1]) < 1e-9:
+        return 0.0
+    return min(shortest(start, (gx, gy, float(h)), r).length for h in FREE_HEADINGS)
+
+
+def _arrival(g: Geometry, v: int, alt: float, first: np.ndarray,
+             psi0: float | None = None) -> tuple[float, float]:
+    """``(seconds, metres)`` from UAV ``v``'s take-off to its first search cell at ``alt``:
+    a fixed-wing flies the Dubins curve from its climb-out to the first cell's pose
+    (``psi0``, the heading its search leg starts on)."""
     p = g.profile(v)
     top = g.climb_out(v, alt)
     climb = alt / p.climb_ms
     horiz = float(np.hypot(*(top - g.launch[v])))
-    on = float(np.hypot(*(first - top)))
+    if g.radius(v) > 0.0 and psi0 is not None:
+        out = (float(top[0]), float(top[1]), math.atan2(g.heading[v][1], g.heading[v][0]))
+        on = shortest(out, (float(first[0]), float(first[1]), psi0), g.radius(v)).length
+    else:
+        on = float(np.hypot(*(first - top)))
     return climb + on / g.speeds[v], math.hypot(horiz, alt) + on
 
 
 def search_start(g: Geometry) -> float:
     """``T0``: seconds from the launch until every UAV, in any layer, can be at its first
-    search cell (the centre of its launch cell) after its take-off, in whole seconds."""
+    search cell (the centre of its launch cell) after its take-off, in whole seconds; for a
+    fixed-wing on the worst heading its search leg may start on (a multiple of 22.5°)."""
     top = max(g.altitudes)
-    return float(math.ceil(max(g.delay(v) + _arrival(g, v, top, g.first[v])[0] - 1e-9
-                               for v in range(len(g.first)))))
+    psis = [None] if not g.radii else [k * math.pi / 8 for k in range(16)]
+    return float(math.ceil(max(g.delay(v) + _arrival(g, v, top, g.first[v], psi)[0] - 1e-9
+                               for v in range(len(g.first))
+                               for psi in (psis if g.radius(v) > 0.0 else [None]))))
 
 
-def _home_legs(g: Geometry, v: int, alt: float, last: np.ndarray, hold: float = 0.0
+def _home_legs(g: Geometry, v: int, alt: float, last: np.ndarray, hold: float = 0.0,
+               psi: float | None = None
                ) -> tuple[list[tuple[float, float, float, float]], tuple[float, float] | None]:
     """The way home from ``last`` as ``(dt, x, y, z)`` steps (a ``hold`` over the pad, or the
-    approach, before the descent), and a landing approach's start."""
+    approach, before the descent), and a landing approach's start; a fixed-wing leaving its
+    last cell on heading ``psi`` flies the curve (:func:`to_point`)."""
     p, home, speed = g.profile(v), g.launch[v], g.speeds[v]
     legs = []
+
+    def fly(to: np.ndarray) -> float:
+        if g.radius(v) > 0.0 and psi is not None:
+            return to_point((float(last[0]), float(last[1]), psi), to, g.radius(v)) / speed
+        return float(np.hypot(*(to - last))) / speed
+
     if g.fixed(v) and g.finish == "land":
         away = last - home
         n = float(np.hypot(*away))
         u = away / n if n > 1e-9 else -g.heading[v]
         low = min(APPROACH_ALT_M, alt)
         app = home + u * GLIDE * low
-        legs.append((float(np.hypot(*(app - last))) / speed, *app, alt))
+        legs.append((fly(app), *app, alt))
         if hold > 0.0:
             legs.append((hold, *app, alt))
         legs.append(((alt - low) / p.sink_ms, *app, low))  # loiter down
         legs.append((GLIDE * low / speed, *home, 0.0))
         return legs, (float(app[0]), float(app[1]))
-    legs.append((float(np.hypot(*(home - last))) / speed, *home, alt))
+    legs.append((fly(home), *home, alt))
     if hold > 0.0:
         legs.append((hold, *home, alt))
     legs.append((alt / p.sink_ms, *home, 0.0))  # descend (a fixed-wing loiters down)
     return legs, None
 
 
-def _leg_length(speed: float, dt: float, dxy: float, dz: float, loiter: bool) -> float:
-    return speed * dt if loiter else math.hypot(dxy, dz)
-
-
 def sortie(g: Geometry, v: int, layer: int, xy: np.ndarray, secs: np.ndarray,
-           t0: float, land_hold: float = 0.0) -> Sortie:
+           t0: float, land_hold: float = 0.0, flown: Flown | None = None) -> Sortie:
     """UAV ``v``'s sortie in ``layer``: search cells ``xy`` (``(n, 2)`` grid CRS m) reached
     ``secs`` after the search starts at ``t0`` (after the launch), a ``land_hold`` over its
-    pad before it lands."""
+    pad before it lands; a fixed-wing's search leg ``flown`` along its curves (its take-off
+    and its way home then flown as curves too: the budget's times and distances are those of
+    the flown curve)."""
     alt, p = g.altitudes[layer], g.profile(v)
     top = g.climb_out(v, alt)
     off = g.delay(v)
-    arrive, takeoff_m = _arrival(g, v, alt, xy[0])
+    arrive, takeoff_m = _arrival(g, v, alt, xy[0], None if flown is None else flown.psi0)
     arrive += off
     hold = max(t0 - arrive, 0.0) if not g.fixed(v) else 0.0
     early = 0.0 if not g.fixed(v) else max(t0 - arrive, 0.0)
@@ -284,15 +339,24 @@ def sortie(g: Geometry, v: int, layer: int, xy: np.ndarray, secs: np.ndarray,
     if hold > 0.0:
         pts.append((t0, *xy[0], alt))
     pts += [(t0 - early + float(s), *c, alt) for s, c in zip(secs[1:], xy[1:], strict=True)]
-    legs, approach = _home_legs(g, v, alt, xy[-1], land_hold)
+    legs, approach = _home_legs(g, v, alt, xy[-1], land_hold,
+                                None if flown is None else flown.psi_end)
     ret_s = ret_m = 0.0
     for dt, x, y, z in legs:
         t, x0, y0, z0 = pts[-1]
-        loiter = g.fixed(v) and x == x0 and y == y0 and z != z0
+        # a fixed-wing flies on over one point (a loiter, a hold): its speed times the time;
+        # a leg between points: along its curve (its time at the speed) or straight
+        curved = g.radius(v) > 0.0 and flown is not None
+        if (g.fixed(v) and x == x0 and y == y0) or (curved and z == z0):
+            ret_m += g.speeds[v] * dt
+        else:
+            ret_m += math.hypot(math.hypot(x - x0, y - y0), z - z0)
         ret_s += dt
-        ret_m += _leg_length(g.speeds[v], dt, math.hypot(x - x0, y - y0), z - z0, loiter)
         pts.append((t + dt, x, y, z))
-    search_m = float(np.hypot(*np.diff(xy, axis=0).T).sum()) if len(xy) > 1 else 0.0
+    if flown is not None:
+        search_m = flown.metres
+    else:
+        search_m = float(np.hypot(*np.diff(xy, axis=0).T).sum()) if len(xy) > 1 else 0.0
     return Sortie(uav=v, layer=layer, altitude=alt, takeoff_s=t0 - off, takeoff_m=takeoff_m,
                   search_s=float(secs[-1]), search_m=search_m, return_s=ret_s,
                   return_m=ret_m, reserve_s=g.reserves[v], endurance_s=g.endurances[v],
@@ -302,18 +366,20 @@ def sortie(g: Geometry, v: int, layer: int, xy: np.ndarray, secs: np.ndarray,
 
 
 def overshoots(g: Geometry, xys: list[np.ndarray], secs: list[np.ndarray],
-               t0: float) -> np.ndarray:
+               t0: float, flown: list[Flown | None] | None = None) -> np.ndarray:
     """Each UAV's ``total_s`` less its endurance in the top layer (the longest descent, so in
     any layer order), a hold over a shared pad included: what its search leg is cut to fit
-    (``secs[v]``: its flown times)."""
+    (``secs[v]``: its flown times; ``flown[v]``: a fixed-wing's curves)."""
     top = int(np.argmax(g.altitudes))
-    team = with_holds(lambda v, layer, h: sortie(g, v, layer, xys[v], secs[v], t0, h),
+    flown = flown or [None] * len(xys)
+    team = with_holds(lambda v, layer, h: sortie(g, v, layer, xys[v], secs[v], t0, h, flown[v]),
                       [top] * len(xys), g.pads(), g.interval)
     return np.array([s.total_s - s.endurance_s for s in team])
 
 
 def separated_sorties(g: Geometry, xys: list[np.ndarray], secs: list[np.ndarray], t0: float,
-                      min_sep: float, where) -> list[Sortie]:
+                      min_sep: float, where, flown: list[Flown | None] | None = None
+                      ) -> list[Sortie]:
     """The team's sorties in the first layer order (UAV ``i`` in layer ``i`` first) that keeps
     every pair ``min_sep`` apart (:func:`hmapsearch.field.separation.separated`).
 
@@ -322,10 +388,11 @@ def separated_sorties(g: Geometry, xys: list[np.ndarray], secs: list[np.ndarray]
             first order, when and where, ``where(x, y)`` giving the place as text).
     """
     cache: dict[tuple[int, int, float], Sortie] = {}
+    flown = flown or [None] * len(xys)
 
     def make(v: int, layer: int, hold: float) -> Sortie:
         if (v, layer, hold) not in cache:
-            cache[(v, layer, hold)] = sortie(g, v, layer, xys[v], secs[v], t0, hold)
+            cache[(v, layer, hold)] = sortie(g, v, layer, xys[v], secs[v], t0, hold, flown[v])
         return cache[(v, layer, hold)]
 
     return separated(make, len(xys), g.pads(), g.interval, min_sep, where)

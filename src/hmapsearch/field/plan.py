@@ -60,6 +60,7 @@ from hmapsearch.field.budget import (
     Sortie,
     budget_lines,
     cell_xy,
+    flown_of,
     geometry,
     overshoots,
     search_start,
@@ -228,7 +229,7 @@ def plan_mission(mission: Mission, *, fmap: FieldMap | None = None,
     t, paths, fl, p0 = r.t, r.sortie.paths, r.sortie, r.p0
     xys, secs = r.xys, r.secs
     sorties = separated_sorties(g, xys, secs, t.takeoff_s, mission.uavs.min_separation_m,
-                                lambda x, y: _place(fm, x, y))
+                                lambda x, y: _place(fm, x, y), r.flown)
     whole = p_launch is None or history is not None
     from hmapsearch.field.reach import reach_note
 
@@ -257,7 +258,8 @@ def _place(fm: FieldMap, x: float, y: float) -> str:
 @dataclass(frozen=True)
 class _Round:
     """One plan of the search leg's fitting: its timing and flown sortie, each UAV's search
-    cells' centres and flown times, and each UAV's overshoot of its endurance."""
+    cells' centres and flown times, each UAV's overshoot of its endurance and its search leg
+    as flown (a fixed-wing's curves)."""
 
     t: Timing
     sortie: FlownSortie
@@ -265,6 +267,7 @@ class _Round:
     xys: list
     secs: list
     over: np.ndarray
+    flown: list
 
 
 def _round(mission: Mission, fm: FieldMap, g, limits: np.ndarray, seen: np.ndarray | None,
@@ -280,7 +283,8 @@ def _round(mission: Mission, fm: FieldMap, g, limits: np.ndarray, seen: np.ndarr
     fl = _sortie(mission, fm, t, p0, limits)
     xys = [cell_xy(f.cells, fm.cell) for f in fl.flights]
     secs = [np.asarray(f.seconds, dtype=np.float64) for f in fl.flights]
-    return _Round(t, fl, p0, xys, secs, overshoots(g, xys, secs, t.takeoff_s))
+    flown = [flown_of(f) for f in fl.flights]
+    return _Round(t, fl, p0, xys, secs, overshoots(g, xys, secs, t.takeoff_s, flown), flown)
 
 
 def _fit(mission: Mission, fm: FieldMap, g, seen, p_launch) -> _Round:

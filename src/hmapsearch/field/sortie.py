@@ -7,7 +7,9 @@ for a fixed-wing), and reaches its next cell at the step nearest that flight tim
 (``floor(seconds / step + 1/2)``); in between it is on its way and looks at nothing new. A
 diagonal move thus takes 1 or 2 steps (1.41 on average), a slower aircraft moves less often,
 and a wide turn takes as many steps as its curve is long; every arrival is at most half a
-step from its flown time (the drift the plan prints). A move never takes less than a step, so
+step from its flown time, and a fixed-wing's re-timing (below) adds at most
+``(FLYABLE - 1) · √2`` steps (0.35): the drift the plan prints, within one step. A move
+never takes less than a step, so
 an aircraft reaches at most one cell per step.
 
 Within step ``k``, as in a trial (:mod:`hmapsearch.sim.steps`): every aircraft that reaches a
@@ -16,8 +18,11 @@ cell at ``k`` (all of them at the launch) looks at its footprint (its own side i
 density advances with those looks (eq. 13); the planner is asked for the next move of the
 aircraft that arrived (grouped by footprint, each group with its own ``footprint`` in the
 :class:`~hmapsearch.planners.base.SimState`; the others' committed next cells are their present
-cells). An aircraft whose next arrival would come after its endurance, or after the sortie,
-stops where it is.
+cells); a fixed-wing takes the flyable turn nearest the one asked for
+(:func:`hmapsearch.field.flight.fixed_wing_turn`), and its arrival at its present cell is
+re-timed along the curve through the bisector that move sets (its step stays; the drift
+printed includes the difference). An aircraft whose next arrival would come after its
+endurance, or after the sortie, stops where it is.
 """
 
 from __future__ import annotations
@@ -30,7 +35,7 @@ import numpy as np
 
 from hmapsearch import guards
 from hmapsearch.errors import ZeroMassError
-from hmapsearch.field.flight import Flight, move_seconds, next_pose
+from hmapsearch.field.flight import Flight, fixed_wing_turn, move_seconds, next_pose
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -71,7 +76,7 @@ class _Aircraft:
     """The flown state of one aircraft during the sortie."""
 
     def __init__(self, a, start: tuple[int, int, int], cell_m: float,
-                 limit: float | None = None) -> None:
+                 limit: float | None = None, shape: tuple[int, int] = (0, 0)) -> None:
         self.a = a
         self.limit = a.endurance_min * 60.0 if limit is None else float(limit)
         self.cell, self.head = (start[0], start[1]), start[2]
@@ -80,17 +85,34 @@ class _Aircraft:
         self.active = True
         self.radius = a.turn_radius
         self.size = cell_m
+        self.shape = shape
+        self.psi = [self.head * math.pi / 4]  # a fixed-wing's flown headings
 
     def commit(self, turn: int, step_s: float, steps: int) -> bool:
-        """Take ``turn``: the next cell, its flight time and step; False (it stops) when that
-        comes after its limit (its endurance, or its search leg's cut) or the sortie."""
-        new, nh = next_pose(self.cell, self.head, turn)
-        t = self.seconds[-1] + move_seconds(self.cell, self.head, new, nh, self.size,
-                                            self.a.speed_ms, self.radius)
+        """Take ``turn`` (a fixed-wing: the flyable turn nearest it,
+        :func:`~hmapsearch.field.flight.fixed_wing_turn`): the next cell, its flight time and
+        step; False (it stops) when that comes after its limit (its endurance, or its search
+        leg's cut) or the sortie."""
+        speed = self.a.speed_ms
+        if self.radius > 0.0:
+            mv = fixed_wing_turn(turn, self.cells, self.heads, self.psi, self.size,
+                                 self.radius, self.shape)
+            new, nh = mv.cell, mv.head
+            # the move into the present cell flown to the heading this move sets there
+            here = self.seconds[-1] if mv.back is None else self.seconds[-2] + mv.back / speed
+            t = here + mv.ahead / speed
+        else:
+            new, nh = next_pose(self.cell, self.head, turn)
+            here = self.seconds[-1]
+            t = here + move_seconds(self.cell, self.head, new, nh, self.size, speed, 0.0)
         k = max(arrival_step(t, step_s), self.steps[-1] + 1)
         if t > self.limit + 1e-9 or k >= steps:
             self.active = False
             return False
+        if self.radius > 0.0:
+            self.seconds[-1] = here
+            self.psi[-1] = mv.psi
+            self.psi.append(nh * math.pi / 4)
         self.cell, self.head = new, nh
         self.cells.append(new)
         self.heads.append(nh)
@@ -103,7 +125,8 @@ class _Aircraft:
         return Flight(cells=np.array(self.cells, dtype=np.int64).reshape(-1, 2),
                       heads=np.array(self.heads, dtype=np.int64),
                       seconds=np.array(self.seconds), steps=np.array(self.steps),
-                      size=self.size, speed=self.a.speed_ms, radius=self.radius)
+                      size=self.size, speed=self.a.speed_ms, radius=self.radius,
+                      psi=np.array(self.psi) if self.radius > 0.0 else None)
 
 
 def fly(setup, fleet, starts, cell_m: float, step_s: float, steps: int, pd: float,
@@ -131,8 +154,8 @@ def fly(setup, fleet, starts, cell_m: float, step_s: float, steps: int, pd: floa
     planner = setup.planner
     shape = setup.hmap.shape
     limits = [None] * len(fleet) if limits is None else list(limits)
-    crafts = [_Aircraft(a, s, cell_m, lim) for a, s, lim in zip(fleet, starts, limits,
-                                                                 strict=True)]
+    crafts = [_Aircraft(a, s, cell_m, lim, setup.hmap.shape)
+              for a, s, lim in zip(fleet, starts, limits, strict=True)]
     sides = [a.cells(cell_m) for a in fleet]
     keep = {int(k) for k in keep}
     paths = np.empty((steps, len(crafts), 2), dtype=np.int64)

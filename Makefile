@@ -31,7 +31,7 @@ field-figures: $(STAMP)
 	$(BIN)/python -m hmapsearch.field.showcase docs/field
 
 keys: $(STAMP)
-	$(BIN)/python -m hmapsearch.keyref docs/keys.md
+	$(BIN)/python -m hmapsearch.cli.keyref docs/keys.md
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q

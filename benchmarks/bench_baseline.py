@@ -25,9 +25,9 @@ GOLDEN = ROOT / "tests" / "data" / "golden"
 DEFAULT = "8ecba85"
 SCRIPT = r"""
 import sys, time, statistics
-from hmapsearch.runner import prepare
+from hmapsearch.runs.runner import prepare
 try:
-    from hmapsearch.assemble import build_setup
+    from hmapsearch.config.assemble import build_setup
 except ImportError:  # the engine before the split
     from hmapsearch.sim import build_setup
 from hmapsearch.sim import run_trial, trial_seed

@@ -10,7 +10,7 @@ import numpy as np
 
 from bench_sim import time_trials
 from common import header
-from hmapsearch.demo import paper_scenario
+from hmapsearch.runs.demo import paper_scenario
 
 
 def env_rate(env, steps: int, policy=None) -> float:

@@ -7,10 +7,10 @@ from __future__ import annotations
 import time
 
 from common import header
-from hmapsearch.assemble import build_setup
-from hmapsearch.catalog import resolve
+from hmapsearch.config.assemble import build_setup
+from hmapsearch.config.catalog import resolve
+from hmapsearch.config.scenario import load_scenario
 from hmapsearch.forecast import forecast
-from hmapsearch.scenario import load_scenario
 
 TRIALS = 1000
 STEPS = (25, 50, 100, 200)

@@ -10,12 +10,12 @@ import time
 from pathlib import Path
 
 from common import header
-from hmapsearch.assemble import build_setup
-from hmapsearch.demo import paper_scenario
-from hmapsearch.experiment import run_experiment
-from hmapsearch.reproduce import reproduce
-from hmapsearch.runner import prepare
-from hmapsearch.scenario import load_scenario
+from hmapsearch.config.assemble import build_setup
+from hmapsearch.config.scenario import load_scenario
+from hmapsearch.experiments.experiment import run_experiment
+from hmapsearch.experiments.reproduce import reproduce
+from hmapsearch.runs.demo import paper_scenario
+from hmapsearch.runs.runner import prepare
 from hmapsearch.sim import run_trial, run_trials, trial_seed
 
 
@@ -60,7 +60,7 @@ def workers() -> None:
 
 def reproduce_trials(trials: int) -> int:
     """Trials ``reproduce all`` runs at ``trials`` per row (both readings, the speed sweep)."""
-    from hmapsearch.studies import planned_studies, study_name, study_scenario
+    from hmapsearch.experiments.studies import planned_studies, study_name, study_scenario
 
     return trials * sum(len(v) if v else len(study_scenario(study_name(t, r, s)).variants)
                         for t, r, s, v in planned_studies(["table1", "table2"]))
@@ -92,7 +92,7 @@ def peak_rss_mb(trials: int) -> tuple[float, float]:
 
 def sweeps() -> None:
     header("Sweeps: load and validate a [sweep] of n variants (linear in n)")
-    from hmapsearch.scenario import scenario_from_dict
+    from hmapsearch.config.scenario import scenario_from_dict
 
     for n in (1000, 4000, 16000):
         t0 = time.perf_counter()

@@ -11,9 +11,9 @@ from __future__ import annotations
 import time
 
 from common import header
-from hmapsearch.assemble import build_setup
-from hmapsearch.catalog import resolve
-from hmapsearch.scenario import load_scenario
+from hmapsearch.config.assemble import build_setup
+from hmapsearch.config.catalog import resolve
+from hmapsearch.config.scenario import load_scenario
 from hmapsearch.sim import run_trial, trial_seed
 
 SCENARIO = "particles/mixture"

@@ -18,10 +18,10 @@ import argparse
 import json
 import time
 
-from hmapsearch.assemble import build_setup
-from hmapsearch.catalog import resolve
+from hmapsearch.config.assemble import build_setup
+from hmapsearch.config.catalog import resolve
+from hmapsearch.config.scenario import load_scenario
 from hmapsearch.forecast import forecast
-from hmapsearch.scenario import load_scenario
 
 SCENARIO = "particles/table2"
 VARIANTS = {"road": "road/ppp-ti-particles/1", "heading": "heading/ppp-ti-particles/1"}
@@ -61,7 +61,7 @@ def show(m: dict[str, object]) -> None:
 def cost(settings: list[dict[str, object]], trials: int = 20) -> None:
     """Microseconds per simulated step (compiled trials), against diffusion PPP."""
     from bench_sim import PARTICLES, time_trials
-    from hmapsearch.runner import prepare
+    from hmapsearch.runs.runner import prepare
 
     print("\nus per simulated step (compiled, 20 trials), and against diffusion PPP /1")
     for reading in sorted(VARIANTS):

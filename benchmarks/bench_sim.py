@@ -11,9 +11,9 @@ import time
 from pathlib import Path
 
 from common import header
-from hmapsearch.assemble import build_setup
-from hmapsearch.demo import paper_scenario
-from hmapsearch.runner import prepare
+from hmapsearch.config.assemble import build_setup
+from hmapsearch.runs.demo import paper_scenario
+from hmapsearch.runs.runner import prepare
 from hmapsearch.sim import run_trial, trial_seed
 
 TIME_INDEXED = Path(__file__).resolve().parents[1] / "scenarios" / "examples" / "time_indexed.toml"

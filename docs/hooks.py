@@ -25,7 +25,7 @@ TUTORIALS = Path(__file__).resolve().parent / "tutorials"
 
 
 def cli_reference() -> str:
-    from hmapsearch.cli import build_parser
+    from hmapsearch.cli.main import build_parser
 
     parser = build_parser()
     out = ["# Command line", "",
@@ -75,7 +75,7 @@ def run_tutorial(path: Path) -> tuple[str, dict[str, bytes]]:
                 seen = set(os.listdir(tmp))
                 buf = io.StringIO()
                 with contextlib.redirect_stdout(buf):
-                    exec(compile(cell, str(path), "exec"), namespace)  # noqa: S102
+                    exec(compile(cell, str(path), "exec"), namespace)
                 lines += ["```python", cell, "```", ""]
                 if buf.getvalue().strip():
                     lines += ["```text", buf.getvalue().rstrip(), "```", ""]

@@ -65,8 +65,8 @@ def mc_on_one_and_two_workers():
     """``mc_on_one_and_two_workers(scenario, engine=None)``: eight trials of ``mc`` give the
     same records on one worker and on two (in chunks of 3), and each record is the one
     ``run_trial`` gives for that trial's seed (on ``engine``, the default one if ``None``)."""
-    from hmapsearch.assemble import build_setup
-    from hmapsearch.experiment import run_experiment
+    from hmapsearch.config.assemble import build_setup
+    from hmapsearch.experiments.experiment import run_experiment
     from hmapsearch.sim import run_trial, trial_seed
 
     def rows(r):

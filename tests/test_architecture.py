@@ -14,10 +14,8 @@ MODEL = ("hmapsearch.sim", "hmapsearch.density", "hmapsearch.planners", "hmapsea
          "hmapsearch.hmap", "hmapsearch.grid", "hmapsearch.searchmap", "hmapsearch.vehicle",
          "hmapsearch.target")
 # the applications on top of everything
-APPS = ("hmapsearch.cli", "hmapsearch.runner", "hmapsearch.demo", "hmapsearch.demo_geo",
-        "hmapsearch.reproduce", "hmapsearch.experiment", "hmapsearch.checks", "hmapsearch.field",
-        "hmapsearch.results", "hmapsearch.env", "hmapsearch.cloud_figure",
-        "hmapsearch.cli_args", "hmapsearch.cli_results", "hmapsearch.particle_count")
+APPS = ("hmapsearch.cli", "hmapsearch.runs", "hmapsearch.experiments", "hmapsearch.field",
+        "hmapsearch.env")
 
 
 def _modules() -> dict[str, Path]:
@@ -93,22 +91,23 @@ def test_the_model_knows_no_scenario_and_only_assemble_bridges_them(graph):
     for m, imps in graph.items():
         targets = {t for t, _ in imps}
         if _in(m, MODEL):
-            wrong = {t for t in targets if _in(t, ("hmapsearch.scenario", "hmapsearch.assemble"))}
+            wrong = {t for t in targets if _in(t, ("hmapsearch.config.scenario",
+                                                   "hmapsearch.config.assemble"))}
             assert not wrong, f"{m} (model layer) imports {sorted(wrong)}"
     bridges = [m for m, imps in graph.items() if not _in(m, APPS)
-               and any(_in(t, ("hmapsearch.scenario",)) for t, _ in imps)
+               and any(_in(t, ("hmapsearch.config.scenario",)) for t, _ in imps)
                and any(_in(t, ("hmapsearch.sim", "hmapsearch.terrain")) for t, _ in imps)]
-    assert bridges == ["hmapsearch.assemble"]
+    assert bridges == ["hmapsearch.config.assemble"]
 
 
 # the one module that may dispatch on ``map.kind`` (the map kinds' registry)
-MAP_KIND_REGISTRY = "hmapsearch.mapkinds"
+MAP_KIND_REGISTRY = "hmapsearch.config.mapkinds"
 
 
 def _names_a_map_kind(node: ast.expr) -> bool:
     """A string constant that names a registered map kind, or a tuple, list or set holding
     one."""
-    from hmapsearch.mapkinds import map_kind_names
+    from hmapsearch.config.mapkinds import map_kind_names
 
     if isinstance(node, (ast.Tuple, ast.List, ast.Set)):
         return any(_names_a_map_kind(e) for e in node.elts)
@@ -163,7 +162,7 @@ def test_no_map_kind_is_dispatched_by_name_outside_the_registry():
     assert MAP_KIND_REGISTRY in mods
     bad = [(m, line, src) for m, p in sorted(mods.items()) if m != MAP_KIND_REGISTRY
            for line, src in kind_comparisons(p.read_text())]
-    assert not bad, ("map kinds compared by name outside hmapsearch.mapkinds (ask "
+    assert not bad, ("map kinds compared by name outside hmapsearch.config.mapkinds (ask "
                      f"map_kind(name) instead): {bad}")
 
 
@@ -172,10 +171,13 @@ def _top(mod: str) -> str:
     return ".".join(mod.split(".")[:2])
 
 
-def stated_layers(readme: str) -> list[list[str]]:
-    """The layers of the README's "Architecture" block, top first: the module and package
-    names each line gives before its description (``plot.py``, ``density/``)."""
-    block = readme.split("\n## Architecture", 1)[1].split("```", 2)[1]
+ARCHITECTURE = SRC.parents[1] / "docs" / "reference" / "architecture.md"
+
+
+def stated_layers(page: str) -> list[list[str]]:
+    """The layers of the architecture page's first block, top first: the module and package
+    names each line gives before its description (``grid.py``, ``density/``)."""
+    block = page.split("# Architecture", 1)[1].split("```", 2)[1]
     layers = []
     for line in block.splitlines():
         names = re.split(r"\s{2,}", line.strip(), maxsplit=1)[0].split() if line.strip() else []
@@ -186,15 +188,16 @@ def stated_layers(readme: str) -> list[list[str]]:
     return layers
 
 
-def test_the_readme_states_the_layers_and_every_import_goes_up(graph):
-    """Each top-level module and package in one line of the README's layer list; each imports
-    only from its own line and the lines above."""
-    layers = stated_layers((SRC.parents[1] / "README.md").read_text(encoding="utf-8"))
+def test_the_architecture_page_states_the_layers_and_every_import_goes_up(graph):
+    """Each top-level module and package in one line of the architecture page's layer list;
+    each imports only from its own line and the lines above."""
+    layers = stated_layers(ARCHITECTURE.read_text(encoding="utf-8"))
     where = {m: i for i, names in enumerate(layers) for m in names}
     listed = [m for names in layers for m in names]
     tops = {_top(m) for m in graph}
     assert sorted(listed) == sorted(set(listed)), "a module listed twice"
-    assert tops == set(listed), (f"not in the README's layers: {sorted(tops - set(listed))}; "
+    assert tops == set(listed), (f"not in the architecture page's layers: "
+                                 f"{sorted(tops - set(listed))}; "
                                  f"listed but absent: {sorted(set(listed) - tops)}")
     down = sorted({(_top(m), _top(t)) for m, imps in graph.items() for t, _ in imps
                    if _top(t) in where and where[_top(t)] > where[_top(m)]})
@@ -280,3 +283,9 @@ def test_no_kind_dispatch_on_density_models_or_planners_outside_their_packages()
     found = {name: hits for name, p in _modules().items() if not _in(name, _OWNERS)
              and (hits := kind_dispatches(p))}
     assert not found, f"kind dispatches outside the density and planner packages: {found}"
+
+
+def test_the_package_keeps_at_most_eight_top_level_modules():
+    """Modules are grouped into packages by role; the top level keeps the model's parts."""
+    tops = sorted(p.name for p in SRC.glob("*.py"))
+    assert len(tops) <= 8, f"{len(tops)} top-level modules (at most 8): {tops}"

@@ -58,7 +58,7 @@ def test_the_python_blocks_of_a_page_run(page, monkeypatch, tmp_path):
 
 
 def _check_shell_line(line: str, makefile: str, extras: set[str]) -> None:
-    from hmapsearch.cli import build_parser
+    from hmapsearch.cli.main import build_parser
 
     words = shlex.split(line, comments=True)
     if not words:

@@ -3,9 +3,9 @@ from pathlib import Path
 
 import pytest
 
-from hmapsearch import keyref
+from hmapsearch.cli import keyref
+from hmapsearch.config.scenario import KIND_ONLY, SECTIONS, MapConfig, scenario_from_dict
 from hmapsearch.errors import HmapsearchError
-from hmapsearch.scenario import KIND_ONLY, SECTIONS, MapConfig, scenario_from_dict
 
 ROOT = Path(__file__).resolve().parents[1]
 

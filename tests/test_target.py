@@ -167,13 +167,13 @@ def test_road_is_the_default_motion():
 
 
 def test_motion_names():
+    from hmapsearch.config.sections import TARGET_MOTIONS, TargetConfig
     from hmapsearch.errors import HmapsearchError
-    from hmapsearch.sections import TARGET_MOTIONS, TargetConfig
 
     assert TARGET_MOTIONS == tgt.MOTIONS
     assert [tgt.motion_code(m) for m in tgt.MOTIONS] == [tgt.ROAD, tgt.RANDOM_HEADING]
     assert TargetConfig().motion == "road"
-    from hmapsearch.scenario import Scenario
+    from hmapsearch.config.scenario import Scenario
 
     road, walk = Scenario(), Scenario().override({"target.motion": "random-heading"})
     assert "motion" not in road.to_dict()["target"]  # digests of scenarios before the key stay

@@ -8,8 +8,8 @@ the site was built.
 # %%
 # A scenario, as a TOML file would give it: the paper's two crossing roads (Fig. 1a) on a
 # small map, two converging UAVs, and two variants that differ in the planner.
-from hmapsearch.assemble import build_setup
-from hmapsearch.scenario import scenario_from_dict
+from hmapsearch.config.assemble import build_setup
+from hmapsearch.config.scenario import scenario_from_dict
 
 scenario = scenario_from_dict({
     "name": "tutorial",
@@ -41,14 +41,14 @@ print(f"step 20: vehicles at {t.positions.tolist()}, density sums to {t.density.
 
 # %%
 # Monte Carlo: PPP against the exhaustive road search, the same targets trial by trial.
-from hmapsearch.experiment import format_table, run_experiment
+from hmapsearch.experiments.experiment import format_table, run_experiment
 
 res = run_experiment(scenario, trials=20, workers=1, progress=False)
 print(format_table(res))
 
 # %%
 # The figures of the paper for the recorded trial: the map (Fig. 1) and the paths (Fig. 4).
-from hmapsearch import plot
+from hmapsearch.viz import plot
 
 plot.fig1_hmaps([setup.hmap_obj], "map.png", titles=("two roads crossing",))
 found_at = r.k_detect if r.found else None

@@ -51,8 +51,8 @@ def main(argv: list[str] | None = None) -> int:
     args = p.parse_args(argv)
     try:
         from hmapsearch.env import PlannerPolicy, search_v0, summarise_episodes
-        from hmapsearch.experiment import ExperimentResult, format_table
-        from hmapsearch.runner import prepare
+        from hmapsearch.experiments.experiment import ExperimentResult, format_table
+        from hmapsearch.runs.runner import prepare
 
         planner = None if args.policy == "masked-random" else args.policy
         sc = prepare(args.scenario, variant=args.variant, planner=planner, seed=args.seed)

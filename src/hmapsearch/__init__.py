@@ -4,9 +4,9 @@ The target's position is a density propagated by a Fokker-Planck equation and sh
 hospitability map of the terrain (Kanchanavally, Ordóñez and Layne, ACC 2004).
 """
 
-from hmapsearch import _jitcache
+from hmapsearch.common import jitcache
 
-_jitcache.configure()  # before any kernel is compiled
+jitcache.configure()  # before any kernel is compiled
 
 from hmapsearch.errors import HmapsearchError, StabilityError, ZeroMassError  # noqa: E402
 

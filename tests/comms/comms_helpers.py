@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from hmapsearch.assemble import build_setup
+from hmapsearch.config.assemble import build_setup
+from hmapsearch.config.scenario import scenario_from_dict
 from hmapsearch.density.model import stepper_of
-from hmapsearch.scenario import scenario_from_dict
 
 
 def small(comms: dict | None = None, **sections) -> dict:

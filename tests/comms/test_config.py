@@ -10,8 +10,8 @@ import pytest
 from comms_helpers import small
 
 from hmapsearch.comms.config import CommsConfig
+from hmapsearch.config.scenario import scenario_from_dict
 from hmapsearch.errors import HmapsearchError
-from hmapsearch.scenario import scenario_from_dict
 
 
 @pytest.mark.parametrize("key,value,message", [
@@ -34,7 +34,7 @@ def test_a_table_turns_the_channel_on_and_no_table_leaves_the_digest_alone():
     assert "comms" not in off.to_dict() and "comms" in on.to_dict()
     assert on.override({"comms.loss": 0.3}).comms.loss == 0.3
     assert off.override({"comms.loss": 0.3}).comms.enabled  # a comms key turns it on
-    from hmapsearch.scenario import digest
+    from hmapsearch.config.scenario import digest
 
     assert digest(on, "pairing") == digest(off, "pairing")  # the same targets
 

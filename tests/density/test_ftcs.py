@@ -4,7 +4,6 @@ import numpy as np
 import pytest
 
 from hmapsearch import HospitabilityMap, StabilityError, ZeroMassError, cross, three_roads
-from hmapsearch.checks import CheckError, check_propagator
 from hmapsearch.density import (
     SubstepWarning,
     gaussian_initial,
@@ -14,6 +13,7 @@ from hmapsearch.density import (
 )
 from hmapsearch.density.reference import propagate_numpy
 from hmapsearch.errors import HmapsearchError
+from hmapsearch.experiments.checks import CheckError, check_propagator
 from hmapsearch.grid import Grid
 
 

@@ -9,14 +9,14 @@ import dataclasses
 import numpy as np
 import pytest
 
-from hmapsearch.assemble import build_setup
+from hmapsearch.config.assemble import build_setup
+from hmapsearch.config.scenario import Scenario
 from hmapsearch.density.cloud import ParticleModel
 from hmapsearch.density.diffusion import BarrierDiffusion
 from hmapsearch.density.mixture import Mixture
 from hmapsearch.density.particle_model import ParticleCloud
 from hmapsearch.errors import HmapsearchError
-from hmapsearch.experiment import run_experiment
-from hmapsearch.scenario import Scenario
+from hmapsearch.experiments.experiment import run_experiment
 from hmapsearch.sim import Trial, run_trial, trial_seed
 
 H = np.array([[1.0, 1.0], [1.0, 0.0]])
@@ -179,7 +179,7 @@ def test_the_record_holds_the_weights_at_every_step_on_both_engines():
 def test_the_trial_record_file_lists_the_weights(tmp_path):
     import json
 
-    from hmapsearch.runner import write_record
+    from hmapsearch.runs.runner import write_record
 
     sc = _two_diffusions()
     setup = build_setup(sc)

@@ -6,10 +6,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from hmapsearch.checks import CheckError, check_propagator
 from hmapsearch.density import plan_step, propagate
 from hmapsearch.density.diffusion import BarrierDiffusion, MultiplyDiffusion, density_model
 from hmapsearch.errors import HmapsearchError
+from hmapsearch.experiments.checks import CheckError, check_propagator
 from hmapsearch.hmap import three_roads, time_varying
 from hmapsearch.searchmap import sensor_matrix, update_search_map
 

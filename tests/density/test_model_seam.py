@@ -10,15 +10,15 @@ import numpy as np
 import pytest
 from numba import njit
 
-from hmapsearch.assemble import build_setup
-from hmapsearch.checks import check_propagator
+from hmapsearch.config.assemble import build_setup
+from hmapsearch.config.scenario import Scenario
 from hmapsearch.density.model import (
     DensityModel,
     Stepper,
     look_normalise_accumulate,
     start_grid,
 )
-from hmapsearch.scenario import Scenario
+from hmapsearch.experiments.checks import check_propagator
 from hmapsearch.sim import Trial, trial_seed
 from hmapsearch.vehicle import footprint_bounds
 

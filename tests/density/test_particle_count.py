@@ -1,5 +1,5 @@
 """The particle count's scenario and the rule that picks ``density.particles``' default from
-its figures (``scenarios/particles/count.toml``, :mod:`hmapsearch.particle_count`)."""
+its figures (``scenarios/particles/count.toml``, :mod:`hmapsearch.experiments.particle_count`)."""
 
 from __future__ import annotations
 
@@ -8,16 +8,16 @@ from pathlib import Path
 
 import numpy as np
 
+from hmapsearch.config.scenario import load_scenario
 from hmapsearch.density import ParticleModel
-from hmapsearch.experiment import paired_comparisons, summarise
-from hmapsearch.scenario import load_scenario
+from hmapsearch.experiments.experiment import paired_comparisons, summarise
 
 ROOT = Path(__file__).resolve().parents[2]
 PARTICLES = ROOT / "scenarios" / "particles"
 
 
 def _chooser():
-    from hmapsearch import particle_count
+    from hmapsearch.experiments import particle_count
 
     return particle_count
 

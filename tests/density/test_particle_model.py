@@ -7,14 +7,14 @@ import dataclasses
 import numpy as np
 import pytest
 
-from hmapsearch.assemble import build_setup
-from hmapsearch.demo import paper_scenario
+from hmapsearch.config.assemble import build_setup
+from hmapsearch.config.scenario import load_scenario, scenario_from_dict
 from hmapsearch.density import particles as pt
 from hmapsearch.density.model import advance, predict, start_density
 from hmapsearch.density.particle_model import ParticleParams
 from hmapsearch.errors import HmapsearchError
-from hmapsearch.experiment import run_experiment
-from hmapsearch.scenario import load_scenario, scenario_from_dict
+from hmapsearch.experiments.experiment import run_experiment
+from hmapsearch.runs.demo import paper_scenario
 from hmapsearch.sim import run_trial, run_trials, trial_seed
 from hmapsearch.sim.engine import Trial
 

@@ -13,12 +13,12 @@ pytest.importorskip("pettingzoo")  # the rl extra is part of the dev install; sk
 
 from gymnasium.utils.env_checker import check_env
 
-from hmapsearch.assemble import build_setup
-from hmapsearch.demo import paper_scenario
+from hmapsearch.config.assemble import build_setup
 from hmapsearch.env import SingleAgentSearchEnv
 from hmapsearch.env.search_v0 import parallel_env
 from hmapsearch.errors import HmapsearchError
-from hmapsearch.runner import prepare
+from hmapsearch.runs.demo import paper_scenario
+from hmapsearch.runs.runner import prepare
 from hmapsearch.vehicle import TURNS, admissible_turns, footprint_bounds, next_cell
 
 TABLE1 = paper_scenario("table1")
@@ -231,7 +231,7 @@ def test_episode_ends_for_all_terminated_on_detection_truncated_at_the_horizon()
 
 
 def _frame(env, detection=None):
-    from hmapsearch import plot
+    from hmapsearch.viz import plot
 
     t = env.trial
     fig, update = plot.search_animation(env.setup.hmap_obj, [t.density], t.positions[None],

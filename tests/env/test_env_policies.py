@@ -13,12 +13,12 @@ import pytest
 
 pytest.importorskip("pettingzoo")  # the rl extra is part of the dev install; skip without it
 
-from hmapsearch.assemble import build_setup
-from hmapsearch.demo import paper_scenario
+from hmapsearch.config.assemble import build_setup
 from hmapsearch.env import BASELINES, PlannerPolicy, baseline, evaluate
 from hmapsearch.env.search_v0 import parallel_env
 from hmapsearch.errors import HmapsearchError
-from hmapsearch.runner import prepare
+from hmapsearch.runs.demo import paper_scenario
+from hmapsearch.runs.runner import prepare
 from hmapsearch.sim import Trial, run_trial, trial_seed
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -85,8 +85,8 @@ def _example():
 
 
 def test_the_example_prints_mcs_summary(capsys):
-    from hmapsearch.experiment import format_table, run_experiment
-    from hmapsearch.scenario import load_scenario
+    from hmapsearch.config.scenario import load_scenario
+    from hmapsearch.experiments.experiment import format_table, run_experiment
 
     assert _example().main([str(TABLE1), "--variant", "ppp/1", "--policy", "ppp",
                             "--episodes", "12"]) == 0
@@ -117,8 +117,9 @@ def _python(code: str) -> subprocess.CompletedProcess:
 
 
 def test_the_core_never_imports_pettingzoo_or_gymnasium():
-    r = _python("import sys, hmapsearch, hmapsearch.cli, hmapsearch.experiment, "
-                "hmapsearch.runner, hmapsearch.sim, hmapsearch.planners, hmapsearch.reproduce\n"
+    r = _python("import sys, hmapsearch, hmapsearch.cli, hmapsearch.experiments.experiment, "
+                "hmapsearch.runs.runner, hmapsearch.sim, hmapsearch.planners, "
+                "hmapsearch.experiments.reproduce\n"
                 "print(sorted(m for m in ('pettingzoo', 'gymnasium') if m in sys.modules))")
     assert r.returncode == 0, r.stderr
     assert r.stdout.strip() == "[]"

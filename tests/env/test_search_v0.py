@@ -16,9 +16,9 @@ from pettingzoo.test import api_test, parallel_api_test, parallel_seed_test, see
 from pettingzoo.utils import wrappers
 from pettingzoo.utils.conversions import parallel_to_aec_wrapper
 
-from hmapsearch.demo import paper_scenario
 from hmapsearch.env import SearchCore, SearchMapWindow, search_v0
 from hmapsearch.errors import HmapsearchError
+from hmapsearch.runs.demo import paper_scenario
 
 TABLE1 = paper_scenario("table1")
 

@@ -10,12 +10,12 @@ pytest.importorskip("pettingzoo")  # the rl extra is part of the dev install; sk
 
 from gymnasium.utils.env_checker import data_equivalence
 
-from hmapsearch.assemble import build_setup
-from hmapsearch.demo import paper_scenario
+from hmapsearch.config.assemble import build_setup
 from hmapsearch.env import VIEWS, DensityWindow, SearchCore, SearchMapWindow, search_v0
 from hmapsearch.env.search import BELIEFS
 from hmapsearch.errors import HmapsearchError
-from hmapsearch.runner import prepare
+from hmapsearch.runs.demo import paper_scenario
+from hmapsearch.runs.runner import prepare
 
 TABLE1 = paper_scenario("table1")
 

@@ -114,7 +114,7 @@ def test_check_plan_command(tmp_path, capsys):
 
 
 def test_check_plan_from_the_command_line(tmp_path, capsys):
-    from hmapsearch.cli import main
+    from hmapsearch.cli.main import main
 
     good = tmp_path / "uav1.plan"
     good.write_text(json.dumps(_doc(vehicle="fixedwing", takeoff=(25.70, 61.004))))

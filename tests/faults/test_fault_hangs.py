@@ -92,8 +92,8 @@ def test_a_scheduler_without_workers_is_named(monkeypatch):
     pytest.importorskip("distributed")
     from distributed import LocalCluster
 
-    from hmapsearch.experiment import run_experiment
-    from hmapsearch.scenario import load_scenario
+    from hmapsearch.config.scenario import load_scenario
+    from hmapsearch.experiments.experiment import run_experiment
 
     monkeypatch.setenv("HMAPSEARCH_DASK_TIMEOUT", "1")
     with LocalCluster(n_workers=0, processes=True, host="127.0.0.1",

@@ -93,7 +93,7 @@ def test_read_only_and_immutable_folders_are_refused_before_any_trial(tmp_path, 
 
 def test_a_readme_in_a_read_only_folder_is_named_and_left_whole(tmp_path, make_readonly):
     """``results readme`` names the README it cannot write (not its temporary file)."""
-    from hmapsearch.results import markers
+    from hmapsearch.experiments.results import markers
 
     ro, parts = tmp_path / "ro", tmp_path / "parts"
     ro.mkdir()
@@ -145,14 +145,14 @@ def test_files_that_are_not_utf8_are_one_line(tmp_path):
 
 
 def test_a_damaged_numba_cache_says_which_folder_to_delete(tmp_path):
-    from hmapsearch import _jitcache
-    from hmapsearch.assemble import build_setup
-    from hmapsearch.scenario import Scenario
+    from hmapsearch.common import jitcache
+    from hmapsearch.config.assemble import build_setup
+    from hmapsearch.config.scenario import Scenario
     from hmapsearch.sim import run_trials, trial_seed
 
     run_trials(build_setup(Scenario()), [trial_seed(0, 0)])  # the kernels are in the cache
     cache = tmp_path / "numba"
-    shutil.copytree(_jitcache.cache_dir(), cache)
+    shutil.copytree(jitcache.cache_dir(), cache)
     damaged = 0
     for f in cache.rglob("*.nbi"):
         with open(f, "r+b") as fh:
@@ -165,9 +165,9 @@ def test_a_damaged_numba_cache_says_which_folder_to_delete(tmp_path):
 
 
 def test_a_damaged_store_page_is_one_line(tmp_path):
-    from hmapsearch.experiment import run_experiment, store_digest
-    from hmapsearch.scenario import load_scenario
-    from hmapsearch.store import Store
+    from hmapsearch.config.scenario import load_scenario
+    from hmapsearch.experiments.experiment import run_experiment, store_digest
+    from hmapsearch.experiments.store import Store
 
     sc = load_scenario(TABLE1)
     st = tmp_path / "s.sqlite"
@@ -191,13 +191,14 @@ def test_every_writer_goes_through_a_temporary_file(tmp_path, monkeypatch):
     contents and no temporary file is left."""
     import types
 
-    from hmapsearch import outputs, plot
-    from hmapsearch.assemble import build_setup
+    from hmapsearch.common import outputs
+    from hmapsearch.config.assemble import build_setup
+    from hmapsearch.config.scenario import Scenario
+    from hmapsearch.experiments.store import export_csv, export_parquet
     from hmapsearch.hmap import cross
-    from hmapsearch.runner import write_record
-    from hmapsearch.scenario import Scenario
+    from hmapsearch.runs.runner import write_record
     from hmapsearch.sim import run_trial
-    from hmapsearch.store import export_csv, export_parquet
+    from hmapsearch.viz import plot
 
     def refuse(src, dst):
         raise OSError(28, "No space left on device")
@@ -295,7 +296,7 @@ def test_a_full_disk_under_a_netcdf_file_is_one_line_with_the_cause(field_plan, 
 def test_a_folder_is_written_whole_or_not_at_all(tmp_path, monkeypatch):
     """``atomic_folder``: a new folder by one rename, files moved into an existing one (others
     left), nothing left by an error, errors naming the folder's files, ``.`` as a target."""
-    from hmapsearch.outputs import atomic_folder, write_text
+    from hmapsearch.common.outputs import atomic_folder, write_text
 
     out = tmp_path / "o"
     with atomic_folder(out) as tmp:
@@ -318,7 +319,7 @@ def test_a_folder_is_written_whole_or_not_at_all(tmp_path, monkeypatch):
 
 
 def test_a_folder_whose_parent_is_read_only_is_written_from_inside(tmp_path, make_readonly):
-    from hmapsearch.outputs import atomic_folder, write_text
+    from hmapsearch.common.outputs import atomic_folder, write_text
 
     parent = tmp_path / "ro"
     out = parent / "o"
@@ -350,7 +351,7 @@ def test_gis_writers_on_a_full_disk_raise_the_cause_and_leave_nothing(small_disk
 
 
 def test_write_failure_finds_the_cause_or_names_the_library(tmp_path):
-    from hmapsearch.outputs import write_failure
+    from hmapsearch.common.outputs import write_failure
 
     exc = write_failure(tmp_path / "d.nc", tmp_path / ".d.tmp.nc", 10, RuntimeError("HDF error"),
                         "the NetCDF library")

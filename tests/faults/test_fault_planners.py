@@ -6,9 +6,9 @@ from __future__ import annotations
 import pytest
 from faultkit import assert_one_line, cli, write_planner
 
-from hmapsearch.assemble import build_setup
+from hmapsearch.config.assemble import build_setup
+from hmapsearch.config.scenario import load_scenario
 from hmapsearch.errors import HmapsearchError
-from hmapsearch.scenario import load_scenario
 from hmapsearch.sim import run_trial
 
 CASES = [

@@ -7,11 +7,12 @@ import numpy as np
 import pytest
 from faultkit import ROOT, assert_one_line, cli
 
-from hmapsearch import experiment, guards
-from hmapsearch.assemble import build_setup
+from hmapsearch.common import guards
+from hmapsearch.config.assemble import build_setup
+from hmapsearch.config.scenario import Scenario, load_scenario
 from hmapsearch.errors import HmapsearchError
-from hmapsearch.experiment import run_experiment
-from hmapsearch.scenario import Scenario, load_scenario
+from hmapsearch.experiments import experiment
+from hmapsearch.experiments.experiment import run_experiment
 from hmapsearch.sim import run_trial
 
 TABLE1 = ROOT / "scenarios" / "paper" / "table1.toml"
@@ -103,7 +104,7 @@ def test_workers_are_capped_at_the_tasks_and_refused_beyond_memory(tmp_path, mon
 
 def test_a_huge_terrain_grid_and_raster_window_are_refused(tmp_path, monkeypatch):
     pytest.importorskip("rasterio")
-    from hmapsearch.demo_geo import make_dem, osm_extract
+    from hmapsearch.runs.demo_geo import make_dem, osm_extract
     from hmapsearch.terrain.build import build_terrain, read_vector
     from hmapsearch.terrain.config import load_layers
 

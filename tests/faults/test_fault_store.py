@@ -9,10 +9,10 @@ import time
 import pytest
 from faultkit import ROOT, assert_one_line, cli, stored_rows
 
+from hmapsearch.config.scenario import load_scenario
 from hmapsearch.errors import HmapsearchError
-from hmapsearch.experiment import run_experiment, store_digest
-from hmapsearch.scenario import load_scenario
-from hmapsearch.store import Store
+from hmapsearch.experiments.experiment import run_experiment, store_digest
+from hmapsearch.experiments.store import Store
 
 TABLE1 = ROOT / "scenarios" / "paper" / "table1.toml"
 MC = ["--workers", "1", "--no-progress", "--variant", "ppp/1"]

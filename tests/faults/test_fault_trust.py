@@ -7,11 +7,11 @@ import numpy as np
 import pytest
 from faultkit import assert_one_line, cli, toml_str, write_planner, written_outside
 
-from hmapsearch import consent
+from hmapsearch.common import consent
+from hmapsearch.config.scenario import load_scenario
 from hmapsearch.errors import HmapsearchError
-from hmapsearch.experiment import run_experiment, store_digest
+from hmapsearch.experiments.experiment import run_experiment, store_digest
 from hmapsearch.planners import base, registry
-from hmapsearch.scenario import load_scenario
 
 MARK = "import pathlib\npathlib.Path(__file__).with_name('ran').write_text('x')\n"
 
@@ -71,7 +71,7 @@ def test_consent_by_flag_or_variable_reaches_the_pool_workers(tmp_path):
 
 def test_consent_travels_with_each_task_to_workers_that_did_not_inherit_it(tmp_path):
     # a spawned or Dask worker starts without the parent's consent: the task carries it
-    from hmapsearch.experiment import run_chunk
+    from hmapsearch.experiments.experiment import run_chunk
 
     sc = load_scenario(write_planner(tmp_path, "return {v: 0}", name="carried"))
     with pytest.raises(HmapsearchError, match="names Python code"):
@@ -136,7 +136,7 @@ HOSTILE_NAMES = ["/../../../escaped", "{outside}", "..", "../../..", "\\..\\..\\
 def test_run_writes_inside_out_whatever_the_names(name, tmp_path, monkeypatch):
     """``run`` without ``--out`` writes ``out/<name>/<variant>``: the scenario's name and its
     variant's label never lead outside ``out/``."""
-    from hmapsearch.cli import main
+    from hmapsearch.cli.main import main
 
     work = tmp_path / "w" / "a" / "b"
     work.mkdir(parents=True)

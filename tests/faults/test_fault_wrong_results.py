@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 from faultkit import assert_one_line, cli, write_planner
 
-from hmapsearch.assemble import build_setup
+from hmapsearch.config.assemble import build_setup
+from hmapsearch.config.scenario import Scenario, load_scenario
 from hmapsearch.errors import HmapsearchError
-from hmapsearch.scenario import Scenario, load_scenario
 from hmapsearch.sim import run_trial
 
 

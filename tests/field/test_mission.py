@@ -10,7 +10,7 @@ from hmapsearch.field.plan import plan_mission
 
 
 def _with_dem(folder):
-    from hmapsearch.demo_geo import make_dem
+    from hmapsearch.runs.demo_geo import make_dem
 
     make_dem(folder / "dem.tif", (ROAD_W - 0.01, ROAD_LAT - 0.005, ROAD_E + 0.01,
                                   ROAD_LAT + 0.005))  # 0.0002 deg cells: 22 m north-south
@@ -177,7 +177,7 @@ def test_sighting_far_from_the_road_is_refused(tmp_path):
 
 def test_the_shipped_field_example_launches_at_a_fixed_time():
     """``examples/field-mission`` plans the same sortie whenever it is run (no "now")."""
-    from hmapsearch.catalog import shipped
+    from hmapsearch.config.catalog import shipped
 
     m = load_mission(shipped("examples/field-mission"))
     assert m.uavs.launch_time == "2024-06-01T10:00:00Z"

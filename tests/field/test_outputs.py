@@ -223,7 +223,7 @@ def _tree(folder: Path) -> dict[str, bytes]:
 def test_plan_writes_inside_out_whatever_the_mission_name(name, synth_plan, synth_mission,
                                                           tmp_path, monkeypatch, capsys):
     """``plan`` without ``--out`` writes ``out/plan-<name>``: no name leads outside ``out/``."""
-    from hmapsearch.cli import main
+    from hmapsearch.cli.main import main
     from hmapsearch.field import plan as plan_module
 
     plan, _ = synth_plan
@@ -265,7 +265,7 @@ def test_every_field_writer_goes_through_a_temporary_file(synth_plan, tmp_path, 
     contents, an earlier plan stays whole, and no temporary file or folder is left."""
     import types
 
-    from hmapsearch import outputs
+    from hmapsearch.common import outputs
     from hmapsearch.export.kml import Route, write_kml
     from hmapsearch.export.qgc import plan_document, write_plan_file
     from hmapsearch.field.outputs import (

@@ -152,7 +152,7 @@ def test_the_sortie_runs_past_the_per_step_sub_step_limit_within_the_work_limit(
 
 # ---------------------------------------------------------------------------- whole sorties
 def _shipped_fixed_wing(tmp_path, **uavs):
-    from hmapsearch.catalog import resolve
+    from hmapsearch.config.catalog import resolve
 
     text = Path(resolve("examples/field-mission", what="mission")).read_text()
     for key, value in uavs.items():

@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from hmapsearch.cli import main
+from hmapsearch.cli.main import main
 from hmapsearch.errors import HmapsearchError
 from hmapsearch.field.example import cut_tracks
 from hmapsearch.field.plan import success_curve

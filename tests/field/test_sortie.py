@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from field_helpers import ROAD_LAT, ROAD_W, road_mission
 
-from hmapsearch.catalog import shipped
+from hmapsearch.config.catalog import shipped
 from hmapsearch.field.flight import fillet_curve, tightest_radius, turn_radius
 from hmapsearch.field.mission import load_mission
 from hmapsearch.field.plan import plan_mission, summary
@@ -133,7 +133,7 @@ def test_the_mixed_team_example_plans_and_replans(tmp_path):
     ("bank_deg = 90", "uavs.bank_deg must be < 90"),
 ])
 def test_a_bad_bank_angle_is_one_line_and_exit_2(tmp_path, capsys, line, message):
-    from hmapsearch.cli import main
+    from hmapsearch.cli.main import main
 
     path = road_mission(tmp_path, extra=line)
     out = tmp_path / "out"

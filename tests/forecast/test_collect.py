@@ -7,12 +7,12 @@ import dataclasses
 import numpy as np
 import pytest
 
-from hmapsearch.assemble import build_setup
-from hmapsearch.catalog import resolve
+from hmapsearch.config.assemble import build_setup
+from hmapsearch.config.catalog import resolve
+from hmapsearch.config.scenario import load_scenario
 from hmapsearch.errors import HmapsearchError
 from hmapsearch.forecast import forecast, target_cells
 from hmapsearch.forecast.collect import check_steps, trial_densities
-from hmapsearch.scenario import load_scenario
 from hmapsearch.sim import run_trial, run_trials, trial_seed
 
 STEPS = (3, 30, 60)

@@ -6,7 +6,7 @@ import json
 
 import pytest
 
-from hmapsearch.cli import main
+from hmapsearch.cli.main import main
 from hmapsearch.forecast import RELIABILITY
 
 VARIANT = "road/ppp-diffusion/1"
@@ -32,7 +32,7 @@ def test_the_table_has_four_rows_per_step(capsys):
 
 
 def test_json_and_plot(capsys, tmp_path, keep_figures):
-    from hmapsearch import plot
+    from hmapsearch.viz import plot
 
     figs = keep_figures(plot, write=True)
     code, out, _ = _run(capsys, "--json", "--plot", str(tmp_path / "r.png"))

@@ -67,6 +67,6 @@ def test_the_study_writes_its_block_and_the_checks(tmp_path, monkeypatch):
     assert "report seed 5119" in md and "**does not hold**" in md and "**holds**" in md
     # 4 steps x (3 models + uniform) x (with, without looks) rows per reading
     assert md.count("| 25 | yes |") == 2 * 4
-    from hmapsearch.results import folder_block
+    from hmapsearch.experiments.results import folder_block
 
     assert folder_block(tmp_path) == "forecast"

@@ -79,7 +79,7 @@ def warm(tmp_path_factory):
     with them: a tiny ``mc`` per planner and density model."""
     from scenariogen import planner_names
 
-    from hmapsearch.cli import main
+    from hmapsearch.cli.main import main
 
     folder = tmp_path_factory.mktemp("warm")
     cases = [("cross", "diffusion", "", p) for p in planner_names()]

@@ -112,7 +112,7 @@ def _child(argv: list[str], cwd: Path, io: Path) -> None:  # pragma: no cover - 
         import warnings
 
         warnings.resetwarnings()
-        from hmapsearch.cli import main
+        from hmapsearch.cli.main import main
 
         try:
             code = main(argv)

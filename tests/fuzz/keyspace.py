@@ -1,5 +1,5 @@
 """The documented keys as data for the fuzz suite: names and types from the config dataclasses
-that generate the key reference (``hmapsearch.keyref``), ranges and allowed values read from
+that generate the key reference (``hmapsearch.cli.keyref``), ranges and allowed values read from
 the validators' own calls (``number(x, "map.c", lo=0, lo_open=True)``) in the source.
 
 Nothing here is a hand-copied list of keys: a new key or a changed range in the source is
@@ -139,10 +139,10 @@ def planner_checks() -> dict[str, dict[str, Any]]:
 
 @cache
 def scenario_keys() -> tuple[Key, ...]:
-    """Every key of a scenario file (the sections ``hmapsearch.keyref`` documents)."""
-    from hmapsearch.scenario import SECTIONS
+    """Every key of a scenario file (the sections ``hmapsearch.cli.keyref`` documents)."""
+    from hmapsearch.config.scenario import SECTIONS
 
-    return _keys(SECTIONS, ("hmapsearch.sections", "hmapsearch.density.cloud",
+    return _keys(SECTIONS, ("hmapsearch.config.sections", "hmapsearch.density.cloud",
                             "hmapsearch.comms.config", "hmapsearch.planners.beam",
                             "hmapsearch.planners.lookahead"))
 
@@ -152,7 +152,7 @@ def mission_keys() -> tuple[Key, ...]:
     """Every key of a mission file (``hmapsearch plan``)."""
     from hmapsearch.field.mission import SECTIONS
 
-    return _keys(SECTIONS, ("hmapsearch.field.mission", "hmapsearch.sections",
+    return _keys(SECTIONS, ("hmapsearch.field.mission", "hmapsearch.config.sections",
                             "hmapsearch.planners.beam", "hmapsearch.planners.lookahead"))
 
 
@@ -175,7 +175,7 @@ def layers_keys() -> tuple[Key, ...]:
 
 def kind_only() -> dict[str, tuple[str, ...]]:
     """The keys that only some map kinds read (the key reference's *map kinds* column)."""
-    from hmapsearch.scenario import KIND_ONLY
+    from hmapsearch.config.scenario import KIND_ONLY
 
     return dict(KIND_ONLY)
 

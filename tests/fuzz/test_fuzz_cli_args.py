@@ -36,7 +36,7 @@ NUMBERS = st.sampled_from(["0", "1", "2", "-1", "1e3", "nan", "x", "", "99999999
 @cache
 def commands() -> tuple[tuple[tuple[str, ...], tuple[argparse.Action, ...]], ...]:
     """``(command words, its actions)`` for every leaf command of the parser."""
-    from hmapsearch.cli import build_parser
+    from hmapsearch.cli.main import build_parser
 
     out = []
 

@@ -10,13 +10,13 @@ import numpy as np
 import pytest
 from numba import njit
 
-from hmapsearch.assemble import build_setup
-from hmapsearch.checks import check_planner
+from hmapsearch.config.assemble import build_setup
+from hmapsearch.config.scenario import Scenario
+from hmapsearch.experiments.checks import check_planner
 from hmapsearch.planners import Planner, compiled_kind
 from hmapsearch.planners.base import PlannerKernel
 from hmapsearch.planners.compiled import no_state, register_kernel
 from hmapsearch.planners.kernels import steer
-from hmapsearch.scenario import Scenario
 from hmapsearch.sim import run_trial, trial_seed
 
 HomeParams = namedtuple("HomeParams", ["row", "col"])

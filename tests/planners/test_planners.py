@@ -3,11 +3,11 @@ import itertools
 import numpy as np
 import pytest
 
-from hmapsearch.assemble import build_setup
-from hmapsearch.checks import CheckError, check_planner
+from hmapsearch.config.assemble import build_setup
+from hmapsearch.config.scenario import Scenario
 from hmapsearch.errors import HmapsearchError
+from hmapsearch.experiments.checks import CheckError, check_planner
 from hmapsearch.planners import Planner, PPPPlanner, get_planner, planner_names
-from hmapsearch.scenario import Scenario
 from hmapsearch.sim import run_trial, trial_seed
 from hmapsearch.vehicle import next_cell
 
@@ -125,7 +125,7 @@ class _Tunable(Planner, name="test-tunable"):
 
 
 def test_planner_params_reach_your_planner_and_are_checked_by_its_class():
-    from hmapsearch.scenario import scenario_from_dict
+    from hmapsearch.config.scenario import scenario_from_dict
 
     sc = scenario_from_dict({"planner": {"name": "test-tunable", "lookahead": 5,
                                          "params": {"turn": 1}}})

@@ -10,10 +10,10 @@ import itertools
 import numpy as np
 import pytest
 
-from hmapsearch.assemble import build_setup
+from hmapsearch.config.assemble import build_setup
+from hmapsearch.config.scenario import Scenario, scenario_from_dict
 from hmapsearch.errors import HmapsearchError
 from hmapsearch.planners import BeamPlanner, GreedyPlanner, Planner, PPPPlanner, SimState
-from hmapsearch.scenario import Scenario, scenario_from_dict
 from hmapsearch.sim import run_trial, trial_seed
 from hmapsearch.vehicle import TURNS, footprint_bounds, next_cell
 
@@ -266,7 +266,7 @@ def test_compiled_trial_equals_python_loop(name, sets, mode, engines_agree):
 def test_the_example_scenario_builds_every_variant_as_named():
     from pathlib import Path
 
-    from hmapsearch.scenario import load_scenario
+    from hmapsearch.config.scenario import load_scenario
 
     sc = load_scenario(Path(__file__).parents[2] / "scenarios" / "examples" / "time_indexed.toml")
     assert len(sc.variant_names()) == 21

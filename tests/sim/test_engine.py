@@ -1,11 +1,11 @@
 import numpy as np
 import pytest
 
-from hmapsearch.assemble import build_setup
-from hmapsearch.demo import paper_scenario
+from hmapsearch.config.assemble import build_setup
+from hmapsearch.config.scenario import Scenario
 from hmapsearch.errors import HmapsearchError
-from hmapsearch.runner import prepare
-from hmapsearch.scenario import Scenario
+from hmapsearch.runs.demo import paper_scenario
+from hmapsearch.runs.runner import prepare
 from hmapsearch.sim import first_arrival_share_on_roads, run_trial, trial_seed
 
 
@@ -175,7 +175,7 @@ def test_a_tracker_may_stop_the_trial():
 
 
 def test_the_reach_clock_is_the_same_for_every_planner():
-    from hmapsearch.assemble import reach_step
+    from hmapsearch.config.assemble import reach_step
 
     sc = Scenario().override({"run.clock": "reach", "run.max_steps": 60,
                               "run.stop_on_detection": False, "vehicles.converging": 1})
@@ -226,8 +226,8 @@ def test_the_trial_target_follows_target_motion():
 
 
 def test_trial_particles_are_the_cloud_that_bins_to_the_density():
-    from hmapsearch.catalog import resolve
-    from hmapsearch.scenario import load_scenario
+    from hmapsearch.config.catalog import resolve
+    from hmapsearch.config.scenario import load_scenario
     from hmapsearch.sim.engine import Trial
 
     sc = load_scenario(resolve("particles/table2")).override({"density.particles": 500})

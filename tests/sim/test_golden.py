@@ -14,8 +14,8 @@ from pathlib import Path
 
 import pytest
 
-from hmapsearch.assemble import build_setup
-from hmapsearch.scenario import load_scenario
+from hmapsearch.config.assemble import build_setup
+from hmapsearch.config.scenario import load_scenario
 from hmapsearch.sim import run_trial, run_trials, trial_seed
 
 ROOT = Path(__file__).resolve().parents[2]

@@ -6,9 +6,9 @@ import numba
 import numpy as np
 import pytest
 
-from hmapsearch.assemble import build_setup
+from hmapsearch.config.assemble import build_setup
+from hmapsearch.config.scenario import scenario_from_dict
 from hmapsearch.planners.base import compiled_kind
-from hmapsearch.scenario import scenario_from_dict
 
 # every float key a scenario may spell as an integer, the float spelling and the integer one
 FLOAT_KEYS = {

@@ -6,9 +6,9 @@ maps a few cells wide."""
 import numpy as np
 import pytest
 
-from hmapsearch.assemble import build_setup
+from hmapsearch.config.assemble import build_setup
+from hmapsearch.config.scenario import scenario_from_dict
 from hmapsearch.planners.registry import BUILTIN
-from hmapsearch.scenario import scenario_from_dict
 from hmapsearch.sim import Trial, run_trial, run_trials, trial_seed
 
 HORIZON = 12

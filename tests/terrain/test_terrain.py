@@ -7,9 +7,9 @@ import pytest
 
 pytest.importorskip("rasterio")  # the geo extra is part of the dev install; skip without it
 
-from hmapsearch.demo_geo import junction_lonlat, osm_extract, prepare_example
 from hmapsearch.density import gaussian_initial, propagate
 from hmapsearch.errors import HmapsearchError
+from hmapsearch.runs.demo_geo import junction_lonlat, osm_extract, prepare_example
 from hmapsearch.terrain.build import build_terrain
 from hmapsearch.terrain.config import load_layers
 from hmapsearch.terrain.io import read_geotiff, write_geotiff
@@ -66,7 +66,7 @@ def test_worked_example_outputs_read_back(example):
     import rasterio
     import xarray as xr
 
-    from hmapsearch.runner import prepare, run_one
+    from hmapsearch.runs.runner import prepare, run_one
 
     sc = prepare(scenario).override({"run.max_steps": 60, "run.snapshots": [0, 30, 59]})
     setup, result, _ = run_one(sc, out / "search", gif=False)
@@ -141,7 +141,7 @@ def test_bad_files_are_named(example, tmp_path):
     p = _layers(tmp_path, '[roads]\nfile = "nocrs.shp"\n')
     with pytest.raises(HmapsearchError, match=r"roads.file '.*nocrs.shp' has no CRS"):
         build_terrain(load_layers(p))
-    from hmapsearch.demo_geo import make_dem
+    from hmapsearch.runs.demo_geo import make_dem
 
     make_dem(tmp_path / "far.tif", (10.0, 45.0, 10.05, 45.05))
     p = _layers(tmp_path, f'[roads]\nfile = "{osm_extract()}"\n[dem]\nfile = "far.tif"\n')
@@ -157,8 +157,8 @@ def test_bad_files_are_named(example, tmp_path):
 
 def test_last_known_outside_the_extent(example, tmp_path):
     _, _, scenario, _ = example
-    from hmapsearch.assemble import build_setup
-    from hmapsearch.scenario import load_scenario
+    from hmapsearch.config.assemble import build_setup
+    from hmapsearch.config.scenario import load_scenario
 
     sc = load_scenario(scenario).override({"map.last_known_lonlat": [27.5, 60.0]})
     with pytest.raises(HmapsearchError, match=r"map.last_known_lonlat \[27.5, 60.0\] lies "
@@ -183,7 +183,7 @@ def test_cli_hmap_build_and_errors(example, tmp_path):
 
 
 def test_core_import_does_not_need_the_geo_stack():
-    code = ("import sys, hmapsearch, hmapsearch.sim, hmapsearch.experiment;"
+    code = ("import sys, hmapsearch, hmapsearch.sim, hmapsearch.experiments.experiment;"
             "print(any(m in sys.modules for m in ('rasterio', 'geopandas', 'xarray', 'pyproj')))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert out.stdout.strip() == "False"
@@ -204,8 +204,8 @@ def test_missing_extra_is_named(monkeypatch):
 
 def test_last_known_in_the_grid_crs_and_cli_names_the_file(example, tmp_path):
     _, _, scenario, tm = example
-    from hmapsearch.assemble import build_setup
-    from hmapsearch.scenario import load_scenario
+    from hmapsearch.config.assemble import build_setup
+    from hmapsearch.config.scenario import load_scenario
 
     lon, lat = junction_lonlat(osm_extract())
     col, row = tm.lonlat_to_cell(lon, lat)

@@ -6,8 +6,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from hmapsearch.common.validate import boolean, integer, number
 from hmapsearch.errors import HmapsearchError
-from hmapsearch.validate import boolean, integer, number
 
 #: The most steps of latency, period and history (each a copy of a vehicle's belief).
 MAX_STEPS = 1000

@@ -6,8 +6,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from hmapsearch import _jitcache
 from hmapsearch import target as tgt
+from hmapsearch.common import jitcache
 from hmapsearch.planners import kernels as pk
 from hmapsearch.sim import steps as st
 from hmapsearch.vehicle import footprint_bounds, next_cell
@@ -102,4 +102,4 @@ def plan_one(m, ahead, row, col, hd, horizon, r, flat_tol, present, npresent, fu
     return bturn, horizon
 
 
-_jitcache.package_only(globals())
+jitcache.package_only(globals())

@@ -9,6 +9,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from hmapsearch import target as tgt
+from hmapsearch.common.validate import choice, integer, number, pair
 from hmapsearch.density.particles import (
     C_RESAMPLES,
     C_RESEEDS,
@@ -41,7 +42,6 @@ from hmapsearch.density.particles import (
 from hmapsearch.density.pfilter import REGULARISERS, RESAMPLERS
 from hmapsearch.errors import HmapsearchError, ZeroMassError
 from hmapsearch.hmap import HospitabilityMap, as_array
-from hmapsearch.validate import choice, integer, number, pair
 
 MOTIONS = ("road", "random-heading", "mixed")
 #: The most particles a cloud may hold: a trial moves every particle every step.
@@ -85,7 +85,8 @@ class ParticleModel:
 
     # chosen by scenarios/particles/count.toml (N = 1000 trials, 250 ... 8000 particles):
     # the smallest count whose P is not significantly below the best count's (paired McNemar
-    # p >= 0.05) nor its T above, on Tables I and II with both readings (hmapsearch.particle_count)
+    # p >= 0.05) nor its T above, on Tables I and II with both readings
+    # (hmapsearch.experiments.particle_count)
     particles: int = 1000
     motion: str = "road"
     speed: tuple[float, float] = (0.05, 0.15)
@@ -103,7 +104,7 @@ class ParticleModel:
     def __post_init__(self) -> None:
         n = integer(self.particles, "density.particles", lo=1)
         if n > MAX_PARTICLES:
-            from hmapsearch.guards import format_bytes, format_duration
+            from hmapsearch.common.guards import format_bytes, format_duration
 
             raise HmapsearchError(
                 f"density.particles must be <= {MAX_PARTICLES}, got {n!r}: every particle moves "

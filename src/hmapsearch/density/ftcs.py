@@ -20,9 +20,9 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
+from hmapsearch.common.guards import SUBSTEPS_ENV, check_work, substep_limit
 from hmapsearch.density import kernels
 from hmapsearch.errors import HmapsearchError, StabilityError, ZeroMassError
-from hmapsearch.guards import SUBSTEPS_ENV, check_work, substep_limit
 from hmapsearch.hmap import HospitabilityMap, as_array
 
 BOUNDARIES = ("reflect", "absorb")
@@ -80,7 +80,7 @@ def plan_step(dt: float, sigma: float | tuple[float, float],
 
     Args:
         max_substeps: Refuse a step that needs more sub-steps than this (default
-            :func:`hmapsearch.guards.substep_limit`, 10 000 unless
+            :func:`hmapsearch.common.guards.substep_limit`, 10 000 unless
             ``HMAPSEARCH_MAX_SUBSTEPS`` says otherwise): it would run for hours.
 
     Raises:
@@ -171,7 +171,7 @@ def propagate(p: np.ndarray, *, steps: int, dt: float, sigma: float | tuple[floa
     """Advance a density ``steps`` time steps of ``dt`` (eq. 6, then eq. 7 once per step).
 
     A long run is refused before it starts when it would take more than
-    :func:`hmapsearch.guards.work_limit` cell updates (``HMAPSEARCH_MAX_CELL_UPDATES``), and
+    :func:`hmapsearch.common.guards.work_limit` cell updates (``HMAPSEARCH_MAX_CELL_UPDATES``), and
     runs in pieces, so that Ctrl-C and SIGTERM stop it within a fraction of a second.
 
     Args:
@@ -190,7 +190,7 @@ def propagate(p: np.ndarray, *, steps: int, dt: float, sigma: float | tuple[floa
             keeps the density near the junction (mass diffusing off the road is removed, less
             so where roads meet); the barrier walk spreads it along the roads.
         max_substeps: Refuse a step that needs more sub-steps than this (default
-            :func:`hmapsearch.guards.substep_limit`; see :func:`plan_step`).
+            :func:`hmapsearch.common.guards.substep_limit`; see :func:`plan_step`).
 
     Returns:
         A new array holding the density after ``steps`` steps.

@@ -59,7 +59,7 @@ import numpy as np
 from numba import njit
 from numba.extending import overload
 
-from hmapsearch import _jitcache
+from hmapsearch.common import jitcache
 
 #: The slots of a state's ``stats`` that a trial's record reports (resamplings and re-seeds;
 #: a model with fewer counters reports none).
@@ -228,7 +228,7 @@ class DensityModel:
 
     A subclass gives :meth:`params` (a named tuple of a class of its own) and
     :meth:`stepper`; everything else (the trial loop, both engines, the environment,
-    :func:`hmapsearch.checks.check_propagator`) takes it as it is. A subclass that gives
+    :func:`hmapsearch.experiments.checks.check_propagator`) takes it as it is. A subclass that gives
     ``name=`` is registered by that name, and a scenario's ``density.model = "<name>"`` runs
     it (built with no arguments)::
 
@@ -310,4 +310,4 @@ class DensityModel:
         return f"{type(self).__name__}()"
 
 
-_jitcache.package_only(globals())  # a model or planner of the user's is compiled, not cached
+jitcache.package_only(globals())  # a model or planner of the user's is compiled, not cached

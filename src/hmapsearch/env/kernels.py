@@ -16,7 +16,7 @@ import numpy as np
 from numba import njit, types
 from numba.experimental import structref
 
-from hmapsearch import _jitcache
+from hmapsearch.common import jitcache
 from hmapsearch.planners.kernels import NTURN
 from hmapsearch.sim import steps as st
 from hmapsearch.vehicle import TURNS, footprint_bounds, next_cell
@@ -197,4 +197,4 @@ def env_step(core, actions, turns, rewards, where, head, mask):  # pragma: no co
     return status(P, S)
 
 
-_jitcache.package_only(globals())  # a model or planner of the user's is compiled, not cached
+jitcache.package_only(globals())  # a model or planner of the user's is compiled, not cached

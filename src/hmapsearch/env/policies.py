@@ -8,16 +8,16 @@ import time
 from collections.abc import Mapping
 from typing import TYPE_CHECKING, Any
 
-from hmapsearch.guards import call_planner, planner_method, planner_turns
+from hmapsearch.common.guards import call_planner, planner_method, planner_turns
+from hmapsearch.common.validate import integer
 from hmapsearch.planners.base import Planner
 from hmapsearch.planners.registry import get_planner
 from hmapsearch.sim import TrialResult
-from hmapsearch.validate import integer
 
 if TYPE_CHECKING:
     from pettingzoo import ParallelEnv
 
-    from hmapsearch.experiment import VariantSummary
+    from hmapsearch.experiments.experiment import VariantSummary
 
 #: The planners offered as baseline policies.
 BASELINES = ("ppp", "greedy", "exhaustive-road", "lawnmower", "random")
@@ -93,8 +93,8 @@ def evaluate(env: ParallelEnv, policy: Policy, episodes: int, *, seed: int | Non
 def summarise_episodes(env: ParallelEnv, policy: Policy, episodes: int, *,
                        seed: int | None = None) -> VariantSummary:
     """:func:`evaluate`, summarised as ``mc`` summarises a variant
-    (:func:`hmapsearch.experiment.summarise`)."""
-    from hmapsearch.experiment import summarise, variant_label
+    (:func:`hmapsearch.experiments.experiment.summarise`)."""
+    from hmapsearch.experiments.experiment import summarise, variant_label
 
     t0 = time.perf_counter()
     res = evaluate(env, policy, episodes, seed=seed)

@@ -27,12 +27,12 @@ import numpy as np
 from gymnasium import spaces
 from pettingzoo import ParallelEnv
 
-from hmapsearch import _jitcache
+from hmapsearch.common import jitcache
+from hmapsearch.common.validate import choice, integer, number
 from hmapsearch.env import kernels as ek
 from hmapsearch.errors import HmapsearchError
 from hmapsearch.planners.base import SimState
 from hmapsearch.sim import Trial, TrialResult, TrialSetup, trial_seed
-from hmapsearch.validate import choice, integer, number
 
 BELIEFS = ("density", "search")
 _RUNNING, _DETECTED = ek.RUNNING, ek.DETECTED
@@ -70,14 +70,14 @@ def check_window(window: Any) -> int:
 
 
 def as_setup(scenario: Any, variant: str | None = None) -> TrialSetup:
-    """A :class:`TrialSetup` from a setup, a :class:`~hmapsearch.scenario.Scenario` or the
+    """A :class:`TrialSetup` from a setup, a :class:`~hmapsearch.config.scenario.Scenario` or the
     path of a scenario file (with its variant resolved)."""
     if isinstance(scenario, TrialSetup):
         if variant is not None:
             raise HmapsearchError(f"variant {variant!r}: a TrialSetup has its variant already")
         return scenario
-    from hmapsearch.assemble import build_setup
-    from hmapsearch.runner import prepare
+    from hmapsearch.config.assemble import build_setup
+    from hmapsearch.runs.runner import prepare
 
     if not isinstance(scenario, (str, Path)) and not hasattr(scenario, "resolve"):
         raise HmapsearchError(f"scenario must be a file, a Scenario or a TrialSetup, got "
@@ -124,7 +124,7 @@ class SearchCore(ParallelEnv):
     under ``"episode"``.
 
     Args:
-        scenario: A scenario file, a :class:`~hmapsearch.scenario.Scenario`, or a
+        scenario: A scenario file, a :class:`~hmapsearch.config.scenario.Scenario`, or a
             :class:`~hmapsearch.sim.TrialSetup`.
         variant: The scenario's variant (default: its first).
         detection_bonus: See :class:`EnvConfig`.
@@ -212,7 +212,7 @@ class SearchCore(ParallelEnv):
         if options and "trial" in options:
             index = _index(options["trial"], "options['trial']")
         self.trial_index, self._next = index, index + 1
-        with _jitcache.announcing():  # the first reset compiles: it says so, on one line
+        with jitcache.announcing():  # the first reset compiles: it says so, on one line
             self._trial = Trial(self.setup, trial_seed(self.root_seed, index), engine="manual")
             P, S, trng, rng = self._trial.compiled_parts
             self._core = ek.new_core(P, S, trng, rng, self._ids, self._hnorm,
@@ -338,7 +338,7 @@ class SearchCore(ParallelEnv):
 
     # ------------------------------------------------------------------ rendering
     def render(self) -> np.ndarray | None:
-        """The search's GIF frame (:func:`hmapsearch.plot.search_animation`) at this step, as
+        """The search's GIF frame (:func:`hmapsearch.viz.plot.search_animation`) at this step, as
         an RGB array: the density the agents observe (after this step's looks, on its own log
         scale), the vehicles by mode, the target, and the detection once it happened."""
         if self.render_mode is None:
@@ -347,7 +347,7 @@ class SearchCore(ParallelEnv):
             logger.warn("render() without a render_mode: create the environment with "
                         "render_mode='rgb_array'")
             return None
-        from hmapsearch import plot
+        from hmapsearch.viz import plot
 
         t = self.trial
         res = t.result()

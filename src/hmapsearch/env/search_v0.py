@@ -36,7 +36,7 @@ def parallel_env(scenario: Any = None, *, variant: str | None = None, window: in
     """The search as a PettingZoo ``ParallelEnv``: the core in the view of ``belief``.
 
     Args:
-        scenario: A scenario file, a :class:`~hmapsearch.scenario.Scenario` or a
+        scenario: A scenario file, a :class:`~hmapsearch.config.scenario.Scenario` or a
             :class:`~hmapsearch.sim.TrialSetup` (default: the paper's Table I).
         variant: The scenario's variant (default: its first; :data:`DEFAULT_VARIANT` of
             Table I without a scenario).
@@ -45,7 +45,7 @@ def parallel_env(scenario: Any = None, *, variant: str | None = None, window: in
     """
     config = EnvConfig(window=window, belief=belief, detection_bonus=detection_bonus)
     if scenario is None:
-        from hmapsearch.demo import paper_scenario
+        from hmapsearch.runs.demo import paper_scenario
 
         scenario, variant = paper_scenario("table1"), variant or DEFAULT_VARIANT
     core = SearchCore(scenario, variant=variant, detection_bonus=config.detection_bonus,

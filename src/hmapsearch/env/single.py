@@ -19,7 +19,7 @@ def register() -> None:
     one converging UAV."""
     if GYM_ID in gymnasium.registry:
         return
-    from hmapsearch.demo import paper_scenario
+    from hmapsearch.runs.demo import paper_scenario
 
     gymnasium.register(GYM_ID, entry_point=f"{__name__}:SingleAgentSearchEnv",
                        kwargs={"scenario": str(paper_scenario("table1")), "variant": "ppp/1"})

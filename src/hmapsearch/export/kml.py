@@ -4,8 +4,9 @@ One folder per UAV: the route as a ``LineString`` (with the sortie's ``TimeSpan`
 folder of its vertices, each a ``Point`` with the ``TimeStamp`` at which the UAV gets there
 (a time slider shows the UAV move); then the last sighting and the launch points. Written
 with the standard library in the schema's element order, every ``id`` an ``xs:ID`` (a letter
-first), no extension elements; atomically (:mod:`hmapsearch.outputs`); the names come cleaned
-from the mission (:mod:`hmapsearch.names`). Heights: ``absolute`` (above mean sea level) where
+first), no extension elements; atomically (:mod:`hmapsearch.common.outputs`); the names come cleaned
+from the mission (:mod:`hmapsearch.common.names`). Heights: ``absolute`` (above mean sea level)
+where
 the plan knows the home elevation, else ``relativeToGround`` (see
 :func:`hmapsearch.field.outputs.altitude_reference`).
 """
@@ -17,8 +18,8 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
+from hmapsearch.common.outputs import atomic_path
 from hmapsearch.errors import HmapsearchError
-from hmapsearch.outputs import atomic_path
 
 KML_NS = "http://www.opengis.net/kml/2.2"
 COLOURS = ("ff1f77b4", "ff0e7fff", "ff2ca02c", "ff2827d6", "ffbd6794", "ff4b568c")  # aabbggrr

@@ -31,8 +31,8 @@ import json
 from collections.abc import Sequence
 from pathlib import Path
 
+from hmapsearch.common.outputs import write_text
 from hmapsearch.errors import HmapsearchError
-from hmapsearch.outputs import write_text
 
 MAV_CMD_NAV_WAYPOINT = 16
 MAV_CMD_NAV_RETURN_TO_LAUNCH = 20

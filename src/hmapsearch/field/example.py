@@ -15,8 +15,8 @@ from pathlib import Path
 
 import numpy as np
 
+from hmapsearch.common.outputs import write_text
 from hmapsearch.field.mission import iso, load_mission, parse_time
-from hmapsearch.outputs import write_text
 
 LAYERS = """\
 # Made by `hmapsearch demo-field`: roads and land use from pyrosm's test.osm.pbf, a synthetic
@@ -78,7 +78,7 @@ def _frac(b, fx: float, fy: float) -> tuple[float, float]:
 
 def prepare(out: Path) -> Path:
     """Write the DEM, ``layers.toml`` and ``mission.toml`` of the example into ``out``."""
-    from hmapsearch.demo_geo import make_dem, osm_extract
+    from hmapsearch.runs.demo_geo import make_dem, osm_extract
     from hmapsearch.terrain.build import read_vector
 
     pbf = osm_extract()

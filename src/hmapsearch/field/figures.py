@@ -19,7 +19,7 @@ def success_figure(curves: Sequence[tuple[str, np.ndarray, np.ndarray]], path: s
                    ) -> Path:
     """Probability of success against minutes after launch, one curve per ``(label, minutes,
     success)``, with the 50 % and 90 % levels marked."""
-    from hmapsearch.plot import pyplot, save_figure
+    from hmapsearch.viz.plot import pyplot, save_figure
 
     plt = pyplot()
     fig, ax = plt.subplots(figsize=(6.5, 4))

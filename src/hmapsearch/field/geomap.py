@@ -150,10 +150,10 @@ def _placed(h: HospitabilityMap, origin: tuple[float, float], cell: float) -> Te
 
 
 def _from_scenario(name: str, mission: Mission, cell: float) -> FieldMap:
-    from hmapsearch import catalog
-    from hmapsearch.assemble import build_map
-    from hmapsearch.mapkinds import map_kind
-    from hmapsearch.scenario import load_scenario
+    from hmapsearch.config import catalog
+    from hmapsearch.config.assemble import build_map
+    from hmapsearch.config.mapkinds import map_kind
+    from hmapsearch.config.scenario import load_scenario
 
     path = catalog.resolve(name, mission.base_dir, what="map.scenario")
     sc = load_scenario(path).resolve()

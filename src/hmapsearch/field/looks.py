@@ -11,10 +11,10 @@ import warnings
 
 import numpy as np
 
+from hmapsearch.common.guards import check_work
 from hmapsearch.errors import HmapsearchError
 from hmapsearch.field.geomap import FieldMap
 from hmapsearch.field.mission import Mission
-from hmapsearch.guards import check_work
 from hmapsearch.sim import Tracker, TrialSetup
 from hmapsearch.vehicle import footprint_bounds
 
@@ -25,7 +25,7 @@ def spread(p: np.ndarray, fm: FieldMap, mission: Mission, tau: float, steps: flo
     looks (eq. 6 and the map's update, once per step).
 
     Raises:
-        HmapsearchError: it would take more than :func:`hmapsearch.guards.work_limit` cell
+        HmapsearchError: it would take more than :func:`hmapsearch.common.guards.work_limit` cell
             updates; the message begins with ``what`` (the time it covers, and from what).
     """
     from hmapsearch.density import propagate

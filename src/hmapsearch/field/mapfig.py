@@ -225,7 +225,7 @@ def _furniture(ax, tm, width: float, height: float, cell: float) -> None:
 def map_figure(plan, path: str | Path, *, segments=None, table=None) -> Path:
     """Draw ``map.png`` of a plan (see the module docstring); ``segments`` and their
     ``table`` (:mod:`hmapsearch.field.segments`) add the outlines and their POS."""
-    from hmapsearch.plot import pyplot, save_figure
+    from hmapsearch.viz.plot import pyplot, save_figure
 
     plt = pyplot()
     fm = plan.fmap

@@ -23,7 +23,7 @@
     name = "ppp"
 
 Each field carries its unit and the paper's equation in its metadata, for the key reference
-(:mod:`hmapsearch.keyref`). An error names the field and the bad value.
+(:mod:`hmapsearch.cli.keyref`). An error names the field and the bad value.
 """
 
 from __future__ import annotations
@@ -35,6 +35,9 @@ from datetime import datetime, timedelta
 from pathlib import Path
 from typing import Any
 
+from hmapsearch.common.names import clean_text
+from hmapsearch.common.validate import choice, load_toml, number, pair, plain, top_level
+from hmapsearch.config.sections import PlannerConfig
 from hmapsearch.errors import HmapsearchError
 from hmapsearch.field.clock import iso, parse_time
 from hmapsearch.field.rings import check_rings
@@ -49,9 +52,6 @@ from hmapsearch.field.team import (
     fleet,
     lonlat,
 )
-from hmapsearch.names import clean_text
-from hmapsearch.sections import PlannerConfig
-from hmapsearch.validate import choice, load_toml, number, pair, plain, top_level
 
 MOTIONS = ("random-heading", "road")
 FINISH = ("rtl", "land")
@@ -431,7 +431,7 @@ class Mission:
     def files(self) -> dict[str, str]:
         """The files the mission names, ``{key: value as given}``: ``map.layers``, a
         ``map.scenario`` that is not a shipped name, a ``planner.module`` file."""
-        from hmapsearch.catalog import shipped
+        from hmapsearch.config.catalog import shipped
 
         out = {}
         if self.map.layers is not None:

@@ -8,7 +8,7 @@
 the map).
 
 The plan is written as a whole: every file into a temporary folder beside ``out``, then moved
-in (:func:`hmapsearch.outputs.atomic_folder`), so a plan that cannot be written (a full disk,
+in (:func:`hmapsearch.common.outputs.atomic_folder`), so a plan that cannot be written (a full disk,
 a file-size limit, an interruption) leaves an earlier plan there as it was, and no half plan.
 ``plan.json`` names its files (the mission's layers, scenario, planner module, the plan it was
 re-planned from) relative to the plan folder: a folder moved or copied with them re-plans.
@@ -26,9 +26,9 @@ from pathlib import Path
 
 import numpy as np
 
+from hmapsearch.common.outputs import atomic_folder, atomic_path, write_text
 from hmapsearch.field.mission import iso
 from hmapsearch.field.plan import Plan
-from hmapsearch.outputs import atomic_folder, atomic_path, write_text
 
 STATE = "state.npz"
 META = "plan.json"

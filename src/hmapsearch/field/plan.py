@@ -55,7 +55,8 @@ from pathlib import Path
 
 import numpy as np
 
-from hmapsearch.assemble import build_setup
+from hmapsearch.common.guards import check_work, format_duration
+from hmapsearch.config.assemble import build_setup
 from hmapsearch.errors import HmapsearchError
 from hmapsearch.field.budget import (
     Sortie,
@@ -72,7 +73,6 @@ from hmapsearch.field.looks import sighting_density, spread, success_curve
 from hmapsearch.field.mission import Mission, iso
 from hmapsearch.field.sortie import Sortie as FlownSortie
 from hmapsearch.field.sortie import fly, look_paths, team_notes
-from hmapsearch.guards import check_work, format_duration
 from hmapsearch.sim import TrialSetup
 from hmapsearch.vehicle import heading_towards
 
@@ -262,7 +262,7 @@ def plan_setup(mission: Mission, fm: FieldMap, t: Timing, p0: np.ndarray,
                footprint: int = 1) -> TrialSetup:
     """The trial of a plan: the mission's UAVs and planner on the map, no true target;
     ``footprint`` the side in cells of the vehicles' footprint (the largest of the team's)."""
-    from hmapsearch.scenario import (
+    from hmapsearch.config.scenario import (
         DensityConfig,
         MapConfig,
         RunConfig,

@@ -292,7 +292,7 @@ def plan_page(plan, seconds: np.ndarray, segments=None, table=None) -> str:
 
 def write_plan_page(path: Path, plan, seconds: np.ndarray, segments=None, table=None) -> Path:
     """Write ``plan.html`` (whole, or not at all)."""
-    from hmapsearch.outputs import write_text
+    from hmapsearch.common.outputs import write_text
 
     return write_text(path, plan_page(plan, seconds, segments, table))
 

@@ -29,8 +29,8 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
+from hmapsearch.common.guards import check_work
 from hmapsearch.errors import HmapsearchError
-from hmapsearch.guards import check_work
 from hmapsearch.target import (
     COS,
     N_STATE,
@@ -155,7 +155,7 @@ def walk_targets(mission, fm, t, paths: np.ndarray, n: int, rng: np.random.Gener
     docstring).
 
     Raises:
-        HmapsearchError: more than :func:`hmapsearch.guards.work_limit` walker steps.
+        HmapsearchError: more than :func:`hmapsearch.common.guards.work_limit` walker steps.
     """
     steps = paths.shape[0]
     e = max(t.elapsed_steps, 0.0)

@@ -19,13 +19,13 @@ from pathlib import Path
 
 import numpy as np
 
+from hmapsearch.common.guards import check_work, format_duration
 from hmapsearch.errors import HmapsearchError
 from hmapsearch.field.geomap import FieldMap, field_map
 from hmapsearch.field.mission import Mission, iso, mission_from_dict, parse_time
 from hmapsearch.field.outputs import META, STATE
 from hmapsearch.field.plan import Plan, plan_mission, spread, timing
 from hmapsearch.field.reach import looks_per_step
-from hmapsearch.guards import check_work, format_duration
 
 
 def _state(path: Path, prev: Path) -> tuple[np.ndarray, np.ndarray]:

@@ -147,7 +147,7 @@ def read_polygons(path: Path, name_field: str):
     Raises:
         HmapsearchError: an unreadable file, no polygon, a missing field or a repeated name.
     """
-    from hmapsearch.names import clean_text
+    from hmapsearch.common.names import clean_text
     from hmapsearch.terrain.build import read_vector
 
     gdf = read_vector(path, "segments")
@@ -249,8 +249,8 @@ def split_success(plan, labels: np.ndarray, parts: int) -> tuple[np.ndarray, np.
     """``(poa, pos)`` on the map per launch part (``labels`` ``0..parts-1``), from the
     sortie's steps replayed on each part (see the module docstring); ``pos`` sums to the
     diffusion's success at the end of the sortie."""
+    from hmapsearch.common.guards import check_work
     from hmapsearch.density import propagate
-    from hmapsearch.guards import check_work
 
     fm, t, m = plan.fmap, plan.timing, plan.mission
     h = fm.tm.hmap.values
@@ -363,7 +363,7 @@ def _rest_at_launch(plan) -> float:
 
 def write_segments_csv(path: Path, table: SegmentTable) -> Path:
     """``segments.csv``: ``sortie, segment, area_km2, poa, pod, pos, cumulative_pos``."""
-    from hmapsearch.outputs import atomic_path
+    from hmapsearch.common.outputs import atomic_path
 
     with atomic_path(path) as tmp, tmp.open("w", newline="", encoding="utf-8") as fh:
         w = csv.writer(fh)

@@ -17,8 +17,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any
 
+from hmapsearch.common.validate import choice, number
 from hmapsearch.errors import HmapsearchError
-from hmapsearch.validate import choice, number
 
 SPLITS = ("grid", "roads")
 

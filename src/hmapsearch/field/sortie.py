@@ -28,7 +28,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from hmapsearch import guards
+from hmapsearch.common import guards
 from hmapsearch.errors import ZeroMassError
 from hmapsearch.field.flight import Flight, move_seconds, next_pose
 

@@ -90,7 +90,7 @@ class Aircraft:
 
 def lonlat(value: Any, name: str) -> tuple[float, float]:
     """``[lon, lat]`` in degrees."""
-    from hmapsearch.validate import pair
+    from hmapsearch.common.validate import pair
 
     lon, lat = pair(value, name)
     if not (-180.0 <= lon <= 180.0 and -90.0 <= lat <= 90.0):
@@ -101,7 +101,7 @@ def lonlat(value: Any, name: str) -> tuple[float, float]:
 def footprint(entry: dict[str, Any], team: Any, name: str) -> float:
     """The footprint of an entry: its own ``footprint_m`` or ``fov_deg`` (at its altitude), or
     the team's."""
-    from hmapsearch.validate import number
+    from hmapsearch.common.validate import number
 
     fp, fov = entry.get("footprint_m"), entry.get("fov_deg")
     if fp is not None and fov is not None:
@@ -134,7 +134,7 @@ def check_entry(entry: Any, i: int) -> dict[str, Any]:
 
 def bank(value: Any, name: str) -> float:
     """A bank angle in (0, 90) degrees."""
-    from hmapsearch.validate import number
+    from hmapsearch.common.validate import number
 
     v = number(value, name, lo=0, lo_open=True, hi=90)
     if v >= 90:
@@ -146,7 +146,7 @@ def bank(value: Any, name: str) -> float:
 def fleet(u: Any) -> tuple[Aircraft, ...]:
     """The aircraft of ``u`` (a :class:`hmapsearch.field.mission.UavsConfig`), their values
     resolved: an entry's own, else the team's."""
-    from hmapsearch.validate import choice, number
+    from hmapsearch.common.validate import choice, number
 
     if not u.aircraft:
         return tuple(Aircraft(index=i, launch=ll, speed_ms=float(u.speed_ms),
@@ -175,7 +175,7 @@ def fleet(u: Any) -> tuple[Aircraft, ...]:
 
 def check_reserve(u: Any) -> None:
     """``uavs.reserve_min`` or ``reserve_pct``, at most one, below the endurance."""
-    from hmapsearch.validate import number
+    from hmapsearch.common.validate import number
 
     if u.reserve_min is not None and u.reserve_pct is not None:
         raise HmapsearchError("uavs: give one of reserve_min or reserve_pct, got "

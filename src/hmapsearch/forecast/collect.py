@@ -29,8 +29,8 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from hmapsearch import guards
 from hmapsearch import target as tgt
+from hmapsearch.common import guards
 from hmapsearch.errors import HmapsearchError
 from hmapsearch.forecast.scoring import (
     LEVELS,

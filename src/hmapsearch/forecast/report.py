@@ -28,7 +28,7 @@ def parse_steps(text: str) -> tuple[int, ...]:
     Raises:
         HmapsearchError: naming ``--steps`` and the value.
     """
-    from hmapsearch.cloud_figure import parse_steps as parse
+    from hmapsearch.runs.cloud_figure import parse_steps as parse
 
     return parse(text)
 
@@ -36,7 +36,7 @@ def parse_steps(text: str) -> tuple[int, ...]:
 def check_plot(path: str | Path | None) -> Path | None:
     """The ``--plot`` file, checked before any trial runs: a ``.png`` or ``.pdf`` file that
     can be written."""
-    from hmapsearch.outputs import check_output_file
+    from hmapsearch.common.outputs import check_output_file
 
     if path is None:
         return None
@@ -52,9 +52,9 @@ def from_command(scenario: str | Path, *, variant: str | None, trials: int, step
                  seed: int | None = None) -> tuple[object, Forecast]:
     """``hmapsearch forecast``: the scenario by file or shipped name, its variant resolved;
     returns the resolved scenario and the scores."""
-    from hmapsearch.assemble import build_setup
-    from hmapsearch.catalog import resolve
-    from hmapsearch.scenario import load_scenario
+    from hmapsearch.config.assemble import build_setup
+    from hmapsearch.config.catalog import resolve
+    from hmapsearch.config.scenario import load_scenario
 
     if trials < 1:
         raise HmapsearchError(f"--trials: expected an integer >= 1, got {trials}")
@@ -119,7 +119,7 @@ def plot_reliability(sc, fc: Forecast, path: str | Path) -> Path:
     """Coverage against ``q`` (:data:`RELIABILITY`), one panel per step: the model without
     and with looks, the uniform reference, the diagonal of a calibrated forecast and its
     ±2 standard errors for the trials with looks."""
-    from hmapsearch.plot import pyplot, save_figure
+    from hmapsearch.viz.plot import pyplot, save_figure
 
     plt = pyplot()
     q = np.asarray(RELIABILITY)

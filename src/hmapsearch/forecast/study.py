@@ -5,7 +5,7 @@ seed that no setting was chosen on, with the issue's checks ("holds" / "does not
 The variants are those of the shipped ``particles/mixture`` (time-indexed PPP on the mixture
 and on the particles, PPP on the diffusion, one converging UAV). The defaults of the mixture
 were chosen on the tuning seed :data:`TUNING_SEEDS` (see
-:data:`hmapsearch.sections.DEFAULT_COMPONENTS`); the study runs on :data:`REPORT_SEED`.
+:data:`hmapsearch.config.sections.DEFAULT_COMPONENTS`); the study runs on :data:`REPORT_SEED`.
 Writes ``forecast.json`` (every row of every variant, :func:`hmapsearch.forecast.report.as_dict`),
 ``reproduce.md`` (the tables and the checks: README block ``forecast``) and ``reproduce.json``.
 """
@@ -125,9 +125,9 @@ def markdown(reading: str, got: dict[str, dict], trials: int, seed: int) -> str:
 
 def run(*, trials: int, seed: int = REPORT_SEED, steps=STEPS) -> dict[str, dict[str, dict]]:
     """``{reading: {method: as_dict(...)}}`` for every reading and model."""
-    from hmapsearch.assemble import build_setup
-    from hmapsearch.catalog import resolve
-    from hmapsearch.scenario import load_scenario
+    from hmapsearch.config.assemble import build_setup
+    from hmapsearch.config.catalog import resolve
+    from hmapsearch.config.scenario import load_scenario
 
     base = load_scenario(resolve(SCENARIO)).override({"run.seed": seed})
     out: dict[str, dict[str, dict]] = {}
@@ -143,7 +143,7 @@ def run(*, trials: int, seed: int = REPORT_SEED, steps=STEPS) -> dict[str, dict[
 def reproduce_forecast(*, trials: int, out: Path, seed: int = REPORT_SEED
                        ) -> tuple[str, list[Path]]:
     """Run the study and write its files into ``out``; the Markdown and the files."""
-    from hmapsearch.outputs import write_text
+    from hmapsearch.common.outputs import write_text
 
     got = run(trials=trials, seed=seed)
     tuned = " and ".join(map(str, TUNING_SEEDS))

@@ -4,11 +4,11 @@ from __future__ import annotations
 
 import numpy as np
 
+from hmapsearch.common.validate import integer
 from hmapsearch.planners import compiled as pc
 from hmapsearch.planners import kernels
 from hmapsearch.planners.base import SimState
 from hmapsearch.planners.lookahead import PPPPlanner
-from hmapsearch.validate import integer
 
 
 class BeamPlanner(PPPPlanner, name="beam"):

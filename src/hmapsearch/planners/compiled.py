@@ -30,7 +30,7 @@ import numpy as np
 from numba import njit
 from numba.extending import overload
 
-from hmapsearch import _jitcache
+from hmapsearch.common import jitcache
 from hmapsearch.planners import kernels as pk
 from hmapsearch.planners.base import PlannerKernel
 
@@ -193,4 +193,4 @@ RANDOM = PlannerKernel(no_state, plan_random)
 GOALS = PlannerKernel(start_goals, plan_goals)
 
 
-_jitcache.package_only(globals())  # a model or planner of the user's is compiled, not cached
+jitcache.package_only(globals())  # a model or planner of the user's is compiled, not cached

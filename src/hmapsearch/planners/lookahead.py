@@ -7,11 +7,11 @@ import math
 
 import numpy as np
 
+from hmapsearch.common.validate import boolean
 from hmapsearch.errors import HmapsearchError
 from hmapsearch.planners import compiled as pc
 from hmapsearch.planners import kernels
 from hmapsearch.planners.base import Planner, SimState
-from hmapsearch.validate import boolean
 
 
 def _map_and_cinv(setup) -> tuple[np.ndarray, float]:

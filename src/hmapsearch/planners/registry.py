@@ -8,11 +8,11 @@ import importlib.util
 import re
 from pathlib import Path
 
-from hmapsearch.consent import ALLOW_CODE_ENV, code_allowed
-from hmapsearch.consent import allow_code as allow_code  # re-exported
-from hmapsearch.consent import consent as consent  # re-exported
+from hmapsearch.common.consent import ALLOW_CODE_ENV, code_allowed
+from hmapsearch.common.consent import allow_code as allow_code  # re-exported
+from hmapsearch.common.consent import consent as consent  # re-exported
+from hmapsearch.common.guards import planner_error
 from hmapsearch.errors import HmapsearchError
-from hmapsearch.guards import planner_error
 from hmapsearch.planners.base import Planner, registered_planners
 from hmapsearch.planners.beam import BeamPlanner
 from hmapsearch.planners.lookahead import GreedyPlanner, PPPPlanner

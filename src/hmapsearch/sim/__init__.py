@@ -1,7 +1,7 @@
 """One simulated search (SPEC §4, §6-9): the step (:mod:`~hmapsearch.sim.steps`), the engines
 (:mod:`~hmapsearch.sim.engine`), trackers, seeds and the trial record.
 
-Build a :class:`TrialSetup` from a scenario with :func:`hmapsearch.assemble.build_setup`.
+Build a :class:`TrialSetup` from a scenario with :func:`hmapsearch.config.assemble.build_setup`.
 """
 
 from hmapsearch.sim.engine import ENGINES, Trial, run_trial, run_trials

@@ -13,7 +13,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from hmapsearch import guards
+from hmapsearch.common import guards
 from hmapsearch.errors import HmapsearchError, ZeroMassError
 from hmapsearch.planners.base import SimState, compiled_kind
 from hmapsearch.sim import steps as st
@@ -52,7 +52,7 @@ class Trial:
     """One trial, run step by step or to the end (py-pde's controller pattern).
 
     Args:
-        setup: From :func:`hmapsearch.assemble.build_setup`.
+        setup: From :func:`hmapsearch.config.assemble.build_setup`.
         seed: The trial's seed (:func:`hmapsearch.sim.trial_seed`) or a generator, split into
             the target's stream and the sensors' and planners' stream.
         engine: ``auto`` (compiled when the planner's class declares a compiled kind),
@@ -253,7 +253,7 @@ def run_trial(setup: TrialSetup, seed: np.random.SeedSequence | np.random.Genera
     """Run one trial.
 
     Args:
-        setup: From :func:`hmapsearch.assemble.build_setup`.
+        setup: From :func:`hmapsearch.config.assemble.build_setup`.
         seed: The trial's seed (see :func:`hmapsearch.sim.trial_seed`), or a generator. It is
             split into two streams: one moves the true target, the other serves the sensors and
             planners, so that every planner meets the same target motion for the same seed.

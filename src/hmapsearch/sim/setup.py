@@ -1,4 +1,5 @@
-"""What one trial needs, derived once from a scenario (:func:`hmapsearch.assemble.build_setup`),
+"""What one trial needs, derived once from a scenario
+(:func:`hmapsearch.config.assemble.build_setup`),
 and the named parameter bundles the compiled loop takes (built once per setup)."""
 
 from __future__ import annotations
@@ -10,9 +11,9 @@ from typing import Any
 
 import numpy as np
 
+from hmapsearch.common.guards import planner_method
 from hmapsearch.density.model import DensityModel
 from hmapsearch.grid import Grid
-from hmapsearch.guards import planner_method
 from hmapsearch.hmap import HospitabilityMap
 from hmapsearch.planners.base import Planner
 from hmapsearch.vehicle import VehicleStart

@@ -25,8 +25,8 @@ from collections import namedtuple
 import numpy as np
 from numba import njit
 
-from hmapsearch import _jitcache
 from hmapsearch import target as tgt
+from hmapsearch.common import jitcache
 from hmapsearch.density.model import RESAMPLES, RESEEDS, advance, predict, start_density
 from hmapsearch.planners import kernels as pk
 from hmapsearch.planners.compiled import plan, start_planner
@@ -281,4 +281,4 @@ def run_batch(P, trngs, rngs):  # pragma: no cover - compiled
     return out
 
 
-_jitcache.package_only(globals())  # a model or planner of the user's is compiled, not cached
+jitcache.package_only(globals())  # a model or planner of the user's is compiled, not cached

@@ -198,7 +198,7 @@ def read_window(r: RasterFile, crs, extent) -> tuple[np.ndarray, object, object,
     import rasterio
     from rasterio.windows import Window
 
-    from hmapsearch import guards
+    from hmapsearch.common import guards
 
     b = _bounds_in(extent, crs, r.crs)
     inv = ~r.transform
@@ -291,7 +291,7 @@ def _make_grid(cfg: LayersConfig, loaded: dict, clip=None):
     cell = cfg.grid.cell
     nx = max(math.ceil((extent[2] - extent[0]) / cell), 2)
     ny = max(math.ceil((extent[3] - extent[1]) / cell), 2)
-    from hmapsearch import guards
+    from hmapsearch.common import guards
 
     guards.check_grid(ny, nx, f"grid.cell = {cell:g} over an extent of "
                       f"{extent[2] - extent[0]:.6g} x {extent[3] - extent[1]:.6g} (grid CRS)")

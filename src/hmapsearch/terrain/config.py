@@ -27,8 +27,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from hmapsearch.common.validate import boolean, load_toml, number
 from hmapsearch.errors import HmapsearchError
-from hmapsearch.validate import boolean, load_toml, number
 
 # Road classes (OSM ``highway`` values, the classes of https://wiki.openstreetmap.org/wiki/Key:highway).
 # Weights: ours, falling with the class in that hierarchy (a faster road is more hospitable to a

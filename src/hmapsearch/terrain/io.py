@@ -1,9 +1,10 @@
 """GIS outputs: GeoTIFF (maps, density snapshots), NetCDF (density over time), GeoJSON (paths).
 
 Arrays come in the package's orientation (row 0 at the south edge) and are written north-up.
-Each file is written atomically (:mod:`hmapsearch.outputs`). A GeoTIFF is made in memory and
+Each file is written atomically (:mod:`hmapsearch.common.outputs`). A GeoTIFF is made in memory and
 written by plain I/O (GDAL reports a full disk on stderr and goes on, leaving a broken file);
-a failed NetCDF write is reported with its real cause (:func:`~hmapsearch.outputs.write_failure`).
+a failed NetCDF write is reported with its real cause
+(:func:`~hmapsearch.common.outputs.write_failure`).
 """
 
 from __future__ import annotations
@@ -14,8 +15,8 @@ from pathlib import Path
 
 import numpy as np
 
+from hmapsearch.common.outputs import atomic_path, write_bytes, write_failure, write_text
 from hmapsearch.errors import HmapsearchError
-from hmapsearch.outputs import atomic_path, write_bytes, write_failure, write_text
 from hmapsearch.terrain.build import TerrainMap
 
 

@@ -8,7 +8,7 @@ from hmapsearch.terrain.build import TerrainMap
 
 
 def preview(tm: TerrainMap, path: str | Path) -> Path:
-    from hmapsearch.plot import pyplot, save_figure
+    from hmapsearch.viz.plot import pyplot, save_figure
 
     plt = pyplot()
     layers = [("H", tm.hmap.values, "viridis")]

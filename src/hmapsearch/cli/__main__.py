@@ -1,0 +1,5 @@
+"""``python -m hmapsearch.cli``: the ``hmapsearch`` command."""
+
+from hmapsearch.cli.main import main
+
+raise SystemExit(main())

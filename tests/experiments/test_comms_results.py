@@ -1,0 +1,58 @@
+"""The comms studies' tables and the paper's claim (``hmapsearch reproduce comms``), on records
+made up so that the answer is known."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from hmapsearch.experiments import comms_results as cr
+from hmapsearch.experiments.experiment import ExperimentResult, summarise
+from hmapsearch.experiments.studies import study_scenario
+
+N = 300
+
+
+def _result(p_of):
+    """Every channel and row; a trial of channel ``ch`` is found when a shared uniform of that
+    trial is below ``p_of(ch)`` (so better channels find a superset: paired)."""
+    u = np.random.default_rng(5).random(N)
+    sc = study_scenario("comms/table2")
+    res = ExperimentResult(scenario=sc)
+    for conv in cr.ROWS:
+        for ch in cr.channels():
+            name = cr.variant(ch, conv)
+            recs = [{"trial": i, "found": bool(u[i] < p_of(ch)), "T": 50 if u[i] < p_of(ch)
+                     else None} for i in range(N)]
+            res.records[name] = recs
+            res.variants.append(summarise([r["found"] for r in recs],
+                                          [r["T"] for r in recs if r["found"]], variant=name,
+                                          planner="ppp", converging=conv, wall_s=0.0))
+    return sc, res
+
+
+def _quality(ch) -> float:
+    r, loss, lat = ch
+    reach = {"1": 0.0, "4": 0.1, "16": 0.2, "inf": 0.3}[r]
+    return 0.4 + reach - 0.2 * float(loss) - 0.005 * int(lat)
+
+
+def test_p_rising_with_channel_quality_holds_and_a_reversal_does_not():
+    claims = cr.claims({"comms/table2": _result(_quality)})
+    assert [c.holds for c in claims] == [True, True], [c.line() for c in claims]
+    assert "reversals between neighbouring channels: none" in claims[0].figures
+
+    def reversed_range(ch):  # range 16 better than inf, by far
+        return _quality(ch) + (0.3 if ch[0] == "16" else 0.0)
+
+    claims = cr.claims({"comms/table2": _result(reversed_range)})
+    assert not claims[0].holds
+    assert "range inf, loss 0, latency 0 below range 16, loss 0, latency 0" in claims[0].figures
+
+
+def test_the_table_pairs_every_channel_with_perfect_communication(tmp_path):
+    _, res = _result(_quality)
+    md = cr.markdown("comms/table2", res, "reach")
+    assert "| 2 | inf | 0 | 0 | " in md and "| 2 | 1 | 0.7 | 0 | " in md
+    assert "(itself)" in md and md.count("\n| 3 |") == len(cr.channels())
+    path = cr.range_figure("comms/table2", res, tmp_path / "f.png")
+    assert path.stat().st_size > 0

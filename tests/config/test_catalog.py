@@ -28,7 +28,7 @@ def test_every_shipped_file_is_listed_and_loads():
 
 def test_shipped_files_are_package_data():
     # what the wheel takes: the globs of pyproject.toml under the package's data folder
-    root = Path(__file__).resolve().parents[1]
+    root = Path(__file__).resolve().parents[2]
     cfg = tomllib.loads((root / "pyproject.toml").read_text())
     globs = cfg["tool"]["setuptools"]["package-data"]["hmapsearch"]
     data = Path(str(resources.files("hmapsearch")))

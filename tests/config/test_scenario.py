@@ -146,7 +146,7 @@ def test_planner_module_registers_your_planner(tmp_path, monkeypatch):
     from hmapsearch.sim import run_trial
 
     monkeypatch.setenv("HMAPSEARCH_ALLOW_CODE", "1")  # running the module needs consent
-    example = Path(__file__).parents[1] / "scenarios" / "examples" / "custom_planner.toml"
+    example = Path(__file__).parents[2] / "scenarios" / "examples" / "custom_planner.toml"
     setup = build_setup(load_scenario(example))
     assert setup.planner.name == "density-climber" and compiled_kind(setup.planner) is None
     a, b = run_trial(setup, 3), run_trial(setup, 3)

@@ -85,7 +85,7 @@ def test_experiment_pairs_every_two_planners_at_one_converging_count():
 
 
 def test_a_sweep_compares_only_variants_that_differ_in_the_planner():
-    sc = load_scenario(Path(__file__).parents[1] / "scenarios" / "examples" / "sweep.toml")
+    sc = load_scenario(Path(__file__).parents[2] / "scenarios" / "examples" / "sweep.toml")
     res = run_experiment(sc, trials=2, workers=1, progress=False)
     assert len(res.variants) == 12 and len(res.comparisons) == 6  # per converging x sigma
     for c in res.comparisons:

@@ -7,7 +7,7 @@ from hmapsearch.cli import keyref
 from hmapsearch.config.scenario import KIND_ONLY, SECTIONS, MapConfig, scenario_from_dict
 from hmapsearch.errors import HmapsearchError
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def test_committed_reference_is_the_generated_one():

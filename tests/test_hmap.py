@@ -77,3 +77,40 @@ def test_an_array_map_above_the_largest_hospitability_is_refused():
         validate_hmap_array(values, name="map.file 'x.npy'")
     values[values > 1] = 1e100
     assert HospitabilityMap(values=values).c == 1e100
+
+
+@pytest.mark.parametrize("width", [1, 4])
+def test_a_road_network_of_56_cells_is_fig_1b(width):
+    from hmapsearch.hmap import road_network
+
+    for n in (20, 56, 57):
+        np.testing.assert_array_equal(road_network(n, width).values, three_roads(n, width).values)
+
+
+def test_a_road_network_repeats_its_roads_every_56_cells():
+    from scipy.ndimage import label
+
+    from hmapsearch.hmap import road_network
+
+    # centre row 56 (n = 112): the road covers rows 55, 56; its copies 56 rows away the
+    # rows whose centre lies within one cell of rows -1 and 112: rows 0 and 111
+    h = road_network(112, 2, angles=(0.0,)).values
+    assert list(np.flatnonzero(h.any(axis=1))) == [0, 55, 56, 111]
+    assert h.all(axis=1).sum() == 4
+    np.testing.assert_array_equal(road_network(112, 2, angles=(90.0,)).values, h.T)
+    big = road_network(256, 4)
+    _, count = label(big.values > 0)
+    assert count == 1  # one network, 4-connected
+    assert 0.2 < (big.values > 0).mean() < 0.3  # the road share stays Fig. 1b's (0.28)
+
+
+def test_the_road_network_map_kind_builds_it_from_the_scenario():
+    from hmapsearch.assemble import build_setup
+    from hmapsearch.hmap import road_network
+    from hmapsearch.scenario import scenario_from_dict
+
+    setup = build_setup(scenario_from_dict({"map": {"kind": "road_network", "n": 128,
+                                                    "width": 4}}))
+    np.testing.assert_array_equal(setup.hmap, road_network(128, 4).values)
+    with pytest.raises(HmapsearchError, match=r"map\.angles must hold at least one angle"):
+        scenario_from_dict({"map": {"kind": "road_network", "angles": []}})

@@ -45,7 +45,7 @@ def test_a_key_without_a_description_fails_the_generation():
 
 @pytest.mark.parametrize(("data", "message"), [
     ({"map": {"kind": "cross", "angles": [0.0, 60.0, 120.0]}},
-     "map.angles does not apply to map.kind = 'cross' (only to three_roads)"),
+     "map.angles does not apply to map.kind = 'cross' (only to three_roads, road_network)"),
     ({"map": {"kind": "three_roads", "layers": "x.toml"}},
      "map.layers does not apply to map.kind = 'three_roads' (only to terrain)"),
     ({"map": {"kind": "cross"}, "target": {"start_radius": 2.0}},

@@ -122,7 +122,7 @@ def as_array(hmap: HospitabilityMap | np.ndarray, shape: tuple[int, int] | None 
 
 
 def _road_mask(grid: Grid, centre: tuple[float, float], angles_deg: tuple[float, ...],
-               width: float) -> np.ndarray:
+               width: float, spacing: float | None = None) -> np.ndarray:
     """Cells on straight roads of ``width`` cells through ``centre`` at the given angles.
 
     A cell is on a road when its centre lies in the band ``-w·t/2 <= d < w·t/2`` around the
@@ -142,6 +142,8 @@ def _road_mask(grid: Grid, centre: tuple[float, float], angles_deg: tuple[float,
             nx_, ny_ = -nx_, -ny_
         thick = width * (abs(nx_) + abs(ny_))
         d = x * nx_ + y * ny_
+        if spacing is not None:
+            d = d - np.floor(d / spacing + 0.5) * spacing
         d = np.round(d, 12)  # keep cells exactly on a band edge on a fixed side
         mask |= (d >= -thick / 2) & (d < thick / 2)
     return mask
@@ -210,6 +212,37 @@ def three_roads(n: int, width: float = 1, *,
     grid = Grid.square(n)
     centre = _centre(n, width)
     mask = _road_mask(grid, centre, tuple(angles), width)
+    arms = tuple(sorted({(a % 360.0) for a in angles} | {((a + 180.0) % 360.0) for a in angles}))
+    roads = RoadNetwork(junction=centre, angles=arms, width=float(width))
+    return HospitabilityMap(values=_on_roads(mask, width, c), grid=grid, roads=roads)
+
+
+#: Cells between parallel roads of :func:`road_network` (the paper maps' size, so that a
+#: 56-cell network is Fig. 1b).
+ROAD_SPACING = 56
+
+
+def road_network(n: int, width: float = 1, *,
+                 angles: tuple[float, ...] = (0.0, 60.0, 120.0),
+                 c: float = 1.0) -> HospitabilityMap:
+    """A road network that grows with the map: the roads of :func:`three_roads` repeated every
+    :data:`ROAD_SPACING` cells across each of them, over an ``n x n`` map. With the angles 0°,
+    60° and 120° every three roads meet at the junctions of a triangular lattice (the roads of
+    one hexagon of junctions around the centre); the map's central junction is the one the
+    target starts at, and at ``n <= 56`` the map is :func:`three_roads`' to the cell.
+
+    Args:
+        n: Map size in cells.
+        width: Road width in cells.
+        angles: Directions of the road families in degrees.
+        c: Hospitability on the roads (eq. 11); ``0`` elsewhere.
+    """
+    _check_synthetic(n, width, c)
+    if not angles:
+        raise HmapsearchError("road_network takes at least one angle, got none")
+    grid = Grid.square(n)
+    centre = _centre(n, width)
+    mask = _road_mask(grid, centre, tuple(angles), width, spacing=float(ROAD_SPACING))
     arms = tuple(sorted({(a % 360.0) for a in angles} | {((a + 180.0) % 360.0) for a in angles}))
     roads = RoadNetwork(junction=centre, angles=arms, width=float(width))
     return HospitabilityMap(values=_on_roads(mask, width, c), grid=grid, roads=roads)

@@ -115,6 +115,23 @@ class ThreeRoads(_Synthetic, name="three_roads"):
         return three_roads(m.n, m.width, angles=tuple(m.angles), c=m.c)
 
 
+class RoadNetworkKind(_Synthetic, name="road_network"):
+    """A road network that grows with the map: Fig. 1b's roads at ``map.angles`` repeated every
+    56 cells (:func:`hmapsearch.hmap.road_network`); 56 cells or fewer: Fig. 1b itself."""
+
+    keys = (*_Synthetic.keys, "map.angles")
+
+    def check(self, m: Any) -> None:
+        if not m.angles:
+            raise HmapsearchError("map.angles must hold at least one angle when map.kind = "
+                                  "'road_network', got []")
+
+    def build(self, m: Any, base_dir: str) -> HospitabilityMap:
+        from hmapsearch.hmap import road_network
+
+        return road_network(m.n, m.width, angles=tuple(m.angles), c=m.c)
+
+
 class Array(MapKind, name="array"):
     """A ``.npy`` array of ``H`` (``map.file``, relative to the scenario)."""
 

@@ -56,12 +56,12 @@ class MapConfig:
     """The hospitability map.
 
     Attributes:
-        kind: ``cross`` (Fig. 1a), ``three_roads`` (Fig. 1b), ``array`` (a ``.npy`` file) or
-            ``terrain`` (GIS layers; needs the geo extra).
+        kind: ``cross`` (Fig. 1a), ``three_roads`` (Fig. 1b), ``road_network`` (Fig. 1b's
+            roads every 56 cells), ``array`` (``.npy``) or ``terrain`` (GIS layers, geo extra).
         n: Map size in cells (synthetic maps).
         width: Road width in cells (synthetic maps).
         c: Hospitability on the roads (eq. 11).
-        angles: Road directions in degrees (``three_roads``).
+        angles: Road directions in degrees (``three_roads``, ``road_network``).
         file: Path of the ``.npy`` array (``array``), relative to the scenario file.
         layers: Path of the layers TOML file (``terrain``, see :mod:`hmapsearch.terrain`).
         last_known_lonlat: ``terrain``: the last sighting as longitude, latitude (WGS 84).

@@ -16,7 +16,7 @@ from pathlib import Path
 from hmapsearch.errors import HmapsearchError
 from hmapsearch.outputs import atomic_path
 
-GROUPS = ("paper", "examples", "particles", "comms", "mixture")
+GROUPS = ("paper", "examples", "particles", "comms", "mixture", "scale")
 
 
 def _group_dir(group: str) -> Path:

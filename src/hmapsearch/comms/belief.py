@@ -10,6 +10,12 @@ than the window is applied at the step it arrives, as if it had been made then (
 approximation; the default window, ``latency + period``, holds every look the channel can
 deliver). The static prior is cleared at the looked-at cells whenever they arrive, which is
 exact at any delay (eq. 12's ``Mp ⊙ Ms`` with ``Ms`` 0 or 1 commutes).
+
+Beliefs are shared while they agree (:func:`apply_looks`): vehicles that have heard the same
+looks in the same steps hold one :class:`Belief` object, advanced once a step; the first step
+in which a vehicle hears a set of looks the others of its group do not, it gets a copy of its
+own (copy on write; the copy shares the kept history, which is never written in place).
+A belief is a function of the looks heard step by step, so sharing changes no bit (a test).
 """
 
 from __future__ import annotations
@@ -43,6 +49,19 @@ class Belief:
     def p(self) -> np.ndarray:
         """The density now (a view)."""
         return self.ds.buf[self.ds.cur[0]]
+
+    def copy(self) -> Belief:
+        """A belief of its own, equal to this one (the kept states are shared: they are
+        replaced, never written in place)."""
+        new = object.__new__(Belief)
+        new.__dict__.update(self.__dict__)
+        new.mp = self.mp.copy()
+        new.looks = {j: dict(known) for j, known in self.looks.items()}
+        new._hist = dict(self._hist)
+        if self.density:
+            new.ds = type(self.ds)(*(a.copy() for a in self.ds))
+            new.msm = self.msm.copy()
+        return new
 
     def add(self, sender: int, j: int, cells: np.ndarray, mobile: bool) -> None:
         """A look of ``sender`` at step ``j`` (its footprint ``cells``) is known now."""
@@ -102,3 +121,30 @@ class Belief:
             del self._hist[j]
             self.looks.pop(j, None)  # no look can reach it exactly any more
         return True
+
+
+def apply_looks(beliefs: list[Belief], heard: list[list[tuple[int, int, np.ndarray, bool]]],
+                *, share: bool = True) -> None:
+    """Vehicle ``v`` hears ``heard[v]`` (``(sender, step, cells, mobile)`` each) into
+    ``beliefs[v]``. Vehicles sharing one belief that hear the same looks keep sharing it; each
+    other set of looks heard within the group gets a copy (the set with the lowest vehicle
+    keeps the object). ``share=False``: every vehicle has a belief of its own already."""
+    groups: dict[int, dict[frozenset, list[int]]] = {}
+    for v, looks in enumerate(heard):
+        key = frozenset((s, j) for s, j, _, _ in looks) if share else frozenset({v})
+        groups.setdefault(id(beliefs[v]), {}).setdefault(key, []).append(v)
+    for by_key in groups.values():
+        for n, who in enumerate(by_key.values()):
+            b = beliefs[who[0]] if n == 0 else beliefs[who[0]].copy()
+            for v in who:
+                beliefs[v] = b
+            for sender, j, cells, mobile in heard[who[0]]:
+                b.add(sender, j, cells, mobile)
+
+
+def distinct(beliefs: list[Belief]) -> list[Belief]:
+    """Each belief object once, in the order of the vehicles."""
+    seen: dict[int, Belief] = {}
+    for b in beliefs:
+        seen.setdefault(id(b), b)
+    return list(seen.values())

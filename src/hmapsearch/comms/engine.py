@@ -31,7 +31,7 @@ from typing import Any
 import numpy as np
 
 from hmapsearch.comms import kernels as ck
-from hmapsearch.comms.belief import Belief
+from hmapsearch.comms.belief import Belief, apply_looks, distinct
 from hmapsearch.comms.channel import Channel, Message
 from hmapsearch.comms.config import CommsConfig
 from hmapsearch.density.model import stepper_of
@@ -89,7 +89,12 @@ class CommsTrial(Trial):
         channel: The :class:`Channel` (its ``log`` says who heard which message).
         heard: ``heard[v][s]``: the last message vehicle ``v`` heard from ``s``.
         looks_log: ``step -> [(vehicle, cells, mobile)]``: every look made.
+        share_beliefs: Vehicles whose beliefs agree hold one copy of it, copied when one
+            first hears what the others do not (:func:`hmapsearch.comms.belief.apply_looks`);
+            ``False``: a copy per vehicle from the start (the same trial, bit for bit).
     """
+
+    share_beliefs = True
 
     def __init__(self, setup, seed=None, *, engine: str = "auto", trackers=()) -> None:
         if engine not in ("auto", "python"):
@@ -100,8 +105,7 @@ class CommsTrial(Trial):
         P, m = self._P, setup.n_vehicles
         conv = np.asarray(setup.converging, dtype=bool)
         stepper = stepper_of(type(P.density))
-        self.beliefs = [Belief(P, stepper, density=bool(conv[v]), window=cfg.window,
-                               rng=self._rng) for v in range(m)]
+        self.beliefs = self._start_beliefs(P, stepper, conv, cfg.window)
         reach, sx, sy = cfg.range_cells(setup.grid.dx, setup.grid.dy)
         self.channel = Channel(m, reach, sx, sy, cfg.loss, cfg.latency, cfg.period, cfg.relay,
                                comms_stream(seed, isinstance(seed, np.random.Generator)))
@@ -122,6 +126,18 @@ class CommsTrial(Trial):
         self._ahead = np.zeros((P.planner.npred, *shape))
         self._no_ahead = np.zeros((0, *shape))
 
+    def _start_beliefs(self, P, stepper, conv: np.ndarray, window: int) -> list[Belief]:
+        """One belief per vehicle: while they agree, one object for the converging vehicles
+        and one for the drive-search ones (:attr:`share_beliefs`)."""
+        made: dict[object, Belief] = {}
+        out = []
+        for v, c in enumerate(conv.tolist()):
+            key = c if self.share_beliefs else v
+            if key not in made:
+                made[key] = Belief(P, stepper, density=bool(c), window=window, rng=self._rng)
+            out.append(made[key])
+        return out
+
     # ---------------------------------------------------------------- the step
     def _python_step(self) -> None:
         P, S = self._P, self._S
@@ -134,7 +150,7 @@ class CommsTrial(Trial):
             if P.clock.stop:
                 return self._stop(st.OK, k + 1)
         sent = self._exchange(k)
-        for b in self.beliefs:
+        for b in distinct(self.beliefs):
             if not b.advance():
                 return self._stop(st.NO_MASS, k + 1)
         self._show()
@@ -172,11 +188,12 @@ class CommsTrial(Trial):
         """Step 2: own looks into own beliefs, this step's broadcasts, the messages heard."""
         m = len(self.beliefs)
         log = self.looks_log.setdefault(k, [])
+        heard: list[list[tuple[int, int, np.ndarray, bool]]] = []
         for v in range(m):
             cells = self._cells[v, :self._counts[v]].copy()
             mob = bool(self._mobile[v])
             log.append((v, cells, mob))
-            self.beliefs[v].add(v, k, cells, mob)
+            heard.append([(v, k, cells, mob)])
             self._pending[v].append((k, cells, mob))
         sent: list[Message | None] = [None] * m
         if self.channel.due(k):
@@ -187,10 +204,10 @@ class CommsTrial(Trial):
             self.channel.send(k, pos.copy(), sent)
         for msg, who in self.channel.arrivals(k):
             for b in who:
-                for j, cells, mob in msg.looks:
-                    self.beliefs[b].add(msg.sender, j, cells, mob)
+                heard[b] += [(msg.sender, j, cells, mob) for j, cells, mob in msg.looks]
                 if msg.k >= self.heard[b][msg.sender].k:
                     self.heard[b][msg.sender] = msg
+        apply_looks(self.beliefs, heard, share=self.share_beliefs)
         return sent
 
     def _belief_of_others(self, v: int, k: int, earlier) -> tuple[np.ndarray, np.ndarray]:

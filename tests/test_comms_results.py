@@ -56,3 +56,48 @@ def test_the_table_pairs_every_channel_with_perfect_communication(tmp_path):
     assert "(itself)" in md and md.count("\n| 3 |") == len(cr.channels())
     path = cr.range_figure("comms/table2", res, tmp_path / "f.png")
     assert path.stat().st_size > 0
+
+
+SCALE_CASE = ["perfect/4", "limited/16"]
+
+
+def _scale_records(store, sc):
+    from hmapsearch.experiment import store_digest
+    from hmapsearch.store import COLUMNS, Store
+
+    db = Store(store, store_digest(sc), sc.name)
+    try:
+        return [tuple(r[c] for c in COLUMNS if c != "seconds") for r in db.rows()]
+    finally:
+        db.close()
+
+
+def test_the_scaling_study_on_dask_is_the_study_on_local_workers(tmp_path):
+    from distributed import LocalCluster
+
+    from hmapsearch.experiment import run_experiment
+
+    sc = study_scenario("scale/n56")
+    paths = [str(tmp_path / f"{i}.sqlite") for i in range(4)]
+    run = [dict(workers=1), dict(workers=2), dict(workers=2, dask="local")]
+    for path, kw in zip(paths, run, strict=False):
+        run_experiment(sc, trials=4, variants=SCALE_CASE, store=path, progress=False, **kw)
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
+                      dashboard_address=None) as cluster:
+        run_experiment(sc, trials=4, variants=SCALE_CASE, store=paths[3], progress=False,
+                       dask=cluster.scheduler_address)
+    got = [_scale_records(p, sc) for p in paths]
+    assert len(got[0]) == 8 and all(g == got[0] for g in got)
+
+
+def test_reproduce_scale_writes_the_table_its_records_give(tmp_path, monkeypatch):
+    from hmapsearch.reproduce import reproduce
+    from hmapsearch.results import check_results
+
+    monkeypatch.setattr(cr, "SCALE_STUDIES", ("scale/n56",))
+    _, written = reproduce("scale", trials=2, out=tmp_path, workers=1, progress=False)
+    md = (tmp_path / "reproduce.md").read_text(encoding="utf-8")
+    assert [line.split(" | ")[1] for line in md.splitlines() if line.startswith("| 56² |")] == [
+        "1", "4", "16", "64"]
+    report = check_results(tmp_path, sample=4)
+    assert not report.differences and report.checked == 4

@@ -198,3 +198,67 @@ def reproduce_comms(*, trials: int, out: Path, workers: int | None = None,
              for name, (_, res) in done.items()]
     texts.append("The paper's claim:\n" + "\n".join(c.line() for c in found))
     return "\n".join(texts), written
+
+
+# ------------------------------------------------------------------ the scaling study
+#: The studies ``reproduce scale`` runs: the road networks whose every cell (1-64 UAVs, both
+#: channels) runs N = 200 trials in minutes on one core (``make bench`` prints the cost per
+#: trial of every cell); ``scale/n256`` and ``scale/n512`` run alone with ``hmapsearch mc``.
+SCALE_STUDIES = ("scale/n56", "scale/n128")
+SCALE_COUNTS = (1, 4, 16, 64)
+SCALE_CHANNELS = ("perfect", "limited")
+
+
+def _pt(v) -> tuple[str, str]:
+    t = "—" if v.T_mean is None else f"{v.T_mean:.1f}"
+    if v.T_ci95 is not None:
+        t += f" ({v.T_ci95[0]:.1f}-{v.T_ci95[1]:.1f})"
+    return f"{_pct(v.P)} ({_pct(v.P_ci95[0])}-{_pct(v.P_ci95[1])})", t
+
+
+def scale_markdown(done: dict[str, tuple[object, object]], trials: int) -> str:
+    """``reproduce.md`` of the scaling study: P and T per map size, UAV count and channel, and
+    the limited channel paired with the perfect one on the same targets."""
+    out = [f"## Scalability: PPP on a belief per vehicle ({trials} trials per cell)", "",
+           "Road networks of `map.kind = \"road_network\"` (Fig. 1b's roads 4 footprints wide "
+           "every 56 cells), every UAV converging; *perfect*: range inf, loss 0 (the paper's "
+           "shared map); *limited*: range 16 cells, loss 0.3. T in steps on the `reach` clock "
+           "over the trials that found the target; *limited vs perfect*: ΔP (exact McNemar p) "
+           "and the mean ΔT over the trials both found (95 % CI).", "",
+           "| map | UAVs | perfect P (95 % CI) | perfect T (95 % CI) | limited P (95 % CI) | "
+           "limited T (95 % CI) | limited vs perfect |", "|---|---|---|---|---|---|---|"]
+    for sc, res in done.values():
+        by = {v.variant: v for v in res.variants}
+        for m in SCALE_COUNTS:
+            pv, lv = by.get(f"perfect/{m}"), by.get(f"limited/{m}")
+            if pv is None or lv is None:
+                continue
+            ra, rb = res.records.get(f"limited/{m}"), res.records.get(f"perfect/{m}")
+            c = compare(ra, rb, variant_a=f"limited/{m}", variant_b=f"perfect/{m}",
+                        converging=m) if ra and rb else None
+            n = sc.map.n
+            out.append(f"| {n}² | {m} | {' | '.join(_pt(pv))} | {' | '.join(_pt(lv))} | "
+                       f"{versus(c)} |")
+    seeds = ", ".join(str(s) for s in sorted({sc.run.seed for sc, _ in done.values()}))
+    out += ["", f"Report seed {seeds}, the paper tables' own; nothing was tuned.", ""]
+    return "\n".join(out)
+
+
+def reproduce_scale(*, trials: int, out: Path, workers: int | None = None,
+                    progress: bool = True, dask: str | None = None,
+                    store_dir: Path | None = None) -> tuple[str, list[Path]]:
+    """Run the scaling study (:data:`SCALE_STUDIES`, every variant); write records, summaries
+    and the Markdown table.
+
+    Returns:
+        The text to print and the files written.
+    """
+    from hmapsearch.studies import run_studies, write_study
+
+    done = run_studies(SCALE_STUDIES, trials=trials, workers=workers, progress=progress,
+                       dask=dask, store_dir=store_dir)
+    written = write_study(done, [], out, trials=trials, block="scale",
+                          markdown=scale_markdown(done, trials))
+    texts = [f"{name}: {res.wall_s:.1f} s wall, {trials} trials per variant"
+             for name, (_, res) in done.items()]
+    return "\n".join(texts) + "\n\n" + scale_markdown(done, trials), written

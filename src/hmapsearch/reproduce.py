@@ -203,10 +203,11 @@ def markdown_from_records(meta: dict, records: list[dict[str, object]]) -> str:
         done[name] = (sc, summarise_records(sc, by, study_variants(name)))
     if meta.get("block") in BLOCKS:
         return particles_markdown(done, meta["trials"], meta["block"])
-    if meta.get("block") == "comms":
-        from hmapsearch.comms_results import comms_markdown
+    if meta.get("block") in ("comms", "scale"):
+        from hmapsearch import comms_results as cr
 
-        return comms_markdown(done, meta["trials"])
+        md = cr.comms_markdown if meta["block"] == "comms" else cr.scale_markdown
+        return md(done, meta["trials"])
     rows = [r for name, (sc, res) in done.items() for r in study_rows(name, sc, res)]
     both = {n.split("@")[0] for n in done} == {"table1", "table2"}  # reproduce all
     return paper_markdown(done, rows, meta["trials"], _trends(done, rows) if both else [])
@@ -244,10 +245,11 @@ def reproduce(which: str, *, trials: int = 50, out: Path, workers: int | None = 
     """
     from hmapsearch.plot import reproduce_chart
 
-    if which == "comms":
-        from hmapsearch.comms_results import reproduce_comms
+    if which in ("comms", "scale"):
+        from hmapsearch import comms_results as cr
 
-        return reproduce_comms(trials=trials, out=out, workers=workers, progress=progress,
+        run = cr.reproduce_comms if which == "comms" else cr.reproduce_scale
+        return run(trials=trials, out=out, workers=workers, progress=progress,
                                dask=dask, store_dir=store_dir)
     if which in BLOCKS:
         return reproduce_particles(trials=trials, out=out, workers=workers, progress=progress,

@@ -142,6 +142,18 @@ def apply_looks(beliefs: list[Belief], heard: list[list[tuple[int, int, np.ndarr
                 b.add(sender, j, cells, mobile)
 
 
+def belief_bytes(beliefs: list[Belief]) -> int:
+    """Bytes of the arrays the beliefs hold (static prior, density state, search map and the
+    kept history), each array counted once however many vehicles share it."""
+    arrays: dict[int, int] = {}
+    for b in distinct(beliefs):
+        held = [b.mp, *(b.ds if b.density else ()), *((b.msm,) if b.density else ())]
+        held += [a for state in b._hist.values() for a in state]
+        for a in held:
+            arrays.setdefault(id(a), a.nbytes)
+    return sum(arrays.values())
+
+
 def distinct(beliefs: list[Belief]) -> list[Belief]:
     """Each belief object once, in the order of the vehicles."""
     seen: dict[int, Belief] = {}

@@ -100,12 +100,15 @@ def test_the_channel_draws_shift_no_other_draw():
     assert np.array_equal(lossy.paths, again.paths)
 
 
-def test_the_compiled_engine_and_the_environment_are_refused_with_comms():
+def test_the_compiled_engine_is_refused_and_a_driver_steps_the_decentralised_trial():
     setup = setup_of(PERFECT)
     with pytest.raises(HmapsearchError, match="engine 'compiled' with \\[comms\\]"):
         run_trial(setup, 0, engine="compiled")
-    with pytest.raises(HmapsearchError, match="environment"):
-        Trial(setup, 0, engine="manual")
+    with pytest.raises(HmapsearchError, match="steps the decentralised trial"):
+        Trial(setup, 0, engine="manual")  # the shared trial would ignore the channel
+    t = CommsTrial(setup, 0, engine="manual")  # the environment's (hmapsearch.env.beliefs)
+    with pytest.raises(HmapsearchError, match="stepped by its driver"):
+        t.run_until(3)
 
 
 def test_planners_without_a_decentralised_form_are_refused():

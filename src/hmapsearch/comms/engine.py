@@ -83,6 +83,8 @@ def comms_stream(seed, taken: bool) -> np.random.Generator:
 
 class CommsTrial(Trial):
     """A trial with a belief per vehicle (:mod:`hmapsearch.comms`); the Python engine only.
+    With ``engine="manual"`` a driver turns the converging vehicles itself: it calls
+    :meth:`hear_and_drive`, sets their turns, and moves on (:mod:`hmapsearch.env.beliefs`).
 
     Attributes:
         beliefs: One :class:`Belief` per vehicle.
@@ -91,11 +93,14 @@ class CommsTrial(Trial):
         looks_log: ``step -> [(vehicle, cells, mobile)]``: every look made.
     """
 
+    belief_per_vehicle = True
+
     def __init__(self, setup, seed=None, *, engine: str = "auto", trackers=()) -> None:
-        if engine not in ("auto", "python"):
+        if engine not in ("auto", "python", "manual"):
             raise HmapsearchError(f"comms: the decentralised engine runs in Python; engine "
                                   f"{engine!r} is refused with [comms]")
-        super().__init__(setup, seed, engine="python", trackers=trackers)
+        super().__init__(setup, seed, engine="manual" if engine == "manual" else "python",
+                         trackers=trackers)
         cfg: CommsConfig = setup.comms.config
         P, m = self._P, setup.n_vehicles
         conv = np.asarray(setup.converging, dtype=bool)
@@ -124,6 +129,17 @@ class CommsTrial(Trial):
 
     # ---------------------------------------------------------------- the step
     def _python_step(self) -> None:
+        sent = self.hear_and_drive()
+        if sent is not None:
+            self._plan(self.k, self._P.planner.conv_idx, sent, drive=False)
+            st.move_target(self._P, self._S, self._trng)
+
+    def hear_and_drive(self) -> list[Message | None] | None:
+        """Steps 1-4 of step :attr:`k` up to the converging vehicles' turns (the looks, the
+        messages, the beliefs, the clock, the drive-search vehicles' plans). Returns the
+        step's broadcasts by sender (``None`` for a vehicle that did not send; a converging
+        vehicle's ``path`` is filled in by whoever turns it), or ``None`` when the trial
+        ended within this step."""
         P, S = self._P, self._S
         c = S.counters
         k = int(c[st.K])
@@ -141,8 +157,12 @@ class CommsTrial(Trial):
         if self._clock_ends(k):
             return self._stop(st.OK, k + 1)
         self._plan(k, P.planner.drive_idx, sent, drive=True)
-        self._plan(k, P.planner.conv_idx, sent, drive=False)
-        st.move_target(P, S, self._trng)
+        return sent
+
+    def present_of(self, v: int) -> np.ndarray:
+        """``(q, 2)``: the cells where vehicle ``v`` believes the other vehicles stand now
+        (the *present* it plans around, without its own cell)."""
+        return self._belief_of_others(v, self.k, set())[0][1:]
 
     def _stop(self, status: int, steps: int) -> None:
         c = self._S.counters

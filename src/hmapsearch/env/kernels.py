@@ -71,32 +71,38 @@ def nearest_turn(row, col, head, want, ny, nx):  # pragma: no cover - compiled
 
 
 @njit(cache=True, nogil=True)
-def look_rewards(P, S, ag, cnt, out):  # pragma: no cover - compiled
-    r"""``out[a] = Pd · Σ p(k)`` over agent ``a``'s footprint, a cell that several agents cover
-    shared equally between them (so the agents' sum is ``Pd`` times the mass under their
-    footprints' union): the probability that the looks about to be made find the target, under
-    the model, given that every earlier look missed. ``cnt`` is zero scratch of the map's
-    shape (left zero)."""
-    p = S.ds.buf[S.ds.cur[0]]
+def share_rewards(p, pos, ag, r, pd, cnt, out):  # pragma: no cover - compiled
+    r"""``out[a] = pd · Σ p`` over the footprint (half-side ``r``) of agent ``a``'s vehicle
+    ``ag[a]`` at ``pos``, a cell that several agents cover shared equally between them.
+    ``cnt`` is zero scratch of the map's shape (left zero)."""
     ny, nx = p.shape
-    r = P.sensing.r
     for a in range(ag.shape[0]):
-        r0, r1, c0, c1 = footprint_bounds(S.pos[ag[a], 0], S.pos[ag[a], 1], r, ny, nx)
+        r0, r1, c0, c1 = footprint_bounds(pos[ag[a], 0], pos[ag[a], 1], r, ny, nx)
         for i in range(r0, r1):
             for j in range(c0, c1):
                 cnt[i, j] += 1
     for a in range(ag.shape[0]):
-        r0, r1, c0, c1 = footprint_bounds(S.pos[ag[a], 0], S.pos[ag[a], 1], r, ny, nx)
+        r0, r1, c0, c1 = footprint_bounds(pos[ag[a], 0], pos[ag[a], 1], r, ny, nx)
         s = 0.0
         for i in range(r0, r1):
             for j in range(c0, c1):
                 s += p[i, j] / cnt[i, j]
-        out[a] = P.sensing.pd * s
+        out[a] = pd * s
     for a in range(ag.shape[0]):
-        r0, r1, c0, c1 = footprint_bounds(S.pos[ag[a], 0], S.pos[ag[a], 1], r, ny, nx)
+        r0, r1, c0, c1 = footprint_bounds(pos[ag[a], 0], pos[ag[a], 1], r, ny, nx)
         for i in range(r0, r1):
             for j in range(c0, c1):
                 cnt[i, j] = 0
+
+
+@njit(cache=True, nogil=True)
+def look_rewards(P, S, ag, cnt, out):  # pragma: no cover - compiled
+    r"""``out[a] = Pd · Σ p(k)`` over agent ``a``'s footprint, a cell that several agents cover
+    shared equally between them (so the agents' sum is ``Pd`` times the mass under their
+    footprints' union): the probability that the looks about to be made find the target, under
+    the model, given that every earlier look missed (:func:`share_rewards` on the trial's
+    density). ``cnt`` is zero scratch of the map's shape (left zero)."""
+    share_rewards(S.ds.buf[S.ds.cur[0]], S.pos, ag, P.sensing.r, P.sensing.pd, cnt, out)
 
 
 @njit(cache=True, nogil=True)
@@ -117,34 +123,40 @@ def observe(S, ag, where, head, mask):  # pragma: no cover - compiled
 
 
 @njit(cache=True, nogil=True)
-def observe_window(core, search, half, win):  # pragma: no cover - compiled
-    """Each agent's ``(3, w, w)`` window centred on its cell (``win[a, :, half + di, half +
-    dj]`` is cell ``(row + di, col + dj)``): the belief (``search``: the search map, else the
-    density), ``H / max H`` (-1 off the map), the other vehicles (1 where one stands)."""
-    S, ag, hn = core.S, core.agents, core.hnorm
-    belief = S.msm if search else S.ds.buf[S.ds.cur[0]]
+def window_at(belief, hn, rv, cv, cells, skip, half, win):  # pragma: no cover - compiled
+    """One ``(3, w, w)`` window centred on cell ``(rv, cv)`` (``win[:, half + di, half + dj]``
+    is cell ``(rv + di, cv + dj)``): ``belief``, ``hn`` (-1 off the map), and 1 at each of
+    ``cells`` (the other vehicles) but row ``skip`` (the agent's own; -1: none)."""
     ny, nx = hn.shape
     w = 2 * half + 1
-    pos = S.pos
+    for di in range(w):
+        i = rv - half + di
+        for dj in range(w):
+            j = cv - half + dj
+            if 0 <= i < ny and 0 <= j < nx:
+                win[0, di, dj] = belief[i, j]
+                win[1, di, dj] = hn[i, j]
+            else:
+                win[0, di, dj] = 0.0
+                win[1, di, dj] = -1.0
+            win[2, di, dj] = 0.0
+    for u in range(cells.shape[0]):
+        di = cells[u, 0] - rv + half
+        dj = cells[u, 1] - cv + half
+        if u != skip and 0 <= di < w and 0 <= dj < w:
+            win[2, di, dj] = 1.0
+
+
+@njit(cache=True, nogil=True)
+def observe_window(core, search, half, win):  # pragma: no cover - compiled
+    """Each agent's ``(3, w, w)`` window centred on its cell (:func:`window_at`): the belief
+    (``search``: the search map, else the density), ``H / max H`` (-1 off the map), the other
+    vehicles (1 where one stands)."""
+    S, ag = core.S, core.agents
+    belief = S.msm if search else S.ds.buf[S.ds.cur[0]]
     for a in range(ag.shape[0]):
         v = ag[a]
-        rv, cv = pos[v, 0], pos[v, 1]
-        for di in range(w):
-            i = rv - half + di
-            for dj in range(w):
-                j = cv - half + dj
-                if 0 <= i < ny and 0 <= j < nx:
-                    win[a, 0, di, dj] = belief[i, j]
-                    win[a, 1, di, dj] = hn[i, j]
-                else:
-                    win[a, 0, di, dj] = 0.0
-                    win[a, 1, di, dj] = -1.0
-                win[a, 2, di, dj] = 0.0
-        for u in range(pos.shape[0]):
-            di = pos[u, 0] - rv + half
-            dj = pos[u, 1] - cv + half
-            if u != v and 0 <= di < w and 0 <= dj < w:
-                win[a, 2, di, dj] = 1.0
+        window_at(belief, core.hnorm, S.pos[v, 0], S.pos[v, 1], S.pos, v, half, win[a])
 
 
 @njit(cache=True, nogil=True)
@@ -171,11 +183,10 @@ def env_begin(core, where, head, mask):  # pragma: no cover - compiled
 
 
 @njit(cache=True, nogil=True)
-def env_step(core, actions, turns, rewards, where, head, mask):  # pragma: no cover
-    """One agent step: actions ``0..6`` become turns ``-3..3`` (an inadmissible one replaced by
-    :func:`nearest_turn`; ``turns`` gets the turns taken), step ``k`` ends, step ``k + 1``
-    runs up to the converging vehicles' next turns. ``rewards`` gets :func:`look_rewards`
-    plus the bonus at the first detection. Returns :func:`status`."""
+def take_turns(core, actions, turns):  # pragma: no cover - compiled
+    """Actions ``0..6`` become the agents' turns ``-3..3`` (an inadmissible one replaced by
+    :func:`nearest_turn`; ``turns`` gets the turns taken) and step ``k`` ends
+    (:func:`hmapsearch.sim.steps.move_target`; False when the trial ended)."""
     P, S = core.P, core.S
     ny, nx = S.mp.shape
     ag = core.agents
@@ -184,7 +195,18 @@ def env_step(core, actions, turns, rewards, where, head, mask):  # pragma: no co
         t = nearest_turn(S.pos[v, 0], S.pos[v, 1], S.head[v], actions[a] - 3, ny, nx)
         turns[a] = t
         S.turns[v] = t
-    if not st.move_target(P, S, core.trng):
+    return st.move_target(P, S, core.trng)
+
+
+@njit(cache=True, nogil=True)
+def env_step(core, actions, turns, rewards, where, head, mask):  # pragma: no cover
+    """One agent step: actions ``0..6`` become turns ``-3..3`` (an inadmissible one replaced by
+    :func:`nearest_turn`; ``turns`` gets the turns taken), step ``k`` ends, step ``k + 1``
+    runs up to the converging vehicles' next turns. ``rewards`` gets :func:`look_rewards`
+    plus the bonus at the first detection. Returns :func:`status`."""
+    P, S = core.P, core.S
+    ag = core.agents
+    if not take_turns(core, actions, turns):
         return status(P, S)
     look_rewards(P, S, ag, core.count, rewards)
     before = S.counters[st.FOUND]

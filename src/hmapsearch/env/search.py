@@ -29,6 +29,7 @@ from pettingzoo import ParallelEnv
 
 from hmapsearch import _jitcache
 from hmapsearch.env import kernels as ek
+from hmapsearch.env.beliefs import CommsDriver
 from hmapsearch.errors import HmapsearchError
 from hmapsearch.planners.base import SimState
 from hmapsearch.sim import Trial, TrialResult, TrialSetup, trial_seed
@@ -118,6 +119,10 @@ class SearchCore(ParallelEnv):
     the target given that every earlier one missed (a cell several agents cover is shared
     between them) — plus ``detection_bonus`` for every agent at the first detection.
 
+    With ``[comms]`` in the scenario each agent's belief is its own (the decentralised trial,
+    :mod:`hmapsearch.env.beliefs`): a view's window is cut from it, and the reward and
+    :meth:`state` read the central density of every look.
+
     Episodes end for all agents at once: *terminated* when the target is detected (with
     ``run.stop_on_detection``, the default), *truncated* at the scenario's horizon on its own
     clock (as in :func:`~hmapsearch.sim.run_trial`). The last infos carry the trial's record
@@ -160,6 +165,7 @@ class SearchCore(ParallelEnv):
         self._next = 0
         self._trial: Trial | None = None
         self._core = None
+        self._comms: CommsDriver | None = None
         n = ids.size
         self._scratch = (np.zeros(n, dtype=np.int64), np.zeros(n, dtype=np.int64), np.zeros(n))
 
@@ -213,14 +219,20 @@ class SearchCore(ParallelEnv):
             index = _index(options["trial"], "options['trial']")
         self.trial_index, self._next = index, index + 1
         with _jitcache.announcing():  # the first reset compiles: it says so, on one line
-            self._trial = Trial(self.setup, trial_seed(self.root_seed, index), engine="manual")
+            comms = self.setup.comms
+            trial_class = Trial if comms is None else comms.trial_class
+            self._trial = trial_class(self.setup, trial_seed(self.root_seed, index),
+                                      engine="manual")
             P, S, trng, rng = self._trial.compiled_parts
             self._core = ek.new_core(P, S, trng, rng, self._ids, self._hnorm,
                                      self.detection_bonus)
+            self._comms = None if comms is None else CommsDriver(
+                self._trial, self._core, self._ids, self._hnorm, self.detection_bonus)
             self.episode += 1
             self.agents = list(self.possible_agents)
             bufs = self._buffers()
-            status = ek.env_begin(self._core, *bufs)
+            status = (ek.env_begin(self._core, *bufs) if self._comms is None
+                      else self._comms.begin(*bufs))
             if not ek.env_step.signatures:  # the first step's kernel too, under the message
                 from numba import typeof
 
@@ -244,7 +256,8 @@ class SearchCore(ParallelEnv):
         acts, turns, rewards = self._scratch  # inputs and scalars only: never handed out
         self._read_actions(actions, acts)
         bufs = self._buffers()
-        status = ek.env_step(self._core, acts, turns, rewards, *bufs)
+        status = (ek.env_step(self._core, acts, turns, rewards, *bufs) if self._comms is None
+                  else self._comms.step(acts, turns, rewards, *bufs))
         agents = self.agents
         obs = self._observations(bufs)
         rew = dict(zip(agents, rewards.tolist(), strict=True))
@@ -326,15 +339,31 @@ class SearchCore(ParallelEnv):
         return self.trial.result()
 
     def state(self) -> np.ndarray:
-        """The whole map for a centralised critic: float32 ``(3, ny, nx)``: the density (a
-        view may put its own belief there), ``H / max H``, the number of vehicles on each
-        cell."""
+        """The whole map for a centralised critic: float32 ``(3, ny, nx)``: the density of
+        :meth:`belief_map` (a view may put its own belief there), ``H / max H``, the number of
+        vehicles on each cell."""
         t = self.trial
-        belief = t.density
+        belief = self.belief_map(search=False)
         occ = np.zeros(self._hnorm.shape, dtype=np.float32)
         np.add.at(occ, (t.positions[:, 0], t.positions[:, 1]), 1.0)
         with np.errstate(under="ignore"):  # tiny densities flush to zero in float32
             return np.stack([belief.astype(np.float32), self._hnorm.astype(np.float32), occ])
+
+    def belief_map(self, search: bool = False) -> np.ndarray:
+        """The whole map of the density (``search``: the search map) that every look made
+        gives: the trial's, or with ``[comms]`` the central one
+        (:mod:`hmapsearch.env.beliefs`); read-only."""
+        if self._comms is not None:
+            return self._comms.belief_map(search)
+        return self.trial.search_map if search else self.trial.density
+
+    def fill_windows(self, search: bool, half: int, win: np.ndarray) -> None:
+        """Every agent's ``(3, w, w)`` window into ``win[a]`` (agent ``a`` of
+        :attr:`possible_agents`): of the trial's belief, or with ``[comms]`` of its own."""
+        if self._comms is not None:
+            self._comms.windows(search, half, win)
+        else:
+            ek.observe_window(self.core, search, half, win)
 
     # ------------------------------------------------------------------ rendering
     def render(self) -> np.ndarray | None:
@@ -353,7 +382,7 @@ class SearchCore(ParallelEnv):
         res = t.result()
         ended_found = t.done and res.found and self.setup.stop_on_detection
         detection = (res.k_detect, tuple(t.target)) if ended_found else None
-        fig, update = plot.search_animation(self.setup.hmap_obj, [t.density],
+        fig, update = plot.search_animation(self.setup.hmap_obj, [self.belief_map()],
                                             t.positions[None], t.target[None], steps=[t.k],
                                             modes=self.setup.modes, detection=detection)
         update(0)

@@ -85,7 +85,7 @@ class BeliefWindow(BaseParallelWrapper):
         if not obs:
             return obs
         win = np.empty(self._shape, dtype=np.float32)  # new every step: a window handed out
-        ek.observe_window(self._raw.core, self._search, self.window // 2, win)  # stays
+        self._raw.fill_windows(self._search, self.window // 2, win)  # stays as it was
         for a, one in zip(self._agents, win, strict=True):
             obs[a]["observation"]["window"] = one
         return obs
@@ -97,7 +97,7 @@ class DensityWindow(BeliefWindow):
     belief = "density"
 
     def belief_map(self) -> np.ndarray:
-        return self.env.unwrapped.trial.density
+        return self._raw.belief_map(search=False)
 
 
 class SearchMapWindow(BeliefWindow):
@@ -108,7 +108,7 @@ class SearchMapWindow(BeliefWindow):
     high = np.inf
 
     def belief_map(self) -> np.ndarray:
-        return self.env.unwrapped.trial.search_map
+        return self._raw.belief_map(search=True)
 
 
 #: The belief views by the name of their belief.

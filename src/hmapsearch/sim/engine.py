@@ -63,13 +63,17 @@ class Trial:
         trackers: Observers called live at every step (:class:`Tracker`).
     """
 
+    #: Whether each vehicle keeps a belief of its own (the decentralised trial of
+    #: :mod:`hmapsearch.comms`, which a driver may step with engine ``manual`` too).
+    belief_per_vehicle = False
+
     def __init__(self, setup: TrialSetup, seed=None, *, engine: str = "auto",
                  trackers: Sequence[Tracker] = ()) -> None:
         self.setup = setup
         self.manual = engine == "manual"
-        if self.manual and setup.comms is not None:
-            raise HmapsearchError("[comms]: the environment's agents read the shared belief; a "
-                                  "belief per vehicle runs in run and mc only")
+        if self.manual and setup.comms is not None and not self.belief_per_vehicle:
+            raise HmapsearchError("[comms]: the environment steps the decentralised trial "
+                                  "(setup.comms.trial_class) with engine 'manual', not Trial")
         self.compiled = not self.manual and _engine_compiled(setup, engine)
         self.trackers = tuple(trackers)
         self._trng, self._rng = generators(seed)

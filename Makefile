@@ -44,7 +44,8 @@ fuzz: $(STAMP)
 bench: $(STAMP)
 	$(BIN)/python benchmarks/run.py
 
-# the committed results: per-trial records, summaries, Markdown tables and the chart
+# the committed results: per-trial records, summaries, Markdown tables and the chart; the tables
+# are pasted into docs/results.md, the README gets the short headline table
 TRIALS ?= 1000
 # the comms studies run in the Python engine, a belief per vehicle: fewer trials (see README)
 COMMS_TRIALS ?= 100
@@ -55,14 +56,10 @@ results: $(STAMP)
 	$(BIN)/hmapsearch reproduce particles --trials $(TRIALS) --out results/particles --store-dir results/stores
 	$(BIN)/hmapsearch reproduce comms --trials $(COMMS_TRIALS) --out results/comms --store-dir results/stores
 	$(BIN)/hmapsearch reproduce mixture --trials $(MIXTURE_TRIALS) --out results/mixture --store-dir results/stores
-	$(BIN)/hmapsearch results readme README.md results
-	$(BIN)/hmapsearch results readme README.md results/particles
-	$(BIN)/hmapsearch results readme README.md results/comms
-	$(BIN)/hmapsearch results readme README.md results/mixture
-	$(BIN)/hmapsearch results readme docs/results.md results
-	$(BIN)/hmapsearch results readme docs/results.md results/particles
 	$(BIN)/hmapsearch reproduce forecast --trials $(TRIALS) --seed 5119 --out results/forecast
-	$(BIN)/hmapsearch results readme README.md results/forecast
+	for f in results results/particles results/forecast results/mixture results/comms; do \
+	  $(BIN)/hmapsearch results readme docs/results.md $$f || exit 1; done
+	$(BIN)/hmapsearch results readme README.md results --headline
 	$(MAKE) field-figures
 
 results-check: $(STAMP)

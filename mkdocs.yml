@@ -13,6 +13,7 @@ hooks:
 exclude_docs: |
   hooks.py
   tutorials/*.py
+  tutorials/rl/*.py
 markdown_extensions:
   - tables
   - toc:
@@ -48,6 +49,7 @@ nav:
       - Density models: concepts/density-models.md
       - Planners: concepts/planners.md
       - Clocks, P and T: concepts/clocks.md
+      - Limited communication: concepts/comms.md
   - How-to guides:
       - Reproduce the paper: how-to/reproduce.md
       - Write a scenario: how-to/scenario.md

@@ -7,8 +7,9 @@
   ``pip install 'hmapsearch[extra]'`` extra in pyproject.toml, each ``python FILE`` file in
   the repository.
 - ``toml`` blocks parse.
-- Every public name the pages show (``from hmapsearch... import ...`` and dotted
-  ``hmapsearch.x.y`` names in backticks) imports.
+- Every public name the pages show (``from hmapsearch... import ...``, ``import hmapsearch...``
+  and dotted ``hmapsearch.x.y`` names in backticks) imports.
+- The README is short: under 200 lines, opening with the two commands.
 - Each tutorial script (``docs/tutorials/*.py``) runs.
 """
 
@@ -112,6 +113,9 @@ def shown_names() -> set[str]:
         for mod, what in re.findall(r"from (hmapsearch[\w.]*) import (\([^)]*\)|[^\n]+)", text):
             for name in re.findall(r"\w+", what.split("#")[0]):
                 names.add(f"{mod}:{name}")
+        for mods in re.findall(r"^\s*import (hmapsearch[^\n#]*)", text, re.M):
+            for mod in mods.split(","):
+                names.add(mod.split(" as ")[0].strip())
         for dotted in re.findall(r"`(hmapsearch(?:\.\w+)+)", text):
             names.add(dotted)
         for dotted in re.findall(r"^::: (hmapsearch[\w.]*)", text, re.M):
@@ -147,6 +151,15 @@ def test_every_public_name_the_pages_show_imports():
         except (ImportError, AttributeError) as exc:
             broken.append(f"{name}: {exc}")
     assert not broken, broken
+
+
+def test_the_readme_is_short_and_opens_with_the_two_commands():
+    text = (ROOT / "README.md").read_text("utf-8")
+    assert len(text.splitlines()) < 200
+    first = blocks(ROOT / "README.md")[0]
+    assert first[0] == "sh" and [ln.split()[:2] for ln in first[1].splitlines()] == [
+        ["make", "demo"], ["make", "test"]]
+    assert [ln for ln in text.splitlines() if ln.strip()][1] == "```sh"  # right after the title
 
 
 @pytest.mark.parametrize("script", sorted((ROOT / "docs" / "tutorials").glob("*.py")),

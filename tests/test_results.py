@@ -127,21 +127,59 @@ COMMITTED = ROOT / "results"
 
 def test_the_committed_results_still_hold(capsys):
     """The drift check: a sample of the committed trials re-run at HEAD gives the same records,
-    and the README's results block is the committed Markdown, pasted, never typed."""
+    and the results page holds each committed folder's Markdown, pasted, never typed."""
     from hmapsearch.results import readme_block
 
-    readme = (ROOT / "README.md").read_text(encoding="utf-8")
     site = (ROOT / "docs" / "results.md").read_text(encoding="utf-8")
-    for folder, block in ((COMMITTED, ""), (COMMITTED / "particles", "particles"),
-                          (COMMITTED / "mixture", "mixture")):
+    for folder in (COMMITTED, COMMITTED / "particles", COMMITTED / "mixture"):
         assert main(["results", "check", str(folder), "--sample", "24", "--seed", "7"]) == 0, \
             capsys.readouterr().out
+    for folder, block in ((COMMITTED, ""), (COMMITTED / "particles", "particles"),
+                          (COMMITTED / "mixture", "mixture"), (COMMITTED / "comms", "comms"),
+                          (COMMITTED / "forecast", "forecast")):
         md = (folder / "reproduce.md").read_text(encoding="utf-8").strip()
-        pasted = [(name, readme_block(text, block)) for name, text in
-                  (("docs/results.md", site), ("README", readme))]
-        assert any(b is not None for _, b in pasted), f"block {block!r} is pasted nowhere"
-        for name, b in pasted:  # the README may link to the site instead
-            assert b is None or b == md, f"{name} block {block!r} is not {folder}"
+        assert readme_block(site, block) == md, f"docs/results.md block {block!r} is not {folder}"
+
+
+def test_the_readme_holds_only_the_headline_table_of_the_committed_results():
+    """The README's one results block is the headline table of ``results/``, generated; the
+    long blocks live on the results page."""
+    from hmapsearch.results import HEADLINE, headline_markdown, readme_block
+
+    readme = (ROOT / "README.md").read_text(encoding="utf-8")
+    assert readme_block(readme, HEADLINE) == headline_markdown(COMMITTED)
+    for block in ("", "particles", "mixture", "comms", "forecast"):
+        assert readme_block(readme, block) is None, block
+    assert len(headline_markdown(COMMITTED).splitlines()) <= 10
+
+
+def test_the_headline_table_is_read_off_the_summaries(tmp_path):
+    """A hand-made reproduce.json of two rows gives those rows, in percent and steps, beside
+    the paper's figures; one without Tables I and II is refused naming the field."""
+    from hmapsearch.results import HEADLINE, headline_markdown, markers, paste_into_readme
+
+    def row(c, planner, p, t, pp, pt):
+        return {"converging": c, "planner": planner, "P": p, "T": t, "paper_P": pp,
+                "paper_T": pt}
+
+    tables = {"table1": {"seed": 7, "summaries": [row(1, "ppp", 0.5, 10.0, 0.74, 48.41),
+                                                  row(1, "exhaustive-road", 0.25, 20.04, 0.52,
+                                                      65.16), row(1, "lawnmower", 0, 0, 0, 0)]},
+              "table2": {"summaries": []}}
+    (tmp_path / "reproduce.json").write_text(json.dumps({"trials": 4, "tables": tables}))
+    md = headline_markdown(tmp_path)
+    assert md.splitlines()[0].startswith("`hmapsearch reproduce all --trials 4` (seed 7,")
+    assert md.splitlines()[-1] == ("| I, 1 wide | 1 | 50 % | 10.0 | 25 % | 20.0 | 74 %, 48.41 | "
+                                   "52 %, 65.16 |")
+    assert len(md.splitlines()) == 5
+    begin, end = markers(HEADLINE)
+    readme = tmp_path / "README.md"
+    readme.write_text(f"# x\n{begin}\nold\n{end}\n")
+    assert main(["results", "readme", str(readme), str(tmp_path), "--headline"]) == 0
+    assert readme.read_text() == f"# x\n{begin}\n{md}\n{end}\n"
+    (tmp_path / "reproduce.json").write_text(json.dumps({"trials": 4, "tables": {}}))
+    with pytest.raises(HmapsearchError, match=r"tables\.table1\.summaries"):
+        paste_into_readme(readme, tmp_path, headline=True)
 
 
 def test_readme_blocks_are_pasted_by_the_folders_block(tmp_path):

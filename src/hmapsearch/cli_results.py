@@ -58,7 +58,7 @@ def _results_check(args: argparse.Namespace) -> int:
 def _results_readme(args: argparse.Namespace) -> int:
     from hmapsearch.results import paste_into_readme
 
-    print(f"wrote {paste_into_readme(args.readme, args.folder)}")
+    print(f"wrote {paste_into_readme(args.readme, args.folder, headline=args.headline)}")
     return 0
 
 
@@ -77,6 +77,9 @@ def add_results_commands(sub) -> None:
                         "between its results markers")
     q.add_argument("readme", help="the README file")
     q.add_argument("folder", help="a folder written by reproduce --out")
+    q.add_argument("--headline", action="store_true",
+                   help="paste the short headline table (PPP against exhaustive-road, from the "
+                   "folder's reproduce.json of reproduce all) between the headline markers")
     q.set_defaults(func=_results_readme)
 
 

@@ -18,9 +18,9 @@ import numpy as np
 from hmapsearch.errors import HmapsearchError
 from hmapsearch.records import FIELDS, RECORDS, SUMMARY, read_records, record_rows, write_records
 
-__all__ = ["BEGIN", "COMPARED", "END", "FIELDS", "RECORDS", "SUMMARY", "CheckReport",
-           "check_out_block", "check_results", "folder_block", "markers", "paste_into_readme",
-           "read_records", "readme_block", "record_rows", "write_records"]
+__all__ = ["BEGIN", "COMPARED", "END", "FIELDS", "HEADLINE", "RECORDS", "SUMMARY", "CheckReport",
+           "check_out_block", "check_results", "folder_block", "headline_markdown", "markers",
+           "paste_into_readme", "read_records", "readme_block", "record_rows", "write_records"]
 
 COMPARED = ("found", "T", "steps")
 
@@ -192,6 +192,8 @@ def check_results(folder: str | Path, *, sample: int = 50, seed: int = 0) -> Che
     return report
 
 
+#: The README's one short results block: PPP against exhaustive-road, from the paper's tables.
+HEADLINE = "headline"
 BEGIN = "<!-- results: begin (written by make results from results/reproduce.md) -->"
 END = "<!-- results: end -->"
 
@@ -201,6 +203,9 @@ def markers(block: str = "") -> tuple[str, str]:
     tables, ``<!-- results particles: begin ... -->`` for block ``particles``."""
     if not block:
         return BEGIN, END
+    if block == HEADLINE:
+        return (f"<!-- results {HEADLINE}: begin (written by make results from "
+                "results/reproduce.json) -->", f"<!-- results {HEADLINE}: end -->")
     return (f"<!-- results {block}: begin (written by make results from "
             f"results/{block}/reproduce.md) -->", f"<!-- results {block}: end -->")
 
@@ -289,9 +294,62 @@ def _utf8(path: Path) -> str:
                               f"{exc.start}: {exc.object[exc.start:exc.start + 1]!r})") from None
 
 
-def paste_into_readme(readme: str | Path, folder: str | Path) -> Path:
+def _headline_rows(where: str, tables: object) -> list[str]:
+    def pct(x: object) -> str:
+        return "—" if x is None else f"{100 * float(x):.0f} %"
+
+    def steps(x: object) -> str:
+        return "—" if x is None else f"{float(x):.1f}"
+
+    rows = []
+    for name, roads in (("table1", "I, 1 wide"), ("table2", "II, 4 wide")):
+        try:
+            by = {(int(s["converging"]), s["planner"]): s
+                  for s in tables[name]["summaries"]}  # type: ignore[index]
+        except (KeyError, TypeError, ValueError) as exc:
+            raise HmapsearchError(f"{where!r}: tables.{name}.summaries: not the summaries of "
+                                  f"reproduce all ({exc!r})") from None
+        for c in sorted({k for k, _ in by}):
+            ppp, ex = by.get((c, "ppp")), by.get((c, "exhaustive-road"))
+            if ppp is None or ex is None:
+                continue
+            rows.append(f"| {roads} | {c} | {pct(ppp['P'])} | {steps(ppp['T'])} | "
+                        f"{pct(ex['P'])} | {steps(ex['T'])} | {pct(ppp['paper_P'])}, "
+                        f"{ppp['paper_T']} | {pct(ex['paper_P'])}, {ex['paper_T']} |")
+    return rows
+
+
+def headline_markdown(folder: str | Path) -> str:
+    """The README's headline table: PPP against exhaustive-road (P, mean T) on the paper's
+    Tables I and II (target ``random-heading``), beside the paper's figures, from the
+    ``reproduce.json`` that ``hmapsearch reproduce all`` wrote into ``folder``.
+
+    Raises:
+        HmapsearchError: no readable ``reproduce.json``, or one without Tables I and II.
+    """
+    where = Path(folder) / SUMMARY
+    try:
+        meta = json.loads(where.read_text(encoding="utf-8"))
+    except OSError as exc:
+        raise HmapsearchError(f"{str(where)!r}: cannot read: {exc.strerror}") from None
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise HmapsearchError(f"{str(where)!r}: not JSON ({exc})") from None
+    tables = meta.get("tables") if isinstance(meta, dict) else None
+    rows = _headline_rows(str(where), tables)
+    seed = tables["table1"].get("seed", "?")  # type: ignore[index]
+    return "\n".join([
+        f"`hmapsearch reproduce all --trials {meta.get('trials')}` (seed {seed}, target "
+        "`random-heading`; T: mean steps on the `reach` clock over the trials that found it):",
+        "",
+        "| roads | converging | PPP P | PPP T | exhaustive-road P | exhaustive-road T | "
+        "paper PPP P, T | paper exhaustive P, T |",
+        "|---|---|---|---|---|---|---|---|", *rows])
+
+
+def paste_into_readme(readme: str | Path, folder: str | Path, *, headline: bool = False) -> Path:
     """Put ``folder/reproduce.md`` between the README's markers of the folder's block (never
-    typed by hand).
+    typed by hand); with ``headline``, :func:`headline_markdown` of the folder between the
+    markers of block :data:`HEADLINE`.
 
     Raises:
         HmapsearchError: no markers in the README (an end marker must follow its begin
@@ -303,10 +361,10 @@ def paste_into_readme(readme: str | Path, folder: str | Path) -> Path:
     readme, md = Path(readme), Path(folder) / "reproduce.md"
     try:
         text = _utf8(readme)
-        table = _utf8(md)
+        table = headline_markdown(folder) if headline else _utf8(md)
     except OSError as exc:
         raise HmapsearchError(f"{exc.filename!r}: cannot read: {exc.strerror}") from None
-    block = folder_block(folder)
+    block = HEADLINE if headline else folder_block(folder)
     span = _block_span(text, block)
     if span is None:
         begin, end = markers(block)

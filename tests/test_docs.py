@@ -105,22 +105,25 @@ def test_the_toml_blocks_parse():
                 tomllib.loads(code)
 
 
+def names_in(text: str) -> set[str]:
+    """``module:name`` or ``module`` of every public name a page's text shows."""
+    names: set[str] = set()
+    for mod, what in re.findall(r"from (hmapsearch[\w.]*) import (\([^)]*\)|[^\n]+)", text):
+        for name in re.findall(r"\w+", re.sub(r"#[^\n]*", "", what)):  # comments per line
+            names.add(f"{mod}:{name}")
+    for mods in re.findall(r"^\s*import (hmapsearch[^\n#;]*)", text, re.M):
+        for mod in mods.split(","):
+            names.add(mod.split(" as ")[0].strip())
+    for dotted in re.findall(r"`(hmapsearch(?:\.\w+)+)", text):
+        names.add(dotted)
+    for dotted in re.findall(r"^::: (hmapsearch[\w.]*)", text, re.M):
+        names.add(dotted)
+    return names
+
+
 def shown_names() -> set[str]:
     """``module:name`` or ``module`` of every public name the pages show."""
-    names: set[str] = set()
-    for page in PAGES:
-        text = page.read_text("utf-8")
-        for mod, what in re.findall(r"from (hmapsearch[\w.]*) import (\([^)]*\)|[^\n]+)", text):
-            for name in re.findall(r"\w+", what.split("#")[0]):
-                names.add(f"{mod}:{name}")
-        for mods in re.findall(r"^\s*import (hmapsearch[^\n#]*)", text, re.M):
-            for mod in mods.split(","):
-                names.add(mod.split(" as ")[0].strip())
-        for dotted in re.findall(r"`(hmapsearch(?:\.\w+)+)", text):
-            names.add(dotted)
-        for dotted in re.findall(r"^::: (hmapsearch[\w.]*)", text, re.M):
-            names.add(dotted)
-    return names
+    return set().union(*(names_in(page.read_text("utf-8")) for page in PAGES))
 
 
 def _resolve(name: str) -> object:
@@ -180,3 +183,15 @@ def test_a_wrong_option_target_extra_or_name_is_caught():
     _check_shell_line("hmapsearch mc scenarios/paper/table1.toml --trials 5", makefile, set())
     with pytest.raises(AttributeError):
         _resolve("hmapsearch.sim:run_trail")
+    with pytest.raises(ModuleNotFoundError):
+        _resolve("hmapsearch.sim.nosuch:run_trial")
+
+
+def test_the_names_of_import_lines_are_read_whole():
+    text = ("```python\nimport hmapsearch.env.search_v0 as sv, hmapsearch.sim\n"
+            "from hmapsearch.sim import (Trial,  # a comment\n    run_trial)\n"
+            "from hmapsearch.density import propagate  # eq. 6\n```\n"
+            "`hmapsearch.checks.check_planner` checks it.\n")
+    assert names_in(text) == {"hmapsearch.env.search_v0", "hmapsearch.sim",
+                              "hmapsearch.sim:Trial", "hmapsearch.sim:run_trial",
+                              "hmapsearch.density:propagate", "hmapsearch.checks.check_planner"}

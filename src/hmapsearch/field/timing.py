@@ -7,11 +7,11 @@ import math
 from dataclasses import dataclass
 from datetime import datetime, timedelta
 
+from hmapsearch.common.guards import format_duration
 from hmapsearch.errors import HmapsearchError
 from hmapsearch.field.budget import geometry, search_start
 from hmapsearch.field.geomap import FieldMap
 from hmapsearch.field.mission import Mission, iso
-from hmapsearch.guards import format_duration
 
 #: A static target (speed 0) still gets this diffusion (cells per sqrt(step)), as σ must be > 0.
 SIGMA_FLOOR = 1e-6

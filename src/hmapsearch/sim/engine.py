@@ -13,7 +13,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from hmapsearch import guards
+from hmapsearch.common import guards
 from hmapsearch.errors import HmapsearchError, ZeroMassError
 from hmapsearch.planners.base import SimState, compiled_kind
 from hmapsearch.sim import steps as st
@@ -52,7 +52,7 @@ class Trial:
     """One trial, run step by step or to the end (py-pde's controller pattern).
 
     Args:
-        setup: From :func:`hmapsearch.assemble.build_setup`.
+        setup: From :func:`hmapsearch.config.assemble.build_setup`.
         seed: The trial's seed (:func:`hmapsearch.sim.trial_seed`) or a generator, split into
             the target's stream and the sensors' and planners' stream.
         engine: ``auto`` (compiled when the planner's class declares a compiled kind),
@@ -63,13 +63,17 @@ class Trial:
         trackers: Observers called live at every step (:class:`Tracker`).
     """
 
+    #: Whether each vehicle keeps a belief of its own (the decentralised trial of
+    #: :mod:`hmapsearch.comms`, which a driver may step with engine ``manual`` too).
+    belief_per_vehicle = False
+
     def __init__(self, setup: TrialSetup, seed=None, *, engine: str = "auto",
                  trackers: Sequence[Tracker] = ()) -> None:
         self.setup = setup
         self.manual = engine == "manual"
-        if self.manual and setup.comms is not None:
-            raise HmapsearchError("[comms]: the environment's agents read the shared belief; a "
-                                  "belief per vehicle runs in run and mc only")
+        if self.manual and setup.comms is not None and not self.belief_per_vehicle:
+            raise HmapsearchError("[comms]: the environment steps the decentralised trial "
+                                  "(setup.comms.trial_class) with engine 'manual', not Trial")
         self.compiled = not self.manual and _engine_compiled(setup, engine)
         self.trackers = tuple(trackers)
         self._trng, self._rng = generators(seed)
@@ -253,7 +257,7 @@ def run_trial(setup: TrialSetup, seed: np.random.SeedSequence | np.random.Genera
     """Run one trial.
 
     Args:
-        setup: From :func:`hmapsearch.assemble.build_setup`.
+        setup: From :func:`hmapsearch.config.assemble.build_setup`.
         seed: The trial's seed (see :func:`hmapsearch.sim.trial_seed`), or a generator. It is
             split into two streams: one moves the true target, the other serves the sensors and
             planners, so that every planner meets the same target motion for the same seed.

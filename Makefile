@@ -4,7 +4,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: demo demo-geo demo-field field-figures keys test fuzz bench lint results results-check docs clean
+.PHONY: demo demo-geo demo-field field-figures keys test fuzz bench lint results results-check docs tutorials clean
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -71,6 +71,17 @@ results-check: $(STAMP)
 # the documentation site (docs/ -> site/), warnings are errors; the tutorials run as it builds
 docs: $(VENV)/.installed-docs
 	NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs build --strict
+
+# the RL tutorial: trains a policy for a few minutes (RL_TRAIN_SECONDS, 300) and writes its page,
+# docs/tutorials/rl-policy.md. PyTorch from the default index may bring GPU libraries; CPU wheels
+# are enough: make tutorials TORCH="torch --index-url <PyTorch's CPU wheel index>"
+TORCH ?= torch
+$(VENV)/.installed-tutorials-torch:
+	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --disable-pip-version-check $(TORCH)
+	touch $@
+tutorials: $(VENV)/.installed-tutorials-torch $(VENV)/.installed-tutorials
+	$(BIN)/python docs/hooks.py docs/tutorials/rl/rl_policy.py docs/tutorials/rl-policy.md
 
 lint: $(STAMP)
 	$(BIN)/ruff check src tests benchmarks scenarios

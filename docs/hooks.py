@@ -18,7 +18,6 @@ import os
 import tempfile
 from pathlib import Path
 
-from mkdocs.structure.files import File
 
 ROOT = Path(__file__).resolve().parents[1]
 TUTORIALS = Path(__file__).resolve().parent / "tutorials"
@@ -57,14 +56,15 @@ def cells(source: str) -> list[str]:
     return [p for p in parts if p]
 
 
-def run_tutorial(path: Path) -> tuple[str, dict[str, bytes]]:
-    """The page of one tutorial and the figures it wrote, by file name."""
+def run_tutorial(path: Path, *, fence: str = "python", note: str = "") -> tuple[str, dict[str, bytes]]:
+    """The page of one tutorial and the figures it wrote, by file name; ``fence`` is the info
+    string of its code blocks, ``note`` the line that says where the page comes from."""
     source = path.read_text(encoding="utf-8")
     body = cells(source)
     doc = body.pop(0) if body and body[0].startswith('"""') else '"""' + path.stem + '"""'
     title, _, intro = doc.strip('"').strip().partition("\n")
     lines = [f"# {title.strip()}", "", intro.strip(), "",
-             f"This page is `docs/tutorials/{path.name}`, run when the site is built.", ""]
+             note or f"This page is `docs/tutorials/{path.name}`, run when the site is built.", ""]
     figures: dict[str, bytes] = {}
     namespace: dict[str, object] = {"__name__": "__tutorial__"}
     with tempfile.TemporaryDirectory() as tmp:
@@ -76,7 +76,7 @@ def run_tutorial(path: Path) -> tuple[str, dict[str, bytes]]:
                 buf = io.StringIO()
                 with contextlib.redirect_stdout(buf):
                     exec(compile(cell, str(path), "exec"), namespace)  # noqa: S102
-                lines += ["```python", cell, "```", ""]
+                lines += [f"```{fence}", cell, "```", ""]
                 if buf.getvalue().strip():
                     lines += ["```text", buf.getvalue().rstrip(), "```", ""]
                 for name in sorted(set(os.listdir(tmp)) - seen):
@@ -89,6 +89,8 @@ def run_tutorial(path: Path) -> tuple[str, dict[str, bytes]]:
 
 
 def on_files(files, config):
+    from mkdocs.structure.files import File
+
     files.append(File.generated(config, "reference/cli.md", content=cli_reference()))
     for script in sorted(TUTORIALS.glob("*.py")):
         page, figures = run_tutorial(script)
@@ -101,4 +103,24 @@ def on_files(files, config):
     return files
 
 
-__all__ = ["cells", "cli_reference", "on_files", "run_tutorial"]
+def write_tutorial(script: Path, page: Path) -> None:
+    """Run a tutorial kept out of the build (``make tutorials``: one that trains for minutes)
+    and write its page and figures beside it; its code blocks are ``python no-run``, so the
+    docs test compiles them without running them."""
+    rel = script.resolve().relative_to(ROOT).as_posix()
+    text, figures = run_tutorial(script, fence="python no-run", note=(
+        f"This page is written by `make tutorials`, which runs `{rel}` (not part of "
+        "`make docs` or `make test`: it trains for minutes); what it printed is below each "
+        "cell."))
+    page.write_text(text, encoding="utf-8")
+    for name, data in figures.items():
+        (page.parent / name).write_bytes(data)
+    print(f"wrote {page}")
+
+
+if __name__ == "__main__":
+    import sys
+
+    write_tutorial(Path(sys.argv[1]), Path(sys.argv[2]))
+
+__all__ = ["cells", "cli_reference", "on_files", "run_tutorial", "write_tutorial"]

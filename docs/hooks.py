@@ -24,7 +24,7 @@ TUTORIALS = Path(__file__).resolve().parent / "tutorials"
 
 
 def cli_reference() -> str:
-    from hmapsearch.cli import build_parser
+    from hmapsearch.cli.main import build_parser
 
     parser = build_parser()
     out = ["# Command line", "",
@@ -75,7 +75,7 @@ def run_tutorial(path: Path, *, fence: str = "python", note: str = "") -> tuple[
                 seen = set(os.listdir(tmp))
                 buf = io.StringIO()
                 with contextlib.redirect_stdout(buf):
-                    exec(compile(cell, str(path), "exec"), namespace)  # noqa: S102
+                    exec(compile(cell, str(path), "exec"), namespace)
                 lines += [f"```{fence}", cell, "```", ""]
                 if buf.getvalue().strip():
                     lines += ["```text", buf.getvalue().rstrip(), "```", ""]

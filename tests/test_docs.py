@@ -59,7 +59,7 @@ def test_the_python_blocks_of_a_page_run(page, monkeypatch, tmp_path):
 
 
 def _check_shell_line(line: str, makefile: str, extras: set[str]) -> None:
-    from hmapsearch.cli import build_parser
+    from hmapsearch.cli.main import build_parser
 
     words = shlex.split(line, comments=True)
     if not words:
@@ -191,7 +191,8 @@ def test_the_names_of_import_lines_are_read_whole():
     text = ("```python\nimport hmapsearch.env.search_v0 as sv, hmapsearch.sim\n"
             "from hmapsearch.sim import (Trial,  # a comment\n    run_trial)\n"
             "from hmapsearch.density import propagate  # eq. 6\n```\n"
-            "`hmapsearch.checks.check_planner` checks it.\n")
+            "`hmapsearch.experiments.checks.check_planner` checks it.\n")
     assert names_in(text) == {"hmapsearch.env.search_v0", "hmapsearch.sim",
                               "hmapsearch.sim:Trial", "hmapsearch.sim:run_trial",
-                              "hmapsearch.density:propagate", "hmapsearch.checks.check_planner"}
+                              "hmapsearch.density:propagate",
+                              "hmapsearch.experiments.checks.check_planner"}

@@ -63,6 +63,7 @@ nav:
   - Tutorials:
       - tutorials/index.md
       - From a scenario to a figure: tutorials/scenario_to_figure.md
+      - A policy trained with Stable-Baselines3: tutorials/rl-policy.md
   - Results: results.md
   - Reference:
       - Configuration keys: keys.md

@@ -101,8 +101,8 @@ class Scenario:
             del d["target"]["motion"]
         if not d["density"]["components"]:  # absent when unset: digests of older ones stay
             del d["density"]["components"]
-        if d["density"]["model"] != "mixture":  # only a mixture reads it
-            del d["density"]["smooth"]
+        if d["density"]["model"] != "mixture" or d["density"]["smooth"] == 0:  # absent when
+            del d["density"]["smooth"]  # unread or 0: digests of older scenarios stay
         if d["density"]["model"] == "diffusion":  # the diffusion reads no particle key
             for key in ("model", *PARTICLE_KEYS):
                 del d["density"][key]

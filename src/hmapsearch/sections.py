@@ -135,7 +135,7 @@ class DensityConfig:
             (``hmap_mode`` or the particle keys); none: :data:`DEFAULT_COMPONENTS`.
         smooth: ``mixture``: passes of the 3 × 3 binomial kernel over the mixture's density
             and its predictions, on ``H > 0`` (each pass adds variance 1/2 cell² per axis;
-            0: none); default :data:`DEFAULT_SMOOTH`.
+            0: none, the default :data:`DEFAULT_SMOOTH`).
         particles: ``particles``: the number of particles ``N`` (the default chosen by
             ``scenarios/particles/count.toml``).
         motion: ``particles``: their motion, ``road``, ``random-heading`` or ``mixed``.

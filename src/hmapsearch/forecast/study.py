@@ -4,7 +4,7 @@ seed that no setting was chosen on, with the issue's checks ("holds" / "does not
 
 The variants are those of the shipped ``particles/mixture`` (time-indexed PPP on the mixture
 and on the particles, PPP on the diffusion, one converging UAV). The defaults of the mixture
-were chosen on the tuning seeds :data:`TUNING_SEEDS` (see
+were chosen on the tuning seed :data:`TUNING_SEEDS` (see
 :data:`hmapsearch.sections.DEFAULT_COMPONENTS`); the study runs on :data:`REPORT_SEED`.
 Writes ``forecast.json`` (every row of every variant, :func:`hmapsearch.forecast.report.as_dict`),
 ``reproduce.md`` (the tables and the checks: README block ``forecast``) and ``reproduce.json``.
@@ -23,7 +23,7 @@ SCENARIO = "particles/mixture"
 #: The seed of the published tables (no setting was chosen on it).
 REPORT_SEED = 5119
 #: The seed the mixture's defaults were chosen on (by their scores).
-TUNING_SEEDS = (3141, 2718)
+TUNING_SEEDS = (3141,)
 STEPS = (25, 50, 100, 200)
 READINGS = ("road", "heading")
 #: (variant method, label): the mixture first.

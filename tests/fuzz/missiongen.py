@@ -4,6 +4,10 @@ keys set to valid, edge or wrong values."""
 
 from __future__ import annotations
 
+import tempfile
+from pathlib import Path
+
+import fuzzkit
 from hypothesis import strategies as st
 from keyspace import Key, mission_keys
 from layersgen import ROAD_LAT, ROAD_LONLAT, ROAD_W, layers
@@ -79,3 +83,20 @@ def mission(draw) -> tuple[dict, dict[str, str | bytes]]:
 
 def mission_text(data: dict) -> str:
     return document(data)
+
+
+def check_mission(data: dict, files: dict, default_out: bool, log=None) -> None:
+    """``hmapsearch plan`` of the mission ``data`` (with its ``files``) in a sandbox: it passes
+    :func:`fuzzkit.check`. (Here, not in a test module: importing a module of ``@given`` tests
+    from inside a running one is hypothesis' nested-``@given`` health check.)"""
+    with tempfile.TemporaryDirectory() as tmp:
+        box = fuzzkit.Sandbox(Path(tmp) / "root")
+        text = mission_text(data)
+        box.write("m.toml", text)
+        for name, content in files.items():
+            box.write(name, content)
+        argv = ["plan", "m.toml"] + ([] if default_out else ["--out", "out/plan"])
+        out = fuzzkit.run(argv, box)
+        if log:
+            log(out)
+        fuzzkit.check(out, box, argv, f"--- m.toml ---\n{text}")

@@ -14,7 +14,7 @@ import pytest
 from hypothesis import Phase, example, given, settings
 from hypothesis import strategies as st
 from layersgen import ROAD_LAT, ROAD_LONLAT, ROAD_W
-from missiongen import INSIDE, ORIGIN, SMALL_MAP, mission
+from missiongen import INSIDE, ORIGIN, SMALL_MAP, check_mission, mission
 from scenariogen import scenario
 from test_fuzz_env import calls, run_sequence
 from test_fuzz_scenario import check_scenario
@@ -88,9 +88,7 @@ def test_scenario_cases_found_so_far(warm, case, command, trials):
 @example(case=_mission(uavs={"pd": 1}), default_out=False)
 @given(case=mission(), default_out=st.just(False))
 def test_mission_cases_found_so_far(warm, case, default_out):
-    from test_fuzz_mission import check_mission
-
-    pytest.importorskip("simplekml")
+    pytest.importorskip("rasterio")
     check_mission(case[0], case[1], default_out)
 
 

@@ -33,8 +33,11 @@ field-figures: $(STAMP)
 keys: $(STAMP)
 	$(BIN)/python -m hmapsearch.keyref docs/keys.md
 
+# two test processes (pytest-xdist), a test file each at a time: the kernels of a cold cache
+# compile on both cores; TEST_WORKERS=0 runs the suite in this one process
+TEST_WORKERS ?= 2
 test: $(STAMP)
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q -n $(TEST_WORKERS) --dist loadfile
 
 # the fuzz suite (tests/fuzz) for FUZZ_MINUTES minutes, random seeds, many examples
 FUZZ_MINUTES ?= 30

@@ -1,8 +1,36 @@
+import fcntl
+import os
+
 import matplotlib
 import numpy as np
 import pytest
 
 matplotlib.use("Agg")
+
+
+def _lock_numba_cache_saves() -> None:
+    """Numba saves a compiled signature by reading a function's cache index, adding the entry
+    (naming its data file by the first free number) and rewriting the index, with no lock: two
+    processes saving two signatures of one function at once can leave one entry naming the
+    other's data file (numba issue 10128). ``make test`` runs two test processes on one cold
+    cache (pytest-xdist), so each test process, and every pool worker it forks, takes a file
+    lock of the cache folder around a save."""
+    from numba.core.caching import IndexDataCacheFile
+
+    save = IndexDataCacheFile.save
+    if getattr(save, "locked", False):
+        return
+
+    def locked_save(self, key, data):
+        with open(os.path.join(self._cache_path, ".save.lock"), "a") as lock:
+            fcntl.flock(lock, fcntl.LOCK_EX)  # released when the file closes
+            return save(self, key, data)
+
+    locked_save.locked = True
+    IndexDataCacheFile.save = locked_save
+
+
+_lock_numba_cache_saves()
 
 
 @pytest.fixture

@@ -118,3 +118,27 @@ def test_a_group_never_measured_gets_no_figure(monkeypatch):
                                              "later runs start at once")
     assert _jitcache.message("trial").endswith(
         f"about {_jitcache.DEFAULT_SECONDS['trial']} s on 2 cores; later runs start at once")
+
+
+def test_a_numba_cache_save_holds_the_lock_of_its_folder(tmp_path, monkeypatch):
+    # make test runs two test processes on one cold cache: a save (read the index, add the
+    # entry, rewrite it) holds the folder's lock, so two saves of one function cannot interleave
+    import fcntl
+
+    from numba.core.caching import IndexDataCacheFile
+
+    held = []
+
+    def probe(self, overloads):  # inside the save: may another open file take the lock?
+        with open(tmp_path / ".save.lock") as other:
+            try:
+                fcntl.flock(other, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except BlockingIOError:
+                held.append(True)
+            else:
+                held.append(False)
+
+    monkeypatch.setattr(IndexDataCacheFile, "_save_index", probe)
+    monkeypatch.setattr(IndexDataCacheFile, "_save_data", lambda self, name, data: None)
+    IndexDataCacheFile(str(tmp_path), "probe", (0, 0)).save(("key",), b"data")
+    assert held == [True]

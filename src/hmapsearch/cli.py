@@ -180,14 +180,14 @@ def _demo_geo(args: argparse.Namespace) -> int:
 
 def _plan(args: argparse.Namespace) -> int:
     from hmapsearch.catalog import resolve
-    from hmapsearch.export.kml import require_kml
     from hmapsearch.field.mission import load_mission
     from hmapsearch.field.outputs import write_outputs
     from hmapsearch.field.plan import plan_mission, summary
     from hmapsearch.names import default_out
     from hmapsearch.outputs import check_output_dir
+    from hmapsearch.terrain import require_geo
 
-    require_kml()  # before any work: the outputs need it
+    require_geo("hmapsearch plan")  # before any work: the map and the outputs need it
     if args.mission and args.mission_opt:
         raise HmapsearchError("plan: give the mission once (MISSION or --mission MISSION)")
     if args.out:

@@ -259,7 +259,7 @@ def _plan_files(folder: Path) -> dict[str, bytes]:
 @pytest.fixture
 def field_plan(tmp_path):
     """A plan of the shipped field mission in ``tmp_path / "plan"``: its files."""
-    for mod in ("simplekml", "rasterio", "netCDF4"):
+    for mod in ("rasterio", "netCDF4"):
         pytest.importorskip(mod)
     proc = cli("plan", FIELD, "--out", tmp_path / "plan")
     assert proc.returncode == 0, proc.stderr

@@ -201,3 +201,20 @@ def test_to_dict_names_the_files_relative_to_a_folder(tmp_path):
     rel = m.to_dict(relative_to=tmp_path / "out" / "plan")["map"]["layers"]
     assert rel == "../../layers.toml"
     assert m.files() == {"map.layers": "layers.toml"}
+
+
+def test_plan_without_the_geo_stack_is_one_line_before_the_mission_is_read(monkeypatch,
+                                                                           tmp_path, capsys):
+    # the KML is written with the standard library: what plan needs is the geo extra
+    import importlib.util
+
+    from hmapsearch.cli import main
+
+    real = importlib.util.find_spec
+    monkeypatch.setattr(importlib.util, "find_spec",
+                        lambda name, *a: None if name == "rasterio" else real(name, *a))
+    assert main(["plan", str(tmp_path / "none.toml"), "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert err == ("hmapsearch: error: none.toml: hmapsearch plan needs the geo extra (rasterio "
+                   "missing): pip install 'hmapsearch[geo]'\n"), err  # not: the file is missing
+    assert not (tmp_path / "o").exists()

@@ -25,16 +25,6 @@ COLOURS = ("ff1f77b4", "ff0e7fff", "ff2ca02c", "ff2827d6", "ffbd6794", "ff4b568c
 ALTITUDE_MODES = ("absolute", "relativeToGround")
 
 
-def require_kml():
-    """simplekml, or a one-line error naming the extra (the ``field`` extra's check)."""
-    try:
-        import simplekml
-    except ImportError:
-        raise HmapsearchError("KML output needs simplekml: pip install 'hmapsearch[field]'"
-                              ) from None
-    return simplekml
-
-
 @dataclass(frozen=True, kw_only=True, slots=True)
 class Route:
     """A UAV's planned route: ``(lon, lat)`` vertices, their ISO times, the height written

@@ -33,9 +33,9 @@ field-figures: $(STAMP)
 keys: $(STAMP)
 	$(BIN)/python -m hmapsearch.cli.keyref docs/keys.md
 
-# two test processes (pytest-xdist), a test file each at a time: the kernels of a cold cache
-# compile on both cores; TEST_WORKERS=0 runs the suite in this one process
-TEST_WORKERS ?= 2
+# TEST_WORKERS=2: two test processes (pytest-xdist, a test file each at a time); not the
+# default: on a cold cache both compile the kernels their files share
+TEST_WORKERS ?= 0
 test: $(STAMP)
 	$(BIN)/python -m pytest -q -n $(TEST_WORKERS) --dist loadfile
 

@@ -12,9 +12,9 @@ def _lock_numba_cache_saves() -> None:
     """Numba saves a compiled signature by reading a function's cache index, adding the entry
     (naming its data file by the first free number) and rewriting the index, with no lock: two
     processes saving two signatures of one function at once can leave one entry naming the
-    other's data file (numba issue 10128). ``make test`` runs two test processes on one cold
-    cache (pytest-xdist), so each test process, and every pool worker it forks, takes a file
-    lock of the cache folder around a save."""
+    other's data file (numba issue 10128). ``make test TEST_WORKERS=2`` runs two test
+    processes on one cache (pytest-xdist), so each test process, and every pool worker it
+    forks, takes a file lock of the cache folder around a save."""
     from numba.core.caching import IndexDataCacheFile
 
     save = IndexDataCacheFile.save

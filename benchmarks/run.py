@@ -9,7 +9,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).parent))
 
 MODULES = ["bench_density", "bench_particles", "bench_sim", "bench_baseline", "bench_mc",
-           "bench_env", "bench_mixture", "bench_forecast"]
+           "bench_env", "bench_mixture", "bench_forecast", "bench_scale"]
 
 if __name__ == "__main__":
     only = sys.argv[1:]

@@ -96,6 +96,7 @@ def test_reproduce_scale_writes_the_table_its_records_give(tmp_path, monkeypatch
 
     monkeypatch.setattr(cr, "SCALE_STUDIES", ("scale/n56",))
     _, written = reproduce("scale", trials=2, out=tmp_path, workers=1, progress=False)
+    assert {p.name for p in written} == {"reproduce.md", "reproduce.json", "records.csv"}
     md = (tmp_path / "reproduce.md").read_text(encoding="utf-8")
     assert [line.split(" | ")[1] for line in md.splitlines() if line.startswith("| 56² |")] == [
         "1", "4", "16", "64"]

@@ -31,7 +31,9 @@ from hmapsearch.vehicle import VehicleStart, corner_starts
 def build_map(scenario: Scenario) -> HospitabilityMap:
     """The scenario's hospitability map (refused first if one trial could not hold it)."""
     m = scenario.map
-    check_map_memory(m, scenario.base_dir, scenario.vehicles.count)  # before any allocation
+    v = scenario.vehicles
+    check_map_memory(m, scenario.base_dir, v.count,  # before any allocation
+                     scenario.comms.belief_cell_bytes(v.count, v.converging))
     return map_kind(m.kind).build(m, scenario.base_dir)
 
 

@@ -219,10 +219,13 @@ def _per_worker_bytes(resolved: dict[str | None, Scenario]) -> int:
 
     sizes = {}
     for sc in resolved.values():
-        key = (sc.map.kind, sc.map.n, sc.map.file, sc.vehicles.count)
+        v = sc.vehicles
+        beliefs = sc.comms.belief_cell_bytes(v.count, v.converging)
+        key = (sc.map.kind, sc.map.n, sc.map.file, v.count, beliefs)
         if key not in sizes:
             shape = map_kind(sc.map.kind).shape(sc.map, sc.base_dir)
-            sizes[key] = 0 if shape is None else guards.trial_bytes(*shape, sc.vehicles.count)
+            sizes[key] = 0 if shape is None else (guards.trial_bytes(*shape, v.count)
+                                                  + shape[0] * shape[1] * beliefs)
     return max(sizes.values(), default=0)
 
 

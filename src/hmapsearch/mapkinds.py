@@ -257,14 +257,15 @@ def kind_only() -> dict[str, tuple[str, ...]]:
     return {k: tuple(v) for k, v in out.items()}
 
 
-def check_map_memory(m: Any, base_dir: str, vehicles: int) -> None:
-    """Refuse a map that one trial could not hold in memory, before it is built."""
+def check_map_memory(m: Any, base_dir: str, vehicles: int, beliefs: int = 0) -> None:
+    """Refuse a map that one trial could not hold in memory, before it is built (``beliefs``:
+    bytes per cell of the vehicles' own beliefs, with ``[comms]``)."""
     from hmapsearch.guards import check_memory, trial_bytes
 
     shape = map_kind(m.kind).shape(m, base_dir)
     if shape is None:
         return
     ny, nx = shape
-    check_memory(trial_bytes(ny, nx, vehicles),
+    check_memory(trial_bytes(ny, nx, vehicles) + ny * nx * beliefs,
                  f"{map_kind(m.kind).size_field(m)}: one trial on a {nx} x {ny} map",
                  "use a smaller map")

@@ -55,3 +55,24 @@ def test_a_bad_value_on_the_command_line_is_one_line_and_exit_2(tmp_path):
                            "1"], capture_output=True, text=True, timeout=300)
     assert proc.returncode == 2
     assert proc.stderr.count("\n") == 1 and "comms.loss must be <= 1, got 1.5" in proc.stderr
+
+
+def test_the_beliefs_bytes_per_cell_count_every_vehicle_diverged():
+    # window = latency + period = 3: a converging vehicle holds 4 + 2 * 3 arrays, a
+    # drive-search one its static prior
+    assert CommsConfig(enabled=True, latency=2).belief_cell_bytes(5, 4) == 8 * (4 * 10 + 1)
+    assert CommsConfig().belief_cell_bytes(5, 4) == 0
+
+
+def test_a_comms_trial_whose_beliefs_would_not_fit_is_refused_before_it_runs(monkeypatch):
+    from hmapsearch.assemble import build_setup
+
+    # 512 x 512, 64 converging: 512² x (112 + 64) B = 46.1 MB of trial, and 512² x 8 B x 64 x 6
+    # = 805.3 MB of beliefs
+    big = {"map": {"kind": "road_network", "n": 512, "width": 4},
+           "vehicles": {"count": 64, "converging": 64}}
+    monkeypatch.setenv("HMAPSEARCH_MAX_MEMORY", "300M")
+    build_setup(scenario_from_dict(big))  # without [comms]: fits
+    with pytest.raises(HmapsearchError, match=r"^map\.n = 512: one trial on a 512 x 512 map "
+                                              r"needs about 851\.4 MB"):
+        build_setup(scenario_from_dict({**big, "comms": {"range": 16.0}}))

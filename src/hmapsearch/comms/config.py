@@ -71,6 +71,15 @@ class CommsConfig:
         """Steps of belief kept (``history``, or ``latency + period``)."""
         return self.latency + self.period if self.history is None else self.history
 
+    def belief_cell_bytes(self, count: int, converging: int) -> int:
+        """Bytes per map cell of the vehicles' own beliefs once every one has diverged (the
+        most; while beliefs agree they are shared): a converging vehicle's static prior, two
+        density buffers, search map and a density and search map per kept step, a drive-search
+        vehicle's static prior; 0 without ``[comms]``."""
+        if not self.enabled:
+            return 0
+        return 8 * (converging * (4 + 2 * self.window) + (count - converging))
+
     def range_cells(self, dx: float, dy: float) -> tuple[float, float, float]:
         """``(range, sx, sy)``: two cells hear each other when
         ``hypot(dcol * sx, drow * sy) <= range`` (cells, or world units for ``range_m``)."""

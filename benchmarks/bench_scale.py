@@ -1,0 +1,149 @@
+"""Scalability (scenarios/scale/): per-step cost against map size and vehicle count with the
+fitted growth exponents, the beliefs' memory and the peak memory of the largest trials, and the
+cost of a trial (what the P/T table at N = 200, ``hmapsearch reproduce scale``, costs).
+
+Each cell runs consecutive trials 0, 1, ... of its variant (each from step 0 to its end) until
+``STEPS`` steps are done, and gives this process's CPU seconds per step (other work on a
+shared machine does not inflate it). The exponents are least-squares slopes of log cost: ``a``
+over the map's cells at a fixed vehicle count, ``b`` over the vehicles at a fixed map size.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import time
+
+import numpy as np
+
+from common import header
+
+SIZES = (56, 128, 256, 512)
+COUNTS = (1, 4, 16, 64)
+CHANNELS = ("perfect", "limited")
+STEPS = int(os.environ.get("HMAPSEARCH_BENCH_SCALE_STEPS", "40"))
+
+
+def _setup(n: int, variant: str):
+    from hmapsearch.assemble import build_setup
+    from hmapsearch.catalog import shipped
+    from hmapsearch.runner import prepare
+
+    sc = prepare(shipped(f"scale/n{n}"), variant=variant)
+    return build_setup(sc), sc.run.seed
+
+
+def cell_cost(n: int, variant: str, steps: int = STEPS) -> tuple[float, float, int]:
+    """``(CPU s per step, CPU s per trial, trials)`` over consecutive trials until ``steps``
+    steps are done (the last trial run to its end)."""
+    from hmapsearch.sim import trial_seed
+
+    setup, seed = _setup(n, variant)
+    done = trials = 0
+    cpu = 0.0
+    while done < steps:
+        trial = setup.comms.trial_class(setup, trial_seed(seed, trials))
+        t0 = time.process_time()
+        while not trial.done:
+            trial.run_until(trial.k + 1)
+        cpu += time.process_time() - t0
+        done += trial.k
+        trials += 1
+    return cpu / done, cpu / trials, trials
+
+
+def slope(xs, ys) -> float:
+    """The least-squares slope of ``log y`` against ``log x``."""
+    return float(np.polyfit(np.log(xs), np.log(ys), 1)[0])
+
+
+def costs() -> dict[tuple[str, int, int], tuple[float, float, int]]:
+    cell_cost(56, "limited/4", steps=1)  # compile
+    out = {}
+    for ch in CHANNELS:
+        for n in SIZES:
+            for m in COUNTS:
+                out[(ch, n, m)] = cell_cost(n, f"{ch}/{m}")
+    return out
+
+
+def print_costs(out) -> None:
+    for ch in CHANNELS:
+        header(f"Per-step cost, {ch} channel: ms CPU per step (b: exponent in vehicles)")
+        print(f"{'map':>6} " + " ".join(f"{m:>5} UAV" for m in COUNTS) + f" {'b':>6}")
+        for n in SIZES:
+            row = [1e3 * out[(ch, n, m)][0] for m in COUNTS]
+            print(f"{n:>4}^2 " + " ".join(f"{c:>9.2f}" for c in row)
+                  + f" {slope(COUNTS, row):>6.2f}")
+        a = [slope([n * n for n in SIZES], [out[(ch, n, m)][0] for n in SIZES]) for m in COUNTS]
+        print(f"{'a':>6} " + " ".join(f"{x:>9.2f}" for x in a) + "   (a: exponent in cells)")
+    header(f"CPU s per trial, and N = 200 trials of the cell on one core (min); {STEPS} "
+           "steps timed per cell")
+    print(f"{'channel':<8} {'map':>6} " + " ".join(f"{m:>13} UAV" for m in COUNTS))
+    for ch in CHANNELS:
+        for n in SIZES:
+            row = [out[(ch, n, m)][1] for m in COUNTS]
+            print(f"{ch:<8} {n:>4}^2 " + " ".join(f"{t:>7.2f} ({200 * t / 60:>5.0f})"
+                                                   for t in row))
+
+
+_PEAK = """
+import json, resource, sys
+from hmapsearch.comms.belief import belief_bytes, distinct
+from hmapsearch.comms.engine import CommsTrial
+from hmapsearch.sim import trial_seed
+sys.path.insert(0, {here!r})
+from bench_scale import _setup
+CommsTrial.share_beliefs = {share}
+setup, seed = _setup({n}, {variant!r})
+rss0 = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+t = setup.comms.trial_class(setup, trial_seed(seed, 0))
+most, groups = 0, 0
+while not t.done and t.k < {cap}:
+    t.run_until(t.k + 1)
+    most = max(most, belief_bytes(t.beliefs))
+    groups = max(groups, len(distinct(t.beliefs)))
+print(json.dumps([rss0 / 1024, resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
+                  most / 2**20, groups, t.k]))
+"""
+
+
+def peak(n: int, variant: str, share: bool = True, cap: int = 10**9) -> list:
+    """``[RSS after the setup MB, peak RSS MB, most belief MB, most distinct beliefs,
+    steps]`` of trial 0 of a cell, run in a fresh process."""
+    code = _PEAK.format(here=os.path.dirname(os.path.abspath(__file__)), share=share, n=n,
+                        variant=variant, cap=cap)
+    out = subprocess.run([sys.executable, "-c", code], check=True, capture_output=True,
+                         text=True).stdout
+    return json.loads(out.splitlines()[-1])
+
+
+def memory() -> None:
+    header("Memory: one trial in a fresh process (peak RSS; the beliefs' arrays at their "
+           "largest, a shared array counted once)")
+    print(f"{'cell':<26} {'setup MB':>9} {'peak MB':>8} {'beliefs MB':>11} {'distinct':>9} "
+          f"{'per UAV MB':>11} {'steps':>6}")
+    cells = [(256, "limited/64", True, None), (512, "perfect/64", True, None),
+             (512, "perfect/64", False, 40), (512, "limited/64", True, None)]
+    for n, variant, share, cap in cells:
+        rss0, rss, most, groups, k = peak(n, variant, share, cap or 10**9)
+        label = f"{n}^2 {variant}" + ("" if share else " unshared") + (
+            f" ({cap} steps)" if cap else "")
+        print(f"{label:<26} {rss0:>9.0f} {rss:>8.0f} {most:>11.1f} {groups:>9} "
+              f"{most / 64:>11.2f} {k:>6}")
+    cell = 8 * 512 * 512 / 2**20
+    print(f"one 512^2 float64 array: {cell:.1f} MB; a converging vehicle's own belief holds "
+          f"4 + 2 x comms.history of them (static prior, two density buffers, search map, "
+          f"and a density and search map per kept step): {6 * cell:.0f} MB at history 1")
+
+
+def main() -> None:
+    out = costs()
+    print_costs(out)
+    memory()
+
+
+if __name__ == "__main__":
+    main()

@@ -91,6 +91,12 @@ def print_costs(out) -> None:
 
 _PEAK = """
 import json, resource, sys
+def hwm():  # this process's own peak (VmHWM; ru_maxrss keeps the parent's across fork + exec)
+    try:
+        with open("/proc/self/status") as fh:
+            return next(int(x.split()[1]) for x in fh if x.startswith("VmHWM:"))
+    except (OSError, StopIteration):
+        return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
 from hmapsearch.comms.belief import belief_bytes, distinct
 from hmapsearch.comms.engine import CommsTrial
 from hmapsearch.sim import trial_seed
@@ -98,14 +104,14 @@ sys.path.insert(0, {here!r})
 from bench_scale import _setup
 CommsTrial.share_beliefs = {share}
 setup, seed = _setup({n}, {variant!r})
-rss0 = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+rss0 = hwm()
 t = setup.comms.trial_class(setup, trial_seed(seed, 0))
 most, groups = 0, 0
 while not t.done and t.k < {cap}:
     t.run_until(t.k + 1)
     most = max(most, belief_bytes(t.beliefs))
     groups = max(groups, len(distinct(t.beliefs)))
-print(json.dumps([rss0 / 1024, resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
+print(json.dumps([rss0 / 1024, hwm() / 1024,
                   most / 2**20, groups, t.k]))
 """
 
@@ -123,20 +129,20 @@ def peak(n: int, variant: str, share: bool = True, cap: int = 10**9) -> list:
 def memory() -> None:
     header("Memory: one trial in a fresh process (peak RSS; the beliefs' arrays at their "
            "largest, a shared array counted once)")
-    print(f"{'cell':<26} {'setup MB':>9} {'peak MB':>8} {'beliefs MB':>11} {'distinct':>9} "
-          f"{'per UAV MB':>11} {'steps':>6}")
+    print(f"{'cell':<36} {'setup MiB':>9} {'peak MiB':>8} {'beliefs MiB':>11} {'distinct':>9} "
+          f"{'per UAV MiB':>11} {'steps':>6}")
     cells = [(256, "limited/64", True, None), (512, "perfect/64", True, None),
              (512, "perfect/64", False, 40), (512, "limited/64", True, None)]
     for n, variant, share, cap in cells:
         rss0, rss, most, groups, k = peak(n, variant, share, cap or 10**9)
         label = f"{n}^2 {variant}" + ("" if share else " unshared") + (
             f" ({cap} steps)" if cap else "")
-        print(f"{label:<26} {rss0:>9.0f} {rss:>8.0f} {most:>11.1f} {groups:>9} "
+        print(f"{label:<36} {rss0:>9.0f} {rss:>8.0f} {most:>11.1f} {groups:>9} "
               f"{most / 64:>11.2f} {k:>6}")
     cell = 8 * 512 * 512 / 2**20
-    print(f"one 512^2 float64 array: {cell:.1f} MB; a converging vehicle's own belief holds "
+    print(f"one 512^2 float64 array: {cell:.1f} MiB; a converging vehicle's own belief holds "
           f"4 + 2 x comms.history of them (static prior, two density buffers, search map, "
-          f"and a density and search map per kept step): {6 * cell:.0f} MB at history 1")
+          f"and a density and search map per kept step): {6 * cell:.0f} MiB at history 1")
 
 
 def main() -> None:

@@ -27,9 +27,9 @@ STEPS = int(os.environ.get("HMAPSEARCH_BENCH_SCALE_STEPS", "40"))
 
 
 def _setup(n: int, variant: str):
-    from hmapsearch.assemble import build_setup
-    from hmapsearch.catalog import shipped
-    from hmapsearch.runner import prepare
+    from hmapsearch.config.assemble import build_setup
+    from hmapsearch.config.catalog import shipped
+    from hmapsearch.runs.runner import prepare
 
     sc = prepare(shipped(f"scale/n{n}"), variant=variant)
     return build_setup(sc), sc.run.seed

@@ -105,9 +105,9 @@ def test_a_road_network_repeats_its_roads_every_56_cells():
 
 
 def test_the_road_network_map_kind_builds_it_from_the_scenario():
-    from hmapsearch.assemble import build_setup
+    from hmapsearch.config.assemble import build_setup
+    from hmapsearch.config.scenario import scenario_from_dict
     from hmapsearch.hmap import road_network
-    from hmapsearch.scenario import scenario_from_dict
 
     setup = build_setup(scenario_from_dict({"map": {"kind": "road_network", "n": 128,
                                                     "width": 4}}))

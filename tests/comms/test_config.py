@@ -10,8 +10,8 @@ import pytest
 from comms_helpers import small
 
 from hmapsearch.comms.config import CommsConfig
+from hmapsearch.config.scenario import scenario_from_dict
 from hmapsearch.errors import HmapsearchError
-from hmapsearch.scenario import scenario_from_dict
 
 
 @pytest.mark.parametrize("key,value,message", [
@@ -34,7 +34,7 @@ def test_a_table_turns_the_channel_on_and_no_table_leaves_the_digest_alone():
     assert "comms" not in off.to_dict() and "comms" in on.to_dict()
     assert on.override({"comms.loss": 0.3}).comms.loss == 0.3
     assert off.override({"comms.loss": 0.3}).comms.enabled  # a comms key turns it on
-    from hmapsearch.scenario import digest
+    from hmapsearch.config.scenario import digest
 
     assert digest(on, "pairing") == digest(off, "pairing")  # the same targets
 
@@ -65,7 +65,7 @@ def test_the_beliefs_bytes_per_cell_count_every_vehicle_diverged():
 
 
 def test_a_comms_trial_whose_beliefs_would_not_fit_is_refused_before_it_runs(monkeypatch):
-    from hmapsearch.assemble import build_setup
+    from hmapsearch.config.assemble import build_setup
 
     # 512 x 512, 64 converging: 512² x (112 + 64) B = 46.1 MB of trial, and 512² x 8 B x 64 x 6
     # = 805.3 MB of beliefs

@@ -7,7 +7,7 @@ from collections import namedtuple
 from numba import njit
 
 from hmapsearch import __version__
-from hmapsearch.common import jitcache as _jitcache
+from hmapsearch.common import jitcache
 
 
 def test_version():
@@ -30,10 +30,10 @@ def test_compiling_is_announced_once_per_kernel_group(tmp_path, monkeypatch):
     cache = tmp_path / "numba-x"
     cache.mkdir()
     monkeypatch.setenv("NUMBA_CACHE_DIR", str(cache))
-    monkeypatch.setattr(_jitcache, "_registered", [])
+    monkeypatch.setattr(jitcache, "_registered", [])
     (tmp_path / "compile-seconds.json").write_text('{"trial": 42.4}')
     err = io.StringIO()
-    _jitcache.announce_compiles(err)
+    jitcache.announce_compiles(err)
     try:
         assert njit(_probe("hmapsearch.probe"))(1) == 2  # compiled now: no cache
         assert njit(_probe("hmapsearch.probe", 2))(2.5) == 4.5
@@ -42,7 +42,7 @@ def test_compiling_is_announced_once_per_kernel_group(tmp_path, monkeypatch):
         assert njit(_probe("hmapsearch.env.probe"))(1) == 2  # another group: its own line
         assert err.getvalue().splitlines()[1] == (
             "hmapsearch: compiling the environment kernels once, about "
-            f"{_jitcache.DEFAULT_SECONDS['environment']} s on 2 cores; later runs start at once")
+            f"{jitcache.DEFAULT_SECONDS['environment']} s on 2 cores; later runs start at once")
         assert {p.name for p in cache.glob("announced*")} == {"announced-trial",
                                                               "announced-environment"}
         inner = njit(_probe("hmapsearch.density.particles"))
@@ -58,35 +58,35 @@ def test_compiling_is_announced_once_per_kernel_group(tmp_path, monkeypatch):
         assert set(times) == {"trial", "environment", "forecast"}
         assert times["trial"] < 42  # measured now
 
-        monkeypatch.setattr(_jitcache, "_registered", [])
+        monkeypatch.setattr(jitcache, "_registered", [])
         err2 = io.StringIO()
-        _jitcache.announce_compiles(err2)
+        jitcache.announce_compiles(err2)
         assert njit(lambda x: x * 2)(2) == 4  # not the package's: no message
         assert njit(_probe("hmapsearch.probe", 3))(3.0 + 1j) == 6.0 + 1j  # announced already
         assert err2.getvalue() == ""
     finally:
         from numba.core import event
 
-        for listener in _jitcache._registered:
+        for listener in jitcache._registered:
             event.unregister("numba:compile", listener)
 
 
 def test_kernel_groups_by_module():
-    assert _jitcache.group_of("hmapsearch.sim.steps") == "trial"
-    assert _jitcache.group_of("hmapsearch.env.kernels") == "environment"
-    assert _jitcache.group_of("hmapsearch.density.particles") == "particle"
-    assert _jitcache.group_of("hmapsearchx.y") is None
-    assert _jitcache.group_of("numba.core") is None
+    assert jitcache.group_of("hmapsearch.sim.steps") == "trial"
+    assert jitcache.group_of("hmapsearch.env.kernels") == "environment"
+    assert jitcache.group_of("hmapsearch.density.particles") == "particle"
+    assert jitcache.group_of("hmapsearchx.y") is None
+    assert jitcache.group_of("numba.core") is None
 
 
 def test_an_in_process_command_leaves_no_compile_listener(tmp_path, monkeypatch, capsys):
     # cli.main run in-process (as tests/test_catalog.py does) used to leave its listener
     # registered: it then announced, and took the marker file of, a later cache miss
-    from hmapsearch.cli import main
+    from hmapsearch.cli.main import main
 
-    monkeypatch.setattr(_jitcache, "_registered", [])
+    monkeypatch.setattr(jitcache, "_registered", [])
     assert main(["scenarios", "list"]) == 0
-    assert _jitcache._registered == []
+    assert jitcache._registered == []
     monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path))
     capsys.readouterr()
 
@@ -105,20 +105,20 @@ def test_a_signature_with_a_foreign_type_stays_out_of_the_cache():
         return p[0] * 2
 
     disp = njit(cache=True)(twice)
-    _jitcache.package_only({"twice": disp})
+    jitcache.package_only({"twice": disp})
     assert disp((1.5,)) == 3.0 and disp(Foreign(2.0)) == 4.0
-    assert _jitcache.foreign_signature(disp.signatures[1])
-    assert not _jitcache.foreign_signature(disp.signatures[0])
+    assert jitcache.foreign_signature(disp.signatures[1])
+    assert not jitcache.foreign_signature(disp.signatures[0])
     cached = list(disp._cache._cache_file._load_index())
     assert [key[0] for key in cached] == [disp.signatures[0]]
 
 
 def test_a_group_never_measured_gets_no_figure(monkeypatch):
     monkeypatch.delenv("NUMBA_CACHE_DIR", raising=False)  # no cache folder: nothing recorded
-    assert _jitcache.message("forecast") == ("hmapsearch: compiling the forecast kernels once; "
+    assert jitcache.message("forecast") == ("hmapsearch: compiling the forecast kernels once; "
                                              "later runs start at once")
-    assert _jitcache.message("trial").endswith(
-        f"about {_jitcache.DEFAULT_SECONDS['trial']} s on 2 cores; later runs start at once")
+    assert jitcache.message("trial").endswith(
+        f"about {jitcache.DEFAULT_SECONDS['trial']} s on 2 cores; later runs start at once")
 
 
 def test_a_numba_cache_save_holds_the_lock_of_its_folder(tmp_path, monkeypatch):

@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 
 from hmapsearch import __version__
-from hmapsearch.cli import main
+from hmapsearch.cli.main import main
 from hmapsearch.config.scenario import load_scenario
 from hmapsearch.errors import HmapsearchError
 from hmapsearch.experiments.experiment import store_digest

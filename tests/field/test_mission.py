@@ -208,7 +208,7 @@ def test_plan_without_the_geo_stack_is_one_line_before_the_mission_is_read(monke
     # the KML is written with the standard library: what plan needs is the geo extra
     import importlib.util
 
-    from hmapsearch.cli import main
+    from hmapsearch.cli.main import main
 
     real = importlib.util.find_spec
     monkeypatch.setattr(importlib.util, "find_spec",

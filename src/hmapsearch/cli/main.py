@@ -122,7 +122,7 @@ def _reproduce(args: argparse.Namespace) -> int:
 
     check_output_dir(args.out, "--out")
     check_out_block(args.out, args.which if args.which in ("particles", "comms", "mixture",
-                                                           "forecast")
+                                                           "forecast", "scale")
                     else "",
                     f"reproduce {args.which}")
     if args.which == "forecast":
@@ -384,9 +384,9 @@ def _search_commands(sub) -> None:
                        "'particles': the particle density against the diffusion; "
                        "'comms': PPP over a limited channel; 'mixture': the mixture against "
                        "the particles; 'forecast': the forecast scores of the mixture, the "
-                       "particles and the diffusion")
+                       "particles and the diffusion; 'scale': 1-64 UAVs on growing maps")
     p.add_argument("which", choices=["table1", "table2", "all", "particles", "comms",
-                                     "mixture", "forecast"])
+                                     "mixture", "forecast", "scale"])
     p.add_argument("--trials", type=nonneg_int, default=50, help="trials per row (50)")
     p.add_argument("--seed", type=nonneg_int, help="forecast: the report seed (5119, never "
                    "tuned on)")
@@ -451,7 +451,7 @@ def main(argv: list[str] | None = None) -> int:
     if sys.stdout is None:  # started with stdout closed (>&-): what it prints would be lost
         return _error("standard output is closed: redirect it to a file or to /dev/null")
     try:  # Ctrl-C while the modules load is an interrupt like any other
-        from hmapsearch.common import jitcache as _jitcache
+        from hmapsearch.common import jitcache
         from hmapsearch.common.consent import consent
 
         parser = build_parser()
@@ -461,8 +461,8 @@ def main(argv: list[str] | None = None) -> int:
     source = (getattr(args, "scenario", None) or getattr(args, "mission", None)
               or getattr(args, "mission_opt", None))
     try:
-        with (_stop_signals(), warnings.catch_warnings(), _jitcache.announcing(),
-              _jitcache.guard(), consent(getattr(args, "allow_code", False))):
+        with (_stop_signals(), warnings.catch_warnings(), jitcache.announcing(),
+              jitcache.guard(), consent(getattr(args, "allow_code", False))):
             warnings.simplefilter("default")
             warnings.simplefilter("ignore", PendingDeprecationWarning)  # third-party noise
             code = int(args.func(args) or 0)

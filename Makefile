@@ -4,7 +4,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: demo demo-geo demo-field field-figures keys test fuzz bench lint results results-check docs clean
+.PHONY: demo demo-geo demo-field field-figures keys test fuzz bench lint results results-check docs tutorials clean
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -33,8 +33,11 @@ field-figures: $(STAMP)
 keys: $(STAMP)
 	$(BIN)/python -m hmapsearch.cli.keyref docs/keys.md
 
+# two test processes (pytest-xdist), a test file each at a time: the kernels of a cold cache
+# compile on both cores; TEST_WORKERS=0 runs the suite in this one process
+TEST_WORKERS ?= 2
 test: $(STAMP)
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q -n $(TEST_WORKERS) --dist loadfile
 
 # the fuzz suite (tests/fuzz) for FUZZ_MINUTES minutes, random seeds, many examples
 FUZZ_MINUTES ?= 30
@@ -71,6 +74,17 @@ results-check: $(STAMP)
 # the documentation site (docs/ -> site/), warnings are errors; the tutorials run as it builds
 docs: $(VENV)/.installed-docs
 	NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs build --strict
+
+# the RL tutorial: trains a policy for a few minutes (RL_TRAIN_SECONDS, 300) and writes its page,
+# docs/tutorials/rl-policy.md. PyTorch from the default index may bring GPU libraries; CPU wheels
+# are enough: make tutorials TORCH="torch --index-url <PyTorch's CPU wheel index>"
+TORCH ?= torch
+$(VENV)/.installed-tutorials-torch:
+	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --disable-pip-version-check $(TORCH)
+	touch $@
+tutorials: $(VENV)/.installed-tutorials-torch $(VENV)/.installed-tutorials
+	$(BIN)/python docs/hooks.py docs/tutorials/rl/rl_policy.py docs/tutorials/rl-policy.md
 
 lint: $(STAMP)
 	$(BIN)/ruff check src tests benchmarks scenarios

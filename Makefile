@@ -49,6 +49,8 @@ bench: $(STAMP)
 TRIALS ?= 1000
 # the comms studies run in the Python engine, a belief per vehicle: fewer trials (see README)
 COMMS_TRIALS ?= 100
+# the scaling study (scale/n56, scale/n128; docs/how-to/scale.md): trials per cell
+SCALE_TRIALS ?= 200
 # the mixture study (scenarios/mixture/table2.toml, report seed 5119): trials per row
 MIXTURE_TRIALS ?= $(TRIALS)
 results: $(STAMP)
@@ -57,6 +59,8 @@ results: $(STAMP)
 	$(BIN)/hmapsearch reproduce comms --trials $(COMMS_TRIALS) --out results/comms --store-dir results/stores
 	$(BIN)/hmapsearch reproduce mixture --trials $(MIXTURE_TRIALS) --out results/mixture --store-dir results/stores
 	$(BIN)/hmapsearch reproduce forecast --trials $(TRIALS) --seed 5119 --out results/forecast
+	$(BIN)/hmapsearch reproduce scale --trials $(SCALE_TRIALS) --out results/scale --store-dir results/stores
+	$(BIN)/hmapsearch results readme docs/how-to/scale.md results/scale
 	for f in results results/particles results/forecast results/mixture results/comms; do \
 	  $(BIN)/hmapsearch results readme docs/results.md $$f || exit 1; done
 	$(BIN)/hmapsearch results readme README.md results --headline
@@ -67,6 +71,7 @@ results-check: $(STAMP)
 	$(BIN)/hmapsearch results check results/particles
 	$(BIN)/hmapsearch results check results/comms
 	$(BIN)/hmapsearch results check results/mixture
+	$(BIN)/hmapsearch results check results/scale
 
 # the documentation site (docs/ -> site/), warnings are errors; the tutorials run as it builds
 docs: $(VENV)/.installed-docs

@@ -57,6 +57,7 @@ nav:
       - Write a planner: how-to/planner.md
       - Add a density model: how-to/density-model.md
       - Run on Dask: how-to/dask.md
+      - Study scalability (1-64 UAVs, 56²-512² maps): how-to/scale.md
       - Build a map from GIS layers: how-to/gis-map.md
       - Plan a field mission and re-plan: how-to/field-mission.md
       - Use the RL environment: how-to/rl-env.md

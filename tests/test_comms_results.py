@@ -56,3 +56,86 @@ def test_the_table_pairs_every_channel_with_perfect_communication(tmp_path):
     assert "(itself)" in md and md.count("\n| 3 |") == len(cr.channels())
     path = cr.range_figure("comms/table2", res, tmp_path / "f.png")
     assert path.stat().st_size > 0
+
+
+def _made_up(name: str, seed: int, trials: int = 12):
+    """Every variant of study ``name`` with made-up trials (a found one at T 40)."""
+    u = np.random.default_rng(seed).random((len(cr.ROWS) * len(cr.channels()), trials))
+    sc = study_scenario(name)
+    res = ExperimentResult(scenario=sc)
+    for row, name_v in zip(u, sc.variant_names(), strict=True):
+        recs = [{"trial": i, "found": bool(x < 0.6), "T": 40 if x < 0.6 else None,
+                 "steps": 60} for i, x in enumerate(row)]
+        res.records[name_v] = recs
+        res.variants.append(summarise([r["found"] for r in recs],
+                                      [r["T"] for r in recs if r["found"]], variant=name_v,
+                                      planner="ppp", converging=int(name_v[-1]),
+                                      wall_s=float(seed)))
+    return sc, res
+
+
+def test_only_runs_that_study_and_reads_the_others_back_from_the_folder(tmp_path, monkeypatch):
+    import json
+
+    from hmapsearch import studies
+    from hmapsearch.records import read_records
+    from hmapsearch.reproduce import markdown_from_records
+
+    runs = []
+
+    def fake_run(names, **_):
+        runs.append(list(names))
+        return {n: _made_up(n, seed=len(runs)) for n in names}
+
+    monkeypatch.setattr(studies, "run_studies", fake_run)
+    monkeypatch.setattr(cr, "range_figure", lambda name, res, path: path)  # drawn above
+    cr.reproduce_comms(trials=12, out=tmp_path, progress=False)
+    before = json.loads((tmp_path / "reproduce.json").read_text())
+    rows = read_records(tmp_path / "records.csv")
+    _, written = cr.reproduce_comms(trials=12, out=tmp_path, progress=False,
+                                    only=["comms/table1"])
+    assert runs == [list(cr.STUDIES), ["comms/table1"]]
+    assert tmp_path / "p-vs-range-table2.png" not in written  # its figure is kept
+    after = json.loads((tmp_path / "reproduce.json").read_text())
+    assert after["tables"]["comms/table2"] == before["tables"]["comms/table2"]  # run times too
+    assert after["tables"]["comms/table1"] != before["tables"]["comms/table1"]
+    now = read_records(tmp_path / "records.csv")
+    assert [r for r in now if r["scenario"] == "comms/table2"] == [
+        r for r in rows if r["scenario"] == "comms/table2"]
+    assert (tmp_path / "reproduce.md").read_text() == markdown_from_records(after, now)
+
+
+def test_only_refuses_an_unknown_study_and_a_folder_without_the_others(tmp_path, monkeypatch):
+    import json
+
+    import pytest
+
+    from hmapsearch import studies
+    from hmapsearch.errors import HmapsearchError
+
+    monkeypatch.setattr(studies, "run_studies",
+                        lambda names, **_: {n: _made_up(n, seed=1) for n in names})
+    monkeypatch.setattr(cr, "range_figure", lambda name, res, path: path)
+    with pytest.raises(HmapsearchError, match="--only 'comms/table3': the comms studies are"):
+        cr.reproduce_comms(trials=12, out=tmp_path, only=["comms/table3"])
+    with pytest.raises(HmapsearchError, match=r"comms/table2 is not in .* with 12 trials"):
+        cr.reproduce_comms(trials=12, out=tmp_path, only=["comms/table1"])
+    cr.reproduce_comms(trials=12, out=tmp_path, progress=False)
+    with pytest.raises(HmapsearchError, match=r"comms/table2 is not in .* with 10 trials"):
+        cr.reproduce_comms(trials=10, out=tmp_path, only=["comms/table1"])
+    meta = json.loads((tmp_path / "reproduce.json").read_text())
+    meta["tables"]["comms/table2"]["digest"] = "0" * 16  # the scenario changed since
+    (tmp_path / "reproduce.json").write_text(json.dumps(meta))
+    with pytest.raises(HmapsearchError, match=r"comms/table2 is not in .* as it is now"):
+        cr.reproduce_comms(trials=12, out=tmp_path, only=["comms/table1"])
+    assert not list(tmp_path.glob("*.tmp*"))
+
+
+def test_only_is_for_reproduce_comms_alone(tmp_path, capsys):
+    from hmapsearch.cli import main
+
+    assert main(["reproduce", "table1", "--only", "comms/table1", "--out",
+                 str(tmp_path / "out"), "--no-progress"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "--only: reproduce table1 runs all its studies" in err
+    assert not (tmp_path / "out" / "reproduce.json").exists()

@@ -139,7 +139,8 @@ def _reproduce(args: argparse.Namespace) -> int:
     text, written = reproduce(args.which, trials=args.trials, out=Path(args.out),
                               workers=args.workers, progress=not args.no_progress,
                               dask=args.dask,
-                              store_dir=Path(args.store_dir) if args.store_dir else None)
+                              store_dir=Path(args.store_dir) if args.store_dir else None,
+                              only=args.only)
     print(text)
     for w in written:
         print(f"wrote {w}")
@@ -395,6 +396,9 @@ def _search_commands(sub) -> None:
     p.add_argument("--out", default="out/reproduce",
                    help="output folder (out/reproduce): records, summaries, tables, chart")
     p.add_argument("--store-dir", help="keep each table's trials in DIR/<table>.sqlite, resumable")
+    p.add_argument("--only", action="append", metavar="STUDY",
+                   help="comms: run only this study (repeatable, e.g. comms/table1); the others "
+                   "are read back from --out")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=_reproduce)
 

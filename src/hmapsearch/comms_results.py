@@ -1,7 +1,7 @@
 """``hmapsearch reproduce comms``: PPP over a limited channel against perfect communication.
 
-The study is the shipped scenario ``comms/table2`` (``scenarios/comms/``; ``comms/table1``
-beside it): the paper's tables with a belief per vehicle, every variant named
+The studies are the shipped scenarios ``comms/table1`` and ``comms/table2``
+(``scenarios/comms/``): the paper's tables with a belief per vehicle, every variant named
 ``range=R,loss=L,latency=D/converging``. Each study's table gives ``P`` and ``T`` per channel
 and the paired comparison with the perfect channel (``range=inf,loss=0,latency=0``, the paper's
 PPP trial for trial) on the same targets. :func:`claims` checks the paper's "the level of
@@ -21,10 +21,9 @@ from hmapsearch.particle_results import versus
 from hmapsearch.stats import PairedComparison, compare
 from hmapsearch.trends import Trend as Claim
 
-#: The study ``reproduce comms`` runs: Table II. ``comms/table1`` (the same channels on roads one
-#: footprint wide) is shipped and runs with ``hmapsearch mc comms/table1``; the decentralised
-#: engine runs in Python, and the results hold Table II only.
-STUDIES = ("comms/table2",)
+#: The studies ``reproduce comms`` runs, in the tables' order: the same channels on Table I's
+#: roads (one footprint wide) and on Table II's (four).
+STUDIES = ("comms/table1", "comms/table2")
 TITLES = {"comms/table2": "Table II: roads 4 footprints wide",
           "comms/table1": "Table I: roads 1 footprint wide"}
 RANGES = ("1", "4", "16", "inf")
@@ -176,25 +175,76 @@ def _figure_name(name: str) -> str:
     return f"p-vs-range-{name.split('/')[-1]}.png"
 
 
+def _read_back(name: str, out: Path, trials: int) -> tuple[object, object, dict]:
+    """Study ``name`` as the results folder ``out`` holds it: ``(scenario, result, its entry of
+    reproduce.json)``, when its records are trials ``0 .. trials-1`` of every variant, once,
+    for the scenario as it is now (the same digest); else a one-line error."""
+    import json
+
+    from hmapsearch.errors import HmapsearchError
+    from hmapsearch.experiment import store_digest, summarise_records
+    from hmapsearch.records import RECORDS, SUMMARY, read_records
+    from hmapsearch.reproduce import study_variants
+    from hmapsearch.studies import study_scenario
+
+    sc = study_scenario(name)
+    refuse = HmapsearchError(f"reproduce comms --only: {name} is not in {str(out)!r} with "
+                             f"{trials} trials per variant of the scenario as it is now; run "
+                             "it too (without --only)")
+    try:
+        meta = json.loads((out / SUMMARY).read_text(encoding="utf-8"))
+        entry = meta["tables"][name]
+        fresh = meta["trials"] == trials and entry["digest"] == store_digest(sc)
+    except (OSError, ValueError, KeyError, TypeError):
+        raise refuse from None
+    if not fresh:
+        raise refuse
+    by: dict[str, list[dict[str, object]]] = {}
+    for r in sorted((r for r in read_records(out / RECORDS) if r["scenario"] == name),
+                    key=lambda r: int(r["trial"])):
+        by.setdefault(str(r["variant"]), []).append(r)
+    variants = study_variants(name)
+    if set(by) != set(variants) or any([int(r["trial"]) for r in by[v]] != list(range(trials))
+                                       for v in variants):
+        raise refuse
+    return sc, summarise_records(sc, by, variants), entry
+
+
 def reproduce_comms(*, trials: int, out: Path, workers: int | None = None,
                     progress: bool = True, dask: str | None = None,
-                    store_dir: Path | None = None) -> tuple[str, list[Path]]:
+                    store_dir: Path | None = None,
+                    only: list[str] | None = None) -> tuple[str, list[Path]]:
     """Run the comms studies (:data:`STUDIES`, every variant); write records, summaries, the
     Markdown tables with the paper's claim checked, and a figure of P against range per study.
+
+    Args:
+        only: Run only these studies; the others are read back from ``out``, which must hold
+            all their trials (the same count, the same scenario), and keep their figures and
+            summaries (their run times included).
 
     Returns:
         The text to print and the files written.
     """
+    from hmapsearch.errors import HmapsearchError
     from hmapsearch.studies import run_studies, write_study
 
-    done = run_studies(STUDIES, trials=trials, workers=workers, progress=progress, dask=dask,
-                       store_dir=store_dir)
+    unknown = sorted(set(only or ()) - set(STUDIES))
+    if unknown:
+        raise HmapsearchError(f"--only {unknown[0]!r}: the comms studies are "
+                              f"{', '.join(STUDIES)}")
+    names = [n for n in STUDIES if not only or n in only]
+    kept = {n: _read_back(n, out, trials) for n in STUDIES if n not in names}  # before writing
+    ran = run_studies(names, trials=trials, workers=workers, progress=progress, dask=dask,
+                      store_dir=store_dir)
+    done = {n: ran[n] if n in ran else kept[n][:2] for n in STUDIES}
     found = claims(done)
     written = write_study(done, found, out, trials=trials, block="comms",
-                          markdown=comms_markdown(done, trials))
+                          markdown=comms_markdown(done, trials),
+                          kept={n: entry for n, (_, _, entry) in kept.items()})
     written += [range_figure(name, res, out / _figure_name(name))
-                for name, (_, res) in done.items()]
+                for name, (_, res) in ran.items()]
     texts = [f"{name}: {res.wall_s:.1f} s wall, {trials} trials per variant"
-             for name, (_, res) in done.items()]
+             for name, (_, res) in ran.items()]
+    texts += [f"{name}: read back from {out} ({trials} trials per variant)" for name in kept]
     texts.append("The paper's claim:\n" + "\n".join(c.line() for c in found))
     return "\n".join(texts), written

@@ -12,6 +12,7 @@ import csv
 import json
 from pathlib import Path
 
+from hmapsearch.errors import HmapsearchError
 from hmapsearch.experiment import ExperimentResult, format_comparisons, run_experiment, store_digest
 from hmapsearch.outputs import atomic_path, write_text
 from hmapsearch.records import RECORDS, SUMMARY, record_rows, write_records
@@ -232,7 +233,8 @@ def _trends(done, rows):
 
 def reproduce(which: str, *, trials: int = 50, out: Path, workers: int | None = None,
               progress: bool = True, dask: str | None = None,
-              store_dir: Path | None = None) -> tuple[str, list[Path]]:
+              store_dir: Path | None = None,
+              only: list[str] | None = None) -> tuple[str, list[Path]]:
     """Run the paper's configurations for both target readings and the speed sweep; write
     records, summaries, Markdown, the trends and a chart per reading.
 
@@ -248,7 +250,10 @@ def reproduce(which: str, *, trials: int = 50, out: Path, workers: int | None = 
         from hmapsearch.comms_results import reproduce_comms
 
         return reproduce_comms(trials=trials, out=out, workers=workers, progress=progress,
-                               dask=dask, store_dir=store_dir)
+                               dask=dask, store_dir=store_dir, only=only)
+    if only:
+        raise HmapsearchError(f"--only: reproduce {which} runs all its studies; --only picks "
+                              "among those of reproduce comms")
     if which in BLOCKS:
         return reproduce_particles(trials=trials, out=out, workers=workers, progress=progress,
                                    dask=dask, store_dir=store_dir, block=which)

@@ -84,9 +84,12 @@ def run_studies(names, *, trials: int, workers: int | None = None, progress: boo
     return done
 
 
-def write_study(done: dict, found, out, *, trials: int, block: str, markdown: str) -> list:
+def write_study(done: dict, found, out, *, trials: int, block: str, markdown: str,
+                kept: dict | None = None) -> list:
     """Write a block's ``reproduce.md`` (``markdown``), its summary (scenarios, digests,
-    variant summaries, the claims ``found``) and its trial records into ``out``; the paths."""
+    variant summaries, the claims ``found``) and its trial records into ``out``; the paths.
+    ``kept``: the summary entries, by study, of studies read back rather than run (kept as
+    they were)."""
     import json
 
     import hmapsearch
@@ -96,12 +99,13 @@ def write_study(done: dict, found, out, *, trials: int, block: str, markdown: st
 
     out.mkdir(parents=True, exist_ok=True)
     written = [write_text(out / "reproduce.md", markdown)]
+    kept = kept or {}
     summary = {"version": hmapsearch.__version__, "trials": trials, "block": block,
-               "tables": {name: {"scenario": sc.name, "digest": store_digest(sc),
-                                 "seed": sc.run.seed, "clock": sc.run.clock,
-                                 "max_steps": sc.run.max_steps,
-                                 "summaries": [v.as_dict() for v in res.variants]}
-                          for name, (sc, res) in done.items()},
+               "tables": {name: kept.get(name) or {
+                   "scenario": sc.name, "digest": store_digest(sc), "seed": sc.run.seed,
+                   "clock": sc.run.clock, "max_steps": sc.run.max_steps,
+                   "summaries": [v.as_dict() for v in res.variants]}
+                   for name, (sc, res) in done.items()},
                "claims": [{"number": c.number, "claim": c.claim, "table": c.reading,
                            "holds": c.holds, "figures": c.figures} for c in found]}
     written.append(write_text(out / SUMMARY, json.dumps(summary, indent=1) + "\n"))

@@ -184,7 +184,6 @@ def _read_back(name: str, out: Path, trials: int) -> tuple[object, object, dict]
     from hmapsearch.errors import HmapsearchError
     from hmapsearch.experiment import store_digest, summarise_records
     from hmapsearch.records import RECORDS, SUMMARY, read_records
-    from hmapsearch.reproduce import study_variants
     from hmapsearch.studies import study_scenario
 
     sc = study_scenario(name)
@@ -203,7 +202,7 @@ def _read_back(name: str, out: Path, trials: int) -> tuple[object, object, dict]
     for r in sorted((r for r in read_records(out / RECORDS) if r["scenario"] == name),
                     key=lambda r: int(r["trial"])):
         by.setdefault(str(r["variant"]), []).append(r)
-    variants = study_variants(name)
+    variants = sc.variant_names()  # every variant of a comms study runs
     if set(by) != set(variants) or any([int(r["trial"]) for r in by[v]] != list(range(trials))
                                        for v in variants):
         raise refuse

@@ -16,12 +16,12 @@ pytest.importorskip("pettingzoo")  # the rl extra is part of the dev install; sk
 from gymnasium.utils.env_checker import data_equivalence
 from pettingzoo.test import api_test, parallel_api_test, parallel_seed_test, seed_test
 
-from hmapsearch.assemble import build_setup
-from hmapsearch.catalog import shipped
 from hmapsearch.comms.engine import CommsTrial
+from hmapsearch.config.assemble import build_setup
+from hmapsearch.config.catalog import shipped
+from hmapsearch.config.scenario import scenario_from_dict
 from hmapsearch.density.model import stepper_of
 from hmapsearch.env import search_v0
-from hmapsearch.scenario import scenario_from_dict
 from hmapsearch.vehicle import footprint_bounds
 
 COMMS_TABLE1 = shipped("comms/table1")

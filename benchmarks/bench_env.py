@@ -58,6 +58,26 @@ def main() -> None:
             _, steps = time_trials(env.setup, engine, trials)
             print(f"{name:<16} {n:>6} {'run_trial, engine ' + engine:<32} {steps:>12,.0f} steps/s")
         env.close()
+    comms_rate(search_v0)
+
+
+def comms_rate(search_v0) -> None:
+    """The environment with ``[comms]`` (each agent on its own belief, the decentralised
+    trial in Python) beside the same scenario with one shared belief."""
+    from hmapsearch.config.assemble import build_setup
+    from hmapsearch.config.catalog import shipped
+    from hmapsearch.runs.runner import prepare
+
+    variant = "range=4,loss=0.3,latency=0/3"
+    sc = prepare(shipped("comms/table1"), variant=variant)
+    for what, setup in (("env, one shared belief", build_setup(sc.override(
+            {"comms.enabled": False}))), ("env, a belief per agent", build_setup(sc))):
+        env = search_v0.parallel_env(setup)
+        env_rate(env, 200)  # warm-up
+        rate = statistics.median(env_rate(env, 3_000) for _ in range(3))
+        print(f"{'comms/table1':<16} {len(env.possible_agents):>6} {what:<32} {rate:>12,.0f} "
+              "agent-steps/s")
+    print(f"(comms/table1 variant {variant}, uniform random actions)")
 
 
 if __name__ == "__main__":

@@ -105,10 +105,10 @@ def on_files(files, config):
 
 def write_tutorial(script: Path, page: Path) -> None:
     """Run a tutorial kept out of the build (``make tutorials``: one that trains for minutes)
-    and write its page and figures beside it; its code blocks are ``python no-run``, so the
-    docs test compiles them without running them."""
+    and write its page and figures beside it; its code blocks are ``{.python .no-run}``
+    (Python on the site), which the docs test compiles without running them."""
     rel = script.resolve().relative_to(ROOT).as_posix()
-    text, figures = run_tutorial(script, fence="python no-run", note=(
+    text, figures = run_tutorial(script, fence="{.python .no-run}", note=(
         f"This page is written by `make tutorials`, which runs `{rel}` (not part of "
         "`make docs` or `make test`: it trains for minutes); what it printed is below each "
         "cell."))

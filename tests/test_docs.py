@@ -1,7 +1,8 @@
 """Every code block of the README and the docs site, so that no snippet can rot.
 
 - ``python`` blocks run, in page order, one namespace per page, from the repository root, with
-  the trial counts cut to a few (:data:`SMALL`); ``python no-run`` blocks are only compiled.
+  the trial counts cut to a few (:data:`SMALL`); ``python no-run`` blocks (written
+  ``{.python .no-run}``, which the site renders as Python) are only compiled.
 - ``bash`` / ``sh`` blocks are never run (they start long jobs): each ``hmapsearch`` line is
   parsed by the real argparse parser, each ``make`` target must exist in the Makefile, each
   ``pip install 'hmapsearch[extra]'`` extra in pyproject.toml, each ``python FILE`` file in
@@ -31,8 +32,18 @@ SMALL = ((re.compile(r"trials=\d+"), "trials=2"), (re.compile(r"workers=\d+"), "
          (re.compile(r"(summarise_episodes\([^)]*,\s*)\d+\)"), r"\g<1>2)"))
 
 
+def info_words(info: str) -> str:
+    """A fence's info string as words: ``{.python .no-run}`` (the form the site renders as
+    Python) reads as ``python no-run``."""
+    info = info.strip()
+    if info.startswith("{") and info.endswith("}"):
+        return " ".join(w.lstrip(".") for w in info[1:-1].split())
+    return info
+
+
 def blocks(page: Path) -> list[tuple[str, str]]:
-    return [(m.group(1).strip(), m.group(2)) for m in FENCE.finditer(page.read_text("utf-8"))]
+    return [(info_words(m.group(1)), m.group(2))
+            for m in FENCE.finditer(page.read_text("utf-8"))]
 
 
 def _id(page: Path) -> str:
@@ -185,6 +196,12 @@ def test_a_wrong_option_target_extra_or_name_is_caught():
         _resolve("hmapsearch.sim:run_trail")
     with pytest.raises(ModuleNotFoundError):
         _resolve("hmapsearch.sim.nosuch:run_trial")
+
+
+def test_a_no_run_block_is_compiled_not_run(tmp_path):
+    page = tmp_path / "p.md"
+    page.write_text("```{.python .no-run}\nraise SystemExit\n```\n```python\nx = 1\n```\n")
+    assert blocks(page) == [("python no-run", "raise SystemExit\n"), ("python", "x = 1\n")]
 
 
 def test_the_names_of_import_lines_are_read_whole():

@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 
 from hmapsearch import __version__
-from hmapsearch.cli import main
+from hmapsearch.cli.main import main
 from hmapsearch.config.scenario import load_scenario
 from hmapsearch.errors import HmapsearchError
 from hmapsearch.experiments.experiment import store_digest
@@ -121,7 +121,7 @@ def test_results_check_bad_input_is_one_line(tmp_path):
         assert proc.stderr.count("\n") == 1 and proc.stderr.startswith("hmapsearch: error: ")
 
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 COMMITTED = ROOT / "results"
 
 

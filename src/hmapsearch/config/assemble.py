@@ -31,7 +31,9 @@ from hmapsearch.vehicle import VehicleStart, corner_starts
 def build_map(scenario: Scenario) -> HospitabilityMap:
     """The scenario's hospitability map (refused first if one trial could not hold it)."""
     m = scenario.map
-    check_map_memory(m, scenario.base_dir, scenario.vehicles.count)  # before any allocation
+    v = scenario.vehicles
+    check_map_memory(m, scenario.base_dir, v.count,  # before any allocation
+                     scenario.comms.belief_cell_bytes(v.count, v.converging))
     return map_kind(m.kind).build(m, scenario.base_dir)
 
 
@@ -132,7 +134,7 @@ def _model_of(d, dirs, junction, jrad, roads) -> DensityModel:
 
         parts = d.component_configs()
         return Mixture([_model_of(c, dirs, junction, jrad, roads) for _, c in parts],
-                       [w for w, _ in parts])
+                       [w for w, _ in parts], smooth=d.smooth)
     if d.model == "particles":
         return ParticleCloud(d.particle_model(), dirs=dirs, junction=junction, jrad=jrad,
                              roads=roads)

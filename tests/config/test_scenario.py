@@ -9,7 +9,7 @@ import pytest
 from hmapsearch.config.assemble import build_setup
 from hmapsearch.config.scenario import load_scenario
 from hmapsearch.errors import HmapsearchError
-from hmapsearch.planners import compiled_kind
+from hmapsearch.planners.lookahead import PPPPlanner
 from hmapsearch.runs.demo import paper_scenario
 
 
@@ -148,12 +148,12 @@ def test_planner_module_registers_your_planner(tmp_path, monkeypatch):
     monkeypatch.setenv("HMAPSEARCH_ALLOW_CODE", "1")  # running the module needs consent
     example = Path(__file__).parents[2] / "scenarios" / "examples" / "custom_planner.toml"
     setup = build_setup(load_scenario(example))
-    assert setup.planner.name == "density-climber" and compiled_kind(setup.planner) is None
+    assert setup.planner_name == "density-climber" and setup.planner_kind is None
     a, b = run_trial(setup, 3), run_trial(setup, 3)
     assert a.record() == b.record()
     from hmapsearch.experiments.checks import check_planner
 
-    check_planner(setup.planner)
+    check_planner(setup.planner_factory())
     (tmp_path / "broken.py").write_text("raise RuntimeError('boom')\n")
     p = write(tmp_path, '[planner]\nname = "x"\nmodule = "broken.py"\n')
     with pytest.raises(HmapsearchError, match=r"planner.module 'broken.py': cannot import: "
@@ -179,6 +179,10 @@ def test_one_digest_function_keys_the_store_the_scenario_and_the_pairing():
     assert len({digest(sc, p) for p in ("store", "scenario", "pairing")}) == 3
     with pytest.raises(ValueError, match="digest purpose"):
         digest(sc, "stor")
+
+
+class _PythonPPP(PPPPlanner, name="test-python-ppp"):
+    """ppp planned in Python: its class declares no compiled form."""
 
 
 @pytest.fixture
@@ -219,27 +223,37 @@ def built(monkeypatch):
 
 def test_loading_a_file_of_variants_to_run_one_builds_one_planner(built):
     """``particles/table2`` has 54 variants: loading it checks them and builds no planner;
-    running one (``run``, ``mc --variant``) builds that variant's planner once."""
+    the setup builds none either; running a trial set of one variant (``run``, ``mc
+    --variant``, either engine) builds that variant's planner once."""
     from hmapsearch.config.catalog import resolve
     from hmapsearch.experiments.experiment import run_experiment
     from hmapsearch.runs.runner import prepare
+    from hmapsearch.sim import run_trials, trial_seed
 
     sc = load_scenario(resolve("particles/table2"))
     assert len(sc.variants) == 54 and built == []
     one = prepare(sc, variant="heading/beam-particles/1")
     setup = build_setup(one)
-    assert built == ["beam"] and setup.planner.name == "beam"
+    assert built == [] and setup.planner_name == "beam"
+    run_trials(setup, [trial_seed(1, i) for i in range(3)])
+    assert built == ["beam"]
     built.clear()
-    run_experiment(sc, trials=1, variants=["road/ppp-diffusion/1"], workers=1, progress=False)
+    run_experiment(sc, trials=2, variants=["road/ppp-diffusion/1"], workers=1, progress=False)
     assert built == ["ppp"]
+    built.clear()
+    python = one.override({"planner.name": "test-python-ppp"})  # no compiled form
+    run_trials(build_setup(python), [trial_seed(1, i) for i in range(3)])
+    assert built == ["test-python-ppp"]  # one for the set, reset for each trial
 
 
 def test_a_scenario_without_variants_checks_its_planner_at_load_and_builds_it_once(built,
                                                                                    tmp_path):
     sc = load_scenario(paper_scenario("fig4"))
     assert built == ["ppp"]  # its class checked the values
-    assert build_setup(sc).planner.name == "ppp" and built == ["ppp"]  # that one runs
-    assert build_setup(sc).planner.name == "ppp" and built == ["ppp", "ppp"]  # a new trial set
+    setup = build_setup(sc)
+    assert setup.planner_name == "ppp" and built == ["ppp"]  # the setup builds none
+    assert setup.planner_factory().name == "ppp" and built == ["ppp"]  # the checked one runs
+    assert setup.planner_factory().name == "ppp" and built == ["ppp", "ppp"]  # a new trial set
     with pytest.raises(HmapsearchError, match=r"planner\.lookahead must be an integer 1\.\.6"):
         load_scenario(write(tmp_path, "[planner]\nlookahead = 9\n"))
 

@@ -13,7 +13,7 @@ from numba import njit
 from hmapsearch.config.assemble import build_setup
 from hmapsearch.config.scenario import Scenario
 from hmapsearch.experiments.checks import check_planner
-from hmapsearch.planners import Planner, compiled_kind
+from hmapsearch.planners import Planner
 from hmapsearch.planners.base import PlannerKernel
 from hmapsearch.planners.compiled import no_state, register_kernel
 from hmapsearch.planners.kernels import steer
@@ -53,7 +53,7 @@ def _scenario() -> Scenario:
 
 def test_the_planner_runs_compiled_and_equals_the_python_loop(engines_agree):
     setup = build_setup(_scenario())
-    assert compiled_kind(setup.planner) is HomePlanner.compiled
+    assert setup.planner_kind is HomePlanner.compiled
     engines_agree(setup, 4, target_path=True)
     check_planner(HomePlanner())
     r = run_trial(setup, trial_seed(0, 0), record=True, engine="compiled")

@@ -106,7 +106,7 @@ def test_a_subclass_of_a_built_in_runs_its_own_plan():
 
     sc = Scenario().override({"planner.name": "test-my-ppp", "run.max_steps": 30})
     setup = build_setup(sc)
-    assert compiled_kind(setup.planner) is None
+    assert setup.planner_kind is None and compiled_kind(setup.planner_factory()) is None
     _MyPPP.calls = 0
     r = run_trial(setup, trial_seed(1, 0))
     assert _MyPPP.calls == r.steps - 1 > 0  # asked at every step but the last
@@ -129,7 +129,7 @@ def test_planner_params_reach_your_planner_and_are_checked_by_its_class():
 
     sc = scenario_from_dict({"planner": {"name": "test-tunable", "lookahead": 5,
                                          "params": {"turn": 1}}})
-    p = build_setup(sc).planner
+    p = build_setup(sc).planner_factory()
     assert (p.turn, p.lookahead) == (1, 5)
     with pytest.raises(HmapsearchError, match=r"planner\.params\.turn must be -1, 0 or 1, got 7"):
         scenario_from_dict({"planner": {"name": "test-tunable", "params": {"turn": 7}}})

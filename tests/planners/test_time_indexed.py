@@ -207,11 +207,11 @@ def test_bad_beam_and_time_indexed_parameters():
 
 def test_scenario_keys_reach_the_planners_and_leave_old_digests_alone():
     sc = scenario_from_dict({"planner": {"name": "beam", "lookahead": 7, "beam_width": 32}})
-    p = build_setup(sc).planner
+    p = build_setup(sc).planner_factory()
     assert (p.lookahead, p.beam_width, p.time_indexed) == (7, 32, True)
     sc = scenario_from_dict({"planner": {"name": "ppp", "time_indexed": True}})
-    assert build_setup(sc).planner.time_indexed is True
-    assert build_setup(Scenario()).planner.time_indexed is False
+    assert build_setup(sc).planner_factory().time_indexed is True
+    assert build_setup(Scenario()).planner_factory().time_indexed is False
     d = Scenario().to_dict()["planner"]
     assert "time_indexed" not in d and "beam_width" not in d  # unset: digests unchanged
     assert Scenario().digest() != sc.digest()
@@ -237,8 +237,8 @@ def test_the_engine_predicts_from_the_density_the_planner_sees(mode):
     sc = Scenario().override({"planner.name": "test-prediction-recorder", "run.max_steps": 15,
                               "density.hmap_mode": mode})
     setup = build_setup(sc)
-    run_trial(setup, trial_seed(2, 0))
-    rec = setup.planner
+    rec = setup.planner_factory()
+    run_trial(setup, trial_seed(2, 0), planner=rec)
     assert len(rec.seen) > 10
     for density, predicted in rec.seen:
         np.testing.assert_array_equal(predicted, rec.model.predict(rec.dp, density, 2))
@@ -271,7 +271,7 @@ def test_the_example_scenario_builds_every_variant_as_named():
     sc = load_scenario(Path(__file__).parents[2] / "scenarios" / "examples" / "time_indexed.toml")
     assert len(sc.variant_names()) == 21
     for name in sc.variant_names():
-        p = build_setup(sc.resolve(name)).planner
+        p = build_setup(sc.resolve(name)).planner_factory()
         kind = name.split("/")[0]
         assert p.name == kind.split("-")[0]
         timed = "-ti" in kind or (p.name == "beam" and "today" not in kind)

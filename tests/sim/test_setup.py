@@ -8,7 +8,6 @@ import pytest
 
 from hmapsearch.config.assemble import build_setup
 from hmapsearch.config.scenario import scenario_from_dict
-from hmapsearch.planners.base import compiled_kind
 
 # every float key a scenario may spell as an integer, the float spelling and the integer one
 FLOAT_KEYS = {
@@ -42,7 +41,7 @@ def test_integer_spellings_give_the_float_spellings_types(tmp_path, kind, model)
     for spelling in (0, 1):
         sc = _scenario(tmp_path, spelling, kind, density={"model": model})
         setup = build_setup(sc)
-        assert compiled_kind(setup.planner) is not None
+        assert setup.planner_kind is not None
         types.append([numba.typeof(setup.params_for(c)) for c in (False, True)])
         assert type(setup.speed) is float and type(setup.pd) is float
     assert types[0] == types[1]

@@ -58,7 +58,8 @@ class CommsSetup:
 
 def comms_setup(config: CommsConfig, planner, model) -> CommsSetup:
     """The setup's comms part, or a one-line refusal of what the decentralised engine cannot
-    run (the particle density, planners without a per-vehicle PPP form)."""
+    run (the particle density, planners without a per-vehicle PPP form); ``planner`` a
+    planner or its class."""
     if compiled_kind(planner) is not pc.LOOKAHEAD:
         raise HmapsearchError(f"comms: planner {planner.name!r} has no decentralised form; with "
                               "[comms] the converging vehicles plan by ppp (time-indexed or "
@@ -91,11 +92,12 @@ class CommsTrial(Trial):
         looks_log: ``step -> [(vehicle, cells, mobile)]``: every look made.
     """
 
-    def __init__(self, setup, seed=None, *, engine: str = "auto", trackers=()) -> None:
+    def __init__(self, setup, seed=None, *, engine: str = "auto", trackers=(),
+                 planner=None) -> None:
         if engine not in ("auto", "python"):
             raise HmapsearchError(f"comms: the decentralised engine runs in Python; engine "
                                   f"{engine!r} is refused with [comms]")
-        super().__init__(setup, seed, engine="python", trackers=trackers)
+        super().__init__(setup, seed, engine="python", trackers=trackers, planner=planner)
         cfg: CommsConfig = setup.comms.config
         P, m = self._P, setup.n_vehicles
         conv = np.asarray(setup.converging, dtype=bool)
@@ -118,7 +120,7 @@ class CommsTrial(Trial):
         self._blocked = np.zeros(shape, dtype=np.int64)
         self._seen = np.zeros(shape, dtype=np.int64)
         self._stamp = np.zeros(1, dtype=np.int64)
-        self._kp = setup.planner.kernel_params(setup)
+        self._kp = self.planner.kernel_params(setup)
         self._ahead = np.zeros((P.planner.npred, *shape))
         self._no_ahead = np.zeros((0, *shape))
 

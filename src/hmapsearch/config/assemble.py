@@ -8,6 +8,8 @@ terrain, density); the engine (:mod:`hmapsearch.sim`) knows no scenario.
 
 from __future__ import annotations
 
+from functools import partial
+
 import numpy as np
 
 from hmapsearch import target as tgt
@@ -24,7 +26,7 @@ from hmapsearch.grid import Grid
 from hmapsearch.hmap import HospitabilityMap
 from hmapsearch.planners.base import Planner
 from hmapsearch.searchmap import static_prior, target_map
-from hmapsearch.sim.setup import TrialSetup
+from hmapsearch.sim.setup import PlannerFactory, TrialSetup, given_planner
 from hmapsearch.vehicle import VehicleStart, corner_starts
 
 
@@ -141,10 +143,21 @@ def _model_of(d, dirs, junction, jrad, roads) -> DensityModel:
     return registered_models()[d.model]()  # one of your own (sections checked the name)
 
 
+def _planner_factory(sc: Scenario, planner: Planner | None) -> PlannerFactory:
+    """``planner`` itself for every trial set, or the scenario's planner configuration built
+    afresh for each (its class found now, a module imported as
+    :meth:`~hmapsearch.config.sections.PlannerConfig.make` does; no planner built)."""
+    if planner is not None:
+        return given_planner(planner)
+    cls = sc.planner.planner_class(sc.base_dir)
+    return PlannerFactory(partial(sc.planner.make, sc.base_dir), cls, cls.name)
+
+
 def build_setup(scenario: Scenario, planner: Planner | None = None, *,
                 max_substeps: int | None = None) -> TrialSetup:
     """Derive a :class:`TrialSetup` from a scenario with its variant resolved (``max_substeps``
-    as for :func:`hmapsearch.density.plan_step`).
+    as for :func:`hmapsearch.density.plan_step`); ``planner``: the planner every trial set
+    runs (default: one built from the scenario's for each). Builds no planner.
 
     Raises:
         HmapsearchError: a value that only the assembled model can check (a start off the map,
@@ -162,15 +175,14 @@ def build_setup(scenario: Scenario, planner: Planner | None = None, *,
         guards.check_last_known(h.values, lk_cell, lk, "density.last_known")
     starts, conv = _vehicles(sc, grid, lk_cell)
     half, roads, angles, jrad = _target_start(sc, h, lk)
-    if planner is None:
-        planner = sc.planner.make(sc.base_dir)
+    factory = _planner_factory(sc, planner)
     clock = sc.run.clock
     v, t = sc.vehicles, sc.target
     dirs = tgt.direction_table(tgt.directions(angles))
     junction = (lk[0] / grid.dx, lk[1] / grid.dy)
     model = _density_model(sc, dirs, junction, jrad, roads)
     return TrialSetup(
-        scenario=sc, hmap_obj=h, hmap=np.ascontiguousarray(h.values),
+        scenario=sc, hmap_obj=h,
         p0=gaussian_initial(grid, lk, d.sigma0 * grid.dx, h),
         model=model,
         nsub=step.nsub, cx=step.cx, cy=step.cy, absorbing=d.boundary == "absorb",
@@ -184,6 +196,6 @@ def build_setup(scenario: Scenario, planner: Planner | None = None, *,
         stop_on_detection=sc.run.stop_on_detection, arrival_radius=sc.run.arrival_radius,
         max_steps=sc.run.max_steps,
         cap=_cap(sc, grid, starts, conv, lk_cell),
-        planner=planner, snapshots=sc.run.snapshots,
-        comms=comms_setup(sc.comms, planner, model) if sc.comms.enabled else None,
+        planner_factory=factory, snapshots=sc.run.snapshots,
+        comms=comms_setup(sc.comms, factory.cls, model) if sc.comms.enabled else None,
     )

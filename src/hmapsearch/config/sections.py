@@ -377,28 +377,26 @@ class PlannerConfig:
         ``load`` any (``module`` imported first, as :meth:`make` does). The next :meth:`make`
         of an equal configuration hands out this planner: checking first does not build a
         second one."""
-        if load and self.module is not None and not is_builtin(self.name):
-            import_planners(self.module, base_dir)
-        cls = planner_class(self.name)
-        if cls is None and load:
-            get_planner(self.name)  # the error that lists the known names
+        cls = self.planner_class(base_dir) if load else planner_class(self.name)
         key = self._key(base_dir)
         if cls is not None and key not in _CHECKED:
             _CHECKED[key] = self._instantiate(cls)
             while len(_CHECKED) > _CHECKED_MAX:
                 del _CHECKED[next(iter(_CHECKED))]
 
-    def make(self, base_dir: str = "."):
-        """The planner: the registered class by ``name``, ``module`` imported first unless
-        ``name`` is a built-in planner (importing runs code: it needs the user's consent, see
-        :func:`hmapsearch.planners.registry.allow_code`). A new one, or the one :meth:`check`
-        built for an equal configuration."""
+    def planner_class(self, base_dir: str = ".") -> type:
+        """The registered class by ``name``, ``module`` imported first unless built-in (it
+        runs code: :func:`hmapsearch.planners.registry.allow_code`); builds no planner."""
         if self.module is not None and not is_builtin(self.name):
             import_planners(self.module, base_dir)
         cls = planner_class(self.name)
         if cls is None:
             get_planner(self.name)  # the error that lists the known names
-        held = _CHECKED.pop(self._key(base_dir), None)
+        return cls
+
+    def make(self, base_dir: str = "."):
+        """A new planner of :meth:`planner_class`, or the one :meth:`check` built."""
+        cls, held = self.planner_class(base_dir), _CHECKED.pop(self._key(base_dir), None)
         return held if type(held) is cls else self._instantiate(cls)
 
     def _key(self, base_dir: str) -> str:

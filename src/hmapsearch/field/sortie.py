@@ -128,7 +128,7 @@ def fly(setup, fleet, starts, cell_m: float, step_s: float, steps: int, pd: floa
 
     trial = Trial(setup, 0, engine="python")
     P, S, _, rng = trial.compiled_parts
-    planner = setup.planner
+    planner = trial.planner
     shape = setup.hmap.shape
     limits = [None] * len(fleet) if limits is None else list(limits)
     crafts = [_Aircraft(a, s, cell_m, lim) for a, s, lim in zip(fleet, starts, limits,

@@ -145,18 +145,19 @@ def _tie_draws(seed: int, i: int, steps: Sequence[int]) -> np.ndarray:
 
 
 def trial_densities(setup: TrialSetup, seed, steps: Sequence[int], *, looks: bool = True,
-                    dp=None) -> tuple[np.ndarray, np.ndarray, list[np.ndarray]]:
+                    dp=None, planner=None) -> tuple[np.ndarray, np.ndarray, list[np.ndarray]]:
     """Trial ``seed``'s densities at ``steps`` (checked, sorted): ``(alone, cells, looks)``,
     ``alone`` the model advanced alone ``(len(steps), ny, nx)``, ``cells`` the true cells,
     and ``looks`` the trial's own density at each step it is still running at (the first
     ``len(looks)`` steps; none, and no trial run, when ``looks`` is False). ``dp``: the
-    model's parameters (``setup.density_params()``, built here when not given)."""
+    model's parameters (``setup.density_params()``, built here when not given); ``planner``
+    the trial set's (:class:`~hmapsearch.sim.Trial`)."""
     cells = target_cells(setup, seed, steps)
     dp = setup.density_params() if dp is None else dp
     ahead = setup.model.predict(dp, setup.p0, steps[-1], generators(seed)[1])
     alone = ahead[np.asarray(steps) - 1]
     own: list[np.ndarray] = []
-    t = Trial(setup, seed) if looks else None
+    t = Trial(setup, seed, planner=planner) if looks else None
     for k in steps if looks else ():
         if t.run_until(k) or t.result().found:
             break
@@ -182,6 +183,7 @@ def forecast(setup: TrialSetup, *, seed: int, trials: int, steps: Sequence[int],
     dp = setup.density_params()
     n_h = int((setup.hmap > 0).sum())
     n = len(steps)
+    planner = setup.planner_factory() if looks else None  # one for all the trials
     got = {kind: np.full((3, trials, n), np.nan) for kind in
            ("alone", "alone_uniform", "looks", "looks_uniform")}
 
@@ -193,7 +195,8 @@ def forecast(setup: TrialSetup, *, seed: int, trials: int, steps: Sequence[int],
 
     for i in range(trials):
         seed_i = trial_seed(seed, i)
-        alone, cells, own = trial_densities(setup, seed_i, steps, looks=looks, dp=dp)
+        alone, cells, own = trial_densities(setup, seed_i, steps, looks=looks, dp=dp,
+                                            planner=planner)
         index = cells[:, 0] * nx + cells[:, 1]
         u = _tie_draws(seed, i, steps)
         put("alone", i, alone.reshape(n, -1), index, u[:, 0])

@@ -122,11 +122,12 @@ class Planner:
         return f"{type(self).__name__}()"
 
 
-def compiled_kind(planner: Planner) -> PlannerKernel | None:
-    """The compiled form of ``planner``: declared by its own class, else ``None`` (the Python
-    loop). A subclass of a built-in that does not declare ``compiled`` again inherits nothing,
-    so its own :meth:`Planner.plan` runs."""
-    return type(planner).__dict__.get("compiled")
+def compiled_kind(planner: Planner | type[Planner]) -> PlannerKernel | None:
+    """The compiled form of ``planner`` (a planner or its class): declared by its own class,
+    else ``None`` (the Python loop). A subclass of a built-in that does not declare
+    ``compiled`` again inherits nothing, so its own :meth:`Planner.plan` runs."""
+    cls = planner if isinstance(planner, type) else type(planner)
+    return cls.__dict__.get("compiled")
 
 
 def registered_planners() -> MappingProxyType[str, type[Planner]]:

@@ -15,7 +15,7 @@ import numpy as np
 
 from hmapsearch.common import guards
 from hmapsearch.errors import HmapsearchError, ZeroMassError
-from hmapsearch.planners.base import SimState, compiled_kind
+from hmapsearch.planners.base import Planner, SimState
 from hmapsearch.sim import steps as st
 from hmapsearch.sim.result import TrialResult
 from hmapsearch.sim.seeds import generators
@@ -41,10 +41,10 @@ def _engine_compiled(setup: TrialSetup, engine: str) -> bool:
             raise HmapsearchError("engine 'compiled' with [comms]: the decentralised engine "
                                   "runs in Python (engine 'auto' or 'python')")
         return False
-    kernel = compiled_kind(setup.planner)
+    kernel = setup.planner_kind
     if engine == "compiled" and kernel is None:
-        raise HmapsearchError(f"planner {setup.planner.name!r} has no compiled form (its class "
-                              f"{type(setup.planner).__name__} declares none)")
+        raise HmapsearchError(f"planner {setup.planner_name!r} has no compiled form (its class "
+                              f"{setup.planner_factory.cls.__name__} declares none)")
     return engine != "python" and kernel is not None
 
 
@@ -61,10 +61,16 @@ class Trial:
             :attr:`compiled_parts` (:mod:`hmapsearch.env.search_v0`); the scenario's planner
             is neither reset nor asked, and :meth:`run_until` refuses.
         trackers: Observers called live at every step (:class:`Tracker`).
+        planner: The planner of the trial set this trial is one of (built by
+            ``setup.planner_factory``); when not given and the planner runs in Python, the
+            trial builds one.
+
+    Attributes:
+        planner: The planner asked each step (``None`` when it runs compiled or manually).
     """
 
     def __init__(self, setup: TrialSetup, seed=None, *, engine: str = "auto",
-                 trackers: Sequence[Tracker] = ()) -> None:
+                 trackers: Sequence[Tracker] = (), planner: Planner | None = None) -> None:
         self.setup = setup
         self.manual = engine == "manual"
         if self.manual and setup.comms is not None:
@@ -73,13 +79,17 @@ class Trial:
         self.compiled = not self.manual and _engine_compiled(setup, engine)
         self.trackers = tuple(trackers)
         self._trng, self._rng = generators(seed)
-        self._P = setup.params_for(self.compiled)
+        self.planner = None
+        if not self.compiled and not self.manual:
+            self.planner = planner if planner is not None else setup.planner_factory()
+        self._P = setup.params_for(self.compiled, planner if self.planner is None
+                                   else self.planner)
         self._S = st.new_state(self._P, self._trng, self._rng)
         self._conv_ids = tuple(int(v) for v in np.flatnonzero(setup.converging))
         self._reported = False
         self._stopped = False
-        if not self.compiled and not self.manual:
-            guards.planner_method(setup.planner, "reset", setup, self._rng)
+        if self.planner is not None:
+            guards.planner_method(self.planner, "reset", setup, self._rng)
         for t in self.trackers:
             t.start(setup)
 
@@ -199,14 +209,14 @@ class Trial:
             return
         st.plan_drive(P, S)
         st.predict_ahead(P, S, self._rng)
-        self._check_moves(guards.call_planner(self.setup.planner, self.sim_state()))
+        self._check_moves(guards.call_planner(self.planner, self.sim_state()))
         st.move_target(P, S, self._trng)
 
     def _check_moves(self, moves) -> None:
         """Write a Python planner's turns into the state, or refuse them in one line."""
         S = self._S
         ny, nx = self.setup.hmap.shape
-        for v, t in guards.planner_turns(self.setup.planner.name, moves, self._conv_ids, S.pos,
+        for v, t in guards.planner_turns(self.setup.planner_name, moves, self._conv_ids, S.pos,
                                          S.head, ny, nx).items():
             S.turns[v] = t
 
@@ -228,7 +238,7 @@ def _result(setup: TrialSetup, res: np.ndarray, *, stopped: bool = False) -> Tri
     if res[6] == st.NO_MASS:
         raise ZeroMassError("the density lost all its mass on hospitable cells during the trial")
     if res[6] == st.BAD_MOVE:
-        raise HmapsearchError(f"planner {setup.planner.name!r} returned a move off the map")
+        raise HmapsearchError(f"planner {setup.planner_name!r} returned a move off the map")
     found = bool(res[0])
     k_det = int(res[1]) if found else None
     k_arr = int(res[2]) if res[2] >= 0 else None
@@ -249,7 +259,7 @@ def _result(setup: TrialSetup, res: np.ndarray, *, stopped: bool = False) -> Tri
 
 def run_trial(setup: TrialSetup, seed: np.random.SeedSequence | np.random.Generator | int |
               None = None, *, record: bool = False, engine: str = "auto",
-              trackers: Sequence[Tracker] = ()) -> TrialResult:
+              trackers: Sequence[Tracker] = (), planner: Planner | None = None) -> TrialResult:
     """Run one trial.
 
     Args:
@@ -262,18 +272,19 @@ def run_trial(setup: TrialSetup, seed: np.random.SeedSequence | np.random.Genera
             the trial records too).
         engine: ``compiled`` (built-in planners only), ``python``, or ``auto``.
         trackers: :class:`Tracker` objects called live at every step.
+        planner: The trial set's planner (:class:`Trial`).
     """
     if not (record or trackers):
         if _engine_compiled(setup, engine):  # the whole trial in one compiled call
             return _result(setup, st.run_whole(setup.params_for(True), *generators(seed)))
-        return _trial_class(setup)(setup, seed, engine=engine).run()
+        return _trial_class(setup)(setup, seed, engine=engine, planner=planner).run()
     snaps = [s for s in setup.snapshots if s <= setup.cap]  # later ones never come
     ny, nx = setup.hmap.shape
     guards.check_recording(ny, nx, setup.n_vehicles, setup.cap, len(set(snaps)))
     paths, dens = PathTracker(), DensityTracker(snaps)
     trial: list[Trial] = []  # the weights are read from the trial, made below
     weights = WeightTracker(lambda: trial[0].weights if trial else None)
-    trial.append(_trial_class(setup)(setup, seed, engine=engine,
+    trial.append(_trial_class(setup)(setup, seed, engine=engine, planner=planner,
                                      trackers=(paths, dens, weights, *trackers)))
     out = trial[0].run()
     return TrialResult(**out.record(), stopped=out.stopped, resamples=out.resamples,
@@ -285,10 +296,12 @@ def run_trial(setup: TrialSetup, seed: np.random.SeedSequence | np.random.Genera
 def run_trials(setup: TrialSetup, seeds: list[np.random.SeedSequence]) -> list[TrialResult]:
     """Run several trials (no recording); with a compiled planner in one compiled call.
 
-    The results equal ``[run_trial(setup, s) for s in seeds]``.
+    The results equal ``[run_trial(setup, s) for s in seeds]``; the planner is built once
+    for them all.
     """
     if not _engine_compiled(setup, "auto"):
-        return [run_trial(setup, s) for s in seeds]
+        planner = setup.planner_factory()
+        return [run_trial(setup, s, planner=planner) for s in seeds]
     if not seeds:
         return []
     pairs = [generators(s) for s in seeds]

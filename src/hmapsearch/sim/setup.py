@@ -1,10 +1,12 @@
 """What one trial needs, derived once from a scenario
-(:func:`hmapsearch.config.assemble.build_setup`),
-and the named parameter bundles the compiled loop takes (built once per setup)."""
+(:func:`hmapsearch.config.assemble.build_setup`): a read-only view of the map, the density
+model, a factory of the planner (the stateful planner is built by whoever runs a trial set,
+once per set) and the named parameter bundles the compiled loop takes (built once per setup)."""
 
 from __future__ import annotations
 
 from collections import namedtuple
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from functools import cached_property
 from typing import Any
@@ -56,16 +58,44 @@ _FLOATS = ("cx", "cy", "eps", "pd", "pfa", "start_half", "jrad", "speed")
 _INTS = ("nsub", "footprint", "drive_lookahead", "motion", "k0", "arrival_radius", "max_steps",
          "cap")
 _BOOLS = ("absorbing", "drive_detects", "roads", "stop_on_detection", "target_present")
-_ARRAYS = ("hmap", "p0", "prior", "static_mt")
+_ARRAYS = ("p0", "prior", "static_mt")
+
+
+@dataclass(frozen=True)
+class PlannerFactory:
+    """How a trial set gets its planner: ``make()`` builds one (each call may build a new
+    one); ``cls`` is its class, which says its name and compiled form without building it.
+
+    The planner is stateful (:meth:`~hmapsearch.planners.Planner.reset` each trial), so no
+    setup holds one: the runner of a trial set calls the factory once and hands the planner
+    to each :class:`~hmapsearch.sim.Trial`."""
+
+    make: Callable[[], Planner]
+    cls: type[Planner]
+    name: str
+
+    def __call__(self) -> Planner:
+        return self.make()
+
+
+def _same(planner: Planner) -> Planner:
+    return planner
+
+
+def given_planner(planner: Planner) -> PlannerFactory:
+    """A factory handing out ``planner`` itself (a planner object given to the setup)."""
+    from functools import partial
+
+    return PlannerFactory(partial(_same, planner), type(planner), planner.name)
 
 
 @dataclass(frozen=True, kw_only=True)
 class TrialSetup:
-    """Everything one trial needs, derived once from a (resolved) scenario."""
+    """Everything one trial needs, derived once from a (resolved) scenario; read only. The map
+    is ``hmap_obj`` (:attr:`hmap` its values), the planner a :class:`PlannerFactory`."""
 
     scenario: Any
     hmap_obj: HospitabilityMap
-    hmap: np.ndarray
     p0: np.ndarray
     model: DensityModel
     nsub: int
@@ -98,7 +128,7 @@ class TrialSetup:
     arrival_radius: int
     max_steps: int
     cap: int
-    planner: Planner
+    planner_factory: PlannerFactory
     snapshots: tuple[int, ...] = field(default=())
     target_present: bool = True
     #: ``[comms]``: a belief per vehicle over a channel (:class:`hmapsearch.comms.CommsSetup`:
@@ -125,8 +155,25 @@ class TrialSetup:
         object.__setattr__(self, "last_known_cell", tuple(int(v) for v in self.last_known_cell))
 
     @property
+    def hmap(self) -> np.ndarray:
+        """The map's values ``H`` (the one copy, the map's own)."""
+        return self.hmap_obj.values
+
+    @property
     def grid(self) -> Grid:
         return self.hmap_obj.grid
+
+    @property
+    def planner_name(self) -> str:
+        return self.planner_factory.name
+
+    @property
+    def planner_kind(self):
+        """The planner's compiled form (:func:`~hmapsearch.planners.compiled_kind` of its
+        class), without building one."""
+        from hmapsearch.planners.base import compiled_kind
+
+        return compiled_kind(self.planner_factory.cls)
 
     @property
     def n_vehicles(self) -> int:
@@ -155,13 +202,16 @@ class TrialSetup:
     def _bundles(self) -> dict[bool, TrialParams]:
         return {}
 
-    def params_for(self, compiled: bool) -> TrialParams:
+    def params_for(self, compiled: bool, planner: Planner | None = None) -> TrialParams:
         """:func:`trial_params` of this setup, built once each with the converging planner
-        ``compiled`` or planned in Python (the bundles are only read by the compiled loop)."""
+        ``compiled`` or planned in Python (the bundles are only read by the compiled loop),
+        from ``planner`` (one of :attr:`planner_factory`'s) or, when not given, one the
+        factory builds for them."""
         cache = self._bundles
         key = bool(compiled)
         if key not in cache:
-            cache[key] = trial_params(self, key)
+            cache[key] = trial_params(self, key, planner if planner is not None
+                                      else self.planner_factory())
         return cache[key]
 
     def density_params(self) -> tuple:
@@ -183,7 +233,7 @@ def _prediction_steps(planner: Planner) -> int:
     return int(n)
 
 
-def _kernel_params(setup: TrialSetup, compiled: bool) -> tuple:
+def _kernel_params(setup: TrialSetup, compiled: bool, planner: Planner) -> tuple:
     """The converging planner's compiled parameters, registered with its kernel
     (:data:`~hmapsearch.planners.compiled.PythonPlanned` when it is planned in Python)."""
     from hmapsearch.planners import compiled as pc
@@ -191,14 +241,14 @@ def _kernel_params(setup: TrialSetup, compiled: bool) -> tuple:
 
     if not compiled:
         return pc.PythonPlanned()
-    kp = planner_method(setup.planner, "kernel_params", setup)
-    pc.register_kernel(type(kp), compiled_kind(setup.planner))
+    kp = planner_method(planner, "kernel_params", setup)
+    pc.register_kernel(type(kp), compiled_kind(planner))
     return kp
 
 
-def trial_params(setup: TrialSetup, compiled: bool) -> TrialParams:
-    """The bundles of ``setup`` for the compiled loop, the converging planner run compiled or
-    (``compiled`` False) planned in Python."""
+def trial_params(setup: TrialSetup, compiled: bool, planner: Planner) -> TrialParams:
+    """The bundles of ``setup`` for the compiled loop, the converging ``planner`` (one of the
+    setup's) run compiled or (``compiled`` False) planned in Python."""
     conv = np.ascontiguousarray(setup.converging, dtype=np.bool_)
     lk_r, lk_c = setup.last_known_cell
     pos, head = setup.start_cells()
@@ -210,11 +260,11 @@ def trial_params(setup: TrialSetup, compiled: bool) -> TrialParams:
                             setup.roads, setup.speed, setup.target_present, setup.motion),
         clock=ClockParams(lk_r, lk_c, setup.arrival_radius, CLOCKS.index(setup.clock), setup.k0,
                           setup.stop_on_detection, setup.max_steps, setup.cap),
-        planner=PlannerParams(_kernel_params(setup, compiled), setup.drive_lookahead,
-                              float(getattr(setup.planner, "flat_tol", 1e-9)),
+        planner=PlannerParams(_kernel_params(setup, compiled, planner), setup.drive_lookahead,
+                              float(getattr(planner, "flat_tol", 1e-9)),
                               np.flatnonzero(conv).astype(np.int64),
                               np.flatnonzero(~conv).astype(np.int64),
-                              _prediction_steps(setup.planner)),
+                              _prediction_steps(planner)),
         start=StartParams(pos, head, setup.prior, setup.static_mt, setup.initial_search_map(),
                           setup.p0),
     )

@@ -4,7 +4,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: demo demo-geo demo-field field-figures keys test fuzz bench lint results results-check docs clean
+.PHONY: demo demo-geo demo-field field-figures keys test fuzz bench lint results results-check docs tutorials clean
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -33,8 +33,11 @@ field-figures: $(STAMP)
 keys: $(STAMP)
 	$(BIN)/python -m hmapsearch.cli.keyref docs/keys.md
 
+# two test processes (pytest-xdist), a test file each at a time: the kernels of a cold cache
+# compile on both cores; TEST_WORKERS=0 runs the suite in this one process
+TEST_WORKERS ?= 2
 test: $(STAMP)
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q -n $(TEST_WORKERS) --dist loadfile
 
 # the fuzz suite (tests/fuzz) for FUZZ_MINUTES minutes, random seeds, many examples
 FUZZ_MINUTES ?= 30
@@ -44,7 +47,8 @@ fuzz: $(STAMP)
 bench: $(STAMP)
 	$(BIN)/python benchmarks/run.py
 
-# the committed results: per-trial records, summaries, Markdown tables and the chart
+# the committed results: per-trial records, summaries, Markdown tables and the chart; the tables
+# are pasted into docs/results.md, the README gets the short headline table
 TRIALS ?= 1000
 # the comms studies run in the Python engine, a belief per vehicle: fewer trials (see README)
 COMMS_TRIALS ?= 100
@@ -55,14 +59,10 @@ results: $(STAMP)
 	$(BIN)/hmapsearch reproduce particles --trials $(TRIALS) --out results/particles --store-dir results/stores
 	$(BIN)/hmapsearch reproduce comms --trials $(COMMS_TRIALS) --out results/comms --store-dir results/stores
 	$(BIN)/hmapsearch reproduce mixture --trials $(MIXTURE_TRIALS) --out results/mixture --store-dir results/stores
-	$(BIN)/hmapsearch results readme README.md results
-	$(BIN)/hmapsearch results readme README.md results/particles
-	$(BIN)/hmapsearch results readme README.md results/comms
-	$(BIN)/hmapsearch results readme README.md results/mixture
-	$(BIN)/hmapsearch results readme docs/results.md results
-	$(BIN)/hmapsearch results readme docs/results.md results/particles
 	$(BIN)/hmapsearch reproduce forecast --trials $(TRIALS) --seed 5119 --out results/forecast
-	$(BIN)/hmapsearch results readme README.md results/forecast
+	for f in results results/particles results/forecast results/mixture results/comms; do \
+	  $(BIN)/hmapsearch results readme docs/results.md $$f || exit 1; done
+	$(BIN)/hmapsearch results readme README.md results --headline
 	$(MAKE) field-figures
 
 results-check: $(STAMP)
@@ -74,6 +74,17 @@ results-check: $(STAMP)
 # the documentation site (docs/ -> site/), warnings are errors; the tutorials run as it builds
 docs: $(VENV)/.installed-docs
 	NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs build --strict
+
+# the RL tutorial: trains a policy for a few minutes (RL_TRAIN_SECONDS, 300) and writes its page,
+# docs/tutorials/rl-policy.md. PyTorch from the default index may bring GPU libraries; CPU wheels
+# are enough: make tutorials TORCH="torch --index-url <PyTorch's CPU wheel index>"
+TORCH ?= torch
+$(VENV)/.installed-tutorials-torch:
+	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --disable-pip-version-check $(TORCH)
+	touch $@
+tutorials: $(VENV)/.installed-tutorials-torch $(VENV)/.installed-tutorials
+	$(BIN)/python docs/hooks.py docs/tutorials/rl/rl_policy.py docs/tutorials/rl-policy.md
 
 lint: $(STAMP)
 	$(BIN)/ruff check src tests benchmarks scenarios

@@ -1,5 +1,6 @@
 """The sortie from take-off to landing: legs, budget, 3-D separation (worked by hand)."""
 
+import dataclasses
 import math
 
 import numpy as np
@@ -8,22 +9,28 @@ import pytest
 from hmapsearch.errors import HmapsearchError
 from hmapsearch.field.budget import (
     GLIDE,
+    Flown,
     Geometry,
-    closest,
-    conflicts,
     search_start,
     separated_sorties,
     sortie,
+    to_point,
+)
+from hmapsearch.field.separation import (
+    closest,
+    conflicts,
+    least_separation,
 )
 
 
 def _geometry(vehicle="multirotor", finish="rtl", launch=((0.0, 0.0),), alts=(50.0,),
-              first=None, heading=((0.0, 1.0),)):
+              first=None, heading=((0.0, 1.0),), **pads):
     launch = np.array(launch, dtype=float)
     return Geometry(launch=launch, first=launch if first is None else np.array(first, float),
                     heading=np.array(heading, float), speeds=(10.0,) * len(launch),
                     vehicles=(vehicle,) * len(launch), finish=finish, altitudes=tuple(alts),
-                    reserve_s=120.0, endurances=(600.0,) * len(launch))
+                    reserves=(120.0,) * len(launch), endurances=(600.0,) * len(launch),
+                    **pads)
 
 
 def test_a_multirotor_sortie_by_hand():
@@ -131,3 +138,81 @@ def test_a_conflict_is_resolved_by_another_layer_order():
     # 20 m apart at t = 36 s, a little less just before (UAV 1 at 10 m/s across, UAV 2 at
     # 1 m/s down): the distance of a line from a point, 20 * 10 / sqrt(101)
     assert closest(team[0].track, team[1].track)[0] == pytest.approx(200.0 / math.sqrt(101.0))
+
+
+def test_uavs_from_one_launch_point_take_off_and_land_in_turn():
+    # two multirotors from (0, 0), 30 s apart; layers 50 and 60 m; first cell over the pad
+    g = _geometry(alts=(50.0, 60.0), launch=((0.0, 0.0), (0.0, 0.0)),
+                  heading=((0.0, 1.0), (0.0, 1.0)), pad=(0, 0), delays=(0.0, 30.0),
+                  interval=30.0)
+    t0 = search_start(g)
+    assert t0 == 54.0  # UAV 2 off at 30 s, 60 m up at 2.5 m/s: 24 s
+    xys = [np.array([[0.0, 0.0], [400.0, 0.0]])] * 2
+    secs = [np.array([0.0, 40.0])] * 2
+    team = separated_sorties(g, xys, secs, t0, 10.0, str)
+    # UAV 1 in the lower layer would hover over the pad at 50 m while UAV 2 climbs through
+    # it: the first to take off flies the upper layer
+    assert [s.layer for s in team] == [1, 0]
+    a, b = team
+    assert b.takeoff_at_s == 30.0 and b.track[0].tolist() == [30.0, 0.0, 0.0, 0.0]
+    assert b.takeoff_s == 24.0 and b.hold_s == pytest.approx(4.0)  # 50 m in 20 s, then waits
+    assert a.takeoff_s == 54.0 and a.hold_s == pytest.approx(30.0)
+    # both home at 54 + 40 + 40 = 134 s; UAV 2 down from 50 m at 184 s; UAV 1 would be down
+    # from 60 m at 194 s, less than 30 s later: it holds 20 s over the pad, down at 214 s
+    assert b.land_hold_s == 0.0 and b.track[-1, 0] == pytest.approx(184.0)
+    assert a.land_hold_s == pytest.approx(20.0) and a.track[-1, 0] == pytest.approx(214.0)
+    assert a.return_s == pytest.approx(40.0 + 20.0 + 60.0)
+    assert a.total_s == pytest.approx(54.0 + 40.0 + 120.0 + 120.0)
+    assert a.as_dict()["land_hold_s"] == 20.0 and b.as_dict()["takeoff_at_s"] == 30.0
+    # in the air they keep 10 m: UAV 2 climbs to 50 m under UAV 1 hovering at 60 m
+    assert least_separation(team) == pytest.approx(10.0)
+    assert "off at +30 s from a shared launch point" in b.line()
+    # taking off together from the one point: refused in one line
+    g0 = _geometry(alts=(50.0, 60.0), launch=((0.0, 0.0), (0.0, 0.0)),
+                   heading=((0.0, 1.0), (0.0, 1.0)), pad=(0, 0), delays=(0.0, 0.0),
+                   interval=0.0)
+    with pytest.raises(HmapsearchError, match=r"come within 0.0 m .* 0.0 min after"):
+        separated_sorties(g0, xys, secs, search_start(g0), 10.0, lambda x, y: "here")
+
+
+
+def test_a_fixed_wing_budget_flies_its_curves_worked_by_hand():
+    # 20 m cells, turn radius 20 m, 10 m/s; launch at the first cell's centre (10, 10), the
+    # sighting east: the climb-out (60 m at 3 m/s: 20 s) ends 200 m east, at (210, 10)
+    g = Geometry(launch=np.array([[10.0, 10.0]]), first=np.array([[10.0, 10.0]]),
+                 heading=np.array([[1.0, 0.0]]), speeds=(10.0,), vehicles=("fixedwing",),
+                 finish="rtl", altitudes=(60.0,), reserves=(120.0,), endurances=(600.0,),
+                 radii=(20.0,))
+    straight_g = dataclasses.replace(g, radii=())
+    # the search leg: one move from cell (0, 0) flying east to cell (1, 1) flying north, a
+    # quarter circle of radius 20 m about (10, 30): 10 pi m (the straight line: 20 sqrt 2)
+    xy = np.array([[10.0, 10.0], [30.0, 30.0]])
+    secs = np.array([0.0, math.pi])
+    leg = Flown(psi0=0.0, psi_end=math.pi / 2, metres=10 * math.pi)
+    curved = sortie(g, 0, 0, xy, secs, 60.0, flown=leg)
+    straight = sortie(straight_g, 0, 0, xy, secs, 60.0)
+    # take-off: back from (210, 10) to (10, 10), flying east again: a half turn (20 pi), 200 m
+    # west, a half turn: 200 + 40 pi m instead of 200 m
+    assert curved.takeoff_m == pytest.approx(math.hypot(200, 60) + 200 + 40 * math.pi)
+    assert straight.takeoff_m == pytest.approx(math.hypot(200, 60) + 200)
+    assert search_start(straight_g) == 40.0  # 20 s up, 200 m at 10 m/s
+    assert search_start(g) >= math.ceil(20 + (200 + 40 * math.pi) / 10)  # 53 s at least
+    assert curved.search_m == pytest.approx(10 * math.pi)
+    assert straight.search_m == pytest.approx(20 * math.sqrt(2))
+    # home: from (30, 30) flying north, (10, 10) lies on the left turn's circle about (10, 30):
+    # three quarters of it, 30 pi m; then the loiter down from 60 m at 2 m/s (30 s, 300 m)
+    assert curved.return_m == pytest.approx(30 * math.pi + 300.0)
+    assert curved.return_s == pytest.approx(3 * math.pi + 30.0)
+    assert straight.return_s == pytest.approx(2 * math.sqrt(2) + 30.0)
+    # the sharp turns make the budget longer than the straight lines'
+    assert curved.total_s - straight.total_s == pytest.approx(3 * math.pi - 2 * math.sqrt(2))
+    km = lambda s: s.takeoff_m + s.search_m + s.return_m  # noqa: E731
+    assert km(curved) - km(straight) == pytest.approx(
+        40 * math.pi + 10 * math.pi - 20 * math.sqrt(2) + 30 * math.pi - 20 * math.sqrt(2))
+
+
+def test_the_way_home_to_a_point_on_any_heading():
+    # straight ahead: the distance; behind, on the left circle: three quarters of it
+    assert to_point((0.0, 0.0, 0.0), np.array([100.0, 0.0]), 20.0) == pytest.approx(100.0)
+    assert to_point((30.0, 30.0, math.pi / 2), np.array([10.0, 10.0]), 20.0) == pytest.approx(
+        30 * math.pi)

@@ -16,7 +16,7 @@ from pathlib import Path
 from hmapsearch.common.outputs import atomic_path
 from hmapsearch.errors import HmapsearchError
 
-GROUPS = ("paper", "examples", "particles", "comms", "mixture")
+GROUPS = ("paper", "examples", "particles", "comms", "mixture", "scale")
 
 
 def _group_dir(group: str) -> Path:

@@ -115,6 +115,23 @@ class ThreeRoads(_Synthetic, name="three_roads"):
         return three_roads(m.n, m.width, angles=tuple(m.angles), c=m.c)
 
 
+class RoadNetworkKind(_Synthetic, name="road_network"):
+    """A road network that grows with the map: Fig. 1b's roads at ``map.angles`` repeated every
+    56 cells (:func:`hmapsearch.hmap.road_network`); 56 cells or fewer: Fig. 1b itself."""
+
+    keys = (*_Synthetic.keys, "map.angles")
+
+    def check(self, m: Any) -> None:
+        if not m.angles:
+            raise HmapsearchError("map.angles must hold at least one angle when map.kind = "
+                                  "'road_network', got []")
+
+    def build(self, m: Any, base_dir: str) -> HospitabilityMap:
+        from hmapsearch.hmap import road_network
+
+        return road_network(m.n, m.width, angles=tuple(m.angles), c=m.c)
+
+
 class Array(MapKind, name="array"):
     """A ``.npy`` array of ``H`` (``map.file``, relative to the scenario)."""
 
@@ -240,14 +257,15 @@ def kind_only() -> dict[str, tuple[str, ...]]:
     return {k: tuple(v) for k, v in out.items()}
 
 
-def check_map_memory(m: Any, base_dir: str, vehicles: int) -> None:
-    """Refuse a map that one trial could not hold in memory, before it is built."""
+def check_map_memory(m: Any, base_dir: str, vehicles: int, beliefs: int = 0) -> None:
+    """Refuse a map that one trial could not hold in memory, before it is built (``beliefs``:
+    bytes per cell of the vehicles' own beliefs, with ``[comms]``)."""
     from hmapsearch.common.guards import check_memory, trial_bytes
 
     shape = map_kind(m.kind).shape(m, base_dir)
     if shape is None:
         return
     ny, nx = shape
-    check_memory(trial_bytes(ny, nx, vehicles),
+    check_memory(trial_bytes(ny, nx, vehicles) + ny * nx * beliefs,
                  f"{map_kind(m.kind).size_field(m)}: one trial on a {nx} x {ny} map",
                  "use a smaller map")

@@ -48,7 +48,7 @@ def test_a_plan_kml_passes_the_ogc_schema(tmp_path, mode):
 
 def test_the_schema_check_catches_an_element_out_of_order(tmp_path):
     """The validation is strict: a name after the Placemark's geometry, an id that is a
-    number (as simplekml writes them), each fails."""
+    number (as some KML writers emit them), each fails."""
     from lxml import etree
 
     schema = ogc_schema()

@@ -33,8 +33,11 @@ field-figures: $(STAMP)
 keys: $(STAMP)
 	$(BIN)/python -m hmapsearch.cli.keyref docs/keys.md
 
+# TEST_WORKERS=2: two test processes (pytest-xdist, a test file each at a time); not the
+# default: on a cold cache both compile the kernels their files share
+TEST_WORKERS ?= 0
 test: $(STAMP)
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q -n $(TEST_WORKERS) --dist loadfile
 
 # the fuzz suite (tests/fuzz) for FUZZ_MINUTES minutes, random seeds, many examples
 FUZZ_MINUTES ?= 30
@@ -49,6 +52,8 @@ bench: $(STAMP)
 TRIALS ?= 1000
 # the comms studies run in the Python engine, a belief per vehicle: fewer trials (see README)
 COMMS_TRIALS ?= 100
+# the scaling study (scale/n56, scale/n128; docs/how-to/scale.md): trials per cell
+SCALE_TRIALS ?= 200
 # the mixture study (scenarios/mixture/table2.toml, report seed 5119): trials per row
 MIXTURE_TRIALS ?= $(TRIALS)
 results: $(STAMP)
@@ -57,6 +62,8 @@ results: $(STAMP)
 	$(BIN)/hmapsearch reproduce comms --trials $(COMMS_TRIALS) --out results/comms --store-dir results/stores
 	$(BIN)/hmapsearch reproduce mixture --trials $(MIXTURE_TRIALS) --out results/mixture --store-dir results/stores
 	$(BIN)/hmapsearch reproduce forecast --trials $(TRIALS) --seed 5119 --out results/forecast
+	$(BIN)/hmapsearch reproduce scale --trials $(SCALE_TRIALS) --out results/scale --store-dir results/stores
+	$(BIN)/hmapsearch results readme docs/how-to/scale.md results/scale
 	for f in results results/particles results/forecast results/mixture results/comms; do \
 	  $(BIN)/hmapsearch results readme docs/results.md $$f || exit 1; done
 	$(BIN)/hmapsearch results readme README.md results --headline
@@ -67,6 +74,7 @@ results-check: $(STAMP)
 	$(BIN)/hmapsearch results check results/particles
 	$(BIN)/hmapsearch results check results/comms
 	$(BIN)/hmapsearch results check results/mixture
+	$(BIN)/hmapsearch results check results/scale
 
 # the documentation site (docs/ -> site/), warnings are errors; the tutorials run as it builds
 docs: $(VENV)/.installed-docs

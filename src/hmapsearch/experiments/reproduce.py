@@ -13,6 +13,7 @@ import json
 from pathlib import Path
 
 from hmapsearch.common.outputs import atomic_path, write_text
+from hmapsearch.errors import HmapsearchError
 from hmapsearch.experiments.experiment import (
     ExperimentResult,
     format_comparisons,
@@ -238,7 +239,8 @@ def _trends(done, rows):
 
 def reproduce(which: str, *, trials: int = 50, out: Path, workers: int | None = None,
               progress: bool = True, dask: str | None = None,
-              store_dir: Path | None = None) -> tuple[str, list[Path]]:
+              store_dir: Path | None = None,
+              only: list[str] | None = None) -> tuple[str, list[Path]]:
     """Run the paper's configurations for both target readings and the speed sweep; write
     records, summaries, Markdown, the trends and a chart per reading.
 
@@ -253,9 +255,16 @@ def reproduce(which: str, *, trials: int = 50, out: Path, workers: int | None = 
     if which in ("comms", "scale"):
         from hmapsearch.experiments import comms_results as cr
 
-        run = cr.reproduce_comms if which == "comms" else cr.reproduce_scale
-        return run(trials=trials, out=out, workers=workers, progress=progress,
-                               dask=dask, store_dir=store_dir)
+        if which == "comms":
+            return cr.reproduce_comms(trials=trials, out=out, workers=workers,
+                                      progress=progress, dask=dask, store_dir=store_dir,
+                                      only=only)
+        if not only:
+            return cr.reproduce_scale(trials=trials, out=out, workers=workers,
+                                      progress=progress, dask=dask, store_dir=store_dir)
+    if only:
+        raise HmapsearchError(f"--only: reproduce {which} runs all its studies; --only picks "
+                              "among those of reproduce comms")
     if which in BLOCKS:
         return reproduce_particles(trials=trials, out=out, workers=workers, progress=progress,
                                    dask=dask, store_dir=store_dir, block=which)

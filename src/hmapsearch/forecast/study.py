@@ -5,7 +5,7 @@ seed that no setting was chosen on, with the issue's checks ("holds" / "does not
 The variants are those of the shipped ``particles/mixture`` (time-indexed PPP on the mixture
 and on the particles, PPP on the diffusion, one converging UAV). The defaults of the mixture
 were chosen on the tuning seed :data:`TUNING_SEEDS` (see
-:data:`hmapsearch.config.sections.DEFAULT_COMPONENTS`); the study runs on :data:`REPORT_SEED`.
+:data:`hmapsearch.density.defaults.DEFAULT_COMPONENTS`); the study runs on :data:`REPORT_SEED`.
 Writes ``forecast.json`` (every row of every variant, :func:`hmapsearch.forecast.report.as_dict`),
 ``reproduce.md`` (the tables and the checks: README block ``forecast``) and ``reproduce.json``.
 """

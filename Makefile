@@ -33,8 +33,11 @@ field-figures: $(STAMP)
 keys: $(STAMP)
 	$(BIN)/python -m hmapsearch.cli.keyref docs/keys.md
 
+# TEST_WORKERS=2: two test processes (pytest-xdist, a test file each at a time); not the
+# default: on a cold cache both compile the kernels their files share
+TEST_WORKERS ?= 0
 test: $(STAMP)
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q -n $(TEST_WORKERS) --dist loadfile
 
 # the fuzz suite (tests/fuzz) for FUZZ_MINUTES minutes, random seeds, many examples
 FUZZ_MINUTES ?= 30

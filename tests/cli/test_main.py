@@ -124,7 +124,7 @@ def test_the_figure_defaults_named_in_the_help_are_the_figures():
 
 
 def test_ctrl_c_while_the_command_loads_is_the_interrupt_line(monkeypatch, capsys):
-    from hmapsearch.cli.main import main as cli
+    from hmapsearch.cli import main as cli
 
     def interrupted():
         raise KeyboardInterrupt

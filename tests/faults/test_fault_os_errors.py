@@ -271,8 +271,10 @@ def test_a_netcdf_file_size_limit_is_one_line_and_leaves_no_half_plan(field_plan
     """``ulimit -f`` below the NetCDF file's size (HDF5 says only "HDF error"): one line with
     the real cause naming the file; no half plan folder, an earlier plan left whole."""
     sizes = {n: len(b) for n, b in field_plan.items()}
-    limit = max(s for n, s in sizes.items() if n != "density.nc") + 4096
-    assert limit < sizes["density.nc"]  # the NetCDF file is the one that cannot be written
+    # above every file written before the NetCDF one (those after it, map.png say, may be as
+    # large: the NetCDF file fails first)
+    limit = max(sizes[n] for n in PLAN_ORDER[:-1]) + 4096
+    assert limit < sizes["density.nc"]  # the NetCDF file is the first that cannot be written
     for out in (tmp_path / "new", tmp_path / "plan"):
         proc = cli("plan", FIELD, "--out", out, preexec_fn=_fsize_limit(limit))
         assert_one_line(proc, f"{out / 'density.nc'}: File too large")

@@ -135,22 +135,28 @@ def markdown(name: str, result, clock: str, seed: int) -> str:
         present = [m for m in METHODS if variant(group, m, 1) in by]
         if not present:
             continue
-        out += [f"#### Target {truth}; particles {motion} (`{group}/...`)", "",
-                "| converging | method | P (95 % CI) | T (95 % CI) | "
-                + " | ".join(f"vs {b}" for b in SHOWN) + " |",
-                "|---|---|---|---|" + "---|" * len(SHOWN)]
-        for conv in ROWS:
-            for m in present:
-                v = by.get(variant(group, m, conv))
-                if v is None:
-                    continue
-                vs = [""] * len(SHOWN)
-                if m in PARTICLE_METHODS:
-                    vs = [versus(pair(result, v.variant, variant(base, b, conv)))
-                          for b in SHOWN]
-                out.append(f"| {conv} | {m} | {_p_t(v)} | " + " | ".join(vs) + " |")
-        out.append("")
+        out += [f"#### Target {truth}; particles {motion} (`{group}/...`)", ""]
+        out += _method_table(result, by, group, present, PARTICLE_METHODS, base, SHOWN)
     return "\n".join(out)
+
+
+def _method_table(result, by: dict, group: str, methods, compared, base: str,
+                  shown) -> list[str]:
+    """One target group's table: a row per converging count and method of ``methods``; those
+    in ``compared`` paired against the methods ``shown`` of group ``base``."""
+    out = ["| converging | method | P (95 % CI) | T (95 % CI) | "
+           + " | ".join(f"vs {b}" for b in shown) + " |",
+           "|---|---|---|---|" + "---|" * len(shown)]
+    for conv in ROWS:
+        for m in methods:
+            v = by.get(variant(group, m, conv))
+            if v is None:
+                continue
+            vs = [""] * len(shown)
+            if m in compared:
+                vs = [versus(pair(result, v.variant, variant(base, b, conv))) for b in shown]
+            out.append(f"| {conv} | {m} | {_p_t(v)} | " + " | ".join(vs) + " |")
+    return [*out, ""]
 
 
 def _table(study: str) -> str:
@@ -241,21 +247,9 @@ def mixture_markdown(name: str, result, clock: str, seed: int) -> str:
     for group, truth in MIXTURE_GROUPS.items():
         if variant(group, MIXTURE_METHODS[0], 1) not in by:
             continue
-        out += [f"#### Target {truth} (`{group}/...`)", "",
-                "| converging | method | P (95 % CI) | T (95 % CI) | "
-                + " | ".join(f"vs {b}" for b in MIXTURE_VS) + " |",
-                "|---|---|---|---|" + "---|" * len(MIXTURE_VS)]
-        for conv in ROWS:
-            for m in MIXTURE_METHODS:
-                v = by.get(variant(group, m, conv))
-                if v is None:
-                    continue
-                vs = [""] * len(MIXTURE_VS)
-                if m == MIXTURE_METHODS[0]:
-                    vs = [versus(pair(result, v.variant, variant(group, b, conv)))
-                          for b in MIXTURE_VS]
-                out.append(f"| {conv} | {m} | {_p_t(v)} | " + " | ".join(vs) + " |")
-        out.append("")
+        out += [f"#### Target {truth} (`{group}/...`)", ""]
+        out += _method_table(result, by, group, MIXTURE_METHODS, MIXTURE_METHODS[:1], group,
+                             MIXTURE_VS)
     return "\n".join(out)
 
 

@@ -13,7 +13,8 @@ from hmapsearch.config.assemble import build_setup
 from hmapsearch.config.scenario import Scenario
 from hmapsearch.density.cloud import ParticleModel
 from hmapsearch.density.diffusion import BarrierDiffusion
-from hmapsearch.density.mixture import Mixture, smooth
+from hmapsearch.density.kde import blur, kde_variance
+from hmapsearch.density.mixture import Mixture
 from hmapsearch.density.particle_model import ParticleCloud
 from hmapsearch.errors import HmapsearchError
 from hmapsearch.experiments.experiment import run_experiment
@@ -55,22 +56,6 @@ def test_the_weights_by_hand(smooth):
     np.testing.assert_array_equal(ds.buf[ds.cur[0]], ds.b.buf[ds.b.cur[0]])
 
 
-def test_the_smoothing_by_hand():
-    # a point mass in the middle of an open 3 x 3 map: [1, 2, 1] / 4 along each axis
-    p = np.zeros((3, 3))
-    p[1, 1] = 1.0
-    smooth(p, np.ones((3, 3)), 1)
-    np.testing.assert_allclose(p, np.outer([1, 2, 1], [1, 2, 1]) / 16, rtol=1e-12)
-    # on H = [[1, 1], [1, 0]] from (0, 0): columns [2, 1] / 4, then rows; (1, 1) has H = 0
-    # and gets nothing; what left the map is dropped, the rest renormalised to the mass 1
-    p = np.array([[1.0, 0.0], [0.0, 0.0]])
-    smooth(p, H, 1)
-    np.testing.assert_allclose(p, [[0.5, 0.25], [0.25, 0.0]], rtol=1e-12)
-    q = p.copy()
-    smooth(q, H, 0)  # no pass: unchanged
-    np.testing.assert_array_equal(q, p)
-
-
 def test_the_mixture_density_is_its_blend_smoothed():
     # both components start on (0, 0): the blend is that point mass, smoothed as by hand above
     m = Mixture([_cloud(), BarrierDiffusion()], [1.0, 1.0], smooth=1)
@@ -85,6 +70,29 @@ def test_the_mixture_density_is_its_blend_smoothed():
     assert np.all(out[:, 1, 1] == 0.0) and np.all(out[:, 0, 1] > 0.0)  # smoothed, on H > 0
     with pytest.raises(HmapsearchError, match="smooth"):
         Mixture([_cloud()], [1.0], smooth=-1)
+
+
+def test_the_mixture_reads_its_clouds_through_the_kernel():
+    # in the mixture: the cloud's histogram through that kernel, blended with the walk's
+    n, ny = 40, 9
+    h = np.ones((ny, ny))
+    p0 = np.zeros((ny, ny))
+    p0[3:6, 3:6] = 1.0 / 9
+    cloud = ParticleCloud(ParticleModel(particles=n, motion="random-heading", speed=(0.0, 0.0),
+                                        regulariser="cell"),
+                          dirs=np.zeros((0, 3)), junction=(4.5, 4.5), jrad=0.5, roads=False)
+    for bw in (0.0, 12.0):
+        m = Mixture([cloud, BarrierDiffusion()], [1.0, 1.0], bandwidth=bw)
+        dp = m.bundle(h, cx=0.0, cy=0.0, nsub=1, absorbing=False, eps=EPS, c=1.0, pd=1.0, p0=p0)
+        ds = m.start(dp, p0, np.random.default_rng(1))
+        hist = ds.a.buf[ds.a.cur[0]].copy()
+        var = kde_variance(hist, float(n), bw)  # equal weights: N effective particles
+        assert (var > 1.5) == (bw > 0)  # 9 cells x 12 / 40 = 2.7 cells²
+        if bw > 0:
+            blur(hist, h, var)
+        np.testing.assert_allclose(ds.buf[0], 0.5 * hist + 0.5 * p0, rtol=1e-12, atol=1e-15)
+    with pytest.raises(HmapsearchError, match="bandwidth"):
+        Mixture([cloud], [1.0], bandwidth=-1.0)
 
 
 def _scenario(**sets) -> Scenario:

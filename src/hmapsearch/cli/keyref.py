@@ -53,6 +53,7 @@ SCENARIO_META: dict[str, tuple[str, str]] = {
     "density.predict_particles": ("particles", "SPEC §11 (prediction)"),
     "density.components": ("tables (model, weight, its keys)", "multiple-model density"),
     "density.smooth": ("passes", "multiple-model density"),
+    "density.bandwidth": ("1 (kernel variance x N / A)", "multiple-model density"),
     "vehicles.count": ("", "§6"),
     "vehicles.converging": ("", "§8: converging mode"),
     "vehicles.starts": ("cells; heading x 45°", "eq. 8"),

@@ -136,7 +136,8 @@ def _model_of(d, dirs, junction, jrad, roads) -> DensityModel:
 
         parts = d.component_configs()
         return Mixture([_model_of(c, dirs, junction, jrad, roads) for _, c in parts],
-                       [w for w, _ in parts], smooth=d.smooth)
+                       [w for w, _ in parts], smooth=d.smooth,
+                       bandwidth=d.bandwidth)
     if d.model == "particles":
         return ParticleCloud(d.particle_model(), dirs=dirs, junction=junction, jrad=jrad,
                              roads=roads)

@@ -101,8 +101,9 @@ class Scenario:
             del d["target"]["motion"]
         if not d["density"]["components"]:  # absent when unset: digests of older ones stay
             del d["density"]["components"]
-        if d["density"]["model"] != "mixture" or d["density"]["smooth"] == 0:  # absent when
-            del d["density"]["smooth"]  # unread or 0: digests of older scenarios stay
+        for key in ("smooth", "bandwidth"):  # absent when unread or 0: digests of older
+            if d["density"]["model"] != "mixture" or d["density"][key] == 0:  # scenarios stay
+                del d["density"][key]
         if d["density"]["model"] == "diffusion":  # the diffusion reads no particle key
             for key in ("model", *PARTICLE_KEYS):
                 del d["density"][key]
@@ -203,7 +204,8 @@ def digest(scenario: Scenario, purpose: str) -> str:
         payload, separators = scenario.to_dict(), None
         payload.pop("planner", None)
         payload.pop("comms", None)  # the channel draws from a stream of its own
-        for key in ("model", "components", "smooth", *PARTICLE_KEYS):  # the density's model
+        for key in ("model", "components", "smooth", "bandwidth",  # the density's model
+                    *PARTICLE_KEYS):
             payload["density"].pop(key, None)
     else:
         raise ValueError(f"digest purpose must be one of {', '.join(PURPOSES)}, got {purpose!r}")

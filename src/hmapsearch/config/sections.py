@@ -15,7 +15,7 @@ from hmapsearch.common.names import clean_text
 from hmapsearch.common.validate import boolean, choice, integer, number, pair
 from hmapsearch.config.mapkinds import kind_only, map_kind
 from hmapsearch.density.cloud import ParticleModel
-from hmapsearch.density.defaults import DEFAULT_COMPONENTS, DEFAULT_SMOOTH
+from hmapsearch.density.defaults import DEFAULT_BANDWIDTH, DEFAULT_COMPONENTS, DEFAULT_SMOOTH
 from hmapsearch.density.ftcs import BOUNDARIES, HMAP_MODES
 from hmapsearch.errors import HmapsearchError
 from hmapsearch.planners.registry import get_planner, import_planners, is_builtin, planner_class
@@ -136,6 +136,10 @@ class DensityConfig:
         smooth: ``mixture``: passes of the 3 × 3 binomial kernel over the mixture's density
             and its predictions, on ``H > 0`` (each pass adds variance 1/2 cell² per axis;
             0: none, the default :data:`DEFAULT_SMOOTH`).
+        bandwidth: ``mixture``: the particle components' kernel, a variance per axis of
+            ``bandwidth · A / N`` cells² over a cloud of ``N`` effective particles on ``A``
+            cells (:func:`hmapsearch.density.kde.kde_variance`; 0: none; the default
+            :data:`DEFAULT_BANDWIDTH`).
         particles: ``particles``: the number of particles ``N`` (the default chosen by
             ``scenarios/particles/count.toml``).
         motion: ``particles``: their motion, ``road``, ``random-heading`` or ``mixed``.
@@ -184,6 +188,7 @@ class DensityConfig:
     predict_particles: int = _PARTICLE_DEFAULTS.predict_particles
     components: tuple[tuple[tuple[str, Any], ...], ...] = ()
     smooth: int = DEFAULT_SMOOTH
+    bandwidth: float = DEFAULT_BANDWIDTH
 
     def component_configs(self) -> list[tuple[float, DensityConfig]]:
         """``(weight, settings)`` of each component of a mixture (the default ones when the
@@ -216,6 +221,7 @@ class DensityConfig:
             choice(self.model, "density.model", (*DENSITY_MODELS, *registered_models()))
         self.particle_model()
         integer(self.smooth, "density.smooth", lo=0, hi=50)
+        number(self.bandwidth, "density.bandwidth", lo=0, hi=100.0)
         if len(self.components) > 8:  # hmapsearch.density.mixture.MAX_COMPONENTS
             raise HmapsearchError(f"density.components: at most 8 components, got "
                                   f"{len(self.components)}")

@@ -1,30 +1,38 @@
 """The shipped defaults of the multiple-model density (``density.model = "mixture"``):
-its components when a scenario lists none and its smoothing (``density.smooth``).
+its components when a scenario lists none, its smoothing (``density.smooth``) and the
+particle components' kernel (``density.bandwidth``).
 
-The components were chosen on tuning seed 3141 (``hmapsearch forecast --trials 200 --seed
-3141``); the held-out studies ran them. A smoothed candidate of three 1000-particle clouds
-(the ``*/ppp-ti-mixture-smooth/1`` variants of ``scenarios/particles/mixture.toml``) was
-measured on tuning seeds 3141 and 2718 and not adopted: it did not pass the forecast checks
-there either (docs/concepts/density-models.md gives the figures).
+Chosen on tuning seeds 3141 and 2718 only, by the forecast scores (``hmapsearch forecast
+<scenario> --variant V --trials 200 --steps 25,50,100,200 --seed S`` over candidates of
+``particles/mixture``'s settings, with and without looks): the held-out studies (report seed
+5119) ran them. Candidates measured on seed 3141: two 1000-particle clouds and the diffusion
+at 0.1 with the kernel's bandwidth 0, 2 or 4; the same with 500-particle clouds (bandwidth
+2); the diffusion at 0.2 (bandwidth 0). Seed 2718 re-measured the choice
+(docs/concepts/density-models.md gives the figures).
 """
 
 from __future__ import annotations
 
 from typing import Any
 
-#: ``density.smooth``'s default: no smoothing, the mixture's density is the blend of its
-#: components as they are (the results of the shipped default were made so). One pass gives
-#: the true cell mass in every trial but widens the early 90 % region (see the module note).
+#: ``density.smooth``'s default: no fixed passes over the blend (the kernel below follows
+#: the clouds instead; one fixed pass widens the early 90 % region).
 DEFAULT_SMOOTH = 0
 
-#: The mixture's components when none are listed: road and random-heading particles (the
-#: planners reading 1000 of each) and the diffusion for "unknown motion", chosen on tuning
-#: seed 3141 (`hmapsearch forecast --trials 200 --seed 3141`); the held-out studies ran it.
+#: ``density.bandwidth``'s default: each particle component read through a kernel of
+#: variance ``2 A / N`` cells² per axis (about 12 particles under it). Without it the
+#: 1000-particle histograms leave the late true cell on an empty or near-empty cell (90 %
+#: coverage 0.57-0.60 at step 200 without looks, seed 3141); 4 widens the early regions.
+DEFAULT_BANDWIDTH = 2.0
+
+#: The mixture's components when none are listed: road and random-heading particles, 1000
+#: each (the planners reading 250 of each), and the diffusion for "unknown motion" at 0.1
+#: (0.2 made the 90 % region too wide early: coverage 1.00 at step 25).
 DEFAULT_COMPONENTS: tuple[tuple[tuple[str, Any], ...], ...] = tuple(
     tuple(sorted(t.items())) for t in (
-        {"model": "particles", "motion": "road", "particles": 2000, "regulariser": "cell",
-         "reseed_from": "looks", "predict_particles": 1000, "weight": 0.4},
-        {"model": "particles", "motion": "random-heading", "particles": 2000,
-         "regulariser": "cell", "reseed_from": "looks", "predict_particles": 1000,
-         "weight": 0.4},
-        {"model": "diffusion", "weight": 0.2}))
+        {"model": "particles", "motion": "road", "particles": 1000, "regulariser": "cell",
+         "reseed_from": "looks", "predict_particles": 250, "weight": 0.45},
+        {"model": "particles", "motion": "random-heading", "particles": 1000,
+         "regulariser": "cell", "reseed_from": "looks", "predict_particles": 250,
+         "weight": 0.45},
+        {"model": "diffusion", "weight": 0.1}))

@@ -27,10 +27,19 @@ passes of the 3 × 3 binomial kernel (``[1, 2, 1] / 4`` along each axis: varianc
 per axis and pass) kept on ``H > 0`` and renormalised (:func:`smooth`): a kernel density
 estimate of the particle components' histograms, which otherwise give the true cell no mass
 wherever no particle happens to be (1000 particles on a few hundred cells). The weights'
-update reads the components' own densities, not the smoothed one; so do their looks. Its
-search map follows eq. 12 with ``Mv = H``, the looks being in the posterior already (as for
-the particles). A component that loses all its
-mass gets weight 0 and is not advanced again. At most :data:`MAX_COMPONENTS` components.
+update reads the components' own densities, not the smoothed one; so do their looks.
+
+With ``bandwidth = b > 0`` each particle component's histogram (and each of its predicted
+ones) is read through a kernel whose width follows the cloud: :func:`blur` of variance per
+axis ``b · A / N`` cells² (:func:`kde_variance`), ``A`` the cells holding
+particles and ``N`` the effective particle count (``1 / Σ w²``; the summary's count for a
+prediction). A kernel then spans about ``2π b`` particles wherever the cloud is: a dense
+early cloud is left as it is, a cloud thinned over a long road network is widened (the
+histogram's noise otherwise leaves the true cell empty in a growing share of trials).
+
+The mixture's search map follows eq. 12 with ``Mv = H``, the looks being in the posterior
+already (as for the particles). A component that loses all its mass gets weight 0 and is
+not advanced again. At most :data:`MAX_COMPONENTS` components.
 """
 
 from __future__ import annotations
@@ -42,7 +51,9 @@ from numba import njit
 from numba.core import errors
 from numba.extending import overload
 
+from hmapsearch.density import particles as pt
 from hmapsearch.density.diffusion import BarrierParams, MultiplyParams
+from hmapsearch.density.kde import blur, ess, kde_variance, smooth
 from hmapsearch.density.model import (
     DensityModel,
     Stepper,
@@ -57,13 +68,14 @@ from hmapsearch.density.particle_model import ParticleParams
 MAX_COMPONENTS = 8
 #: A node's parameters: its first component's ``a`` and the rest's ``b``, the prior weight
 #: ``wa`` of ``a``, the map ``h``, ``cinv = 1 / c`` (the search map) and ``smooth`` the
-#: passes of :func:`smooth` over the node's density (the top node's only; 0 below it).
-PARAM_FIELDS = ("a", "b", "wa", "h", "cinv", "smooth")
+#: passes of :func:`smooth` over the node's density (the top node's only; 0 below it),
+#: ``bw`` the bandwidth of its particle sides' kernel (:func:`kde_variance`; 0: none).
+PARAM_FIELDS = ("a", "b", "wa", "h", "cinv", "smooth", "bw")
 #: A node's state: the grid (``buf``, ``cur``, no counters in ``stats``), its components'
 #: states ``a`` and ``b``, ``w`` the weight of ``a`` now, ``q`` the node's "not found"
 #: probability of the last step's looks, ``alive`` whether each side still has mass,
-#: ``msm`` the components' scratch search map.
-STATE_FIELDS = ("buf", "cur", "stats", "a", "b", "w", "q", "alive", "msm")
+#: ``msm`` the components' scratch search map, ``kde`` its sides' smoothed densities.
+STATE_FIELDS = ("buf", "cur", "stats", "a", "b", "w", "q", "alive", "msm", "kde")
 _BEFORE = (ParticleParams,)  # looks on the density before it moves
 _AFTER = (MultiplyParams, BarrierParams)  # looks (eq. 13) on the moved density
 
@@ -141,49 +153,48 @@ def _blend(w, pa, pb, out):  # pragma: no cover - compiled
                 out[i, j] = w * pa[i, j] + (1.0 - w) * pb[i, j]
 
 
-@njit(cache=True, nogil=True)
-def smooth(p, h, passes):  # pragma: no cover - compiled
-    """``passes`` passes of the binomial kernel ``[1, 2, 1] / 4`` along the columns, then the
-    rows, over ``p`` in place, kept on ``H > 0`` (mass moved onto ``H = 0`` or off the map is
-    dropped) and renormalised to the mass ``p`` had. A cell with ``H > 0`` keeps at least a
-    sixteenth of its own mass each pass, so the total stays > 0."""
-    if passes <= 0:
+def side_density(dp, ds, bw, h, out):
+    """A side's density as the node blends it: a particle cloud's through its kernel (into
+    ``out``), any other's as it is."""
+    raise NotImplementedError  # compiled only
+
+
+def smooth_predicted(dp, ds, bw, h, out, horizon):
+    """A side's predicted densities ``out[:horizon]`` through its kernel (particles only)."""
+    raise NotImplementedError  # compiled only
+
+
+@overload(side_density, jit_options={"nogil": True})
+def _side_density(dp, ds, bw, h, out):
+    if _kind(dp) in _BEFORE:
+        def impl(dp, ds, bw, h, out):  # pragma: no cover - compiled
+            p = ds.buf[ds.cur[0]]
+            var = kde_variance(p, ess(ds.weights), bw)
+            if var < 0.25:  # no binomial pass
+                return p
+            out[:] = p
+            blur(out, h, var)
+            return out
+        return impl
+
+    def same(dp, ds, bw, h, out):  # pragma: no cover - compiled
+        return ds.buf[ds.cur[0]]
+    return same
+
+
+@overload(smooth_predicted, jit_options={"nogil": True})
+def _smooth_predicted(dp, ds, bw, h, out, horizon):
+    if _kind(dp) in _BEFORE:
+        def impl(dp, ds, bw, h, out, horizon):  # pragma: no cover - compiled
+            m = int(dp.pparams[pt.P_PREDICT_N])
+            neff = float(m) if 0 < m < ds.weights.shape[0] else ess(ds.weights)
+            for k in range(horizon):
+                blur(out[k], h, kde_variance(out[k], neff, bw))
+        return impl
+
+    def none(dp, ds, bw, h, out, horizon):  # pragma: no cover - compiled
         return
-    ny, nx = p.shape
-    before = 0.0
-    for i in range(ny):
-        for j in range(nx):
-            before += p[i, j]
-    tmp = np.empty((ny, nx))
-    for _ in range(passes):
-        for i in range(ny):
-            for j in range(nx):
-                s = 2.0 * p[i, j]
-                if j > 0:
-                    s += p[i, j - 1]
-                if j < nx - 1:
-                    s += p[i, j + 1]
-                tmp[i, j] = 0.25 * s
-        for i in range(ny):
-            for j in range(nx):
-                if h[i, j] > 0.0:
-                    s = 2.0 * tmp[i, j]
-                    if i > 0:
-                        s += tmp[i - 1, j]
-                    if i < ny - 1:
-                        s += tmp[i + 1, j]
-                    p[i, j] = 0.25 * s
-                else:
-                    p[i, j] = 0.0
-    after = 0.0
-    for i in range(ny):
-        for j in range(nx):
-            after += p[i, j]
-    if after > 0.0:
-        scale = before / after
-        for i in range(ny):
-            for j in range(nx):
-                p[i, j] *= scale
+    return none
 
 
 def _node(level: int):
@@ -210,8 +221,9 @@ def _node(level: int):
         b = start_density(dp.b, p0, rng)
         ds = state(np.zeros((2, ny, nx)), np.zeros(1, dtype=np.int64),
                    np.zeros(0, dtype=np.int64), a, b, np.full(1, dp.wa), np.ones(1),
-                   np.ones(2, dtype=np.bool_), np.zeros((ny, nx)))
-        _blend(dp.wa, a.buf[a.cur[0]], b.buf[b.cur[0]], ds.buf[0])
+                   np.ones(2, dtype=np.bool_), np.zeros((ny, nx)), np.zeros((2, ny, nx)))
+        _blend(dp.wa, side_density(dp.a, a, dp.bw, dp.h, ds.kde[0]),
+               side_density(dp.b, b, dp.bw, dp.h, ds.kde[1]), ds.buf[0])
         smooth(ds.buf[0], dp.h, dp.smooth)
         return ds
 
@@ -238,9 +250,11 @@ def _node(level: int):
         w = ds.w[0]
         if w > 0.0:
             predict(dp.a, ds.a, horizon, out, rng)
+            smooth_predicted(dp.a, ds.a, dp.bw, dp.h, out, horizon)
         if w < 1.0:
             tmp = np.empty((horizon, out.shape[1], out.shape[2]))
             predict(dp.b, ds.b, horizon, tmp, rng)
+            smooth_predicted(dp.b, ds.b, dp.bw, dp.h, tmp, horizon)
             for k in range(horizon):
                 _blend(w, out[k], tmp[k], out[k])
         for k in range(horizon):
@@ -263,7 +277,9 @@ def _update(dp, ds, qa, qb, sensed, nsensed, msm):  # pragma: no cover - compile
     ds.w[0] = w
     cur = 1 - ds.cur[0]
     ds.cur[0] = cur
-    _blend(w, ds.a.buf[ds.a.cur[0]], ds.b.buf[ds.b.cur[0]], ds.buf[cur])
+    pa = side_density(dp.a, ds.a, dp.bw, dp.h, ds.kde[0]) if w > 0.0 else ds.a.buf[ds.a.cur[0]]
+    pb = side_density(dp.b, ds.b, dp.bw, dp.h, ds.kde[1]) if w < 1.0 else ds.b.buf[ds.b.cur[0]]
+    _blend(w, pa, pb, ds.buf[cur])
     smooth(ds.buf[cur], dp.h, dp.smooth)
     return look_normalise_accumulate(ds.buf[cur], 1.0, dp.h, np.inf, dp.cinv, sensed, nsensed,
                                      msm)
@@ -283,11 +299,13 @@ class Mixture(DensityModel):
             of weight 0 keeps weight 0: the mixture is then the others'.
         smooth: Passes of :func:`smooth` over the mixture's density and its predictions
             (0: the blend as it is; a one-component mixture is its component, unsmoothed).
+        bandwidth: The particle components' kernel (:func:`kde_variance`; 0: their histograms
+            as they are).
     """
 
     name = "mixture"
 
-    def __init__(self, components, weights, smooth: int = 0) -> None:
+    def __init__(self, components, weights, smooth: int = 0, bandwidth: float = 0.0) -> None:
         from hmapsearch.errors import HmapsearchError
 
         self.components = tuple(components)
@@ -301,6 +319,11 @@ class Mixture(DensityModel):
         if isinstance(smooth, bool) or not isinstance(smooth, (int, np.integer)) or smooth < 0:
             raise HmapsearchError(f"a mixture's smooth must be an integer >= 0, got {smooth!r}")
         self.smooth = int(smooth)
+        if isinstance(bandwidth, bool) or not isinstance(bandwidth, (int, float, np.number)) \
+                or not 0.0 <= float(bandwidth) < np.inf:
+            raise HmapsearchError(f"a mixture's bandwidth must be a number >= 0, got "
+                                  f"{bandwidth!r}")
+        self.bandwidth = float(bandwidth)
 
     def params(self, h, **context):
         """A chain of nodes over the components' own parameters (one component: its own)."""
@@ -312,7 +335,8 @@ class Mixture(DensityModel):
             rest += self.weights[i]
             wa = float(self.weights[i] / rest) if rest > 0 else 1.0
             dp = NODE_PARAMS[i](parts[i], dp, wa, h, 1.0 / float(context["c"]),
-                                np.int64(self.smooth if i == 0 else 0))
+                                np.int64(self.smooth if i == 0 else 0),
+                                np.float64(self.bandwidth))
         return dp
 
     def bundle(self, h, **context):
@@ -364,4 +388,4 @@ class Mixture(DensityModel):
 
     def __repr__(self) -> str:
         return (f"Mixture({list(self.components)!r}, weights={list(self.weights)!r}, "
-                f"smooth={self.smooth})")
+                f"smooth={self.smooth}, bandwidth={self.bandwidth})")

@@ -35,8 +35,9 @@ TUNED_ON = {"particles/table1": ((2004, "the particle count, particles/count, an
                                         "scoring, particles/scoring"),),
             "particles/table2": ((2004, "the particle count, particles/count, and the "
                                         "scoring, particles/scoring"),),
-            MIXTURE_STUDY: ((3141, "the mixture's components, by the forecast scores"),
-                            (7301, "the mixture's components, by P"))}
+            MIXTURE_STUDY: ((3141, "the mixture's components and kernel, by the forecast "
+                                   "scores"),
+                            (2718, "the same, by the forecast scores"))}
 #: Where a study that is not held out is compared on a held-out seed, if anywhere.
 HELD_OUT_ELSEWHERE = {
     "particles/table1": "Not re-run on a held-out seed here (run.seed = 5119 in the scenario and "

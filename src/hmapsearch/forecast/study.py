@@ -22,8 +22,8 @@ from hmapsearch.forecast.report import as_dict
 SCENARIO = "particles/mixture"
 #: The seed of the published tables (no setting was chosen on it).
 REPORT_SEED = 5119
-#: The seed the mixture's defaults were chosen on (by their scores).
-TUNING_SEEDS = (3141,)
+#: The seeds the mixture's defaults were chosen on (by their scores).
+TUNING_SEEDS = (3141, 2718)
 STEPS = (25, 50, 100, 200)
 READINGS = ("road", "heading")
 #: (variant method, label): the mixture first.

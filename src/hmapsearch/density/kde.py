@@ -1,0 +1,143 @@
+"""The kernels that turn a particle histogram into a density estimate
+(:mod:`hmapsearch.density.mixture` reads its particle components through them): fixed
+passes of the 3 × 3 binomial kernel (:func:`smooth`), a kernel of any variance at a cost
+that does not grow with it (:func:`blur`), and the variance that follows a cloud
+(:func:`kde_variance`). Each keeps the mass on ``H > 0`` and renormalises it."""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+#: The widest kernel :func:`kde_variance` gives (cells² per axis).
+MAX_KDE_VARIANCE = 25.0
+
+
+@njit(cache=True, nogil=True)
+def smooth(p, h, passes):  # pragma: no cover - compiled
+    """``passes`` passes of the binomial kernel ``[1, 2, 1] / 4`` along the columns, then the
+    rows, over ``p`` in place, kept on ``H > 0`` (mass moved onto ``H = 0`` or off the map is
+    dropped) and renormalised to the mass ``p`` had. A cell with ``H > 0`` keeps at least a
+    sixteenth of its own mass each pass, so the total stays > 0."""
+    if passes <= 0:
+        return
+    ny, nx = p.shape
+    before = 0.0
+    for i in range(ny):
+        for j in range(nx):
+            before += p[i, j]
+    tmp = np.empty((ny, nx))
+    for _ in range(passes):
+        for i in range(ny):
+            for j in range(nx):
+                s = 2.0 * p[i, j]
+                if j > 0:
+                    s += p[i, j - 1]
+                if j < nx - 1:
+                    s += p[i, j + 1]
+                tmp[i, j] = 0.25 * s
+        for i in range(ny):
+            for j in range(nx):
+                if h[i, j] > 0.0:
+                    s = 2.0 * tmp[i, j]
+                    if i > 0:
+                        s += tmp[i - 1, j]
+                    if i < ny - 1:
+                        s += tmp[i + 1, j]
+                    p[i, j] = 0.25 * s
+                else:
+                    p[i, j] = 0.0
+    after = 0.0
+    for i in range(ny):
+        for j in range(nx):
+            after += p[i, j]
+    if after > 0.0:
+        scale = before / after
+        for i in range(ny):
+            for j in range(nx):
+                p[i, j] *= scale
+
+
+@njit(cache=True, nogil=True)
+def kde_variance(p, neff, bw):  # pragma: no cover - compiled
+    """The kernel's variance per axis (cells²) for the histogram ``p`` of a cloud of ``neff``
+    effective particles: ``bw A / neff``, ``A`` the cells with mass, at most
+    :data:`MAX_KDE_VARIANCE`; 0 when ``bw <= 0``."""
+    if bw <= 0.0 or neff <= 0.0:
+        return 0.0
+    ny, nx = p.shape
+    support = 0
+    for i in range(ny):
+        for j in range(nx):
+            if p[i, j] > 0.0:
+                support += 1
+    return min(bw * support / neff, MAX_KDE_VARIANCE)
+
+
+@njit(cache=True, nogil=True)
+def _box(src, dst, h, r, axis):  # pragma: no cover - compiled
+    """``dst`` = the mean of ``src`` over ``2r + 1`` cells along ``axis`` (cells off the map
+    count 0), kept on ``H > 0`` when ``axis`` is 0 (the second of a pass's two sweeps). By
+    prefix sums, whatever ``r``: a window without mass gets exactly 0 (the sums are equal at
+    both ends), and none gets less (they never decrease)."""
+    ny, nx = src.shape
+    inv = 1.0 / (2 * r + 1)
+    if axis == 1:
+        c = np.empty(nx + 1)
+        for i in range(ny):
+            c[0] = 0.0
+            for j in range(nx):
+                c[j + 1] = c[j] + src[i, j]
+            for j in range(nx):
+                dst[i, j] = (c[min(j + r, nx - 1) + 1] - c[max(j - r, 0)]) * inv
+        return
+    c = np.empty(ny + 1)
+    for j in range(nx):
+        c[0] = 0.0
+        for i in range(ny):
+            c[i + 1] = c[i] + src[i, j]
+        for i in range(ny):
+            if h[i, j] > 0.0:
+                dst[i, j] = (c[min(i + r, ny - 1) + 1] - c[max(i - r, 0)]) * inv
+            else:
+                dst[i, j] = 0.0
+
+
+@njit(cache=True, nogil=True)
+def blur(p, h, var):  # pragma: no cover - compiled
+    """A kernel of variance ``var`` per axis over ``p`` in place, kept on ``H > 0`` and
+    renormalised: below 1.5 cells², ``round(2 var)`` passes of :func:`smooth`; above, three
+    box passes (a box of radius ``r`` adds ``r (r + 1) / 3``; radii ``r`` and ``r + 1``
+    mixed to come nearest ``var``), each along the columns, then the rows, kept on ``H > 0``.
+    Its cost does not grow with ``var`` as the binomial passes' does."""
+    if var < 1.5:
+        smooth(p, h, int(2.0 * var + 0.5))
+        return
+    r = int((np.sqrt(1.0 + 4.0 * var) - 1.0) / 2.0)  # r (r + 1) <= var
+    lo = r * (r + 1) / 3.0
+    hi = (r + 1) * (r + 2) / 3.0
+    nlo = 3
+    for n in range(4):  # n passes at r, 3 - n at r + 1
+        if abs(n * lo + (3 - n) * hi - var) < abs(nlo * lo + (3 - nlo) * hi - var):
+            nlo = n
+    ny, nx = p.shape
+    before = p.sum()
+    tmp = np.empty((ny, nx))
+    for q in range(3):
+        rq = r if q < nlo else r + 1
+        _box(p, tmp, h, rq, 1)
+        _box(tmp, p, h, rq, 0)
+    after = p.sum()
+    if after > 0.0:
+        p *= before / after
+
+
+@njit(cache=True, nogil=True)
+def ess(weights):  # pragma: no cover - compiled
+    """The effective sample size ``(Σ w)² / Σ w²`` of ``weights`` (0 when all are 0)."""
+    s = 0.0
+    s2 = 0.0
+    for v in weights:
+        s += v
+        s2 += v * v
+    return s * s / s2 if s2 > 0.0 else 0.0

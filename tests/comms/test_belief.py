@@ -77,6 +77,21 @@ def test_a_vehicle_that_hears_more_gets_a_copy_and_the_others_keep_theirs():
     assert (0, 0) in beliefs[conv[-1]].looks[0] and 0 not in b0.looks
 
 
+def test_what_the_first_vehicle_alone_hears_does_not_leak_into_the_others_copy():
+    t = CommsTrial(setup_of({"range": math.inf}, **FIVE), trial_seed(7, 0))
+    beliefs = list(t.beliefs)
+    conv = [v for v in range(5) if beliefs[v].density]
+    b0 = beliefs[conv[0]]
+    cell = np.array([[3, 4]], dtype=np.int64)
+    heard = [[] for _ in range(5)]
+    heard[conv[0]] = [(0, 0, cell, True)]  # the first converging vehicle alone hears a look
+    apply_looks(beliefs, heard)
+    assert beliefs[conv[0]] is b0 and (0, 0) in b0.looks[0]
+    rest = beliefs[conv[1]]
+    assert rest is not b0 and all(beliefs[v] is rest for v in conv[1:])
+    assert 0 not in rest.looks  # the copy was taken before the look went in
+
+
 #: Two footprints on the road through the junction, at steps 2 and 6 (the other vehicle's).
 MINE = {j: np.array([[12, 10], [12, 11]]) for j in range(12)}
 THEIRS = {2: np.array([[11, 12], [12, 12], [13, 12]]), 6: np.array([[12, 14], [12, 15]])}

@@ -128,14 +128,17 @@ def apply_looks(beliefs: list[Belief], heard: list[list[tuple[int, int, np.ndarr
     """Vehicle ``v`` hears ``heard[v]`` (``(sender, step, cells, mobile)`` each) into
     ``beliefs[v]``. Vehicles sharing one belief that hear the same looks keep sharing it; each
     other set of looks heard within the group gets a copy (the set with the lowest vehicle
-    keeps the object). ``share=False``: every vehicle has a belief of its own already."""
+    keeps the object; every copy is taken before any look is added, so that no set leaks into
+    another). ``share=False``: every vehicle has a belief of its own already."""
     groups: dict[int, dict[frozenset, list[int]]] = {}
     for v, looks in enumerate(heard):
         key = frozenset((s, j) for s, j, _, _ in looks) if share else frozenset({v})
         groups.setdefault(id(beliefs[v]), {}).setdefault(key, []).append(v)
     for by_key in groups.values():
-        for n, who in enumerate(by_key.values()):
-            b = beliefs[who[0]] if n == 0 else beliefs[who[0]].copy()
+        sets = list(by_key.values())
+        base = beliefs[sets[0][0]]
+        made = [base] + [base.copy() for _ in sets[1:]]
+        for b, who in zip(made, sets, strict=True):
             for v in who:
                 beliefs[v] = b
             for sender, j, cells, mobile in heard[who[0]]:

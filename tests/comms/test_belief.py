@@ -1,8 +1,9 @@
 """One vehicle's belief (:mod:`hmapsearch.comms.belief`). By hand: a late look within the window
 gives the belief it would have given on time, one older than the window is applied when it
 arrives (counted), a look heard twice counts once. Beliefs shared while they agree: copy on
-write when a vehicle first hears what the others of its group do not, and the same trial, bit
-for bit, as a belief per vehicle from the start."""
+write when a vehicle first hears what the others of its group do not, shared again once they
+agree again (by hand: a delayed look arrives; a broadcast every third step tells everyone
+everything), and the same trial, bit for bit, as a belief per vehicle from the start."""
 
 from __future__ import annotations
 
@@ -12,14 +13,15 @@ import numpy as np
 import pytest
 from comms_helpers import rebuilt, setup_of
 
-from hmapsearch.comms.belief import Belief, apply_looks, distinct
+from hmapsearch.comms.belief import Belief, apply_looks, distinct, merge_agreeing
 from hmapsearch.comms.engine import CommsTrial
 from hmapsearch.density.model import stepper_of
 from hmapsearch.sim import trial_seed
 
 FIVE = {"vehicles": {"count": 5, "converging": 4}}
 CHANNELS = [{"range": math.inf}, {"range": 6.0, "loss": 0.3}, {"latency": 3},
-            {"range": 8.0, "loss": 0.5, "relay": True, "period": 2, "latency": 1}]
+            {"range": 8.0, "loss": 0.5, "relay": True, "period": 2, "latency": 1},
+            {"period": 3}, {"range": 8.0, "relay": True, "period": 2}]  # the last two re-merge
 
 
 def _pair(monkeypatch, comms, seed):
@@ -149,3 +151,109 @@ def test_a_look_heard_twice_counts_once():
     _run(once, {2: 4, 6: 6})
     _run(twice, {2: 4, 6: 6}, twice=True)  # relayed: heard again
     assert np.array_equal(once.p, twice.p) and np.array_equal(once.msm, twice.msm)
+
+
+def _arrays(beliefs: list[Belief]) -> set[int]:
+    """The distinct arrays the beliefs hold (static prior, density state, search map, kept
+    states)."""
+    held = [a for b in beliefs for a in (b.mp, *b.ds, b.msm, *(x for s in b._hist.values()
+                                                               for x in s))]
+    return {id(a) for a in held}
+
+
+def _step(beliefs: list[Belief], heard) -> None:
+    apply_looks(beliefs, heard)
+    for b in distinct(beliefs):
+        assert b.advance()
+
+
+def _fed(setup, looks: dict[int, list]) -> Belief:
+    """A belief of its own, fed ``looks[k]`` (``(sender, step, cells)``) at each step ``k``."""
+    b = _belief(setup, window=2)
+    for k in range(max(looks) + 1):
+        for sender, j, cells in looks.get(k, []):
+            b.add(sender, j, cells, True)
+        assert b.advance()
+    return b
+
+
+def _same(a: Belief, b: Belief) -> bool:
+    return all(np.array_equal(x, y) for x, y in ((a.mp, b.mp), (a.p, b.p), (a.msm, b.msm)))
+
+
+def test_beliefs_that_agree_again_are_shared_again_until_a_look_parts_them():
+    setup = setup_of()
+    b = _belief(setup, window=2)
+    beliefs = [b, b]  # two vehicles, one belief
+    mine, theirs = MINE[0], THEIRS[2]
+    _step(beliefs, [[(0, 0, mine, True)], []])  # step 0: vehicle 1 has not heard the look yet
+    assert beliefs[0] is not beliefs[1] and merge_agreeing(beliefs) == 0
+    _step(beliefs, [[], [(0, 0, mine, True)]])  # step 1: it arrives, 1 step late: replayed
+    # each: prior, 2 density buffers, the buffer index, the (empty) counters, the search map,
+    # and a density and search map for each of steps 0 and 1 (window 2): 9 arrays
+    assert len(_arrays(beliefs)) == 2 * 9
+    assert merge_agreeing(beliefs) == 1 and beliefs[0] is beliefs[1]
+    assert len(_arrays(beliefs)) == 9
+    assert _same(beliefs[0], _fed(setup, {0: [(0, 0, mine)], 1: []}))  # as if on time
+    _step(beliefs, [[], [(1, 2, theirs, True)]])  # step 2: only vehicle 1 hears this one
+    assert beliefs[0] is not beliefs[1] and merge_agreeing(beliefs) == 0
+    # 6 arrays each of its own (5, and its state of step 2) + step 1's, still shared: 16
+    assert len(_arrays(beliefs)) == 16
+    assert _same(beliefs[0], _fed(setup, {0: [(0, 0, mine)], 2: []}))
+    assert _same(beliefs[1], _fed(setup, {0: [(0, 0, mine)], 2: [(1, 2, theirs)]}))
+    assert not _same(beliefs[0], beliefs[1])
+
+
+def test_beliefs_of_the_same_looks_but_other_numbers_stay_apart():
+    setup = setup_of()
+    a = _fed(setup, {0: [(0, 0, MINE[0])], 1: []})
+    b = a.copy()
+    assert a.key() == b.key() and a.agrees(b)
+    b.p[12, 12] = np.nextafter(b.p[12, 12], 1.0)  # one ulp: what a hash collision would hide
+    beliefs = [a, b]
+    assert a.key() == b.key() and merge_agreeing(beliefs) == 0 and beliefs[1] is b
+    c, d = a.copy(), a.copy()  # both hear a late look: each would replay step 0
+    for x in (c, d):
+        x.add(1, 0, THEIRS[2], True)
+    assert c.agrees(d)
+    p0, msm0 = d._hist[0]
+    p0 = p0.copy()
+    p0[12, 12] = np.nextafter(p0[12, 12], 1.0)
+    d._hist[0] = (p0, msm0)  # another state to replay from
+    beliefs = [c, d]
+    assert c.key() == d.key() and merge_agreeing(beliefs) == 0 and beliefs[1] is d
+
+
+def test_two_vehicles_that_swap_their_delayed_looks_replay_once_on_one_belief():
+    setup = setup_of()
+    b = _belief(setup, window=2)
+    beliefs = [b, b]
+    mine, theirs = MINE[0], THEIRS[2]
+    _step(beliefs, [[(0, 0, mine, True)], [(1, 0, theirs, True)]])  # step 0: each its own
+    assert len(_arrays(beliefs)) == 2 * 7  # 5 each, and its state before step 0
+    heard = [[(1, 0, theirs, True)], [(0, 0, mine, True)]]  # step 1: the messages arrive
+    apply_looks(beliefs, heard)
+    assert beliefs[0]._dirty == beliefs[1]._dirty == 0  # both would replay step 0
+    assert merge_agreeing(beliefs) == 1 and beliefs[0] is beliefs[1]  # before the replay
+    assert len(_arrays(beliefs)) == 7
+    assert beliefs[0].advance()
+    assert _same(beliefs[0], _fed(setup, {0: [(0, 0, mine), (1, 0, theirs)], 1: []}))
+
+
+def test_a_broadcast_every_third_step_shares_the_beliefs_again_at_each(monkeypatch):
+    """Range inf, loss 0, latency 0, period 3: at steps 0, 3, 6 ... every vehicle hears every
+    look since the last broadcast, so the converging vehicles agree again (one belief, and the
+    drive-search vehicle's); in between each knows its own looks only (five). At a broadcast
+    the four converging beliefs replay steps 1 and 2 as one: 3 density steps, not 12."""
+    t = CommsTrial(setup_of({"period": 3}, **FIVE), trial_seed(7, 0))
+    steps = []
+    one = Belief._advance_one
+    monkeypatch.setattr(Belief, "_advance_one", lambda b, j: steps.append(j) or one(b, j))
+    counts, done = [], []
+    for k in range(12):
+        steps.clear()
+        t.run_until(k + 1)
+        counts.append(len(distinct(t.beliefs)))
+        done.append(len(steps))
+    assert counts == [2, 5, 5] * 4
+    assert done == [1, 4, 4] + [3, 4, 4] * 3

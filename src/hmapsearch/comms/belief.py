@@ -15,7 +15,11 @@ Beliefs are shared while they agree (:func:`apply_looks`): vehicles that have he
 looks in the same steps hold one :class:`Belief` object, advanced once a step; the first step
 in which a vehicle hears a set of looks the others of its group do not, it gets a copy of its
 own (copy on write; the copy shares the kept history, which is never written in place).
-A belief is a function of the looks heard step by step, so sharing changes no bit (a test).
+Beliefs that agree again are shared again (:func:`merge_agreeing`, before and after every
+step's advance): when the delayed looks have arrived, or at a broadcast that tells every vehicle
+everything, vehicles with equal beliefs go back to one object (before the advance when they
+would replay the same looks from equal states, so that the replay runs once). A belief is a
+function of the looks heard step by step, so sharing changes no bit (a test).
 """
 
 from __future__ import annotations
@@ -23,6 +27,12 @@ from __future__ import annotations
 import numpy as np
 
 _NO_LOOKS = np.zeros((0, 2), dtype=np.int64)
+_MIX = np.uint64(0x9E3779B97F4A7C15)  # odd: multiplying by it is a bijection mod 2**64
+
+
+def _cells_hash(flat: np.ndarray) -> int:
+    """An order-free hash of a set of flat cell indices (XOR of their mixed values)."""
+    return int(np.bitwise_xor.reduce((flat.astype(np.uint64) + np.uint64(1)) * _MIX))
 
 
 class Belief:
@@ -37,6 +47,10 @@ class Belief:
         self.k = 0
         self.late = 0  # looks older than the window, applied when they arrived
         self._dirty: int | None = None
+        #: order-free hashes: of the looks applied, by the step they were applied in (never
+        #: undone), and of the cells the looks cleared in ``mp`` (a function of ``mp``)
+        self._looks_hash = 0
+        self._mp_hash = 0
         self._hist: dict[int, tuple[np.ndarray, np.ndarray]] = {}
         self._dp = P.density
         self._step = model_stepper
@@ -66,7 +80,12 @@ class Belief:
     def add(self, sender: int, j: int, cells: np.ndarray, mobile: bool) -> None:
         """A look of ``sender`` at step ``j`` (its footprint ``cells``) is known now."""
         if cells.size:
-            self.mp[cells[:, 0], cells[:, 1]] = 0.0
+            r, c = cells[:, 0], cells[:, 1]
+            was = self.mp[r, c]
+            if was.any():
+                new = np.unique((r * self.mp.shape[1] + c)[was != 0.0])
+                self._mp_hash ^= _cells_hash(new)
+            self.mp[r, c] = 0.0
         if not (mobile and self.density):
             return
         at = j if j >= self.k or j in self._hist else self.k
@@ -74,6 +93,7 @@ class Belief:
         if (sender, j) in known:
             return  # heard twice (relayed)
         known[(sender, j)] = cells
+        self._looks_hash ^= hash((at, sender, j))
         if at < self.k:
             self._dirty = at if self._dirty is None else min(self._dirty, at)
         elif at != j:
@@ -92,6 +112,32 @@ class Belief:
                     seen.add((i, c))
                     out.append((i, c))
         return np.array(out, dtype=np.int64).reshape(-1, 2)
+
+    def key(self) -> tuple:
+        """Equal for equal beliefs (cheap: no array is read); :meth:`agrees` says whether
+        two beliefs of one key are equal."""
+        return self.density, self.k, self._dirty, self.late, self._looks_hash, self._mp_hash
+
+    def agrees(self, other: Belief) -> bool:
+        """Whether ``other`` is this belief, array for array, at the same point of a step
+        (both before :meth:`advance` with the same looks heard, or both after): the static
+        prior, the density and search map (unless a replay will overwrite them), the kept
+        states up to the one a replay starts from and the looks it replays. The density's second
+        buffer is scratch."""
+        if self.key() != other.key() or not np.array_equal(self.mp, other.mp):
+            return False
+        if not self.density:
+            return True
+        if ({j: set(d) for j, d in self.looks.items()}
+                != {j: set(d) for j, d in other.looks.items()}
+                or self._hist.keys() != other._hist.keys()):
+            return False
+        pairs = [(self.ds.stats, other.ds.stats)]
+        if self._dirty is None:
+            pairs += [(self.p, other.p), (self.msm, other.msm)]
+        pairs += [(a, b) for j in self._hist if self._dirty is None or j <= self._dirty
+                  for a, b in zip(self._hist[j], other._hist[j], strict=True)]
+        return all(a is b or np.array_equal(a, b) for a, b in pairs)
 
     def _advance_one(self, j: int) -> bool:
         self._hist[j] = (self.p.copy(), self.msm.copy())
@@ -143,6 +189,30 @@ def apply_looks(beliefs: list[Belief], heard: list[list[tuple[int, int, np.ndarr
                 beliefs[v] = b
             for sender, j, cells, mobile in heard[who[0]]:
                 b.add(sender, j, cells, mobile)
+
+
+def merge_agreeing(beliefs: list[Belief]) -> int:
+    """Vehicles whose beliefs are equal again hold one of them again (the lowest vehicle's
+    object; the others let go), every belief at the same point of a step: before
+    :meth:`Belief.advance` (beliefs that will replay the same looks from one shared state
+    replay once) and after it. Returns how many objects were let go.
+
+    Only beliefs of one :meth:`Belief.key` are compared, array for array
+    (:meth:`Belief.agrees`): those that applied the same looks in the same steps and cleared
+    the same cells of the static prior. Beliefs that agree only by coincidence of their floats
+    (different looks, the same numbers) stay apart; sharing is for memory, never for bits."""
+    kept: dict[tuple, list[Belief]] = {}
+    into: dict[int, Belief] = {}
+    for b in distinct(beliefs):
+        same = kept.setdefault(b.key(), [])
+        to = next((a for a in same if a.agrees(b)), None)
+        if to is None:
+            same.append(b)
+        else:
+            into[id(b)] = to
+    for v, b in enumerate(beliefs):
+        beliefs[v] = into.get(id(b), b)
+    return len(into)
 
 
 def belief_bytes(beliefs: list[Belief]) -> int:

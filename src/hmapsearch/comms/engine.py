@@ -31,7 +31,7 @@ from typing import Any
 import numpy as np
 
 from hmapsearch.comms import kernels as ck
-from hmapsearch.comms.belief import Belief, apply_looks, distinct
+from hmapsearch.comms.belief import Belief, apply_looks, distinct, merge_agreeing
 from hmapsearch.comms.channel import Channel, Message
 from hmapsearch.comms.config import CommsConfig
 from hmapsearch.density.model import stepper_of
@@ -93,8 +93,10 @@ class CommsTrial(Trial):
         heard: ``heard[v][s]``: the last message vehicle ``v`` heard from ``s``.
         looks_log: ``step -> [(vehicle, cells, mobile)]``: every look made.
         share_beliefs: Vehicles whose beliefs agree hold one copy of it, copied when one
-            first hears what the others do not (:func:`hmapsearch.comms.belief.apply_looks`);
-            ``False``: a copy per vehicle from the start (the same trial, bit for bit).
+            first hears what the others do not (:func:`hmapsearch.comms.belief.apply_looks`)
+            and shared again once they agree again
+            (:func:`hmapsearch.comms.belief.merge_agreeing`); ``False``: a copy per vehicle
+            from the start (the same trial, bit for bit).
     """
 
     share_beliefs = True
@@ -168,9 +170,13 @@ class CommsTrial(Trial):
             if P.clock.stop:
                 return self._stop(st.OK, k + 1)
         sent = self._exchange(k)
+        if self.share_beliefs:
+            merge_agreeing(self.beliefs)  # those about to replay the same looks: once
         for b in distinct(self.beliefs):
             if not b.advance():
                 return self._stop(st.NO_MASS, k + 1)
+        if self.share_beliefs:
+            merge_agreeing(self.beliefs)
         self._show()
         if self._clock_ends(k):
             return self._stop(st.OK, k + 1)

@@ -26,12 +26,13 @@ CHANNELS = ("perfect", "limited")
 STEPS = int(os.environ.get("HMAPSEARCH_BENCH_SCALE_STEPS", "40"))
 
 
-def _setup(n: int, variant: str):
+def _setup(n: int, variant: str, sets: dict | None = None):
     from hmapsearch.config.assemble import build_setup
     from hmapsearch.config.catalog import shipped
     from hmapsearch.runs.runner import prepare
 
     sc = prepare(shipped(f"scale/n{n}"), variant=variant)
+    sc = sc.override(sets) if sets else sc
     return build_setup(sc), sc.run.seed
 
 
@@ -103,7 +104,8 @@ from hmapsearch.sim import trial_seed
 sys.path.insert(0, {here!r})
 from bench_scale import _setup
 CommsTrial.share_beliefs = {share}
-setup, seed = _setup({n}, {variant!r})
+CommsTrial.merge_beliefs = {merge}
+setup, seed = _setup({n}, {variant!r}, {sets!r})
 rss0 = hwm()
 t = setup.comms.trial_class(setup, trial_seed(seed, 0))
 most, groups = 0, 0
@@ -116,11 +118,13 @@ print(json.dumps([rss0 / 1024, hwm() / 1024,
 """
 
 
-def peak(n: int, variant: str, share: bool = True, cap: int = 10**9) -> list:
+def peak(n: int, variant: str, share: bool = True, cap: int = 10**9, *, merge: bool = True,
+         sets: dict | None = None) -> list:
     """``[RSS after the setup MB, peak RSS MB, most belief MB, most distinct beliefs,
-    steps]`` of trial 0 of a cell, run in a fresh process."""
+    steps]`` of trial 0 of a cell, run in a fresh process (``merge``: beliefs that agree
+    again are shared again; ``sets``: scenario keys changed)."""
     code = _PEAK.format(here=os.path.dirname(os.path.abspath(__file__)), share=share, n=n,
-                        variant=variant, cap=cap)
+                        variant=variant, cap=cap, merge=merge, sets=sets)
     out = subprocess.run([sys.executable, "-c", code], check=True, capture_output=True,
                          text=True).stdout
     return json.loads(out.splitlines()[-1])
@@ -129,15 +133,24 @@ def peak(n: int, variant: str, share: bool = True, cap: int = 10**9) -> list:
 def memory() -> None:
     header("Memory: one trial in a fresh process (peak RSS; the beliefs' arrays at their "
            "largest, a shared array counted once)")
-    print(f"{'cell':<36} {'setup MiB':>9} {'peak MiB':>8} {'beliefs MiB':>11} {'distinct':>9} "
+    print(f"{'cell':<40} {'setup MiB':>9} {'peak MiB':>8} {'beliefs MiB':>11} {'distinct':>9} "
           f"{'per UAV MiB':>11} {'steps':>6}")
-    cells = [(256, "limited/64", True, None), (512, "perfect/64", True, None),
-             (512, "perfect/64", False, 40), (512, "limited/64", True, None)]
-    for n, variant, share, cap in cells:
-        rss0, rss, most, groups, k = peak(n, variant, share, cap or 10**9)
+    # the last two: a broadcast every third step (latency 0) tells every UAV everything, and
+    # the beliefs agree again at each; shared again, or kept apart once parted
+    third = {"comms.period": 3}
+    cells = [(256, "limited/64", True, None, True, None),
+             (512, "perfect/64", True, None, True, None),
+             (512, "perfect/64", False, 40, True, None),
+             (512, "limited/64", True, None, True, None),
+             (512, "perfect/64", True, None, True, third),
+             (512, "perfect/64", True, None, False, third)]
+    for n, variant, share, cap, merge, sets in cells:
+        rss0, rss, most, groups, k = peak(n, variant, share, cap or 10**9, merge=merge,
+                                          sets=sets)
         label = f"{n}^2 {variant}" + ("" if share else " unshared") + (
-            f" ({cap} steps)" if cap else "")
-        print(f"{label:<36} {rss0:>9.0f} {rss:>8.0f} {most:>11.1f} {groups:>9} "
+            f" ({cap} steps)" if cap else "") + (" period 3" if sets else "") + (
+            "" if merge else " not re-merged")
+        print(f"{label:<40} {rss0:>9.0f} {rss:>8.0f} {most:>11.1f} {groups:>9} "
               f"{most / 64:>11.2f} {k:>6}")
     cell = 8 * 512 * 512 / 2**20
     print(f"one 512^2 float64 array: {cell:.1f} MiB; a converging vehicle's own belief holds "

@@ -257,3 +257,9 @@ def test_a_broadcast_every_third_step_shares_the_beliefs_again_at_each(monkeypat
         done.append(len(steps))
     assert counts == [2, 5, 5] * 4
     assert done == [1, 4, 4] + [3, 4, 4] * 3
+    monkeypatch.setattr(CommsTrial, "merge_beliefs", False)  # parted once, parted for good
+    u = CommsTrial(setup_of({"period": 3}, **FIVE), trial_seed(7, 0))
+    u.run_until(12)
+    assert len(distinct(u.beliefs)) == 5
+    assert all(np.array_equal(x.p, y.p) for x, y in zip(t.beliefs, u.beliefs, strict=True)
+               if x.density)

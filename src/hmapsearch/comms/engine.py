@@ -97,9 +97,12 @@ class CommsTrial(Trial):
             and shared again once they agree again
             (:func:`hmapsearch.comms.belief.merge_agreeing`); ``False``: a copy per vehicle
             from the start (the same trial, bit for bit).
+        merge_beliefs: ``False``: beliefs once parted stay parted (the same trial, bit for
+            bit; ``benchmarks/bench_scale.py`` compares the memory).
     """
 
     share_beliefs = True
+    merge_beliefs = True
     belief_per_vehicle = True
 
     def __init__(self, setup, seed=None, *, engine: str = "auto", trackers=(),
@@ -170,12 +173,13 @@ class CommsTrial(Trial):
             if P.clock.stop:
                 return self._stop(st.OK, k + 1)
         sent = self._exchange(k)
-        if self.share_beliefs:
+        merge = self.share_beliefs and self.merge_beliefs
+        if merge:
             merge_agreeing(self.beliefs)  # those about to replay the same looks: once
         for b in distinct(self.beliefs):
             if not b.advance():
                 return self._stop(st.NO_MASS, k + 1)
-        if self.share_beliefs:
+        if merge:
             merge_agreeing(self.beliefs)
         self._show()
         if self._clock_ends(k):

@@ -48,7 +48,8 @@ class Belief:
         self.late = 0  # looks older than the window, applied when they arrived
         self._dirty: int | None = None
         #: order-free hashes: of the looks applied, by the step they were applied in (never
-        #: undone), and of the cells the looks cleared in ``mp`` (a function of ``mp``)
+        #: undone), and of the cells of ``mp`` cleared by the looks the density does not take
+        #: (a drive-search vehicle's: a function of its ``mp``; a false alarm's)
         self._looks_hash = 0
         self._mp_hash = 0
         self._hist: dict[int, tuple[np.ndarray, np.ndarray]] = {}
@@ -81,10 +82,11 @@ class Belief:
         """A look of ``sender`` at step ``j`` (its footprint ``cells``) is known now."""
         if cells.size:
             r, c = cells[:, 0], cells[:, 1]
-            was = self.mp[r, c]
-            if was.any():
-                new = np.unique((r * self.mp.shape[1] + c)[was != 0.0])
-                self._mp_hash ^= _cells_hash(new)
+            if not (mobile and self.density):  # a look the density does not take
+                was = self.mp[r, c]
+                if was.any():
+                    new = np.unique((r * self.mp.shape[1] + c)[was != 0.0])
+                    self._mp_hash ^= _cells_hash(new)
             self.mp[r, c] = 0.0
         if not (mobile and self.density):
             return
@@ -198,9 +200,10 @@ def merge_agreeing(beliefs: list[Belief]) -> int:
     replay once) and after it. Returns how many objects were let go.
 
     Only beliefs of one :meth:`Belief.key` are compared, array for array
-    (:meth:`Belief.agrees`): those that applied the same looks in the same steps and cleared
-    the same cells of the static prior. Beliefs that agree only by coincidence of their floats
-    (different looks, the same numbers) stay apart; sharing is for memory, never for bits."""
+    (:meth:`Belief.agrees`): those that applied the same looks in the same steps (and with
+    the looks the density does not take cleared the same cells of the static prior). Beliefs
+    that agree only by coincidence of their floats (different looks, the same numbers) stay
+    apart; sharing is for memory, never for bits."""
     kept: dict[tuple, list[Belief]] = {}
     into: dict[int, Belief] = {}
     for b in distinct(beliefs):

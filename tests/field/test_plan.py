@@ -1,4 +1,3 @@
-import dataclasses
 from pathlib import Path
 
 import numpy as np
@@ -111,7 +110,7 @@ def test_a_plan_has_no_simulated_target(tmp_path):
         assert not r.found and r.k_detect is None
         assert np.all(r.target_path == -1.0)  # off the map: no look can cover it
     # the same trial with a target present does find it on this short road
-    with_target = dataclasses.replace(setup, target_present=True)
+    with_target = setup.replace(target_present=True)
     r = run_trial(with_target, 0, record=True)
     assert r.found and np.all(r.target_path >= 0)
 

@@ -73,7 +73,7 @@ def test_the_model_alone_is_advanced_without_looks(diffusion):
 
 @pytest.mark.parametrize("stop", [True, False])
 def test_the_trials_with_looks_are_those_still_running(particles, stop):
-    setup = dataclasses.replace(particles, stop_on_detection=stop)
+    setup = particles.replace(stop_on_detection=stop)
     n = 12
     fc = forecast(setup, seed=11, trials=n, steps=STEPS)
     res = run_trials(setup, [trial_seed(11, i) for i in range(n)])

@@ -48,21 +48,33 @@ def test_integer_spellings_give_the_float_spellings_types(tmp_path, kind, model)
 
 
 def test_a_setup_made_by_hand_is_typed_too(tmp_path):
-    import dataclasses
-
     setup = build_setup(_scenario(tmp_path, 0, "cross"))
-    hand = dataclasses.replace(setup, speed=0, pd=1, pfa=0, footprint=np.int32(1),
-                               roads=np.bool_(True), p0=np.asfortranarray(setup.p0))
+    hand = setup.replace(speed=0, pd=1, pfa=0, footprint=np.int32(1), roads=np.bool_(True),
+                         p0=np.asfortranarray(setup.p0))
     assert numba.typeof(hand.params_for(True)) == numba.typeof(setup.params_for(True))
     assert np.array_equal(hand.p0, setup.p0)
+    assert type(hand.speed) is float and type(hand.footprint) is int
+
+
+def test_the_setup_holds_each_value_once_in_its_bundles(tmp_path):
+    """The view reads the bundles the compiled loop reads: no second copy to drift from them,
+    and a value replaced by name reaches the bundle and what is derived from it."""
+    setup = build_setup(_scenario(tmp_path, 0, "cross"))
+    p = setup.params
+    assert setup.converging is p.sensing.conv and setup.p0 is p.start.p0
+    assert setup.hmap is setup.hmap_obj.values
+    wider = setup.replace(pd=0.5, p0=2 * setup.p0)
+    assert wider.params.sensing.pd == 0.5 and wider.density_params() is not p.density
+    np.testing.assert_array_equal(wider.initial_search_map(), 2 * setup.initial_search_map())
+    assert setup.params.sensing.pd == 1.0  # the setup itself is unchanged
+    with pytest.raises(TypeError, match="no value named nope"):
+        setup.replace(nope=1)
 
 
 @pytest.mark.parametrize("name", ["nsub", "max_steps", "cap"])
 def test_a_setup_whose_loops_would_not_run_is_refused(tmp_path, name):
-    import dataclasses
-
     from hmapsearch.errors import HmapsearchError
 
     setup = build_setup(_scenario(tmp_path, 0, "cross"))
     with pytest.raises(HmapsearchError, match=rf"a trial setup's {name} must be >= 1, got 0"):
-        dataclasses.replace(setup, **{name: 0})
+        setup.replace(**{name: 0})

@@ -26,7 +26,19 @@ from hmapsearch.grid import Grid
 from hmapsearch.hmap import HospitabilityMap
 from hmapsearch.planners.base import Planner
 from hmapsearch.searchmap import static_prior, target_map
-from hmapsearch.sim.setup import PlannerFactory, TrialSetup, given_planner
+from hmapsearch.sim.setup import (
+    CLOCKS,
+    ClockParams,
+    DensityStep,
+    PlannerFactory,
+    PlannerParams,
+    SensingParams,
+    StartParams,
+    TargetParams,
+    TrialParams,
+    TrialSetup,
+    given_planner,
+)
 from hmapsearch.vehicle import VehicleStart, corner_starts
 
 
@@ -178,26 +190,29 @@ def build_setup(scenario: Scenario, planner: Planner | None = None, *,
     starts, conv = _vehicles(sc, grid, lk_cell)
     half, roads, angles, jrad = _target_start(sc, h, lk)
     factory = _planner_factory(sc, planner)
-    clock = sc.run.clock
-    v, t = sc.vehicles, sc.target
+    v, t, r = sc.vehicles, sc.target, sc.run
     dirs = tgt.direction_table(tgt.directions(angles))
     junction = (lk[0] / grid.dx, lk[1] / grid.dy)
     model = _density_model(sc, dirs, junction, jrad, roads)
+    pos = np.array([(s.row, s.col) for s in starts], dtype=np.int64).reshape(-1, 2)
+    head = np.array([s.heading for s in starts], dtype=np.int64)
+    params = TrialParams(
+        density=None,  # the model's own, built by the setup
+        sensing=SensingParams(v.footprint, v.pd, v.pfa, v.drive_detects_mobile, conv),
+        target=TargetParams(h.values, dirs, *junction, half, jrad, roads, t.speed, True,
+                            tgt.motion_code(t.motion)),
+        clock=ClockParams(*lk_cell, r.arrival_radius, CLOCKS.index(r.clock),
+                          reach_step(starts, conv, lk_cell, v.footprint, r.arrival_radius),
+                          r.stop_on_detection, r.max_steps, _cap(sc, grid, starts, conv, lk_cell)),
+        planner=PlannerParams(None, v.drive_lookahead, 0.0, np.flatnonzero(conv),
+                              np.flatnonzero(~conv), 0),  # the converging part: params_for
+        start=StartParams(pos, head, static_prior(grid, list(t.prior)),
+                          target_map(grid, list(t.static)), None,
+                          gaussian_initial(grid, lk, d.sigma0 * grid.dx, h)),
+    )
     return TrialSetup(
-        scenario=sc, hmap_obj=h,
-        p0=gaussian_initial(grid, lk, d.sigma0 * grid.dx, h),
-        model=model,
-        nsub=step.nsub, cx=step.cx, cy=step.cy, absorbing=d.boundary == "absorb",
-        eps=d.eps_rel * h.c, starts=starts, converging=conv, footprint=v.footprint, pd=v.pd,
-        pfa=v.pfa, drive_detects=v.drive_detects_mobile, drive_lookahead=v.drive_lookahead,
-        dirs=dirs, junction=junction, motion=tgt.motion_code(t.motion),
-        start_half=half, jrad=jrad, roads=roads, road_angles=angles, speed=t.speed,
-        last_known=lk, last_known_cell=lk_cell, prior=static_prior(grid, list(t.prior)),
-        static_mt=target_map(grid, list(t.static)), clock=clock,
-        k0=reach_step(starts, conv, lk_cell, v.footprint, sc.run.arrival_radius),
-        stop_on_detection=sc.run.stop_on_detection, arrival_radius=sc.run.arrival_radius,
-        max_steps=sc.run.max_steps,
-        cap=_cap(sc, grid, starts, conv, lk_cell),
-        planner_factory=factory, snapshots=sc.run.snapshots,
+        scenario=sc, hmap_obj=h, model=model, planner_factory=factory,
+        step=DensityStep(step.nsub, step.cx, step.cy, d.boundary == "absorb", d.eps_rel * h.c),
+        params=params, last_known=lk, road_angles=angles, snapshots=r.snapshots,
         comms=comms_setup(sc.comms, factory.cls, model) if sc.comms.enabled else None,
     )

@@ -44,7 +44,6 @@ not find.
 
 from __future__ import annotations
 
-import dataclasses
 import math
 import sys
 import tempfile
@@ -189,7 +188,7 @@ def plan_setup(mission: Mission, fm: FieldMap, t: Timing, p0: np.ndarray,
         # the sub-steps per step are bounded by the sortie's work (_sortie), not by the limit
         # per step a Monte Carlo trial of unknown length has
         setup = build_setup(sc, planner=planner, max_substeps=sys.maxsize)
-    return dataclasses.replace(setup, p0=np.ascontiguousarray(p0), target_present=False)
+    return setup.replace(p0=np.ascontiguousarray(p0), target_present=False)
 
 
 def plan_mission(mission: Mission, *, fmap: FieldMap | None = None,

@@ -1,10 +1,12 @@
 """What one trial needs, derived once from a scenario
-(:func:`hmapsearch.config.assemble.build_setup`): a read-only view of the map, the density
-model, a factory of the planner (the stateful planner is built by whoever runs a trial set,
-once per set) and the named parameter bundles the compiled loop takes (built once per setup)."""
+(:func:`hmapsearch.config.assemble.build_setup`, which builds the bundles): a read-only view
+over the map, the density model, a factory of the planner (the stateful planner is built by
+whoever runs a trial set, once per set) and the named parameter bundles the compiled loop
+takes; every value is held once, in its bundle."""
 
 from __future__ import annotations
 
+import dataclasses
 from collections import namedtuple
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -52,13 +54,63 @@ TrialParams = namedtuple("TrialParams",
                          ["density", "sensing", "target", "clock", "planner", "start"])
 
 
-#: The scalar fields of :class:`TrialSetup` that reach the compiled loop, by type, and its
-#: float arrays (see :meth:`TrialSetup.__post_init__`).
-_FLOATS = ("cx", "cy", "eps", "pd", "pfa", "start_half", "jrad", "speed")
-_INTS = ("nsub", "footprint", "drive_lookahead", "motion", "k0", "arrival_radius", "max_steps",
-         "cap")
-_BOOLS = ("absorbing", "drive_detects", "roads", "stop_on_detection", "target_present")
-_ARRAYS = ("p0", "prior", "static_mt")
+#: The density model's step as the configuration sets it: ``nsub`` FTCS substeps of Courant
+#: numbers ``cx``, ``cy``, the boundary and the floor ε (what the model's own parameter tuple,
+#: :meth:`~hmapsearch.density.model.DensityModel.bundle`, is built from besides the map).
+DensityStep = namedtuple("DensityStep", ["nsub", "cx", "cy", "absorbing", "eps"])
+
+
+def _f64(a) -> np.ndarray:
+    return np.ascontiguousarray(a, dtype=np.float64)
+
+
+def _i64(a) -> np.ndarray:
+    return np.ascontiguousarray(a, dtype=np.int64).copy() if a is None else \
+        np.ascontiguousarray(a, dtype=np.int64)
+
+
+def _flags(a) -> np.ndarray:
+    return np.ascontiguousarray(a, dtype=np.bool_)
+
+
+def _as_is(a):
+    return a
+
+
+#: Each bundle field's one type: every value the compiled loop reads gets it, however the file
+#: spelt it (a ``speed = 0`` or ``pd = 1`` read as an integer would otherwise compile the whole
+#: trial loop again for that type: minutes, in every worker, with no message).
+_TYPES = {
+    DensityStep: (int, float, float, bool, float),
+    SensingParams: (int, float, float, bool, _flags),
+    TargetParams: (_f64, _as_is, float, float, float, float, bool, float, bool, int),
+    ClockParams: (int, int, int, int, int, bool, int, int),
+    PlannerParams: (_as_is, int, float, _i64, _i64, int),
+    StartParams: (_i64, _i64, _f64, _f64, _f64, _f64),
+}
+
+
+def typed(bundle: tuple) -> tuple:
+    """``bundle`` (one of the named bundles above) with each field of its one type."""
+    kinds = _TYPES[type(bundle)]
+    return type(bundle)(*(kind(v) for kind, v in zip(kinds, bundle, strict=True)))
+
+
+#: What the view reads by name: ``(bundle, field)``, the bundle ``step`` (:class:`DensityStep`)
+#: or one of :class:`TrialParams`'s. :meth:`TrialSetup.replace` takes the same names.
+VIEW = {
+    "nsub": ("step", "nsub"), "cx": ("step", "cx"), "cy": ("step", "cy"),
+    "absorbing": ("step", "absorbing"), "eps": ("step", "eps"),
+    "footprint": ("sensing", "r"), "pd": ("sensing", "pd"), "pfa": ("sensing", "pfa"),
+    "drive_detects": ("sensing", "drive_detects"), "converging": ("sensing", "conv"),
+    "dirs": ("target", "dirs"), "start_half": ("target", "half"), "jrad": ("target", "jrad"),
+    "roads": ("target", "roads"), "speed": ("target", "speed"),
+    "target_present": ("target", "present"), "motion": ("target", "motion"),
+    "arrival_radius": ("clock", "arad"), "k0": ("clock", "k0"),
+    "stop_on_detection": ("clock", "stop"), "max_steps": ("clock", "max_steps"),
+    "cap": ("clock", "cap"), "drive_lookahead": ("planner", "drive_h"),
+    "prior": ("start", "mp"), "static_mt": ("start", "mt"), "p0": ("start", "p0"),
+}
 
 
 @dataclass(frozen=True)
@@ -91,68 +143,64 @@ def given_planner(planner: Planner) -> PlannerFactory:
 
 @dataclass(frozen=True, kw_only=True)
 class TrialSetup:
-    """Everything one trial needs, derived once from a (resolved) scenario; read only. The map
-    is ``hmap_obj`` (:attr:`hmap` its values), the planner a :class:`PlannerFactory`."""
+    """Everything one trial needs, derived once from a (resolved) scenario; read only: the map
+    ``hmap_obj``, the density model, a :class:`PlannerFactory` and the bundles (``step``, the
+    density model's step, and ``params``, what the compiled loop reads).
+
+    ``params.density`` (the model's own tuple) and ``params.start.msm`` (``M(0)``) are derived
+    here from the rest (give ``None``); the converging planner's part of ``params.planner``
+    (``kernel``, ``drive_tol``, ``npred``) is filled for a planner by :meth:`params_for`. Every
+    other value is read from the bundles by name (:data:`VIEW`: ``setup.footprint`` is
+    ``setup.params.sensing.r``); :meth:`replace` changes them by the same names."""
 
     scenario: Any
     hmap_obj: HospitabilityMap
-    p0: np.ndarray
     model: DensityModel
-    nsub: int
-    cx: float
-    cy: float
-    absorbing: bool
-    eps: float
-    starts: tuple[VehicleStart, ...]
-    converging: np.ndarray
-    footprint: int
-    pd: float
-    pfa: float
-    drive_detects: bool
-    drive_lookahead: int
-    dirs: np.ndarray
-    junction: tuple[float, float]  # cell units (x, y)
-    start_half: float
-    jrad: float
-    roads: bool
-    road_angles: tuple[float, ...] | None
-    speed: float
-    motion: int  # the true target's motion (hmapsearch.target.ROAD / RANDOM_HEADING)
-    last_known: tuple[float, float]  # world
-    last_known_cell: tuple[int, int]
-    prior: np.ndarray
-    static_mt: np.ndarray
-    clock: str
-    k0: int
-    stop_on_detection: bool
-    arrival_radius: int
-    max_steps: int
-    cap: int
     planner_factory: PlannerFactory
+    step: DensityStep
+    params: TrialParams
+    last_known: tuple[float, float]  # world
+    road_angles: tuple[float, ...] | None
     snapshots: tuple[int, ...] = field(default=())
-    target_present: bool = True
     #: ``[comms]``: a belief per vehicle over a channel (:class:`hmapsearch.comms.CommsSetup`:
     #: its config and the trial class that runs it); ``None``: one shared belief.
     comms: Any = None
 
     def __post_init__(self) -> None:
-        """Every value the compiled loop reads gets one type, however the file spelt it: a
-        ``speed = 0`` or ``pd = 1`` read as an integer would otherwise compile the whole trial
-        loop again for that type (minutes, in every worker, with no message)."""
-        for names, kind in ((_FLOATS, float), (_INTS, int), (_BOOLS, bool)):
-            for name in names:
-                object.__setattr__(self, name, kind(getattr(self, name)))
-        for name in _ARRAYS:
-            object.__setattr__(self, name, np.ascontiguousarray(getattr(self, name),
-                                                                dtype=np.float64))
-        for name in ("nsub", "max_steps", "cap"):  # each loop of the trial counts them down
-            if getattr(self, name) < 1:
+        step = typed(self.step)
+        p = self.params
+        p = p._replace(**{k: typed(getattr(p, k)) for k in p._fields if k != "density"})
+        for name, v in (("nsub", step.nsub), ("max_steps", p.clock.max_steps),
+                        ("cap", p.clock.cap)):  # each loop of the trial counts them down
+            if v < 1:
                 from hmapsearch.errors import HmapsearchError
 
-                raise HmapsearchError(f"a trial setup's {name} must be >= 1, got "
-                                      f"{getattr(self, name)!r}")
-        object.__setattr__(self, "junction", tuple(float(v) for v in self.junction))
-        object.__setattr__(self, "last_known_cell", tuple(int(v) for v in self.last_known_cell))
+                raise HmapsearchError(f"a trial setup's {name} must be >= 1, got {v!r}")
+        s, m = p.start, self.hmap_obj
+        with np.errstate(under="ignore"):  # M(0) = p(0) ⊙ H / c, eq. 12's mobile part
+            start = s._replace(msm=_f64(s.p0 * m.values / m.c))
+        density = self.model.bundle(m.values, **step._asdict(), c=m.c, pd=p.sensing.pd,
+                                    p0=s.p0)
+        object.__setattr__(self, "step", step)
+        object.__setattr__(self, "params", p._replace(density=density, start=start))
+        object.__setattr__(self, "snapshots", tuple(self.snapshots))
+
+    def replace(self, **changes) -> TrialSetup:
+        """This setup with values changed: its own fields, or a bundle's by the name the view
+        reads it by (:data:`VIEW`: ``speed``, ``pd``, ``p0``, ``cap`` ...); what depends on
+        them (the model's tuple, ``M(0)``) is derived again."""
+        own = {k: changes.pop(k) for k in list(changes) if k in _FIELDS}
+        unknown = sorted(set(changes) - set(VIEW))
+        if unknown:
+            raise TypeError(f"TrialSetup.replace: no value named {', '.join(unknown)}")
+        by: dict[str, dict] = {}
+        for name, v in changes.items():
+            bundle, key = VIEW[name]
+            by.setdefault(bundle, {})[key] = v
+        step = own.pop("step", self.step)._replace(**by.pop("step", {}))
+        p = own.pop("params", self.params)
+        p = p._replace(**{b: getattr(p, b)._replace(**kv) for b, kv in by.items()})
+        return dataclasses.replace(self, step=step, params=p._replace(density=None), **own)
 
     @property
     def hmap(self) -> np.ndarray:
@@ -162,6 +210,27 @@ class TrialSetup:
     @property
     def grid(self) -> Grid:
         return self.hmap_obj.grid
+
+    @property
+    def junction(self) -> tuple[float, float]:
+        """The last sighting (where road drivers start) in cell units ``(x, y)``."""
+        return self.params.target.jx, self.params.target.jy
+
+    @property
+    def last_known_cell(self) -> tuple[int, int]:
+        return self.params.clock.lk_r, self.params.clock.lk_c
+
+    @property
+    def clock(self) -> str:
+        """The clock ``T`` counts on (one of :data:`CLOCKS`)."""
+        return CLOCKS[self.params.clock.kind]
+
+    @cached_property
+    def starts(self) -> tuple[VehicleStart, ...]:
+        """The vehicles' starts (cells and headings of ``params.start``)."""
+        s = self.params.start
+        return tuple(VehicleStart(row=int(r), col=int(c), heading=int(h))
+                     for (r, c), h in zip(s.pos, s.head, strict=True))
 
     @property
     def planner_name(self) -> str:
@@ -177,7 +246,7 @@ class TrialSetup:
 
     @property
     def n_vehicles(self) -> int:
-        return len(self.starts)
+        return len(self.params.start.head)
 
     @property
     def launch_clock(self) -> bool:
@@ -185,18 +254,15 @@ class TrialSetup:
 
     @property
     def modes(self) -> list[str]:
-        return ["converging" if c else "drive" for c in self.converging]
+        return ["converging" if c else "drive" for c in self.params.sensing.conv]
 
     def initial_search_map(self) -> np.ndarray:
         """``M(0) = p(0) ⊙ H / c``, the start of eq. 12's mobile part."""
-        with np.errstate(under="ignore"):
-            return self.p0 * self.hmap / self.hmap_obj.c
+        return self.params.start.msm
 
     def start_cells(self) -> tuple[np.ndarray, np.ndarray]:
         """The vehicles' start cells ``(m, 2)`` and headings ``(m,)``."""
-        pos = np.array([(s.row, s.col) for s in self.starts], dtype=np.int64).reshape(-1, 2)
-        head = np.array([s.heading for s in self.starts], dtype=np.int64)
-        return pos, head
+        return self.params.start.pos, self.params.start.head
 
     @cached_property
     def _bundles(self) -> dict[bool, TrialParams]:
@@ -216,9 +282,19 @@ class TrialSetup:
 
     def density_params(self) -> tuple:
         """The density model's parameters (registered with its stepper)."""
-        return self.model.bundle(self.hmap, cx=self.cx, cy=self.cy, nsub=self.nsub,
-                                 absorbing=self.absorbing, eps=self.eps, c=self.hmap_obj.c,
-                                 pd=self.pd, p0=self.p0)
+        return self.params.density
+
+
+def _view(bundle: str, key: str) -> property:
+    if bundle == "step":
+        return property(lambda s: getattr(s.step, key), doc=f"``step.{key}``")
+    return property(lambda s: getattr(getattr(s.params, bundle), key),
+                    doc=f"``params.{bundle}.{key}``")
+
+
+for _name, (_bundle, _key) in VIEW.items():
+    setattr(TrialSetup, _name, _view(_bundle, _key))
+_FIELDS = frozenset(f.name for f in dataclasses.fields(TrialSetup))
 
 
 def _prediction_steps(planner: Planner) -> int:
@@ -247,24 +323,10 @@ def _kernel_params(setup: TrialSetup, compiled: bool, planner: Planner) -> tuple
 
 
 def trial_params(setup: TrialSetup, compiled: bool, planner: Planner) -> TrialParams:
-    """The bundles of ``setup`` for the compiled loop, the converging ``planner`` (one of the
-    setup's) run compiled or (``compiled`` False) planned in Python."""
-    conv = np.ascontiguousarray(setup.converging, dtype=np.bool_)
-    lk_r, lk_c = setup.last_known_cell
-    pos, head = setup.start_cells()
-    return TrialParams(
-        density=setup.density_params(),
-        sensing=SensingParams(setup.footprint, setup.pd, setup.pfa, setup.drive_detects, conv),
-        target=TargetParams(np.ascontiguousarray(setup.hmap, dtype=np.float64), setup.dirs,
-                            setup.junction[0], setup.junction[1], setup.start_half, setup.jrad,
-                            setup.roads, setup.speed, setup.target_present, setup.motion),
-        clock=ClockParams(lk_r, lk_c, setup.arrival_radius, CLOCKS.index(setup.clock), setup.k0,
-                          setup.stop_on_detection, setup.max_steps, setup.cap),
-        planner=PlannerParams(_kernel_params(setup, compiled, planner), setup.drive_lookahead,
-                              float(getattr(planner, "flat_tol", 1e-9)),
-                              np.flatnonzero(conv).astype(np.int64),
-                              np.flatnonzero(~conv).astype(np.int64),
-                              _prediction_steps(planner)),
-        start=StartParams(pos, head, setup.prior, setup.static_mt, setup.initial_search_map(),
-                          setup.p0),
-    )
+    """The bundles of ``setup`` for the compiled loop with the converging ``planner`` (one of
+    the setup's) run compiled or (``compiled`` False) planned in Python: the setup's own, the
+    converging planner's part of its planner bundle filled in."""
+    p = setup.params
+    return p._replace(planner=p.planner._replace(
+        kernel=_kernel_params(setup, compiled, planner),
+        drive_tol=float(getattr(planner, "flat_tol", 1e-9)), npred=_prediction_steps(planner)))

@@ -4,8 +4,9 @@ The earlier sources are exported with ``git archive`` into a temporary folder; e
 the same trials (table2 ``ppp/1`` and table1 ``ppp/1`` of the paper scenarios as they stood at
 the split, ``tests/data/golden/``) in its own process, alternately, by
 CPU time of the thread (other load on the machine then counts little), and the ratio of the
-medians is printed. ``HMAPSEARCH_BENCH_BASELINE`` names the commit (default: the last one
-before the trial engine was split into ``sim/``).
+medians is printed. ``HMAPSEARCH_BENCH_BASELINE`` names the commit (default: :data:`DEFAULT`,
+the last one before the trial setup became a view over its bundles; the performance page of
+the docs names it too).
 """
 
 from __future__ import annotations
@@ -22,7 +23,9 @@ from common import header
 ROOT = Path(__file__).resolve().parents[1]
 #: The paper scenarios as they stood at the split (both trees read them alike).
 GOLDEN = ROOT / "tests" / "data" / "golden"
-DEFAULT = "8ecba85"
+#: The commit compared against when none is named: the package before ``assemble`` built the
+#: trial's bundles itself (the one before, the split of the engine into ``sim/``: 8ecba85).
+DEFAULT = "48dd5c159470"
 SCRIPT = r"""
 import sys, time, statistics
 from hmapsearch.runs.runner import prepare

@@ -167,8 +167,10 @@ class TrialSetup:
     comms: Any = None
 
     def __post_init__(self) -> None:
-        step = typed(self.step)
-        p = self.params
+        step, p, m = typed(self.step), self.params, self.hmap_obj
+        p0 = _f64(p.start.p0)
+        with np.errstate(under="ignore"):  # M(0) = p(0) ⊙ H / c, eq. 12's mobile part
+            p = p._replace(start=p.start._replace(msm=p0 * m.values / m.c))
         p = p._replace(**{k: typed(getattr(p, k)) for k in p._fields if k != "density"})
         for name, v in (("nsub", step.nsub), ("max_steps", p.clock.max_steps),
                         ("cap", p.clock.cap)):  # each loop of the trial counts them down
@@ -176,13 +178,10 @@ class TrialSetup:
                 from hmapsearch.errors import HmapsearchError
 
                 raise HmapsearchError(f"a trial setup's {name} must be >= 1, got {v!r}")
-        s, m = p.start, self.hmap_obj
-        with np.errstate(under="ignore"):  # M(0) = p(0) ⊙ H / c, eq. 12's mobile part
-            start = s._replace(msm=_f64(s.p0 * m.values / m.c))
         density = self.model.bundle(m.values, **step._asdict(), c=m.c, pd=p.sensing.pd,
-                                    p0=s.p0)
+                                    p0=p.start.p0)
         object.__setattr__(self, "step", step)
-        object.__setattr__(self, "params", p._replace(density=density, start=start))
+        object.__setattr__(self, "params", p._replace(density=density))
         object.__setattr__(self, "snapshots", tuple(self.snapshots))
 
     def replace(self, **changes) -> TrialSetup:

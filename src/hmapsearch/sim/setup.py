@@ -65,8 +65,7 @@ def _f64(a) -> np.ndarray:
 
 
 def _i64(a) -> np.ndarray:
-    return np.ascontiguousarray(a, dtype=np.int64).copy() if a is None else \
-        np.ascontiguousarray(a, dtype=np.int64)
+    return np.ascontiguousarray(a, dtype=np.int64)
 
 
 def _flags(a) -> np.ndarray:

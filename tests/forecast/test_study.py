@@ -62,8 +62,8 @@ def test_the_study_writes_its_block_and_the_checks(tmp_path, monkeypatch):
     assert [f.name for f in files] == ["forecast.json", "reproduce.md", "reproduce.json"]
     meta = json.loads((tmp_path / "reproduce.json").read_text())
     assert meta["block"] == "forecast" and meta["seed"] == 5119
-    assert meta["tuning_seeds"] == [3141]
-    assert "chosen on seed 3141)" in md
+    assert meta["tuning_seeds"] == list(study.TUNING_SEEDS) == [3141, 2718]
+    assert "chosen on seeds 3141 and 2718)" in md
     assert "report seed 5119" in md and "**does not hold**" in md and "**holds**" in md
     # 4 steps x (3 models + uniform) x (with, without looks) rows per reading
     assert md.count("| 25 | yes |") == 2 * 4

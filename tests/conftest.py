@@ -33,6 +33,46 @@ def _lock_numba_cache_saves() -> None:
 _lock_numba_cache_saves()
 
 
+def _compile_each_signature_once() -> None:
+    """Two test processes on one cold cache (``make test TEST_WORKERS=2``) would each compile
+    a kernel both need at once. Each test process (and every pool worker it forks) takes a
+    file lock per cached function and signature around its compile: the second to ask waits
+    for the first, then loads the kernel from the cache. A compile holds the locks of its
+    callers' compiles too; the call graph has no cycle, so no two processes wait on each
+    other."""
+    import hashlib
+
+    from numba.core import sigutils
+    from numba.core.caching import NullCache
+    from numba.core.dispatcher import Dispatcher
+
+    from hmapsearch.common.jitcache import foreign_signature
+
+    compile_ = Dispatcher.compile
+    if getattr(compile_, "locked", False):
+        return
+
+    def locked_compile(self, sig):
+        args, _ = sigutils.normalize_signature(sig)
+        cache = self._cache
+        if (tuple(args) in self.overloads or isinstance(cache, NullCache)
+                or foreign_signature(args)):
+            return compile_(self, sig)
+        fn = self.py_func
+        key = hashlib.sha1(f"{fn.__module__}.{fn.__qualname__}{args}".encode()).hexdigest()
+        folder = os.path.join(cache._cache_path, ".compile-locks")
+        os.makedirs(folder, exist_ok=True)
+        with open(os.path.join(folder, key[:20]), "a") as lock:
+            fcntl.flock(lock, fcntl.LOCK_EX)  # released when the file closes
+            return compile_(self, sig)
+
+    locked_compile.locked = True
+    Dispatcher.compile = locked_compile
+
+
+_compile_each_signature_once()
+
+
 @pytest.fixture
 def rng() -> np.random.Generator:
     return np.random.default_rng(12345)

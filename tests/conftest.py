@@ -41,6 +41,7 @@ def _compile_each_signature_once() -> None:
     callers' compiles too; the call graph has no cycle, so no two processes wait on each
     other."""
     import hashlib
+    import time
 
     from numba.core import sigutils
     from numba.core.caching import NullCache
@@ -51,20 +52,31 @@ def _compile_each_signature_once() -> None:
     compile_ = Dispatcher.compile
     if getattr(compile_, "locked", False):
         return
+    held: set[str] = set()  # this process's (a recursive compile does not wait on itself)
 
     def locked_compile(self, sig):
         args, _ = sigutils.normalize_signature(sig)
         cache = self._cache
-        if (tuple(args) in self.overloads or isinstance(cache, NullCache)
-                or foreign_signature(args)):
-            return compile_(self, sig)
         fn = self.py_func
         key = hashlib.sha1(f"{fn.__module__}.{fn.__qualname__}{args}".encode()).hexdigest()
+        if (key in held or tuple(args) in self.overloads or isinstance(cache, NullCache)
+                or foreign_signature(args)):
+            return compile_(self, sig)
         folder = os.path.join(cache._cache_path, ".compile-locks")
         os.makedirs(folder, exist_ok=True)
         with open(os.path.join(folder, key[:20]), "a") as lock:
-            fcntl.flock(lock, fcntl.LOCK_EX)  # released when the file closes
-            return compile_(self, sig)
+            give_up = time.monotonic() + 900  # a stuck holder: compile here after all
+            while time.monotonic() < give_up:
+                try:
+                    fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)  # freed as it closes
+                    break
+                except BlockingIOError:
+                    time.sleep(0.05)
+            held.add(key)
+            try:
+                return compile_(self, sig)
+            finally:
+                held.discard(key)
 
     locked_compile.locked = True
     Dispatcher.compile = locked_compile

@@ -209,10 +209,8 @@ class Trial:
 
     def _python_step(self) -> None:
         P, S = self._P, self._S
-        if not st.sense_advance(P, S, self._rng):
+        if not st.sense_to_plan(P, S, self._rng):
             return
-        st.plan_drive(P, S)
-        st.predict_ahead(P, S, self._rng)
         self._check_moves(guards.call_planner(self.planner, self.sim_state()))
         st.move_target(P, S, self._trng)
 
@@ -278,9 +276,7 @@ def run_trial(setup: TrialSetup, seed: np.random.SeedSequence | np.random.Genera
         trackers: :class:`Tracker` objects called live at every step.
         planner: The trial set's planner (:class:`Trial`).
     """
-    if not (record or trackers):
-        if _engine_compiled(setup, engine):  # the whole trial in one compiled call
-            return _result(setup, st.run_whole(setup.params_for(True), *generators(seed)))
+    if not (record or trackers):  # compiled: three compiled calls (a set: run_trials)
         return _trial_class(setup)(setup, seed, engine=engine, planner=planner).run()
     snaps = [s for s in setup.snapshots if s <= setup.cap]  # later ones never come
     ny, nx = setup.hmap.shape

@@ -196,6 +196,19 @@ def predict_ahead(P, S, rng):  # pragma: no cover - compiled
         predict(P.density, S.ds, n, S.ahead, rng)
 
 
+@njit(cache=True, nogil=True)
+def sense_to_plan(P, S, rng):  # pragma: no cover - compiled
+    """Steps 1-3 up to the converging planner, for a planner asked from Python: the looks,
+    the density, the drive-search turns and the predictions (:func:`sense_advance`,
+    :func:`plan_drive`, :func:`predict_ahead`; one compiled call). False when the trial ends
+    within this step."""
+    if not sense_advance(P, S, rng):
+        return False
+    plan_drive(P, S)
+    predict_ahead(P, S, rng)
+    return True
+
+
 @njit(cache=True, nogil=True, inline="always")
 def plan_builtin(P, S, rng):  # pragma: no cover - compiled
     """Step 3 for the converging vehicles, with the compiled planner of ``P.planner.kernel``
@@ -265,19 +278,15 @@ def outcome(S):  # pragma: no cover - compiled
 
 
 @njit(cache=True, nogil=True)
-def run_whole(P, trng, rng):  # pragma: no cover - compiled
-    """One whole trial from a fresh state: its :func:`outcome`."""
-    S = new_state(P, trng, rng)
-    run_steps(P, S, np.iinfo(np.int64).max, trng, rng)
-    return outcome(S)
-
-
-@njit(cache=True, nogil=True)
 def run_batch(P, trngs, rngs):  # pragma: no cover - compiled
-    """Whole trials, one generator pair each: one :func:`outcome` row per trial."""
+    """Whole trials, each from a fresh state with its generator pair: one :func:`outcome`
+    row per trial (a trial run alone is the same calls from Python: :class:`Trial`)."""
     out = np.empty((len(trngs), N_OUTCOME), dtype=np.int64)
     for b in range(len(trngs)):
-        out[b] = run_whole(P, trngs[b], rngs[b])
+        trng, rng = trngs[b], rngs[b]
+        S = new_state(P, trng, rng)
+        run_steps(P, S, np.iinfo(np.int64).max, trng, rng)
+        out[b] = outcome(S)
     return out
 
 

@@ -102,14 +102,43 @@ def test_a_mixture_of_one_component_runs_its_trial():
     sc = _scenario(**{"density.model": "particles"})
     alone = build_setup(sc)
     one = dataclasses.replace(alone, model=Mixture([alone.model], [1.0]))
-    # weight 0 for the diffusion: the blend, the search map and the predictions are the cloud's
-    zero = dataclasses.replace(alone, model=Mixture([alone.model, BarrierDiffusion()], [1, 0]))
     for i in range(6):
         want = run_trial(alone, trial_seed(5, i), record=True)
-        for setup in (one, zero):
-            got = run_trial(setup, trial_seed(5, i), record=True)
-            assert got.record() == want.record()
-            np.testing.assert_array_equal(got.paths, want.paths)
+        got = run_trial(one, trial_seed(5, i), record=True)
+        assert got.record() == want.record()
+        np.testing.assert_array_equal(got.paths, want.paths)
+
+
+def test_a_component_of_weight_0_leaves_the_cloud_as_it_is():
+    # weight 0 for the diffusion: step by step, with the same looks and the same draws, the
+    # blend, the search map and the predictions are the cloud's (a trial's steps, planned on
+    # them, are the cloud's; the two-component loop is the one the hand-worked tests compile)
+    setup = build_setup(_scenario(**{"density.model": "particles"}))
+    cloud = setup.model
+    zero = Mixture([cloud, BarrierDiffusion()], [1, 0])
+    ctx = {"cx": setup.cx, "cy": setup.cy, "nsub": setup.nsub, "absorbing": setup.absorbing,
+           "eps": setup.eps, "c": setup.hmap_obj.c, "pd": 0.7}
+    h, p0 = setup.hmap.copy(), setup.p0.copy()  # writable, as in the hand-worked tests: their
+    # compiled types
+    runs = []
+    for m in (cloud, zero):
+        dp = m.bundle(h, p0=p0, **ctx)
+        rng = np.random.default_rng(4)
+        ds = m.start(dp, p0, rng)
+        msm = np.zeros_like(p0)
+        rows = []
+        for k in range(8):
+            looks = np.array([[8, 3 + k], [8, 4 + k], [7, 3 + k]], dtype=np.int64)
+            assert m.stepper().advance(dp, ds, looks, len(looks), msm, rng)
+            ahead = np.empty((3, *msm.shape))
+            m.stepper().predict(dp, ds, 3, ahead, rng)
+            rows.append((ds.buf[ds.cur[0]].copy(), msm.copy(), ahead))
+        runs.append(rows)
+    for (p, sm, ahead), (zp, zsm, zahead) in zip(*runs, strict=True):
+        np.testing.assert_array_equal(zp, p)
+        np.testing.assert_array_equal(zsm, sm)
+        np.testing.assert_array_equal(zahead, ahead)
+    assert not np.array_equal(runs[0][0][0], runs[0][-1][0])  # the cloud moved
 
 
 def test_the_mixture_runs_in_mc_on_one_and_two_workers_and_both_engines(engines_agree):
@@ -119,11 +148,13 @@ def test_the_mixture_runs_in_mc_on_one_and_two_workers_and_both_engines(engines_
     assert _rows(one) == _rows(two) and len(_rows(one)) == 6
     setup = build_setup(sc)
     assert isinstance(setup.model, Mixture) and len(setup.model.components) == 3
-    engines_agree(setup, 3, target_path=True)
-    t = Trial(setup, trial_seed(1, 0), engine="python")
+    t = Trial(setup, trial_seed(1, 0), engine="compiled")
     t.run()
     w = t.weights
     assert w.shape == (3,) and abs(w.sum() - 1) < 1e-12
+    # both engines on the two-diffusion mixture, whose loops the tests below compile (a
+    # mixture's Python-engine halves are one mechanism whatever its components)
+    engines_agree(build_setup(_two_diffusions()), 3, target_path=True)
 
 
 def test_the_environment_steps_the_mixture():

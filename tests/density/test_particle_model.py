@@ -155,7 +155,7 @@ def test_one_and_two_workers_give_the_same_records(tmp_path):
     sc = load_scenario(paper_scenario("table2"))
     sc = dataclasses.replace(sc, density=dataclasses.replace(sc.density, model="particles",
                                                              particles=300))
-    variants = ["ppp/1", "exhaustive-road/2"]
+    variants = ["ppp/1", "ppp/2"]  # one compiled loop (a goal follower's would be another)
     r1 = run_experiment(sc, trials=12, variants=variants, workers=1, progress=False,
                         store=str(tmp_path / "a.sqlite"))
     r2 = run_experiment(sc, trials=12, variants=variants, workers=2, progress=False,

@@ -255,8 +255,14 @@ ENGINE_CASES = [
 ]
 
 
-@pytest.mark.parametrize("mode", ["barrier", "multiply"])
-@pytest.mark.parametrize("name, sets", ENGINE_CASES)
+#: Each case on the barrier walk; the time-indexed PPP ones on the multiply diffusion too (the
+#: predictions differ; the beam reads them as PPP does, and a beam loop of its own on the
+#: multiply diffusion would be compiled for this test alone).
+MODE_CASES = [(n, s, "barrier") for n, s in ENGINE_CASES] + [
+    (n, s, "multiply") for n, s in ENGINE_CASES if n == "ppp"]
+
+
+@pytest.mark.parametrize("name, sets, mode", MODE_CASES)
 def test_compiled_trial_equals_python_loop(name, sets, mode, engines_agree):
     sc = Scenario().override({"planner.name": name, "vehicles.converging": 2, "map.width": 4,
                               "run.max_steps": 120, "density.hmap_mode": mode, **sets})

@@ -178,7 +178,8 @@ def test_the_reach_clock_is_the_same_for_every_planner():
     from hmapsearch.config.assemble import reach_step
 
     sc = Scenario().override({"run.clock": "reach", "run.max_steps": 60,
-                              "run.stop_on_detection": False, "vehicles.converging": 1})
+                              "run.stop_on_detection": False, "vehicles.converging": 1,
+                              "density.hmap_mode": "barrier"})  # the loops other tests compile
     setups = {p: build_setup(sc.override({"planner.name": p})) for p in
               ("ppp", "lawnmower", "random")}
     k0 = {s.k0 for s in setups.values()}

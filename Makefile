@@ -33,8 +33,11 @@ field-figures: $(STAMP)
 keys: $(STAMP)
 	$(BIN)/python -m hmapsearch.cli.keyref docs/keys.md
 
-# TEST_WORKERS=2: two test processes (pytest-xdist, a test file each at a time); not the
-# default: on a cold cache both compile the kernels their files share
+# TEST_WORKERS=2: two test processes (pytest-xdist, a test file each at a time); on a cold
+# cache the second to need a kernel waits for the first to compile it (tests/conftest.py).
+# Not the default: cold (an empty NUMBA_CACHE_DIR each), `python -m pytest -q -n 2 --dist
+# loadfile tests/cli/test_main.py tests/sim/test_engine.py tests/planners/test_planners.py`
+# took 369 s wall, 248 s CPU, and with -n 0 332 s, 212 s (both at once on a busy 2-core machine)
 TEST_WORKERS ?= 0
 test: $(STAMP)
 	$(BIN)/python -m pytest -q -n $(TEST_WORKERS) --dist loadfile

@@ -108,8 +108,8 @@ class CommsTrial(Trial):
     def __init__(self, setup, seed=None, *, engine: str = "auto", trackers=(),
                  planner=None) -> None:
         if engine not in ("auto", "python", "manual"):
-            raise HmapsearchError(f"comms: the decentralised engine runs in Python; engine "
-                                  f"{engine!r} is refused with [comms]")
+            raise HmapsearchError(f"engine {engine!r} with [comms]: the decentralised engine "
+                                  "runs in Python (engine 'auto' or 'python')")
         super().__init__(setup, seed, engine="manual" if engine == "manual" else "python",
                          trackers=trackers, planner=planner)
         cfg: CommsConfig = setup.comms.config

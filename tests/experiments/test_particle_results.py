@@ -166,7 +166,8 @@ def test_mixture_markdown_pairs_the_mixture_row_with_the_three_others():
 def test_each_study_says_its_report_seed_and_whether_a_choice_used_it():
     assert "Report seed 5119, a seed that no choice used. Tuning seeds: 3141" in \
         pr.seeds_line(pr.MIXTURE_STUDY, 5119)
-    assert "not held out" in pr.seeds_line(pr.MIXTURE_STUDY, 7301)
+    assert "not held out" in pr.seeds_line(pr.MIXTURE_STUDY, 2718)
+    assert "a seed that no choice used" in pr.seeds_line(pr.MIXTURE_STUDY, 7301)
     assert "not held out" in pr.seeds_line("particles/table2", 2004)
 
 

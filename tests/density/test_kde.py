@@ -5,7 +5,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from hmapsearch.density.kde import blur, ess, kde_variance, smooth
+from hmapsearch.density.kde import blur, kde_variance, smooth
+from hmapsearch.density.pfilter import ess
 
 H = np.array([[1.0, 1.0], [1.0, 0.0]])
 

@@ -2,7 +2,8 @@
 (:mod:`hmapsearch.density.mixture` reads its particle components through them): fixed
 passes of the 3 × 3 binomial kernel (:func:`smooth`), a kernel of any variance at a cost
 that does not grow with it (:func:`blur`), and the variance that follows a cloud
-(:func:`kde_variance`). Each keeps the mass on ``H > 0`` and renormalises it."""
+(:func:`kde_variance`; the effective count is :func:`hmapsearch.density.pfilter.ess`).
+Each keeps the mass on ``H > 0`` and renormalises it."""
 
 from __future__ import annotations
 
@@ -75,32 +76,23 @@ def kde_variance(p, neff, bw):  # pragma: no cover - compiled
 
 
 @njit(cache=True, nogil=True)
-def _box(src, dst, h, r, axis):  # pragma: no cover - compiled
-    """``dst`` = the mean of ``src`` over ``2r + 1`` cells along ``axis`` (cells off the map
-    count 0), kept on ``H > 0`` when ``axis`` is 0 (the second of a pass's two sweeps). By
-    prefix sums, whatever ``r``: a window without mass gets exactly 0 (the sums are equal at
-    both ends), and none gets less (they never decrease)."""
+def _box(src, dst, h, r, masked):  # pragma: no cover - compiled
+    """``dst`` = the mean of ``src`` over ``2r + 1`` cells along each row (cells off the map
+    count 0), kept on ``H > 0`` when ``masked`` (the second of a pass's two sweeps, called on
+    the transposed arrays). By prefix sums, whatever ``r``: a window without mass gets exactly
+    0 (the sums are equal at both ends), and none gets less (they never decrease)."""
     ny, nx = src.shape
     inv = 1.0 / (2 * r + 1)
-    if axis == 1:
-        c = np.empty(nx + 1)
-        for i in range(ny):
-            c[0] = 0.0
-            for j in range(nx):
-                c[j + 1] = c[j] + src[i, j]
-            for j in range(nx):
-                dst[i, j] = (c[min(j + r, nx - 1) + 1] - c[max(j - r, 0)]) * inv
-        return
-    c = np.empty(ny + 1)
-    for j in range(nx):
+    c = np.empty(nx + 1)
+    for i in range(ny):
         c[0] = 0.0
-        for i in range(ny):
-            c[i + 1] = c[i] + src[i, j]
-        for i in range(ny):
-            if h[i, j] > 0.0:
-                dst[i, j] = (c[min(i + r, ny - 1) + 1] - c[max(i - r, 0)]) * inv
-            else:
+        for j in range(nx):
+            c[j + 1] = c[j] + src[i, j]
+        for j in range(nx):
+            if masked and not h[i, j] > 0.0:
                 dst[i, j] = 0.0
+            else:
+                dst[i, j] = (c[min(j + r, nx - 1) + 1] - c[max(j - r, 0)]) * inv
 
 
 @njit(cache=True, nogil=True)
@@ -125,19 +117,8 @@ def blur(p, h, var):  # pragma: no cover - compiled
     tmp = np.empty((ny, nx))
     for q in range(3):
         rq = r if q < nlo else r + 1
-        _box(p, tmp, h, rq, 1)
-        _box(tmp, p, h, rq, 0)
+        _box(p, tmp, h, rq, False)
+        _box(tmp.T, p.T, h.T, rq, True)
     after = p.sum()
     if after > 0.0:
         p *= before / after
-
-
-@njit(cache=True, nogil=True)
-def ess(weights):  # pragma: no cover - compiled
-    """The effective sample size ``(Σ w)² / Σ w²`` of ``weights`` (0 when all are 0)."""
-    s = 0.0
-    s2 = 0.0
-    for v in weights:
-        s += v
-        s2 += v * v
-    return s * s / s2 if s2 > 0.0 else 0.0

@@ -53,7 +53,7 @@ from numba.extending import overload
 
 from hmapsearch.density import particles as pt
 from hmapsearch.density.diffusion import BarrierParams, MultiplyParams
-from hmapsearch.density.kde import blur, ess, kde_variance, smooth
+from hmapsearch.density.kde import blur, kde_variance, smooth
 from hmapsearch.density.model import (
     DensityModel,
     Stepper,
@@ -63,6 +63,7 @@ from hmapsearch.density.model import (
     start_density,
 )
 from hmapsearch.density.particle_model import ParticleParams
+from hmapsearch.density.pfilter import ess
 
 #: The most components a mixture takes (a chain of ``MAX_COMPONENTS - 1`` nodes).
 MAX_COMPONENTS = 8

@@ -76,23 +76,36 @@ def kde_variance(p, neff, bw):  # pragma: no cover - compiled
 
 
 @njit(cache=True, nogil=True)
-def _box(src, dst, h, r, masked):  # pragma: no cover - compiled
-    """``dst`` = the mean of ``src`` over ``2r + 1`` cells along each row (cells off the map
-    count 0), kept on ``H > 0`` when ``masked`` (the second of a pass's two sweeps, called on
-    the transposed arrays). By prefix sums, whatever ``r``: a window without mass gets exactly
-    0 (the sums are equal at both ends), and none gets less (they never decrease)."""
+def _box(src, dst, h, r, masked, c):  # pragma: no cover - compiled
+    """``dst`` = the mean of ``src`` over ``2r + 1`` cells down each column (cells off the map
+    count 0), kept on ``H > 0`` when ``masked`` (the second of a pass's two sweeps); ``c`` is
+    scratch of ``(ny + 1, nx)``. By prefix sums down the columns, a row at a time (contiguous,
+    so the sums of all columns advance together), whatever ``r``: a window without mass gets
+    exactly 0 (the sums are equal at both ends), and none gets less (they never decrease)."""
     ny, nx = src.shape
     inv = 1.0 / (2 * r + 1)
-    c = np.empty(nx + 1)
+    for j in range(nx):
+        c[0, j] = 0.0
     for i in range(ny):
-        c[0] = 0.0
         for j in range(nx):
-            c[j + 1] = c[j] + src[i, j]
+            c[i + 1, j] = c[i, j] + src[i, j]
+    for i in range(ny):
+        hi = min(i + r, ny - 1) + 1
+        lo = max(i - r, 0)
         for j in range(nx):
             if masked and not h[i, j] > 0.0:
                 dst[i, j] = 0.0
             else:
-                dst[i, j] = (c[min(j + r, nx - 1) + 1] - c[max(j - r, 0)]) * inv
+                dst[i, j] = (c[hi, j] - c[lo, j]) * inv
+
+
+@njit(cache=True, nogil=True)
+def _transpose(src, dst):  # pragma: no cover - compiled
+    """``dst = src.T``, into a contiguous array."""
+    ny, nx = src.shape
+    for i in range(ny):
+        for j in range(nx):
+            dst[j, i] = src[i, j]
 
 
 @njit(cache=True, nogil=True)
@@ -114,11 +127,17 @@ def blur(p, h, var):  # pragma: no cover - compiled
             nlo = n
     ny, nx = p.shape
     before = p.sum()
+    pt = np.empty((nx, ny))
+    tt = np.empty((nx, ny))
     tmp = np.empty((ny, nx))
+    cr = np.empty((nx + 1, ny))
+    cc = np.empty((ny + 1, nx))
     for q in range(3):
         rq = r if q < nlo else r + 1
-        _box(p, tmp, h, rq, False)
-        _box(tmp.T, p.T, h.T, rq, True)
+        _transpose(p, pt)  # along the rows: down the columns of the transpose
+        _box(pt, tt, h, rq, False, cr)
+        _transpose(tt, tmp)
+        _box(tmp, p, h, rq, True, cc)
     after = p.sum()
     if after > 0.0:
         p *= before / after

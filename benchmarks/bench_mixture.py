@@ -4,7 +4,9 @@ trial): Table II map, one converging UAV, time-indexed PPP on the default mixtur
 the 1000-particle cloud, both target readings, the compiled engine. CPU seconds (this
 process's, which other work on a shared machine does not inflate), the same trials for every
 variant (trials end at a detection: the time per simulated step is the steadier figure, the
-time per trial the one the target names)."""
+time per trial the one the target names). A last row per reading: the default mixture with the
+planners reading a 250-particle summary of each cloud (the default before), for the cost of
+that choice."""
 
 from __future__ import annotations
 
@@ -14,11 +16,15 @@ from common import header
 from hmapsearch.config.assemble import build_setup
 from hmapsearch.config.catalog import resolve
 from hmapsearch.config.scenario import load_scenario
+from hmapsearch.density.defaults import DEFAULT_COMPONENTS
 from hmapsearch.sim import run_trial, trial_seed
 
 SCENARIO = "particles/mixture"
 TRIALS = 40
 METHODS = ("ppp-diffusion/1", "ppp-ti-particles/1", "ppp-ti-mixture/1")
+#: The default components with the planners reading 250 particles of each cloud.
+SUMMARY_250 = [dict(c, predict_particles=250) if dict(c)["model"] == "particles" else dict(c)
+               for c in DEFAULT_COMPONENTS]
 
 
 def cpu_per_trial(setup, n: int) -> tuple[float, float]:
@@ -40,9 +46,15 @@ def main() -> None:
     print(f"{'variant':<28} {'ms/trial':>9} {'us/step':>9} {'x trial':>8} {'x step':>7}")
     for reading in ("road", "heading"):
         base = None
-        for method in METHODS:
+        for method in (*METHODS, "read-250"):
             name = f"{reading}/{method}"
-            per_trial, per_step = cpu_per_trial(build_setup(sc.resolve(name)), TRIALS)
+            if method == "read-250":
+                resolved = sc.resolve(f"{reading}/ppp-ti-mixture/1").override(
+                    {"density.components": SUMMARY_250})
+                name = f"{reading}/mixture, read 250"
+            else:
+                resolved = sc.resolve(name)
+            per_trial, per_step = cpu_per_trial(build_setup(resolved), TRIALS)
             base = base or (per_trial, per_step)
             print(f"{name:<28} {per_trial * 1e3:>9.1f} {per_step * 1e6:>9.1f} "
                   f"{per_trial / base[0]:>8.2f} {per_step / base[1]:>7.2f}")

@@ -26,13 +26,16 @@ DEFAULT_SMOOTH = 0
 DEFAULT_BANDWIDTH = 2.0
 
 #: The mixture's components when none are listed: road and random-heading particles, 1000
-#: each (the planners reading 250 of each), and the diffusion for "unknown motion" at 0.1
-#: (0.2 made the 90 % region too wide early: coverage 1.00 at step 25).
+#: each (the planners reading the whole clouds' predictions), and the diffusion for "unknown
+#: motion" at 0.1 (0.2 made the 90 % region too wide early: coverage 1.00 at step 25). The
+#: planners read all particles since the P candidates of ``scenarios/mixture/tuning.toml``
+#: (``p-read-250`` against ``p-read-all``, tuning seed 3141): a 250-particle summary of each
+#: cloud found the target less often, at no saving (predicting from the summary costs its
+#: resampling).
 DEFAULT_COMPONENTS: tuple[tuple[tuple[str, Any], ...], ...] = tuple(
     tuple(sorted(t.items())) for t in (
         {"model": "particles", "motion": "road", "particles": 1000, "regulariser": "cell",
-         "reseed_from": "looks", "predict_particles": 250, "weight": 0.45},
+         "reseed_from": "looks", "weight": 0.45},
         {"model": "particles", "motion": "random-heading", "particles": 1000,
-         "regulariser": "cell", "reseed_from": "looks", "predict_particles": 250,
-         "weight": 0.45},
+         "regulariser": "cell", "reseed_from": "looks", "weight": 0.45},
         {"model": "diffusion", "weight": 0.1}))

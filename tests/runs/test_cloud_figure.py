@@ -20,7 +20,9 @@ DIFF, PART = cf.DIFFUSION, cf.PARTICLES
 
 @pytest.fixture(scope="module")
 def table1():
-    return load_scenario(resolve("particles/table1"))
+    """``particles/table1`` on seed 2004, whose trial 2 runs past step 33 under both models
+    (the shipped report seed may find it sooner)."""
+    return load_scenario(resolve("particles/table1")).override({"run.seed": 2004})
 
 
 @pytest.fixture
@@ -125,8 +127,9 @@ def test_variants_are_checked(table1):
     assert a.target == b.target and b.density.motion == "random-heading"
 
 
-def test_the_command_writes_the_figure_and_says_what_each_trial_did(table1, tmp_path, capsys):
-    found = {v: run_trial(build_setup(table1.resolve(v)), trial_seed(table1.run.seed, 0))
+def test_the_command_writes_the_figure_and_says_what_each_trial_did(tmp_path, capsys):
+    shipped = load_scenario(resolve("particles/table1"))  # the command runs its own seed
+    found = {v: run_trial(build_setup(shipped.resolve(v)), trial_seed(shipped.run.seed, 0))
              for v in (DIFF, PART)}
     out = tmp_path / "fig" / "cloud.png"
     assert main(["figure", "cloud", "particles/table1", "--steps", "26,30", "--out",

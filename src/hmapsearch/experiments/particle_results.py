@@ -40,11 +40,12 @@ TUNED_ON = {"particles/table1": ((2004, "the particle count, particles/count, an
                             (2718, "the same, by the forecast scores"))}
 #: Where a study that is not held out is compared on a held-out seed, if anywhere.
 HELD_OUT_ELSEWHERE = {
-    "particles/table1": "Not re-run on a held-out seed here (run.seed = 5119 in the scenario and "
-                        "`make results` would)",
+    "particles/table1": "The shipped scenario reports on seed 5119, which no choice used "
+                        "(`make results`)",
     "particles/table2": "Its time-indexed particle, diffusion and exhaustive-road rows are "
                         "re-run on the report seed 5119 in the mixture block "
-                        "(`hmapsearch reproduce mixture`)"}
+                        "(`hmapsearch reproduce mixture`), and the shipped scenario reports on "
+                        "5119"}
 #: The search methods of a group, in the tables' order.
 METHODS = ("ppp-diffusion", "ppp-particles", "ppp-ti-particles", "beam-particles",
            "exhaustive-road", "exhaustive-expanding")

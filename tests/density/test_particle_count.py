@@ -35,6 +35,8 @@ def test_the_count_scenario_measures_the_tables_time_indexed_ppp():
                 theirs = tab.resolve(f"{reading}/ppp-ti-particles/1").override(
                     {"density.particles": n}).to_dict()
                 ours.pop("name"), theirs.pop("name")
+                # tuned on its own seed, reported on another: all else the table's
+                assert ours["run"].pop("seed") == 2004 != theirs["run"].pop("seed")
                 assert ours == theirs, (table, reading, n)
 
 

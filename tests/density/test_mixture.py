@@ -266,3 +266,17 @@ def test_the_trial_record_file_lists_the_weights(tmp_path):
     data = json.loads(write_record(plain, ps, run_trial(ps, trial_seed(1, 0), record=True),
                                    tmp_path / "p.json").read_text())
     assert "component_weights" not in data
+
+
+def test_the_default_mixture_plans_on_its_whole_clouds():
+    """With no ``[[density.components]]``: road and random-heading clouds whose predicted
+    densities (what the time-indexed planners read) come from every particle, not a summary
+    (``predict_particles`` 0: the P candidates of ``mixture/tuning``), and the diffusion."""
+    from hmapsearch.config.sections import DensityConfig
+
+    parts = DensityConfig(model="mixture").component_configs()
+    assert [(w, c.model) for w, c in parts] == [(0.45, "particles"), (0.45, "particles"),
+                                                (0.1, "diffusion")]
+    clouds = [c.particle_model() for _, c in parts[:2]]
+    assert [m.motion for m in clouds] == ["road", "random-heading"]
+    assert [(m.particles, m.predict_particles) for m in clouds] == [(1000, 0)] * 2

@@ -55,6 +55,30 @@ def test_same_seed_same_trial_and_T_on_the_clocks():
             assert r.steps == 100
 
 
+def test_a_setups_later_trials_call_its_compiled_entries_and_run_the_same():
+    """After a setup's first compiled trial its trials call the compiled entries directly (no
+    type dispatch per call); they give the trials the dispatched calls give, and the entries
+    go with the setup."""
+    import gc
+
+    from hmapsearch.sim import engine
+
+    sc = Scenario().override({"density.hmap_mode": "barrier", "run.max_steps": 60})
+    setup, fresh = build_setup(sc), build_setup(sc)
+    key = (id(setup), True)
+    first = [run_trial(setup, trial_seed(5, i), engine="compiled") for i in range(4)]
+    assert key in engine._ENTRIES
+    t = engine.Trial(setup, trial_seed(5, 0), engine="compiled")
+    assert t._run_steps is engine._ENTRIES[key][1] is not engine.st.run_steps
+    dispatched = [engine.Trial(fresh, trial_seed(5, i), engine="compiled") for i in range(4)]
+    assert all(d._run_steps is engine.st.run_steps for d in dispatched)  # its first trials
+    assert [r.record() for r in first] == [d.run().record() for d in dispatched]
+    assert t.run().record() == first[0].record()
+    del setup, t
+    gc.collect()
+    assert key not in engine._ENTRIES
+
+
 def test_stop_on_detection_false_keeps_searching():
     sc = Scenario().override({"density.hmap_mode": "barrier", "run.max_steps": 60,
                               "run.stop_on_detection": False})

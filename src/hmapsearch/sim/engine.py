@@ -9,6 +9,7 @@ the same trial on both.
 
 from __future__ import annotations
 
+import weakref
 from collections.abc import Sequence
 
 import numpy as np
@@ -30,6 +31,35 @@ def _readonly(a: np.ndarray) -> np.ndarray:
     v = a.view()
     v.flags.writeable = False
     return v
+
+
+#: Each setup's compiled entries of ``new_state``, ``run_steps`` and ``outcome`` for its
+#: parameters, by ``(id(setup), compiled)`` (dropped with the setup), remembered after its
+#: first trial: calling them skips Numba's type dispatch over the trial's nested parameter and
+#: state tuples at every call, some tens of µs a trial against Table I's ~1.6 ms
+#: (``benchmarks/bench_baseline.py``).
+_ENTRIES: dict[tuple[int, bool], tuple] = {}
+
+
+def _entry(dispatcher, *args):
+    """``dispatcher``'s compiled entry for these arguments' types, or ``None`` (not compiled
+    for them, or no JIT)."""
+    overloads = getattr(dispatcher, "overloads", None)
+    if not overloads:
+        return None
+    cres = overloads.get(tuple(dispatcher.typeof_pyval(a) for a in args))
+    return None if cres is None else cres.entry_point
+
+
+def _remember_entries(setup: TrialSetup, compiled: bool, P, S, trng, rng) -> None:
+    key = (id(setup), compiled)
+    if key in _ENTRIES:
+        return
+    calls = (_entry(st.new_state, P, trng, rng), _entry(st.run_steps, P, S, 0, trng, rng),
+             _entry(st.outcome, S))
+    if all(c is not None for c in calls):
+        _ENTRIES[key] = calls
+        weakref.finalize(setup, _ENTRIES.pop, key, None)
 
 
 def _engine_compiled(setup: TrialSetup, engine: str) -> bool:
@@ -88,7 +118,10 @@ class Trial:
             self.planner = planner if planner is not None else setup.planner_factory()
         self._P = setup.params_for(self.compiled, planner if self.planner is None
                                    else self.planner)
-        self._S = st.new_state(self._P, self._trng, self._rng)
+        self._calls = _ENTRIES.get((id(setup), self.compiled))
+        self._new_state, self._run_steps, self._outcome = self._calls or (
+            st.new_state, st.run_steps, st.outcome)
+        self._S = self._new_state(self._P, self._trng, self._rng)
         self._conv_ids = tuple(int(v) for v in np.flatnonzero(setup.converging))
         self._reported = False
         self._stopped = False
@@ -174,7 +207,7 @@ class Trial:
             while not self.done and self.k < k:
                 self._observe_and_step()
         elif self.compiled:
-            st.run_steps(self._P, self._S, k, self._trng, self._rng)
+            self._run_steps(self._P, self._S, int(k), self._trng, self._rng)
         else:
             while not self.done and self.k < k:
                 self._python_step()
@@ -198,7 +231,7 @@ class Trial:
             st._end(self._S, st.STOPPED, k)
             return
         if self.compiled:
-            st.run_steps(self._P, self._S, k + 1, self._trng, self._rng)
+            self._run_steps(self._P, self._S, k + 1, self._trng, self._rng)
         else:
             self._python_step()
         c = self._S.counters
@@ -224,7 +257,9 @@ class Trial:
 
     def result(self) -> TrialResult:
         """The record so far (complete once :attr:`done`); trackers finish with it."""
-        out = _result(self.setup, st.outcome(self._S), stopped=self._stopped)
+        out = _result(self.setup, self._outcome(self._S), stopped=self._stopped)
+        if self._calls is None and self.compiled:
+            _remember_entries(self.setup, True, self._P, self._S, self._trng, self._rng)
         for t in self.trackers:
             t.finish(out)
         return out

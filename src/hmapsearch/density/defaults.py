@@ -7,8 +7,9 @@ Chosen on tuning seeds 3141 and 2718 only, by the forecast scores (``hmapsearch 
 ``particles/mixture``'s settings, with and without looks): the held-out studies (report seed
 5119) ran them. Candidates measured on seed 3141: two 1000-particle clouds and the diffusion
 at 0.1 with the kernel's bandwidth 0, 2 or 4; the same with 500-particle clouds (bandwidth
-2); the diffusion at 0.2 (bandwidth 0). Seed 2718 re-measured the choice
-(docs/concepts/density-models.md gives the figures).
+2); the diffusion at 0.2 (bandwidth 0). Seed 2718 re-measured the choice. How many particles
+the planners read was chosen on seed 3141 by P (``hmapsearch mc mixture/tuning --trials 1000
+--seed 3141``, the ``p-*`` variants). docs/concepts/density-models.md gives the figures.
 """
 
 from __future__ import annotations

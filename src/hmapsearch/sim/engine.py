@@ -51,8 +51,10 @@ def _entry(dispatcher, *args):
     return None if cres is None else cres.entry_point
 
 
-def _remember_entries(setup: TrialSetup, compiled: bool, P, S, trng, rng) -> None:
-    key = (id(setup), compiled)
+def _remember_entries(setup: TrialSetup, P, S, trng, rng) -> None:
+    """Remember the entries for a compiled trial of ``setup`` (``P``, ``S`` and the
+    generators of one of its trials, all three kernels called once already)."""
+    key = (id(setup), True)
     if key in _ENTRIES:
         return
     calls = (_entry(st.new_state, P, trng, rng), _entry(st.run_steps, P, S, 0, trng, rng),
@@ -259,7 +261,7 @@ class Trial:
         """The record so far (complete once :attr:`done`); trackers finish with it."""
         out = _result(self.setup, self._outcome(self._S), stopped=self._stopped)
         if self._calls is None and self.compiled:
-            _remember_entries(self.setup, True, self._P, self._S, self._trng, self._rng)
+            _remember_entries(self.setup, self._P, self._S, self._trng, self._rng)
         for t in self.trackers:
             t.finish(out)
         return out

@@ -76,36 +76,51 @@ def kde_variance(p, neff, bw):  # pragma: no cover - compiled
 
 
 @njit(cache=True, nogil=True)
-def _box(src, dst, h, r, masked, c):  # pragma: no cover - compiled
+def _box_rows(src, dst, r, c):  # pragma: no cover - compiled
+    """``dst`` = the mean of ``src`` over ``2r + 1`` cells along each row (cells off the map
+    count 0); ``c`` is scratch of ``(nx + 1, ny)``. By prefix sums along the rows, kept a
+    column at a time (``c[j]`` holds every row's sum up to column ``j``, so the rows' sums
+    advance together), whatever ``r``: a window without mass gets exactly 0 (the sums are
+    equal at both ends), and none gets less (they never decrease)."""
+    ny, nx = src.shape
+    inv = 1.0 / (2 * r + 1)
+    for i in range(ny):
+        c[0, i] = 0.0
+    for j in range(nx):
+        cj = c[j]
+        cn = c[j + 1]
+        for i in range(ny):
+            cn[i] = cj[i] + src[i, j]
+    for j in range(nx):
+        ch = c[min(j + r, nx - 1) + 1]
+        cl = c[max(j - r, 0)]
+        for i in range(ny):
+            dst[i, j] = (ch[i] - cl[i]) * inv
+
+
+@njit(cache=True, nogil=True)
+def _box_columns(src, dst, h, r, c):  # pragma: no cover - compiled
     """``dst`` = the mean of ``src`` over ``2r + 1`` cells down each column (cells off the map
-    count 0), kept on ``H > 0`` when ``masked`` (the second of a pass's two sweeps); ``c`` is
-    scratch of ``(ny + 1, nx)``. By prefix sums down the columns, a row at a time (contiguous,
-    so the sums of all columns advance together), whatever ``r``: a window without mass gets
-    exactly 0 (the sums are equal at both ends), and none gets less (they never decrease)."""
+    count 0), kept on ``H > 0``; ``c`` is scratch of ``(ny + 1, nx)``. By prefix sums down
+    the columns, a row at a time (contiguous: the columns' sums advance together), as
+    :func:`_box_rows`."""
     ny, nx = src.shape
     inv = 1.0 / (2 * r + 1)
     for j in range(nx):
         c[0, j] = 0.0
     for i in range(ny):
+        ci = c[i]
+        cn = c[i + 1]
+        sr = src[i]
         for j in range(nx):
-            c[i + 1, j] = c[i, j] + src[i, j]
+            cn[j] = ci[j] + sr[j]
     for i in range(ny):
-        hi = min(i + r, ny - 1) + 1
-        lo = max(i - r, 0)
+        ch = c[min(i + r, ny - 1) + 1]
+        cl = c[max(i - r, 0)]
+        hr = h[i]
+        dr = dst[i]
         for j in range(nx):
-            if masked and not h[i, j] > 0.0:
-                dst[i, j] = 0.0
-            else:
-                dst[i, j] = (c[hi, j] - c[lo, j]) * inv
-
-
-@njit(cache=True, nogil=True)
-def _transpose(src, dst):  # pragma: no cover - compiled
-    """``dst = src.T``, into a contiguous array."""
-    ny, nx = src.shape
-    for i in range(ny):
-        for j in range(nx):
-            dst[j, i] = src[i, j]
+            dr[j] = (ch[j] - cl[j]) * inv if hr[j] > 0.0 else 0.0
 
 
 @njit(cache=True, nogil=True)
@@ -113,7 +128,8 @@ def blur(p, h, var):  # pragma: no cover - compiled
     """A kernel of variance ``var`` per axis over ``p`` in place, kept on ``H > 0`` and
     renormalised: below 1.5 cells², ``round(2 var)`` passes of :func:`smooth`; above, three
     box passes (a box of radius ``r`` adds ``r (r + 1) / 3``; radii ``r`` and ``r + 1``
-    mixed to come nearest ``var``), each along the columns, then the rows, kept on ``H > 0``.
+    mixed to come nearest ``var``), each along the rows, then down the columns, kept on
+    ``H > 0``.
     Its cost does not grow with ``var`` as the binomial passes' does."""
     if var < 1.5:
         smooth(p, h, int(2.0 * var + 0.5))
@@ -127,17 +143,13 @@ def blur(p, h, var):  # pragma: no cover - compiled
             nlo = n
     ny, nx = p.shape
     before = p.sum()
-    pt = np.empty((nx, ny))
-    tt = np.empty((nx, ny))
     tmp = np.empty((ny, nx))
     cr = np.empty((nx + 1, ny))
     cc = np.empty((ny + 1, nx))
     for q in range(3):
         rq = r if q < nlo else r + 1
-        _transpose(p, pt)  # along the rows: down the columns of the transpose
-        _box(pt, tt, h, rq, False, cr)
-        _transpose(tt, tmp)
-        _box(tmp, p, h, rq, True, cc)
+        _box_rows(p, tmp, rq, cr)
+        _box_columns(tmp, p, h, rq, cc)
     after = p.sum()
     if after > 0.0:
         p *= before / after

@@ -15,6 +15,29 @@ MAX_KDE_VARIANCE = 25.0
 
 
 @njit(cache=True, nogil=True)
+def total_mass(p):  # pragma: no cover - compiled
+    """``Σ p`` over a contiguous grid by four running sums over its cells in order, added
+    pairwise at the end: four chains of additions instead of one (a quarter of a sequential
+    sum's latency, which dominates a small kernel's cost), in a fixed order, so one grid
+    always gives the same sum."""
+    f = p.ravel()
+    n = f.shape[0]
+    s0 = 0.0
+    s1 = 0.0
+    s2 = 0.0
+    s3 = 0.0
+    m = n - n % 4
+    for k in range(0, m, 4):
+        s0 += f[k]
+        s1 += f[k + 1]
+        s2 += f[k + 2]
+        s3 += f[k + 3]
+    for k in range(m, n):
+        s0 += f[k]
+    return (s0 + s1) + (s2 + s3)
+
+
+@njit(cache=True, nogil=True)
 def smooth(p, h, passes):  # pragma: no cover - compiled
     """``passes`` passes of the binomial kernel ``[1, 2, 1] / 4`` along the columns, then the
     rows, over ``p`` in place, kept on ``H > 0`` (mass moved onto ``H = 0`` or off the map is
@@ -23,10 +46,7 @@ def smooth(p, h, passes):  # pragma: no cover - compiled
     if passes <= 0:
         return
     ny, nx = p.shape
-    before = 0.0
-    for i in range(ny):
-        for j in range(nx):
-            before += p[i, j]
+    before = total_mass(p)
     tmp = np.empty((ny, nx))
     for _ in range(passes):
         for i in range(ny):
@@ -48,10 +68,7 @@ def smooth(p, h, passes):  # pragma: no cover - compiled
                     p[i, j] = 0.25 * s
                 else:
                     p[i, j] = 0.0
-    after = 0.0
-    for i in range(ny):
-        for j in range(nx):
-            after += p[i, j]
+    after = total_mass(p)
     if after > 0.0:
         scale = before / after
         for i in range(ny):
@@ -142,7 +159,7 @@ def blur(p, h, var):  # pragma: no cover - compiled
         if abs(n * lo + (3 - n) * hi - var) < abs(nlo * lo + (3 - nlo) * hi - var):
             nlo = n
     ny, nx = p.shape
-    before = p.sum()
+    before = total_mass(p)
     tmp = np.empty((ny, nx))
     cr = np.empty((nx + 1, ny))
     cc = np.empty((ny + 1, nx))
@@ -150,6 +167,6 @@ def blur(p, h, var):  # pragma: no cover - compiled
         rq = r if q < nlo else r + 1
         _box_rows(p, tmp, rq, cr)
         _box_columns(tmp, p, h, rq, cc)
-    after = p.sum()
+    after = total_mass(p)
     if after > 0.0:
         p *= before / after

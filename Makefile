@@ -55,7 +55,7 @@ bench: $(STAMP)
 TRIALS ?= 1000
 # the comms studies run in the Python engine, a belief per vehicle: fewer trials (see README)
 COMMS_TRIALS ?= 100
-# the scaling study (scale/n56, scale/n128; docs/how-to/scale.md): trials per cell
+# the scaling study (scale/n56, scale/n128, scale/n256; docs/how-to/scale.md): trials per cell
 SCALE_TRIALS ?= 200
 # the mixture study (scenarios/mixture/table2.toml, report seed 5119): trials per row
 MIXTURE_TRIALS ?= $(TRIALS)

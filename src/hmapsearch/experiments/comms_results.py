@@ -251,9 +251,10 @@ def reproduce_comms(*, trials: int, out: Path, workers: int | None = None,
 
 # ------------------------------------------------------------------ the scaling study
 #: The studies ``reproduce scale`` runs: the road networks whose every cell (1-64 UAVs, both
-#: channels) runs N = 200 trials in minutes on one core (``make bench`` prints the cost per
-#: trial of every cell); ``scale/n256`` and ``scale/n512`` run alone with ``hmapsearch mc``.
-SCALE_STUDIES = ("scale/n56", "scale/n128")
+#: channels) runs N = 200 trials within about half an hour of one core (``make bench`` prints
+#: the cost per trial of every cell); ``scale/n512`` (about 2.5 h) runs alone with
+#: ``hmapsearch mc``.
+SCALE_STUDIES = ("scale/n56", "scale/n128", "scale/n256")
 SCALE_COUNTS = (1, 4, 16, 64)
 SCALE_CHANNELS = ("perfect", "limited")
 

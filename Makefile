@@ -53,8 +53,8 @@ bench: $(STAMP)
 # the committed results: per-trial records, summaries, Markdown tables and the chart; the tables
 # are pasted into docs/results.md, the README gets the short headline table
 TRIALS ?= 1000
-# the comms studies run in the Python engine, a belief per vehicle: fewer trials (see README)
-COMMS_TRIALS ?= 100
+# the comms studies (comms/table1, comms/table2; a belief per vehicle): trials per row
+COMMS_TRIALS ?= $(TRIALS)
 # the scaling study (scale/n56, scale/n128, scale/n256; docs/how-to/scale.md): trials per cell
 SCALE_TRIALS ?= 200
 # the mixture study (scenarios/mixture/table2.toml, report seed 5119): trials per row

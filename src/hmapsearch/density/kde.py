@@ -93,34 +93,13 @@ def kde_variance(p, neff, bw):  # pragma: no cover - compiled
 
 
 @njit(cache=True, nogil=True)
-def _box_rows(src, dst, r, c):  # pragma: no cover - compiled
-    """``dst`` = the mean of ``src`` over ``2r + 1`` cells along each row (cells off the map
-    count 0); ``c`` is scratch of ``(nx + 1, ny)``. By prefix sums along the rows, kept a
-    column at a time (``c[j]`` holds every row's sum up to column ``j``, so the rows' sums
-    advance together), whatever ``r``: a window without mass gets exactly 0 (the sums are
-    equal at both ends), and none gets less (they never decrease)."""
-    ny, nx = src.shape
-    inv = 1.0 / (2 * r + 1)
-    for i in range(ny):
-        c[0, i] = 0.0
-    for j in range(nx):
-        cj = c[j]
-        cn = c[j + 1]
-        for i in range(ny):
-            cn[i] = cj[i] + src[i, j]
-    for j in range(nx):
-        ch = c[min(j + r, nx - 1) + 1]
-        cl = c[max(j - r, 0)]
-        for i in range(ny):
-            dst[i, j] = (ch[i] - cl[i]) * inv
-
-
-@njit(cache=True, nogil=True)
-def _box_columns(src, dst, h, r, c):  # pragma: no cover - compiled
+def _box(src, dst, h, r, masked, c):  # pragma: no cover - compiled
     """``dst`` = the mean of ``src`` over ``2r + 1`` cells down each column (cells off the map
-    count 0), kept on ``H > 0``; ``c`` is scratch of ``(ny + 1, nx)``. By prefix sums down
-    the columns, a row at a time (contiguous: the columns' sums advance together), as
-    :func:`_box_rows`."""
+    count 0), kept on ``H > 0`` when ``masked`` (the second of a pass's two sweeps); ``c`` is
+    scratch of ``(ny + 1, nx)``. By prefix sums down the columns, a row at a time (the sums of
+    all columns advance together), whatever ``r``: a window without mass gets exactly 0 (the
+    sums are equal at both ends), and none gets less (they never decrease). Along the rows it
+    is called on the transposed views (``src.T``, ``dst.T``, ``h.T``: no copies)."""
     ny, nx = src.shape
     inv = 1.0 / (2 * r + 1)
     for j in range(nx):
@@ -137,7 +116,7 @@ def _box_columns(src, dst, h, r, c):  # pragma: no cover - compiled
         hr = h[i]
         dr = dst[i]
         for j in range(nx):
-            dr[j] = (ch[j] - cl[j]) * inv if hr[j] > 0.0 else 0.0
+            dr[j] = (ch[j] - cl[j]) * inv if not masked or hr[j] > 0.0 else 0.0
 
 
 @njit(cache=True, nogil=True)
@@ -165,8 +144,8 @@ def blur(p, h, var):  # pragma: no cover - compiled
     cc = np.empty((ny + 1, nx))
     for q in range(3):
         rq = r if q < nlo else r + 1
-        _box_rows(p, tmp, rq, cr)
-        _box_columns(tmp, p, h, rq, cc)
+        _box(p.T, tmp.T, h.T, rq, False, cr)  # along the rows
+        _box(tmp, p, h, rq, True, cc)
     after = total_mass(p)
     if after > 0.0:
         p *= before / after

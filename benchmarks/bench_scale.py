@@ -1,6 +1,7 @@
 """Scalability (scenarios/scale/): per-step cost against map size and vehicle count with the
 fitted growth exponents, the beliefs' memory and the peak memory of the largest trials, and the
-cost of a trial (what the P/T table at N = 200, ``hmapsearch reproduce scale``, costs).
+cost of a trial (what the P/T table at N = 200, ``hmapsearch reproduce scale``, costs), and
+that table's P and T per cell as ``make results`` committed them (``results/scale``).
 
 Each cell runs consecutive trials 0, 1, ... of its variant (each from step 0 to its end) until
 ``STEPS`` steps are done, and gives this process's CPU seconds per step (other work on a
@@ -158,10 +159,47 @@ def memory() -> None:
           f"and a density and search map per kept step): {6 * cell:.0f} MiB at history 1")
 
 
+RECORDS = os.path.join(os.path.dirname(os.path.abspath(__file__)), os.pardir, "results",
+                       "scale", "records.csv")
+
+
+def outcomes(path: str = RECORDS) -> None:
+    """P and mean T per cell from the committed records of ``make results`` (``hmapsearch
+    reproduce scale``: 200 trials per cell are minutes to hours, not a benchmark's run);
+    ``docs/how-to/scale.md`` has them with intervals and the paired comparison."""
+    import csv
+
+    if not os.path.exists(path):
+        print(f"no {os.path.relpath(path)}: run make results for P and T")
+        return
+    cells: dict[tuple[str, str], list[tuple[int, float]]] = {}
+    with open(path, newline="", encoding="utf-8") as f:
+        for r in csv.DictReader(f):
+            t = float(r["T"]) if r["T"] else float("nan")
+            cells.setdefault((r["scenario"], r["variant"]), []).append((int(r["found"]), t))
+    n = {len(v) for v in cells.values()}
+    header(f"P and T per cell (results/scale/records.csv, make results: "
+           f"{'/'.join(str(k) for k in sorted(n))} trials per cell; T in steps over the found)")
+    print(f"{'channel':<8} {'map':>6} " + " ".join(f"{m:>13} UAV" for m in COUNTS))
+    for ch in CHANNELS:
+        for size in SIZES:
+            row = []
+            for m in COUNTS:
+                got = cells.get((f"scale/n{size}", f"{ch}/{m}"))
+                if not got:
+                    row.append(f"{'-':>17}")
+                    continue
+                found = [t for ok, t in got if ok]
+                tm = f"{np.mean(found):.1f}" if found else "-"
+                row.append(f"{100 * len(found) / len(got):>8.0f}% {tm:>7}")
+            print(f"{ch:<8} {size:>4}^2 " + " ".join(row))
+
+
 def main() -> None:
     out = costs()
     print_costs(out)
     memory()
+    outcomes()
 
 
 if __name__ == "__main__":

@@ -33,12 +33,11 @@ field-figures: $(STAMP)
 keys: $(STAMP)
 	$(BIN)/python -m hmapsearch.cli.keyref docs/keys.md
 
-# TEST_WORKERS=2: two test processes (pytest-xdist, a test file each at a time); on a cold
+# two test processes (pytest-xdist, a test file each at a time; TEST_WORKERS=0: one); on a cold
 # cache the second to need a kernel waits for the first to compile it (tests/conftest.py).
-# Not the default: cold (an empty NUMBA_CACHE_DIR each), `python -m pytest -q -n 2 --dist
-# loadfile tests/cli/test_main.py tests/sim/test_engine.py tests/planners/test_planners.py`
-# took 369 s wall, 248 s CPU, and with -n 0 332 s, 212 s (both at once on a busy 2-core machine)
-TEST_WORKERS ?= 0
+# A fresh clone on a 2-core machine, cold, nothing else at full priority: `make test` took
+# 10 min 9 s wall (the suite 532 s) with 2, against 992 s for the suite with 0
+TEST_WORKERS ?= 2
 test: $(STAMP)
 	$(BIN)/python -m pytest -q -n $(TEST_WORKERS) --dist loadfile
 
@@ -55,7 +54,7 @@ bench: $(STAMP)
 TRIALS ?= 1000
 # the comms studies (comms/table1, comms/table2; a belief per vehicle): trials per row
 COMMS_TRIALS ?= $(TRIALS)
-# the scaling study (scale/n56, scale/n128, scale/n256; docs/how-to/scale.md): trials per cell
+# the scaling study (scale/n56 .. scale/n512; docs/how-to/scale.md): trials per cell
 SCALE_TRIALS ?= 200
 # the mixture study (scenarios/mixture/table2.toml, report seed 5119): trials per row
 MIXTURE_TRIALS ?= $(TRIALS)

@@ -12,7 +12,7 @@ def _lock_numba_cache_saves() -> None:
     """Numba saves a compiled signature by reading a function's cache index, adding the entry
     (naming its data file by the first free number) and rewriting the index, with no lock: two
     processes saving two signatures of one function at once can leave one entry naming the
-    other's data file (numba issue 10128). ``make test TEST_WORKERS=2`` runs two test
+    other's data file (numba issue 10128). ``make test`` (``TEST_WORKERS = 2``) runs two test
     processes on one cache (pytest-xdist), so each test process, and every pool worker it
     forks, takes a file lock of the cache folder around a save."""
     from numba.core.caching import IndexDataCacheFile
@@ -34,8 +34,8 @@ _lock_numba_cache_saves()
 
 
 def _compile_each_signature_once() -> None:
-    """Two test processes on one cold cache (``make test TEST_WORKERS=2``) would each compile
-    a kernel both need at once. Each test process (and every pool worker it forks) takes a
+    """Two test processes on one cold cache (``make test``: ``TEST_WORKERS = 2``) would each
+    compile a kernel both need at once. Each test process (and every pool worker it forks) takes a
     file lock per cached function and signature around its compile: the second to ask waits
     for the first, then loads the kernel from the cache. A compile holds the locks of its
     callers' compiles too; the call graph has no cycle, so no two processes wait on each

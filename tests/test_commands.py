@@ -122,7 +122,7 @@ def test_a_group_never_measured_gets_no_figure(monkeypatch):
 
 
 def test_a_numba_cache_save_holds_the_lock_of_its_folder(tmp_path, monkeypatch):
-    # make test TEST_WORKERS=2 runs two test processes on one cache: a save (read the index,
+    # make test (TEST_WORKERS = 2) runs two test processes on one cache: a save (read the index,
     # add the entry, rewrite it) holds the folder's lock: two saves of one function cannot
     # interleave
     import fcntl

@@ -107,3 +107,30 @@ def test_bad_steps_and_trials_are_refused(particles):
             check_steps(particles, bad)
     with pytest.raises(HmapsearchError, match="--trials"):
         forecast(particles, seed=1, trials=0, steps=[5])
+
+
+def test_a_mixtures_weights_are_the_running_trials_mean_and_other_models_have_none(particles):
+    from hmapsearch.forecast.report import as_dict, format_table
+    from hmapsearch.sim import Trial
+
+    sc = load_scenario(resolve("particles/mixture")).resolve("road/ppp-ti-mixture/1")
+    setup = build_setup(sc)
+    n, steps = 4, (3, 60)
+    fc = forecast(setup, seed=11, trials=n, steps=steps)
+    assert fc.components == setup.model.labels() and len(fc.components) == 3
+    for k, got in zip(steps, fc.weights, strict=True):
+        want = []
+        for i in range(n):  # each trial on its own, to step k, if it still runs there
+            t = Trial(setup, trial_seed(11, i))
+            if not (t.run_until(k) or t.result().found):
+                want.append(t.weights)
+        assert len(want) == fc.rows[steps.index(k)].looks.n
+        np.testing.assert_allclose(got, np.mean(want, axis=0), rtol=1e-12)
+        assert sum(got) == pytest.approx(1.0)
+    assert fc.weights[0] != fc.weights[1]  # the looks moved them
+    d = as_dict(sc, fc)
+    assert d["components"] == list(fc.components) and d["weights"][1] == list(fc.weights[1])
+    assert "road particles " in format_table(sc, fc).splitlines()[-2]
+    other = forecast(particles, seed=11, trials=2, steps=steps)
+    assert other.components == () and other.weights == ()
+    assert "weights" not in as_dict(sc, other)

@@ -69,6 +69,10 @@ class Forecast:
         n_hospitable: ``n_H``, the cells with ``H > 0``.
         rows: One :class:`StepScores` per step, in order.
         seconds: Wall seconds taken.
+        components: A mixture's component labels (the priors' order); empty for another
+            model.
+        weights: For a mixture, per step the component weights with looks, averaged over the
+            trials still running at that step (``None`` where none is); empty otherwise.
     """
 
     model: str
@@ -77,6 +81,8 @@ class Forecast:
     n_hospitable: int
     rows: tuple[StepScores, ...]
     seconds: float
+    components: tuple[str, ...] = ()
+    weights: tuple[tuple[float, ...] | None, ...] = ()
 
     @property
     def steps(self) -> tuple[int, ...]:
@@ -145,13 +151,16 @@ def _tie_draws(seed: int, i: int, steps: Sequence[int]) -> np.ndarray:
 
 
 def trial_densities(setup: TrialSetup, seed, steps: Sequence[int], *, looks: bool = True,
-                    dp=None, planner=None) -> tuple[np.ndarray, np.ndarray, list[np.ndarray]]:
+                    dp=None, planner=None, weights: list | None = None
+                    ) -> tuple[np.ndarray, np.ndarray, list[np.ndarray]]:
     """Trial ``seed``'s densities at ``steps`` (checked, sorted): ``(alone, cells, looks)``,
     ``alone`` the model advanced alone ``(len(steps), ny, nx)``, ``cells`` the true cells,
     and ``looks`` the trial's own density at each step it is still running at (the first
     ``len(looks)`` steps; none, and no trial run, when ``looks`` is False). ``dp``: the
     model's parameters (``setup.density_params()``, built here when not given); ``planner``
-    the trial set's (:class:`~hmapsearch.sim.Trial`)."""
+    the trial set's (:class:`~hmapsearch.sim.Trial`); ``weights``: a list that gets a
+    mixture's component weights (:attr:`hmapsearch.sim.Trial.weights`) beside each density
+    of ``looks``."""
     cells = target_cells(setup, seed, steps)
     dp = setup.density_params() if dp is None else dp
     ahead = setup.model.predict(dp, setup.p0, steps[-1], generators(seed)[1])
@@ -162,6 +171,8 @@ def trial_densities(setup: TrialSetup, seed, steps: Sequence[int], *, looks: boo
         if t.run_until(k) or t.result().found:
             break
         own.append(t.density.copy())
+        if weights is not None and t.weights is not None:
+            weights.append(t.weights)
     return alone, cells, own
 
 
@@ -186,6 +197,9 @@ def forecast(setup: TrialSetup, *, seed: int, trials: int, steps: Sequence[int],
     planner = setup.planner_factory() if looks else None  # one for all the trials
     got = {kind: np.full((3, trials, n), np.nan) for kind in
            ("alone", "alone_uniform", "looks", "looks_uniform")}
+    labels = tuple(getattr(setup.model, "labels", tuple)())
+    wsum = np.zeros((n, len(labels)))
+    wn = np.zeros(n, dtype=np.int64)
 
     def put(kind: str, i: int, rows: np.ndarray, index: np.ndarray, u: np.ndarray) -> None:
         m = rows.shape[0]
@@ -195,8 +209,12 @@ def forecast(setup: TrialSetup, *, seed: int, trials: int, steps: Sequence[int],
 
     for i in range(trials):
         seed_i = trial_seed(seed, i)
+        ws: list[np.ndarray] = []
         alone, cells, own = trial_densities(setup, seed_i, steps, looks=looks, dp=dp,
-                                            planner=planner)
+                                            planner=planner, weights=ws if labels else None)
+        for j, w in enumerate(ws):
+            wsum[j] += w
+            wn[j] += 1
         index = cells[:, 0] * nx + cells[:, 1]
         u = _tie_draws(seed, i, steps)
         put("alone", i, alone.reshape(n, -1), index, u[:, 0])
@@ -212,5 +230,8 @@ def forecast(setup: TrialSetup, *, seed: int, trials: int, steps: Sequence[int],
                             alone_uniform=scores("alone_uniform", j),
                             looks=scores("looks", j), looks_uniform=scores("looks_uniform", j))
                  for j, k in enumerate(steps))
+    weights = tuple(tuple(float(v) for v in wsum[j] / wn[j]) if wn[j] else None
+                    for j in range(n)) if labels else ()
     return Forecast(model=setup.model.name, seed=int(seed), trials=int(trials), n_hospitable=n_h,
-                    rows=rows, seconds=time.perf_counter() - t0)
+                    rows=rows, seconds=time.perf_counter() - t0, components=labels,
+                    weights=weights)

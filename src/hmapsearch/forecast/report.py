@@ -92,8 +92,19 @@ def format_table(sc, fc: Forecast) -> str:
                   _line(r.step, "no", "uniform", r.alone_uniform),
                   _line(r.step, "yes", fc.model, r.looks),
                   _line(r.step, "yes", "uniform", r.looks_uniform)]
+    if fc.components:
+        lines.append(f"{fc.model} weights with looks (mean over the trials still running): "
+                     + "; ".join(f"{r.step}: {weights_text(fc.components, w)}"
+                                 for r, w in zip(fc.rows, fc.weights, strict=True)))
     lines.append(f"{fc.trials * len(fc.rows)} trial-steps scored in {fc.seconds:.1f} s")
     return "\n".join(lines)
+
+
+def weights_text(labels, weights) -> str:
+    """``road particles 0.37, ...`` (``-`` where no trial was still running)."""
+    if weights is None:
+        return "-"
+    return ", ".join(f"{label} {w:.2f}" for label, w in zip(labels, weights, strict=True))
 
 
 def as_dict(sc, fc: Forecast) -> dict[str, object]:
@@ -109,10 +120,14 @@ def as_dict(sc, fc: Forecast) -> dict[str, object]:
                  row(r.step, False, "uniform", r.alone_uniform),
                  row(r.step, True, fc.model, r.looks),
                  row(r.step, True, "uniform", r.looks_uniform)]
-    return {"scenario": sc.name, "variant": sc.variant_name, "seed": fc.seed,
-            "trials": fc.trials, "steps": list(fc.steps), "n_hospitable": fc.n_hospitable,
-            "floor": FLOOR, "reliability_levels": list(RELIABILITY), "rows": rows,
-            "seconds": round(fc.seconds, 3)}
+    out = {"scenario": sc.name, "variant": sc.variant_name, "seed": fc.seed,
+           "trials": fc.trials, "steps": list(fc.steps), "n_hospitable": fc.n_hospitable,
+           "floor": FLOOR, "reliability_levels": list(RELIABILITY), "rows": rows,
+           "seconds": round(fc.seconds, 3)}
+    if fc.components:
+        out["components"] = list(fc.components)
+        out["weights"] = [None if w is None else list(w) for w in fc.weights]
+    return out
 
 
 def plot_reliability(sc, fc: Forecast, path: str | Path) -> Path:

@@ -17,7 +17,7 @@ import math
 from pathlib import Path
 
 from hmapsearch.forecast.collect import forecast
-from hmapsearch.forecast.report import as_dict
+from hmapsearch.forecast.report import as_dict, weights_text
 
 SCENARIO = "particles/mixture"
 #: The seed of the published tables (no setting was chosen on it).
@@ -120,6 +120,12 @@ def markdown(reading: str, got: dict[str, dict], trials: int, seed: int) -> str:
     lines += ["", f"Checks (the mixture with looks, `{reading}/ppp-ti-mixture/1`):", ""]
     for claim, ok, figs in checks(reading, got):
         lines.append(f"- {claim}: **{'holds' if ok else 'does not hold'}** ({figs})")
+    mix = got[MODELS[0][0]]
+    if mix.get("components"):
+        lines += ["", "The mixture's component weights with looks (mean over the trials still "
+                  "running): " + "; ".join(
+                      f"step {k}: {weights_text(mix['components'], w)}"
+                      for k, w in zip(mix["steps"], mix["weights"], strict=True)) + "."]
     return "\n".join(lines)
 
 

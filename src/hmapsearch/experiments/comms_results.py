@@ -250,11 +250,11 @@ def reproduce_comms(*, trials: int, out: Path, workers: int | None = None,
 
 
 # ------------------------------------------------------------------ the scaling study
-#: The studies ``reproduce scale`` runs: the road networks whose every cell (1-64 UAVs, both
-#: channels) runs N = 200 trials within about half an hour of one core (``make bench`` prints
-#: the cost per trial of every cell); ``scale/n512`` (about 2.5 h) runs alone with
-#: ``hmapsearch mc``.
-SCALE_STUDIES = ("scale/n56", "scale/n128", "scale/n256")
+#: The studies ``reproduce scale`` runs: every road network, each cell (1-64 UAVs, both
+#: channels) N = 200 trials. ``make bench`` prints the cost per trial of every cell: the
+#: 512² network's add to about 2.5 h of one core (``--store`` resumes an interrupted run,
+#: ``--dask`` spreads it), the three smaller ones to about 45 min together.
+SCALE_STUDIES = ("scale/n56", "scale/n128", "scale/n256", "scale/n512")
 SCALE_COUNTS = (1, 4, 16, 64)
 SCALE_CHANNELS = ("perfect", "limited")
 

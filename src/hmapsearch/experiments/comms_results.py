@@ -251,9 +251,10 @@ def reproduce_comms(*, trials: int, out: Path, workers: int | None = None,
 
 # ------------------------------------------------------------------ the scaling study
 #: The studies ``reproduce scale`` runs: every road network, each cell (1-64 UAVs, both
-#: channels) N = 200 trials. ``make bench`` prints the cost per trial of every cell: the
-#: 512² network's add to about 2.5 h of one core (``--store`` resumes an interrupted run,
-#: ``--dask`` spreads it), the three smaller ones to about 45 min together.
+#: channels) N = 200 trials (``make bench`` prints the cost per trial of every cell). The
+#: committed run's trials took 3.2 h for the 512² network and 0.7 h for the three smaller
+#: ones together (docs/how-to/scale.md); ``--store`` resumes an interrupted run, ``--dask``
+#: spreads it.
 SCALE_STUDIES = ("scale/n56", "scale/n128", "scale/n256", "scale/n512")
 SCALE_COUNTS = (1, 4, 16, 64)
 SCALE_CHANNELS = ("perfect", "limited")

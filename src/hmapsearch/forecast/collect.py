@@ -198,8 +198,7 @@ def forecast(setup: TrialSetup, *, seed: int, trials: int, steps: Sequence[int],
     got = {kind: np.full((3, trials, n), np.nan) for kind in
            ("alone", "alone_uniform", "looks", "looks_uniform")}
     labels = tuple(getattr(setup.model, "labels", tuple)())
-    wsum = np.zeros((n, len(labels)))
-    wn = np.zeros(n, dtype=np.int64)
+    wsum = np.zeros((n, len(labels)))  # summed over the trials running: rows[j].looks.n
 
     def put(kind: str, i: int, rows: np.ndarray, index: np.ndarray, u: np.ndarray) -> None:
         m = rows.shape[0]
@@ -214,7 +213,6 @@ def forecast(setup: TrialSetup, *, seed: int, trials: int, steps: Sequence[int],
                                             planner=planner, weights=ws if labels else None)
         for j, w in enumerate(ws):
             wsum[j] += w
-            wn[j] += 1
         index = cells[:, 0] * nx + cells[:, 1]
         u = _tie_draws(seed, i, steps)
         put("alone", i, alone.reshape(n, -1), index, u[:, 0])
@@ -230,8 +228,8 @@ def forecast(setup: TrialSetup, *, seed: int, trials: int, steps: Sequence[int],
                             alone_uniform=scores("alone_uniform", j),
                             looks=scores("looks", j), looks_uniform=scores("looks_uniform", j))
                  for j, k in enumerate(steps))
-    weights = tuple(tuple(float(v) for v in wsum[j] / wn[j]) if wn[j] else None
-                    for j in range(n)) if labels else ()
+    weights = tuple(tuple(float(v) for v in wsum[j] / r.looks.n) if r.looks.n else None
+                    for j, r in enumerate(rows)) if labels else ()
     return Forecast(model=setup.model.name, seed=int(seed), trials=int(trials), n_hospitable=n_h,
                     rows=rows, seconds=time.perf_counter() - t0, components=labels,
                     weights=weights)

@@ -4,9 +4,9 @@ trial): Table II map, one converging UAV, time-indexed PPP on the default mixtur
 the 1000-particle cloud, both target readings, the compiled engine. CPU seconds (this
 process's, which other work on a shared machine does not inflate), the same trials for every
 variant (trials end at a detection: the time per simulated step is the steadier figure, the
-time per trial the one the target names). A last row per reading: the default mixture with the
-planners reading a 250-particle summary of each cloud (the default before), for the cost of
-that choice. Then where a mixture step's time goes: the whole mixture's ``advance`` and
+time per trial the one the target names). A last row per reading: the mixture of the default
+before (two 1000-particle clouds, the planners reading them whole), for the cost of the 4000-
+particle clouds. Then where a mixture step's time goes: the whole mixture's ``advance`` and
 ``predict`` (the planner's horizon), each component's own, and the particle kernel at both of
 its paths (binomial passes below 1.5 cells², box passes above), on a state advanced 100 steps
 without looks (a mixture step costs at least its components' steps)."""
@@ -31,9 +31,9 @@ from hmapsearch.sim import run_trial, trial_seed
 SCENARIO = "particles/mixture"
 TRIALS = 40
 METHODS = ("ppp-diffusion/1", "ppp-ti-particles/1", "ppp-ti-mixture/1")
-#: The default components with the planners reading 250 particles of each cloud.
-SUMMARY_250 = [dict(c, predict_particles=250) if dict(c)["model"] == "particles" else dict(c)
-               for c in DEFAULT_COMPONENTS]
+#: The default components before: 1000-particle clouds, the planners reading them whole.
+CLOUDS_1000 = [dict(c, particles=1000, predict_particles=0) if dict(c)["model"] == "particles"
+               else dict(c) for c in DEFAULT_COMPONENTS]
 
 
 def cpu_per_trial(setup, n: int) -> tuple[float, float]:
@@ -115,12 +115,12 @@ def main() -> None:
     print(f"{'variant':<28} {'ms/trial':>9} {'us/step':>9} {'x trial':>8} {'x step':>7}")
     for reading in ("road", "heading"):
         base = None
-        for method in (*METHODS, "read-250"):
+        for method in (*METHODS, "clouds-1000"):
             name = f"{reading}/{method}"
-            if method == "read-250":
+            if method == "clouds-1000":
                 resolved = sc.resolve(f"{reading}/ppp-ti-mixture/1").override(
-                    {"density.components": SUMMARY_250})
-                name = f"{reading}/mixture, read 250"
+                    {"density.components": CLOUDS_1000})
+                name = f"{reading}/mixture, 1000 whole"
             else:
                 resolved = sc.resolve(name)
             per_trial, per_step = cpu_per_trial(build_setup(resolved), TRIALS)

@@ -268,10 +268,10 @@ def test_the_trial_record_file_lists_the_weights(tmp_path):
     assert "component_weights" not in data
 
 
-def test_the_default_mixture_plans_on_its_whole_clouds():
-    """With no ``[[density.components]]``: road and random-heading clouds whose predicted
-    densities (what the time-indexed planners read) come from every particle, not a summary
-    (``predict_particles`` 0: the P candidates of ``mixture/tuning``), and the diffusion."""
+def test_the_default_mixture_plans_on_summaries_of_4000_particle_clouds():
+    """With no ``[[density.components]]``: road and random-heading clouds of 4000 particles
+    whose predicted densities (what the time-indexed planners read) come from a 1000-particle
+    summary of each (the P candidates of ``mixture/tuning``), and the diffusion."""
     from hmapsearch.config.sections import DensityConfig
 
     parts = DensityConfig(model="mixture").component_configs()
@@ -279,4 +279,4 @@ def test_the_default_mixture_plans_on_its_whole_clouds():
                                                 (0.1, "diffusion")]
     clouds = [c.particle_model() for _, c in parts[:2]]
     assert [m.motion for m in clouds] == ["road", "random-heading"]
-    assert [(m.particles, m.predict_particles) for m in clouds] == [(1000, 0)] * 2
+    assert [(m.particles, m.predict_particles) for m in clouds] == [(4000, 1000)] * 2

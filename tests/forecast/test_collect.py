@@ -134,3 +134,22 @@ def test_a_mixtures_weights_are_the_running_trials_mean_and_other_models_have_no
     other = forecast(particles, seed=11, trials=2, steps=steps)
     assert other.components == () and other.weights == ()
     assert "weights" not in as_dict(sc, other)
+
+
+def test_the_scores_are_the_same_on_two_worker_processes():
+    """Trials spread over two processes (five chunks of one trial, finishing in any order):
+    each trial's PIT, p_true and area land at its own index, and a mixture's weights are
+    summed in trial order, so every score is the one process's to the last bit."""
+    sc = load_scenario(resolve("particles/mixture")).resolve("heading/ppp-ti-mixture/1")
+    setup = build_setup(sc)
+    steps = (3, 40)
+    one = forecast(setup, seed=5, trials=5, steps=steps)
+    two = forecast(setup, seed=5, trials=5, steps=steps, workers=2)
+    for a, b in zip(one.rows, two.rows, strict=True):
+        for part in ("alone", "alone_uniform", "looks", "looks_uniform"):
+            x, y = getattr(a, part), getattr(b, part)
+            np.testing.assert_array_equal(x.pit, y.pit)
+            assert x.as_dict() == y.as_dict()
+    assert one.weights == two.weights and one.components == two.components
+    with pytest.raises(HmapsearchError, match="--workers: expected an integer >= 1, got 0"):
+        forecast(setup, seed=5, trials=2, steps=steps, workers=0)

@@ -129,7 +129,8 @@ def _reproduce(args: argparse.Namespace) -> int:
         from hmapsearch.forecast.study import REPORT_SEED, reproduce_forecast
 
         seed = REPORT_SEED if args.seed is None else args.seed
-        text, written = reproduce_forecast(trials=args.trials, out=Path(args.out), seed=seed)
+        text, written = reproduce_forecast(trials=args.trials, out=Path(args.out), seed=seed,
+                                           workers=args.workers or os.cpu_count() or 1)
         print(text)
         for w in written:
             print(f"wrote {w}")

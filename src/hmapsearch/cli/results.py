@@ -32,7 +32,8 @@ def _forecast(args: argparse.Namespace) -> int:
 
     plot = check_plot(args.plot)
     sc, fc = from_command(args.scenario, variant=args.variant, trials=args.trials,
-                          steps=args.steps or DEFAULT_STEPS, seed=args.seed)
+                          steps=args.steps or DEFAULT_STEPS, seed=args.seed,
+                          workers=args.workers)
     print(json.dumps(as_dict(sc, fc), indent=1) if args.json else format_table(sc, fc))
     if plot is not None:
         written = plot_reliability(sc, fc, plot)
@@ -112,6 +113,8 @@ def add_forecast_command(sub) -> None:
     # the default is the report's (hmapsearch.forecast.report), named without importing it
     p.add_argument("--steps", help="comma-separated steps since the sighting (25,50,100,200)")
     p.add_argument("--seed", type=nonneg_int, help="root seed (default: the scenario's)")
+    p.add_argument("--workers", type=nonneg_int, help="worker processes (default: all cores; "
+                   "the same scores on any number)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--plot", help="reliability plot, a PNG or PDF file")
     allow_code_flag(p)

@@ -37,8 +37,8 @@ DEFAULT_BANDWIDTH = 2.0
 #: as time-indexed PPP on 1000 particles of the target's own motion in every P candidate row
 #: (``p-c4000`` against ``p-ti-particles`` and ``p-read-all``, the 1000-particle clouds read
 #: whole, in ``scenarios/mixture/tuning.toml``, tuning seed 3141), for 1.0 to 1.9 times the
-#: CPU per trial of those rows (their stored trial seconds). The planners read a summary: predicting from all 4000 particles would cost
-#: four times the prediction, the largest part of a step.
+#: CPU per trial of those rows (their stored trial seconds). Planners reading all 4000 were
+#: not measured.
 DEFAULT_COMPONENTS: tuple[tuple[tuple[str, Any], ...], ...] = tuple(
     tuple(sorted(t.items())) for t in (
         {"model": "particles", "motion": "road", "particles": 4000, "predict_particles": 1000,

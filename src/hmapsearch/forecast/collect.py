@@ -176,48 +176,127 @@ def trial_densities(setup: TrialSetup, seed, steps: Sequence[int], *, looks: boo
     return alone, cells, own
 
 
+#: The kinds of terms a trial gives: its density and the uniform one, alone and with looks.
+KINDS = ("alone", "alone_uniform", "looks", "looks_uniform")
+#: Chunks per worker process (smaller chunks keep both busy when trials end at different
+#: steps; each chunk's tasks return a few kilobytes).
+CHUNKS_PER_WORKER = 4
+#: This worker process's setup and its context, by the resolved scenario's store digest and
+#: ``looks`` (one at a time).
+_SETUPS: dict[tuple[str, bool], tuple] = {}
+
+
+def _context(setup: TrialSetup, looks: bool) -> tuple:
+    """What every trial of one forecast reuses: the density's parameters, one planner for all
+    the trials, the uniform reference and the mixture's component labels."""
+    return (setup.density_params(), setup.planner_factory() if looks else None,
+            FixedForecast(uniform(setup.hmap)), tuple(getattr(setup.model, "labels", tuple)()))
+
+
+def trial_terms(setup: TrialSetup, context: tuple, seed: int, i: int, steps: Sequence[int],
+                looks: bool) -> tuple[dict[str, np.ndarray], list[np.ndarray]]:
+    """Trial ``i``'s terms (root seed ``seed``): ``{kind: (3, m)}`` of ``u``, ``p_true`` and
+    the 90 % region's area at its first ``m`` steps (every step alone; the steps it still runs
+    at with looks, no entry when none), and a mixture's component weights at those steps."""
+    dp, planner, ref, labels = context
+    ws: list[np.ndarray] = []
+    alone, cells, own = trial_densities(setup, trial_seed(seed, i), steps, looks=looks, dp=dp,
+                                        planner=planner, weights=ws if labels else None)
+    index = cells[:, 0] * setup.hmap.shape[1] + cells[:, 1]
+    u = _tie_draws(seed, i, steps)
+    out: dict[str, np.ndarray] = {}
+    for kind, rows, col in (("alone", alone, 0), ("looks", own, 1)):
+        m = len(rows)
+        if m:
+            flat = np.asarray(rows).reshape(m, -1)
+            for name, t in ((kind, terms(flat, index[:m], u[:m, col])),
+                            (kind + "_uniform", ref.terms(index[:m], u[:m, col]))):
+                out[name] = np.array((t.u, t.p_true, t.area))
+    return out, ws
+
+
+def forecast_chunk(scenario, seed: int, indices: list[int], steps: tuple[int, ...],
+                   looks: bool, allow_code: bool = False) -> list[tuple]:
+    """In a worker process: trials ``indices`` of the resolved ``scenario``,
+    ``[(i, terms, weights), ...]`` (:func:`trial_terms`); the setup is built once per
+    process and scenario."""
+    from hmapsearch.common import jitcache
+    from hmapsearch.common.consent import consent
+    from hmapsearch.config.assemble import build_setup
+    from hmapsearch.config.scenario import digest
+
+    key = (digest(scenario, "store"), looks)
+    with consent(allow_code), jitcache.guard():
+        if key not in _SETUPS:
+            _SETUPS.clear()
+            setup = build_setup(scenario)
+            _SETUPS[key] = (setup, _context(setup, looks))
+        setup, context = _SETUPS[key]
+        return [(i, *trial_terms(setup, context, seed, i, steps, looks)) for i in indices]
+
+
+def _in_workers(setup: TrialSetup, seed: int, trials: int, steps: tuple[int, ...], looks: bool,
+                workers: int):
+    """Trials ``0 .. trials - 1`` on ``workers`` processes, as ``(i, terms, weights)`` in any
+    order; on Ctrl-C or SIGTERM the workers are stopped, not waited for."""
+    from concurrent.futures import as_completed
+
+    from hmapsearch.common.consent import code_allowed
+    from hmapsearch.experiments.backends import LocalBackend
+
+    size = max(1, -(-trials // (CHUNKS_PER_WORKER * workers)))
+    backend = LocalBackend(workers)
+    try:
+        futures = [backend.submit(forecast_chunk, setup.scenario, seed,
+                                  list(range(a, min(a + size, trials))), steps, looks,
+                                  code_allowed())
+                   for a in range(0, trials, size)]
+        for fut in as_completed(futures):
+            yield from fut.result()
+    except BaseException:
+        backend.close(cancel=True)
+        raise
+    backend.close()
+
+
 def forecast(setup: TrialSetup, *, seed: int, trials: int, steps: Sequence[int],
-             levels: Sequence[float] = LEVELS, looks: bool = True) -> Forecast:
+             levels: Sequence[float] = LEVELS, looks: bool = True, workers: int = 1
+             ) -> Forecast:
     """Score trials ``0 .. trials - 1`` of ``setup`` (root seed ``seed``) at ``steps``;
     with ``looks`` False only the model advanced alone (no trial is run: the rows with looks
-    score no trial).
+    score no trial). ``workers > 1``: the trials in that many processes (each rebuilds the
+    setup from ``setup.scenario``); the same scores as in one, to the last bit (each trial's
+    terms are its own, and the weights are summed in trial order).
 
     Raises:
         HmapsearchError: ``trials < 1`` or a bad step (:func:`check_steps`).
     """
     if isinstance(trials, bool) or not isinstance(trials, (int, np.integer)) or trials < 1:
         raise HmapsearchError(f"--trials: expected an integer >= 1, got {trials!r}")
+    if isinstance(workers, bool) or not isinstance(workers, (int, np.integer)) or workers < 1:
+        raise HmapsearchError(f"--workers: expected an integer >= 1, got {workers!r}")
     steps = check_steps(setup, steps)
     t0 = time.perf_counter()
-    nx = setup.hmap.shape[1]
-    ref = FixedForecast(uniform(setup.hmap))
-    dp = setup.density_params()
     n_h = int((setup.hmap > 0).sum())
     n = len(steps)
-    planner = setup.planner_factory() if looks else None  # one for all the trials
-    got = {kind: np.full((3, trials, n), np.nan) for kind in
-           ("alone", "alone_uniform", "looks", "looks_uniform")}
     labels = tuple(getattr(setup.model, "labels", tuple)())
-    wsum = np.zeros((n, len(labels)))  # summed over the trials running: rows[j].looks.n
-
-    def put(kind: str, i: int, rows: np.ndarray, index: np.ndarray, u: np.ndarray) -> None:
-        m = rows.shape[0]
-        for name, t in ((kind, terms(rows, index[:m], u[:m])),
-                        (kind + "_uniform", ref.terms(index[:m], u[:m]))):
-            got[name][:, i, :m] = (t.u, t.p_true, t.area)
-
-    for i in range(trials):
-        seed_i = trial_seed(seed, i)
-        ws: list[np.ndarray] = []
-        alone, cells, own = trial_densities(setup, seed_i, steps, looks=looks, dp=dp,
-                                            planner=planner, weights=ws if labels else None)
+    got = {kind: np.full((3, trials, n), np.nan) for kind in KINDS}
+    per_trial: list[list[np.ndarray]] = [[] for _ in range(trials)]
+    workers = min(int(workers), int(trials))
+    if workers > 1:
+        results = _in_workers(setup, int(seed), int(trials), steps, looks, workers)
+    else:
+        context = _context(setup, looks)
+        results = ((i, *trial_terms(setup, context, seed, i, steps, looks))
+                   for i in range(trials))
+    for i, parts, ws in results:
+        for name, arr in parts.items():
+            got[name][:, i, :arr.shape[1]] = arr
+        per_trial[i] = ws
+    wsum = np.zeros((n, len(labels)))  # summed in trial order over the trials running
+    for ws in per_trial:
         for j, w in enumerate(ws):
             wsum[j] += w
-        index = cells[:, 0] * nx + cells[:, 1]
-        u = _tie_draws(seed, i, steps)
-        put("alone", i, alone.reshape(n, -1), index, u[:, 0])
-        if own:
-            put("looks", i, np.array(own).reshape(len(own), -1), index, u[:, 1])
 
     def scores(kind: str, j: int) -> Scores:
         u, p, a = got[kind][:, :, j]

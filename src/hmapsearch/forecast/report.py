@@ -49,9 +49,13 @@ def check_plot(path: str | Path | None) -> Path | None:
 
 
 def from_command(scenario: str | Path, *, variant: str | None, trials: int, steps: str,
-                 seed: int | None = None) -> tuple[object, Forecast]:
-    """``hmapsearch forecast``: the scenario by file or shipped name, its variant resolved;
-    returns the resolved scenario and the scores."""
+                 seed: int | None = None, workers: int | None = None
+                 ) -> tuple[object, Forecast]:
+    """``hmapsearch forecast``: the scenario by file or shipped name, its variant resolved,
+    its trials on ``workers`` processes (``None`` or 0: one per core); returns the resolved
+    scenario and the scores."""
+    import os
+
     from hmapsearch.config.assemble import build_setup
     from hmapsearch.config.catalog import resolve
     from hmapsearch.config.scenario import load_scenario
@@ -63,7 +67,8 @@ def from_command(scenario: str | Path, *, variant: str | None, trials: int, step
     if seed is not None:
         sc = sc.override({"run.seed": seed})
     sc = sc.resolve(variant)
-    return sc, forecast(build_setup(sc), seed=sc.run.seed, trials=trials, steps=parsed)
+    return sc, forecast(build_setup(sc), seed=sc.run.seed, trials=trials, steps=parsed,
+                        workers=workers or os.cpu_count() or 1)
 
 
 def _num(v: float, fmt: str) -> str:

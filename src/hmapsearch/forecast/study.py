@@ -129,8 +129,10 @@ def markdown(reading: str, got: dict[str, dict], trials: int, seed: int) -> str:
     return "\n".join(lines)
 
 
-def run(*, trials: int, seed: int = REPORT_SEED, steps=STEPS) -> dict[str, dict[str, dict]]:
-    """``{reading: {method: as_dict(...)}}`` for every reading and model."""
+def run(*, trials: int, seed: int = REPORT_SEED, steps=STEPS, workers: int = 1
+        ) -> dict[str, dict[str, dict]]:
+    """``{reading: {method: as_dict(...)}}`` for every reading and model, each forecast's
+    trials on ``workers`` processes."""
     from hmapsearch.config.assemble import build_setup
     from hmapsearch.config.catalog import resolve
     from hmapsearch.config.scenario import load_scenario
@@ -141,17 +143,19 @@ def run(*, trials: int, seed: int = REPORT_SEED, steps=STEPS) -> dict[str, dict[
         out[reading] = {}
         for method, _ in MODELS:
             sc = base.resolve(f"{reading}/{method}")
-            fc = forecast(build_setup(sc), seed=seed, trials=trials, steps=steps)
+            fc = forecast(build_setup(sc), seed=seed, trials=trials, steps=steps,
+                          workers=workers)
             out[reading][method] = as_dict(sc, fc)
     return out
 
 
-def reproduce_forecast(*, trials: int, out: Path, seed: int = REPORT_SEED
+def reproduce_forecast(*, trials: int, out: Path, seed: int = REPORT_SEED, workers: int = 1
                        ) -> tuple[str, list[Path]]:
-    """Run the study and write its files into ``out``; the Markdown and the files."""
+    """Run the study (``workers`` processes) and write its files into ``out``; the Markdown
+    and the files."""
     from hmapsearch.common.outputs import write_text
 
-    got = run(trials=trials, seed=seed)
+    got = run(trials=trials, seed=seed, workers=workers)
     tuned = " and ".join(map(str, TUNING_SEEDS))
     seeds = "seeds" if len(TUNING_SEEDS) > 1 else "seed"
     md = "\n\n".join(

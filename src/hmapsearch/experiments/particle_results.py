@@ -35,8 +35,9 @@ TUNED_ON = {"particles/table1": ((2004, "the particle count, particles/count, an
                                         "scoring, particles/scoring"),),
             "particles/table2": ((2004, "the particle count, particles/count, and the "
                                         "scoring, particles/scoring"),),
-            MIXTURE_STUDY: ((3141, "the mixture's components and kernel, by the forecast "
-                                   "scores; how many particles its planners read, by P"),
+            MIXTURE_STUDY: ((3141, "the mixture's components, particle counts and kernel, "
+                                   "by the forecast scores; how many particles its clouds "
+                                   "hold and its planners read, by P"),
                             (2718, "the same, by the forecast scores"))}
 #: Where a study that is not held out is compared on a held-out seed, if anywhere.
 HELD_OUT_ELSEWHERE = {

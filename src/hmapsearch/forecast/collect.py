@@ -282,7 +282,10 @@ def forecast(setup: TrialSetup, *, seed: int, trials: int, steps: Sequence[int],
     labels = tuple(getattr(setup.model, "labels", tuple)())
     got = {kind: np.full((3, trials, n), np.nan) for kind in KINDS}
     per_trial: list[list[np.ndarray]] = [[] for _ in range(trials)]
-    workers = min(int(workers), int(trials))
+    if workers > 1:  # at most one per trial, within the memory and the process limit
+        ny, nx = setup.hmap.shape
+        workers = guards.check_workers(int(workers), int(trials), guards.trial_bytes(
+            ny, nx, setup.scenario.vehicles.count) + 8 * ny * nx * (steps[-1] + 2 * n))
     if workers > 1:
         results = _in_workers(setup, int(seed), int(trials), steps, looks, workers)
     else:

@@ -22,6 +22,8 @@ other steps are scored; the model and its uniform reference share it (paired).
 
 from __future__ import annotations
 
+import itertools
+import os
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -181,9 +183,10 @@ KINDS = ("alone", "alone_uniform", "looks", "looks_uniform")
 #: Chunks per worker process (smaller chunks keep both busy when trials end at different
 #: steps; each chunk's tasks return a few kilobytes).
 CHUNKS_PER_WORKER = 4
-#: This worker process's setup and its context, by the resolved scenario's store digest and
-#: ``looks`` (one at a time).
-_SETUPS: dict[tuple[str, bool], tuple] = {}
+#: This worker process's setup and its context, by the forecast call's key (one at a time).
+_SETUPS: dict[str, tuple] = {}
+#: Numbers the forecast calls of this process (each call's workers key their setup by it).
+_CALLS = itertools.count()
 
 
 def _context(setup: TrialSetup, looks: bool) -> tuple:
@@ -215,17 +218,15 @@ def trial_terms(setup: TrialSetup, context: tuple, seed: int, i: int, steps: Seq
     return out, ws
 
 
-def forecast_chunk(scenario, seed: int, indices: list[int], steps: tuple[int, ...],
+def forecast_chunk(key: str, scenario, seed: int, indices: list[int], steps: tuple[int, ...],
                    looks: bool, allow_code: bool = False) -> list[tuple]:
     """In a worker process: trials ``indices`` of the resolved ``scenario``,
     ``[(i, terms, weights), ...]`` (:func:`trial_terms`); the setup is built once per
-    process and scenario."""
+    process and forecast (``key``: one per :func:`forecast` call)."""
     from hmapsearch.common import jitcache
     from hmapsearch.common.consent import consent
     from hmapsearch.config.assemble import build_setup
-    from hmapsearch.config.scenario import digest
 
-    key = (digest(scenario, "store"), looks)
     with consent(allow_code), jitcache.guard():
         if key not in _SETUPS:
             _SETUPS.clear()
@@ -245,9 +246,10 @@ def _in_workers(setup: TrialSetup, seed: int, trials: int, steps: tuple[int, ...
     from hmapsearch.experiments.backends import LocalBackend
 
     size = max(1, -(-trials // (CHUNKS_PER_WORKER * workers)))
+    key = f"{os.getpid()}-{next(_CALLS)}"
     backend = LocalBackend(workers)
     try:
-        futures = [backend.submit(forecast_chunk, setup.scenario, seed,
+        futures = [backend.submit(forecast_chunk, key, setup.scenario, seed,
                                   list(range(a, min(a + size, trials))), steps, looks,
                                   code_allowed())
                    for a in range(0, trials, size)]

@@ -5,10 +5,10 @@ seconds on one worker process per core (``hmapsearch forecast``'s default; the s
 
 from __future__ import annotations
 
-import os
 import time
 
 from common import header
+from hmapsearch.common.guards import cores
 from hmapsearch.config.assemble import build_setup
 from hmapsearch.config.catalog import resolve
 from hmapsearch.config.scenario import load_scenario
@@ -25,9 +25,9 @@ VARIANTS = (("particles/table2", "road/ppp-ti-particles/1"),
 def main() -> None:
     header(f"Forecast scores: {TRIALS} trials x {len(STEPS)} steps ({', '.join(map(str, STEPS))})"
            ", Table II map, one run (target: under a minute)")
-    cores = os.cpu_count() or 1
+    ncores = cores()
     print(f"{'variant':<26} {'wall s':>8} {'CPU s':>8} {'ms per trial':>13} "
-          f"{f'wall s, {cores} workers':>18}")
+          f"{f'wall s, {ncores} workers':>18}")
     for scenario, name in VARIANTS:
         setup = build_setup(load_scenario(resolve(scenario)).resolve(name))
         forecast(setup, seed=0, trials=2, steps=STEPS)  # warm-up: kernels loaded
@@ -35,7 +35,7 @@ def main() -> None:
         forecast(setup, seed=0, trials=TRIALS, steps=STEPS)
         wall, cpu = time.perf_counter() - w0, time.process_time() - c0
         w1 = time.perf_counter()
-        forecast(setup, seed=0, trials=TRIALS, steps=STEPS, workers=cores)
+        forecast(setup, seed=0, trials=TRIALS, steps=STEPS, workers=ncores)
         par = time.perf_counter() - w1
         print(f"{name:<26} {wall:>8.1f} {cpu:>8.1f} {1e3 * cpu / TRIALS:>13.1f} {par:>18.1f}")
 

@@ -10,6 +10,7 @@ import time
 from pathlib import Path
 
 from common import header
+from hmapsearch.common.guards import cores
 from hmapsearch.config.assemble import build_setup
 from hmapsearch.config.scenario import load_scenario
 from hmapsearch.experiments.experiment import run_experiment
@@ -69,7 +70,7 @@ def reproduce_trials(trials: int) -> int:
 def reproduce_all(trials: int) -> float:
     with tempfile.TemporaryDirectory() as d:
         t0 = time.perf_counter()
-        reproduce("all", trials=trials, out=Path(d), workers=os.cpu_count(), progress=False)
+        reproduce("all", trials=trials, out=Path(d), workers=cores(), progress=False)
         return time.perf_counter() - t0
 
 
@@ -105,12 +106,12 @@ def main() -> None:
     engines()
     workers()
     sweeps()
-    header(f"hmapsearch reproduce all, N = 50 per row, {os.cpu_count()} workers")
+    header(f"hmapsearch reproduce all, N = 50 per row, {cores()} workers")
     reproduce_all(2)  # warm the compile cache
     wall = reproduce_all(50)
     n = reproduce_trials(50)
     print(f"{wall:.1f} s wall for {n} trials: {n / wall:.0f} trials/s, "
-          f"{n / wall / (os.cpu_count() or 1):.0f} trials/s per core")
+          f"{n / wall / cores():.0f} trials/s per core")
     header("Memory in N: hmapsearch mc table2 --variant ppp/1 (peak RSS of any process)")
     for trials in (100, 1000):
         wall, rss = peak_rss_mb(trials)

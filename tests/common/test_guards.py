@@ -60,3 +60,12 @@ def test_a_configuration_file_too_large_to_read_quickly_is_refused_unread(tmp_pa
     with pytest.raises(HmapsearchError, match=r"scenario '.*big.toml' is 7.9 MB, more than the "
                        r"1 MB a configuration file may be"):
         load_scenario(p)
+
+
+def test_all_cores_means_the_cores_this_process_may_run_on(monkeypatch):
+    """``--workers 0`` counts the CPUs the process is allowed (a container's or taskset's),
+    not the machine's: 64 cores on the machine, 2 in the affinity mask gives 2."""
+    monkeypatch.setattr(guards.os, "cpu_count", lambda: 64)
+    monkeypatch.setattr(guards.os, "sched_getaffinity", lambda pid: {3, 5}, raising=False)
+    assert guards.cores(0) == 2
+    assert guards.cores(7) == 7

@@ -126,11 +126,12 @@ def _reproduce(args: argparse.Namespace) -> int:
                     else "",
                     f"reproduce {args.which}")
     if args.which == "forecast":
+        from hmapsearch.common.guards import cores
         from hmapsearch.forecast.study import REPORT_SEED, reproduce_forecast
 
         seed = REPORT_SEED if args.seed is None else args.seed
         text, written = reproduce_forecast(trials=args.trials, out=Path(args.out), seed=seed,
-                                           workers=args.workers or os.cpu_count() or 1)
+                                           workers=cores(args.workers))
         print(text)
         for w in written:
             print(f"wrote {w}")

@@ -294,6 +294,18 @@ def check_sweep(count: int, keys: list[str]) -> None:
     check_variants(count, what)
 
 
+def cores(workers: int = 0) -> int:
+    """``workers``, or when it is 0 the cores this process may run on (its CPU affinity, which
+    a container or ``taskset`` narrows below the machine's count; the machine's count where
+    the platform keeps no affinity)."""
+    if workers:
+        return workers
+    try:
+        return len(os.sched_getaffinity(0)) or 1
+    except (AttributeError, OSError):  # pragma: no cover - not Linux
+        return os.cpu_count() or 1
+
+
 def check_workers(workers: int, tasks: int, per_worker: int, flag: str = "--workers") -> int:
     """The number of worker processes to start: at most one per task, and refused when that
     many processes would not fit in memory or in the process limit.

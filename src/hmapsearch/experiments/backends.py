@@ -16,6 +16,7 @@ import time
 from collections.abc import Callable, Iterator
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 
+from hmapsearch.common.guards import cores
 from hmapsearch.errors import HmapsearchError
 
 #: Seconds to wait for a Dask scheduler to answer (``HMAPSEARCH_DASK_TIMEOUT``).
@@ -174,7 +175,7 @@ class DaskBackend:
         try:
             if address == "local":
                 with _no_sigint():  # Ctrl-C reaches this process only, never the workers
-                    self.cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1,
+                    self.cluster = LocalCluster(n_workers=cores(workers),
                                                 threads_per_worker=1, processes=True,
                                                 host="127.0.0.1", dashboard_address=None,
                                                 silence_logs=50)

@@ -11,7 +11,6 @@ cluster. Every finished chunk is written to the results store at once.
 from __future__ import annotations
 
 import math
-import os
 import time
 from collections.abc import Iterable, Iterator, Mapping
 from concurrent.futures.process import BrokenProcessPool
@@ -19,6 +18,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from hmapsearch.common.guards import cores
 from hmapsearch.config.scenario import Scenario, digest
 from hmapsearch.errors import HmapsearchError
 from hmapsearch.experiments.backends import DaskBackend, InlineBackend, LocalBackend, wait_any
@@ -314,7 +314,7 @@ def _run(scenario: Scenario, db: Store, names: list[str | None],
              for c in _chunks((i for i in range(trials) if i not in done[v]), chunk))
     if total:
         ntasks = sum(math.ceil((trials - len(d)) / chunk) for d in done.values())
-        backend = _backend(dask, workers or os.cpu_count() or 1, ntasks,
+        backend = _backend(dask, cores(workers), ntasks,
                            _per_worker_bytes(resolved))
         _drive(backend, tasks, db, result, scenario, total=total, progress=progress,
                digest=digest, allow=allow)

@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
+from hmapsearch.common.guards import cores
 from hmapsearch.errors import HmapsearchError
 from hmapsearch.forecast.collect import Forecast, forecast
 from hmapsearch.forecast.scoring import FLOOR, RELIABILITY, SHARP, Scores
@@ -54,7 +55,6 @@ def from_command(scenario: str | Path, *, variant: str | None, trials: int, step
     """``hmapsearch forecast``: the scenario by file or shipped name, its variant resolved,
     its trials on ``workers`` processes (``None`` or 0: one per core); returns the resolved
     scenario and the scores."""
-    import os
 
     from hmapsearch.config.assemble import build_setup
     from hmapsearch.config.catalog import resolve
@@ -68,7 +68,7 @@ def from_command(scenario: str | Path, *, variant: str | None, trials: int, step
         sc = sc.override({"run.seed": seed})
     sc = sc.resolve(variant)
     return sc, forecast(build_setup(sc), seed=sc.run.seed, trials=trials, steps=parsed,
-                        workers=workers or os.cpu_count() or 1)
+                        workers=cores(workers))
 
 
 def _num(v: float, fmt: str) -> str:

@@ -300,8 +300,8 @@ def test_barrier_walk_conserves_mass_and_spreads_along_a_thin_road():
     m = propagate(p, steps=200, dt=0.5, sigma=1.0, hmap=h)
     near = np.zeros(h.shape, bool)
     near[c - 3:c + 4, c - 3:c + 4] = True
-    assert m[near].sum() > 0.7
-    assert q[near].sum() < 0.4
+    assert m[near].sum() == pytest.approx(0.78, abs=0.005)  # the docs quote 78 % and 25 %
+    assert q[near].sum() == pytest.approx(0.25, abs=0.006)
 
 
 @pytest.mark.parametrize("boundary", ["reflect", "absorb"])

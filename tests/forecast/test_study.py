@@ -36,11 +36,11 @@ def test_every_check_holds_on_rows_inside_every_bound():
     got = _got()  # mixture -5.0: above the diffusion (-5.5), 0.1 below the cloud's -4.9
     res = {c: ok for c, ok, _ in study.checks("road", got)}
     assert len(res) == 6
-    assert not res["log score within 0.05 of the 1000-particle cloud's at steps 25, 50"]
+    assert not res["log score at most 0.05 below the 1000-particle cloud's at steps 25, 50"]
     assert all(ok for c, ok in res.items() if "1000-particle" not in c)
 
 
-CLOUD = "log score within 0.05 of the 1000-particle cloud's at steps 25, 50"
+CLOUD = "log score at most 0.05 below the 1000-particle cloud's at steps 25, 50"
 
 
 @pytest.mark.parametrize(("step", "change", "fails"), [

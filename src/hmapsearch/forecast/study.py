@@ -89,7 +89,7 @@ def checks(reading: str, got: dict[str, dict]) -> list[tuple[str, bool, str]]:
         {k: (_ge(r["log_score"], diff[k][0]["log_score"]),
              f"{_fmt(r['log_score'], '.2f')} vs {_fmt(diff[k][0]['log_score'], '.2f')}")
          for k, (r, _) in mix.items()})
-    add(f"log score within {SLACK} of the 1000-particle cloud's at steps "
+    add(f"log score at most {SLACK} below the 1000-particle cloud's at steps "
         f"{', '.join(map(str, SHARP_STEPS))}",
         {k: (_ge(r["log_score"], None if cloud[k][0]["log_score"] is None
                  else cloud[k][0]["log_score"] - SLACK),

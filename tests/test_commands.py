@@ -24,12 +24,14 @@ def _probe(module, offset=1):
     return probe
 
 
-def test_compiling_is_announced_once_per_kernel_group(tmp_path, monkeypatch):
-    # a cache miss of one of the package's kernels prints one line per group, once per cache
-    # folder, with the seconds the group took here the last time (kept beside the folders)
+def test_compiling_is_announced_once_per_kernel_group_and_run(tmp_path, monkeypatch):
+    # a cache miss of one of the package's kernels prints one line per group, once per run (a
+    # command and its workers), with the seconds the group took here the last time (kept
+    # beside the folders); a later run that misses the cache again prints again
     cache = tmp_path / "numba-x"
     cache.mkdir()
     monkeypatch.setenv("NUMBA_CACHE_DIR", str(cache))
+    monkeypatch.setenv(jitcache.RUN_ENV, "run1")
     monkeypatch.setattr(jitcache, "_registered", [])
     (tmp_path / "compile-seconds.json").write_text('{"trial": 42.4}')
     err = io.StringIO()
@@ -43,8 +45,8 @@ def test_compiling_is_announced_once_per_kernel_group(tmp_path, monkeypatch):
         assert err.getvalue().splitlines()[1] == (
             "hmapsearch: compiling the environment kernels once, about "
             f"{jitcache.DEFAULT_SECONDS['environment']} s on 2 cores; later runs start at once")
-        assert {p.name for p in cache.glob("announced*")} == {"announced-trial",
-                                                              "announced-environment"}
+        assert {p.name for p in cache.glob("announced*")} == {"announced-trial-run1",
+                                                              "announced-environment-run1"}
         inner = njit(_probe("hmapsearch.density.particles"))
 
         def calls(x):
@@ -63,7 +65,14 @@ def test_compiling_is_announced_once_per_kernel_group(tmp_path, monkeypatch):
         jitcache.announce_compiles(err2)
         assert njit(lambda x: x * 2)(2) == 4  # not the package's: no message
         assert njit(_probe("hmapsearch.probe", 3))(3.0 + 1j) == 6.0 + 1j  # announced already
-        assert err2.getvalue() == ""
+        assert err2.getvalue() == ""  # in this run (a worker of it, say)
+
+        monkeypatch.setattr(jitcache, "_registered", [])
+        monkeypatch.setenv(jitcache.RUN_ENV, "run2")  # a later command
+        err3 = io.StringIO()
+        jitcache.announce_compiles(err3)
+        assert njit(_probe("hmapsearch.probe", 4))(4) == 8  # a configuration new to the cache
+        assert err3.getvalue().startswith("hmapsearch: compiling the trial kernels once")
     finally:
         from numba.core import event
 
@@ -92,7 +101,7 @@ def test_an_in_process_command_leaves_no_compile_listener(tmp_path, monkeypatch,
 
     assert njit(_probe("hmapsearch.probe"))(1) == 2  # a cache miss of the package's after it
     assert "compiling" not in capsys.readouterr().err
-    assert not (tmp_path / "announced-trial").exists()
+    assert not list(tmp_path.glob("announced-trial*"))
 
 
 Foreign = namedtuple("Foreign", ["x"])  # a class of this test module: foreign to the package

@@ -73,3 +73,21 @@ def test_bad_input_is_one_line_exit_2(capsys, tmp_path, monkeypatch, args, what)
     assert code == 2 and out == ""
     assert len(err.strip().splitlines()) == 1 and what in err
     assert list(tmp_path.iterdir()) == []
+
+
+def test_the_default_steps_are_those_the_trials_reach(capsys, tmp_path):
+    # run.max_steps = 60 on the reach clock: the trials run to step 85 at most, so the
+    # default 25, 50, 100, 200 scores 25 and 50; asked for, 100 is refused
+    assert main(["scenarios", "copy", "paper/table2", str(tmp_path)]) == 0
+    path = tmp_path / "table2.toml"
+    text = path.read_text()
+    assert "max_steps = 400" in text
+    path.write_text(text.replace("max_steps = 400", "max_steps = 60", 1))
+    capsys.readouterr()
+    assert main(["forecast", str(path), "--variant", "ppp/1", "--trials", "2",
+                 "--workers", "1"]) == 0
+    rows = capsys.readouterr().out.splitlines()[2:-1]
+    assert sorted({int(r.split()[0]) for r in rows}) == [25, 50]
+    assert main(["forecast", str(path), "--variant", "ppp/1", "--trials", "2", "--workers",
+                 "1", "--steps", "100"]) == 2
+    assert "step 100 is outside the trials' steps 1 .. 85" in capsys.readouterr().err

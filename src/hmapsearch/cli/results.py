@@ -22,7 +22,6 @@ def _forecast(args: argparse.Namespace) -> int:
     import json
 
     from hmapsearch.forecast.report import (
-        DEFAULT_STEPS,
         as_dict,
         check_plot,
         format_table,
@@ -32,7 +31,7 @@ def _forecast(args: argparse.Namespace) -> int:
 
     plot = check_plot(args.plot)
     sc, fc = from_command(args.scenario, variant=args.variant, trials=args.trials,
-                          steps=args.steps or DEFAULT_STEPS, seed=args.seed,
+                          steps=args.steps, seed=args.seed,
                           workers=args.workers)
     print(json.dumps(as_dict(sc, fc), indent=1) if args.json else format_table(sc, fc))
     if plot is not None:
@@ -111,7 +110,8 @@ def add_forecast_command(sub) -> None:
     p.add_argument("--trials", type=positive_int, default=200,
                    help="trials 0 .. N-1, each meeting the target it meets in mc (200)")
     # the default is the report's (hmapsearch.forecast.report), named without importing it
-    p.add_argument("--steps", help="comma-separated steps since the sighting (25,50,100,200)")
+    p.add_argument("--steps", help="comma-separated steps since the sighting (default "
+                   "25,50,100,200: those the trials reach, the last step when none is)")
     p.add_argument("--seed", type=nonneg_int, help="root seed (default: the scenario's)")
     p.add_argument("--workers", type=nonneg_int, help="worker processes (default: all cores; "
                    "the same scores on any number)")

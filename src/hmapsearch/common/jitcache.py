@@ -163,18 +163,46 @@ def message(group: str) -> str:
     return f"hmapsearch: compiling the {group} kernels once{about}; later runs start at once"
 
 
+#: The run a process belongs to: set by the first process that listens for compiles and
+#: inherited by the worker processes it starts, so that one run announces a group once.
+RUN_ENV = "HMAPSEARCH_COMPILE_RUN"
+
+
+def _run_id() -> str:
+    """This run's id (:data:`RUN_ENV`), made here when no parent process made one."""
+    rid = os.environ.get(RUN_ENV, "")
+    if not rid.isalnum():
+        import time
+
+        rid = f"{os.getpid()}x{time.time_ns()}"
+        os.environ[RUN_ENV] = rid
+    return rid
+
+
 def _claim(group: str) -> bool:
-    """True for the first process of a cache folder to ask for ``group`` (a marker file, made
-    atomically)."""
+    """True for the first process of a run (:func:`_run_id`: a command and its workers) to
+    compile a kernel of ``group`` (a marker file in the cache folder, made atomically). A later
+    run that compiles the group again (a configuration the cache does not hold yet) claims it
+    anew; the marker is removed when the run's first process exits."""
     folder = os.environ.get("NUMBA_CACHE_DIR")
     if not folder:
         return True
+    marker = Path(folder) / f"announced-{group}-{_run_id()}"
     try:
-        os.close(os.open(Path(folder) / f"announced-{group}", os.O_CREAT | os.O_EXCL | os.O_WRONLY))
+        os.close(os.open(marker, os.O_CREAT | os.O_EXCL | os.O_WRONLY))
     except FileExistsError:
         return False
     except OSError:
         return True
+    import atexit
+    import time
+
+    pid = os.getpid()
+    atexit.register(lambda: os.getpid() == pid and marker.unlink(missing_ok=True))
+    for old in Path(folder).glob("announced-*"):  # a worker's, or a killed run's: after a day
+        with contextlib.suppress(OSError):
+            if time.time() - old.stat().st_mtime > 86400:
+                old.unlink()
     return True
 
 
@@ -206,11 +234,13 @@ class _Ticker:
 
 
 def announce_compiles(stream=None):
-    """Print :func:`message` once per kernel group, when a kernel of this package is first
+    """Print :func:`message` once per kernel group and run, when a kernel of this package is
     compiled rather than loaded from the cache (a Numba ``numba:compile`` event: a cache miss),
     and on a terminal the seconds it has taken so far; the seconds are kept for the next
-    message. Worker processes forked from here inherit the listener; a marker file per group in
-    the cache folder lets only the first of them print. Returns the listener registered now
+    message. Worker processes forked from here inherit the listener and the run's id; a marker
+    file per group and run in the cache folder lets only the first of them print, and a later
+    run that misses the cache again (a configuration compiled for the first time) prints
+    again. Returns the listener registered now
     (``None`` when one is already): :func:`announcing` removes it again."""
     import time
 
@@ -218,6 +248,7 @@ def announce_compiles(stream=None):
 
     if _registered:
         return None
+    _run_id()  # made before any worker starts: the workers inherit it
 
     class _Announce(event.Listener):
         def __init__(self):

@@ -345,7 +345,7 @@ def _sortie(mission: Mission, fm: FieldMap, t: Timing, p0: np.ndarray,
 
 
 def _minutes(s: float | None) -> str:
-    return "not reached" if s is None else f"after {s / 60:.1f} min"
+    return "not reached" if s is None else f"{s / 60:.1f} min after launch"
 
 
 def _rest_line(plan: Plan) -> str:

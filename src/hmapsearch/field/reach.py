@@ -341,13 +341,13 @@ def forecast_of(kept: np.ndarray, off: np.ndarray, n: float) -> Forecast:
 
 
 def quarter_steps(steps: int) -> list[int]:
-    """The steps that end each quarter of the sortie."""
+    """The steps that end each quarter of the search leg."""
     return sorted({max(0, math.ceil(f * steps) - 1) for f in (0.25, 0.5, 0.75, 1.0)})
 
 
 @dataclass(frozen=True, kw_only=True)
 class Check:
-    """Predicted against simulated success at the end of each quarter of the sortie."""
+    """Predicted against simulated success at the end of each quarter of the search leg."""
 
     n: int
     seed: int
@@ -407,7 +407,7 @@ def check(plan, n: int, seed: int = 0) -> Check:
 def check_table(c: Check, step_s: float) -> str:
     """The check's lines: each quarter's predicted and simulated success."""
     lines = [f"check: {c.n} targets of the mission's motion model (seed {c.seed}), the planned "
-             "tracks flown open-loop"]
+             "tracks flown open-loop; minutes into the search leg"]
     on_map = c.on_map or [None] * len(c.steps)
     for k, p, s, se, d in zip(c.steps, c.predicted, c.simulated, c.stderr, on_map,
                               strict=True):

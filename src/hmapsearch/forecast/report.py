@@ -14,7 +14,7 @@ import numpy as np
 
 from hmapsearch.common.guards import cores
 from hmapsearch.errors import HmapsearchError
-from hmapsearch.forecast.collect import Forecast, forecast
+from hmapsearch.forecast.collect import Forecast, forecast, last_step
 from hmapsearch.forecast.scoring import FLOOR, RELIABILITY, SHARP, Scores
 
 #: The file types the reliability plot is written as (by the name's suffix).
@@ -49,12 +49,13 @@ def check_plot(path: str | Path | None) -> Path | None:
     return path
 
 
-def from_command(scenario: str | Path, *, variant: str | None, trials: int, steps: str,
-                 seed: int | None = None, workers: int | None = None
+def from_command(scenario: str | Path, *, variant: str | None, trials: int,
+                 steps: str | None = None, seed: int | None = None, workers: int | None = None
                  ) -> tuple[object, Forecast]:
     """``hmapsearch forecast``: the scenario by file or shipped name, its variant resolved,
     its trials on ``workers`` processes (``None`` or 0: one per core); returns the resolved
-    scenario and the scores."""
+    scenario and the scores. ``steps`` ``None``: those of :data:`DEFAULT_STEPS` within the
+    trials' steps (the last step when none is)."""
 
     from hmapsearch.config.assemble import build_setup
     from hmapsearch.config.catalog import resolve
@@ -62,12 +63,16 @@ def from_command(scenario: str | Path, *, variant: str | None, trials: int, step
 
     if trials < 1:
         raise HmapsearchError(f"--trials: expected an integer >= 1, got {trials}")
-    parsed = parse_steps(steps)
+    parsed = parse_steps(DEFAULT_STEPS if steps is None else steps)
     sc = load_scenario(resolve(scenario))
     if seed is not None:
         sc = sc.override({"run.seed": seed})
     sc = sc.resolve(variant)
-    return sc, forecast(build_setup(sc), seed=sc.run.seed, trials=trials, steps=parsed,
+    setup = build_setup(sc)
+    if steps is None:
+        last = last_step(setup)
+        parsed = tuple(s for s in parsed if s <= last) or (last,)
+    return sc, forecast(setup, seed=sc.run.seed, trials=trials, steps=parsed,
                         workers=cores(workers))
 
 

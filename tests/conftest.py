@@ -33,6 +33,27 @@ def _lock_numba_cache_saves() -> None:
 _lock_numba_cache_saves()
 
 
+def pytest_configure(config):
+    """The whole test session (both test processes of ``make test``, by the session's id,
+    and every command a test starts) is one run for the compile announcements
+    (``jitcache.RUN_ENV``), and it has announced every kernel group already: on a cold cache
+    a test that reads a command's one-line error reads that line alone, whichever test
+    compiles first (``tests/test_commands.py`` checks the announcements on a cache folder
+    of its own)."""
+    from pathlib import Path
+
+    from hmapsearch.common import jitcache
+
+    uid = str(getattr(config, "workerinput", {}).get("testrunuid", ""))
+    run = "tests" + (uid if uid.isalnum() else str(os.getpid()))
+    os.environ[jitcache.RUN_ENV] = run
+    jitcache.configure()
+    folder = os.environ.get("NUMBA_CACHE_DIR")
+    if folder and Path(folder).is_dir():
+        for _, group in jitcache.GROUPS:
+            (Path(folder) / f"announced-{group}-{run}").touch()
+
+
 def _compile_each_signature_once() -> None:
     """Two test processes on one cold cache (``make test``: ``TEST_WORKERS = 2``) would each
     compile a kernel both need at once. Each test process (and every pool worker it forks) takes a

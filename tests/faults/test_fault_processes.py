@@ -96,3 +96,45 @@ def test_a_worker_that_dies_is_one_line(tmp_path):
     _, err = proc.communicate(timeout=120)
     assert proc.returncode == 2, err
     assert err.count("\n") == 1 and "a worker process died" in err, err
+
+
+# A command whose stop signal is raised inside code that drops exceptions (Python drops an
+# exception raised in a weak reference's callback, and Numba's compiler drops one raised in
+# its callbacks): `demo` is replaced by one that swallows the interrupt, then returns or runs
+# on; `main` must still end with the signal's exit code and one line.
+_SWALLOW = """
+import signal, sys, time
+import hmapsearch.cli.main as m
+m.STOP_GRACE_S = {grace}
+def swallowing(args):
+    try:
+        signal.raise_signal(signal.{sig})
+    except KeyboardInterrupt:
+        pass  # lost, as in a callback
+    print("went on", flush=True)
+    while {forever}:
+        time.sleep(0.01)
+    return 0
+m._demo = swallowing
+sys.exit(m.main(["demo"]))
+"""
+
+
+@pytest.mark.parametrize(("sig", "code"), [("SIGTERM", 143), ("SIGINT", 130)])
+def test_a_lost_stop_still_ends_the_command_with_the_signals_code(sig, code):
+    done = subprocess.run([sys.executable, "-c", _SWALLOW.format(grace=60, sig=sig,
+                                                                  forever=False)],
+                          capture_output=True, text=True, timeout=120)
+    assert done.returncode == code, done.stderr
+    assert done.stdout == "went on\n"
+    assert done.stderr.count("\n") == 1 and "Traceback" not in done.stderr, done.stderr
+
+
+def test_a_lost_stop_ends_a_command_that_runs_on_after_the_grace():
+    proc = subprocess.Popen([sys.executable, "-c", _SWALLOW.format(grace=0.5, sig="SIGTERM",
+                                                                    forever=True)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    out, err = proc.communicate(timeout=120)
+    assert proc.returncode == 143, err
+    assert out == "went on\n"
+    assert err.count("\n") == 1 and "stopped by SIGTERM" in err, err

@@ -404,25 +404,56 @@ def _search_commands(sub) -> None:
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=_reproduce)
 
+#: Seconds a command may go on after a stop signal whose exception was lost (raised while
+#: Python ran a callback, say a weak reference's or a compiler's, which drops exceptions)
+#: before it is ended outright with the signal's exit code.
+STOP_GRACE_S = 10.0
+
+
+def _stop_exception(signum: int) -> KeyboardInterrupt:
+    return KeyboardInterrupt() if signum == signal.SIGINT else _Terminated(signum)
+
+
 @contextlib.contextmanager
-def _stop_signals() -> Iterator[None]:
-    """SIGTERM and SIGHUP raise :class:`_Terminated` (once), so a run stops as on Ctrl-C."""
+def _stop_signals(pending: list[int]) -> Iterator[None]:
+    """Ctrl-C raises ``KeyboardInterrupt``, SIGTERM and SIGHUP :class:`_Terminated`, once:
+    the first stop is noted in ``pending`` and the others are ignored (the cleanup must not be
+    interrupted again). Python drops an exception raised inside a callback, so a stop can be
+    lost: the command then ends with the signal's exit code when it returns
+    (:func:`main` reads ``pending``), and after :data:`STOP_GRACE_S` seconds at the latest."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
-    sigs = [signal.SIGTERM] + ([signal.SIGHUP] if hasattr(signal, "SIGHUP") else [])
+    sigs = [signal.SIGINT, signal.SIGTERM] + ([signal.SIGHUP] if hasattr(signal, "SIGHUP")
+                                              else [])
+    timers: list[threading.Timer] = []
 
     def stop(signum, frame):
-        for s in sigs:  # one stop is enough; the cleanup must not be interrupted again
-            signal.signal(s, signal.SIG_IGN)
-        raise _Terminated(signum)
+        if pending:
+            return
+        pending.append(signum)
+        timer = threading.Timer(STOP_GRACE_S, _stop_now, (signum,))
+        timer.daemon = True
+        timer.start()
+        timers.append(timer)
+        raise _stop_exception(signum)
 
     old = {s: signal.signal(s, stop) for s in sigs}
     try:
         yield
     finally:
+        for t in timers:
+            t.cancel()
         for s, h in old.items():
             signal.signal(s, h)
+
+
+def _stop_now(signum: int) -> None:
+    """The end of a command that did not stop within :data:`STOP_GRACE_S` of a signal."""
+    code = _interrupted(_stop_exception(signum))
+    with contextlib.suppress(OSError, ValueError):
+        sys.stdout.flush()
+    os._exit(code)
 
 
 def _error(msg: str) -> int:
@@ -466,29 +497,37 @@ def main(argv: list[str] | None = None) -> int:
         return _interrupted(exc)
     source = (getattr(args, "scenario", None) or getattr(args, "mission", None)
               or getattr(args, "mission_opt", None))
+    pending: list[int] = []  # a stop signal received (its exception may have been lost)
     try:
-        with (_stop_signals(), warnings.catch_warnings(), jitcache.announcing(),
+        with (_stop_signals(pending), warnings.catch_warnings(), jitcache.announcing(),
               jitcache.guard(), consent(getattr(args, "allow_code", False))):
             warnings.simplefilter("default")
             warnings.simplefilter("ignore", PendingDeprecationWarning)  # third-party noise
             code = int(args.func(args) or 0)
             sys.stdout.flush()
-            return code
-    except HmapsearchError as exc:
-        msg = str(exc)
-        if source is not None and not msg.startswith((Path(source).name, "-")):
-            msg = f"{Path(source).name}: {msg}"  # name the file the bad value came from
-        return _error(msg)
+            return _interrupted(_stop_exception(pending[0])) if pending else code
     except KeyboardInterrupt as exc:
         return _interrupted(exc)
-    except BrokenPipeError:
+    except (HmapsearchError, OSError, MemoryError) as exc:
+        if pending:  # what a lost stop left behind (a half-compiled kernel, say)
+            return _interrupted(_stop_exception(pending[0]))
+        return _failure(exc, source)
+
+
+def _failure(exc: Exception, source: str | None) -> int:
+    """The one-line error of a command that failed."""
+    if isinstance(exc, BrokenPipeError):
         _detach_stdout()
         return _error("the output was closed before all of it was written (broken pipe)")
-    except OSError as exc:
+    if isinstance(exc, OSError):
         return _error(_os_error(exc))
-    except MemoryError as exc:
+    if isinstance(exc, MemoryError):
         return _error(f"out of memory ({exc or 'an allocation failed'}); the limits and how "
                       "to change them: the README's 'Trust and safety'")
+    msg = str(exc)
+    if source is not None and not msg.startswith((Path(source).name, "-")):
+        msg = f"{Path(source).name}: {msg}"  # name the file the bad value came from
+    return _error(msg)
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -110,8 +110,9 @@ def add_forecast_command(sub) -> None:
     p.add_argument("--trials", type=positive_int, default=200,
                    help="trials 0 .. N-1, each meeting the target it meets in mc (200)")
     # the default is the report's (hmapsearch.forecast.report), named without importing it
-    p.add_argument("--steps", help="comma-separated steps since the sighting (default "
-                   "25,50,100,200: those the trials reach, the last step when none is)")
+    p.add_argument("--steps", help="comma-separated steps since the sighting "
+                   "(25,50,100,200), of those by default the ones the trials reach (their "
+                   "last step when none is)")
     p.add_argument("--seed", type=nonneg_int, help="root seed (default: the scenario's)")
     p.add_argument("--workers", type=nonneg_int, help="worker processes (default: all cores; "
                    "the same scores on any number)")

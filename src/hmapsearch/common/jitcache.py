@@ -168,6 +168,9 @@ def message(group: str) -> str:
 RUN_ENV = "HMAPSEARCH_COMPILE_RUN"
 
 
+_RUN_MADE: list[str] = []  # the run id this process made (it is the run's first process)
+
+
 def _run_id() -> str:
     """This run's id (:data:`RUN_ENV`), made here when no parent process made one."""
     rid = os.environ.get(RUN_ENV, "")
@@ -176,6 +179,7 @@ def _run_id() -> str:
 
         rid = f"{os.getpid()}x{time.time_ns()}"
         os.environ[RUN_ENV] = rid
+        _RUN_MADE[:] = [rid]
     return rid
 
 
@@ -183,7 +187,7 @@ def _claim(group: str) -> bool:
     """True for the first process of a run (:func:`_run_id`: a command and its workers) to
     compile a kernel of ``group`` (a marker file in the cache folder, made atomically). A later
     run that compiles the group again (a configuration the cache does not hold yet) claims it
-    anew; the marker is removed when the run's first process exits."""
+    anew; the run's first process removes the marker as it exits."""
     folder = os.environ.get("NUMBA_CACHE_DIR")
     if not folder:
         return True
@@ -197,8 +201,9 @@ def _claim(group: str) -> bool:
     import atexit
     import time
 
-    pid = os.getpid()
-    atexit.register(lambda: os.getpid() == pid and marker.unlink(missing_ok=True))
+    if _RUN_MADE == [_run_id()]:  # not a worker's: the workers may still compile
+        pid = os.getpid()
+        atexit.register(lambda: os.getpid() == pid and marker.unlink(missing_ok=True))
     for old in Path(folder).glob("announced-*"):  # a worker's, or a killed run's: after a day
         with contextlib.suppress(OSError):
             if time.time() - old.stat().st_mtime > 86400:

@@ -53,6 +53,7 @@ BAD = [
     ("speed = 3\n", r"scenario: unknown key 'speed'"),
     ("[[variants]]\nname = \"a\"\nplanner = \"nope\"\n", r"unknown planner 'nope'"),
     ("[map\n", r"not valid TOML"),
+    ("[density]\ncomponents = " + "[" * 3000 + "]" * 3000 + "\n", r"nested too deeply to read"),
     ("[[target.prior]]\nx = 3\ny = 4\nv = 0\n", r"target.prior\[0\]: static target v must be > 0"),
     ("[target]\nmotion = \"walk\"\n", r"target.motion must be one of road, random-heading; "
                                        r"got 'walk'"),

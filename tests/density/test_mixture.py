@@ -181,6 +181,8 @@ def test_the_environment_steps_the_mixture():
     ({"model": "particles", "colour": 1}, "density.components[1]: unknown key 'colour'"),
     ({"model": "mixture"}, "density.components[1].model"),
     ({"model": "diffusion", "weight": -1}, "density.components[1].weight"),
+    ({"model": "particles", "speed": [float("nan"), 0.1]}, "density.components[1].speed[0]"),
+    ({"model": "particles", "speed": "fast"}, "density.components[1].speed must be a pair"),
 ])
 def test_a_bad_component_key_is_one_line(table, message):
     with pytest.raises(HmapsearchError, match=message.replace("[", r"\[").replace("]", r"\]")):
@@ -280,3 +282,13 @@ def test_the_default_mixture_plans_on_summaries_of_4000_particle_clouds():
     clouds = [c.particle_model() for _, c in parts[:2]]
     assert [m.motion for m in clouds] == ["road", "random-heading"]
     assert [(m.particles, m.predict_particles) for m in clouds] == [(4000, 1000)] * 2
+
+
+def test_weights_near_the_largest_float_are_normalised_not_overflowed():
+    # 1e308 + 1e308 overflows to inf: the weights were then 0, 0 (the first got all of it)
+    mix = Mixture([BarrierDiffusion(), BarrierDiffusion()], [1e308, 1e308])
+    np.testing.assert_array_equal(mix.weights, [0.5, 0.5])
+    assert Mixture([BarrierDiffusion(), BarrierDiffusion()], [1e308, 3e307]).weights[1] == \
+        pytest.approx(3 / 13)
+    np.testing.assert_array_equal(Mixture([BarrierDiffusion()] * 3, [0.45, 0.45, 0.1]).weights,
+                                  np.array([0.45, 0.45, 0.1]) / (0.45 + 0.45 + 0.1))

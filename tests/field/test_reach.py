@@ -86,6 +86,8 @@ def test_bad_check_counts(bad):
     (["--check", "0"], "--check must be a whole number of targets from 1 to 10000000, got '0'"),
     (["--check", "many"], "--check must be a whole number"),
     (["--check", "10", "--check-seed", "-1"], "--check-seed must be a whole number >= 0"),
+    (["--check", "10", "--check-seed", "1_000"], "--check-seed must be a whole number >= 0"),
+    (["--check", "10", "--check-seed", "+3"], "--check-seed must be a whole number >= 0"),
 ])
 def test_bad_check_on_the_command_line_is_one_line(tmp_path, argv, expected):
     road_mission(tmp_path)

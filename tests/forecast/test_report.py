@@ -55,9 +55,13 @@ def test_json_and_plot(capsys, tmp_path, keep_figures):
     (["--variant", "nope"], "--variant: unknown variant 'nope'"),
     (["--steps", "0,5"], "--steps"),
     (["--steps", "5,x"], "--steps"),
+    (["--steps", "+25"], "--steps: expected positive integers"),
+    (["--steps", ""], "--steps: expected positive integers"),
+    (["--trials", "1_000"], "--trials: expected an integer >= 1, got '1_000'"),
     (["--steps", "100000"], "--steps: step 100000 is outside"),
     (["--trials", "0"], "--trials: expected an integer >= 1, got '0'"),
     (["--trials", "-2"], "--trials"),
+    (["--trials", "99999999999999999999999"], "--trials 99999999999999999999999: the scores"),
     (["--plot", "r.txt"], "--plot 'r.txt'"),
 ])
 def test_bad_input_is_one_line_exit_2(capsys, tmp_path, monkeypatch, args, what):

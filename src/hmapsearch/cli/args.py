@@ -7,11 +7,10 @@ import argparse
 
 
 def _int_at_least(text: str, low: int) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        value = low - 1
-    if value < low:
+    from hmapsearch.common.validate import whole_number
+
+    value = whole_number(text)
+    if value is None or value < low:
         raise argparse.ArgumentTypeError(f"expected an integer >= {low}, got {text!r}")
     return value
 

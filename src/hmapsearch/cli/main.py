@@ -235,11 +235,10 @@ def _check_args(args: argparse.Namespace) -> tuple[int | None, int]:
 
     if args.check is None:
         return None, 0
-    try:
-        seed = int(args.check_seed)
-    except ValueError:
-        seed = -1
-    if seed < 0:
+    from hmapsearch.common.validate import whole_number
+
+    seed = whole_number(args.check_seed)
+    if seed is None:
         raise HmapsearchError(f"--check-seed must be a whole number >= 0, got "
                               f"{args.check_seed!r}")
     return check_count(args.check), seed

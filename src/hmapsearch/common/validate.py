@@ -34,6 +34,13 @@ def integer(value: Any, name: str, *, lo: int | None = None, hi: int | None = No
     return value
 
 
+def whole_number(text: str) -> int | None:
+    """``text`` as a whole number >= 0 written in ASCII digits (spaces around it allowed), or
+    ``None``: ``int`` would also take ``+3``, ``1_000`` and other scripts' digits."""
+    text = str(text).strip()
+    return int(text) if text.isascii() and text.isdigit() else None
+
+
 def choice(value: Any, name: str, options: tuple[str, ...]) -> str:
     if value not in options:
         raise HmapsearchError(f"{name} must be one of {', '.join(options)}; got {value!r}")
@@ -81,10 +88,16 @@ def load_toml(path: str | Path, what: str, build):
                               "are UTF-8") from None
     except tomllib.TOMLDecodeError as exc:
         raise HmapsearchError(f"{what} {str(path)!r}: not valid TOML: {exc}") from None
+    except RecursionError:
+        raise HmapsearchError(f"{what} {str(path)!r}: arrays or tables nested too deeply to "
+                              "read (no configuration nests more than a few levels)") from None
     try:
         return build(data, base_dir=str(path.parent))
     except HmapsearchError as exc:
         raise HmapsearchError(f"{path.name}: {exc}") from None
+    except RecursionError:
+        raise HmapsearchError(f"{path.name}: a value nested too deeply (no configuration "
+                              "nests more than a few levels)") from None
 
 
 def top_level(data: dict[str, Any], what: str, known: tuple[str, ...]) -> dict[str, str]:

@@ -293,7 +293,10 @@ def _convert(section: str, key: str, value: Any) -> Any:
         def table(v: Any, n: str) -> tuple:
             if not isinstance(v, (dict, tuple)):
                 raise HmapsearchError(f"{n} must be a table, got {v!r}")
-            return tuple(sorted((k, _convert("density", k, x)) for k, x in dict(v).items()))
+            try:
+                return tuple(sorted((k, _convert("density", k, x)) for k, x in dict(v).items()))
+            except HmapsearchError as exc:  # named as the component's key
+                raise HmapsearchError(str(exc).replace("density.", f"{n}.", 1)) from None
         return _tuple_of(value, name, table)
     if section == "map" and key == "angles":
         return _tuple_of(value, name, number)

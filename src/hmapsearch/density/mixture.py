@@ -313,9 +313,12 @@ class Mixture(DensityModel):
         w = np.asarray(weights, dtype=np.float64)
         n = len(self.components)
         if not 0 < n <= MAX_COMPONENTS or w.shape != (n,) or not (
-                np.all(np.isfinite(w)) and np.all(w >= 0) and w.sum() > 0):
+                np.all(np.isfinite(w)) and np.all(w >= 0) and w.max() > 0):
             raise HmapsearchError(f"a mixture needs 1 to {MAX_COMPONENTS} components with "
                                   f"weights >= 0, not all 0, got {list(w)!r}")
+        if w.max() > np.finfo(np.float64).max / n:  # near the largest float: the sum would
+            # overflow; scaled down first
+            w = w / w.max()
         self.weights = w / w.sum()
         if isinstance(smooth, bool) or not isinstance(smooth, (int, np.integer)) or smooth < 0:
             raise HmapsearchError(f"a mixture's smooth must be an integer >= 0, got {smooth!r}")

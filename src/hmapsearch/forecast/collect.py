@@ -278,9 +278,14 @@ def forecast(setup: TrialSetup, *, seed: int, trials: int, steps: Sequence[int],
     if isinstance(workers, bool) or not isinstance(workers, (int, np.integer)) or workers < 1:
         raise HmapsearchError(f"--workers: expected an integer >= 1, got {workers!r}")
     steps = check_steps(setup, steps)
+    n = len(steps)
+    # the scores' arrays and a trial's weights, before any is made (a trial count far past
+    # the memory is one line, not an allocation's traceback)
+    guards.check_memory(float(trials) * (len(KINDS) * 3 * n * 8 + guards.TRIAL_BYTES),
+                        f"--trials {trials}: the scores of {trials} trials at {n} step(s)",
+                        "score fewer trials")
     t0 = time.perf_counter()
     n_h = int((setup.hmap > 0).sum())
-    n = len(steps)
     labels = tuple(getattr(setup.model, "labels", tuple)())
     got = {kind: np.full((3, trials, n), np.nan) for kind in KINDS}
     per_trial: list[list[np.ndarray]] = [[] for _ in range(trials)]

@@ -53,10 +53,10 @@ def parse_steps(text: str) -> tuple[int, ...]:
     Raises:
         HmapsearchError: naming ``--steps`` and the value.
     """
-    try:
-        steps = [int(s) for s in text.split(",")]
-    except ValueError:
-        steps = []
+    from hmapsearch.common.validate import whole_number
+
+    parsed = [whole_number(s) for s in text.split(",")]
+    steps = [] if None in parsed else parsed
     if not steps or min(steps) < 1:
         raise HmapsearchError(f"--steps: expected positive integers separated by commas "
                               f"(e.g. 26,50,100), got {text!r}")

@@ -180,9 +180,11 @@ def test_a_mixture_row_draws_the_binned_mixture_with_its_weights(figures, tmp_pa
     setup = build_setup(sc.resolve(mix))
     for c, step in enumerate(steps):
         t = _state(sc, mix, 1, step)
-        names = [n.replace(" particles", "") for n in setup.model.labels()]
-        want = "w: " + ", ".join(f"{n} {w:.2f}" for n, w in zip(names, t.weights, strict=True))
-        assert panels[2 + c].get_title().splitlines()[1] == want
+        assert setup.model.labels() == ("road particles", "random-heading particles",
+                                        "barrier")
+        road, heading, barrier = t.weights  # two a line, so that neighbours do not overlap
+        assert panels[2 + c].get_title().splitlines()[1:3] == [
+            f"w: road {road:.2f}, heading {heading:.2f},", f"barrier {barrier:.2f}"]
         assert not panels[2 + c].collections  # no cloud of points: the binned density
         np.testing.assert_array_equal(panels[2 + c].images[1].get_array().data, t.density)
     assert out.results[mix].steps > 0

@@ -62,9 +62,11 @@ class CloudPanel:
         """``step k = ...``, a mixture's component weights, and what stopped the trial
         before it."""
         text = f"step k = {self.step}"
-        if self.weights is not None:
-            text += "\nw: " + ", ".join(f"{name.replace(' particles', '')} {w:.2f}"
-                                        for name, w in self.weights)
+        if self.weights is not None:  # two components a line: a panel is narrow
+            parts = [f"{name.replace(' particles', '').replace('random-heading', 'heading')} "
+                     f"{w:.2f}" for name, w in self.weights]
+            text += "\nw: " + ",\n".join(", ".join(parts[i:i + 2])
+                                          for i in range(0, len(parts), 2))
         if self.found_at is not None:
             return text + f"\nfound at step {self.found_at}" + (
                 " (state then)" if self.shown < self.step else "")

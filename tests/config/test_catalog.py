@@ -92,3 +92,18 @@ def test_copy_replaces_a_link_at_the_destination_and_never_writes_its_target(tmp
     assert (dest / "table1.toml").read_bytes() == catalog.resolve("paper/table1").read_bytes()
     assert elsewhere.read_text() == "kept\n" if not dangling else not elsewhere.exists()
     assert sorted(p.name for p in dest.iterdir()) == ["table1.toml"]  # no temporary left
+
+
+def test_variants_lists_the_names_variant_takes(capsys, tmp_path):
+    assert main(["scenarios", "variants", "paper/table1"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    names = [ln.split()[0] for ln in lines]
+    assert names == load_scenario(catalog.resolve("paper/table1")).variant_names()
+    assert lines[0].split()[1:] == ["exhaustive-road,", "1", "converging"]
+    path = tmp_path / "one.toml"
+    path.write_text('name = "one"\n[[variants]]\nname = "fast"\nplanner = "greedy"\n'
+                    'converging = 2\nset = { "target.speed" = 0.3 }\n')
+    assert main(["scenarios", "variants", str(path)]) == 0
+    assert capsys.readouterr().out == "fast  greedy, 2 converging; sets target.speed\n"
+    assert main(["scenarios", "variants", "paper/fig4"]) == 0
+    assert capsys.readouterr().out == "fig4: no variants (runs as it is)\n"

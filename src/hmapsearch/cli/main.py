@@ -266,6 +266,22 @@ def _scenarios_list(args: argparse.Namespace) -> int:
     return 0
 
 
+def _scenarios_variants(args: argparse.Namespace) -> int:
+    from hmapsearch.config.catalog import resolve
+    from hmapsearch.config.scenario import load_scenario
+
+    sc = load_scenario(resolve(args.name))
+    if not sc.variants:
+        print(f"{sc.name}: no variants (runs as it is)")
+        return 0
+    width = max(len(v.name) for v in sc.variants)
+    for v in sc.variants:
+        keys = ", ".join(k for k, _ in v.set)
+        print(f"{v.name:<{width}}  {v.planner}, {v.converging} converging"
+              + (f"; sets {keys}" if keys else ""))
+    return 0
+
+
 def _scenarios_copy(args: argparse.Namespace) -> int:
     from hmapsearch.config.catalog import copy
 
@@ -344,6 +360,9 @@ def _demo_and_field_commands(sub) -> None:
     ssub = p.add_subparsers(dest="scenarios_command", required=True, parser_class=Parser)
     q = ssub.add_parser("list", help="list them")
     q.set_defaults(func=_scenarios_list)
+    q = ssub.add_parser("variants", help="the variants of one (the names --variant takes)")
+    q.add_argument("name", help="a shipped name (e.g. mixture/tuning) or a scenario file")
+    q.set_defaults(func=_scenarios_variants)
     q = ssub.add_parser("copy", help="copy one (and the files it names) into a folder")
     q.add_argument("name", help="e.g. paper/table1")
     q.add_argument("dest", help="folder")

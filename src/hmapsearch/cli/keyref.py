@@ -37,7 +37,7 @@ SCENARIO_META: dict[str, tuple[str, str]] = {
     "density.hmap_mode": ("", "eq. 7"),
     "density.strict": ("", "eq. 6 (stability)"),
     "density.last_known": ("cells", "§3: centre of p(0)"),
-    "density.model": ("", "§3-4 (diffusion) / SPEC §11 (particles)"),
+    "density.model": ("", "§3-4 / SPEC §11"),
     "density.particles": ("particles", "SPEC §11"),
     "density.motion": ("", "SPEC §11 (the target's motion models)"),
     "density.speed": ("cells / step", "SPEC §11"),
@@ -152,6 +152,22 @@ def _cell(text: str) -> str:
     return text.replace("|", "\\|")
 
 
+#: The design notes' sections the table cites, as the documentation's pages name them.
+_WHERE = (("SPEC §11", "density models: particles"), ("§2", "model: grid and time"),
+          ("§3-4", "model: density and H"), ("§3", "model: density"), ("§4", "model: H"),
+          ("§6", "model: vehicles and sensors"), ("§7", "model: the true target"),
+          ("§8", "planners"), ("§9", "clocks, P and T"))
+
+
+def _where(eq: str) -> str:
+    """``eq`` with a design-notes section replaced by the documentation page that holds it
+    (the notes are not part of the package)."""
+    for old, new in _WHERE:
+        if old in eq:
+            eq = eq.replace(old, new, 1)
+    return eq
+
+
 def section_table(section: str, cls: type, meta, kinds: bool = False) -> str:
     """A Markdown table of one section's keys.
 
@@ -169,7 +185,7 @@ def section_table(section: str, cls: type, meta, kinds: bool = False) -> str:
             raise KeyError(f"{cls.__name__} documents no attribute {f.name!r}")
         unit, eq = meta(key, f)
         cells = [f"`{f.name}`", f"`{_cell(str(f.type))}`", _default(f), unit or "—",
-                 eq or "—"]
+                 _where(eq) if eq else "—"]
         if kinds:
             cells.append(", ".join(KIND_ONLY.get(key, ("all",))))
         cells.append(_cell(desc[f.name]))
@@ -200,7 +216,9 @@ def generate() -> str:
         "",
         "Generated from the config dataclasses by `python -m hmapsearch.cli.keyref docs/keys.md`"
         " (`make keys`); do not edit by hand. *paper* names the equation of Kanchanavally, "
-        "Ordóñez and Layne (ACC 2004) or the section of the project's SPEC a key belongs to. "
+        "Ordóñez and Layne (ACC 2004), or the part of [the model](concepts/model.md), "
+        "[density models](concepts/density-models.md), [planners](concepts/planners.md) or "
+        "[clocks, P and T](concepts/clocks.md) a key belongs to. "
         "An unknown key, a wrong type or a bad value is a one-line error naming the key.",
         "",
         "## Scenario files (`hmapsearch run`, `mc`)",

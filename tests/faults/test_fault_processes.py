@@ -105,7 +105,8 @@ def test_a_worker_that_dies_is_one_line(tmp_path):
 _SWALLOW = """
 import signal, sys, time
 import hmapsearch.cli.main as m
-m.STOP_GRACE_S = {grace}
+import hmapsearch.cli.stops as stops
+stops.STOP_GRACE_S = {grace}
 def swallowing(args):
     try:
         signal.raise_signal(signal.{sig})

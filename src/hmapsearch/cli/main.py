@@ -12,24 +12,14 @@ from __future__ import annotations
 import argparse
 import contextlib
 import os
-import signal
 import sys
-import threading
 import warnings
-from collections.abc import Iterator
 from pathlib import Path
 
 from hmapsearch.cli.args import Parser, allow_code_flag, nonneg_int
 from hmapsearch.cli.results import add_figure_commands, add_forecast_command, add_results_commands
+from hmapsearch.cli.stops import interrupted, stop_exception, stop_signals
 from hmapsearch.errors import HmapsearchError
-
-
-class _Terminated(KeyboardInterrupt):
-    """SIGTERM or SIGHUP: handled like Ctrl-C, with the signal's exit code."""
-
-    def __init__(self, signum: int) -> None:
-        super().__init__(signum)
-        self.signum = signum
 
 
 def _demo(args: argparse.Namespace) -> int:
@@ -422,58 +412,6 @@ def _search_commands(sub) -> None:
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=_reproduce)
 
-#: Seconds a command may go on after a stop signal whose exception was lost (raised while
-#: Python ran a callback, say a weak reference's or a compiler's, which drops exceptions)
-#: before it is ended outright with the signal's exit code.
-STOP_GRACE_S = 10.0
-
-
-def _stop_exception(signum: int) -> KeyboardInterrupt:
-    return KeyboardInterrupt() if signum == signal.SIGINT else _Terminated(signum)
-
-
-@contextlib.contextmanager
-def _stop_signals(pending: list[int]) -> Iterator[None]:
-    """Ctrl-C raises ``KeyboardInterrupt``, SIGTERM and SIGHUP :class:`_Terminated`, once:
-    the first stop is noted in ``pending`` and the others are ignored (the cleanup must not be
-    interrupted again). Python drops an exception raised inside a callback, so a stop can be
-    lost: the command then ends with the signal's exit code when it returns
-    (:func:`main` reads ``pending``), and after :data:`STOP_GRACE_S` seconds at the latest."""
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    sigs = [signal.SIGINT, signal.SIGTERM] + ([signal.SIGHUP] if hasattr(signal, "SIGHUP")
-                                              else [])
-    timers: list[threading.Timer] = []
-
-    def stop(signum, frame):
-        if pending:
-            return
-        pending.append(signum)
-        timer = threading.Timer(STOP_GRACE_S, _stop_now, (signum,))
-        timer.daemon = True
-        timer.start()
-        timers.append(timer)
-        raise _stop_exception(signum)
-
-    old = {s: signal.signal(s, stop) for s in sigs}
-    try:
-        yield
-    finally:
-        for t in timers:
-            t.cancel()
-        for s, h in old.items():
-            signal.signal(s, h)
-
-
-def _stop_now(signum: int) -> None:
-    """The end of a command that did not stop within :data:`STOP_GRACE_S` of a signal."""
-    code = _interrupted(_stop_exception(signum))
-    with contextlib.suppress(OSError, ValueError):
-        sys.stdout.flush()
-    os._exit(code)
-
-
 def _error(msg: str) -> int:
     with contextlib.suppress(OSError, ValueError):
         print(f"hmapsearch: error: {msg}", file=sys.stderr)
@@ -493,15 +431,6 @@ def _detach_stdout() -> None:
         os.close(fd)
 
 
-def _interrupted(exc: KeyboardInterrupt) -> int:
-    how = (f"stopped by {signal.Signals(exc.signum).name}"
-           if isinstance(exc, _Terminated) else "interrupted")
-    with contextlib.suppress(OSError, ValueError):
-        print(f"hmapsearch: {how}; results already written stay on disk (mc with --store: "
-              "the same command resumes)", file=sys.stderr)
-    return 128 + exc.signum if isinstance(exc, _Terminated) else 130
-
-
 def main(argv: list[str] | None = None) -> int:
     if sys.stdout is None:  # started with stdout closed (>&-): what it prints would be lost
         return _error("standard output is closed: redirect it to a file or to /dev/null")
@@ -512,23 +441,23 @@ def main(argv: list[str] | None = None) -> int:
         parser = build_parser()
         args = parser.parse_args(argv)
     except KeyboardInterrupt as exc:
-        return _interrupted(exc)
+        return interrupted(exc)
     source = (getattr(args, "scenario", None) or getattr(args, "mission", None)
               or getattr(args, "mission_opt", None))
     pending: list[int] = []  # a stop signal received (its exception may have been lost)
     try:
-        with (_stop_signals(pending), warnings.catch_warnings(), jitcache.announcing(),
+        with (stop_signals(pending), warnings.catch_warnings(), jitcache.announcing(),
               jitcache.guard(), consent(getattr(args, "allow_code", False))):
             warnings.simplefilter("default")
             warnings.simplefilter("ignore", PendingDeprecationWarning)  # third-party noise
             code = int(args.func(args) or 0)
             sys.stdout.flush()
-            return _interrupted(_stop_exception(pending[0])) if pending else code
+            return interrupted(stop_exception(pending[0])) if pending else code
     except KeyboardInterrupt as exc:
-        return _interrupted(exc)
+        return interrupted(exc)
     except (HmapsearchError, OSError, MemoryError) as exc:
         if pending:  # what a lost stop left behind (a half-compiled kernel, say)
-            return _interrupted(_stop_exception(pending[0]))
+            return interrupted(stop_exception(pending[0]))
         return _failure(exc, source)
 
 

@@ -1,0 +1,82 @@
+"""How a command stops: Ctrl-C, SIGTERM and SIGHUP end it with one line and the signal's exit
+code (130, 143, 129), also when Python dropped the signal's exception (raised inside a
+callback, which loses it)."""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import signal
+import sys
+import threading
+from collections.abc import Iterator
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM or SIGHUP: handled like Ctrl-C, with the signal's exit code."""
+
+    def __init__(self, signum: int) -> None:
+        super().__init__(signum)
+        self.signum = signum
+
+
+#: Seconds a command may go on after a stop signal whose exception was lost (raised while
+#: Python ran a callback, say a weak reference's or a compiler's, which drops exceptions)
+#: before it is ended outright with the signal's exit code.
+STOP_GRACE_S = 10.0
+
+
+def stop_exception(signum: int) -> KeyboardInterrupt:
+    return KeyboardInterrupt() if signum == signal.SIGINT else Terminated(signum)
+
+
+@contextlib.contextmanager
+def stop_signals(pending: list[int]) -> Iterator[None]:
+    """Ctrl-C raises ``KeyboardInterrupt``, SIGTERM and SIGHUP :class:`Terminated`, once:
+    the first stop is noted in ``pending`` and the others are ignored (the cleanup must not be
+    interrupted again). Python drops an exception raised inside a callback, so a stop can be
+    lost: the command then ends with the signal's exit code when it returns
+    (:func:`hmapsearch.cli.main.main` reads ``pending``), and after :data:`STOP_GRACE_S`
+    seconds at the latest."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    sigs = [signal.SIGINT, signal.SIGTERM] + ([signal.SIGHUP] if hasattr(signal, "SIGHUP")
+                                              else [])
+    timers: list[threading.Timer] = []
+
+    def stop(signum, frame):
+        if pending:
+            return
+        pending.append(signum)
+        timer = threading.Timer(STOP_GRACE_S, stop_now, (signum,))
+        timer.daemon = True
+        timer.start()
+        timers.append(timer)
+        raise stop_exception(signum)
+
+    old = {s: signal.signal(s, stop) for s in sigs}
+    try:
+        yield
+    finally:
+        for t in timers:
+            t.cancel()
+        for s, h in old.items():
+            signal.signal(s, h)
+
+
+def stop_now(signum: int) -> None:
+    """The end of a command that did not stop within :data:`STOP_GRACE_S` of a signal."""
+    code = interrupted(stop_exception(signum))
+    with contextlib.suppress(OSError, ValueError):
+        sys.stdout.flush()
+    os._exit(code)
+
+
+def interrupted(exc: KeyboardInterrupt) -> int:
+    how = (f"stopped by {signal.Signals(exc.signum).name}"
+           if isinstance(exc, Terminated) else "interrupted")
+    with contextlib.suppress(OSError, ValueError):
+        print(f"hmapsearch: {how}; results already written stay on disk (mc with --store: "
+              "the same command resumes)", file=sys.stderr)
+    return 128 + exc.signum if isinstance(exc, Terminated) else 130

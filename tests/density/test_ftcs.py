@@ -374,18 +374,14 @@ def test_a_long_propagation_sees_ctrl_c_between_its_pieces(monkeypatch):
     monkeypatch.setattr(ftcs.kernels, "propagate_substeps", piece)
     p = point_mass(64)
     steps = 40 * ftcs.CHUNK_CELL_UPDATES // p.size  # 40 pieces
-    # without the collector: Python drops a KeyboardInterrupt that lands in a weak
-    # reference's callback (seen once on a cold cache; the command line notes the signal
-    # and stops all the same, hmapsearch.cli.stops)
-    import gc
-
-    gc.collect()
-    gc.disable()
+    # Ctrl-C's own handler, also when the suite was started with SIGINT ignored (a job put in
+    # the background by a shell that is not interactive inherits that)
+    old = signal.signal(signal.SIGINT, signal.default_int_handler)
     try:
         with pytest.raises(KeyboardInterrupt):
             propagate(p, steps=steps, dt=0.4, sigma=1.0)
     finally:
-        gc.enable()
+        signal.signal(signal.SIGINT, old)
     assert len(calls) == 1 and calls[0] * 40 == steps
 
 

@@ -107,3 +107,13 @@ def test_variants_lists_the_names_variant_takes(capsys, tmp_path):
     assert capsys.readouterr().out == "fast  greedy, 2 converging; sets target.speed\n"
     assert main(["scenarios", "variants", "paper/fig4"]) == 0
     assert capsys.readouterr().out == "fig4: no variants (runs as it is)\n"
+
+
+def test_variants_names_what_a_variant_leaves_to_the_scenario(capsys, tmp_path):
+    # no planner and no count of its own: the scenario's (ppp, 1), not "None"
+    path = tmp_path / "two.toml"
+    path.write_text('name = "two"\n[[variants]]\nname = "plain"\n[[variants]]\nname = "s"\n'
+                    'set = { "vehicles.converging" = 3 }\n')
+    assert main(["scenarios", "variants", str(path)]) == 0
+    assert capsys.readouterr().out == ("plain  ppp, 1 converging\n"
+                                       "s      ppp, 3 converging; sets vehicles.converging\n")

@@ -266,8 +266,9 @@ def _scenarios_variants(args: argparse.Namespace) -> int:
         return 0
     width = max(len(v.name) for v in sc.variants)
     for v in sc.variants:
+        run = sc.apply_variant(v)  # the planner and count it runs, its own or the scenario's
         keys = ", ".join(k for k, _ in v.set)
-        print(f"{v.name:<{width}}  {v.planner}, {v.converging} converging"
+        print(f"{v.name:<{width}}  {run.planner.name}, {run.vehicles.converging} converging"
               + (f"; sets {keys}" if keys else ""))
     return 0
 

@@ -56,7 +56,6 @@ def from_command(scenario: str | Path, *, variant: str | None, trials: int,
     its trials on ``workers`` processes (``None`` or 0: one per core); returns the resolved
     scenario and the scores. ``steps`` ``None``: those of :data:`DEFAULT_STEPS` within the
     trials' steps (the last step when none is)."""
-
     from hmapsearch.config.assemble import build_setup
     from hmapsearch.config.catalog import resolve
     from hmapsearch.config.scenario import load_scenario

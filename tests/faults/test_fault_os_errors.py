@@ -125,6 +125,16 @@ def test_output_paths_of_the_wrong_kind_are_refused_before_any_trial(tmp_path):
     assert not st.exists()
 
 
+def test_a_name_too_long_for_the_file_system_is_refused_naming_the_flag(tmp_path):
+    """A file name longer than the file system takes: one line naming the flag, before any
+    trial (the check's own stat of the name raised, and the line named only the path)."""
+    long = "a" * 300
+    assert_one_line(cli("forecast", TABLE1, "--trials", "2", "--plot",
+                        tmp_path / f"{long}.png"), "--plot", "File name too long")
+    assert_one_line(cli("run", FIG4, "--out", tmp_path / long), "--out",
+                    "File name too long")
+
+
 def test_a_closed_stdout_is_one_line(tmp_path):
     proc = subprocess.Popen([sys.executable, "-m", "hmapsearch.cli", "mc", str(TABLE1), *MC,
                              "--json"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,

@@ -209,9 +209,12 @@ def check_output_file(path: str | Path, flag: str) -> None:
         HmapsearchError: naming the flag and the path.
     """
     path = Path(path)
-    if path.is_dir():
-        raise HmapsearchError(f"{flag} {str(path)!r} is a folder, not a file: name a file")
-    _probe_dir(_nearest_existing(path.parent), flag, path)
+    try:
+        if path.is_dir():
+            raise HmapsearchError(f"{flag} {str(path)!r} is a folder, not a file: name a file")
+        _probe_dir(_nearest_existing(path.parent), flag, path)
+    except OSError as exc:  # a name too long for the file system, a loop of links
+        raise HmapsearchError(f"{flag} {str(path)!r}: {exc.strerror or exc}") from None
 
 
 def check_output_dir(path: str | Path, flag: str) -> None:
@@ -222,6 +225,10 @@ def check_output_dir(path: str | Path, flag: str) -> None:
         HmapsearchError: naming the flag and the path.
     """
     path = Path(path)
-    if path.exists() and not path.is_dir():
-        raise HmapsearchError(f"{flag} {str(path)!r} is a file, not a folder: name a folder")
-    _probe_dir(_nearest_existing(path), flag, path)
+    try:
+        if path.exists() and not path.is_dir():
+            raise HmapsearchError(f"{flag} {str(path)!r} is a file, not a folder: name a "
+                                  "folder")
+        _probe_dir(_nearest_existing(path), flag, path)
+    except OSError as exc:  # a name too long for the file system, a loop of links
+        raise HmapsearchError(f"{flag} {str(path)!r}: {exc.strerror or exc}") from None

@@ -32,6 +32,21 @@ def test_run_overrides_planner_and_converging(tmp_path):
     assert rec["planner"] == "greedy" and rec["converging"] == 3 and rec["variant"] == "ppp/2"
 
 
+def test_run_default_folder_names_the_command_lines_overrides(tmp_path, monkeypatch):
+    """Without ``--out``, a run with another planner, count, seed or trial goes to its own
+    folder below the variant's, so it does not write over the variant's own run."""
+    monkeypatch.chdir(tmp_path)
+    sc = str(paper_scenario("table1"))
+    assert main(["run", sc, "--variant", "ppp/2", "--no-gif"]) == 0
+    assert main(["run", sc, "--variant", "ppp/2", "--planner", "greedy", "--converging", "3",
+                 "--seed", "5", "--trial", "2", "--no-gif"]) == 0
+    base = tmp_path / "out" / "table1" / "ppp_2"
+    assert json.loads((base / "record.json").read_text())["planner"] == "ppp"
+    rec = json.loads((base / "planner-greedy_converging-3_seed-5_trial-2" / "record.json")
+                     .read_text())
+    assert (rec["planner"], rec["converging"], rec["seed"]) == ("greedy", 3, 5)
+
+
 def test_unknown_planner_on_the_command_line(tmp_path):
     proc = subprocess.run([sys.executable, "-m", "hmapsearch.cli", "run",
                            str(paper_scenario("fig4")), "--planner", "ppq", "--out",

@@ -34,11 +34,13 @@ def _run(args: argparse.Namespace) -> int:
     from hmapsearch.common.names import default_out
     from hmapsearch.common.outputs import check_output_dir
     from hmapsearch.config.catalog import resolve
-    from hmapsearch.runs.runner import prepare, run_one, summary
+    from hmapsearch.runs.runner import overrides_name, prepare, run_one, summary
 
     sc = prepare(resolve(args.scenario), variant=args.variant, planner=args.planner,
                  converging=args.converging, seed=args.seed)
-    out = Path(args.out) if args.out else default_out(sc.name, sc.variant_name)
+    out = Path(args.out) if args.out else default_out(sc.name, sc.variant_name,
+                                                      overrides_name(args.planner, args.converging,
+                                                                     args.seed, args.trial))
     check_output_dir(out, "--out")
     setup, result, written = run_one(sc, out, gif=not args.no_gif, index=args.trial)
     print(summary(sc, setup, result, index=args.trial))
@@ -366,7 +368,8 @@ def _search_commands(sub) -> None:
     p = sub.add_parser("run", help="run one trial of a scenario: figures, JSON record, summary")
     p.add_argument("scenario", help="scenario TOML file, or a shipped name (paper/fig4)")
     p.add_argument("--seed", type=nonneg_int, help="root seed (default: the scenario's)")
-    p.add_argument("--out", help="output folder (default: out/<scenario name>[/<variant>])")
+    p.add_argument("--out", help="output folder (default: out/<scenario name>[/<variant>]"
+                   "[/<what --planner, --converging, --seed, --trial set>])")
     p.add_argument("--variant", help="the variant to run (default: the first)")
     p.add_argument("--planner", help="override the planner by name")
     p.add_argument("--converging", type=nonneg_int, help="number of converging vehicles")

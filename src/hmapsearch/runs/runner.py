@@ -32,6 +32,16 @@ def prepare(path: str | Path | Scenario, *, variant: str | None = None,
     return sc.override(sets) if sets else sc
 
 
+def overrides_name(planner: str | None = None, converging: int | None = None,
+                   seed: int | None = None, trial: int = 0) -> str:
+    """The part of ``run``'s default folder that names what the command line changed
+    (``planner-beam_converging-2_seed-5_trial-3``; empty when nothing is), so that a run with
+    another planner, count, seed or trial does not write over the variant's own run."""
+    return "_".join(f"{key}-{value}" for key, value in (
+        ("planner", planner), ("converging", converging), ("seed", seed),
+        ("trial", trial or None)) if value is not None)
+
+
 def run_one(sc: Scenario, out: Path, *, gif: bool = True, index: int = 0
             ) -> tuple[TrialSetup, TrialResult, list[Path]]:
     """Run trial ``index`` of a resolved scenario with recording; write figures and JSON."""

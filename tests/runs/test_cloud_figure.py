@@ -188,3 +188,14 @@ def test_a_mixture_row_draws_the_binned_mixture_with_its_weights(figures, tmp_pa
         assert not panels[2 + c].collections  # no cloud of points: the binned density
         np.testing.assert_array_equal(panels[2 + c].images[1].get_array().data, t.density)
     assert out.results[mix].steps > 0
+
+
+def test_the_default_file_names_the_seed_and_the_variants_it_was_given():
+    """Another seed or other variants get another default file, not the default one."""
+    from hmapsearch.runs.cloud_figure import DIFFUSION, PARTICLES, default_name
+
+    assert default_name(3) == "cloud-trial3.png"
+    assert default_name(0, 5) == "cloud-trial0_seed-5.png"
+    assert default_name(0, None, "heading/ppp-diffusion/1", PARTICLES) == (
+        "cloud-trial0_road_ppp-ti-particles_1_vs_heading_ppp-diffusion_1.png")
+    assert default_name(0, None, DIFFUSION, PARTICLES) == "cloud-trial0.png"

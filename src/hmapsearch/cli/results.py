@@ -96,7 +96,8 @@ def add_figure_commands(sub) -> None:
     q.add_argument("--particles", help="particle variant (road/ppp-ti-particles/1)")
     q.add_argument("--steps", help="comma-separated steps (the reach step, +25, +75, +150)")
     q.add_argument("--binned", action="store_true", help="binned particle density underneath")
-    q.add_argument("--out", help="PNG or PDF file (out/<scenario>/cloud-trial<I>.png)")
+    q.add_argument("--out", help="PNG or PDF file (out/<scenario>/cloud-trial<I>.png; "
+                   "the seed and the variants named when set)")
     allow_code_flag(q)
     q.set_defaults(func=_figure_cloud)
 

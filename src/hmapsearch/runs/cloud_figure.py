@@ -183,13 +183,29 @@ def cloud_figure(sc: Scenario, out: str | Path, *, trial: int = 0, diffusion: st
     return CloudFigure(path=Path(path), steps=steps, results=results)
 
 
+def default_name(trial: int = 0, seed: int | None = None, diffusion: str = DIFFUSION,
+                 particles: str = PARTICLES) -> str:
+    """The figure's default file name: ``cloud-trial<I>.png``, with the seed and the two
+    variants when the command line sets them (``cloud-trial0_seed-5_heading_ppp-ti-
+    particles_1_vs_heading_ppp-diffusion_1.png``), so that another figure does not write over
+    it."""
+    from hmapsearch.common.names import file_name
+
+    parts = [f"cloud-trial{trial}"]
+    if seed is not None:
+        parts.append(f"seed-{seed}")
+    if (diffusion, particles) != (DIFFUSION, PARTICLES):
+        parts.append(f"{file_name(particles)}_vs_{file_name(diffusion)}")
+    return "_".join(parts) + ".png"
+
+
 def from_command(scenario: str | Path, out: str | Path | None, *, trial: int = 0,
                  seed: int | None = None, diffusion: str = DIFFUSION,
                  particles: str = PARTICLES, steps: str | None = None,
                  binned: bool = False) -> CloudFigure:
     """``hmapsearch figure cloud``: the scenario by file or shipped name, the steps as text,
-    the output file (default ``out/<scenario>/cloud-trial<I>.png``) checked before any trial
-    runs (a ``.png`` or ``.pdf`` file)."""
+    the output file (default ``out/<scenario>/``:func:`default_name`) checked before any
+    trial runs (a ``.png`` or ``.pdf`` file)."""
     from hmapsearch.common.names import default_out
     from hmapsearch.common.outputs import check_output_file
     from hmapsearch.config.catalog import resolve
@@ -199,7 +215,8 @@ def from_command(scenario: str | Path, out: str | Path | None, *, trial: int = 0
     sc = load_scenario(resolve(scenario))
     if seed is not None:
         sc = sc.override({"run.seed": seed})
-    path = Path(out) if out else default_out(sc.name) / f"cloud-trial{trial}.png"
+    path = Path(out) if out else default_out(sc.name) / default_name(trial, seed, diffusion,
+                                                                      particles)
     if path.suffix.lower() not in FORMATS:
         raise HmapsearchError(f"--out {str(path)!r}: the figure is written as "
                               f"{' or '.join(f[1:].upper() for f in FORMATS)}; name a file "

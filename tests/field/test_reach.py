@@ -42,11 +42,17 @@ def test_a_walker_leaves_through_the_edge_and_is_not_seen_after():
     h = np.ones((3, 5))
     paths = np.array([[[1, 3]], [[1, 3]], [[1, 4]], [[1, 4]], [[1, 4]]], dtype=np.int64)
     seen = np.zeros((5, 1), dtype=np.bool_)
-    gone = np.empty(1, dtype=np.int64)
+    gone, cell = np.empty(1, dtype=np.int64), np.empty(1, dtype=np.int64)
     walk(h, direction_table(np.array([0.0])), np.array([2.5]), np.array([1.5]),
-         np.array([1.0]), 0, 0.0, paths, 1, ROAD, np.random.default_rng(0), seen, gone)
+         np.array([1.0]), 0, 0.0, paths, 1, ROAD, np.random.default_rng(0), seen, gone, 1,
+         cell)
     assert seen[:, 0].tolist() == [False, True, True, False, False]
     assert gone.tolist() == [3]
+    assert cell.tolist() == [1 * 5 + 3]  # at step 1: x = 3.5 on row 1
+    walk(h, direction_table(np.array([0.0])), np.array([2.5]), np.array([1.5]),
+         np.array([1.0]), 0, 0.0, paths, 1, ROAD, np.random.default_rng(0), seen, gone, 4,
+         cell)
+    assert cell.tolist() == [-1]  # off the map from step 3
     fc = forecast_of(*survival(Walk(seen=seen, gone=gone), 1.0), 1)
     np.testing.assert_allclose(fc.success, [0, 1, 1, 1, 1])
 
@@ -71,6 +77,61 @@ def test_check_of_a_static_target_under_the_uav_is_one(tmp_path):
 
 def test_check_agrees_with_the_forecast_on_the_road(tmp_path):
     plan = plan_mission(load_mission(road_mission(tmp_path)))
+    c = check(plan, 1000, seed=5)
+    for p, s, se in zip(c.predicted, c.simulated, c.stderr, strict=True):
+        assert abs(p - s) <= 4 * se + 0.01
+
+
+RINGS = "speed_kmh = [1, 4]\nmotion = \"random-heading\"\ndistance_rings_km = [0.5, 1.0, 1.8, 3.5]"
+
+
+def test_rings_walkers_start_at_launch_from_the_rings_density(tmp_path):
+    """With distance rings the walkers start at launch from the rings' density (their rest of
+    world off the map), not from the sighting's Gaussian walked over the time since: their
+    cells at launch follow the density within sampling error."""
+    from field_helpers import SYNTH
+
+    from hmapsearch.field.geomap import field_map
+    from hmapsearch.field.reach import walk_targets
+    from hmapsearch.field.rings import ring_density
+    from hmapsearch.field.timing import timing
+
+    path = tmp_path / "m.toml"
+    path.write_text(SYNTH.replace('speed_kmh = [3, 5]\nmotion = "road"', RINGS),
+                    encoding="utf-8")
+    m = load_mission(path)
+    m = m.with_launch(m.times()[1])
+    fm = field_map(m)
+    t = timing(m, fm)
+    p, rest = ring_density(m, fm)
+    n = 20_000
+    w = walk_targets(m, fm, t, np.full((3, 1, 2), -(10**6), dtype=np.int64), n,
+                     np.random.default_rng(4))
+    assert 0.05 < rest < 0.2
+    away = w.cell < 0
+    assert abs(away.mean() - rest) < 4 * np.sqrt(rest * (1 - rest) / n)
+    assert (w.gone[away] == 0).all() and (w.gone[~away] != 0).all()
+    # the mass of the rings' inner disc (25 % of the whole target, on the map) at launch
+    col, row = fm.tm.lonlat_to_cell(*m.sighting.lonlat)
+    rr, cc = np.divmod(w.cell[~away], fm.shape[1])
+    d = np.hypot(rr + 0.5 - row, cc + 0.5 - col) * fm.cell
+    gy, gx = np.indices(fm.shape)
+    inner = np.hypot(gy + 0.5 - row, gx + 0.5 - col) * fm.cell < 1000.0
+    share = (1 - rest) * p[inner].sum()
+    assert abs((d < 1000.0).sum() / n - share) < 4 * np.sqrt(share * (1 - share) / n)
+
+
+def test_check_agrees_with_the_forecast_under_distance_rings(tmp_path):
+    """A rings mission's check draws its targets from the rings, as its forecast does (it drew
+    them from the sighting walked over the time since, 20-37 points off the forecast)."""
+    from field_helpers import SYNTH
+
+    path = tmp_path / "m.toml"
+    path.write_text(SYNTH.replace('speed_kmh = [3, 5]\nmotion = "road"', RINGS),
+                    encoding="utf-8")
+    plan = plan_mission(load_mission(path))
+    assert plan.rest is not None and plan.rest_launch > 0.05
+    assert plan.rest[-1] > plan.rest[0]  # walkers leave the map over the sortie
     c = check(plan, 1000, seed=5)
     for p, s, se in zip(c.predicted, c.simulated, c.stderr, strict=True):
         assert abs(p - s) <= 4 * se + 0.01

@@ -56,8 +56,8 @@ def test_rings_and_a_segments_file_give_poa_to_one_minus_rest_and_pos_to_the_suc
     write_outputs(plan, out)
     rows = _rows(out / "segments.csv")
     assert list(rows) == ["junction", "east", OUTSIDE, REST, TOTAL]
-    rest = float(rows[REST]["poa"])
-    assert 0.005 < rest < 0.2 and rest == pytest.approx(plan.rest_launch, abs=1e-6)
+    rest = float(rows[REST]["poa"])  # the forecast's walkers off the map at launch
+    assert 0.005 < rest < 0.2 and rest == pytest.approx(plan.rest_launch, abs=0.01)
     on_map = [rows[k] for k in ("junction", "east", OUTSIDE)]
     assert sum(float(r["poa"]) for r in on_map) == pytest.approx(1.0 - rest, abs=3e-6)
     with (out / "success.csv").open(encoding="utf-8") as fh:
@@ -67,12 +67,47 @@ def test_rings_and_a_segments_file_give_poa_to_one_minus_rest_and_pos_to_the_suc
     for r in on_map:
         assert 0.0 <= float(r["pod"]) <= 1.0
         assert float(r["pos"]) == pytest.approx(float(r["poa"]) * float(r["pod"]), abs=2e-6)
-    # the parts replayed one by one add up to the plan's own success on the map, exactly
+    # without the walkers the diffusion's parts, replayed one by one, add up to its own
+    # success on the map, exactly
     seg = segments_of(plan.mission, plan.fmap)
     n = len(seg.names)
     poa, pos = split_success(plan, np.where(seg.labels >= 0, seg.labels, n), n + 1)
-    assert pos.sum() == pytest.approx(plan.success[-1] / (1.0 - plan.rest_launch), rel=1e-9)
+    assert pos.sum() == pytest.approx(1.0 - np.prod(1.0 - plan.q_map), rel=1e-9)
     assert poa.sum() == pytest.approx(1.0)
+
+
+def test_the_walkers_numbers_by_hand():
+    """Four walkers on a 1 x 3 map, segment 0 the first two cells, the third outside: walker
+    0 in cell 0 found with 1/2 (weight 1 -> 0.5), walker 1 in cell 1 never looked at, walker
+    2 in cell 2 with weight 0.5 from the looks before the sortie, walker 3 off the map."""
+    from hmapsearch.field.reach import LaunchWalkers
+    from hmapsearch.field.segments import walker_split
+
+    lw = LaunchWalkers(cell=np.array([0, 1, 2, -1]), before=np.array([1.0, 1.0, 0.5, 1.0]),
+                       after=np.array([0.5, 1.0, 0.5, 1.0]))
+    poa, pos, rest = walker_split(lw, np.array([[0, 0, 1]]), 2)
+    np.testing.assert_allclose(poa, [2 / 3.5, 0.5 / 3.5])
+    np.testing.assert_allclose(pos, [0.5 / 3.5, 0.0])
+    assert rest == pytest.approx(1 / 3.5)
+
+
+def test_pod_stays_at_most_one_and_poa_follows_the_walkers(tmp_path):
+    """The segments count the forecast's own walkers: each segment's POA is the share of them
+    in it at launch (it was the diffusion's share, up to 16 points off), so POD = POS / POA
+    stays at most 1 (it reached 1.06 on the shipped example)."""
+    m = load_mission(_mission(tmp_path, segments="size_m = 1400"))
+    plan = plan_mission(m)
+    out = tmp_path / "out"
+    write_outputs(plan, out)
+    rows = _rows(out / "segments.csv")
+    lw = plan.launch_walkers
+    seg = segments_of(plan.mission, plan.fmap)
+    flat = seg.labels.ravel()
+    for s, name in enumerate(seg.names):
+        inside = (lw.cell >= 0) & (flat[np.maximum(lw.cell, 0)] == s)
+        assert float(rows[name]["poa"]) == pytest.approx(inside.mean(), abs=1e-6)
+        assert 0.0 <= float(rows[name]["pod"]) <= 1.0
+    assert float(rows[TOTAL]["pos"]) == pytest.approx(plan.success[-1], abs=1e-6)
 
 
 def test_a_static_target_segment_pos_is_the_prior_mass_looked_at(tmp_path):

@@ -50,6 +50,7 @@ import tempfile
 import time
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -75,6 +76,9 @@ from hmapsearch.field.sortie import fly, look_paths, team_notes
 from hmapsearch.field.timing import Timing, since_sighting, snapshot_steps, timing
 from hmapsearch.sim import TrialSetup
 from hmapsearch.vehicle import heading_towards
+
+if TYPE_CHECKING:
+    from hmapsearch.field.reach import LaunchWalkers
 
 #: The most density the recording of one plan may hold (bytes).
 MAX_RECORD_BYTES = 2 * 1024**3
@@ -107,6 +111,8 @@ class Plan:
         walk_paths, walk_timing, lead: The walkers' looks (a re-plan's: the ``lead`` flown
             steps first; each step the cells its arrivals look at) and their clock
             (:func:`hmapsearch.field.reach.history_paths`).
+        launch_walkers: The forecast's walkers at launch, for the segments' numbers
+            (:class:`hmapsearch.field.reach.LaunchWalkers`; ``None`` without a forecast).
         sorties: Each UAV's sortie from take-off to landing: layer, budget, 3-D track.
         flights: Each UAV's route as flown (:class:`hmapsearch.field.flight.Flight`): its
             cells, headings, flown times (from the search leg's start) and plan steps.
@@ -130,6 +136,7 @@ class Plan:
     walk_paths: np.ndarray | None = None
     walk_timing: Timing | None = None
     lead: int = 0
+    launch_walkers: LaunchWalkers | None = None
     sorties: tuple[Sortie, ...] = ()
     flights: tuple[Flight, ...] = ()
 
@@ -229,16 +236,19 @@ def plan_mission(mission: Mission, *, fmap: FieldMap | None = None,
     xys, secs = r.xys, r.secs
     sorties = separated_sorties(g, xys, secs, t.takeoff_s, mission.uavs.min_separation_m,
                                 lambda x, y: _place(fm, x, y), r.flown)
-    whole = p_launch is None or history is not None
+    # the whole target: from the sighting, a re-plan's flown tracks, or the rings
+    whole = (p_launch is None or history is not None
+             or mission.target.distance_rings_km is not None)
     from hmapsearch.field.reach import reach_note
 
     note = reach_note(mission, fm, t, whole)
     looks = look_paths(fl.flights, [a.cells(fm.cell) for a in mission.uavs.fleet()], t.steps)
-    q, rest, walkers, walk = fl.q, None, 0, (looks, t, 0)
-    if whole:  # the whole target's forecast, from the sighting
+    q, rest, walkers, walk, at_launch = fl.q, None, 0, (looks, t, 0), None
+    if whole:  # the whole target's forecast
         from hmapsearch.field.reach import whole_target
 
-        q, rest, walkers, w, flown_note = whole_target(mission, fm, t, looks, history)
+        fc, w, flown_note = whole_target(mission, fm, t, looks, history)
+        q, rest, walkers, at_launch = fc.q, fc.rest, fc.walkers, fc.launch
         notes = (*notes, *flown_note)
         walk = w if w[0] is not None else walk
     return Plan(mission=mission, fmap=fm, timing=t, paths=paths, q=q,
@@ -246,7 +256,8 @@ def plan_mission(mission: Mission, *, fmap: FieldMap | None = None,
                 p_launch=p0, seconds=time.perf_counter() - t0,
                 notes=tuple(notes) + team_notes(mission, fm) + ((note,) if note else ()),
                 flown=flown, sorties=tuple(sorties), rest=rest, walkers=walkers, q_map=fl.q,
-                walk_paths=walk[0], walk_timing=walk[1], lead=walk[2], flights=fl.flights)
+                walk_paths=walk[0], walk_timing=walk[1], lead=walk[2],
+                launch_walkers=at_launch, flights=fl.flights)
 
 
 def _place(fm: FieldMap, x: float, y: float) -> str:

@@ -81,12 +81,13 @@ def _covered(paths, k, x, y, r, ny, nx):  # pragma: no cover - compiled
 
 
 @njit(cache=True, nogil=True)
-def walk(h, dirs, x0, y0, speeds, pre, frac, paths, r, motion, rng, seen, gone):
+def walk(h, dirs, x0, y0, speeds, pre, frac, paths, r, motion, rng, seen, gone, at, cell):
     # pragma: no cover - compiled
     """Walk each walker ``pre`` whole steps and a ``frac`` step before the launch, then one
     step per sortie step; ``seen[k, i]`` whether a footprint of ``paths`` covers it at sortie
     step ``k``, ``gone[i]`` the sortie step from which it is off the map (``-1``: never;
-    ``0``: off at launch)."""
+    ``0``: off at launch), ``cell[i]`` its cell ``row · nx + col`` at step ``at`` (``-1``:
+    off the map then)."""
     ny, nx = h.shape
     steps = paths.shape[0]
     state = np.empty(N_STATE)
@@ -95,10 +96,13 @@ def walk(h, dirs, x0, y0, speeds, pre, frac, paths, r, motion, rng, seen, gone):
         state[Y] = y0[i]
         _start_heading(state, h, dirs, speeds[i], motion, rng)
         gone[i] = -1
+        cell[i] = -1
         for k in range(-pre - 1, steps):
             if k >= 0:
                 if gone[i] < 0:
                     seen[k, i] = _covered(paths, k, state[X], state[Y], r, ny, nx)
+                    if k == at:
+                        cell[i] = int(state[Y]) * nx + int(state[X])
                 if k == steps - 1:
                     break
             if gone[i] >= 0:
@@ -117,10 +121,12 @@ def walk(h, dirs, x0, y0, speeds, pre, frac, paths, r, motion, rng, seen, gone):
 @dataclass(frozen=True, kw_only=True)
 class Walk:
     """Walkers flown over: ``seen`` ``(steps, n)`` covered by a look, ``gone`` ``(n,)`` the
-    step from which each is off the map (``-1`` never)."""
+    step from which each is off the map (``-1`` never), ``cell`` ``(n,)`` each one's cell
+    (``row · nx + col``) at the sortie's launch (``-1``: off the map)."""
 
     seen: np.ndarray
     gone: np.ndarray
+    cell: np.ndarray | None = None
 
     def off(self, k: int) -> np.ndarray:
         """Which walkers are off the map at sortie step ``k``."""
@@ -149,30 +155,75 @@ def _starts(mission, fm, n: int, rng: np.random.Generator) -> tuple[np.ndarray, 
     return x, y
 
 
+def _ring_starts(mission, fm, n: int, rng: np.random.Generator
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``n`` positions at launch (cell units) from the mission's distance rings
+    (:func:`hmapsearch.field.rings.ring_density`): off the map with the rings' rest-of-world
+    share (``away``), else in a cell drawn by the rings' density, uniform inside it."""
+    from hmapsearch.field.rings import ring_density
+
+    p, rest = ring_density(mission, fm)
+    away = rng.random(n) < rest
+    cdf = np.cumsum(p.ravel())
+    k = np.minimum(np.searchsorted(cdf, rng.random(n) * cdf[-1], side="right"), cdf.size - 1)
+    nx = p.shape[1]
+    x = k % nx + np.minimum(rng.random(n), 1.0 - 1e-9)
+    y = k // nx + np.minimum(rng.random(n), 1.0 - 1e-9)
+    return x, y, away
+
+
 def walk_targets(mission, fm, t, paths: np.ndarray, n: int, rng: np.random.Generator,
-                 total: int | None = None) -> Walk:
+                 total: int | None = None, at: int = 0) -> Walk:
     """``n`` walkers of the mission's motion model flown over by ``paths`` (see the module
-    docstring).
+    docstring), each one's cell recorded at step ``at`` (the sortie's launch). With distance
+    rings (``target.distance_rings_km``) the walkers start at the first step of ``paths``
+    from the rings' density, the rings' rest of world off the map
+    (:func:`_ring_starts`), and move by the mission's motion model from there.
 
     Raises:
         HmapsearchError: more than :func:`hmapsearch.common.guards.work_limit` walker steps.
     """
     steps = paths.shape[0]
-    e = max(t.elapsed_steps, 0.0)
+    rings = mission.target.distance_rings_km is not None
+    e = 0.0 if rings else max(t.elapsed_steps, 0.0)
     pre = math.floor(e)
     many = n if total is None else total
     check_work(many * (pre + 1 + steps), f"{many} walkers over {pre + steps} steps",
                "give a later sighting or a shorter uavs.endurance_min")
     lo, hi = t.v_cells
-    x0, y0 = _starts(mission, fm, n, rng)
+    if rings:
+        x0, y0, away = _ring_starts(mission, fm, n, rng)
+    else:
+        (x0, y0), away = _starts(mission, fm, n, rng), np.zeros(n, dtype=bool)
     speeds = rng.uniform(lo, hi, n) if hi > lo else np.full(n, float(lo))
-    seen = np.zeros((steps, n), dtype=np.bool_)
-    gone = np.empty(n, dtype=np.int64)
+    on = np.flatnonzero(~away)
+    seen = np.zeros((steps, on.size), dtype=np.bool_)
+    gone = np.empty(on.size, dtype=np.int64)
+    cell = np.empty(on.size, dtype=np.int64)
     dirs = direction_table(directions(None))
-    walk(np.ascontiguousarray(fm.tm.hmap.values, dtype=np.float64), dirs, x0, y0, speeds,
-         pre, e - pre, np.ascontiguousarray(paths, dtype=np.int64), 1,
-         motion_code(mission.target.motion), rng, seen, gone)
-    return Walk(seen=seen, gone=gone)
+    walk(np.ascontiguousarray(fm.tm.hmap.values, dtype=np.float64), dirs, x0[on], y0[on],
+         speeds[on], pre, e - pre, np.ascontiguousarray(paths, dtype=np.int64), 1,
+         motion_code(mission.target.motion), rng, seen, gone, at, cell)
+    if on.size == n:
+        return Walk(seen=seen, gone=gone, cell=cell)
+    all_seen = np.zeros((steps, n), dtype=np.bool_)
+    all_seen[:, on] = seen
+    all_gone, all_cell = np.zeros(n, dtype=np.int64), np.full(n, -1, dtype=np.int64)
+    all_gone[on], all_cell[on] = gone, cell
+    return Walk(seen=all_seen, gone=all_gone, cell=all_cell)
+
+
+@dataclass(frozen=True, kw_only=True)
+class LaunchWalkers:
+    """The forecast's walkers at the sortie's launch, for the segments' numbers
+    (:mod:`hmapsearch.field.segments`): each one's cell then (``row · nx + col``, ``-1`` off
+    the map), its weight given the looks before the sortie (a re-plan's flown tracks; 1
+    otherwise) and its weight after the sortie's looks (Bayes with negative looks, as
+    :func:`survival`)."""
+
+    cell: np.ndarray
+    before: np.ndarray
+    after: np.ndarray
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -185,6 +236,7 @@ class Forecast:
         rest: Rest-of-world share of the density at each step, given no detection so far.
         walkers: Walkers it was computed from.
         flown: A re-plan's: the probability that the tracks flown before found the target.
+        launch: The walkers at the sortie's launch (:class:`LaunchWalkers`).
     """
 
     q: np.ndarray
@@ -192,6 +244,14 @@ class Forecast:
     rest: np.ndarray
     walkers: int
     flown: float | None = None
+    launch: LaunchWalkers | None = None
+
+
+def launch_weights(w: Walk, pd: float, lead: int) -> tuple[np.ndarray, np.ndarray]:
+    """Each walker's weight ``(1 - pd)^looks`` after the looks of the steps before ``lead``
+    and after all of them."""
+    before = (1.0 - pd) ** w.seen[:lead].sum(axis=0) if lead else np.ones(w.seen.shape[1])
+    return before, (1.0 - pd) ** w.seen.sum(axis=0)
 
 
 def forecast(mission, fm, t, paths: np.ndarray, n: int = FORECAST_WALKERS,
@@ -209,20 +269,28 @@ def forecast(mission, fm, t, paths: np.ndarray, n: int = FORECAST_WALKERS,
     rng = np.random.default_rng(seed)
     steps = paths.shape[0]
     kept, off = np.zeros(steps), np.zeros(steps)
+    cells, befores, afters = [], [], []
     for a in range(0, n, CHUNK):
-        w = walk_targets(mission, fm, t, paths, min(CHUNK, n - a), rng, total=n)
+        w = walk_targets(mission, fm, t, paths, min(CHUNK, n - a), rng, total=n, at=lead)
         k_, o_ = survival(w, mission.uavs.pd)
         kept += k_
         off += o_
+        b_, a_ = launch_weights(w, mission.uavs.pd, lead)
+        cells.append(w.cell)
+        befores.append(b_)
+        afters.append(a_)
+    launch = LaunchWalkers(cell=np.concatenate(cells), before=np.concatenate(befores),
+                           after=np.concatenate(afters))
     if not lead:
-        return forecast_of(kept, off, n)
+        fc = forecast_of(kept, off, n)
+        return Forecast(q=fc.q, success=fc.success, rest=fc.rest, walkers=n, launch=launch)
     before = float(kept[lead - 1])
     if before <= 0.0:
         raise HmapsearchError(f"the flown tracks would have found every one of {n} walkers of "
                               "the mission's motion model: no target is left to plan for")
     fc = forecast_of(kept[lead:], off[lead:], before)
     return Forecast(q=fc.q, success=fc.success, rest=fc.rest, walkers=n,
-                    flown=1.0 - before / n)
+                    flown=1.0 - before / n, launch=launch)
 
 
 def looks_per_step(tracks, fm, t, nsteps: int,
@@ -273,16 +341,16 @@ def reach_note(mission, fm, t, whole: bool) -> str | None:
 
 
 def whole_target(mission, fm, t, paths: np.ndarray, history=None):
-    """The whole target's ``(q, rest, walkers, (walk paths, their timing, lead), notes)`` for
+    """The whole target's ``(forecast, (walk paths, their timing, lead), notes)`` for
     the sortie ``paths`` of timing ``t``; a re-plan's ``history`` (its flown tracks) first."""
     tw, allp, lead = (t, paths, 0) if history is None else history_paths(
         history, fm, t, paths, track_sides(mission, fm, history))
     fc = forecast(mission, fm, tw, allp, lead=lead)
     if history is None:
-        return fc.q, fc.rest, fc.walkers, (None, None, 0), ()
+        return fc, (None, None, 0), ()
     note = (f"whole target: the flown tracks would have found it with probability "
             f"{100 * fc.flown:.1f} % (walkers of the mission's motion model from the sighting)")
-    return fc.q, fc.rest, fc.walkers, (allp, tw, lead), (note,)
+    return fc, (allp, tw, lead), (note,)
 
 
 def track_sides(mission, fm, tracks) -> list[int]:

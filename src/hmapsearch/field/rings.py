@@ -22,8 +22,14 @@ band's probability as the **rest of world** (:math:`r_0`): the map's cells then 
 :math:`1 - r_0`. The rings replace the spread of the sighting's Gaussian over the time before
 the launch; the speed range still spreads the density over the sortie. A band finer than the
 points goes to the sighting's cell; a band with no hospitable cell on the map gives its mass
-to the other bands on the map. The plan's success is then the whole target's:
-:math:`(1 - r_0)` times the success on the map.
+to the other bands on the map.
+
+**The success [choice].** The plan is made on that density at launch; its success is the
+whole target's, from walkers (:func:`hmapsearch.field.reach.forecast`) that start at launch
+from the rings (off the map with the share :math:`r_0`, else in a cell drawn by the density)
+and move over the sortie by the mission's motion model, leaving the map through its edge as
+the sighting's walkers do. So the rest of world grows over the sortie by the walkers that
+leave, and ``plan --check`` draws its targets the same way.
 """
 
 from __future__ import annotations
@@ -143,25 +149,12 @@ def ring_density(mission, fm) -> tuple[np.ndarray, float]:
 
 
 def ring_plan(mission, fm, notes, flown, plan_mission):
-    """Plan from the rings' density at launch (``plan_mission`` given it), the success then
-    made the whole target's (:func:`whole_target`)."""
+    """Plan from the rings' density at launch (``plan_mission`` given it, which forecasts the
+    whole target's success from walkers of the rings: see the module docstring), with the
+    rings' rest of world at launch and a note."""
     p, rest = ring_density(mission, fm)
     plan = plan_mission(mission, fmap=fm, p_launch=p, notes=notes, flown=flown)
-    return whole_target(plan, rest)
-
-
-def whole_target(plan, rest: float):
-    """The plan with its success for the whole target, ``(1 - rest)`` times the success on
-    the map, its ``q`` the chance of a find at each step given none before, and a note (and,
-    where the plan keeps one, the rest-of-world share given no find at each step)."""
-    s = (1.0 - rest) * np.asarray(plan.success)
-    before = np.r_[0.0, s[:-1]]
-    q = 1.0 - (1.0 - s) / (1.0 - before)
-    note = (f"distance rings {list(plan.mission.target.distance_rings_km)!r} km: "
+    note = (f"distance rings {list(mission.target.distance_rings_km)!r} km: "
             f"{100 * rest:.1f} % of the probability lies beyond the map at launch (rest of "
             "world); the success is the whole target's")
-    more = {}
-    if "rest" in {f.name for f in dataclasses.fields(plan)}:
-        more["rest"] = rest / (1.0 - s)
-    return dataclasses.replace(plan, q=q, success=s, rest_launch=rest,
-                               notes=(*plan.notes, note), **more)
+    return dataclasses.replace(plan, rest_launch=rest, notes=(*plan.notes, note))

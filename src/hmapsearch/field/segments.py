@@ -5,23 +5,25 @@ r"""Segments and the search manager's numbers: POA, POD, POS per segment, per so
 automatic split of the map (``segments.split``: ``grid`` squares, or the areas the ``roads``
 bound). Cells in no segment form the row ``(outside the segments)``.
 
-**The numbers [choice].** A segment is credited with the target *where it was at launch*:
+**The numbers [choice].** A segment is credited with the target *where it was at launch*,
+counted on the walkers of the plan's whole-target forecast (:mod:`hmapsearch.field.reach`:
+the same walkers that give its success curve), walker ``i`` weighted :math:`b_i` by the looks
+before the sortie (a re-plan's flown tracks; 1 otherwise) and :math:`a_i` after the sortie's
+(:math:`(1 - P_d)^{n_i}`, ``n_i`` the looks that covered it):
 
-- ``poa``: the probability that the target is in the segment at launch
-  (:math:`(1 - r_0) \sum_{c \in s} p_0(c)`, :math:`r_0` the rest-of-world share at launch);
+- ``poa``: the probability that the target is in the segment at launch,
+  :math:`\sum_{i \in s} b_i / \sum_i b_i` (the walkers off the map then form the row
+  ``(rest of world)``);
 - ``pos``: the probability that the target was in the segment at launch and the sortie finds
-  it, wherever it has moved by then: with :math:`u_s(k)` the density at step ``k`` of the
-  targets that were in ``s`` at launch (the sortie's own steps: spread, looks lowering the
-  looked-at cells, applied to each part; the parts add up to the plan's density),
-  :math:`P(\text{found at } k, s) = S(k-1) \, P_d \sum_{L_k} u_s(k) / \sum u(k)`, summed
-  over the sortie; ``S`` the chance of no find before;
+  it, wherever it has moved by then: :math:`\sum_{i \in s} (b_i - a_i) / \sum_i b_i`;
 - ``pod = pos / poa``: the probability that the sortie finds a target that was in the segment
-  at launch, a true conditional probability (at most 1) even for a moving target.
+  at launch, a true conditional probability (at most 1, as :math:`a_i \le b_i`) even for a
+  moving target.
 
-The ``pos`` of all rows add up to the plan's success at the end of the sortie, and the ``poa``
-to :math:`1 - r_0`: the row ``(rest of world)`` holds :math:`r_0` (``pod`` and ``pos`` 0).
-When the plan reports the whole target's success from walkers (a rest of world at launch),
-the segments share that success in the proportions of the diffusion's own figures.
+The ``pos`` of all rows add up to the plan's success at the end of the sortie, and the
+``poa`` to 1. A plan without a whole-target forecast (a re-plan given only a density) counts
+on the diffusion instead: each segment's part of the launch density replayed through the
+sortie's steps (:func:`split_success`), conditional on the map.
 
 **Sorties.** ``cumulative_pos`` adds each sortie's ``pos`` (a re-plan's figures are given
 that the earlier sorties found nothing, so they count with the share :math:`1 - C` not yet
@@ -327,12 +329,14 @@ def segment_table(plan, seg: Segments, replanned_from: str | Path | None = None
     """The sortie's :class:`SegmentTable` (see the module docstring)."""
     n = len(seg.names)
     labels = np.where(seg.labels >= 0, seg.labels, n)
-    poa_map, pos_map = split_success(plan, labels, n + 1)
-    rest = _rest_at_launch(plan)
     success = float(plan.success[-1])
-    diff = float(pos_map.sum())
-    pos = pos_map * (success / diff) if diff > 0 else np.zeros_like(pos_map)
-    poa = poa_map * (1.0 - rest)
+    if plan.launch_walkers is not None:
+        poa, pos, rest = walker_split(plan.launch_walkers, labels, n + 1)
+    else:
+        poa, pos = split_success(plan, labels, n + 1)
+        diff = float(pos.sum())
+        pos = pos * (success / diff) if diff > 0 else np.zeros_like(pos)
+        rest = 0.0
     sortie, prev = previous_cumulative(replanned_from)
     left = 1.0 - prev.get(TOTAL, 0.0)
     cell_km2 = (plan.fmap.cell / 1000.0) ** 2
@@ -352,13 +356,18 @@ def segment_table(plan, seg: Segments, replanned_from: str | Path | None = None
     return SegmentTable(sortie=sortie + 1, rows=rows)
 
 
-def _rest_at_launch(plan) -> float:
-    """The rings' rest of world at launch, else that of a plan's whole-target forecast (its
-    first step), else 0."""
-    if plan.rest_launch > 0:
-        return float(plan.rest_launch)
-    rest = getattr(plan, "rest", None)
-    return float(rest[0]) if rest is not None and len(rest) else 0.0
+def walker_split(lw, labels: np.ndarray, parts: int) -> tuple[np.ndarray, np.ndarray, float]:
+    """``(poa, pos, rest of world)`` per launch part (``labels`` ``0..parts-1`` on the map)
+    from the forecast's walkers at launch ``lw`` (:class:`hmapsearch.field.reach.
+    LaunchWalkers`; see the module docstring)."""
+    flat = labels.ravel()
+    where = np.where(lw.cell >= 0, flat[np.maximum(lw.cell, 0)], parts)
+    total = float(lw.before.sum())
+    if not total > 0:
+        return np.zeros(parts), np.zeros(parts), 0.0
+    poa = np.bincount(where, weights=lw.before, minlength=parts + 1) / total
+    pos = np.bincount(where, weights=lw.before - lw.after, minlength=parts + 1) / total
+    return poa[:parts], pos[:parts], float(poa[parts])
 
 
 def write_segments_csv(path: Path, table: SegmentTable) -> Path:

@@ -70,3 +70,19 @@ def test_the_study_writes_its_block_and_the_checks(tmp_path, monkeypatch):
     from hmapsearch.experiments.results import folder_block
 
     assert folder_block(tmp_path) == "forecast"
+
+
+def test_the_model_weights_are_set_against_the_simulated_share_of_road_drivers():
+    """By hand: at step 50, 60 road and 40 walker trials still running, mean weights
+    (0.5, 0.3, 0.2) and (0.2, 0.6, 0.2): the road particles hold (60 · 0.5 + 40 · 0.2) /
+    (60 · 0.8 + 40 · 0.8) = 38 / 80 = 0.475 of the two particle components' weight, against
+    60 / 100 = 0.600 ± sqrt(0.6 · 0.4 / 100) = 0.049 road drivers."""
+    got = {}
+    for reading, n, w in (("road", 60, [0.5, 0.3, 0.2]), ("heading", 40, [0.2, 0.6, 0.2])):
+        mix = _variant("mixture", {50: {"n": n}})
+        mix.update(components=["road particles", "random-heading particles", "barrier"],
+                   steps=[50], weights=[w])
+        got[reading] = {"ppp-ti-mixture/1": mix}
+    text = study.weights_check(got)
+    assert "step 50: 0.475 against 0.600 ± 0.049 (100 trials)" in text
+    assert study.weights_check({"road": got["road"]}) is None

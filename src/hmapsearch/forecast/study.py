@@ -129,6 +129,39 @@ def markdown(reading: str, got: dict[str, dict], trials: int, seed: int) -> str:
     return "\n".join(lines)
 
 
+def weights_check(got: dict[str, dict[str, dict]]) -> str | None:
+    """The mixture's model weights against the simulated targets (``None`` without both
+    readings): the two readings' trials pooled as one population, half road drivers and half
+    random-heading walkers, like the mixture's prior between its two particle components. At
+    each step the share of road drivers among the trials still running, against the road
+    component's share of the two particle components' weight, averaged over those trials."""
+    if not set(READINGS) <= set(got):
+        return None
+    mixes = [got[r][MODELS[0][0]] for r in ("road", "heading")]
+    comps = mixes[0].get("components") or []
+    if not all(m.get("weights") for m in mixes) or comps[:2] != ["road particles",
+                                                                  "random-heading particles"]:
+        return None
+    parts = []
+    for i, k in enumerate(mixes[0]["steps"]):
+        n = [_rows(m, True)[k][0]["trials"] for m in mixes]
+        if not sum(n):
+            continue
+        w = [m["weights"][i] for m in mixes]
+        road = sum(ni * wi[0] for ni, wi in zip(n, w, strict=True))
+        walk = sum(ni * wi[1] for ni, wi in zip(n, w, strict=True))
+        share = n[0] / sum(n)
+        se = (share * (1 - share) / sum(n)) ** 0.5
+        parts.append(f"step {k}: {road / (road + walk):.3f} against {share:.3f} ± {se:.3f} "
+                     f"({sum(n)} trials)")
+    return ("The model weights against the simulated targets (the two readings' trials pooled: "
+            "half road drivers, half random-heading walkers, as the mixture's prior between "
+            "its two particle components): the road particles' share of the two particle "
+            "components' weight, averaged over the trials still running, against the share "
+            "of road drivers among those trials (± its standard error): "
+            + "; ".join(parts) + ".")
+
+
 def run(*, trials: int, seed: int = REPORT_SEED, steps=STEPS, workers: int = 1
         ) -> dict[str, dict[str, dict]]:
     """``{reading: {method: as_dict(...)}}`` for every reading and model, each forecast's
@@ -164,7 +197,8 @@ def reproduce_forecast(*, trials: int, out: Path, seed: int = REPORT_SEED, worke
          "density before step k's looks against the true target's cell; \"looks = yes\": the "
          "trial's own density, over the trials still running at k; \"no\": the model "
          "advanced alone, every trial; uniform: on H > 0, the mixture's trials."]
-        + [markdown(r, got[r], trials, seed) for r in READINGS]) + "\n"
+        + [markdown(r, got[r], trials, seed) for r in READINGS]
+        + [x for x in (weights_check(got),) if x]) + "\n"
     out.mkdir(parents=True, exist_ok=True)
     meta = {"block": "forecast", "scenario": SCENARIO, "trials": trials, "seed": seed,
             "tuning_seeds": list(TUNING_SEEDS), "steps": list(STEPS),

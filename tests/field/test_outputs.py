@@ -332,7 +332,7 @@ def test_a_plan_that_cannot_be_written_leaves_no_half_folder(failure, synth_plan
 def test_a_plan_over_an_earlier_one_replaces_its_files_and_nothing_else(synth_plan, tmp_path):
     """A plan written where an earlier one is: its files replace the earlier ones, the earlier
     plan's files it does not write go, other files stay; the earlier ``plan.json``'s list of
-    files is file content, so only plain names in it are ever removed."""
+    files is file content, so only the names a plan writes are ever removed from it."""
     from hmapsearch.field.outputs import write_outputs
 
     plan, _ = synth_plan
@@ -345,13 +345,16 @@ def test_a_plan_over_an_earlier_one_replaces_its_files_and_nothing_else(synth_pl
         v.write_text("mine")
     (out / "uav3.plan").write_text("{}")
     (out / "notes.txt").write_text("mine")
+    (out / "precious.txt").write_text("mine")  # a plain name no plan writes
     (out / "sub").mkdir()
-    meta["files"] += ["uav3.plan", "../victim.txt", str(victims[1]), "sub", "..", ".", ""]
+    meta["files"] += ["uav3.plan", "../victim.txt", str(victims[1]), "sub", "..", ".", "",
+                      "precious.txt"]
     (out / "plan.json").write_text(json.dumps(meta))
     written = write_outputs(_named(plan, "again"), out)
     assert sorted(p.name for p in written) == sorted([*files, "plan.json"])
     assert not (out / "uav3.plan").exists()
     assert (out / "notes.txt").read_text() == "mine" and (out / "sub").is_dir()
+    assert (out / "precious.txt").read_text() == "mine"
     assert all(v.read_text() == "mine" for v in victims)
     assert json.loads((out / "plan.json").read_text())["mission"]["name"] == "again"
     assert sorted(p.name for p in out.parent.iterdir()) == ["plan", "victim.txt"]

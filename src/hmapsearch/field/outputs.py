@@ -20,6 +20,7 @@ import csv
 import json
 import math
 import os
+import re
 from dataclasses import dataclass
 from datetime import timedelta
 from pathlib import Path
@@ -252,14 +253,26 @@ def _meta(plan: Plan, files: list[str], replanned_from: str | None, folder: Path
     }
 
 
+#: The names a plan writes besides its ``uav<N>.plan`` files: the only ones an earlier plan's
+#: list may remove (see :func:`previous_files`).
+PLAN_FILES = frozenset({"tracks.geojson", "tracks.kml", "success.csv", "success.png",
+                        "density.tif", "density.nc", "segments.csv", "map.png", "plan.html",
+                        STATE, META})
+_UAV_PLAN = re.compile(r"uav[1-9][0-9]{0,3}\.plan")
+
+
 def previous_files(out: Path) -> list[str]:
     """The files an earlier plan in ``out`` wrote (its ``plan.json``'s list; none when there
-    is no readable one). Only plain names are ever used (see ``atomic_folder``)."""
+    is no readable one), kept to the names a plan writes (:data:`PLAN_FILES`,
+    ``uav<N>.plan``): a list that names another file (the user's own) removes nothing."""
     try:
         files = json.loads((out / META).read_text(encoding="utf-8")).get("files", [])
-    except (OSError, ValueError, AttributeError):
+    except (OSError, ValueError, AttributeError, RecursionError):
         return []
-    return [f for f in files if isinstance(f, str)] if isinstance(files, list) else []
+    if not isinstance(files, list):
+        return []
+    return [f for f in files if isinstance(f, str)
+            and (f in PLAN_FILES or _UAV_PLAN.fullmatch(f))]
 
 
 def write_outputs(plan: Plan, out: Path, *, replanned_from: str | None = None) -> list[Path]:

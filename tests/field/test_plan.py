@@ -207,3 +207,21 @@ def test_the_success_curve_is_that_of_the_search_leg_flown(tmp_path):
     assert t.steps * t.step_s <= 4 * 60 - 48 - t.takeoff_s
     s = plan.sorties[0]
     assert s.search_s == pytest.approx(secs[0][-1]) and s.total_s <= 4 * 60
+
+
+def test_plan_takes_allow_code_for_a_planner_module(tmp_path, monkeypatch):
+    """A mission's ``planner.module`` runs with ``plan --allow-code`` (the refusal told the
+    user to pass it, and ``plan`` refused the option)."""
+    import json
+    import shutil
+
+    from hmapsearch.cli.main import main
+
+    monkeypatch.delenv("HMAPSEARCH_ALLOW_CODE", raising=False)
+    shutil.copy(Path(__file__).parents[2] / "scenarios" / "examples" / "my_planner.py", tmp_path)
+    mission = road_mission(tmp_path, extra='[planner]\nname = "density-climber"\n'
+                                            'module = "my_planner.py"')
+    out = tmp_path / "out"
+    assert main(["plan", str(mission), "--out", str(out), "--allow-code"]) == 0
+    assert json.loads((out / "plan.json").read_text())["mission"]["planner"]["name"] == (
+        "density-climber")

@@ -341,6 +341,7 @@ def _demo_and_field_commands(sub) -> None:
                    "model under the plan: predicted against simulated success per quarter")
     p.add_argument("--check-seed", metavar="S", default="1",
                    help="the seed of --check's targets (default 1)")
+    allow_code_flag(p)
     p.set_defaults(func=_plan)
 
     p = sub.add_parser("check-plan", help="check QGroundControl .plan files against QGC's plan "

@@ -242,6 +242,7 @@ def test_an_end_marker_before_its_begin_marker_is_no_block(tmp_path):
     ([1], "expected a JSON object, got list"),
     (None, "cannot read"),
     ("{", "not JSON"),
+    ("[" * 100_000 + "]" * 100_000, "not JSON (nested too deeply to read)"),
 ])
 def test_a_folder_with_a_bad_block_leaves_the_readme_as_it_was(meta, needle, tmp_path,
                                                                 capsys):

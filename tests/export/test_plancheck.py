@@ -126,3 +126,10 @@ def test_check_plan_from_the_command_line(tmp_path, capsys):
     (tmp_path / "uav2.plan").write_text("{not json")
     assert main(["check-plan", str(tmp_path)]) == 1
     assert "FAIL" in capsys.readouterr().out
+    # nested too deeply for the JSON reader: one problem of the file, the others still checked
+    (tmp_path / "uav3.plan").write_text("[" * 100_000 + "]" * 100_000)
+    assert main(["check-plan", str(tmp_path)]) == 1
+    out = capsys.readouterr().out
+    assert "FAIL" in out and "nested too deeply to read" in out and "ok   " in out
+    assert main(["check-plan", "/dev/null"]) == 2
+    assert "is not a regular file" in capsys.readouterr().err

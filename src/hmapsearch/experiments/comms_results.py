@@ -194,7 +194,7 @@ def _read_back(name: str, out: Path, trials: int) -> tuple[object, object, dict]
         meta = json.loads((out / SUMMARY).read_text(encoding="utf-8"))
         entry = meta["tables"][name]
         fresh = meta["trials"] == trials and entry["digest"] == store_digest(sc)
-    except (OSError, ValueError, KeyError, TypeError):
+    except (OSError, ValueError, KeyError, TypeError, RecursionError):
         raise refuse from None
     if not fresh:
         raise refuse

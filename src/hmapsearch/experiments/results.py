@@ -155,8 +155,8 @@ def check_results(folder: str | Path, *, sample: int = 50, seed: int = 0) -> Che
     except OSError as exc:
         raise HmapsearchError(f"{str(folder / SUMMARY)!r}: cannot read: {exc.strerror}"
                               ) from None
-    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-        raise HmapsearchError(f"{str(folder / SUMMARY)!r}: not JSON: {exc}") from None
+    except (json.JSONDecodeError, UnicodeDecodeError, RecursionError) as exc:
+        raise HmapsearchError(f"{str(folder / SUMMARY)!r}: not JSON: {_why(exc)}") from None
     if not isinstance(meta, dict):
         raise HmapsearchError(f"{str(folder / SUMMARY)!r}: expected a JSON object, got "
                               f"{type(meta).__name__}")
@@ -234,6 +234,11 @@ def _block_span(text: str, block: str) -> tuple[int, int] | None:
     return None if stop < 0 else (start + len(begin), stop)
 
 
+
+def _why(exc: Exception) -> str:
+    """Why a JSON file could not be read, in a few words."""
+    return ("nested too deeply to read" if isinstance(exc, RecursionError) else str(exc))
+
 def folder_block(folder: str | Path) -> str:
     """The README block a results folder belongs in: ``block`` of its ``reproduce.json`` (the
     paper's tables when it names none), checked against the tables it holds (a study named
@@ -249,8 +254,8 @@ def folder_block(folder: str | Path) -> str:
     except OSError as exc:
         raise HmapsearchError(f"{str(where)!r}: cannot read: {exc.strerror}; a folder written "
                               "by reproduce --out has one") from None
-    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-        raise HmapsearchError(f"{str(where)!r}: not JSON ({exc})") from None
+    except (json.JSONDecodeError, UnicodeDecodeError, RecursionError) as exc:
+        raise HmapsearchError(f"{str(where)!r}: not JSON ({_why(exc)})") from None
     if not isinstance(meta, dict):
         raise HmapsearchError(f"{str(where)!r}: expected a JSON object, got "
                               f"{type(meta).__name__}")
@@ -339,8 +344,8 @@ def headline_markdown(folder: str | Path) -> str:
         meta = json.loads(where.read_text(encoding="utf-8"))
     except OSError as exc:
         raise HmapsearchError(f"{str(where)!r}: cannot read: {exc.strerror}") from None
-    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-        raise HmapsearchError(f"{str(where)!r}: not JSON ({exc})") from None
+    except (json.JSONDecodeError, UnicodeDecodeError, RecursionError) as exc:
+        raise HmapsearchError(f"{str(where)!r}: not JSON ({_why(exc)})") from None
     tables = meta.get("tables") if isinstance(meta, dict) else None
     rows = _headline_rows(str(where), tables)
     seed = tables["table1"].get("seed", "?")  # type: ignore[index]

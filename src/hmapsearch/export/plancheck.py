@@ -269,6 +269,9 @@ def plan_files(paths) -> list[Path]:
             out += found
         elif p.is_file():
             out.append(p)
+        elif p.exists():
+            raise HmapsearchError(f"check-plan: {str(p)!r} is not a regular file (a device "
+                                  "or a pipe): name a .plan file or a folder")
         else:
             raise HmapsearchError(f"check-plan: {str(p)!r} does not exist")
     return out
@@ -280,6 +283,8 @@ def check_file(path: Path) -> tuple[list[str], dict | None]:
         doc = json.loads(path.read_text(encoding="utf-8"))
     except (OSError, UnicodeDecodeError, ValueError) as exc:
         return [f"not a readable JSON file: {exc}"], None
+    except RecursionError:
+        return ["not a readable JSON file: nested too deeply to read"], None
     return check_document(doc), doc
 
 

@@ -1,8 +1,7 @@
 """The mission's clock: ISO 8601 times with a zone, within the years a sortie's clock can run."""
 
-from datetime import UTC, datetime
-
 import re
+from datetime import UTC, datetime
 
 import pytest
 

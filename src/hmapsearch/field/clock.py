@@ -7,7 +7,6 @@ from typing import Any
 
 from hmapsearch.errors import HmapsearchError
 
-
 #: The years a mission's times may lie in (UTC): far from the calendar's ends, so that the
 #: sortie's clock (launch + endurance, a re-plan's times) never runs past them.
 YEARS = (1900, 2999)

@@ -125,6 +125,14 @@ def test_output_paths_of_the_wrong_kind_are_refused_before_any_trial(tmp_path):
     assert not st.exists()
 
 
+def test_demo_field_out_naming_a_file_is_refused_naming_the_flag(tmp_path):
+    """As for ``demo`` and ``demo-geo``: the file is named with ``--out`` and left alone."""
+    (tmp_path / "afile").write_text("x")
+    assert_one_line(cli("demo-field", "--out", tmp_path / "afile"), "--out",
+                    "is a file, not a folder")
+    assert (tmp_path / "afile").read_text() == "x"
+
+
 def test_a_name_too_long_for_the_file_system_is_refused_naming_the_flag(tmp_path):
     """A file name longer than the file system takes: one line naming the flag, before any
     trial (the check's own stat of the name raised, and the line named only the path)."""

@@ -243,8 +243,10 @@ def _check_plan(args: argparse.Namespace) -> int:
 
 
 def _demo_field(args: argparse.Namespace) -> int:
+    from hmapsearch.common.outputs import check_output_dir
     from hmapsearch.field.example import run_example
 
+    check_output_dir(args.out, "--out")
     return run_example(Path(args.out))
 
 

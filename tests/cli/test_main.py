@@ -170,3 +170,23 @@ def test_a_closed_stdout_is_one_line_before_anything_runs(tmp_path):
     assert proc.stderr == ("hmapsearch: error: standard output is closed: redirect it to a "
                            "file or to /dev/null\n")
     assert not (tmp_path / "s.sqlite").exists()
+
+
+def test_the_stop_line_names_resuming_only_for_a_command_with_a_store():
+    """``mc --store`` and ``reproduce --store-dir`` resume; the others' stop line does not say
+    they do."""
+    from types import SimpleNamespace
+
+    from hmapsearch.cli import stops
+
+    try:
+        stops.resume_hint("mc", SimpleNamespace(store="s.sqlite"))
+        assert "resumes from its store" in stops.HINT[0]
+        stops.resume_hint("reproduce", SimpleNamespace(store_dir="stores"))
+        assert "resumes from its store" in stops.HINT[0]
+        for command, args in (("mc", SimpleNamespace(store=None)), ("plan", SimpleNamespace()),
+                              ("forecast", SimpleNamespace())):
+            stops.resume_hint(command, args)
+            assert stops.HINT[0] == ""
+    finally:
+        stops.HINT[0] = ""

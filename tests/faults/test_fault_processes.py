@@ -56,6 +56,7 @@ def test_a_signal_stops_mc_cleanly_and_keeps_the_store(tmp_path, how, code):
     _, err = proc.communicate(timeout=120)
     assert proc.returncode == code, err
     assert err.count("\n") == 1 and "results already written stay on disk" in err, err
+    assert "the same command resumes from its store" in err, err
     assert "Traceback" not in err
     n = stored_rows(st)
     assert 0 < n < 2000

@@ -18,7 +18,7 @@ from pathlib import Path
 
 from hmapsearch.cli.args import Parser, allow_code_flag, nonneg_int
 from hmapsearch.cli.results import add_figure_commands, add_forecast_command, add_results_commands
-from hmapsearch.cli.stops import interrupted, stop_exception, stop_signals
+from hmapsearch.cli.stops import interrupted, resume_hint, stop_exception, stop_signals
 from hmapsearch.errors import HmapsearchError
 
 
@@ -451,6 +451,7 @@ def main(argv: list[str] | None = None) -> int:
         return interrupted(exc)
     source = (getattr(args, "scenario", None) or getattr(args, "mission", None)
               or getattr(args, "mission_opt", None))
+    resume_hint(getattr(args, "command", None), args)
     pending: list[int] = []  # a stop signal received (its exception may have been lost)
     try:
         with (stop_signals(pending), warnings.catch_warnings(), jitcache.announcing(),

@@ -73,10 +73,23 @@ def stop_now(signum: int) -> None:
     os._exit(code)
 
 
+#: What the stop line adds about picking up again: set for the command that runs (a store's
+#: commands resume; see :func:`resume_hint`).
+HINT: list[str] = [""]
+
+
+def resume_hint(command: str | None, args) -> None:
+    """Name, in the stop line, how the command resumes: ``mc --store`` and ``reproduce``
+    (whose stores keep finished trials) do; other commands write all or nothing."""
+    resumes = (command == "mc" and getattr(args, "store", None)) or (
+        command == "reproduce" and getattr(args, "store_dir", None))
+    HINT[0] = "; the same command resumes from its store" if resumes else ""
+
+
 def interrupted(exc: KeyboardInterrupt) -> int:
     how = (f"stopped by {signal.Signals(exc.signum).name}"
            if isinstance(exc, Terminated) else "interrupted")
     with contextlib.suppress(OSError, ValueError):
-        print(f"hmapsearch: {how}; results already written stay on disk (mc with --store: "
-              "the same command resumes)", file=sys.stderr)
+        print(f"hmapsearch: {how}; results already written stay on disk{HINT[0]}",
+              file=sys.stderr)
     return 128 + exc.signum if isinstance(exc, Terminated) else 130

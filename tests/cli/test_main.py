@@ -190,3 +190,14 @@ def test_the_stop_line_names_resuming_only_for_a_command_with_a_store():
             assert stops.HINT[0] == ""
     finally:
         stops.HINT[0] = ""
+
+
+def test_variants_of_a_mission_or_of_an_empty_name_say_what_was_given(capsys):
+    """A field mission is named as one (the scenario loader said "unknown key 'sighting'"),
+    and an empty name as empty (it was read as the current folder, '.')."""
+    assert main(["scenarios", "variants", "examples/field-mission"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "a field mission, not a scenario" in err, err
+    assert main(["scenarios", "variants", ""]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "no scenario given ('')" in err, err

@@ -261,10 +261,14 @@ def _scenarios_list(args: argparse.Namespace) -> int:
 
 
 def _scenarios_variants(args: argparse.Namespace) -> int:
-    from hmapsearch.config.catalog import resolve
+    from hmapsearch.config.catalog import is_mission, resolve
     from hmapsearch.config.scenario import load_scenario
 
-    sc = load_scenario(resolve(args.name))
+    path = resolve(args.name)
+    if is_mission(path):
+        raise HmapsearchError(f"{args.name}: a field mission, not a scenario; a mission has no "
+                              f"variants (plan it: hmapsearch plan {args.name})")
+    sc = load_scenario(path)
     if not sc.variants:
         print(f"{sc.name}: no variants (runs as it is)")
         return 0

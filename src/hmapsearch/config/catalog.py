@@ -77,6 +77,9 @@ def resolve(arg: str | Path, base_dir: str | Path = ".", what: str = "scenario")
     Raises:
         HmapsearchError: neither a file nor a shipped name (the message lists the names).
     """
+    if not str(arg).strip():  # Path("") is the current folder
+        raise HmapsearchError(f"no {what} given ({str(arg)!r}): name a file or a shipped name; "
+                              f"shipped: {', '.join(names())}")
     given = Path(arg)
     path = given if given.is_absolute() else Path(base_dir) / given
     if path.exists():
@@ -86,6 +89,15 @@ def resolve(arg: str | Path, base_dir: str | Path = ".", what: str = "scenario")
         return found
     raise HmapsearchError(f"{Path(arg).name}: no such {what} file ({str(arg)!r}), and not a "
                           f"shipped name; shipped: {', '.join(names())}")
+
+
+def is_mission(path: Path) -> bool:
+    """Whether a file reads as a field mission (TOML with ``[sighting]`` and ``[uavs]``)."""
+    try:
+        data = tomllib.loads(Path(path).read_text(encoding="utf-8"))
+    except (OSError, ValueError, RecursionError):
+        return False  # the scenario loader says what is wrong with it
+    return "sighting" in data and "uavs" in data
 
 
 def _companions(path: Path) -> list[str]:

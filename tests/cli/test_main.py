@@ -3,6 +3,8 @@ import os
 import subprocess
 import sys
 
+import pytest
+
 from hmapsearch.cli.main import main
 from hmapsearch.runs.demo import paper_scenario
 
@@ -201,3 +203,15 @@ def test_variants_of_a_mission_or_of_an_empty_name_say_what_was_given(capsys):
     assert main(["scenarios", "variants", ""]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "no scenario given ('')" in err, err
+
+
+@pytest.mark.parametrize("argv", [["run", "paper/fig4", "--out", ""],
+                                  ["plan", "examples/field-mission", "--out", "  "],
+                                  ["forecast", "paper/table1", "--plot", ""]])
+def test_an_empty_output_option_is_refused(argv, capsys, tmp_path, monkeypatch):
+    """``--out ''`` was read as no option (the default folder) or as the current folder."""
+    monkeypatch.chdir(tmp_path)
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and f"{argv[-2]} {argv[-1]!r}: name a file or folder" in err
+    assert list(tmp_path.iterdir()) == []

@@ -34,3 +34,19 @@ def allow_code_flag(p: argparse.ArgumentParser) -> None:
     p.add_argument("--allow-code", action="store_true",
                    help="let the scenario import the planner module it names (runs its code; "
                         "HMAPSEARCH_ALLOW_CODE=1 does the same)")
+
+
+#: The options that name a file or folder to write (their flag by attribute).
+PATH_OPTIONS = {"out": "--out", "plot": "--plot", "store": "--store", "csv": "--csv",
+                "parquet": "--parquet", "store_dir": "--store-dir"}
+
+
+def empty_path_option(args: argparse.Namespace) -> tuple[str, str] | None:
+    """The flag of an output option given as an empty string (``--out ''``: read as the
+    default, or as the current folder, it would write somewhere not asked for) and its
+    value, or ``None``."""
+    for attr, flag in PATH_OPTIONS.items():
+        value = getattr(args, attr, None)
+        if isinstance(value, str) and not value.strip():
+            return flag, value
+    return None

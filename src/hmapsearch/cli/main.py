@@ -16,7 +16,7 @@ import sys
 import warnings
 from pathlib import Path
 
-from hmapsearch.cli.args import Parser, allow_code_flag, nonneg_int
+from hmapsearch.cli.args import Parser, allow_code_flag, empty_path_option, nonneg_int
 from hmapsearch.cli.results import add_figure_commands, add_forecast_command, add_results_commands
 from hmapsearch.cli.stops import interrupted, resume_hint, stop_exception, stop_signals
 from hmapsearch.errors import HmapsearchError
@@ -455,6 +455,8 @@ def main(argv: list[str] | None = None) -> int:
         return interrupted(exc)
     source = (getattr(args, "scenario", None) or getattr(args, "mission", None)
               or getattr(args, "mission_opt", None))
+    if (empty := empty_path_option(args)) is not None:
+        return _error(f"{empty[0]} {empty[1]!r}: name a file or folder to write")
     resume_hint(getattr(args, "command", None), args)
     pending: list[int] = []  # a stop signal received (its exception may have been lost)
     try:

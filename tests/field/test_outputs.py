@@ -176,7 +176,8 @@ def test_success_csv_and_density_rasters(synth_plan):
         assert src.count == len(plan.densities) == 5 and src.crs is not None
         assert iso(plan.timing.start) in src.descriptions[0]  # the search's start
     np.testing.assert_allclose(bands.sum(axis=(1, 2)), 1.0, atol=1e-9)
-    np.testing.assert_allclose(bands[0], plan.p_launch)
+    np.testing.assert_allclose(bands[0], plan.densities[0])  # the walkers', given no find
+    np.testing.assert_allclose(plan.densities[0], plan.shown_density())
     ds = xr.open_dataset(out / "density.nc")
     assert ds["density"].shape[0] == 5
     assert str(ds["time"].values[0]).startswith(iso(plan.timing.start)[:19])

@@ -7,17 +7,10 @@ import pytest
 from field_helpers import ROAD_E, ROAD_LAT, ROAD_W, road_mission
 
 from hmapsearch.errors import HmapsearchError
+from hmapsearch.field.check import check, check_count, quarter_steps
 from hmapsearch.field.mission import load_mission
 from hmapsearch.field.plan import plan_mission
-from hmapsearch.field.reach import (
-    Walk,
-    check,
-    check_count,
-    forecast_of,
-    quarter_steps,
-    survival,
-    walk,
-)
+from hmapsearch.field.reach import Walk, forecast_of, survival, walk
 from hmapsearch.target import ROAD, direction_table
 
 
@@ -42,17 +35,14 @@ def test_a_walker_leaves_through_the_edge_and_is_not_seen_after():
     h = np.ones((3, 5))
     paths = np.array([[[1, 3]], [[1, 3]], [[1, 4]], [[1, 4]], [[1, 4]]], dtype=np.int64)
     seen = np.zeros((5, 1), dtype=np.bool_)
-    gone, cell = np.empty(1, dtype=np.int64), np.empty(1, dtype=np.int64)
+    gone, cell = np.empty(1, dtype=np.int64), np.empty((3, 1), dtype=np.int64)
     walk(h, direction_table(np.array([0.0])), np.array([2.5]), np.array([1.5]),
-         np.array([1.0]), 0, 0.0, paths, 1, ROAD, np.random.default_rng(0), seen, gone, 1,
-         cell)
+         np.array([1.0]), 0, 0.0, paths, 1, ROAD, np.random.default_rng(0), seen, gone,
+         np.array([0, 1, 4]), cell)
     assert seen[:, 0].tolist() == [False, True, True, False, False]
     assert gone.tolist() == [3]
-    assert cell.tolist() == [1 * 5 + 3]  # at step 1: x = 3.5 on row 1
-    walk(h, direction_table(np.array([0.0])), np.array([2.5]), np.array([1.5]),
-         np.array([1.0]), 0, 0.0, paths, 1, ROAD, np.random.default_rng(0), seen, gone, 4,
-         cell)
-    assert cell.tolist() == [-1]  # off the map from step 3
+    # at step 0 x = 2.5, at step 1 x = 3.5 (row 1); off the map from step 3
+    assert cell[:, 0].tolist() == [1 * 5 + 2, 1 * 5 + 3, -1]
     fc = forecast_of(*survival(Walk(seen=seen, gone=gone), 1.0), 1)
     np.testing.assert_allclose(fc.success, [0, 1, 1, 1, 1])
 
@@ -108,12 +98,12 @@ def test_rings_walkers_start_at_launch_from_the_rings_density(tmp_path):
     w = walk_targets(m, fm, t, np.full((3, 1, 2), -(10**6), dtype=np.int64), n,
                      np.random.default_rng(4))
     assert 0.05 < rest < 0.2
-    away = w.cell < 0
+    away = w.cell[0] < 0
     assert abs(away.mean() - rest) < 4 * np.sqrt(rest * (1 - rest) / n)
     assert (w.gone[away] == 0).all() and (w.gone[~away] != 0).all()
     # the mass of the rings' inner disc (25 % of the whole target, on the map) at launch
     col, row = fm.tm.lonlat_to_cell(*m.sighting.lonlat)
-    rr, cc = np.divmod(w.cell[~away], fm.shape[1])
+    rr, cc = np.divmod(w.cell[0][~away], fm.shape[1])
     d = np.hypot(rr + 0.5 - row, cc + 0.5 - col) * fm.cell
     gy, gx = np.indices(fm.shape)
     inner = np.hypot(gy + 0.5 - row, gx + 0.5 - col) * fm.cell < 1000.0
@@ -158,3 +148,32 @@ def test_bad_check_on_the_command_line_is_one_line(tmp_path, argv, expected):
     assert proc.returncode == 2, proc.stderr
     assert proc.stderr.count("\n") == 1 and expected in proc.stderr, proc.stderr
     assert not (tmp_path / "out").exists()
+
+
+def test_the_plans_regions_hold_their_share_of_independent_walkers(tmp_path):
+    """The 50 % and 90 % regions of the density a plan writes and draws, at launch and at the
+    end of the sortie, hold about 50 % and 90 % of walkers drawn with another seed (given no
+    find before that step, on the map). The planner's diffusion, wider than the target it
+    describes, held 83 % in its 50 % region here."""
+    from field_helpers import SYNTH
+
+    from hmapsearch.field.reach import walk_targets
+
+    path = tmp_path / "m.toml"
+    path.write_text(SYNTH, encoding="utf-8")
+    plan = plan_mission(load_mission(path))
+    ks = sorted(plan.densities)
+    w = walk_targets(plan.mission, plan.fmap, plan.walk_timing, plan.walk_paths, 4000,
+                     np.random.default_rng(17), at=ks)
+    pd = plan.mission.uavs.pd
+    for j, k in enumerate((ks[0], ks[-1])):
+        p = plan.densities[k].ravel()
+        cell = w.cell[0 if j == 0 else -1]
+        weight = (1.0 - pd) ** w.seen[:k].sum(axis=0)
+        on = cell >= 0
+        order = np.sort(p)[::-1]
+        for level, (lo, hi) in ((0.5, (0.44, 0.56)), (0.9, (0.86, 0.94))):
+            threshold = order[min(np.searchsorted(np.cumsum(order), level), order.size - 1)]
+            inside = p[cell[on]] >= threshold
+            held = float((weight[on] * inside).sum() / weight[on].sum())
+            assert lo <= held <= hi, (k, level, held)

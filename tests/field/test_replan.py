@@ -24,7 +24,7 @@ def test_replaying_the_planned_tracks_gives_the_trials_density(synth_plan):
              for j in range(k)]  # the UAVs that reach a cell at step j look at it
     eps = 1e-3 * plan.fmap.tm.hmap.c
     p, q = replay(plan.p_launch, looks, plan.fmap, plan.mission, plan.timing.sigma, eps)
-    np.testing.assert_allclose(p, plan.densities[k], rtol=1e-9, atol=1e-15)
+    np.testing.assert_allclose(p, plan.planner_densities[k], rtol=1e-9, atol=1e-15)
     np.testing.assert_allclose(q, plan.q_map[:k], rtol=1e-9, atol=1e-15)
 
 
@@ -229,7 +229,7 @@ def test_a_replan_counts_the_whole_target_given_the_flown_tracks(synth_plan, tmp
     flown = float(line.split("probability ")[1].split(" %")[0]) / 100
     assert flown == pytest.approx(plan.success[-1], abs=0.1)
     # the re-plan's own success is that of the walkers left, and --check simulates the same
-    from hmapsearch.field.reach import check
+    from hmapsearch.field.check import check
 
     c = check(again, 4000, seed=3)
     for p, s, se in zip(c.predicted, c.simulated, c.stderr, strict=True):

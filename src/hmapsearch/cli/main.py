@@ -215,7 +215,7 @@ def _plan(args: argparse.Namespace) -> int:
 
     print("\n".join(x for x in budget_text(plan, out).splitlines() if x.startswith("plan check")))
     if n_check is not None:
-        from hmapsearch.field.reach import check, check_table
+        from hmapsearch.field.check import check, check_table
 
         print(check_table(check(plan, n_check, check_seed), plan.timing.step_s))
     return 0
@@ -223,7 +223,7 @@ def _plan(args: argparse.Namespace) -> int:
 
 def _check_args(args: argparse.Namespace) -> tuple[int | None, int]:
     """``--check N`` and ``--check-seed S`` of ``plan``, validated before any work."""
-    from hmapsearch.field.reach import check_count
+    from hmapsearch.field.check import check_count
 
     if args.check is None:
         return None, 0

@@ -237,7 +237,7 @@ def map_figure(plan, path: str | Path, *, segments=None, table=None) -> Path:
     fig, ax = plt.subplots(figsize=(9.5, 7.5 * ny / nx + 1.2))
     ax.set_facecolor("#f7f7f4")
     handles = _base(ax, base_map(plan.mission, fm))
-    handles += _density(ax, fig, plan.p_launch, ext)
+    handles += _density(ax, fig, plan.shown_density(), ext)
     x0, y0 = tm.extent[0], tm.extent[1]
     for xy in plan.flown:
         ax.plot(xy[:, 0] - x0, xy[:, 1] - y0, "--", color="0.35", lw=1.2, zorder=3.8)

@@ -150,11 +150,11 @@ def _svg(plan, seconds: np.ndarray, segments, table) -> tuple[str, list[dict]]:
                    f'vector-effect="non-scaling-stroke" d="{_path(lines, H)}"/>')
     out.append(f'<image class="density" x="0" y="0" width="{W:.1f}" height="{H:.1f}" '
                f'preserveAspectRatio="none" style="image-rendering: pixelated" '
-               f'href="{_density_png(plan.p_launch)}"/>')
+               f'href="{_density_png(plan.shown_density())}"/>')
     if bm.roads:  # over the density, as in map.png
         out.append(f'<path class="road" fill="none" stroke="{ROAD_COLOUR}" stroke-width="1" '
                    f'vector-effect="non-scaling-stroke" d="{_path(bm.roads, H)}"/>')
-    levels = hdr_levels(plan.p_launch)
+    levels = hdr_levels(plan.shown_density())
     for level, dash in zip(LEVELS, ("none", "6 4"), strict=True):
         rings = cell_outlines(levels < level, cell)
         out.append(f'<path class="region" data-level="{level}" fill="none" stroke="#000" '

@@ -16,9 +16,14 @@ so the rest-of-world share rises as the looks clear the map. This is the binned 
 density with Bayes on negative looks, evaluated walker by walker (a look is a set of cells,
 so binning changes nothing).
 
-**The check.** :func:`check` draws ``N`` further walkers from a stated seed, flies the
-planned tracks open-loop over them, and detects a covered walker with probability ``P_d``
-per look: the simulated success, with its binomial standard error.
+**The densities.** The walkers on the map at a sortie step, each weighted by the looks that
+missed it before that step, binned: the density the plan writes (``density.tif``) and draws
+with its 50 % and 90 % regions, the whole target's given no find (not the planner's
+diffusion, which is wider than the target it describes).
+
+**The check.** :func:`hmapsearch.field.check.check` draws ``N`` further walkers from a
+stated seed, flies the planned tracks open-loop over them, and detects a covered walker with
+probability ``P_d`` per look: the simulated success, with its binomial standard error.
 """
 
 from __future__ import annotations
@@ -86,8 +91,8 @@ def walk(h, dirs, x0, y0, speeds, pre, frac, paths, r, motion, rng, seen, gone, 
     """Walk each walker ``pre`` whole steps and a ``frac`` step before the launch, then one
     step per sortie step; ``seen[k, i]`` whether a footprint of ``paths`` covers it at sortie
     step ``k``, ``gone[i]`` the sortie step from which it is off the map (``-1``: never;
-    ``0``: off at launch), ``cell[i]`` its cell ``row · nx + col`` at step ``at`` (``-1``:
-    off the map then)."""
+    ``0``: off at launch), ``cell[j, i]`` its cell ``row · nx + col`` at step ``at[j]``
+    (ascending; ``-1``: off the map then)."""
     ny, nx = h.shape
     steps = paths.shape[0]
     state = np.empty(N_STATE)
@@ -96,13 +101,16 @@ def walk(h, dirs, x0, y0, speeds, pre, frac, paths, r, motion, rng, seen, gone, 
         state[Y] = y0[i]
         _start_heading(state, h, dirs, speeds[i], motion, rng)
         gone[i] = -1
-        cell[i] = -1
+        cell[:, i] = -1
+        j = 0
         for k in range(-pre - 1, steps):
             if k >= 0:
                 if gone[i] < 0:
                     seen[k, i] = _covered(paths, k, state[X], state[Y], r, ny, nx)
-                    if k == at:
-                        cell[i] = int(state[Y]) * nx + int(state[X])
+                while j < at.size and at[j] <= k:
+                    if at[j] == k and gone[i] < 0:
+                        cell[j, i] = int(state[Y]) * nx + int(state[X])
+                    j += 1
                 if k == steps - 1:
                     break
             if gone[i] >= 0:
@@ -121,8 +129,8 @@ def walk(h, dirs, x0, y0, speeds, pre, frac, paths, r, motion, rng, seen, gone, 
 @dataclass(frozen=True, kw_only=True)
 class Walk:
     """Walkers flown over: ``seen`` ``(steps, n)`` covered by a look, ``gone`` ``(n,)`` the
-    step from which each is off the map (``-1`` never), ``cell`` ``(n,)`` each one's cell
-    (``row · nx + col``) at the sortie's launch (``-1``: off the map)."""
+    step from which each is off the map (``-1`` never), ``cell`` ``(len(at), n)`` each one's
+    cell (``row · nx + col``) at the steps ``at`` it was walked with (``-1``: off the map)."""
 
     seen: np.ndarray
     gone: np.ndarray
@@ -173,9 +181,10 @@ def _ring_starts(mission, fm, n: int, rng: np.random.Generator
 
 
 def walk_targets(mission, fm, t, paths: np.ndarray, n: int, rng: np.random.Generator,
-                 total: int | None = None, at: int = 0) -> Walk:
+                 total: int | None = None, at=(0,)) -> Walk:
     """``n`` walkers of the mission's motion model flown over by ``paths`` (see the module
-    docstring), each one's cell recorded at step ``at`` (the sortie's launch). With distance
+    docstring), each one's cell recorded at the steps ``at`` (the sortie's launch first;
+    ascending). With distance
     rings (``target.distance_rings_km``) the walkers start at the first step of ``paths``
     from the rings' density, the rings' rest of world off the map
     (:func:`_ring_starts`), and move by the mission's motion model from there.
@@ -199,7 +208,8 @@ def walk_targets(mission, fm, t, paths: np.ndarray, n: int, rng: np.random.Gener
     on = np.flatnonzero(~away)
     seen = np.zeros((steps, on.size), dtype=np.bool_)
     gone = np.empty(on.size, dtype=np.int64)
-    cell = np.empty(on.size, dtype=np.int64)
+    at = np.asarray(at, dtype=np.int64)
+    cell = np.empty((at.size, on.size), dtype=np.int64)
     dirs = direction_table(directions(None))
     walk(np.ascontiguousarray(fm.tm.hmap.values, dtype=np.float64), dirs, x0[on], y0[on],
          speeds[on], pre, e - pre, np.ascontiguousarray(paths, dtype=np.int64), 1,
@@ -208,8 +218,8 @@ def walk_targets(mission, fm, t, paths: np.ndarray, n: int, rng: np.random.Gener
         return Walk(seen=seen, gone=gone, cell=cell)
     all_seen = np.zeros((steps, n), dtype=np.bool_)
     all_seen[:, on] = seen
-    all_gone, all_cell = np.zeros(n, dtype=np.int64), np.full(n, -1, dtype=np.int64)
-    all_gone[on], all_cell[on] = gone, cell
+    all_gone, all_cell = np.zeros(n, dtype=np.int64), np.full((at.size, n), -1, dtype=np.int64)
+    all_gone[on], all_cell[:, on] = gone, cell
     return Walk(seen=all_seen, gone=all_gone, cell=all_cell)
 
 
@@ -237,6 +247,9 @@ class Forecast:
         walkers: Walkers it was computed from.
         flown: A re-plan's: the probability that the tracks flown before found the target.
         launch: The walkers at the sortie's launch (:class:`LaunchWalkers`).
+        densities: The walkers on the map at the sortie's steps asked for, given no find
+            before each (their weights binned; each sums to 1, or is all 0 when none is on
+            the map).
     """
 
     q: np.ndarray
@@ -245,6 +258,7 @@ class Forecast:
     walkers: int
     flown: float | None = None
     launch: LaunchWalkers | None = None
+    densities: dict[int, np.ndarray] | None = None
 
 
 def launch_weights(w: Walk, pd: float, lead: int) -> tuple[np.ndarray, np.ndarray]:
@@ -255,13 +269,14 @@ def launch_weights(w: Walk, pd: float, lead: int) -> tuple[np.ndarray, np.ndarra
 
 
 def forecast(mission, fm, t, paths: np.ndarray, n: int = FORECAST_WALKERS,
-             seed: int = FORECAST_SEED, lead: int = 0) -> Forecast:
+             seed: int = FORECAST_SEED, lead: int = 0, snaps=()) -> Forecast:
     """The success curve and rest-of-world share of ``paths`` from ``n`` walkers, walked
     :data:`CHUNK` at a time (the sums add up; memory stays ``steps x CHUNK``).
 
     ``lead``: the first ``lead`` steps of ``paths`` are looks flown before this sortie (a
     re-plan's tracks, :func:`history_paths`); the figures are those of the steps after them,
-    given that those looks found nothing.
+    given that those looks found nothing. ``snaps``: the sortie's steps whose density of the
+    walkers (given no find before) is kept.
 
     Raises:
         HmapsearchError: flown looks that leave no walker unfound.
@@ -270,27 +285,47 @@ def forecast(mission, fm, t, paths: np.ndarray, n: int = FORECAST_WALKERS,
     steps = paths.shape[0]
     kept, off = np.zeros(steps), np.zeros(steps)
     cells, befores, afters = [], [], []
+    snaps = sorted(set(snaps))
+    at = [lead, *(lead + k for k in snaps)]
+    bins = np.zeros((len(snaps), fm.shape[0] * fm.shape[1]))
     for a in range(0, n, CHUNK):
-        w = walk_targets(mission, fm, t, paths, min(CHUNK, n - a), rng, total=n, at=lead)
+        w = walk_targets(mission, fm, t, paths, min(CHUNK, n - a), rng, total=n, at=at)
         k_, o_ = survival(w, mission.uavs.pd)
         kept += k_
         off += o_
         b_, a_ = launch_weights(w, mission.uavs.pd, lead)
-        cells.append(w.cell)
+        cells.append(w.cell[0])
         befores.append(b_)
         afters.append(a_)
+        for j in range(len(snaps)):
+            _bin(bins[j], w.cell[j + 1], w.seen[:at[j + 1]], mission.uavs.pd)
     launch = LaunchWalkers(cell=np.concatenate(cells), before=np.concatenate(befores),
                            after=np.concatenate(afters))
+    dens = {k: _normalised(bins[j].reshape(fm.shape)) for j, k in enumerate(snaps)}
     if not lead:
         fc = forecast_of(kept, off, n)
-        return Forecast(q=fc.q, success=fc.success, rest=fc.rest, walkers=n, launch=launch)
+        return Forecast(q=fc.q, success=fc.success, rest=fc.rest, walkers=n, launch=launch,
+                        densities=dens)
     before = float(kept[lead - 1])
     if before <= 0.0:
         raise HmapsearchError(f"the flown tracks would have found every one of {n} walkers of "
                               "the mission's motion model: no target is left to plan for")
     fc = forecast_of(kept[lead:], off[lead:], before)
     return Forecast(q=fc.q, success=fc.success, rest=fc.rest, walkers=n,
-                    flown=1.0 - before / n, launch=launch)
+                    flown=1.0 - before / n, launch=launch, densities=dens)
+
+
+def _bin(out: np.ndarray, cell: np.ndarray, seen_before: np.ndarray, pd: float) -> None:
+    """Add to ``out`` (flat cells) the weight ``(1 - pd)^looks`` of each walker on the map
+    (``cell >= 0``), its looks those of ``seen_before``."""
+    on = cell >= 0
+    weight = (1.0 - pd) ** seen_before.sum(axis=0)
+    out += np.bincount(cell[on], weights=weight[on], minlength=out.size)
+
+
+def _normalised(p: np.ndarray) -> np.ndarray:
+    total = p.sum()
+    return p / total if total > 0 else p
 
 
 def looks_per_step(tracks, fm, t, nsteps: int,
@@ -340,12 +375,13 @@ def reach_note(mission, fm, t, whole: bool) -> str | None:
                "this re-plan's figures assume it is still on the map"))
 
 
-def whole_target(mission, fm, t, paths: np.ndarray, history=None):
+def whole_target(mission, fm, t, paths: np.ndarray, history=None, snaps=()):
     """The whole target's ``(forecast, (walk paths, their timing, lead), notes)`` for
-    the sortie ``paths`` of timing ``t``; a re-plan's ``history`` (its flown tracks) first."""
+    the sortie ``paths`` of timing ``t``; a re-plan's ``history`` (its flown tracks) first;
+    the walkers' densities at the sortie's steps ``snaps``."""
     tw, allp, lead = (t, paths, 0) if history is None else history_paths(
         history, fm, t, paths, track_sides(mission, fm, history))
-    fc = forecast(mission, fm, tw, allp, lead=lead)
+    fc = forecast(mission, fm, tw, allp, lead=lead, snaps=snaps)
     if history is None:
         return fc, (None, None, 0), ()
     note = (f"whole target: the flown tracks would have found it with probability "
@@ -406,81 +442,3 @@ def forecast_of(kept: np.ndarray, off: np.ndarray, n: float) -> Forecast:
         q = np.where(before > 0, 1.0 - kept / before, 0.0)
         rest = np.where(kept > 0, off / kept, 0.0)
     return Forecast(q=q, success=1.0 - kept / n, rest=rest, walkers=n)
-
-
-def quarter_steps(steps: int) -> list[int]:
-    """The steps that end each quarter of the search leg."""
-    return sorted({max(0, math.ceil(f * steps) - 1) for f in (0.25, 0.5, 0.75, 1.0)})
-
-
-@dataclass(frozen=True, kw_only=True)
-class Check:
-    """Predicted against simulated success at the end of each quarter of the search leg."""
-
-    n: int
-    seed: int
-    steps: list[int]
-    predicted: list[float]
-    simulated: list[float]
-    stderr: list[float]
-    on_map: list[float] | None = None
-
-
-def check_count(value, name: str = "--check") -> int:
-    """``value`` as a count of simulated targets (1 to 10^7).
-
-    Raises:
-        HmapsearchError: anything else (the message names ``name`` and the value).
-    """
-    try:
-        n = int(value)
-    except (TypeError, ValueError):
-        n = None
-    if n is None or isinstance(value, bool) or str(n) != str(value).strip() or not (
-            1 <= n <= 10_000_000):
-        raise HmapsearchError(f"{name} must be a whole number of targets from 1 to 10000000, "
-                              f"got {value!r}")
-    return n
-
-
-def check(plan, n: int, seed: int = 0) -> Check:
-    """Simulate ``n`` targets of the mission's motion model under the plan (open loop),
-    :data:`CHUNK` at a time from one generator of ``seed``; for a re-plan, over the tracks
-    flown before as well, counting the targets those did not find."""
-    n = check_count(n)
-    rng = np.random.default_rng(seed)
-    lead = plan.lead
-    t, paths = (plan.timing, plan.paths) if plan.walk_paths is None else (
-        plan.walk_timing, plan.walk_paths)
-    ks = quarter_steps(plan.paths.shape[0])
-    found = np.zeros(len(ks))
-    left = 0
-    for a in range(0, n, CHUNK):
-        w = walk_targets(plan.mission, plan.fmap, t, paths, min(CHUNK, n - a), rng, total=n)
-        hit = np.logical_or.accumulate(w.seen & (rng.random(w.seen.shape) < plan.mission.uavs.pd),
-                                       axis=0)
-        alive = ~hit[lead - 1] if lead else np.ones(hit.shape[1], dtype=bool)
-        left += int(alive.sum())
-        found += hit[lead:][ks][:, alive].sum(axis=1)
-    sim = [float(f / max(left, 1)) for f in found]
-    on_map = None
-    if plan.q_map is not None:
-        s = 1.0 - np.cumprod(1.0 - plan.q_map)
-        on_map = [float(s[k]) for k in ks]
-    return Check(n=left, seed=seed, steps=ks, predicted=[float(plan.success[k]) for k in ks],
-                 simulated=sim, stderr=[math.sqrt(p * (1 - p) / max(left, 1)) for p in sim],
-                 on_map=on_map)
-
-
-def check_table(c: Check, step_s: float) -> str:
-    """The check's lines: each quarter's predicted and simulated success."""
-    lines = [f"check: {c.n} targets of the mission's motion model (seed {c.seed}), the planned "
-             "tracks flown open-loop; minutes into the search leg"]
-    on_map = c.on_map or [None] * len(c.steps)
-    for k, p, s, se, d in zip(c.steps, c.predicted, c.simulated, c.stderr, on_map,
-                              strict=True):
-        lines.append(f"  +{(k + 1) * step_s / 60:6.1f} min: predicted {100 * p:5.1f} %, "
-                     f"simulated {100 * s:5.1f} % +- {100 * se:.1f} (difference "
-                     f"{100 * (p - s):+.1f} points)"
-                     + ("" if d is None else f"; the diffusion on the map {100 * d:5.1f} %"))
-    return "\n".join(lines)

@@ -69,3 +69,14 @@ def test_all_cores_means_the_cores_this_process_may_run_on(monkeypatch):
     monkeypatch.setattr(guards.os, "sched_getaffinity", lambda pid: {3, 5}, raising=False)
     assert guards.cores(0) == 2
     assert guards.cores(7) == 7
+
+
+def test_sizes_and_counts_past_a_floats_range_are_written_in_powers_of_ten(monkeypatch):
+    assert guards.format_bytes(1.5e9) == "1.5 GB"
+    assert guards.format_bytes(10**600) == "1.0e+585 PB"
+    monkeypatch.setenv(guards.MEMORY_ENV, "1G")
+    with pytest.raises(HmapsearchError) as err:
+        guards.check_grid(10**300, 10**300, "grid.cell = 1e-300")
+    message = str(err.value)
+    assert "a grid of 1.0e+300 x 1.0e+300 cells needs about 2.0e+587 PB" in message
+    assert f"{guards.MEMORY_ENV}=" not in message  # no machine has that much to raise the limit to

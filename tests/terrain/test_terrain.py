@@ -1,4 +1,5 @@
 import json
+import re
 import subprocess
 import sys
 
@@ -221,3 +222,77 @@ def test_last_known_in_the_grid_crs_and_cli_names_the_file(example, tmp_path):
                            str(tmp_path / "o")], capture_output=True, text=True, timeout=300)
     assert proc.returncode == 2 and proc.stderr.count("\n") == 1
     assert "far.toml: map.last_known_lonlat [27.5, 60.0] lies outside" in proc.stderr
+
+
+@pytest.mark.parametrize(("grid", "message"), [
+    ("cell = 1e308", "grid.cell must be <= 100000, got 1e+308"),
+    ("margin = 1e308", "grid.margin must be <= 1e+06, got 1e+308"),
+])
+def test_a_grid_cell_or_margin_past_its_bound_is_refused_at_load(tmp_path, grid, message):
+    p = _layers(tmp_path, f'[grid]\n{grid}\n[roads]\nfile = "{osm_extract()}"\n')
+    with pytest.raises(HmapsearchError, match=re.escape(message)):
+        load_layers(p)
+
+
+def test_an_extent_no_finite_number_of_metres_across_is_refused(tmp_path):
+    p = _layers(tmp_path, '[grid]\nextent = [-1e308, -1e308, 1e308, 1e308]\n'
+                          f'[roads]\nfile = "{osm_extract()}"\n')
+    with pytest.raises(HmapsearchError, match=r"grid.extent \[-1e\+308, .*\]: the grid's "
+                                              r"extent .* is not a finite number of metres"):
+        build_terrain(load_layers(p))
+
+
+def _build(tmp_path, layers, out):
+    return subprocess.run([sys.executable, "-m", "hmapsearch.cli", "hmap", "build", str(layers),
+                           "--out", str(out)], capture_output=True, text=True, timeout=300)
+
+
+def test_hmap_build_refused_leaves_the_earlier_map_and_preview(tmp_path):
+    good = _layers(tmp_path, f'[grid]\ncell = 20.0\n[roads]\nfile = "{osm_extract()}"\n')
+    out = tmp_path / "hm.tif"
+    assert _build(tmp_path, good, out).returncode == 0
+    before = {p.name: p.read_bytes() for p in tmp_path.glob("hm.*")}
+    assert set(before) == {"hm.tif", "hm.png"}
+    bad = tmp_path / "bad.toml"
+    bad.write_text(good.read_text().replace("cell = 20.0", "cell = 1e308"))
+    proc = _build(tmp_path, bad, out)
+    assert proc.returncode == 2 and proc.stderr.count("\n") == 1, proc.stderr
+    assert "grid.cell must be <= 100000, got 1e+308" in proc.stderr
+    assert {p.name: p.read_bytes() for p in tmp_path.glob("hm.*")} == before
+
+
+def test_hmap_build_writes_neither_file_when_the_preview_fails(example, tmp_path, monkeypatch):
+    from hmapsearch.cli.main import main
+    from hmapsearch.terrain import preview
+
+    _, layers, _, _ = example
+    out = tmp_path / "hm.tif"
+    out.write_bytes(b"earlier map")
+    out.with_suffix(".png").write_bytes(b"earlier preview")
+
+    def broken(tm, path):
+        raise HmapsearchError("the preview could not be drawn")
+
+    monkeypatch.setattr(preview, "preview", broken)
+    assert main(["hmap", "build", str(layers), "--out", str(out)]) == 2
+    assert out.read_bytes() == b"earlier map"
+    assert out.with_suffix(".png").read_bytes() == b"earlier preview"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["hm.png", "hm.tif"]
+
+
+@pytest.mark.parametrize("name", ["same.png", "same.PNG"])
+def test_hmap_build_refuses_a_map_named_like_its_preview(tmp_path, name):
+    good = _layers(tmp_path, f'[grid]\ncell = 20.0\n[roads]\nfile = "{osm_extract()}"\n')
+    proc = _build(tmp_path, good, tmp_path / name)
+    assert proc.returncode == 2 and proc.stderr.count("\n") == 1, proc.stderr
+    assert f"--out '{tmp_path / name}': the preview 'same.png' would be the same file" in (
+        proc.stderr)
+    assert not list(tmp_path.glob("same.*"))
+
+
+def test_a_cell_too_fine_for_any_memory_is_refused_with_its_size(tmp_path):
+    p = _layers(tmp_path, f'[grid]\ncell = 1e-300\n[roads]\nfile = "{osm_extract()}"\n')
+    with pytest.raises(HmapsearchError, match=r"grid.cell = 1e-300 over an extent of .* a grid "
+                                              r"of [\d.]+e\+\d+ x [\d.]+e\+\d+ cells needs "
+                                              r"about [\d.]+e\+\d+ PB"):
+        build_terrain(load_layers(p))

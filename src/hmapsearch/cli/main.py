@@ -148,14 +148,13 @@ def _hmap_build(args: argparse.Namespace) -> int:
     from hmapsearch.common.outputs import check_output_file
     from hmapsearch.terrain.build import build_terrain
     from hmapsearch.terrain.config import load_layers
-    from hmapsearch.terrain.io import write_geotiff
-    from hmapsearch.terrain.preview import preview
+    from hmapsearch.terrain.preview import preview_path, write_map
 
     out = Path(args.out)
     check_output_file(out, "--out")
+    preview_path(out, "--out")  # another file than the map, before the work
     tm = build_terrain(load_layers(args.layers))
-    write_geotiff(out, tm.hmap.values, tm, ["hospitability"])
-    png = preview(tm, out.with_suffix(".png"))
+    out, png = write_map(tm, out)
     h = tm.hmap.values
     ny, nx = h.shape
     road = 100 * (tm.factors["roads"] > 0).mean()

@@ -23,6 +23,7 @@ import math
 import os
 import re
 import traceback
+from decimal import Decimal
 from pathlib import Path
 from typing import Any
 
@@ -65,6 +66,9 @@ DEFAULT_MAX_VARIANTS = 10_000
 #: keys took 0.9 s under load).
 VARIANT_SECONDS = 1e-3
 
+#: Past this (an exabyte, more than any machine has) a refusal suggests no limit to raise to.
+NO_MACHINE_BYTES = 10**18
+
 _UNITS = {"": 1, "K": 10**3, "M": 10**6, "G": 10**9, "T": 10**12, "P": 10**15}
 
 
@@ -78,19 +82,23 @@ def parse_size(text: str, name: str = MEMORY_ENV) -> int:
 
 
 def format_bytes(n: float) -> str:
-    """Bytes in decimal units: ``1.2 GB``."""
+    """Bytes in decimal units: ``1.2 GB``; beyond a million PB in powers of ten
+    (``1.0e+585 PB``: an integer estimate can be past a float's range)."""
+    d = Decimal(n)
     for unit in ("B", "kB", "MB", "GB", "TB", "PB"):
-        if abs(n) < 1000 or unit == "PB":
-            return f"{n:.0f} {unit}" if unit == "B" else f"{n:.1f} {unit}"
-        n /= 1000
-    return f"{n:.1f} EB"  # pragma: no cover - the loop returns
+        if abs(d) < 1000 or unit == "PB":
+            break
+        d /= 1000
+    if unit == "B":
+        return f"{d:.0f} {unit}"
+    return f"{d:.1e} {unit}" if abs(d) >= 10**6 else f"{d:.1f} {unit}"
 
 
 def _suggest(need: float) -> str:
     """A value of the limit variable that would let ``need`` through."""
     for unit, size in (("T", 10**12), ("G", 10**9), ("M", 10**6)):
         if need >= size:
-            return f"{math.ceil(need / size)}{unit}"
+            return f"{math.ceil(Decimal(need) / size)}{unit}"
     return "1M"
 
 
@@ -142,9 +150,11 @@ def check_memory(need: float, what: str, hint: str) -> None:
     """
     limit, source = memory_limit()
     if need > limit:
+        more = (f", or raise the limit with {MEMORY_ENV}={_suggest(need)}"
+                if need < NO_MACHINE_BYTES else "")
         raise HmapsearchError(
             f"{what} needs about {format_bytes(need)}, more than the {format_bytes(limit)} of "
-            f"memory {source}: {hint}, or raise the limit with {MEMORY_ENV}={_suggest(need)}")
+            f"memory {source}: {hint}{more}")
 
 
 def env_setting(name: str, default, parse, ok, want: str):
@@ -249,9 +259,15 @@ def check_recording(ny: int, nx: int, vehicles: int, steps: int, snapshots: int)
                  "record fewer snapshots (run.snapshots), or pass --no-gif")
 
 
+def format_count(n: int) -> str:
+    """A count of cells as digits, or past a billion in powers of ten (``1.0e+303``)."""
+    return f"{n}" if n < 10**9 else f"{Decimal(n):.1e}"
+
+
 def check_grid(ny: int, nx: int, field: str) -> None:
     """Refuse a terrain grid too large to build (``grid.extent`` / ``grid.cell``)."""
-    check_memory(ny * nx * TERRAIN_CELL_BYTES, f"{field}: a grid of {nx} x {ny} cells",
+    check_memory(ny * nx * TERRAIN_CELL_BYTES,
+                 f"{field}: a grid of {format_count(nx)} x {format_count(ny)} cells",
                  "use a larger grid.cell or a smaller grid.extent")
 
 

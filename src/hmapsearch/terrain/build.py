@@ -254,7 +254,17 @@ def _layer_bounds(cfg: LayersConfig, loaded: dict) -> list[tuple[str, Path, tupl
     return out
 
 
-def _make_grid(cfg: LayersConfig, loaded: dict, clip=None):
+def _finite(extent: tuple, cfg: LayersConfig, crs: str) -> None:
+    """Refuse an extent whose corners or sides are not finite numbers of metres."""
+    if all(math.isfinite(v) for v in (*extent, extent[2] - extent[0], extent[3] - extent[1])):
+        return
+    what = (f"grid.extent {list(cfg.grid.extent)!r}" if cfg.grid.extent is not None else
+            f"the layers' bounds in {crs} with grid.margin = {cfg.grid.margin:g}")
+    raise HmapsearchError(f"{what}: the grid's extent {list(extent)!r} is not a finite "
+                          "number of metres across: give a smaller grid.extent")
+
+
+def _make_grid(cfg: LayersConfig, loaded: dict, clip=None, cell_key: str = "grid.cell"):
     from rasterio.transform import from_origin
 
     bounds = _layer_bounds(cfg, loaded)
@@ -288,12 +298,13 @@ def _make_grid(cfg: LayersConfig, loaded: dict, clip=None):
             raise HmapsearchError(f"{what}.file {str(path)!r} does not overlap the grid's extent "
                                   f"{[round(v, 1) for v in extent]} ({crs}): the layers do not "
                                   "overlap")
+    _finite(extent, cfg, crs)
     cell = cfg.grid.cell
     nx = max(math.ceil((extent[2] - extent[0]) / cell), 2)
     ny = max(math.ceil((extent[3] - extent[1]) / cell), 2)
     from hmapsearch.common import guards
 
-    guards.check_grid(ny, nx, f"grid.cell = {cell:g} over an extent of "
+    guards.check_grid(ny, nx, f"{cell_key} = {cell:g} over an extent of "
                       f"{extent[2] - extent[0]:.6g} x {extent[3] - extent[1]:.6g} (grid CRS)")
     extent = (extent[0], extent[1], extent[0] + nx * cell, extent[1] + ny * cell)
     transform = from_origin(extent[0], extent[3], cell, cell)
@@ -392,9 +403,10 @@ def _water_layer(gdf, crs, transform, shape) -> np.ndarray:
 
 
 # ---------------------------------------------------------------------------- build
-def build_terrain(cfg: LayersConfig, clip=None) -> TerrainMap:
+def build_terrain(cfg: LayersConfig, clip=None, cell_key: str = "grid.cell") -> TerrainMap:
     """Build the hospitability map of a layers configuration (see :mod:`.config`), over
-    the grid's extent, cut to the ``(lon_min, lat_min, lon_max, lat_max)`` box ``clip``.
+    the grid's extent, cut to the ``(lon_min, lat_min, lon_max, lat_max)`` box ``clip``;
+    ``cell_key`` names the grid's cell in messages (a mission's ``uavs.footprint_m``).
 
     Raises:
         HmapsearchError: a file that is missing, not a raster or vector, without a CRS, or
@@ -417,7 +429,7 @@ def build_terrain(cfg: LayersConfig, clip=None) -> TerrainMap:
         w = read_vector(cfg.path(cfg.water.file), "water")
         if w is not None:
             loaded["water"] = ("vector", w)
-    crs, transform, extent, shape = _make_grid(cfg, loaded, clip)
+    crs, transform, extent, shape = _make_grid(cfg, loaded, clip, cell_key)
     factors: dict[str, np.ndarray] = {}
     off = np.full(shape, cfg.offroad_scale if cfg.offroad else 0.0)
     if "dem" in loaded:

@@ -61,6 +61,12 @@ LANDCOVER_WEIGHTS = {
     "construction": 0.5, "brownfield": 0.6, "quarry": 0.3, "railway": 0.3,
 }
 
+#: The largest grid cell (m): a coarser one makes a map of a few cells, too coarse to search.
+MAX_CELL_M = 100_000.0
+#: The largest margin around a default extent (m): a UTM zone is about 670 km wide, and its
+#: metres are true only within it.
+MAX_MARGIN_M = 1_000_000.0
+
 
 @dataclass(frozen=True, kw_only=True, slots=True)
 class GridSpec:
@@ -162,8 +168,10 @@ def layers_from_dict(data: dict[str, Any], base_dir: str = ".") -> LayersConfig:
     crs = g.get("crs", "auto")
     if not isinstance(crs, str):
         raise HmapsearchError(f"grid.crs must be a string such as 'EPSG:32635', got {crs!r}")
-    grid = GridSpec(crs=crs, cell=number(g.get("cell", 10.0), "grid.cell", lo=0, lo_open=True),
-                    extent=extent, margin=number(g.get("margin", 0.0), "grid.margin", lo=0))
+    grid = GridSpec(crs=crs, cell=number(g.get("cell", 10.0), "grid.cell", lo=0, lo_open=True,
+                                         hi=MAX_CELL_M),
+                    extent=extent, margin=number(g.get("margin", 0.0), "grid.margin", lo=0,
+                                                 hi=MAX_MARGIN_M))
     roads = landcover = dem = water = None
     if (t := _table(data, "roads", ("file", "class_field", "weights", "widths",
                                     "default_weight", "default_width"))) is not None:

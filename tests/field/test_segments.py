@@ -135,6 +135,13 @@ def test_grid_split_names_and_covers_the_map():
     assert np.bincount(seg.labels.ravel()).tolist() == [16, 12, 16, 12, 8, 6]
 
 
+def test_a_grid_square_larger_than_the_map_is_the_whole_map():
+    seg = grid_split((10, 7), 50.0, 1e6)
+    assert seg.names == ["A1"] and (seg.labels == 0).all()
+    assert seg.source == "a grid of 500 m squares"  # the map's longer side, not 1000 km
+    assert grid_split((10, 7), 1e-303, 1e6).names == ["A1"]  # 1e309 cells: past a float
+
+
 def test_a_replan_adds_to_the_cumulative_pos(tmp_path):
     from hmapsearch.field.example import cut_tracks
     from hmapsearch.field.replan import replan

@@ -71,6 +71,7 @@ from hmapsearch.field.flight import Flight
 from hmapsearch.field.geomap import FieldMap, field_map
 from hmapsearch.field.looks import sighting_density, spread, success_curve
 from hmapsearch.field.mission import Mission, iso
+from hmapsearch.field.segments import check_split
 from hmapsearch.field.sortie import Sortie as FlownSortie
 from hmapsearch.field.sortie import fly, look_paths, team_notes
 from hmapsearch.field.timing import Timing, since_sighting, snapshot_steps, timing
@@ -236,8 +237,9 @@ def plan_mission(mission: Mission, *, fmap: FieldMap | None = None,
     _, launch = mission.times()
     mission = mission.with_launch(launch)  # pin "now"
     fm = fmap if fmap is not None else field_map(mission)
-    timing(mission, fm)  # the checks first: endurance, launch points, sighting
+    timing(mission, fm)  # the checks first: endurance, launch points, segments, sighting
     _starts(mission, fm)
+    check_split(mission, fm)
     if p_launch is None and mission.target.distance_rings_km is not None:
         from hmapsearch.field.rings import ring_plan
 

@@ -85,16 +85,30 @@ def _outlines_of(labels: np.ndarray, cell: float) -> tuple[list, list]:
     return outs, anchors
 
 
-def grid_split(shape: tuple[int, int], cell: float, size_m: float | None) -> Segments:
-    """Square segments of ``size_m`` (a whole number of cells; default a quarter of the
-    longer side, rounded up: 4 x 4 or fewer), named ``A1`` (south-west) ... by row letter
-    and column number."""
+def _grid_side(shape: tuple[int, int], cell: float, size_m: float | None) -> tuple[int, int,
+                                                                                  int]:
+    """``(n, rows, cols)`` of a grid split: squares of ``n`` cells (at most the map's longer
+    side), ``rows`` x ``cols`` of them.
+
+    Raises:
+        HmapsearchError: more than :data:`MAX_SEGMENTS` squares.
+    """
     ny, nx = shape
-    n = max(1, round(size_m / cell) if size_m is not None else math.ceil(max(nx, ny) / 4))
+    side = max(nx, ny)
+    n = max(1, round(min(size_m / cell, side)) if size_m is not None else math.ceil(side / 4))
     rows, cols = math.ceil(ny / n), math.ceil(nx / n)
     if rows * cols > MAX_SEGMENTS:
         raise HmapsearchError(f"segments.size_m = {size_m!r} makes {rows * cols} segments of "
                               f"the {nx} x {ny} map; at most {MAX_SEGMENTS}")
+    return n, rows, cols
+
+
+def grid_split(shape: tuple[int, int], cell: float, size_m: float | None) -> Segments:
+    """Square segments of ``size_m`` (a whole number of cells, at most the map's longer side;
+    default a quarter of the longer side, rounded up: 4 x 4 or fewer), named ``A1``
+    (south-west) ... by row letter and column number."""
+    ny, nx = shape
+    n, rows, cols = _grid_side(shape, cell, size_m)
     r, c = np.meshgrid(np.arange(ny) // n, np.arange(nx) // n, indexing="ij")
     labels = (r * cols + c).astype(np.int64)
     names = [f"{_letters(i)}{j + 1}" for i in range(rows) for j in range(cols)]
@@ -178,6 +192,14 @@ def check_segments(mission) -> None:
     spec = mission.segments
     if spec.file is not None:
         read_polygons(mission.path(spec.file), spec.name_field)
+
+
+def check_split(mission, fm) -> None:
+    """The number of squares of the mission's grid split on its map ``fm``, checked before
+    any planning (see :func:`grid_split`)."""
+    spec = mission.segments
+    if spec.file is None and spec.split == "grid":
+        _grid_side(fm.shape, fm.cell, spec.size_m)
 
 
 def from_file(path: Path, name_field: str, fm) -> Segments:

@@ -21,6 +21,9 @@ from hmapsearch.common.validate import choice, number
 from hmapsearch.errors import HmapsearchError
 
 SPLITS = ("grid", "roads")
+#: The largest grid segment (m), 1000 km: a map of a search is smaller (a larger square is
+#: the whole map).
+MAX_SIZE_M = 1_000_000.0
 
 
 @dataclass(frozen=True, kw_only=True, slots=True)
@@ -47,7 +50,7 @@ class SegmentsSpec:
         _text(self.name_field, "segments.name_field")
         choice(self.split, "segments.split", SPLITS)
         if self.size_m is not None:
-            number(self.size_m, "segments.size_m", lo=0, lo_open=True)
+            number(self.size_m, "segments.size_m", lo=0, lo_open=True, hi=MAX_SIZE_M)
             if self.split != "grid":
                 raise HmapsearchError(f"segments.size_m applies to split = 'grid', got split "
                                       f"= {self.split!r}")

@@ -38,6 +38,10 @@ def _cli(*argv, cwd):
      "target.distance_rings_km must be [d25, d50, d75, d95]"),
     ({"append": '[segments]\nsplit = "hexagons"'}, "segments.split"),
     ({"append": '[segments]\nfile = "road.geojson"'}, "holds no polygon"),
+    ({"append": '[segments]\nsize_m = 1e-300'},
+     "segments.size_m = 1e-300 makes 714 segments of the 42 x 17 map; at most 500"),
+    ({"endurance": 1e308}, "uavs.endurance_min must be <= 10080, got 1e+308"),
+    ({"footprint": 0.001}, "uavs.footprint_m = 0.001 over an extent of"),
 ])
 def test_bad_missions_get_one_line_errors(tmp_path, change, expected):
     path = road_mission(tmp_path, uavs=change.get("uavs", ""), target=change.get("target", ""),
@@ -136,6 +140,25 @@ def _mission(**sections):
      "uavs: give one of reserve_min or reserve_pct"),
     ({"uavs__altitude_step_m": -10}, "uavs.altitude_step_m must be >= 0, got -10"),
     ({"uavs__min_separation_m": "far"}, "uavs.min_separation_m must be a finite number"),
+    ({"uavs__endurance_min": 1e308}, "uavs.endurance_min must be <= 10080, got 1e+308"),
+    ({"uavs__launch": None,
+      "uavs__aircraft": [{"launch": [25.7, 61.0], "endurance_min": 1e308}]},
+     "uavs.aircraft[0].endurance_min must be <= 10080, got 1e+308"),
+    ({"output__snapshots_min": [5, 1e308]},
+     "output.snapshots_min[1] must be <= 10080, got 1e+308"),
+    ({"segments__size_m": 1e308}, "segments.size_m must be <= 1e+06, got 1e+308"),
+    ({"uavs__altitude_m": 0.01}, "uavs.altitude_m must be >= 1, got 0.01"),
+    ({"uavs__launch": None,
+      "uavs__aircraft": [{"launch": [25.7, 61.0], "altitude_m": 1e-300}]},
+     "uavs.aircraft[0].altitude_m must be >= 1, got 1e-300"),
+    ({"uavs__footprint_m": 1e308}, "uavs.footprint_m must be <= 100000, got 1e+308"),
+    ({"uavs__launch": None, "uavs__aircraft": [{"launch": [25.7, 61.0]},
+                                               {"launch": [25.8, 61.0], "footprint_m": 1e4}]},
+     "uavs.aircraft[1].footprint_m = 10000.0 gives aircraft 1 a footprint of 10000 m, 200 "
+     "cells of the map (the team's smallest footprint, 50 m); at most 99"),
+    ({"uavs__footprint_m": 5e3, "uavs__launch": None,
+      "uavs__aircraft": [{"launch": [25.7, 61.0], "footprint_m": 10}, {"launch": [25.8, 61.0]}]},
+     "uavs.footprint_m = 5000.0 gives aircraft 1 a footprint of 5000 m, 500 cells"),
 ])
 def test_mission_values_are_checked(sections, message):
     with pytest.raises(HmapsearchError) as err:

@@ -129,7 +129,7 @@ def _from_layers(path: Path, cell: float, clip=None) -> FieldMap:
                     f"the DEM ({dem.name}: {res:.1f} m); the map cannot be finer than its "
                     "elevation data: give a larger footprint or a finer DEM")
     cfg = dataclasses.replace(cfg, grid=dataclasses.replace(cfg.grid, cell=float(cell)))
-    tm = build_terrain(cfg, clip)
+    tm = build_terrain(cfg, clip, cell_key="uavs.footprint_m")
     return FieldMap(tm=tm, roads=tm.factors.get("roads", np.zeros(tm.shape)) > 0, dem=dem,
                     source=f"layers {path.name}")
 

@@ -45,6 +45,9 @@ from hmapsearch.field.segspec import SegmentsSpec
 from hmapsearch.field.team import (
     DEFAULT_RESERVE_PCT,
     FIRMWARE,
+    MAX_ENDURANCE_MIN,
+    MAX_FOOTPRINT_M,
+    MIN_ALTITUDE_M,
     VEHICLES,
     Aircraft,
     bank,
@@ -237,15 +240,15 @@ class UavsConfig:
     def __post_init__(self) -> None:
         check_team(self)
         number(self.speed_ms, "uavs.speed_ms", lo=0, lo_open=True, hi=300)
-        number(self.altitude_m, "uavs.altitude_m", lo=0, lo_open=True, hi=10_000)
+        number(self.altitude_m, "uavs.altitude_m", lo=MIN_ALTITUDE_M, hi=10_000)
         if (self.footprint_m is None) == (self.fov_deg is None):
             raise HmapsearchError("uavs: give one of footprint_m or fov_deg, got footprint_m = "
                                   f"{self.footprint_m!r}, fov_deg = {self.fov_deg!r}")
         if self.footprint_m is not None:
-            number(self.footprint_m, "uavs.footprint_m", lo=0, lo_open=True)
+            number(self.footprint_m, "uavs.footprint_m", lo=0, lo_open=True, hi=MAX_FOOTPRINT_M)
         else:
             number(self.fov_deg, "uavs.fov_deg", lo=0, lo_open=True, hi=170)
-        number(self.endurance_min, "uavs.endurance_min", lo=0, lo_open=True)
+        number(self.endurance_min, "uavs.endurance_min", lo=0, lo_open=True, hi=MAX_ENDURANCE_MIN)
         number(self.pd, "uavs.pd", lo=0, lo_open=True, hi=1)
         parse_time(self.launch_time, "uavs.launch_time")
         choice(self.firmware, "uavs.firmware", FIRMWARE)
@@ -330,7 +333,8 @@ class OutputSpec:
         if not isinstance(self.snapshots_min, (list, tuple)):
             raise HmapsearchError(f"output.snapshots_min must be a list of minutes, got "
                                   f"{self.snapshots_min!r}")
-        _set(self, "snapshots_min", tuple(number(v, f"output.snapshots_min[{i}]", lo=0)
+        _set(self, "snapshots_min", tuple(number(v, f"output.snapshots_min[{i}]", lo=0,
+                                                 hi=MAX_ENDURANCE_MIN)
                                           for i, v in enumerate(self.snapshots_min)))
 
 

@@ -43,6 +43,17 @@ AIRCRAFT_KEYS = ("launch", "speed_ms", "altitude_m", "footprint_m", "fov_deg", "
                  "firmware", "vehicle", "bank_deg", "reserve_min", "reserve_pct")
 #: The reserve when neither ``reserve_min`` nor ``reserve_pct`` is given (% of the endurance).
 DEFAULT_RESERVE_PCT = 20.0
+#: The longest endurance (min): a week, past the longest sorties flown (a solar aircraft's
+#: days); a longer one is a mistyped unit, and its clock past a float's range.
+MAX_ENDURANCE_MIN = 7 * 24 * 60.0
+#: The lowest altitude (m): a ``.plan`` gives altitudes to the millimetre, and its take-off
+#: needs one above the ground.
+MIN_ALTITUDE_M = 1.0
+#: The widest footprint given in metres: 100 km, the largest grid cell of a layers file.
+MAX_FOOTPRINT_M = 100_000.0
+#: The widest footprint in cells of the map (the team's smallest footprint): the planner's
+#: limit (``vehicles.footprint``).
+MAX_FOOTPRINT_CELLS = 99
 
 
 @dataclass(frozen=True, kw_only=True, slots=True)
@@ -114,7 +125,7 @@ def footprint(entry: dict[str, Any], team: Any, name: str) -> float:
                               f"{fp!r}, fov_deg = {fov!r}")
     alt = entry.get("altitude_m", team.altitude_m)
     if fp is not None:
-        return number(fp, f"{name}.footprint_m", lo=0, lo_open=True)
+        return number(fp, f"{name}.footprint_m", lo=0, lo_open=True, hi=MAX_FOOTPRINT_M)
     if fov is not None:
         number(fov, f"{name}.fov_deg", lo=0, lo_open=True, hi=170)
         return 2.0 * alt * math.tan(math.radians(fov) / 2.0)
@@ -187,19 +198,45 @@ def fleet(u: Any) -> tuple[Aircraft, ...]:
         name = f"uavs.aircraft[{i}]"
         get = e.get
         endurance = number(get("endurance_min", u.endurance_min), f"{name}.endurance_min",
-                           lo=0, lo_open=True)
+                           lo=0, lo_open=True, hi=MAX_ENDURANCE_MIN)
         out.append(Aircraft(
             index=i, launch=lonlat(e["launch"], f"{name}.launch"),
             speed_ms=number(get("speed_ms", u.speed_ms), f"{name}.speed_ms", lo=0,
                             lo_open=True, hi=300),
-            altitude_m=number(get("altitude_m", u.altitude_m), f"{name}.altitude_m", lo=0,
-                              lo_open=True, hi=10_000),
+            altitude_m=number(get("altitude_m", u.altitude_m), f"{name}.altitude_m",
+                              lo=MIN_ALTITUDE_M, hi=10_000),
             footprint_m=footprint(e, u, name),
             endurance_min=endurance, reserve_s=reserve_seconds(e, u, endurance, name),
             firmware=choice(get("firmware", u.firmware), f"{name}.firmware", FIRMWARE),
             vehicle=choice(get("vehicle", u.vehicle), f"{name}.vehicle", VEHICLES),
             bank_deg=bank(get("bank_deg", u.bank_deg), f"{name}.bank_deg")))
+    check_widths(out, u)
     return tuple(out)
+
+
+def _footprint_key(entry: dict[str, Any], team: Any, i: int) -> tuple[str, Any]:
+    """The key that gives aircraft ``i`` its footprint, and its value."""
+    for key in ("footprint_m", "fov_deg"):
+        if key in entry:
+            return f"uavs.aircraft[{i}].{key}", entry[key]
+    if team.footprint_m is not None:
+        return "uavs.footprint_m", team.footprint_m
+    return "uavs.fov_deg", team.fov_deg
+
+
+def check_widths(fleet: list[Aircraft], team: Any) -> None:
+    """Refuse an aircraft whose footprint spans more than :data:`MAX_FOOTPRINT_CELLS` cells
+    of the map (the team's smallest footprint), naming the key that gives it."""
+    cell = min(a.footprint_m for a in fleet)
+    for a in fleet:
+        ratio = a.footprint_m / cell
+        if ratio + 0.01 >= MAX_FOOTPRINT_CELLS + 2:  # Aircraft.cells would pass the limit
+            key, value = _footprint_key(team.aircraft[a.index], team, a.index)
+            raise HmapsearchError(
+                f"{key} = {value!r} gives aircraft {a.index} a footprint of "
+                f"{a.footprint_m:g} m, {ratio:.4g} cells of the map (the team's smallest "
+                f"footprint, {cell:g} m); at most {MAX_FOOTPRINT_CELLS}: give it a smaller "
+                "footprint, or the smallest a larger one")
 
 
 def check_reserve(u: Any, name: str = "uavs") -> None:

@@ -253,3 +253,170 @@ def test_flown_looks_on_reaching_a_cell_with_the_tracks_footprint():
     assert [len(c) for c in looks] == [9, 0, 9, 0, 0, 9, 0, 0, 9]
     assert {tuple(c) for c in looks[0]} == {(r, c) for r in (4, 5, 6) for c in (1, 2, 3)}
     assert [len(c) for c in looks_per_step([(times, xy, None)], fm, t, 3)] == [1, 0, 1]
+
+
+def _damaged(out, tmp_path, edit, name="prev"):
+    """A copy of the plan folder ``out`` whose ``plan.json`` is ``edit(meta)`` (or, for a
+    string, that text)."""
+    import shutil
+
+    prev = tmp_path / name
+    shutil.copytree(out, prev)
+    meta = json.loads((out / "plan.json").read_text())
+    new = edit(meta)
+    (prev / "plan.json").write_text(new if isinstance(new, str) else json.dumps(new))
+    return prev
+
+
+def _without(key):
+    return lambda m: {k: v for k, v in m.items() if k != key}
+
+
+@pytest.mark.parametrize("edit, match", [
+    (_without("mission"), r"plan\.json has no 'mission', which plan writes"),
+    (_without("launch_time"), r"plan\.json has no 'launch_time'"),
+    (_without("cell_m"), r"plan\.json has no 'cell_m'"),
+    (lambda m: [m], r"plan\.json must be a JSON object, as plan writes it, got an array"),
+    (lambda m: {**m, "mission": "x"}, r"plan\.json mission must be an object"),
+    (lambda m: {**m, "launch_time": 5}, r"plan\.json launch_time must be an ISO 8601 time"),
+    (lambda m: {**m, "pace": 0}, r"plan\.json pace must be >= 1, got 0$"),
+    (lambda m: {**m, "pace": -1}, r"plan\.json pace must be >= 1, got -1$"),
+    (lambda m: {**m, "pace": 1e-300}, r"plan\.json pace must be >= 1, got 1e-300$"),
+    (lambda m: {**m, "pace": "abc"}, r"plan\.json pace must be a finite number, got 'abc'"),
+    (lambda m: {**m, "pace": None}, r"plan\.json pace must be a finite number, got None"),
+    (lambda m: {**m, "pace": 10**400}, r"plan\.json pace must be a finite number, got 1000"),
+    (lambda m: {**m, "pace": 2}, r"plan\.json pace must be <= 1\.41421 \(sqrt 2"),
+    (lambda m: {**m, "cell_m": "x"}, r"plan\.json cell_m must be a finite number, got 'x'"),
+    (lambda m: {**m, "cell_m": 0}, r"plan\.json cell_m must be > 0, got 0"),
+    (lambda m: {**m, "mission": {**m["mission"], "planner": {"params": 5}}},
+     r"plan\.json: planner\.params must be a table of keyword arguments, got 5"),
+    (lambda m: "[" * 100_000 + "]" * 100_000,
+     r"plan\.json: not a readable plan output: arrays or objects nested too deeply"),
+])
+def test_a_damaged_plan_json_is_one_line_naming_the_field(synth_plan, tmp_path, edit, match):
+    # a plan.json edited or damaged is refused in one line naming the file and the field (it
+    # was a KeyError, a TypeError, a division by zero; a tiny pace built a list of ~1e300
+    # steps)
+    plan, out = synth_plan
+    prev = _damaged(out, tmp_path, edit)
+    with pytest.raises(HmapsearchError, match=match) as info:
+        replan(prev, out / "tracks.geojson", "2024-06-01T10:10:00Z", fmap=plan.fmap)
+    assert str(info.value).startswith(f"--from {str(prev)!r}: plan.json")
+    assert "\n" not in str(info.value)
+
+
+def test_a_plan_json_of_another_cell_than_its_map_is_refused(synth_plan, tmp_path):
+    plan, out = synth_plan
+    prev = _damaged(out, tmp_path, lambda m: {**m, "cell_m": 50.0})
+    with pytest.raises(HmapsearchError, match=r"the mission's map \(\d+ x \d+ cells of 100 m\) "
+                       r"has other cells than the previous plan's \(\d+ x \d+ cells of 50 m\)"):
+        replan(prev, out / "tracks.geojson", "2024-06-01T10:10:00Z", fmap=plan.fmap)
+
+
+def test_a_tiny_pace_on_the_command_line_is_one_line_at_once(synth_plan, tmp_path):
+    # the pace of 1e-300 made steps of 5e-299 s: the looks of 1e300 steps were gathered until
+    # the memory ran out (here held to 6 GB of address space, so that it ends)
+    import resource
+    import subprocess
+    import sys
+
+    def limit():
+        resource.setrlimit(resource.RLIMIT_AS, (6 * 10**9, 6 * 10**9))
+
+    _, out = synth_plan
+    prev = _damaged(out, tmp_path, lambda m: {**m, "pace": 1e-300})
+    proc = subprocess.run([sys.executable, "-m", "hmapsearch.cli", "plan", "--from", str(prev),
+                           "--flown", str(out / "tracks.geojson"), "--not-found-at",
+                           "2024-06-01T10:10:00Z", "--out", str(tmp_path / "next")],
+                          capture_output=True, text=True, timeout=300, preexec_fn=limit)
+    assert proc.returncode == 2, proc.stderr[-2000:]
+    assert proc.stderr == (f"hmapsearch: error: --from {str(prev)!r}: plan.json pace must be "
+                           ">= 1, got 1e-300\n")
+    assert not (tmp_path / "next").exists()
+
+
+def _feature(**over):
+    f = {"type": "Feature", "properties": {"times": ["2024-06-01T10:01:00Z",
+                                                     "2024-06-01T10:02:00Z"], "uav": 1},
+         "geometry": {"type": "LineString", "coordinates": [[25.65, 60.98], [25.66, 60.99]]}}
+    for k, v in over.items():
+        (f["geometry"] if k == "coordinates" else f)[k] = v
+    return f
+
+
+@pytest.mark.parametrize("data, match", [
+    ({"features": 5}, r"features must be a list of Feature objects, got 5"),
+    ({"features": ["abc"]}, r"feature 1 must be a Feature object, got 'abc'"),
+    ({"features": [_feature(), None]}, r"feature 2 must be a Feature object, got None"),
+    ({"features": [_feature(geometry="LineString")]},
+     r"feature 1 geometry must be an object or null, got 'LineString'"),
+    ({"features": [_feature(properties="x")]},
+     r"feature 1 properties must be an object or null, got 'x'"),
+    ({"features": [_feature(coordinates=None)]},
+     r"feature 1 coordinates must be a list of \[lon, lat\] positions, got None"),
+    ({"features": [_feature(coordinates=[5])]},
+     r"feature 1 coordinates\[0\] must be a position \[lon, lat\] of numbers, got 5"),
+    ({"features": [_feature(coordinates=[["a", "b"], [25.66, 60.99]])]},
+     r"feature 1 coordinates\[0\] must be a position \[lon, lat\] of numbers, got \['a'"),
+    ({"features": [_feature(coordinates=[[25.65, 60.98], [25.66]])]},
+     r"feature 1 coordinates\[1\] must be a position \[lon, lat\] of numbers, got \[25\.66\]"),
+    ({"features": [_feature(coordinates=[[float("nan"), 60.98], [25.66, 60.99]])]},
+     r"feature 1 coordinates\[0\] must be a longitude within ±180° and a latitude within "
+     r"±90°, got \[nan, 60\.98\]"),
+    ({"features": [_feature(coordinates=[[25.65, 60.98], [25.66, float("inf")]])]},
+     r"feature 1 coordinates\[1\] must be a longitude .* got \[25\.66, inf\]"),
+    ({"features": [_feature(coordinates=[[1e308, 1e308], [25.66, 60.99]])]},
+     r"feature 1 coordinates\[0\] must be a longitude within ±180°"),
+    ({"features": [_feature(coordinates=[[10**400, 60.98], [25.66, 60.99]])]},
+     r"feature 1 coordinates\[0\] must be a longitude within ±180°"),
+    ({"features": [_feature(properties={"times": ["2024-06-01T10:01:00Z", 5]})]},
+     r"feature 1: track 1 properties\.times\[1\] must be an ISO 8601 time"),
+    (None, r"must be a GeoJSON FeatureCollection \(an object\), got null"),
+    ("[" * 100_000 + "]" * 100_000,
+     r"not a readable GeoJSON file: arrays or objects nested too deeply to read"),
+])
+def test_a_malformed_flown_file_is_one_line_naming_the_feature(synth_plan, tmp_path, data, match):
+    # malformed GeoJSON in --flown was a TypeError, an AttributeError, a ValueError or a
+    # RecursionError; NaN and infinite coordinates were taken, with a RuntimeWarning
+    import warnings
+
+    plan, out = synth_plan
+    flown = tmp_path / "flown.geojson"
+    flown.write_text(data if isinstance(data, str) else json.dumps(data))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        with pytest.raises(HmapsearchError, match=match) as info:
+            replan(out, flown, "2024-06-01T10:10:00Z", fmap=plan.fmap)
+    assert str(info.value).startswith(f"--flown {str(flown)!r}: ")
+    assert "\n" not in str(info.value)
+
+
+def test_flown_looks_beyond_the_memory_are_refused_before_they_are_gathered():
+    # 10^12 steps of looks were gathered into a list until the memory ran out (here held to
+    # 6 GB of address space, so that it ends); now refused before, with what it would need
+    import subprocess
+    import sys
+
+    code = """
+import resource
+resource.setrlimit(resource.RLIMIT_AS, (6 * 10**9, 6 * 10**9))
+from datetime import UTC, datetime
+from types import SimpleNamespace
+import numpy as np
+from hmapsearch.errors import HmapsearchError
+from hmapsearch.field.reach import looks_per_step
+fm = SimpleNamespace(tm=SimpleNamespace(extent=(0.0, 0.0, 500.0, 500.0)), cell=50.0,
+                     shape=(10, 10))
+t = SimpleNamespace(start=datetime(2024, 6, 1, 10, tzinfo=UTC), step_s=2.5)
+times = t.start.timestamp() + np.array([0.0, 40.0])
+try:
+    looks_per_step([(times, np.zeros((2, 2)), None)], fm, t, 10**12)
+except HmapsearchError as exc:
+    print(exc)
+"""
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          timeout=300)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert proc.stdout.startswith("--flown: the looks of 1 flown track(s) over 1000000000000 "
+                                  "steps needs about "), proc.stdout
+    assert "give flown tracks that span a shorter time" in proc.stdout

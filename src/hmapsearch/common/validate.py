@@ -13,9 +13,17 @@ from typing import Any
 from hmapsearch.errors import HmapsearchError
 
 
+def _finite(value: int | float) -> bool:
+    """``value`` is finite as a float (an integer too large for one, as JSON may hold, is not)."""
+    try:
+        return math.isfinite(value)
+    except OverflowError:
+        return False
+
+
 def number(value: Any, name: str, *, lo: float | None = None, hi: float | None = None,
          lo_open: bool = False) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not _finite(value):
         raise HmapsearchError(f"{name} must be a finite number, got {value!r}")
     if lo is not None and (value <= lo if lo_open else value < lo):
         raise HmapsearchError(f"{name} must be {'>' if lo_open else '>='} {lo:g}, got {value!r}")
@@ -31,6 +39,17 @@ def integer(value: Any, name: str, *, lo: int | None = None, hi: int | None = No
         raise HmapsearchError(f"{name} must be >= {lo}, got {value!r}")
     if hi is not None and value > hi:
         raise HmapsearchError(f"{name} must be <= {hi}, got {value!r}")
+    return value
+
+
+def keywords(value: Any, name: str) -> Any:
+    """A table of keyword arguments, as given: a table, or ``[key, value]`` pairs (as JSON
+    holds a tuple of them)."""
+    pairs = list(value.items()) if isinstance(value, dict) else value
+    if not isinstance(pairs, list | tuple) or not all(
+            isinstance(kv, list | tuple) and len(kv) == 2 and isinstance(kv[0], str)
+            for kv in pairs):
+        raise HmapsearchError(f"{name} must be a table of keyword arguments, got {value!r}")
     return value
 
 

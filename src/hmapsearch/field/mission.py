@@ -36,7 +36,7 @@ from pathlib import Path
 from typing import Any
 
 from hmapsearch.common.names import clean_text
-from hmapsearch.common.validate import choice, load_toml, number, pair, plain, top_level
+from hmapsearch.common.validate import choice, keywords, load_toml, number, pair, plain, top_level
 from hmapsearch.config.sections import PlannerConfig
 from hmapsearch.errors import HmapsearchError
 from hmapsearch.field.clock import iso, parse_time
@@ -470,6 +470,7 @@ def _section(cls: type, table: Any, name: str) -> Any:
         for key in ("name", "map", "module"):
             if key in table and not isinstance(table[key], str):
                 raise HmapsearchError(f"planner.{key} must be a string, got {table[key]!r}")
+        keywords(table.get("params", {}), "planner.params")
     return cls(**table)
 
 

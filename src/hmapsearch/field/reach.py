@@ -34,7 +34,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from hmapsearch.common.guards import check_work
+from hmapsearch.common.guards import check_memory, check_work
 from hmapsearch.errors import HmapsearchError
 from hmapsearch.target import (
     COS,
@@ -333,7 +333,12 @@ def looks_per_step(tracks, fm, t, nsteps: int,
     """The cells ``(n, 2)`` looked at in each step ``k < nsteps`` of the flown sortie: each
     track's position at the step's time, where the track was flying and on the map, when it
     has reached a cell other than at the step before (as the plan's UAVs look: on reaching a
-    cell); with ``sides``, the ``side x side`` cells of each track's footprint around it."""
+    cell); with ``sides``, the ``side x side`` cells of each track's footprint around it.
+    Refused before anything is gathered when the looks would not fit in memory (measured
+    about 1 kB a step and 0.1 kB a cell looked at)."""
+    cells = sum(s * s for s in (sides or [1] * len(tracks)))
+    check_memory(nsteps * (1000 + 100 * cells), f"--flown: the looks of {len(tracks)} flown "
+                 f"track(s) over {nsteps} steps", "give flown tracks that span a shorter time")
     t0 = t.start.timestamp()  # step 0 of the search leg
     x0, y0 = fm.tm.extent[0], fm.tm.extent[1]
     ny, nx = fm.shape

@@ -213,15 +213,18 @@ def test_plan_takes_allow_code_for_a_planner_module(tmp_path, monkeypatch):
     """A mission's ``planner.module`` runs with ``plan --allow-code`` (the refusal told the
     user to pass it, and ``plan`` refused the option)."""
     import json
-    import shutil
+    import uuid
 
     from hmapsearch.cli.main import main
 
     monkeypatch.delenv("HMAPSEARCH_ALLOW_CODE", raising=False)
-    shutil.copy(Path(__file__).parents[2] / "scenarios" / "examples" / "my_planner.py", tmp_path)
-    mission = road_mission(tmp_path, extra='[planner]\nname = "density-climber"\n'
+    # the example planner under a name of this test's own (a name registers once a process)
+    name = f"climber-{uuid.uuid4().hex[:8]}"
+    text = (Path(__file__).parents[2] / "scenarios" / "examples" / "my_planner.py").read_text()
+    assert '"density-climber"' in text
+    (tmp_path / "my_planner.py").write_text(text.replace('"density-climber"', f'"{name}"'))
+    mission = road_mission(tmp_path, extra=f'[planner]\nname = "{name}"\n'
                                             'module = "my_planner.py"')
     out = tmp_path / "out"
     assert main(["plan", str(mission), "--out", str(out), "--allow-code"]) == 0
-    assert json.loads((out / "plan.json").read_text())["mission"]["planner"]["name"] == (
-        "density-climber")
+    assert json.loads((out / "plan.json").read_text())["mission"]["planner"]["name"] == name

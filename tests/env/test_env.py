@@ -315,3 +315,23 @@ def test_bad_steps_and_scenarios_are_one_line_errors():
             env.agent_of(bad)
     with pytest.raises(HmapsearchError, match="variant"):
         parallel_env(env.setup, variant="ppp/1")
+
+
+def test_a_numpy_window_and_a_shipped_name():
+    """A NumPy integer window is taken as seeds are; a shipped name resolves as on the
+    command line. (Other ``options`` keys are left to the caller, as the PettingZoo API test
+    passes its own.)"""
+    env = parallel_env(_setup(), window=np.int64(7))
+    obs, _ = env.reset(seed=0)
+    assert {v.shape for v in obs.values() for v in _arrays(v)} >= {(3, 7, 7)}
+    shipped = parallel_env("paper/table1", variant="ppp/2")
+    assert shipped.setup.scenario.name == "table1"
+    with pytest.raises(HmapsearchError, match=r"env\.window must be an integer"):
+        parallel_env(_setup(), window=np.float64(7))
+
+
+def _arrays(tree):
+    """The arrays of a nested observation."""
+    if isinstance(tree, dict):
+        return [a for v in tree.values() for a in _arrays(v)]
+    return [tree] if isinstance(tree, np.ndarray) else []

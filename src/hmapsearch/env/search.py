@@ -17,6 +17,7 @@ where its planner is asked. Episode ``i`` after ``reset(seed=s)`` is trial
 
 from __future__ import annotations
 
+import contextlib
 import operator
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -63,7 +64,11 @@ class EnvConfig:
 
 
 def check_window(window: Any) -> int:
-    """``window`` as the odd side of an observation window, else a one-line error."""
+    """``window`` (a Python or NumPy integer) as the odd side of an observation window, else
+    a one-line error."""
+    if not isinstance(window, (bool, np.bool_)):
+        with contextlib.suppress(TypeError):
+            window = operator.index(window)
     integer(window, "env.window", lo=1, hi=1001)
     if window % 2 == 0:
         raise HmapsearchError(f"env.window must be odd, got {window!r}")
@@ -78,11 +83,14 @@ def as_setup(scenario: Any, variant: str | None = None) -> TrialSetup:
             raise HmapsearchError(f"variant {variant!r}: a TrialSetup has its variant already")
         return scenario
     from hmapsearch.config.assemble import build_setup
+    from hmapsearch.config.catalog import resolve
     from hmapsearch.runs.runner import prepare
 
     if not isinstance(scenario, (str, Path)) and not hasattr(scenario, "resolve"):
-        raise HmapsearchError(f"scenario must be a file, a Scenario or a TrialSetup, got "
-                              f"{type(scenario).__name__}")
+        raise HmapsearchError(f"scenario must be a file, a shipped name, a Scenario or a "
+                              f"TrialSetup, got {type(scenario).__name__}")
+    if isinstance(scenario, (str, Path)):
+        scenario = resolve(scenario)  # a file, else a shipped name (paper/table1)
     return build_setup(prepare(scenario, variant=variant))
 
 

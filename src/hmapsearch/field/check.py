@@ -11,7 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from hmapsearch.errors import HmapsearchError
-from hmapsearch.field.reach import CHUNK, walk_targets
+from hmapsearch.field.reach import CHUNK, ring_starts, walk_targets
 
 
 def quarter_steps(steps: int) -> list[int]:
@@ -61,8 +61,10 @@ def check(plan, n: int, seed: int = 0) -> Check:
     ks = quarter_steps(plan.paths.shape[0])
     found = np.zeros(len(ks))
     left = 0
+    rings = ring_starts(plan.mission, plan.fmap)
     for a in range(0, n, CHUNK):
-        w = walk_targets(plan.mission, plan.fmap, t, paths, min(CHUNK, n - a), rng, total=n)
+        w = walk_targets(plan.mission, plan.fmap, t, paths, min(CHUNK, n - a), rng, total=n,
+                         rings=rings)
         hit = np.logical_or.accumulate(w.seen & (rng.random(w.seen.shape) < plan.mission.uavs.pd),
                                        axis=0)
         alive = ~hit[lead - 1] if lead else np.ones(hit.shape[1], dtype=bool)

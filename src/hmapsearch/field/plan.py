@@ -116,9 +116,6 @@ class Plan:
             (:func:`hmapsearch.field.reach.history_paths`).
         launch_walkers: The forecast's walkers at launch, for the segments' numbers
             (:class:`hmapsearch.field.reach.LaunchWalkers`; ``None`` without a forecast).
-        launch_density: The forecast's walkers on the map at launch, binned (the map's
-            density and regions; ``None`` without a forecast: :meth:`shown_density` is then
-            ``p_launch``).
         planner_densities: The planner's diffusion at the steps of ``densities``, before
             each step's looks (what a re-plan's replay of the flown tracks continues).
         sorties: Each UAV's sortie from take-off to landing: layer, budget, 3-D track.
@@ -145,15 +142,16 @@ class Plan:
     walk_timing: Timing | None = None
     lead: int = 0
     launch_walkers: LaunchWalkers | None = None
-    launch_density: np.ndarray | None = None
     planner_densities: dict[int, np.ndarray] | None = None
     sorties: tuple[Sortie, ...] = ()
     flights: tuple[Flight, ...] = ()
 
     def shown_density(self) -> np.ndarray:
         """The density the map and the plan page draw at launch, with its regions: the
-        forecast's walkers (:attr:`launch_density`), else the planner's ``p_launch``."""
-        return self.launch_density if self.launch_density is not None else self.p_launch
+        forecast's walkers (:attr:`launch_walkers`), else the planner's ``p_launch``."""
+        if self.launch_walkers is None:
+            return self.p_launch
+        return self.launch_walkers.density(self.p_launch.shape)
 
     def time_to(self, level: float) -> float | None:
         """Seconds after launch at which the success reaches ``level`` (``None``: never)."""
@@ -260,15 +258,13 @@ def plan_mission(mission: Mission, *, fmap: FieldMap | None = None,
     note = reach_note(mission, fm, t, whole)
     looks = look_paths(fl.flights, [a.cells(fm.cell) for a in mission.uavs.fleet()], t.steps)
     q, rest, walkers, walk, at_launch = fl.q, None, 0, (looks, t, 0), None
-    densities, launch_density = dict(fl.kept), None
+    densities = dict(fl.kept)
     if whole:  # the whole target's forecast
         from hmapsearch.field.reach import whole_target
 
-        fc, w, flown_note = whole_target(mission, fm, t, looks, history,
-                                         snaps=sorted({0, *fl.kept}))
+        fc, w, flown_note = whole_target(mission, fm, t, looks, history, snaps=sorted(fl.kept))
         q, rest, walkers, at_launch = fc.q, fc.rest, fc.walkers, fc.launch
         densities = {k: fc.densities[k] for k in fl.kept}
-        launch_density = fc.densities[0]
         notes = (*notes, *flown_note)
         walk = w if w[0] is not None else walk
     return Plan(mission=mission, fmap=fm, timing=t, paths=paths, q=q,
@@ -277,8 +273,7 @@ def plan_mission(mission: Mission, *, fmap: FieldMap | None = None,
                 notes=tuple(notes) + team_notes(mission, fm) + ((note,) if note else ()),
                 flown=flown, sorties=tuple(sorties), rest=rest, walkers=walkers, q_map=fl.q,
                 walk_paths=walk[0], walk_timing=walk[1], lead=walk[2],
-                launch_walkers=at_launch, launch_density=launch_density,
-                planner_densities=dict(fl.kept),
+                launch_walkers=at_launch, planner_densities=dict(fl.kept),
                 flights=fl.flights)
 
 

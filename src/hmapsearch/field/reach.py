@@ -163,14 +163,23 @@ def _starts(mission, fm, n: int, rng: np.random.Generator) -> tuple[np.ndarray, 
     return x, y
 
 
-def _ring_starts(mission, fm, n: int, rng: np.random.Generator
-                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """``n`` positions at launch (cell units) from the mission's distance rings
-    (:func:`hmapsearch.field.rings.ring_density`): off the map with the rings' rest-of-world
-    share (``away``), else in a cell drawn by the rings' density, uniform inside it."""
+def ring_starts(mission, fm) -> tuple[np.ndarray, float] | None:
+    """The rings' ``(density on the map, rest of world)`` the walkers start from
+    (:func:`hmapsearch.field.rings.ring_density`), ``None`` for a mission without rings:
+    made once for all of a forecast's or a check's chunks."""
+    if mission.target.distance_rings_km is None:
+        return None
     from hmapsearch.field.rings import ring_density
 
-    p, rest = ring_density(mission, fm)
+    return ring_density(mission, fm)
+
+
+def _ring_starts(rings: tuple[np.ndarray, float], n: int, rng: np.random.Generator
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``n`` positions at launch (cell units) from the rings' ``(density, rest of world)``:
+    off the map with the rest-of-world share (``away``), else in a cell drawn by the
+    density, uniform inside it."""
+    p, rest = rings
     away = rng.random(n) < rest
     cdf = np.cumsum(p.ravel())
     k = np.minimum(np.searchsorted(cdf, rng.random(n) * cdf[-1], side="right"), cdf.size - 1)
@@ -181,27 +190,29 @@ def _ring_starts(mission, fm, n: int, rng: np.random.Generator
 
 
 def walk_targets(mission, fm, t, paths: np.ndarray, n: int, rng: np.random.Generator,
-                 total: int | None = None, at=(0,)) -> Walk:
+                 total: int | None = None, at=(0,), rings=None) -> Walk:
     """``n`` walkers of the mission's motion model flown over by ``paths`` (see the module
     docstring), each one's cell recorded at the steps ``at`` (the sortie's launch first;
     ascending). With distance
     rings (``target.distance_rings_km``) the walkers start at the first step of ``paths``
     from the rings' density, the rings' rest of world off the map
-    (:func:`_ring_starts`), and move by the mission's motion model from there.
+    (:func:`_ring_starts`; ``rings`` :func:`ring_starts`'s, made here when not given), and
+    move by the mission's motion model from there.
 
     Raises:
         HmapsearchError: more than :func:`hmapsearch.common.guards.work_limit` walker steps.
     """
     steps = paths.shape[0]
-    rings = mission.target.distance_rings_km is not None
-    e = 0.0 if rings else max(t.elapsed_steps, 0.0)
+    if rings is None:
+        rings = ring_starts(mission, fm)
+    e = 0.0 if rings is not None else max(t.elapsed_steps, 0.0)
     pre = math.floor(e)
     many = n if total is None else total
     check_work(many * (pre + 1 + steps), f"{many} walkers over {pre + steps} steps",
                "give a later sighting or a shorter uavs.endurance_min")
     lo, hi = t.v_cells
-    if rings:
-        x0, y0, away = _ring_starts(mission, fm, n, rng)
+    if rings is not None:
+        x0, y0, away = _ring_starts(rings, n, rng)
     else:
         (x0, y0), away = _starts(mission, fm, n, rng), np.zeros(n, dtype=bool)
     speeds = rng.uniform(lo, hi, n) if hi > lo else np.full(n, float(lo))
@@ -235,6 +246,11 @@ class LaunchWalkers:
     before: np.ndarray
     after: np.ndarray
 
+    def density(self, shape: tuple[int, int]) -> np.ndarray:
+        """The walkers on the map at launch, by their weights before the sortie, binned onto
+        a grid of ``shape`` (sums to 1; all 0 when none is on the map)."""
+        return _binned(self.cell, self.before, shape)
+
 
 @dataclass(frozen=True, kw_only=True)
 class Forecast:
@@ -261,11 +277,16 @@ class Forecast:
     densities: dict[int, np.ndarray] | None = None
 
 
-def launch_weights(w: Walk, pd: float, lead: int) -> tuple[np.ndarray, np.ndarray]:
-    """Each walker's weight ``(1 - pd)^looks`` after the looks of the steps before ``lead``
-    and after all of them."""
-    before = (1.0 - pd) ** w.seen[:lead].sum(axis=0) if lead else np.ones(w.seen.shape[1])
-    return before, (1.0 - pd) ** w.seen.sum(axis=0)
+def weights_before(seen: np.ndarray, pd: float, steps: list[int]) -> list[np.ndarray]:
+    """Each walker's weight ``(1 - pd)^looks``, its looks those of the steps before each of
+    ``steps`` (ascending; the looks counted once, step to step)."""
+    looks = np.zeros(seen.shape[1], dtype=np.int64)
+    out, done = [], 0
+    for k in steps:
+        looks += seen[done:k].sum(axis=0)
+        done = k
+        out.append((1.0 - pd) ** looks)
+    return out
 
 
 def forecast(mission, fm, t, paths: np.ndarray, n: int = FORECAST_WALKERS,
@@ -288,17 +309,20 @@ def forecast(mission, fm, t, paths: np.ndarray, n: int = FORECAST_WALKERS,
     snaps = sorted(set(snaps))
     at = [lead, *(lead + k for k in snaps)]
     bins = np.zeros((len(snaps), fm.shape[0] * fm.shape[1]))
+    rings = ring_starts(mission, fm)
     for a in range(0, n, CHUNK):
-        w = walk_targets(mission, fm, t, paths, min(CHUNK, n - a), rng, total=n, at=at)
+        w = walk_targets(mission, fm, t, paths, min(CHUNK, n - a), rng, total=n, at=at,
+                         rings=rings)
         k_, o_ = survival(w, mission.uavs.pd)
         kept += k_
         off += o_
-        b_, a_ = launch_weights(w, mission.uavs.pd, lead)
+        before, *at_snaps, after = weights_before(w.seen, mission.uavs.pd, [*at, steps])
         cells.append(w.cell[0])
-        befores.append(b_)
-        afters.append(a_)
-        for j in range(len(snaps)):
-            _bin(bins[j], w.cell[j + 1], w.seen[:at[j + 1]], mission.uavs.pd)
+        befores.append(before)
+        afters.append(after)
+        for j, weight in enumerate(at_snaps):
+            on = w.cell[j + 1] >= 0
+            bins[j] += np.bincount(w.cell[j + 1][on], weights=weight[on], minlength=bins.shape[1])
     launch = LaunchWalkers(cell=np.concatenate(cells), before=np.concatenate(befores),
                            after=np.concatenate(afters))
     dens = {k: _normalised(bins[j].reshape(fm.shape)) for j, k in enumerate(snaps)}
@@ -315,12 +339,12 @@ def forecast(mission, fm, t, paths: np.ndarray, n: int = FORECAST_WALKERS,
                     flown=1.0 - before / n, launch=launch, densities=dens)
 
 
-def _bin(out: np.ndarray, cell: np.ndarray, seen_before: np.ndarray, pd: float) -> None:
-    """Add to ``out`` (flat cells) the weight ``(1 - pd)^looks`` of each walker on the map
-    (``cell >= 0``), its looks those of ``seen_before``."""
+def _binned(cell: np.ndarray, weight: np.ndarray, shape: tuple[int, int]) -> np.ndarray:
+    """The weights of the walkers on the map (``cell >= 0``) binned onto ``shape``, summing
+    to 1 (all 0 when none is on the map)."""
     on = cell >= 0
-    weight = (1.0 - pd) ** seen_before.sum(axis=0)
-    out += np.bincount(cell[on], weights=weight[on], minlength=out.size)
+    return _normalised(np.bincount(cell[on], weights=weight[on],
+                                   minlength=shape[0] * shape[1]).reshape(shape))
 
 
 def _normalised(p: np.ndarray) -> np.ndarray:

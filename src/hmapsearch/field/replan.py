@@ -27,7 +27,7 @@ from hmapsearch.field.geomap import FieldMap, field_map
 from hmapsearch.field.mission import Mission, iso, mission_from_dict, parse_time
 from hmapsearch.field.outputs import META, STATE
 from hmapsearch.field.plan import Plan, plan_mission, spread, timing
-from hmapsearch.field.reach import looks_per_step
+from hmapsearch.field.reach import looks_per_step, track_sides
 
 #: The pace a plan writes (``Timing.pace``, footprints of flight per step): 1, and up to sqrt 2
 #: in a plan of an earlier version (a diagonal move is sqrt 2 footprints of flight).
@@ -330,9 +330,7 @@ def replan(prev: str | Path, flown: str | Path, not_found_at: str | datetime,
     since = (nf - t.start).total_seconds() / t.step_s  # steps from the old search's start
     n = min(math.floor((last - t.start.timestamp()) / t.step_s) + 1, math.floor(since))
     n = max(n, 0)
-    fleet = old.uavs.fleet()
-    sides = [fleet[u - 1].cells(fm.cell) if u is not None and 1 <= u <= len(fleet) else 1
-             for _, _, u in tracks]  # each track's footprint, by its "uav" number
+    sides = track_sides(old, fm, tracks)  # each track's footprint, by its "uav" number
     te = t.elapsed_steps
     sigma = max(math.sqrt(t.tau(te, te + n) / n) if n else 0.0, 1e-6)
     check_replay(n, sigma, fm)  # before the looks of every step are gathered

@@ -32,12 +32,12 @@ r = run_trial(setup, trial_seed(sc.run.seed, 0), record=True)
 print(f"found: {r.found}, T = {r.T} on the {sc.run.clock!r} clock, {r.steps} steps simulated")
 
 # %%
-# The same trial step by step: stop at step 20 and look at the state.
+# The same trial step by step: stop at step 10 (before the detection) and look at the state.
 from hmapsearch.sim import Trial
 
 t = Trial(setup, trial_seed(sc.run.seed, 0))
-t.run_until(20)
-print(f"step 20: vehicles at {t.positions.tolist()}, density sums to {t.density.sum():.6f}")
+t.run_until(10)
+print(f"step {t.k}: vehicles at {t.positions.tolist()}, density sums to {t.density.sum():.6f}")
 
 # %%
 # Monte Carlo: PPP against the exhaustive road search, the same targets trial by trial.

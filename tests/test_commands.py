@@ -39,12 +39,14 @@ def test_compiling_is_announced_once_per_kernel_group_and_run(tmp_path, monkeypa
     try:
         assert njit(_probe("hmapsearch.probe"))(1) == 2  # compiled now: no cache
         assert njit(_probe("hmapsearch.probe", 2))(2.5) == 4.5
-        assert err.getvalue() == ("hmapsearch: compiling the trial kernels once, about 42 s on "
-                                  "this machine; later runs start at once\n")
+        assert err.getvalue() == ("hmapsearch: compiling the trial kernels for this kind of run, "
+                                  "about 42 s on this machine; later runs of its kind start at "
+                                  "once\n")
         assert njit(_probe("hmapsearch.env.probe"))(1) == 2  # another group: its own line
         assert err.getvalue().splitlines()[1] == (
-            "hmapsearch: compiling the environment kernels once, about "
-            f"{jitcache.DEFAULT_SECONDS['environment']} s on 2 cores; later runs start at once")
+            "hmapsearch: compiling the environment kernels for this kind of run, about "
+            f"{jitcache.DEFAULT_SECONDS['environment']} s on 2 cores; later runs of its kind "
+            "start at once")
         assert {p.name for p in cache.glob("announced*")} == {"announced-trial-run1",
                                                               "announced-environment-run1"}
         inner = njit(_probe("hmapsearch.density.particles"))
@@ -72,7 +74,8 @@ def test_compiling_is_announced_once_per_kernel_group_and_run(tmp_path, monkeypa
         err3 = io.StringIO()
         jitcache.announce_compiles(err3)
         assert njit(_probe("hmapsearch.probe", 4))(4) == 8  # a configuration new to the cache
-        assert err3.getvalue().startswith("hmapsearch: compiling the trial kernels once")
+        assert err3.getvalue().startswith(
+            "hmapsearch: compiling the trial kernels for this kind of run")
     finally:
         from numba.core import event
 
@@ -124,10 +127,11 @@ def test_a_signature_with_a_foreign_type_stays_out_of_the_cache():
 
 def test_a_group_never_measured_gets_no_figure(monkeypatch):
     monkeypatch.delenv("NUMBA_CACHE_DIR", raising=False)  # no cache folder: nothing recorded
-    assert jitcache.message("forecast") == ("hmapsearch: compiling the forecast kernels once; "
-                                             "later runs start at once")
+    assert jitcache.message("forecast") == ("hmapsearch: compiling the forecast kernels for this "
+                                             "kind of run; later runs of its kind start at once")
     assert jitcache.message("trial").endswith(
-        f"about {jitcache.DEFAULT_SECONDS['trial']} s on 2 cores; later runs start at once")
+        f"about {jitcache.DEFAULT_SECONDS['trial']} s on 2 cores; later runs of its kind start "
+        "at once")
 
 
 def test_a_numba_cache_save_holds_the_lock_of_its_folder(tmp_path, monkeypatch):

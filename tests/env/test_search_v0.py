@@ -131,3 +131,14 @@ def test_search_env_is_the_deprecated_parallel_env():
     with pytest.raises(HmapsearchError, match=r"env\.window must be odd"), \
             pytest.warns(DeprecationWarning):
         SearchEnv(TABLE1, window=4)
+
+
+def test_search_env_takes_parallel_envs_default_scenario():
+    """``SearchEnv()`` with no scenario is ``parallel_env()``'s default (Table I, ``ppp/3``)."""
+    from hmapsearch.env import SearchEnv
+
+    with pytest.warns(DeprecationWarning):
+        old = SearchEnv()
+    new = search_v0.parallel_env()
+    assert old.unwrapped.setup.scenario.variant_name == new.unwrapped.setup.scenario.variant_name
+    assert data_equivalence(old.reset(seed=3), new.reset(seed=3), exact=True)

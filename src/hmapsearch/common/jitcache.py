@@ -160,7 +160,8 @@ def message(group: str) -> str:
     where = "on this machine" if seconds is not None else "on 2 cores"
     seconds = DEFAULT_SECONDS.get(group) if seconds is None else seconds
     about = "" if seconds is None else f", about {seconds:.0f} s {where}"
-    return f"hmapsearch: compiling the {group} kernels once{about}; later runs start at once"
+    return (f"hmapsearch: compiling the {group} kernels for this kind of run{about}; later runs "
+            "of its kind start at once")
 
 
 #: The run a process belongs to: set by the first process that listens for compiles and

@@ -65,7 +65,7 @@ def env(scenario: Any = None, **kwargs: Any) -> AECEnv:
     return wrappers.OrderEnforcingWrapper(aec)
 
 
-def SearchEnv(scenario: Any, **kwargs: Any) -> ParallelEnv:
+def SearchEnv(scenario: Any = None, **kwargs: Any) -> ParallelEnv:
     """Deprecated (to be removed in the next release): :func:`parallel_env`, whose
     observation is ``{"observation": {"window", "position", "heading"}, "action_mask"}``."""
     warnings.warn("hmapsearch.env.SearchEnv is deprecated: use "

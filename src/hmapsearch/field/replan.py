@@ -346,6 +346,6 @@ def replan(prev: str | Path, flown: str | Path, not_found_at: str | datetime,
     flown_p = 1.0 - float(np.prod(1.0 - q))
     note = (f"re-plan: {len(tracks)} flown track(s) over {n} steps ({n * t.step_s / 60:.1f} "
             f"min) would have found the target with probability {100 * flown_p:.1f} % under "
-            f"the model; not found by {iso(nf)}")
+            f"the diffusion on the map (given the target on it); not found by {iso(nf)}")
     return plan_mission(mission.with_launch(nf), fmap=fm, p_launch=p, notes=(note,),
                         flown=tuple(xy for _, xy, _ in tracks), history=tracks)

@@ -44,21 +44,41 @@ def stop_signals(pending: list[int]) -> Iterator[None]:
     sigs = [signal.SIGINT, signal.SIGTERM] + ([signal.SIGHUP] if hasattr(signal, "SIGHUP")
                                               else [])
     timers: list[threading.Timer] = []
+    lost: list[bool] = []  # the stop's exception was dropped by a finaliser: raise it again
 
     def stop(signum, frame):
-        if pending:
+        if pending and not lost:
             return
-        pending.append(signum)
-        timer = threading.Timer(STOP_GRACE_S, stop_now, (signum,))
-        timer.daemon = True
-        timer.start()
-        timers.append(timer)
-        raise stop_exception(signum)
+        if not pending:
+            pending.append(signum)
+            timer = threading.Timer(STOP_GRACE_S, stop_now, (signum,))
+            timer.daemon = True
+            timer.start()
+            timers.append(timer)
+        lost.clear()
+        raise stop_exception(pending[0])
+
+    old_hook = sys.unraisablehook
+
+    def unraisable(u) -> None:
+        """A stop raised inside a finaliser (``__del__``, say Numba's compiler freeing an
+        LLVM object): Python drops it and prints its traceback. Print nothing, and deliver
+        the stop again, from another thread: the main thread takes it once the finaliser
+        has returned (raised here, it would be dropped again)."""
+        if isinstance(u.exc_value, KeyboardInterrupt) and pending:
+            lost.append(True)
+            again = threading.Timer(0.01, signal.raise_signal, (pending[0],))
+            again.daemon = True
+            again.start()
+            return
+        old_hook(u)
 
     old = {s: signal.signal(s, stop) for s in sigs}
+    sys.unraisablehook = unraisable
     try:
         yield
     finally:
+        sys.unraisablehook = old_hook
         for t in timers:
             t.cancel()
         for s, h in old.items():

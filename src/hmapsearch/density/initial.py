@@ -30,8 +30,10 @@ def gaussian_initial(grid: Grid, centre: tuple[float, float], sigma0: float = 1.
         raise HmapsearchError(f"sigma0 must be a finite number > 0, got {sigma0!r}")
     x, y = grid.centres()
     r2 = (x - centre[0]) ** 2 + (y - centre[1]) ** 2
-    with np.errstate(under="ignore"):  # far tails round to zero, as they should
-        p = np.exp(-r2 / (2.0 * sigma0 * sigma0))
+    two_var = 2.0 * sigma0 * sigma0
+    with np.errstate(under="ignore", over="ignore"):  # far tails round to zero, as they
+        # should; a sigma0 so small that its square is 0 divides twice (0 / 0 would be NaN)
+        p = np.exp(-r2 / two_var) if two_var > 0 else np.exp(-(r2 / sigma0 / sigma0) / 2.0)
         if hmap is not None:
             p = p * as_array(hmap, grid.shape)
         s = p.sum()

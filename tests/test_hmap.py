@@ -114,3 +114,13 @@ def test_the_road_network_map_kind_builds_it_from_the_scenario():
     np.testing.assert_array_equal(setup.hmap, road_network(128, 4).values)
     with pytest.raises(HmapsearchError, match=r"map\.angles must hold at least one angle"):
         scenario_from_dict({"map": {"kind": "road_network", "angles": []}})
+
+
+@pytest.mark.parametrize("bad", [float("nan"), float("inf"), "60", None, True])
+def test_road_maps_refuse_an_angle_that_is_not_a_finite_number(bad):
+    from hmapsearch.hmap import road_network
+
+    with pytest.raises(HmapsearchError, match=r"angles\[0\] must be a finite number"):
+        three_roads(20, width=1, angles=(bad, 0.0, 60.0))
+    with pytest.raises(HmapsearchError, match=r"angles\[0\] must be a finite number"):
+        road_network(20, width=1, angles=(bad, 0.0))

@@ -195,6 +195,14 @@ def cross(n: int, width: float = 1, *, c: float = 1.0) -> HospitabilityMap:
     return HospitabilityMap(values=_on_roads(mask, width, c), grid=grid, roads=roads)
 
 
+def _check_angles(angles) -> None:
+    """Road directions must be finite numbers of degrees (a NaN road covers no cell)."""
+    for i, a in enumerate(angles):
+        if isinstance(a, bool) or not isinstance(a, (int, float, np.integer, np.floating)) \
+                or not math.isfinite(a):
+            raise HmapsearchError(f"angles[{i}] must be a finite number of degrees, got {a!r}")
+
+
 def three_roads(n: int, width: float = 1, *,
                 angles: tuple[float, float, float] = (0.0, 60.0, 120.0),
                 c: float = 1.0) -> HospitabilityMap:
@@ -209,6 +217,7 @@ def three_roads(n: int, width: float = 1, *,
     _check_synthetic(n, width, c)
     if len(angles) != 3:
         raise HmapsearchError(f"three_roads takes three angles, got {angles!r}")
+    _check_angles(angles)
     grid = Grid.square(n)
     centre = _centre(n, width)
     mask = _road_mask(grid, centre, tuple(angles), width)
@@ -240,6 +249,7 @@ def road_network(n: int, width: float = 1, *,
     _check_synthetic(n, width, c)
     if not angles:
         raise HmapsearchError("road_network takes at least one angle, got none")
+    _check_angles(angles)
     grid = Grid.square(n)
     centre = _centre(n, width)
     mask = _road_mask(grid, centre, tuple(angles), width, spacing=float(ROAD_SPACING))

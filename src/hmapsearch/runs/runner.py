@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from hmapsearch.common.outputs import write_text
+from hmapsearch.common.outputs import atomic_folder, write_text
 from hmapsearch.config.assemble import build_setup
 from hmapsearch.config.mapkinds import map_kind
 from hmapsearch.config.scenario import Scenario, load_scenario
@@ -44,14 +44,29 @@ def overrides_name(planner: str | None = None, converging: int | None = None,
 
 def run_one(sc: Scenario, out: Path, *, gif: bool = True, index: int = 0
             ) -> tuple[TrialSetup, TrialResult, list[Path]]:
-    """Run trial ``index`` of a resolved scenario with recording; write figures and JSON."""
-    from hmapsearch.viz import plot
-
+    """Run trial ``index`` of a resolved scenario with recording; write figures and JSON
+    into ``out``, as a whole: a run that fails or is stopped while writing leaves ``out`` as
+    it was."""
     setup = build_setup(sc)
     frames = DensityTracker(range(0, setup.cap + 1, max(1, setup.cap // GIF_FRAMES))
                             if gif else ())
     result = run_trial(setup, trial_seed(sc.run.seed, index), record=True, trackers=[frames])
-    out.mkdir(parents=True, exist_ok=True)
+    with atomic_folder(out, stale=RUN_FILES) as tmp:  # all files of this run, or none
+        written = _write_run(sc, setup, result, tmp, gif=gif, index=index, frames=frames)
+    return setup, result, [out / Path(p).name for p in written]
+
+
+#: The files a run writes into its folder (:func:`run_one`): a run that succeeds replaces an
+#: earlier run's set there, so that no file of another run is left among them.
+RUN_FILES = ("record.json", "fig1_hmap.png", "fig2_maps.png", "fig3_density.png",
+             "fig4_paths.png", "search.gif", "hmap.tif", "density.tif", "density.nc",
+             "paths.geojson")
+
+
+def _write_run(sc: Scenario, setup: TrialSetup, result: TrialResult, out: Path, *, gif: bool,
+               index: int, frames: DensityTracker) -> list[Path]:
+    from hmapsearch.viz import plot
+
     written = [write_record(sc, setup, result, out / "record.json", index)]
     h = setup.hmap_obj
     written.append(plot.fig1_hmaps([h], out / "fig1_hmap.png", titles=(f"{sc.map.kind}, width "
@@ -79,7 +94,7 @@ def run_one(sc: Scenario, out: Path, *, gif: bool = True, index: int = 0
                                            result.paths[ks], result.target_path[ks],
                                            out / "search.gif", steps=ks, modes=setup.modes,
                                            detection=detection))
-    return setup, result, written
+    return written
 
 
 def looked_cells(setup: TrialSetup, paths: np.ndarray, step: int) -> np.ndarray:

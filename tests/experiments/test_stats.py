@@ -104,3 +104,22 @@ def test_mc_json_has_the_comparisons():
     assert (c["variant_a"], c["variant_b"]) == ("exhaustive-road/1", "ppp/1")
     assert set(c) >= {"n", "b", "c", "p_mcnemar", "dP", "dP_ci95", "dT_n", "dT_mean",
                       "dT_ci95"}
+
+
+def test_many_pairs_of_equal_counts_run_scipys_tests_once_per_count(monkeypatch):
+    """A scenario of many variants compares every two of them: the intervals and p-values of
+    the counts they share are computed once, not once per pair."""
+    from scipy import stats
+
+    from hmapsearch.experiments import stats as hstats
+
+    for cached in (hstats._wilson, hstats.mcnemar_exact):
+        getattr(cached, "cache_clear", lambda: None)()
+    calls = []
+    real = stats.binomtest
+    monkeypatch.setattr(stats, "binomtest", lambda *a, **k: calls.append(a) or real(*a, **k))
+    recs = [{"trial": 0, "found": True, "T": 3}, {"trial": 1, "found": False, "T": None}]
+    first = compare(recs, recs, variant_a="a", variant_b="b")
+    for i in range(200):
+        assert compare(recs, recs, variant_a=f"a{i}", variant_b="b").dP_ci95 == first.dP_ci95
+    assert len(calls) <= 2

@@ -15,6 +15,7 @@ of two independent summaries. For variants ``a`` and ``b`` over the trials both 
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
@@ -67,7 +68,8 @@ class PairedComparison:
                 "dT_ci95": list(self.dT_ci95) if self.dT_ci95 is not None else None}
 
 
-def mcnemar_exact(b: int, c: int) -> float:
+@functools.lru_cache(maxsize=65536)  # a pure function of two counts: the many pairs of a
+def mcnemar_exact(b: int, c: int) -> float:  # scenario of many variants repeat them
     """The two-sided exact McNemar p-value of ``b`` and ``c`` discordant pairs."""
     from scipy import stats
 
@@ -76,6 +78,7 @@ def mcnemar_exact(b: int, c: int) -> float:
     return float(stats.binomtest(b, b + c, 0.5, alternative="two-sided").pvalue)
 
 
+@functools.lru_cache(maxsize=65536)
 def _wilson(k: int, n: int) -> tuple[float, float]:
     from scipy import stats
 

@@ -123,3 +123,24 @@ def test_many_pairs_of_equal_counts_run_scipys_tests_once_per_count(monkeypatch)
     for i in range(200):
         assert compare(recs, recs, variant_a=f"a{i}", variant_b="b").dP_ci95 == first.dP_ci95
     assert len(calls) <= 2
+
+
+def test_more_pairs_than_the_limit_are_left_out_with_a_note(monkeypatch):
+    """Table I's 12 variants make 3 x 6 = 18 comparable pairs: compared under a limit of 18,
+    left out (with a note naming the count) under 17, the summaries the same."""
+    from hmapsearch.experiments import experiment
+
+    sc = load_scenario(paper_scenario("table1"))
+    monkeypatch.setattr(experiment, "MAX_PAIRS", 18)
+    res = run_experiment(sc, trials=2, workers=1, progress=False)
+    assert len(res.comparisons) == 18 and res.notes == []
+    monkeypatch.setattr(experiment, "MAX_PAIRS", 17)
+    capped = run_experiment(sc, trials=2, workers=1, progress=False)
+    def summaries(r):
+        return [{k: x for k, x in v.as_dict().items() if k != "wall_s"} for v in r.variants]
+
+    assert capped.comparisons == [] and summaries(capped) == summaries(res)
+    assert capped.notes == ["no paired comparisons: the variants make 18 comparable pairs, "
+                            "more than 17; run fewer variants at once (--variant)"]
+    text = format_table(capped)
+    assert "McNemar p" not in text and text.endswith("\nnote: " + capped.notes[0])

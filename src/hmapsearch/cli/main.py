@@ -64,7 +64,7 @@ def _mc(args: argparse.Namespace) -> int:
                          store=args.store, dask=args.dask, progress=not args.no_progress)
     if args.json:
         data = {"scenario": sc.name, "variants": [v.as_dict() for v in res.variants],
-                "comparisons": [c.as_dict() for c in res.comparisons]}
+                "comparisons": [c.as_dict() for c in res.comparisons], "notes": res.notes}
         print(json.dumps(data, indent=1))
     else:
         print(format_table(res))

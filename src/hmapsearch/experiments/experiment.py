@@ -103,6 +103,8 @@ class ExperimentResult:
         comparisons: Paired comparisons of the variants that differ in the planner only
             (:func:`paired_comparisons`).
         records: The per-trial records of each variant (by variant label), in trial order.
+        notes: What the summary left out, one line each (the paired comparisons of more than
+            :data:`MAX_PAIRS` pairs).
     """
 
     scenario: Scenario
@@ -112,6 +114,7 @@ class ExperimentResult:
     wall_s: float = 0.0
     ran: int = 0
     skipped: int = 0
+    notes: list[str] = field(default_factory=list)
 
 
 def _pair_key(scenario: Scenario) -> str:
@@ -135,7 +138,9 @@ def paired_comparisons(summaries: list[VariantSummary],
         For every such pair, the later variant in the scenario's order as ``a``, the earlier as
         ``b`` (the differences are later minus earlier).
     """
-    out = []
+    out: list[PairedComparison] = []
+    if too_many_pairs(summaries, keys) is not None:
+        return out
     for j, va in enumerate(summaries):
         for vb in summaries[:j]:
             if keys[va.variant] != keys[vb.variant]:
@@ -147,6 +152,22 @@ def paired_comparisons(summaries: list[VariantSummary],
     out.sort(key=lambda c: c.converging)  # stable: the scenario's order within a count
     return out
 
+
+#: The most pairs :func:`paired_comparisons` compares (every two variants of a pairing group:
+#: a group of 200 variants has 19 900); a scenario with more is summarised without them.
+MAX_PAIRS = 20_000
+
+
+def too_many_pairs(summaries: list[VariantSummary], keys: dict[str, str]) -> str | None:
+    """Why the variants are not compared pair by pair (more than :data:`MAX_PAIRS` pairs of
+    equal pairing keys), or ``None``."""
+    from collections import Counter
+
+    pairs = sum(g * (g - 1) // 2 for g in Counter(keys[v.variant] for v in summaries).values())
+    if pairs <= MAX_PAIRS:
+        return None
+    return (f"no paired comparisons: the variants make {pairs} comparable pairs, more than "
+            f"{MAX_PAIRS}; run fewer variants at once (--variant)")
 
 
 def store_digest(scenario: Scenario) -> str:
@@ -343,8 +364,9 @@ def _summarise_into(result: ExperimentResult, records: Mapping[str, Iterable[dic
             [bool(r["found"]) for r in rows], [int(r["T"]) for r in rows if r["found"]],
             variant=variant_label(v), planner=sc.planner.name, converging=sc.vehicles.converging,
             wall_s=sum(float(r.get("seconds", 0.0)) for r in rows)))
-    result.comparisons = paired_comparisons(
-        result.variants, result.records, {variant_label(v): _pair_key(resolved[v]) for v in names})
+    keys = {variant_label(v): _pair_key(resolved[v]) for v in names}
+    result.comparisons = paired_comparisons(result.variants, result.records, keys)
+    result.notes = [n for n in (too_many_pairs(result.variants, keys),) if n is not None]
 
 
 def _drive(backend, tasks: Iterator[tuple[str | None, list[int]]], db: Store,
@@ -424,6 +446,7 @@ def format_table(result: ExperimentResult) -> str:
                      f"{tci:>15} {v.wall_s:>7.2f}")
     if result.comparisons:
         lines += ["", format_comparisons(result.comparisons)]
+    lines += [f"note: {n}" for n in result.notes]
     return "\n".join(lines)
 
 

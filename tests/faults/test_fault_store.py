@@ -77,6 +77,7 @@ def test_a_read_only_complete_store_is_summarised_and_exported(tmp_path, table1,
     ("T = NULL", "found = 1", "(T = NULL, found = 1)"),
     ("T = 5", "found = 0", "(T = 5, found = 0)"),
     ("T = -1", "found = 1", "(T = -1, found = 1)"),
+    ("T = 100000", "found = 1", "(T = 100000, found = 1)"),  # more than the steps it ran
     ("found = 2", "found = 1", "(found = 2, found = 2)"),
     ("steps = 'many'", "found = 0", "(steps = 'many', found = 0)"),
 ])

@@ -55,15 +55,17 @@ def _count(v: object, empty: bool = False) -> bool:
 
 def _checked(path: Path | None, row: dict[str, object]) -> dict[str, object]:
     """A stored row as it was written: counts that are integers >= 0, ``found`` 0 or 1 and
-    ``T`` set exactly when found; else one line naming the row and the value."""
+    ``T`` set exactly when found, at most ``steps``; else one line naming the row and the
+    value."""
     bad = next((c for c in ("trial", "steps", "false_alarms", "static_found")
                 if not _count(row[c])), None)
     if bad is None:
         bad = next((c for c in ("k_detect", "k_arrival") if not _count(row[c], True)), None)
     if bad is None and row["found"] not in (0, 1):
         bad = "found"
-    if bad is None and not (_count(row["T"]) if row["found"] else row["T"] is None):
-        bad = "T"
+    if bad is None and not (_count(row["T"]) and row["T"] <= row["steps"] if row["found"]
+                            else row["T"] is None):
+        bad = "T"  # a trial's T counts steps it simulated
     if bad is None and not (type(row["seconds"]) in (int, float) and row["seconds"] >= 0):
         bad = "seconds"
     if bad is None:

@@ -273,3 +273,19 @@ def test_the_eta_counts_from_after_the_first_chunks():
     assert rate == pytest.approx(10.0)
     assert (d["total"] - d["n"]) / rate == pytest.approx(89.0)
     bar.close()
+
+
+def test_a_scenario_without_variants_takes_the_name_its_run_is_tabled_under():
+    """A scenario with no variants is stored and tabled as ``default``: ``--variant default``
+    names its one run (``mc``, ``run``, ``forecast``); any other name is refused as such."""
+    fig4 = load_scenario(paper_scenario("fig4")).override({"run.max_steps": 5})
+    assert not fig4.variants
+    assert fig4.resolve("default") is fig4
+    res = run_experiment(fig4, trials=2, variants=["default"], workers=1, progress=False)
+    assert [v.variant for v in res.variants] == ["default"] and res.variants[0].trials == 2
+    for call in (lambda: fig4.resolve("ppp/1"),
+                 lambda: run_experiment(fig4, trials=2, variants=["ppp/1"], workers=1,
+                                        progress=False)):
+        with pytest.raises(HmapsearchError, match=r"^--variant: the scenario has no variants "
+                                                  r"\(its one run is 'default'\), got 'ppp/1'$"):
+            call()

@@ -125,10 +125,12 @@ class Scenario:
 
     def resolve(self, variant: str | None = None) -> Scenario:
         """The scenario with one variant applied (the first when ``variant`` is None and the
-        scenario has variants; itself when it has none)."""
+        scenario has variants; itself when it has none, where ``"default"``, the name its
+        run is stored and tabled under, names it too)."""
         if not self.variants:
-            if variant is not None:
-                raise HmapsearchError(f"--variant: the scenario has no variants, got {variant!r}")
+            if variant not in (None, "default"):
+                raise HmapsearchError(f"--variant: the scenario has no variants (its one run is "
+                                      f"'default'), got {variant!r}")
             return self
         if variant is None:
             v = self.variants[0]

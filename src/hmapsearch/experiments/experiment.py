@@ -218,6 +218,10 @@ def _variant_names(scenario: Scenario, variants: list[str] | None) -> list[str |
     known = scenario.variant_names()
     if not variants:
         return list(known) or [None]
+    if not known:  # its one run, stored and tabled as "default"
+        for v in variants:
+            scenario.resolve(v)
+        return [None]
     index = set(known)
     for v in variants:
         if v not in index:

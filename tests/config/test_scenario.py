@@ -57,6 +57,8 @@ BAD = [
     ("[[target.prior]]\nx = 3\ny = 4\nv = 0\n", r"target.prior\[0\]: static target v must be > 0"),
     ("[target]\nmotion = \"walk\"\n", r"target.motion must be one of road, random-heading; "
                                        r"got 'walk'"),
+    ("[[variants]]\nname = \"a/b\"\n[[variants]]\nname = \"a_b\"\n",  # both out/<sc>/a_b
+     r"variants: 'a/b' and 'a_b' would share the output folder 'a_b': rename one$"),
 ]
 
 

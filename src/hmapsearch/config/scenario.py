@@ -375,6 +375,19 @@ def _variant(table: Any, i: int) -> Variant:
                    set=tuple(sorted((str(k), v) for k, v in sets.items())))
 
 
+def _distinct_folders(names: list[str]) -> None:
+    """Refuse two variant names that would write into one folder (``out/<scenario>/<name>``
+    and the figures named by variant take :func:`~hmapsearch.common.names.file_name`)."""
+    from hmapsearch.common.names import file_name
+
+    seen: dict[str, str] = {}
+    for n in names:
+        other = seen.setdefault(file_name(n), n)
+        if other != n:
+            raise HmapsearchError(f"variants: {other!r} and {n!r} would share the output "
+                                  f"folder {file_name(n)!r}: rename one")
+
+
 def _sweep(table: Any) -> tuple[Variant, ...]:
     """Variants for every combination of the values listed per dotted key in ``[sweep]``."""
     import itertools
@@ -420,6 +433,7 @@ def scenario_from_dict(data: dict[str, Any], base_dir: str = ".") -> Scenario:
     dup = {n for n, count in collections.Counter(names).items() if count > 1}
     if dup:
         raise HmapsearchError(f"variants: duplicate names {sorted(dup)!r}")
+    _distinct_folders(names)
     sc = Scenario(base_dir=base_dir, **kwargs)
     given = {f"{sec}.{k}" for sec in SECTIONS if isinstance(data.get(sec), dict)
              for k in data[sec]}

@@ -57,6 +57,15 @@ BAD = [
     ("[[target.prior]]\nx = 3\ny = 4\nv = 0\n", r"target.prior\[0\]: static target v must be > 0"),
     ("[target]\nmotion = \"walk\"\n", r"target.motion must be one of road, random-heading; "
                                        r"got 'walk'"),
+    # fields the planner does not take still hold values of their type (greedy: no lookahead,
+    # random: no map, ppp: no beam_width; a variant could switch to one that takes them)
+    ("[planner]\nname = \"greedy\"\nlookahead = \"x\"\n",
+     r"planner.lookahead must be an integer, got 'x'$"),
+    ("[planner]\nname = \"random\"\nmap = \"\"\n", r"planner.map must be a map's name, got ''$"),
+    ("[planner]\nname = \"ppp\"\nbeam_width = nan\n",
+     r"planner.beam_width must be an integer, got nan$"),
+    ("[planner]\nname = \"random\"\ntime_indexed = \"yes\"\n",
+     r"planner.time_indexed must be true or false, got 'yes'$"),
     ("[[variants]]\nname = \"a/b\"\n[[variants]]\nname = \"a_b\"\n",  # both out/<sc>/a_b
      r"variants: 'a/b' and 'a_b' would share the output folder 'a_b': rename one$"),
 ]

@@ -18,6 +18,7 @@ from hmapsearch.density.cloud import ParticleModel
 from hmapsearch.density.defaults import DEFAULT_BANDWIDTH, DEFAULT_COMPONENTS, DEFAULT_SMOOTH
 from hmapsearch.density.ftcs import BOUNDARIES, HMAP_MODES
 from hmapsearch.errors import HmapsearchError
+from hmapsearch.planners import registry
 from hmapsearch.planners.registry import get_planner, import_planners, is_builtin, planner_class
 from hmapsearch.searchmap import StaticTarget
 from hmapsearch.sim.setup import CLOCKS
@@ -407,6 +408,7 @@ class PlannerConfig:
         import inspect
 
         sig = inspect.signature(cls.__init__).parameters
+        registry.check_unused_fields(self, sig)
         out = {k: getattr(self, k) for k in ("lookahead", "flat_tol", "map") if k in sig}
         for k in ("time_indexed", "beam_width"):  # unset: the class's default
             if getattr(self, k) is not None and k in sig:

@@ -12,6 +12,7 @@ from hmapsearch.common.consent import ALLOW_CODE_ENV, code_allowed
 from hmapsearch.common.consent import allow_code as allow_code  # re-exported
 from hmapsearch.common.consent import consent as consent  # re-exported
 from hmapsearch.common.guards import planner_error
+from hmapsearch.common.validate import boolean, integer, number
 from hmapsearch.errors import HmapsearchError
 from hmapsearch.planners.base import Planner, registered_planners
 from hmapsearch.planners.beam import BeamPlanner
@@ -123,3 +124,20 @@ def get_planner(name: str, **params: object) -> Planner:
         raise
     except (Exception, SystemExit) as exc:  # the class's own refusal, whatever its type
         raise planner_error(cls, name, "__init__", exc, after=f" (with {params!r})") from None
+
+
+def check_unused_fields(config, params) -> None:
+    """The ``[planner]`` fields a planner class does not take (not in its signature's
+    ``params``; a variant may switch to a planner that does) still hold values of their type,
+    so that a typo's value is not silently ignored. The values a class takes are its own to
+    check, with its own ranges."""
+    if "lookahead" not in params:
+        integer(config.lookahead, "planner.lookahead", lo=1)
+    if "flat_tol" not in params:
+        number(config.flat_tol, "planner.flat_tol", lo=0.0)
+    if "map" not in params and not (isinstance(config.map, str) and config.map):
+        raise HmapsearchError(f"planner.map must be a map's name, got {config.map!r}")
+    if "time_indexed" not in params and config.time_indexed is not None:
+        boolean(config.time_indexed, "planner.time_indexed")
+    if "beam_width" not in params and config.beam_width is not None:
+        integer(config.beam_width, "planner.beam_width", lo=1)

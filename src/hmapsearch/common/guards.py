@@ -388,6 +388,31 @@ def planner_error(cls: type, name: str, method: str, exc: BaseException, where: 
     return HmapsearchError(f"{who} {what}{_origin(exc)}{after}")
 
 
+def model_method(model: Any, method: str, *args: Any, **kwargs: Any) -> Any:
+    """``model.method(*args, **kwargs)`` for a density model, with anything it raises but a
+    :class:`HmapsearchError` turned into one line naming the model, its class and the method
+    (as :func:`planner_method` does for a planner)."""
+    try:
+        return getattr(model, method)(*args, **kwargs)
+    except HmapsearchError:
+        raise
+    except (Exception, SystemExit) as exc:
+        raise model_error(model, method, exc) from None
+
+
+def model_error(model: Any, method: str, exc: BaseException | None = None,
+                returned: Any = None, why: str = "") -> HmapsearchError:
+    """The one line for a density model's ``method`` that raised ``exc`` (or, without one,
+    ``returned`` a value that is not what it must return: ``why``)."""
+    who = f"density model {model.name!r} ({type(model).__name__}.{method})"
+    if exc is None:
+        what = "None" if returned is None else type(returned).__name__
+        return HmapsearchError(f"{who} returned {what}: {why}")
+    if isinstance(exc, SystemExit):
+        return HmapsearchError(f"{who} called sys.exit({exc.code!r})")
+    return HmapsearchError(f"{who} raised {type(exc).__name__}: {exc}{_origin(exc)}")
+
+
 def planner_method(planner: Planner, method: str, *args: Any, where: str = "",
                    attribute: bool = False) -> Any:
     """``planner.method(*args)`` (the attribute's value when ``attribute``, for a property),

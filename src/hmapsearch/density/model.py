@@ -53,7 +53,7 @@ from __future__ import annotations
 
 from collections import namedtuple
 from types import MappingProxyType
-from typing import ClassVar
+from typing import Any, ClassVar
 
 import numpy as np
 from numba import njit
@@ -79,6 +79,10 @@ def registered_models() -> MappingProxyType[str, type[DensityModel]]:
     return MappingProxyType(_NAMED)
 
 
+def _is_named_tuple_class(cls: Any) -> bool:
+    return isinstance(cls, type) and issubclass(cls, tuple) and hasattr(cls, "_fields")
+
+
 def register_stepper(params_class: type, stepper: Stepper) -> None:
     """Make ``stepper`` the one the generic functions call for parameters of
     ``params_class`` (done by :meth:`DensityModel.bundle`).
@@ -86,8 +90,7 @@ def register_stepper(params_class: type, stepper: Stepper) -> None:
     Raises:
         TypeError: ``params_class`` is no named tuple class, or is another stepper's already.
     """
-    if not (isinstance(params_class, type) and issubclass(params_class, tuple)
-            and hasattr(params_class, "_fields")):
+    if not _is_named_tuple_class(params_class):
         raise TypeError(f"a density model's parameters must be a named tuple of its own, got "
                         f"{params_class.__name__}")
     if not isinstance(stepper, Stepper):
@@ -263,8 +266,20 @@ class DensityModel:
     def bundle(self, h: np.ndarray, **context) -> tuple:
         """:meth:`params`, its class registered with :meth:`stepper` (so that the trial's
         compiled loop finds the stepper): what a trial's bundles hold."""
-        dp = self.params(h, **context)
-        register_stepper(type(dp), self.stepper())
+        from hmapsearch.common.guards import model_error, model_method
+
+        dp = model_method(self, "params", h, **context)
+        if not _is_named_tuple_class(type(dp)):
+            raise model_error(self, "params", returned=dp, why="a density model's parameters "
+                              "must be a named tuple of its own")
+        stepper = model_method(self, "stepper")
+        if not isinstance(stepper, Stepper):
+            raise model_error(self, "stepper", returned=stepper, why="a density model's "
+                              "stepper must be a Stepper (its compiled start, advance, predict)")
+        try:
+            register_stepper(type(dp), stepper)
+        except TypeError as exc:  # a parameter class that another model's stepper has
+            raise model_error(self, "params", exc) from None
         return dp
 
     def cloud(self, ds) -> tuple[np.ndarray, np.ndarray] | None:

@@ -62,6 +62,10 @@ def _model_propagator(model, shape: tuple[int, int]):
         q = p
         for k in range(steps):
             q = model.step(dp, q, rng=np.random.default_rng(k))[0]
+            if not np.isfinite(q).all():  # each step's: later steps may smooth a bad one out
+                raise CheckError(f"NaN or infinite density after step {k + 1}")
+            if q.min() < 0:
+                raise CheckError(f"negative density after step {k + 1}: min is {q.min()!r}")
         return q
 
     def look(p: np.ndarray) -> None:

@@ -275,7 +275,12 @@ def _trial_class(setup: TrialSetup) -> type[Trial]:
 
 def _result(setup: TrialSetup, res: np.ndarray, *, stopped: bool = False) -> TrialResult:
     if res[6] == st.NO_MASS:
-        raise ZeroMassError("the density lost all its mass on hospitable cells during the trial")
+        model, whose = setup.model, ""
+        if not type(model).__module__.startswith("hmapsearch."):  # the user's own model
+            whose = (f" (density model {model.name!r} ({type(model).__name__}): its advance "
+                     "left a NaN, negative or zero total mass)")
+        raise ZeroMassError("the density lost all its mass on hospitable cells during the "
+                            f"trial{whose}")
     if res[6] == st.BAD_MOVE:
         raise HmapsearchError(f"planner {setup.planner_name!r} returned a move off the map")
     found = bool(res[0])

@@ -283,3 +283,27 @@ def test_a_store_of_the_default_mixture_is_keyed_by_the_default_components(monke
     monkeypatch.setattr(scenario_module, "DEFAULT_COMPONENTS", changed)
     assert store_digest(mix) != before[0]
     assert store_digest(paper) == before[1]
+
+
+def test_one_planner_parameter_is_a_dotted_key_a_sweep_can_vary():
+    from hmapsearch.config.scenario import Scenario, scenario_from_dict
+    from hmapsearch.planners import Planner
+
+    class Keywords(Planner, name="test-dotted-params"):
+        def __init__(self, a=0, b=0, c=0.0):
+            pass
+
+        def plan(self, state):
+            return dict.fromkeys(state.controlled, 0)
+
+    base = Scenario().override({"planner.name": "test-dotted-params"})
+    sc = base.override({"planner.params": {"a": 1, "b": 2}})
+    assert sc.override({"planner.params.b": 3}).planner.params == (("a", 1), ("b", 3))
+    assert base.override({"planner.params.c": 0.5}).planner.params == (("c", 0.5),)
+    sweep = scenario_from_dict({"name": "s", "planner": {"name": "test-dotted-params",
+                                                         "params": {"a": 1}},
+                                "sweep": {"planner.params.b": [2, 3]}})
+    assert sweep.variant_names() == ["planner.params.b=2", "planner.params.b=3"]
+    assert sweep.resolve("planner.params.b=3").planner.params == (("a", 1), ("b", 3))
+    with pytest.raises(HmapsearchError, match="planner.params."):
+        base.override({"planner.params.": 1})

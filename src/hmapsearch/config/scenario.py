@@ -154,14 +154,28 @@ class Scenario:
         return dataclasses.replace(out, variants=(), variant_name=v.name)
 
     def override(self, sets: dict[str, Any]) -> Scenario:
-        """A copy with dotted-key values replaced, e.g. ``{"planner.name": "random"}``."""
+        """A copy with dotted-key values replaced, e.g. ``{"planner.name": "random"}``;
+        ``planner.params.<name>`` replaces one keyword argument of the planner's."""
         changes: dict[str, dict[str, Any]] = {}
+        kwargs: dict[str, Any] = {}  # planner.params.<name>: merged into planner.params
         for key, value in sets.items():
             section, _, fld = key.partition(".")
             if section not in SECTIONS or not fld:
                 raise HmapsearchError(f"override {key!r}: not a 'section.field' key; sections: "
                                       + ", ".join(SECTIONS))
+            if section == "planner" and fld.startswith("params."):
+                arg = fld[len("params."):]
+                if not arg:
+                    raise HmapsearchError(f"override {key!r}: planner.params.<name> needs the "
+                                          "name of a keyword argument")
+                kwargs[arg] = value
+                continue
             changes.setdefault(section, {})[fld] = value
+        if kwargs:
+            planner = changes.setdefault("planner", {})
+            base = planner.get("params", self.planner.params)
+            if isinstance(base, (dict, tuple)):  # else the table's own error, from _build
+                planner["params"] = {**dict(base), **kwargs}
         if "comms" in changes:  # a comms.* key turns the channel on
             changes["comms"].setdefault("enabled", True)
         out = self

@@ -305,5 +305,5 @@ def test_one_planner_parameter_is_a_dotted_key_a_sweep_can_vary():
                                 "sweep": {"planner.params.b": [2, 3]}})
     assert sweep.variant_names() == ["planner.params.b=2", "planner.params.b=3"]
     assert sweep.resolve("planner.params.b=3").planner.params == (("a", 1), ("b", 3))
-    with pytest.raises(HmapsearchError, match="planner.params."):
+    with pytest.raises(HmapsearchError, match=r"planner\.params\."):
         base.override({"planner.params.": 1})

@@ -32,8 +32,8 @@ class Parser(argparse.ArgumentParser):
 
 def allow_code_flag(p: argparse.ArgumentParser) -> None:
     p.add_argument("--allow-code", action="store_true",
-                   help="let the scenario import the planner module it names (runs its code; "
-                        "HMAPSEARCH_ALLOW_CODE=1 does the same)")
+                   help="let the scenario import the planner or density module it names "
+                        "(runs its code; HMAPSEARCH_ALLOW_CODE=1 does the same)")
 
 
 #: The options that name a file or folder to write (their flag by attribute).

@@ -38,6 +38,7 @@ SCENARIO_META: dict[str, tuple[str, str]] = {
     "density.strict": ("", "eq. 6 (stability)"),
     "density.last_known": ("cells", "§3: centre of p(0)"),
     "density.model": ("", "§3-4 / SPEC §11"),
+    "density.module": ("", ""),
     "density.particles": ("particles", "SPEC §11"),
     "density.motion": ("", "SPEC §11 (the target's motion models)"),
     "density.speed": ("cells / step", "SPEC §11"),

@@ -139,15 +139,15 @@ def _density_model(sc: Scenario, dirs: np.ndarray, junction: tuple[float, float]
                    roads: bool) -> DensityModel:
     """The scenario's density model: the diffusion of ``density.hmap_mode``, or a particle
     cloud whose road drivers see the road network as the true target does."""
-    return _model_of(sc.density, dirs, junction, jrad, roads)
+    return _model_of(sc.density, dirs, junction, jrad, roads, sc.base_dir)
 
 
-def _model_of(d, dirs, junction, jrad, roads) -> DensityModel:
+def _model_of(d, dirs, junction, jrad, roads, base_dir: str = ".") -> DensityModel:
     if d.model == "mixture":
         from hmapsearch.density.mixture import Mixture
 
         parts = d.component_configs()
-        return Mixture([_model_of(c, dirs, junction, jrad, roads) for _, c in parts],
+        return Mixture([_model_of(c, dirs, junction, jrad, roads, base_dir) for _, c in parts],
                        [w for w, _ in parts], smooth=d.smooth,
                        bandwidth=d.bandwidth)
     if d.model == "particles":
@@ -155,7 +155,20 @@ def _model_of(d, dirs, junction, jrad, roads) -> DensityModel:
                              roads=roads)
     if d.model == "diffusion":
         return density_model(d.hmap_mode)
-    return registered_models()[d.model]()  # one of your own (sections checked the name)
+    return _own_model(d, base_dir)
+
+
+def _own_model(d, base_dir: str) -> DensityModel:
+    """A density model of your own, by ``density.model``: its ``density.module`` imported
+    first (with your consent), the name then checked against the registered models."""
+    from hmapsearch.common.validate import choice
+    from hmapsearch.config.sections import DENSITY_MODELS
+    from hmapsearch.planners.registry import import_planners
+
+    if d.module is not None:
+        import_planners(d.module, base_dir, key="density.module")
+    models = registered_models()
+    return models[choice(d.model, "density.model", (*DENSITY_MODELS, *models))]()
 
 
 def _planner_factory(sc: Scenario, planner: Planner | None) -> PlannerFactory:

@@ -99,8 +99,9 @@ class Scenario:
                 del d["planner"][key]
         if d["target"]["motion"] == "road":  # the motion before there was a choice: likewise
             del d["target"]["motion"]
-        if not d["density"]["components"]:  # absent when unset: digests of older ones stay
-            del d["density"]["components"]
+        for key in ("components", "module"):  # absent when unset: digests of older ones stay
+            if d["density"][key] in ((), [], None):
+                del d["density"][key]
         for key in ("smooth", "bandwidth"):  # absent when unread or 0: digests of older
             if d["density"]["model"] != "mixture" or d["density"][key] == 0:  # scenarios stay
                 del d["density"][key]
@@ -191,7 +192,7 @@ class Scenario:
 #: What a digest tells apart (:func:`digest`).
 PURPOSES = ("scenario", "store", "pairing")
 #: Keys whose change in a variant may change the files a scenario reads.
-_FILE_KEYS = ("map.kind", "map.file", "map.layers", "planner.module")
+_FILE_KEYS = ("map.kind", "map.file", "map.layers", "planner.module", "density.module")
 _HASHES: dict[tuple[str, int, int], str] = {}
 
 
@@ -220,7 +221,7 @@ def digest(scenario: Scenario, purpose: str) -> str:
         payload, separators = scenario.to_dict(), None
         payload.pop("planner", None)
         payload.pop("comms", None)  # the channel draws from a stream of its own
-        for key in ("model", "components", "smooth", "bandwidth",  # the density's model
+        for key in ("model", "module", "components", "smooth", "bandwidth",  # its model
                     *PARTICLE_KEYS):
             payload["density"].pop(key, None)
     else:
@@ -275,16 +276,18 @@ def file_hash(path: Path) -> str | None:
 
 def input_files(sc: Scenario) -> Iterator[tuple[str, Path]]:
     """``(label, path)`` of every file a resolved scenario reads: its map's (see
-    :meth:`hmapsearch.config.mapkinds.MapKind.input_files`) and the planner module. Labels are the
-    values as written, so the digest does not depend on where the scenario folder lies."""
+    :meth:`hmapsearch.config.mapkinds.MapKind.input_files`) and the planner and density
+    modules. Labels are the values as written, so the digest does not depend on where the
+    scenario folder lies."""
     from hmapsearch.config.mapkinds import map_kind
     from hmapsearch.planners.registry import module_file
 
     yield from map_kind(sc.map.kind).input_files(sc.map, sc.base_dir)
-    if sc.planner.module:
-        f = module_file(sc.planner.module, sc.base_dir)
+    for key, module in (("planner.module", sc.planner.module),
+                        ("density.module", sc.density.module)):
+        f = module_file(module, sc.base_dir) if module else None
         if f is not None:
-            yield f"planner.module={sc.planner.module}", f
+            yield f"{key}={module}", f
 
 
 # ---------------------------------------------------------------------------- TOML loading

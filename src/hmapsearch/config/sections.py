@@ -127,10 +127,11 @@ class DensityConfig:
         strict: Refuse an unstable ``dt`` instead of splitting it into sub-steps.
         last_known: World ``(x, y)`` of the last sighting; default the junction (or centre).
         model: ``diffusion`` (the Fokker-Planck density of ``hmap_mode``), ``particles``
-            (a cloud of hypothetical targets that move by a motion model; the keys below), or
-            the name of a registered density model of your own
-            (:class:`hmapsearch.density.model.DensityModel`), or ``mixture`` (a weighted
-            sum of the models of ``components``: :mod:`hmapsearch.density.mixture`).
+            (a cloud of hypothetical targets that move by a motion model; the keys below),
+            ``mixture`` (a weighted sum of the models of ``components``), or the name of a
+            :class:`hmapsearch.density.model.DensityModel` of your own.
+        module: Your own density model: a module (dotted name) or a ``.py`` file (relative
+            to the scenario) that registers it, imported with your consent (``--allow-code``).
         components: ``mixture``: the ``[[density.components]]`` tables, each a model
             (``diffusion`` or ``particles``) with its prior ``weight`` and its own keys
             (``hmap_mode`` or the particle keys); none: :data:`DEFAULT_COMPONENTS`.
@@ -173,6 +174,7 @@ class DensityConfig:
     strict: bool = False
     last_known: tuple[float, float] | None = None
     model: str = "diffusion"
+    module: str | None = None
     # the particle model's keys, with ParticleModel's own defaults
     particles: int = _PARTICLE_DEFAULTS.particles
     motion: str = _PARTICLE_DEFAULTS.motion
@@ -216,8 +218,9 @@ class DensityConfig:
         boolean(self.strict, "density.strict")
         if self.last_known is not None:
             pair(self.last_known, "density.last_known")
-        if self.model not in DENSITY_MODELS:  # a density model of your own, by its name
-            from hmapsearch.density.model import registered_models
+        registry.check_module(self.module, "density.module")
+        if self.model not in DENSITY_MODELS and self.module is None:  # one of your own, by
+            from hmapsearch.density.model import registered_models  # name (module: when built)
 
             choice(self.model, "density.model", (*DENSITY_MODELS, *registered_models()))
         self.particle_model()
@@ -365,9 +368,7 @@ class PlannerConfig:
     def __post_init__(self) -> None:
         if not isinstance(self.name, str) or not self.name:
             raise HmapsearchError(f"planner.name must be a planner's name, got {self.name!r}")
-        if self.module is not None and (not isinstance(self.module, str) or not self.module):
-            raise HmapsearchError(f"planner.module must name a module or a .py file, got "
-                                  f"{self.module!r}")
+        registry.check_module(self.module, "planner.module")
         cls = planner_class(self.name)
         if cls is not None:  # a known class's signature must take these parameters (their
             self._bind(cls)  # values are the class's to check, when a planner is built)

@@ -46,8 +46,9 @@ def module_file(module: str, base_dir: str = ".") -> Path | None:
     return Path(spec.origin) if spec is not None and spec.has_location and spec.origin else None
 
 
-def import_planners(module: str, base_dir: str = ".") -> object:
-    """Import a module (dotted name) or a ``.py`` file that registers planners; once each.
+def import_planners(module: str, base_dir: str = ".", key: str = "planner.module") -> object:
+    """Import a module (dotted name) or a ``.py`` file that registers planners (or density
+    models: ``key`` names the scenario key that gave it); once each.
 
     Importing runs the module's code, so it happens only with the user's consent
     (:func:`code_allowed`); otherwise the refusal names the file.
@@ -58,23 +59,23 @@ def import_planners(module: str, base_dir: str = ".") -> object:
     """
     is_file = module.endswith(".py")
     if not is_file and not _DOTTED.fullmatch(module):
-        raise HmapsearchError(f"planner.module must be a dotted module name or a .py file, got "
+        raise HmapsearchError(f"{key} must be a dotted module name or a .py file, got "
                               f"{module!r}")
     where = module_file(module, base_dir)
     if not code_allowed():
         raise HmapsearchError(
-            f"planner.module {module!r} names Python code "
+            f"{key} {module!r} names Python code "
             f"({str(where) if where is not None else 'a module on the import path'}); a scenario "
             f"runs it only if you say so: pass --allow-code, or set {ALLOW_CODE_ENV}=1, if you "
             "trust that file")
-    key = str(where) if is_file else module
-    if key in _IMPORTED:
-        return _IMPORTED[key]
+    done = str(where) if is_file else module
+    if done in _IMPORTED:
+        return _IMPORTED[done]
     try:
         if is_file:
-            path = Path(key)
+            path = Path(done)
             if not path.is_file():
-                raise HmapsearchError(f"planner.module {module!r}: no such file {str(path)!r}")
+                raise HmapsearchError(f"{key} {module!r}: no such file {str(path)!r}")
             spec = importlib.util.spec_from_file_location(f"hmapsearch_user_{path.stem}", path)
             mod = importlib.util.module_from_spec(spec)
             spec.loader.exec_module(mod)  # type: ignore[union-attr]
@@ -83,12 +84,12 @@ def import_planners(module: str, base_dir: str = ".") -> object:
     except HmapsearchError:
         raise
     except SystemExit as exc:
-        raise HmapsearchError(f"planner.module {module!r} called sys.exit({exc.code!r}) while "
+        raise HmapsearchError(f"{key} {module!r} called sys.exit({exc.code!r}) while "
                               "being imported") from None
     except Exception as exc:
-        raise HmapsearchError(f"planner.module {module!r}: cannot import: "
+        raise HmapsearchError(f"{key} {module!r}: cannot import: "
                               f"{type(exc).__name__}: {exc}") from None
-    _IMPORTED[key] = mod
+    _IMPORTED[done] = mod
     return mod
 
 
@@ -141,3 +142,10 @@ def check_unused_fields(config, params) -> None:
         boolean(config.time_indexed, "planner.time_indexed")
     if "beam_width" not in params and config.beam_width is not None:
         integer(config.beam_width, "planner.beam_width", lo=1)
+
+
+def check_module(value, key: str) -> None:
+    """A ``*.module`` key's value: ``None`` or a non-empty string (a dotted module or a
+    ``.py`` file; :func:`import_planners` checks which when it imports it)."""
+    if value is not None and (not isinstance(value, str) or not value):
+        raise HmapsearchError(f"{key} must name a module or a .py file, got {value!r}")

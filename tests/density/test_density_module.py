@@ -20,8 +20,7 @@ MODEL = textwrap.dedent('''
     import numpy as np
     from numba import njit
 
-    from hmapsearch.density.model import (DensityModel, Stepper, look_normalise_accumulate,
-                                          start_grid)
+    from hmapsearch.density.model import DensityModel, grid_stepper
 
     P = namedtuple("FileSpreadParams", ["h", "u", "eps", "cinv"])
 
@@ -34,27 +33,13 @@ MODEL = textwrap.dedent('''
                 total += out[i, j]
         return total
 
-    @njit
-    def _advance(dp, ds, sensed, nsensed, msm, rng):
-        cur = ds.cur[0]
-        total = _spread(dp, ds.buf[cur], ds.buf[1 - cur])
-        ds.cur[0] = 1 - cur
-        return look_normalise_accumulate(ds.buf[1 - cur], total, dp.h, dp.eps, dp.cinv,
-                                         sensed, nsensed, msm)
-
-    @njit
-    def _predict(dp, ds, horizon, out, rng):
-        for k in range(horizon):
-            total = _spread(dp, ds.buf[ds.cur[0]] if k == 0 else out[k - 1], out[k])
-            out[k] /= total
-
     class FileSpread(DensityModel, name="file-spread"):
         def params(self, h, *, cx, cy, nsub, absorbing, eps, c, pd=1.0, p0=None):
             h = np.ascontiguousarray(h, dtype=np.float64)
             return P(h, (h > 0) / np.count_nonzero(h > 0), float(eps), 1.0 / c)
 
         def stepper(self):
-            return Stepper(start_grid, _advance, _predict)
+            return grid_stepper(_spread)
 ''')
 
 SCENARIO = textwrap.dedent('''

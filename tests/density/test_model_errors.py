@@ -12,12 +12,7 @@ from numba import njit
 
 from hmapsearch.config.assemble import build_setup
 from hmapsearch.config.scenario import Scenario
-from hmapsearch.density.model import (
-    DensityModel,
-    Stepper,
-    look_normalise_accumulate,
-    start_grid,
-)
+from hmapsearch.density.model import DensityModel, grid_stepper
 from hmapsearch.errors import HmapsearchError
 from hmapsearch.experiments.checks import CheckError, check_propagator
 
@@ -44,28 +39,13 @@ def _walk(dp, src, out):
     return out.sum()
 
 
-@njit
-def _advance(dp, ds, sensed, nsensed, msm, rng):
-    cur = ds.cur[0]
-    total = _walk(dp, ds.buf[cur], ds.buf[1 - cur])
-    ds.cur[0] = 1 - cur
-    return look_normalise_accumulate(ds.buf[1 - cur], total, dp.h, dp.eps, dp.cinv, sensed,
-                                     nsensed, msm)
-
-
-@njit
-def _predict(dp, ds, horizon, out, rng):
-    for k in range(horizon):
-        out[k] /= _walk(dp, ds.buf[ds.cur[0]] if k == 0 else out[k - 1], out[k])
-
-
 class Overshoot(DensityModel):
     def params(self, h, *, cx, cy, nsub, absorbing, eps, c, pd=1.0, p0=None):
         return OvershootParams(np.ascontiguousarray(h, np.float64), (cx + cy) / 3.0,
                                float(eps), 1.0 / c)
 
     def stepper(self):
-        return Stepper(start_grid, _advance, _predict)
+        return grid_stepper(_walk)
 
 
 def test_check_propagator_refuses_a_step_that_goes_negative():
@@ -116,17 +96,9 @@ NanParams = namedtuple("NanParams", ["h", "eps", "cinv"])
 
 
 @njit
-def _nan_advance(dp, ds, sensed, nsensed, msm, rng):
-    cur = ds.cur[0]
-    ds.buf[1 - cur][:, :] = np.nan
-    ds.cur[0] = 1 - cur
-    return look_normalise_accumulate(ds.buf[1 - cur], np.nan, dp.h, dp.eps, dp.cinv, sensed,
-                                     nsensed, msm)
-
-
-@njit
-def _nan_predict(dp, ds, horizon, out, rng):
-    out[:horizon] = np.nan
+def _nan_move(dp, src, out):
+    out[:, :] = np.nan
+    return np.nan
 
 
 class NanDensity(DensityModel, name="test-errors-nan"):
@@ -134,7 +106,7 @@ class NanDensity(DensityModel, name="test-errors-nan"):
         return NanParams(np.ascontiguousarray(h, np.float64), float(eps), 1.0 / c)
 
     def stepper(self):
-        return Stepper(start_grid, _nan_advance, _nan_predict)
+        return grid_stepper(_nan_move)
 
 
 def test_a_model_that_leaves_no_finite_mass_is_named():

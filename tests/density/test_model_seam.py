@@ -15,6 +15,7 @@ from hmapsearch.config.scenario import Scenario
 from hmapsearch.density.model import (
     DensityModel,
     Stepper,
+    grid_stepper,
     look_normalise_accumulate,
     start_grid,
 )
@@ -87,6 +88,37 @@ def test_one_step_by_hand_and_the_shipped_check():
                                [[0.75 * 10 / 12 + 1 / 12, 0.75 / 12 + 1 / 12],
                                 [0.75 / 12 + 1 / 12, 0.0]])
     check_propagator(model)
+
+
+HalfParams = namedtuple("HalfParams", ["h", "eps", "cinv"])
+
+
+@njit
+def _half(dp, src, out):
+    """Half of every cell's mass is lost (a move that does not keep the mass); returns it."""
+    out[:, :] = 0.5 * src
+    return out.sum()
+
+
+class Half(DensityModel, name="test-grid-half"):
+    def params(self, h, *, cx, cy, nsub, absorbing, eps, c, pd=1.0, p0=None):
+        return HalfParams(np.ascontiguousarray(h, dtype=np.float64), float(eps), 1.0 / c)
+
+    def stepper(self):
+        return grid_stepper(_half)
+
+
+def test_grid_stepper_by_hand():
+    """``grid_stepper(move)``: the look on the moved grid, normalised by the mass ``move``
+    returned, and predictions normalised step by step."""
+    model = Half()
+    dp = model.bundle(np.array([[1.0, 1.0], [1.0, 0.0]]), cx=0.1, cy=0.1, nsub=1,
+                      absorbing=False, eps=0.5, c=1.0)
+    p = np.array([[0.5, 0.5], [0.0, 0.0]])
+    # moved: 0.25, 0.25 (mass 0.5); the look at (0, 0) halves it: 0.125, 0.25 of 0.375
+    seen = model.step(dp, p, np.array([[0, 0]]))[0]
+    np.testing.assert_allclose(seen, [[1 / 3, 2 / 3], [0.0, 0.0]])
+    np.testing.assert_allclose(model.predict(dp, p, 2), [p, p])  # each step renormalised
 
 
 def test_the_model_runs_in_mc_on_one_and_two_workers(mc_on_one_and_two_workers):

@@ -14,7 +14,8 @@ The stepper's functions (all compiled; ``dp`` the model's parameters, ``ds`` its
   current density is ``buf[cur[0]]``, the other buffer scratch that ``advance`` and
   ``predict`` may overwrite), ``cur`` (``(1,)`` int64) and ``stats`` (int64 counters: slots
   :data:`RESAMPLES` and :data:`RESEEDS`, if it has them, go into the trial's record).
-  :func:`grid_state` is the state of a model that keeps only the grid.
+  :func:`grid_state` is the state of a model that keeps only the grid, and
+  :func:`grid_stepper` makes such a model's whole stepper from its move.
 - ``advance(dp, ds, sensed, nsensed, msm, rng) -> bool``: one step. Every model does the same
   three things: it moves the density one vehicle step forward (its own motion model); applies
   the step's looks ``sensed[:nsensed]`` (the ``(row, col)`` cells looked at without a find):
@@ -190,6 +191,31 @@ def grid_state(p0):  # pragma: no cover - compiled
 def start_grid(dp, p0, rng):  # pragma: no cover - compiled
     """The ``start`` of a model that keeps only the grid: :func:`grid_state` (no draw)."""
     return grid_state(p0)
+
+
+def grid_stepper(move) -> Stepper:
+    """The :class:`Stepper` of a model that keeps only the grid and moves it by ``move``, a
+    compiled ``move(dp, src, out)`` that writes the moved density of ``src`` into ``out`` and
+    returns its total mass: :func:`start_grid`; an ``advance`` that moves the grid into the
+    other buffer and then applies the looks (:func:`look_normalise_accumulate`, with the
+    parameters' ``h``, ``eps`` and ``cinv``); a ``predict`` that moves it ``1 .. horizon``
+    steps without looks, each normalised. A model of your own then needs only ``move`` and its
+    parameters (compiled once per process: closures are not cached)."""
+
+    @njit(nogil=True)
+    def advance_grid(dp, ds, sensed, nsensed, msm, rng):  # pragma: no cover - compiled
+        cur = ds.cur[0]
+        total = move(dp, ds.buf[cur], ds.buf[1 - cur])
+        ds.cur[0] = 1 - cur
+        return look_normalise_accumulate(ds.buf[1 - cur], total, dp.h, dp.eps, dp.cinv,
+                                         sensed, nsensed, msm)
+
+    @njit(nogil=True)
+    def predict_grid(dp, ds, horizon, out, rng):  # pragma: no cover - compiled
+        for k in range(horizon):
+            out[k] /= move(dp, ds.buf[ds.cur[0]] if k == 0 else out[k - 1], out[k])
+
+    return Stepper(start_grid, advance_grid, predict_grid)
 
 
 @njit(cache=True, nogil=True)

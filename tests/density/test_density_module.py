@@ -88,11 +88,16 @@ def test_an_own_model_runs_in_mc_the_same_on_one_and_two_workers(tmp_path):
     assert a["variants"] == b["variants"] and a["variants"][0]["trials"] == 4
 
 
-def test_a_name_the_module_does_not_register_lists_the_known_models(tmp_path):
-    out = _mc(_write(tmp_path, model="nope"), "--allow-code", "--workers", "1")
+@pytest.mark.parametrize("workers", ["1", "2"])
+def test_a_name_the_module_does_not_register_lists_the_known_models(tmp_path, workers):
+    """Checked in the process that starts the run, before any trial: nothing is stored."""
+    store = tmp_path / "s.sqlite"
+    out = _mc(_write(tmp_path, model="nope"), "--allow-code", "--workers", workers,
+              "--store", str(store))
     assert out.returncode == 2 and out.stderr.count("\n") == 1, out.stderr
     assert "density.model must be one of diffusion, particles, mixture" in out.stderr
     assert "file-spread" in out.stderr and "got 'nope'" in out.stderr
+    assert not store.exists()
 
 
 def test_the_module_file_is_part_of_the_store_digest(tmp_path):

@@ -159,8 +159,12 @@ def _model_of(d, dirs, junction, jrad, roads, base_dir: str = ".") -> DensityMod
 
 
 def _own_model(d, base_dir: str) -> DensityModel:
-    """A density model of your own, by ``density.model``: its ``density.module`` imported
-    first (with your consent), the name then checked against the registered models."""
+    return own_model_class(d, base_dir)()
+
+
+def own_model_class(d, base_dir: str) -> type[DensityModel]:
+    """The class of a density model of your own, by ``density.model``: its ``density.module``
+    imported first (with your consent), the name then checked against the registered models."""
     from hmapsearch.common.validate import choice
     from hmapsearch.config.sections import DENSITY_MODELS
     from hmapsearch.planners.registry import import_planners
@@ -168,7 +172,7 @@ def _own_model(d, base_dir: str) -> DensityModel:
     if d.module is not None:
         import_planners(d.module, base_dir, key="density.module")
     models = registered_models()
-    return models[choice(d.model, "density.model", (*DENSITY_MODELS, *models))]()
+    return models[choice(d.model, "density.model", (*DENSITY_MODELS, *models))]
 
 
 def _planner_factory(sc: Scenario, planner: Planner | None) -> PlannerFactory:

@@ -305,6 +305,10 @@ def run_experiment(scenario: Scenario, *, trials: int, variants: list[str] | Non
     resolved = _resolve(scenario, names)
     for sc in resolved.values():  # an unknown planner, a bad value or code without consent
         sc.planner.check(sc.base_dir, load=True)  # fails here (the planner: its trial set's)
+        if sc.density.module is not None:  # and a density model's module, likewise
+            from hmapsearch.config.assemble import own_model_class
+
+            own_model_class(sc.density, sc.base_dir)
     digest = store_digest(scenario)
     db = Store(store, digest, scenario.name)
     try:

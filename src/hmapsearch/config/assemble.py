@@ -155,11 +155,7 @@ def _model_of(d, dirs, junction, jrad, roads, base_dir: str = ".") -> DensityMod
                              roads=roads)
     if d.model == "diffusion":
         return density_model(d.hmap_mode)
-    return _own_model(d, base_dir)
-
-
-def _own_model(d, base_dir: str) -> DensityModel:
-    return own_model_class(d, base_dir)()
+    return own_model_class(d, base_dir)()  # one of your own
 
 
 def own_model_class(d, base_dir: str) -> type[DensityModel]:

@@ -116,3 +116,84 @@ def test_a_model_that_leaves_no_finite_mass_is_named():
     with pytest.raises(ZeroMassError, match=r"density model 'test-errors-nan' \(NanDensity\)"
                        r".*NaN, negative or zero"):
         run_trial(_setup("test-errors-nan"), trial_seed(1, 0))
+
+RaisingMoveParams = namedtuple("RaisingMoveParams", ["h", "eps", "cinv", "moves", "after"])
+
+
+@njit
+def _raising_move(dp, src, out):
+    """Keeps the density; raises at its move ``after + 1``."""
+    out[:, :] = src
+    dp.moves[0] += 1
+    if dp.moves[0] > dp.after:
+        raise ValueError("move went wrong")
+    return 1.0
+
+
+class RaisingMove(DensityModel, name="test-errors-raising-move"):
+    after = 0
+
+    def params(self, h, *, cx, cy, nsub, absorbing, eps, c, pd=1.0, p0=None):
+        return RaisingMoveParams(np.ascontiguousarray(h, np.float64), float(eps), 1.0 / c,
+                                 np.zeros(1, np.int64), self.after)
+
+    def stepper(self):
+        return grid_stepper(_raising_move)
+
+
+class RaisingLater(RaisingMove, name="test-errors-raising-later"):
+    after = 3
+
+
+RAISED = (r"density model 'test-errors-raising-(move|later)' \(Raising(Move|Later)\.stepper\) "
+          r"raised ValueError: move went wrong \(at test_model_errors\.py:\d+\)$")
+
+
+@pytest.mark.parametrize("how", ["compiled", "python", "trials", "predict", "env"])
+def test_a_raise_in_the_models_compiled_code_is_one_line_naming_it(how):
+    from hmapsearch.sim import run_trial, run_trials, trial_seed
+
+    setup = _setup("test-errors-raising-move")
+    with pytest.raises(HmapsearchError, match=RAISED) as info:
+        if how == "trials":
+            run_trials(setup, [trial_seed(1, 0), trial_seed(1, 1)])
+        elif how == "env":
+            from hmapsearch.env import search_v0
+
+            env = search_v0.parallel_env(_setup("test-errors-raising-later"))
+            env.reset(seed=1)  # its first moves pass: the raise comes in a step
+            while env.agents:
+                env.step(dict.fromkeys(env.agents, 3))
+        elif how == "predict":
+            setup.model.predict(setup.density_params(), setup.p0, 3)
+        else:
+            run_trial(setup, trial_seed(1, 0), engine=how)
+    assert "\n" not in str(info.value)
+
+
+def test_a_raise_in_other_code_of_the_users_is_left_as_it_is():
+    """Raised in another file of the user's (their planner, say), or with a built-in model,
+    the exception goes on as it was: it is not the model's."""
+    from hmapsearch.common.guards import own_model_raised
+    from hmapsearch.density.diffusion import MultiplyDiffusion
+
+    ns: dict = {}
+    exec(compile("def plan():\n    raise ValueError('x')\n", "my_planner.py", "exec"), ns)
+    with pytest.raises(ValueError) as info:
+        ns["plan"]()
+    own_model_raised(RaisingMove(), info.value)  # returns: not raised in the model's file
+    with pytest.raises(ValueError) as info:
+        _raising_move(RaisingMoveParams(None, 0.0, 1.0, np.zeros(1, np.int64), 0),
+                      np.ones((2, 2)), np.ones((2, 2)))
+    own_model_raised(MultiplyDiffusion(), info.value)  # returns: a built-in model
+    with pytest.raises(HmapsearchError, match="RaisingMove"):
+        own_model_raised(RaisingMove(), info.value)
+
+
+def test_grid_stepper_gives_one_stepper_per_move_so_a_model_is_bundled_twice():
+    """A model's ``stepper()`` may call ``grid_stepper`` each time: bundling it again (the
+    forecast builds a trial's parameters twice) keeps its parameter class's stepper."""
+    assert grid_stepper(_walk) is grid_stepper(_walk)
+    h = np.ones((4, 4))
+    for _ in range(2):
+        Overshoot().bundle(h, cx=0.1, cy=0.1, nsub=1, absorbing=False, eps=0.5, c=1.0)

@@ -22,6 +22,7 @@ from __future__ import annotations
 import math
 import os
 import re
+import sys
 import traceback
 from decimal import Decimal
 from pathlib import Path
@@ -411,6 +412,33 @@ def model_error(model: Any, method: str, exc: BaseException | None = None,
     if isinstance(exc, SystemExit):
         return HmapsearchError(f"{who} called sys.exit({exc.code!r})")
     return HmapsearchError(f"{who} raised {type(exc).__name__}: {exc}{_origin(exc)}")
+
+
+def _class_files(cls: type) -> set[Path]:
+    """The files that define ``cls``: its module's, and those of its methods (a module
+    imported from a file path is not in ``sys.modules``)."""
+    files = {getattr(sys.modules.get(cls.__module__), "__file__", None)}
+    files |= {getattr(getattr(f, "__code__", None), "co_filename", None)
+              for f in vars(cls).values()}
+    return {Path(f).resolve() for f in files if f}
+
+
+def own_model_raised(model: Any, exc: BaseException) -> None:
+    """Raise the one line for ``exc`` when compiled code raised it while it ran a density
+    model of the user's own (its stepper's ``start``, ``advance`` or ``predict``): raised in
+    the model's module, or with no frame of other code of the user's (an out-of-bounds read
+    that ``NUMBA_BOUNDSCHECK=1`` caught has none). Return otherwise: a built-in model, a
+    :class:`HmapsearchError`, a stop, or raised in other code of the user's (their planner)."""
+    cls = type(model)
+    if (cls.__module__.startswith("hmapsearch.") or isinstance(exc, HmapsearchError)
+            or not isinstance(exc, Exception)):
+        return
+    frames = traceback.extract_tb(exc.__traceback__)
+    last = Path(frames[-1].filename).resolve() if frames else None
+    if (last is not None and not last.is_relative_to(Path(__file__).resolve().parents[1])
+            and last not in _class_files(cls)):
+        return
+    raise model_error(model, "stepper", exc) from None
 
 
 def planner_method(planner: Planner, method: str, *args: Any, where: str = "",

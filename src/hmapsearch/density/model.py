@@ -72,6 +72,7 @@ Stepper = namedtuple("Stepper", ["start", "advance", "predict"])
 
 _STEPPERS: dict[type, Stepper] = {}
 _NAMED: dict[str, type[DensityModel]] = {}
+_GRID_STEPPERS: dict[Any, Stepper] = {}  # by move: see grid_stepper
 
 
 def registered_models() -> MappingProxyType[str, type[DensityModel]]:
@@ -200,7 +201,10 @@ def grid_stepper(move) -> Stepper:
     other buffer and then applies the looks (:func:`look_normalise_accumulate`, with the
     parameters' ``h``, ``eps`` and ``cinv``); a ``predict`` that moves it ``1 .. horizon``
     steps without looks, each normalised. A model of your own then needs only ``move`` and its
-    parameters (compiled once per process: closures are not cached)."""
+    parameters (compiled once per process: closures are not cached). The same ``move`` gives
+    the same stepper, so that :meth:`DensityModel.stepper` may call this each time."""
+    if move in _GRID_STEPPERS:
+        return _GRID_STEPPERS[move]
 
     @njit(nogil=True)
     def advance_grid(dp, ds, sensed, nsensed, msm, rng):  # pragma: no cover - compiled
@@ -215,7 +219,7 @@ def grid_stepper(move) -> Stepper:
         for k in range(horizon):
             out[k] /= move(dp, ds.buf[ds.cur[0]] if k == 0 else out[k - 1], out[k])
 
-    return Stepper(start_grid, advance_grid, predict_grid)
+    return _GRID_STEPPERS.setdefault(move, Stepper(start_grid, advance_grid, predict_grid))
 
 
 @njit(cache=True, nogil=True)
@@ -315,8 +319,19 @@ class DensityModel:
 
     def start(self, dp: tuple, p: np.ndarray, rng: np.random.Generator | None = None):
         """A fresh state from ``p`` (the stepper's ``start``; a cloud is drawn with ``rng``)."""
-        return self.stepper().start(dp, np.ascontiguousarray(p, dtype=np.float64),
-                                    np.random.default_rng(0) if rng is None else rng)
+        return self._compiled("start", dp, np.ascontiguousarray(p, dtype=np.float64),
+                              np.random.default_rng(0) if rng is None else rng)
+
+    def _compiled(self, part: str, *args):
+        """The stepper's ``part`` called with ``args``; what it raises of a model of the user's
+        own, one line (:func:`~hmapsearch.common.guards.own_model_raised`)."""
+        from hmapsearch.common.guards import own_model_raised
+
+        try:
+            return getattr(self.stepper(), part)(*args)
+        except Exception as exc:
+            own_model_raised(self, exc)
+            raise
 
     def step(self, dp: tuple, p: np.ndarray, sensed: np.ndarray | None = None,
              search_map: np.ndarray | None = None,
@@ -333,7 +348,8 @@ class DensityModel:
         looks = np.zeros((0, 2), np.int64) if sensed is None else np.asarray(sensed, np.int64)
         msm = (np.zeros_like(ds.buf[0]) if search_map is None
                else np.array(search_map, dtype=np.float64))
-        if not self.stepper().advance(dp, ds, looks.reshape(-1, 2), looks.size // 2, msm, rng):
+        if not self._compiled("advance", dp, ds, looks.reshape(-1, 2), looks.size // 2, msm,
+                              rng):
             raise ZeroMassError("the density lost all its mass on hospitable cells")
         return ds.buf[ds.cur[0]].copy(), msm
 
@@ -344,7 +360,7 @@ class DensityModel:
         rng = np.random.default_rng(0) if rng is None else rng
         ds = self.start(dp, p, rng)
         out = np.empty((int(horizon), *ds.buf.shape[1:]))
-        self.stepper().predict(dp, ds, int(horizon), out, rng)
+        self._compiled("predict", dp, ds, int(horizon), out, rng)
         return out
 
     def __repr__(self) -> str:

@@ -123,7 +123,11 @@ class Trial:
         self._calls = _ENTRIES.get((id(setup), self.compiled))
         self._new_state, self._run_steps, self._outcome = self._calls or (
             st.new_state, st.run_steps, st.outcome)
-        self._S = self._new_state(self._P, self._trng, self._rng)
+        try:
+            self._S = self._new_state(self._P, self._trng, self._rng)
+        except Exception as exc:
+            guards.own_model_raised(setup.model, exc)
+            raise
         self._conv_ids = tuple(int(v) for v in np.flatnonzero(setup.converging))
         self._reported = False
         self._stopped = False
@@ -205,14 +209,18 @@ class Trial:
         """Run whole steps until step ``k`` is next (or the trial ends); True when it ended."""
         if self.manual:
             raise HmapsearchError("a trial with engine 'manual' is stepped by its driver")
-        if self.trackers:
-            while not self.done and self.k < k:
-                self._observe_and_step()
-        elif self.compiled:
-            self._run_steps(self._P, self._S, int(k), self._trng, self._rng)
-        else:
-            while not self.done and self.k < k:
-                self._python_step()
+        try:
+            if self.trackers:
+                while not self.done and self.k < k:
+                    self._observe_and_step()
+            elif self.compiled:
+                self._run_steps(self._P, self._S, int(k), self._trng, self._rng)
+            else:
+                while not self.done and self.k < k:
+                    self._python_step()
+        except Exception as exc:
+            guards.own_model_raised(self.setup.model, exc)
+            raise
         return self.done
 
     def run(self) -> TrialResult:
@@ -347,5 +355,10 @@ def run_trials(setup: TrialSetup, seeds: list[np.random.SeedSequence]) -> list[T
     if not seeds:
         return []
     pairs = [generators(s) for s in seeds]
-    rows = st.run_batch(setup.params_for(True), [a for a, _ in pairs], [b for _, b in pairs])
+    try:
+        rows = st.run_batch(setup.params_for(True), [a for a, _ in pairs],
+                            [b for _, b in pairs])
+    except Exception as exc:
+        guards.own_model_raised(setup.model, exc)
+        raise
     return [_result(setup, row) for row in rows]

@@ -66,6 +66,8 @@ BAD = [
      r"planner.beam_width must be an integer, got nan$"),
     ("[planner]\nname = \"random\"\ntime_indexed = \"yes\"\n",
      r"planner.time_indexed must be true or false, got 'yes'$"),
+    ("name = \"\"\n", r"name must be a non-empty string, got ''$"),  # out/<name>/...
+    ("name = \"   \"\n", r"name must be a non-empty string, got '   '$"),
     ("[[variants]]\nname = \"a/b\"\n[[variants]]\nname = \"a_b\"\n",  # both out/<sc>/a_b
      r"variants: 'a/b' and 'a_b' would share the output folder 'a_b': rename one$"),
 ]
@@ -307,3 +309,27 @@ def test_one_planner_parameter_is_a_dotted_key_a_sweep_can_vary():
     assert sweep.resolve("planner.params.b=3").planner.params == (("a", 1), ("b", 3))
     with pytest.raises(HmapsearchError, match=r"planner\.params\."):
         base.override({"planner.params.": 1})
+
+
+def test_a_variant_that_names_an_unknown_planner_is_named(tmp_path):
+    """A value only the assembled setup checks (the planner's name) names the variant it is
+    in: in mc, which checks every variant before a trial, and when one variant is built."""
+    from hmapsearch.experiments.experiment import run_experiment
+
+    sc = load_scenario(write(tmp_path, """
+        name = "v"
+        [map]
+        n = 9
+        [[variants]]
+        name = "good"
+        [[variants]]
+        name = "odd"
+        [variants.set]
+        "planner.name" = "nosuch"
+        """))
+    build_setup(sc.resolve("good"))
+    line = r"^variant 'odd': planner.name: unknown planner 'nosuch'; known: "
+    with pytest.raises(HmapsearchError, match=line):
+        build_setup(sc.resolve("odd"))
+    with pytest.raises(HmapsearchError, match=line):
+        run_experiment(sc, trials=1, workers=1, progress=False, store=str(tmp_path / "db"))

@@ -21,6 +21,8 @@ import re
 import unicodedata
 from pathlib import Path
 
+from hmapsearch.errors import HmapsearchError
+
 #: The folder of the default outputs (``out/<name>``), relative to the working folder.
 DEFAULT_ROOT = Path("out")
 #: The most characters (ASCII, so bytes) of a cleaned file name; file systems allow 255 bytes.
@@ -49,6 +51,15 @@ def clean_text(text: str, *, keep: str = "") -> str:
     if all(ch.isprintable() or ch in keep for ch in text):  # the common case, fast
         return text
     return "".join(REPLACEMENT if _bad_char(ch, keep) else ch for ch in text)
+
+
+def clean_name(text: str, key: str = "name") -> str:
+    """:func:`clean_text` of a scenario's or mission's name, refused in one line when it is
+    empty or blank (it names the output folder, ``out/<name>/...``)."""
+    name = clean_text(text)
+    if not name.strip():
+        raise HmapsearchError(f"{key} must be a non-empty string, got {text!r}")
+    return name
 
 
 def file_name(text: str, fallback: str = "unnamed") -> str:

@@ -33,7 +33,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from hmapsearch.common.names import clean_text
+from hmapsearch.common.names import clean_name, clean_text
 from hmapsearch.common.validate import integer, load_toml, number, pair, plain, top_level
 from hmapsearch.comms.config import CommsConfig
 from hmapsearch.config.sections import (
@@ -82,7 +82,7 @@ class Scenario:
     variant_name: str | None = None
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "name", clean_text(self.name))  # once, for every writer
+        object.__setattr__(self, "name", clean_name(self.name))  # once, for every writer
         object.__setattr__(self, "description", clean_text(self.description, keep="\n\t"))
         m = self.map
         if (m.last_known_lonlat is not None or m.last_known_xy is not None) and (

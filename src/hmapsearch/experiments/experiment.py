@@ -303,12 +303,17 @@ def run_experiment(scenario: Scenario, *, trials: int, variants: list[str] | Non
     names = _variant_names(scenario, variants)
     guards.check_runs(trials, len(names))
     resolved = _resolve(scenario, names)
-    for sc in resolved.values():  # an unknown planner, a bad value or code without consent
-        sc.planner.check(sc.base_dir, load=True)  # fails here (the planner: its trial set's)
-        if sc.density.module is not None:  # and a density model's module, likewise
-            from hmapsearch.config.assemble import own_model_class
+    for name, sc in resolved.items():  # an unknown planner, a bad value or code without
+        try:  # consent fails here (the planner: its trial set's), naming the variant
+            sc.planner.check(sc.base_dir, load=True)
+            if sc.density.module is not None:  # and a density model's module, likewise
+                from hmapsearch.config.assemble import own_model_class
 
-            own_model_class(sc.density, sc.base_dir)
+                own_model_class(sc.density, sc.base_dir)
+        except HmapsearchError as exc:
+            if name is None:
+                raise
+            raise HmapsearchError(f"variant {name!r}: {exc}") from None
     digest = store_digest(scenario)
     db = Store(store, digest, scenario.name)
     try:

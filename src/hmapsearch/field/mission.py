@@ -35,7 +35,7 @@ from datetime import datetime, timedelta
 from pathlib import Path
 from typing import Any
 
-from hmapsearch.common.names import clean_text
+from hmapsearch.common.names import clean_name, clean_text
 from hmapsearch.common.validate import choice, keywords, load_toml, number, pair, plain, top_level
 from hmapsearch.config.sections import PlannerConfig
 from hmapsearch.errors import HmapsearchError
@@ -368,7 +368,7 @@ class Mission:
     base_dir: str = "."
 
     def __post_init__(self) -> None:
-        _set(self, "name", clean_text(self.name))  # once, for every writer (KML, JSON, ...)
+        _set(self, "name", clean_name(self.name))  # once, for every writer (KML, JSON, ...)
         _set(self, "description", clean_text(self.description, keep="\n\t"))
 
     def path(self, name: str) -> Path:

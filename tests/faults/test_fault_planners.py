@@ -11,18 +11,20 @@ from hmapsearch.config.scenario import load_scenario
 from hmapsearch.errors import HmapsearchError
 from hmapsearch.sim import run_trial
 
+MINE = r"planner 'mine' \(Mine\.plan\)"  # the registered name, the class and method
 CASES = [
     ("raise ZeroDivisionError('boom')",
      r"planner 'mine' \(Mine.plan\) at step 0 \(vehicles \[2\]\) raised ZeroDivisionError: boom "
      r"\(at mine.py:5\)"),
-    ("return {v: float('nan')}", r"planner 'mine' returned turn nan for vehicle 2"),
-    ("return {v: 'left'}", r"planner 'mine' returned turn 'left' for vehicle 2"),
-    ("return {v: None}", r"planner 'mine' returned turn None for vehicle 2"),
-    ("return {v: True}", r"planner 'mine' returned turn True for vehicle 2"),
-    ("return None", r"planner 'mine' returned None from plan\(\): it must return a dict"),
-    ("return [0]", r"planner 'mine' returned \[0\] from plan\(\)"),
-    ("return {v: 0, 7: 0}", r"must return a turn for vehicles \[2\], got one for \[2, 7\]"),
-    ("return {v: 5}", r"planner 'mine' returned turn 5 for vehicle 2 at \(row 55, col 55, "
+    ("return {v: float('nan')}", rf"{MINE} returned turn nan for vehicle 2"),
+    ("return {v: 'left'}", rf"{MINE} returned turn 'left' for vehicle 2"),
+    ("return {v: None}", rf"{MINE} returned turn None for vehicle 2"),
+    ("return {v: True}", rf"{MINE} returned turn True for vehicle 2"),
+    ("return None", rf"{MINE} returned None: it must return a dict"),
+    ("return [0]", rf"{MINE} returned \[0\]: it must return a dict"),
+    ("return {v: 0, 7: 0}", rf"{MINE} must return a turn for vehicles \[2\], got one for "
+                            r"\[2, 7\]"),
+    ("return {v: 5}", rf"{MINE} returned turn 5 for vehicle 2 at \(row 55, col 55, "
                       r"heading 5\): not admissible"),
     ("state.density[0, 0] = 1.0", r"planner 'mine' \(Mine.plan\) at step 0 \(vehicles \[2\]\) "
                                   r"wrote to the "
@@ -54,7 +56,7 @@ def test_a_bad_plan_in_a_pool_worker_is_one_line_and_mc_exits_2(tmp_path):
     sc = write_planner(tmp_path, "if state.k == 3:\n    return {v: 1.7}\nreturn {v: 0}")
     assert_one_line(cli("mc", sc, "--trials", "16", "--workers", "2", "--no-progress",
                         "--store", tmp_path / "s.sqlite"),
-                    "planner 'mine' returned turn 1.7 for vehicle 2")
+                    "planner 'mine' (Mine.plan) returned turn 1.7 for vehicle 2")
 
 
 def _planner_class(folder, methods: str, params: str = ""):

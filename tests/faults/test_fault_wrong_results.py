@@ -50,11 +50,12 @@ def test_an_override_cannot_slip_a_last_sighting_past_the_checks():
 def test_a_fractional_turn_is_an_error_not_truncated(tmp_path, monkeypatch):
     monkeypatch.setenv("HMAPSEARCH_ALLOW_CODE", "1")
     sc = write_planner(tmp_path, "return {v: 1.7}", name="frac")
-    with pytest.raises(HmapsearchError, match=r"planner 'frac' returned turn 1.7 for vehicle 2: "
-                                              r"a turn must be an integer in -3..3"):
+    with pytest.raises(HmapsearchError, match=r"planner 'frac' \(Mine\.plan\) returned turn 1.7 "
+                                              r"for vehicle 2: a turn must be an integer "
+                                              r"in -3..3"):
         run_trial(build_setup(load_scenario(sc)), 0)
     assert_one_line(cli("run", sc, "--no-gif", "--out", tmp_path / "o"),
-                    "planner 'frac' returned turn 1.7 for vehicle 2")
+                    "planner 'frac' (Mine.plan) returned turn 1.7 for vehicle 2")
 
 
 def _ramp_utm(n: int, cell: float):

@@ -463,39 +463,40 @@ def call_planner(planner: Planner, state: SimState) -> Any:
                           where=f" at step {state.k} (vehicles {list(state.controlled)})")
 
 
-def _turn(name: str, v: int, t: Any) -> int:
+def _turn(who: str, v: int, t: Any) -> int:
     if isinstance(t, (bool, np.bool_)) or not isinstance(t, (int, np.integer)):
-        raise HmapsearchError(f"planner {name!r} returned turn {t!r} for vehicle {v}: a turn "
-                              "must be an integer in -3..3")
+        raise HmapsearchError(f"{who} returned turn {t!r} for vehicle {v}: a turn must be an "
+                              "integer in -3..3")
     return int(t)
 
 
-def planner_turns(name: str, moves: Any, controlled: tuple[int, ...], pos: np.ndarray,
+def planner_turns(planner: Planner, moves: Any, controlled: tuple[int, ...], pos: np.ndarray,
                   head: np.ndarray, ny: int, nx: int) -> dict[int, int]:
-    """Check what a planner's ``plan`` returned: a dict with an admissible integer turn for
+    """Check what ``planner.plan`` returned: a dict with an admissible integer turn for
     exactly the vehicles it controls.
 
     Returns:
         ``{vehicle: turn}`` as plain ints.
 
     Raises:
-        HmapsearchError: naming the planner, the vehicle and the value.
+        HmapsearchError: naming the planner, its class, the vehicle and the value.
     """
     from hmapsearch.vehicle import next_cell
 
+    who = f"planner {planner.name!r} ({type(planner).__name__}.plan)"
     if not isinstance(moves, dict):
-        raise HmapsearchError(f"planner {name!r} returned {moves!r} from plan(): it must return "
-                              f"a dict {{vehicle: turn}} for vehicles {list(controlled)}")
+        raise HmapsearchError(f"{who} returned {moves!r}: it must return a dict "
+                              f"{{vehicle: turn}} for vehicles {list(controlled)}")
     keys = set(moves)
     if keys != set(controlled):
-        raise HmapsearchError(f"planner {name!r} must return a turn for vehicles "
+        raise HmapsearchError(f"{who} must return a turn for vehicles "
                               f"{sorted(controlled)}, got one for {sorted(keys, key=repr)}")
     out: dict[int, int] = {}
     for v in controlled:
-        t = _turn(name, v, moves[v])
+        t = _turn(who, v, moves[v])
         if t not in range(-3, 4) or not next_cell(pos[v, 0], pos[v, 1], head[v], t, ny, nx)[3]:
             raise HmapsearchError(
-                f"planner {name!r} returned turn {t!r} for vehicle {v} at (row {pos[v, 0]}, "
+                f"{who} returned turn {t!r} for vehicle {v} at (row {pos[v, 0]}, "
                 f"col {pos[v, 1]}, heading {head[v]}): not admissible")
         out[v] = t
     return out

@@ -61,7 +61,7 @@ class PlannerPolicy(Policy):
         if self._episode != key:
             planner_method(self.planner, "reset", env.setup, state.rng)
             self._episode = key
-        turns = planner_turns(self.name, call_planner(self.planner, state), state.controlled,
+        turns = planner_turns(self.planner, call_planner(self.planner, state), state.controlled,
                               state.positions, state.headings, *state.density.shape)
         return {env.agent_of(v): int(t) + 3 for v, t in turns.items()}
 

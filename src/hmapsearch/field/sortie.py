@@ -190,7 +190,7 @@ def _plan(trial, planner, arrived, crafts, sides, step_s, steps, P, S, rng) -> N
     for side in sorted({sides[v] for v in arrived}):
         group = tuple(v for v in arrived if sides[v] == side)
         state = dataclasses.replace(trial.sim_state(), controlled=group, footprint=side)
-        moves = guards.planner_turns(planner.name, guards.call_planner(planner, state), group,
+        moves = guards.planner_turns(planner, guards.call_planner(planner, state), group,
                                      S.pos, S.head, ny, nx)
         for v in group:
             if crafts[v].commit(moves[v], step_s, steps):

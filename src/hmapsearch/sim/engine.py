@@ -261,7 +261,7 @@ class Trial:
         """Write a Python planner's turns into the state, or refuse them in one line."""
         S = self._S
         ny, nx = self.setup.hmap.shape
-        for v, t in guards.planner_turns(self.setup.planner_name, moves, self._conv_ids, S.pos,
+        for v, t in guards.planner_turns(self.planner, moves, self._conv_ids, S.pos,
                                          S.head, ny, nx).items():
             S.turns[v] = t
 

@@ -68,6 +68,18 @@ class NoStepper(Overshoot, name="test-errors-no-stepper"):
         return None
 
 
+PlainParams = namedtuple("PlainParams", OvershootParams._fields)
+
+
+class PlainStepper(Overshoot, name="test-errors-plain-stepper"):
+    def params(self, h, **context):
+        return PlainParams(*super().params(h, **context))
+
+    def stepper(self):
+        st = grid_stepper(_walk)
+        return st._replace(advance=st.advance.py_func)  # not compiled: the loop cannot call it
+
+
 class RaisingStepper(Overshoot, name="test-errors-raising-stepper"):
     def stepper(self):
         raise KeyError("boom in stepper")
@@ -85,6 +97,8 @@ def _setup(model: str):
      "model's parameters must be a named tuple of its own"),
     ("test-errors-no-stepper", r"\(NoStepper\.stepper\) returned None: .* must be a Stepper"),
     ("test-errors-raising-stepper", r"\(RaisingStepper\.stepper\) raised KeyError"),
+    ("test-errors-plain-stepper", r"\(PlainStepper\.stepper\) returned Stepper: its advance "
+     r"must be compiled \(numba\.njit\)"),
 ])
 def test_a_broken_model_is_one_line_naming_its_class_and_method(model, message):
     with pytest.raises(HmapsearchError, match=message) as info:

@@ -58,6 +58,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 from numba import njit
+from numba.core.dispatcher import Dispatcher
 from numba.extending import overload
 
 from hmapsearch.common import jitcache
@@ -306,6 +307,11 @@ class DensityModel:
         if not isinstance(stepper, Stepper):
             raise model_error(self, "stepper", returned=stepper, why="a density model's "
                               "stepper must be a Stepper (its compiled start, advance, predict)")
+        plain = [f for f, fn in zip(Stepper._fields, stepper, strict=True)
+                 if not isinstance(fn, Dispatcher)]
+        if plain:  # the trial loop is compiled: it cannot call them
+            raise model_error(self, "stepper", returned=stepper, why=f"its {', '.join(plain)} "
+                              "must be compiled (numba.njit): the trial loop calls them")
         try:
             register_stepper(type(dp), stepper)
         except TypeError as exc:  # a parameter class that another model's stepper has

@@ -313,7 +313,8 @@ def test_one_planner_parameter_is_a_dotted_key_a_sweep_can_vary():
 
 def test_a_variant_that_names_an_unknown_planner_is_named(tmp_path):
     """A value only the assembled setup checks (the planner's name) names the variant it is
-    in: in mc, which checks every variant before a trial, and when one variant is built."""
+    in, in mc, which checks every variant before a trial (a variant built alone is the one
+    the user named: the error is its own)."""
     from hmapsearch.experiments.experiment import run_experiment
 
     sc = load_scenario(write(tmp_path, """
@@ -329,7 +330,5 @@ def test_a_variant_that_names_an_unknown_planner_is_named(tmp_path):
         """))
     build_setup(sc.resolve("good"))
     line = r"^variant 'odd': planner.name: unknown planner 'nosuch'; known: "
-    with pytest.raises(HmapsearchError, match=line):
-        build_setup(sc.resolve("odd"))
     with pytest.raises(HmapsearchError, match=line):
         run_experiment(sc, trials=1, workers=1, progress=False, store=str(tmp_path / "db"))

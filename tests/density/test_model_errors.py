@@ -188,7 +188,7 @@ def test_a_raise_in_the_models_compiled_code_is_one_line_naming_it(how):
 def test_a_raise_in_other_code_of_the_users_is_left_as_it_is():
     """Raised in another file of the user's (their planner, say), or with a built-in model,
     the exception goes on as it was: it is not the model's."""
-    from hmapsearch.common.guards import own_model_raised
+    from hmapsearch.common.usercode import own_model_raised
     from hmapsearch.density.diffusion import MultiplyDiffusion
 
     ns: dict = {}

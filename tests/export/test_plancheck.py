@@ -133,3 +133,17 @@ def test_check_plan_from_the_command_line(tmp_path, capsys):
     assert "FAIL" in out and "nested too deeply to read" in out and "ok   " in out
     assert main(["check-plan", "/dev/null"]) == 2
     assert "is not a regular file" in capsys.readouterr().err
+
+
+def test_a_plan_file_too_large_to_parse_is_a_problem_of_that_file(tmp_path, monkeypatch,
+                                                                  capsys):
+    """Refused before it is read, with what it would need (34 bytes a byte); the other files
+    are still checked."""
+    good, big = tmp_path / "a.plan", tmp_path / "b.plan"
+    good.write_text(json.dumps(_doc()))
+    big.write_text(json.dumps(_doc()) + " " * 100_000)
+    monkeypatch.setenv("HMAPSEARCH_MAX_MEMORY", "1M")
+    assert run_check([tmp_path]) == 1
+    out = capsys.readouterr().out
+    assert "reading it (10" in out and "needs about 3.4 MB, more than the 1.0 MB" in out
+    assert out.count("ok") == 1

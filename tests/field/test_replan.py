@@ -391,6 +391,22 @@ def test_a_malformed_flown_file_is_one_line_naming_the_feature(synth_plan, tmp_p
     assert "\n" not in str(info.value)
 
 
+def test_a_flown_file_larger_than_the_memory_can_parse_is_refused_before_it_is_read(
+        synth_plan, tmp_path, monkeypatch):
+    """34 bytes of memory per byte of JSON (the worst measured): a 100 kB file under a 1 MB
+    limit would need 3.4 MB."""
+    plan, out = synth_plan
+    flown = tmp_path / "flown.geojson"
+    flown.write_text(json.dumps({"features": []}) + " " * 100_000)
+    monkeypatch.setenv("HMAPSEARCH_MAX_MEMORY", "1M")
+    with pytest.raises(HmapsearchError, match=r"^--flown '.*flown\.geojson' \(100\.0 kB\) "
+                       r"needs about 3\.4 MB, more than the 1\.0 MB of memory allowed"):
+        replan(out, flown, "2024-06-01T10:10:00Z", fmap=plan.fmap)
+    monkeypatch.setenv("HMAPSEARCH_MAX_MEMORY", "4M")  # enough: the file is read
+    with pytest.raises(HmapsearchError, match="no LineString track"):
+        replan(out, flown, "2024-06-01T10:10:00Z", fmap=plan.fmap)
+
+
 def test_flown_looks_beyond_the_memory_are_refused_before_they_are_gathered():
     # 10^12 steps of looks were gathered into a list until the memory ran out (here held to
     # 6 GB of address space, so that it ends); now refused before, with what it would need

@@ -189,20 +189,8 @@ def build_setup(scenario: Scenario, planner: Planner | None = None, *,
 
     Raises:
         HmapsearchError: a value that only the assembled model can check (a start off the map,
-            a last sighting off the map or far from any hospitable cell, an unknown planner);
-            its message names the variant.
+            a last sighting off the map or far from any hospitable cell, an unknown planner).
     """
-    try:
-        return _build_setup(scenario, planner, max_substeps)
-    except HmapsearchError as exc:
-        name = scenario.variant_name
-        if name is not None and not str(exc).startswith("variant "):
-            exc.args = (f"variant {name!r}: {exc}", *exc.args[1:])
-        raise
-
-
-def _build_setup(scenario: Scenario, planner: Planner | None, max_substeps: int | None
-                 ) -> TrialSetup:
     sc = scenario
     h = build_map(sc)
     grid = h.grid

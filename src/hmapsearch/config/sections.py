@@ -10,8 +10,8 @@ from __future__ import annotations
 from dataclasses import dataclass, replace
 from typing import Any
 
-from hmapsearch.common.guards import planner_error
 from hmapsearch.common.names import clean_text
+from hmapsearch.common.usercode import planner_error
 from hmapsearch.common.validate import boolean, choice, integer, number, pair
 from hmapsearch.config.mapkinds import kind_only, map_kind
 from hmapsearch.density.cloud import ParticleModel

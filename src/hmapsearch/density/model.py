@@ -297,7 +297,7 @@ class DensityModel:
     def bundle(self, h: np.ndarray, **context) -> tuple:
         """:meth:`params`, its class registered with :meth:`stepper` (so that the trial's
         compiled loop finds the stepper): what a trial's bundles hold."""
-        from hmapsearch.common.guards import model_error, model_method
+        from hmapsearch.common.usercode import model_error, model_method
 
         dp = model_method(self, "params", h, **context)
         if not _is_named_tuple_class(type(dp)):
@@ -330,8 +330,8 @@ class DensityModel:
 
     def _compiled(self, part: str, *args):
         """The stepper's ``part`` called with ``args``; what it raises of a model of the user's
-        own, one line (:func:`~hmapsearch.common.guards.own_model_raised`)."""
-        from hmapsearch.common.guards import own_model_raised
+        own, one line (:func:`~hmapsearch.common.usercode.own_model_raised`)."""
+        from hmapsearch.common.usercode import own_model_raised
 
         try:
             return getattr(self.stepper(), part)(*args)

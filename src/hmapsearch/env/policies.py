@@ -8,7 +8,7 @@ import time
 from collections.abc import Mapping
 from typing import TYPE_CHECKING, Any
 
-from hmapsearch.common.guards import call_planner, planner_method, planner_turns
+from hmapsearch.common.usercode import call_planner, planner_method, planner_turns
 from hmapsearch.common.validate import integer
 from hmapsearch.planners.base import Planner
 from hmapsearch.planners.registry import get_planner

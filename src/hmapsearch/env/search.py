@@ -28,7 +28,7 @@ import numpy as np
 from gymnasium import spaces
 from pettingzoo import ParallelEnv
 
-from hmapsearch.common import guards, jitcache
+from hmapsearch.common import jitcache, usercode
 from hmapsearch.common.validate import choice, integer, number
 from hmapsearch.env import kernels as ek
 from hmapsearch.env.beliefs import CommsDriver
@@ -243,7 +243,7 @@ class SearchCore(ParallelEnv):
                 status = (ek.env_begin(self._core, *bufs) if self._comms is None
                           else self._comms.begin(*bufs))
             except Exception as exc:
-                guards.own_model_raised(self.setup.model, exc)
+                usercode.own_model_raised(self.setup.model, exc)
                 raise
             if not ek.env_step.signatures:  # the first step's kernel too, under the message
                 from numba import typeof
@@ -272,7 +272,7 @@ class SearchCore(ParallelEnv):
             status = (ek.env_step(self._core, acts, turns, rewards, *bufs)
                       if self._comms is None else self._comms.step(acts, turns, rewards, *bufs))
         except Exception as exc:  # one line for a density model of the user's own
-            guards.own_model_raised(self.setup.model, exc)
+            usercode.own_model_raised(self.setup.model, exc)
             raise
         agents = self.agents
         obs = self._observations(bufs)

@@ -19,6 +19,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
+from hmapsearch.common.guards import check_json_memory
 from hmapsearch.errors import HmapsearchError
 
 #: A home position and a landing point are one place within this distance (m).
@@ -280,7 +281,10 @@ def plan_files(paths) -> list[Path]:
 def check_file(path: Path) -> tuple[list[str], dict | None]:
     """``(problems, document)`` of a ``.plan`` file; an unreadable file is one problem."""
     try:
+        check_json_memory(path, "reading it", "a mission's .plan file is far smaller")
         doc = json.loads(path.read_text(encoding="utf-8"))
+    except HmapsearchError as exc:
+        return [str(exc)], None
     except (OSError, UnicodeDecodeError, ValueError) as exc:
         return [f"not a readable JSON file: {exc}"], None
     except RecursionError:

@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from hmapsearch.common.guards import check_work, format_duration
+from hmapsearch.common.guards import check_json_memory, check_work, format_duration
 from hmapsearch.common.validate import number
 from hmapsearch.errors import HmapsearchError
 from hmapsearch.field.geomap import FieldMap, field_map
@@ -67,8 +67,10 @@ def _state(path: Path, prev: Path) -> tuple[np.ndarray, np.ndarray]:
 
 def _read_json(path: Path, where: str, what: str) -> Any:
     """The parsed JSON of ``path``; one line beginning with ``where`` when it cannot be read
-    or parsed as ``what``."""
+    or parsed as ``what``, or would need more memory than is free (refused before it is
+    read)."""
     try:
+        check_json_memory(path, where, f"check that it is the {what} you meant")
         return json.loads(path.read_text(encoding="utf-8"))
     except (OSError, ValueError) as exc:
         raise HmapsearchError(f"{where}: not a readable {what}: {exc}") from None

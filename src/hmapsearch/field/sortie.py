@@ -33,7 +33,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from hmapsearch.common import guards
+from hmapsearch.common import usercode
 from hmapsearch.errors import ZeroMassError
 from hmapsearch.field.flight import Flight, fixed_wing_turn, move_seconds, next_pose
 
@@ -190,7 +190,7 @@ def _plan(trial, planner, arrived, crafts, sides, step_s, steps, P, S, rng) -> N
     for side in sorted({sides[v] for v in arrived}):
         group = tuple(v for v in arrived if sides[v] == side)
         state = dataclasses.replace(trial.sim_state(), controlled=group, footprint=side)
-        moves = guards.planner_turns(planner, guards.call_planner(planner, state), group,
+        moves = usercode.planner_turns(planner, usercode.call_planner(planner, state), group,
                                      S.pos, S.head, ny, nx)
         for v in group:
             if crafts[v].commit(moves[v], step_s, steps):

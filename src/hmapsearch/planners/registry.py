@@ -11,7 +11,7 @@ from pathlib import Path
 from hmapsearch.common.consent import ALLOW_CODE_ENV, code_allowed
 from hmapsearch.common.consent import allow_code as allow_code  # re-exported
 from hmapsearch.common.consent import consent as consent  # re-exported
-from hmapsearch.common.guards import planner_error
+from hmapsearch.common.usercode import planner_error
 from hmapsearch.common.validate import boolean, integer, number
 from hmapsearch.errors import HmapsearchError
 from hmapsearch.planners.base import Planner, registered_planners

@@ -14,7 +14,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from hmapsearch.common import guards
+from hmapsearch.common import guards, usercode
 from hmapsearch.errors import HmapsearchError, ZeroMassError
 from hmapsearch.planners.base import Planner, SimState
 from hmapsearch.sim import steps as st
@@ -126,13 +126,13 @@ class Trial:
         try:
             self._S = self._new_state(self._P, self._trng, self._rng)
         except Exception as exc:
-            guards.own_model_raised(setup.model, exc)
+            usercode.own_model_raised(setup.model, exc)
             raise
         self._conv_ids = tuple(int(v) for v in np.flatnonzero(setup.converging))
         self._reported = False
         self._stopped = False
         if self.planner is not None:
-            guards.planner_method(self.planner, "reset", setup, self._rng)
+            usercode.planner_method(self.planner, "reset", setup, self._rng)
         for t in self.trackers:
             t.start(setup)
 
@@ -219,7 +219,7 @@ class Trial:
                 while not self.done and self.k < k:
                     self._python_step()
         except Exception as exc:
-            guards.own_model_raised(self.setup.model, exc)
+            usercode.own_model_raised(self.setup.model, exc)
             raise
         return self.done
 
@@ -254,14 +254,14 @@ class Trial:
         P, S = self._P, self._S
         if not st.sense_to_plan(P, S, self._rng):
             return
-        self._check_moves(guards.call_planner(self.planner, self.sim_state()))
+        self._check_moves(usercode.call_planner(self.planner, self.sim_state()))
         st.move_target(P, S, self._trng)
 
     def _check_moves(self, moves) -> None:
         """Write a Python planner's turns into the state, or refuse them in one line."""
         S = self._S
         ny, nx = self.setup.hmap.shape
-        for v, t in guards.planner_turns(self.planner, moves, self._conv_ids, S.pos,
+        for v, t in usercode.planner_turns(self.planner, moves, self._conv_ids, S.pos,
                                          S.head, ny, nx).items():
             S.turns[v] = t
 
@@ -359,6 +359,6 @@ def run_trials(setup: TrialSetup, seeds: list[np.random.SeedSequence]) -> list[T
         rows = st.run_batch(setup.params_for(True), [a for a, _ in pairs],
                             [b for _, b in pairs])
     except Exception as exc:
-        guards.own_model_raised(setup.model, exc)
+        usercode.own_model_raised(setup.model, exc)
         raise
     return [_result(setup, row) for row in rows]

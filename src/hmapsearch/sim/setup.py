@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from hmapsearch.common.guards import planner_method
+from hmapsearch.common.usercode import planner_method
 from hmapsearch.density.model import DensityModel
 from hmapsearch.grid import Grid
 from hmapsearch.hmap import HospitabilityMap

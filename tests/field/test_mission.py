@@ -130,6 +130,7 @@ def _mission(**sections):
     ({"target__motion": "teleport"}, "target.motion must be one of random-heading, road"),
     ({"target__speed_kmh": [5, 2]}, "target.speed_kmh must be [min, max] with min <= max"),
     ({"planner__lookahead": 9}, "planner.lookahead must be an integer 1..6, got 9"),
+    ({"planner__flat_tol": True}, "planner.flat_tol must be a number >= 0, got True"),
     ({"planner__params": 5}, "planner.params must be a table of keyword arguments, got 5"),
     ({"planner__params": [["lookahead"]]}, "planner.params must be a table of keyword"),
     ({"density__hmap_mode": "x"}, "density.hmap_mode must be one of multiply, barrier"),

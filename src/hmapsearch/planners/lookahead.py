@@ -62,7 +62,7 @@ class PPPPlanner(Planner, name="ppp"):
                 1 <= lookahead <= top):
             raise HmapsearchError(f"planner.lookahead must be an integer 1..{top}, got "
                                   f"{lookahead!r}")
-        if not isinstance(flat_tol, (int, float)) or not (
+        if isinstance(flat_tol, bool) or not isinstance(flat_tol, (int, float)) or not (
             math.isfinite(flat_tol) and flat_tol >= 0
         ):
             raise HmapsearchError(f"planner.flat_tol must be a number >= 0, got {flat_tol!r}")

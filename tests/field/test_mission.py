@@ -150,6 +150,7 @@ def _mission(**sections):
     ({"output__snapshots_min": [5, 1e308]},
      "output.snapshots_min[1] must be <= 10080, got 1e+308"),
     ({"segments__size_m": 1e308}, "segments.size_m must be <= 1e+06, got 1e+308"),
+    ({"sighting__sigma_m": 1e308}, "sighting.sigma_m must be <= 1e+06, got 1e+308"),
     ({"uavs__altitude_m": 0.01}, "uavs.altitude_m must be >= 1, got 0.01"),
     ({"uavs__launch": None,
       "uavs__aircraft": [{"launch": [25.7, 61.0], "altitude_m": 1e-300}]},

@@ -47,6 +47,26 @@ def test_a_walker_leaves_through_the_edge_and_is_not_seen_after():
     np.testing.assert_allclose(fc.success, [0, 1, 1, 1, 1])
 
 
+def test_a_sighting_wider_than_the_map_starts_its_walkers_on_hospitable_cells():
+    """H > 0 only in two corners of a 3 x 3 map, the sighting in the middle cell (H = 0) with a
+    Gaussian far wider than the map (1000 km, the most allowed): the draws almost never land,
+    and every walker starts in a corner, about half in each (they started on the sighting's
+    cell, off the roads)."""
+    from types import SimpleNamespace
+
+    from hmapsearch.field.reach import _starts
+
+    h = np.zeros((3, 3))
+    h[0, 0] = h[2, 2] = 1.0
+    tm = SimpleNamespace(hmap=SimpleNamespace(values=h), lonlat_to_cell=lambda lon, lat: (1.5, 1.5))
+    fm = SimpleNamespace(tm=tm, cell=50.0)
+    mission = SimpleNamespace(sighting=SimpleNamespace(lonlat=(0.0, 0.0), sigma_m=1e6))
+    x, y = _starts(mission, fm, 2000, np.random.default_rng(1))
+    cells = h[y.astype(int), x.astype(int)]
+    assert (cells > 0).all()
+    assert abs(np.mean(x < 1) - 0.5) < 0.05  # 4.5 standard errors
+
+
 def test_quarters():
     assert quarter_steps(8) == [1, 3, 5, 7]
     assert quarter_steps(1) == [0]

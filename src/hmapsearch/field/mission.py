@@ -105,7 +105,7 @@ class SightingConfig:
             parse_time(self.time, "sighting.time")
         if self.minutes_ago is not None:
             number(self.minutes_ago, "sighting.minutes_ago", lo=0)
-        number(self.sigma_m, "sighting.sigma_m", lo=0, lo_open=True)
+        number(self.sigma_m, "sighting.sigma_m", lo=0, lo_open=True, hi=1e6)  # 1000 km
 
 
 @dataclass(frozen=True, kw_only=True, slots=True)

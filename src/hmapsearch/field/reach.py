@@ -61,7 +61,8 @@ FORECAST_WALKERS = 20_000
 CHUNK = 4096
 #: The forecast's seed (fixed: the same plan gives the same figures).
 FORECAST_SEED = 20_041_219
-#: Draws from the sighting's Gaussian per walker before it starts on the sighting's cell.
+#: Draws from the sighting's Gaussian per walker before it is drawn by cell instead
+#: (:func:`_cell_draws`: a sighting far wider than the hospitable cells near it, or the map).
 START_TRIES = 100
 
 
@@ -160,7 +161,23 @@ def _starts(mission, fm, n: int, rng: np.random.Generator) -> tuple[np.ndarray, 
         ok[inside] = h[cy[inside].astype(int), cx[inside].astype(int)] > 0
         x[todo[ok]], y[todo[ok]] = cx[ok], cy[ok]
         todo = todo[~ok]
+    if todo.size:
+        x[todo], y[todo] = _cell_draws(h, col, row, sigma0, todo.size, rng)
     return x, y
+
+
+def _cell_draws(h: np.ndarray, col: float, row: float, sigma0: float, n: int,
+                rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    """``n`` points from the sighting's Gaussian on the map's cells with ``H > 0``: a cell by
+    the Gaussian at its centre, then a point uniform in it (what the draws of :func:`_starts`
+    come to when few land on such a cell; they used to start on the sighting's cell, which may
+    be off the roads)."""
+    rr, cc = np.nonzero(h > 0)
+    with np.errstate(over="ignore"):  # a sigma0 whose square is inf: every cell alike
+        logw = -((cc + 0.5 - col) ** 2 + (rr + 0.5 - row) ** 2) / (2.0 * sigma0 * sigma0)
+    w = np.exp(logw - logw.max())
+    k = rng.choice(rr.size, size=n, p=w / w.sum())
+    return cc[k] + rng.random(n), rr[k] + rng.random(n)
 
 
 def ring_starts(mission, fm) -> tuple[np.ndarray, float] | None:

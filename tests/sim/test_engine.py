@@ -270,3 +270,13 @@ def test_trial_particles_are_the_cloud_that_bins_to_the_density():
     assert not np.array_equal(t.particles[0], xy)
     d = Trial(build_setup(sc.resolve("road/ppp-diffusion/1")), trial_seed(3, 0))
     assert d.particles is None
+
+
+@pytest.mark.parametrize("seed", [-5, 2.5, True, "7"])
+def test_a_seed_that_is_no_seed_is_one_line(seed):
+    """NumPy's own error (``expected non-negative integer``) did not name the seed."""
+    setup = build_setup(Scenario(name="seed").override({"map.n": 9, "run.max_steps": 3}))
+    with pytest.raises(HmapsearchError, match=rf"^seed must be an integer >= 0, a SeedSequence "
+                                              rf"or a Generator \(or None\), got {seed!r}$"):
+        run_trial(setup, seed)
+    assert run_trial(setup, 5) == run_trial(setup, np.int64(5))  # an integer is a seed

@@ -13,7 +13,7 @@ from typing import Any
 from hmapsearch.errors import HmapsearchError
 
 
-def _finite(value: int | float) -> bool:
+def finite(value: int | float) -> bool:
     """``value`` is finite as a float (an integer too large for one, as JSON may hold, is not)."""
     try:
         return math.isfinite(value)
@@ -23,7 +23,7 @@ def _finite(value: int | float) -> bool:
 
 def number(value: Any, name: str, *, lo: float | None = None, hi: float | None = None,
          lo_open: bool = False) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not _finite(value):
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not finite(value):
         raise HmapsearchError(f"{name} must be a finite number, got {value!r}")
     if lo is not None and (value <= lo if lo_open else value < lo):
         raise HmapsearchError(f"{name} must be {'>' if lo_open else '>='} {lo:g}, got {value!r}")

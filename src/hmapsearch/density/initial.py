@@ -2,10 +2,9 @@
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
+from hmapsearch.common.validate import finite
 from hmapsearch.errors import HmapsearchError, ZeroMassError
 from hmapsearch.grid import Grid
 from hmapsearch.hmap import HospitabilityMap, as_array
@@ -26,7 +25,8 @@ def gaussian_initial(grid: Grid, centre: tuple[float, float], sigma0: float = 1.
             has no mass on hospitable cells.
     """
     grid.cell_of(*centre)  # raises when off the map
-    if not (isinstance(sigma0, (int, float)) and math.isfinite(sigma0) and sigma0 > 0):
+    if isinstance(sigma0, bool) or not (isinstance(sigma0, (int, float)) and finite(sigma0)
+                                        and sigma0 > 0):
         raise HmapsearchError(f"sigma0 must be a finite number > 0, got {sigma0!r}")
     x, y = grid.centres()
     r2 = (x - centre[0]) ** 2 + (y - centre[1]) ** 2

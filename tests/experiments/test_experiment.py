@@ -258,12 +258,15 @@ def test_the_eta_counts_from_after_the_first_chunks():
     from hmapsearch.experiments.experiment import restart_rate
 
     clock = [0.0]
-    bar = tqdm(total=1000, file=io.StringIO(), smoothing=0, mininterval=0)
+    out = io.StringIO()
+    bar = tqdm(total=1000, file=out, smoothing=0, mininterval=0)
     bar._time = lambda: clock[0]
     bar.start_t = bar.last_print_t = 0.0
     clock[0] = 100.0
     bar.update(10)
+    shown = len(out.getvalue())
     restart_rate(bar)
+    assert " 0/1000" not in out.getvalue()[shown:]  # the count shown never goes back to 0
     for _ in range(10):
         clock[0] += 1.0
         bar.update(10)

@@ -433,7 +433,11 @@ def restart_rate(bar) -> None:
     """Count a tqdm bar's rate, and so its ETA, from now on, keeping its count: the time of
     the first chunks (kernels compiled or loaded in each worker) says nothing about the rest."""
     done = bar.n
-    bar.reset(total=bar.total)
+    bar.refresh = lambda *args, **kwargs: None  # reset() would show a count of 0 for a moment
+    try:
+        bar.reset(total=bar.total)
+    finally:
+        del bar.refresh
     bar.initial = bar.n = bar.last_print_n = done
     bar.refresh()
 

@@ -1,3 +1,4 @@
+import re
 import subprocess
 import sys
 
@@ -221,12 +222,12 @@ def test_the_mission_cleans_its_name_once_for_every_writer(tmp_path):
     assert mission_from_dict(m.to_dict(), base_dir=str(tmp_path)).name == m.name
 
 
-@pytest.mark.parametrize("name", ["", "  "])
+@pytest.mark.parametrize("name", ["", "  ", " \t", "\n"])
 def test_an_empty_mission_name_is_refused(name):
     """The name is the output folder's (``out/<name>``): an empty one would write into
     ``out`` itself."""
     with pytest.raises(HmapsearchError, match=f"^name must be a non-empty string, got "
-                                              f"{name!r}$"):
+                                              f"{re.escape(repr(name))}$"):
         mission_from_dict({**BASE, "name": name})
 
 

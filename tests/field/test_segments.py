@@ -189,6 +189,20 @@ def test_a_name_given_twice_is_refused(tmp_path):
         POLYS["features"][1]["properties"]["name"] = "east"
 
 
+@pytest.mark.parametrize("name", [None, "", "  "])
+def test_a_polygon_without_a_name_is_refused(tmp_path, name):
+    """A missing name is not written as "nan" or an empty segment in segments.csv."""
+    POLYS["features"][1]["properties"]["name"] = name
+    try:
+        m = load_mission(_mission(tmp_path))
+        from hmapsearch.field.geomap import field_map
+
+        with pytest.raises(HmapsearchError, match=r"polygon 2 has no name in its field 'name'"):
+            segments_of(m, field_map(m))
+    finally:
+        POLYS["features"][1]["properties"]["name"] = "east"
+
+
 def test_roads_split_the_map_into_the_areas_they_bound():
     from hmapsearch.field.segments import road_split
 

@@ -57,7 +57,7 @@ def clean_name(text: str, key: str = "name") -> str:
     """:func:`clean_text` of a scenario's or mission's name, refused in one line when it is
     empty or blank (it names the output folder, ``out/<name>/...``)."""
     name = clean_text(text)
-    if not name.strip():
+    if not name.strip() or (isinstance(text, str) and not text.strip()):
         raise HmapsearchError(f"{key} must be a non-empty string, got {text!r}")
     return name
 

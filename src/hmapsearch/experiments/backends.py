@@ -116,6 +116,8 @@ def check_dask_address(address: str) -> None:
         get_backend(scheme)
         if scheme in ("tcp", "tls", "ws", "wss"):
             parse_host_port(loc)
+        if scheme == "inproc":
+            raise ValueError("inproc:// reaches only a scheduler in this same process")
     except (ValueError, TypeError) as exc:
         raise HmapsearchError(f"--dask {address!r}: not a scheduler address ({exc}); give "
                               "tcp://HOST:PORT or 'local'") from None
@@ -157,7 +159,7 @@ def probe_scheduler(address: str, timeout: float) -> dict:
                               ) from None
     except Exception as exc:  # garbage from a server of another protocol
         raise HmapsearchError(f"--dask {address!r}: the server there does not speak Dask's "
-                              f"protocol ({type(exc).__name__})") from None
+                              f"protocol ({type(exc).__name__}: {exc})") from None
     if not isinstance(info, dict) or info.get("type") != "Scheduler":
         raise HmapsearchError(f"--dask {address!r}: the server there is not a Dask scheduler")
     return info

@@ -166,7 +166,9 @@ def read_polygons(path: Path, name_field: str):
     from hmapsearch.common.names import clean_text
     from hmapsearch.terrain.build import read_vector
 
-    gdf = read_vector(path, "segments")
+    with warnings.catch_warnings():  # a mixed-type field is read as text, said below if bad
+        warnings.filterwarnings("ignore", message="Could not parse column")
+        gdf = read_vector(path, "segments")
     gdf = gdf[gdf.geometry.geom_type.isin(("Polygon", "MultiPolygon"))]
     if gdf.empty:
         raise HmapsearchError(f"segments.file {str(path)!r} holds no polygon")
@@ -177,7 +179,12 @@ def read_polygons(path: Path, name_field: str):
     if len(gdf) > MAX_SEGMENTS:
         raise HmapsearchError(f"segments.file {path.name} holds {len(gdf)} polygons; at most "
                               f"{MAX_SEGMENTS}")
-    names = [clean_text(str(v)) for v in gdf[name_field]]
+    names = []
+    for i, v in enumerate(gdf[name_field]):
+        if v is None or (isinstance(v, float) and math.isnan(v)) or not str(v).strip():
+            raise HmapsearchError(f"segments.file {path.name}: polygon {i + 1} has no name in "
+                                  f"its field {name_field!r}, got {v!r}")
+        names.append(clean_text(str(v)))
     seen = set()
     for v in names:
         if v in seen:

@@ -244,6 +244,23 @@ def wait_any(pending: set, dask: bool):
     if dask:
         from distributed import wait as dwait
 
-        done, not_done = dwait(list(pending), return_when="FIRST_COMPLETED")
-        return set(done), set(not_done)
+        futures = list(pending)
+        client = futures[0].client
+        alone_since = None
+        while True:
+            try:
+                done, not_done = dwait(futures, timeout=1.0, return_when="FIRST_COMPLETED")
+                return set(done), set(not_done)
+            except TimeoutError:
+                pass
+            # a scheduler whose workers all left would keep the trials queued for ever
+            if client.nthreads():
+                alone_since = None
+            elif alone_since is None:
+                alone_since = time.monotonic()
+            elif time.monotonic() - alone_since > dask_timeout():
+                raise HmapsearchError(
+                    f"--dask: the scheduler has had no workers for {dask_timeout():g} s with "
+                    f"trials unfinished (set {DASK_TIMEOUT_ENV} to wait longer); with --store "
+                    "the same command resumes")
     return wait(pending, return_when=FIRST_COMPLETED)

@@ -101,3 +101,44 @@ def test_a_scheduler_without_workers_is_named(monkeypatch):
             HmapsearchError, match=r"the scheduler has no workers \(waited 1 s\)"):
         run_experiment(load_scenario(TABLE1), trials=2, variants=["ppp/1"],
                        dask=cluster.scheduler_address, progress=False)
+
+
+def test_trials_left_on_a_scheduler_whose_workers_all_left_end_in_one_line(monkeypatch):
+    """The wait for a finished chunk woke only on a result: a scheduler that lost its last
+    worker mid-run (here: one that has none while a chunk waits) kept mc waiting for ever."""
+    pytest.importorskip("distributed")
+    from distributed import Client, LocalCluster
+
+    from hmapsearch.experiments.backends import wait_any
+
+    monkeypatch.setenv("HMAPSEARCH_DASK_TIMEOUT", "1")
+    with LocalCluster(n_workers=0, processes=True, host="127.0.0.1",
+                      dashboard_address=None) as cluster, Client(cluster) as client:
+        fut = client.submit(sum, [1, 2])
+        raised: list[BaseException] = []
+
+        def waiting():
+            try:
+                wait_any({fut}, True)
+            except BaseException as exc:  # handed to the test's thread
+                raised.append(exc)
+
+        waiter = threading.Thread(target=waiting, daemon=True)
+        waiter.start()
+        waiter.join(timeout=60)  # ends within about 2 s; a hang would keep it alive
+        assert not waiter.is_alive(), "still waiting after 60 s"
+    assert len(raised) == 1 and isinstance(raised[0], HmapsearchError), raised
+    assert str(raised[0]).startswith("--dask: the scheduler has had no workers for 1 s with "
+                                     "trials unfinished")
+
+
+@pytest.mark.parametrize("value", ["1e308", "inf", "nan", "0", "-1", "x"])
+def test_a_dask_timeout_past_a_day_or_no_number_is_one_line(monkeypatch, value):
+    from hmapsearch.experiments.backends import dask_timeout
+
+    monkeypatch.setenv("HMAPSEARCH_DASK_TIMEOUT", value)
+    with pytest.raises(HmapsearchError, match=r"^HMAPSEARCH_DASK_TIMEOUT must be a number of "
+                                              rf"seconds in \(0, 86400\], got '{value}'$"):
+        dask_timeout()
+    monkeypatch.setenv("HMAPSEARCH_DASK_TIMEOUT", "86400")
+    assert dask_timeout() == 86400

@@ -10,7 +10,6 @@ listener that never answers).
 from __future__ import annotations
 
 import contextlib
-import math
 import os
 import time
 from collections.abc import Callable, Iterator
@@ -22,6 +21,8 @@ from hmapsearch.errors import HmapsearchError
 #: Seconds to wait for a Dask scheduler to answer (``HMAPSEARCH_DASK_TIMEOUT``).
 DASK_TIMEOUT = 5.0
 DASK_TIMEOUT_ENV = "HMAPSEARCH_DASK_TIMEOUT"
+#: The longest wait it allows: a day (1e308 was taken, and a refused port then waited on).
+MAX_DASK_TIMEOUT = 86_400
 
 
 def _watch_parent() -> None:
@@ -103,7 +104,8 @@ def dask_timeout() -> float:
     from hmapsearch.common.guards import env_setting
 
     return env_setting(DASK_TIMEOUT_ENV, DASK_TIMEOUT, float,
-                       lambda v: math.isfinite(v) and v > 0, "a number of seconds > 0")
+                       lambda v: 0 < v <= MAX_DASK_TIMEOUT,
+                       f"a number of seconds in (0, {MAX_DASK_TIMEOUT}]")
 
 
 def check_dask_address(address: str) -> None:

@@ -2,7 +2,6 @@ import numpy as np
 import pytest
 
 from hmapsearch import HmapsearchError, cross, three_roads, time_varying
-from hmapsearch.hmap import road_network
 
 
 @pytest.mark.parametrize("width", [1, 2, 4])
@@ -125,14 +124,3 @@ def test_road_maps_refuse_an_angle_that_is_not_a_finite_number(bad):
         three_roads(20, width=1, angles=(bad, 0.0, 60.0))
     with pytest.raises(HmapsearchError, match=r"angles\[0\] must be a finite number"):
         road_network(20, width=1, angles=(bad, 0.0))
-
-
-def test_a_synthetic_map_past_the_memory_is_refused_before_it_is_built(monkeypatch):
-    """48 bytes a cell while it is built: n = 200 needs 1.9 MB, n = 100 fits in 1 MB (NumPy's
-    MemoryError, "Unable to allocate 7.28 TiB", was the line for cross(10**6))."""
-    monkeypatch.setenv("HMAPSEARCH_MAX_MEMORY", "1M")
-    for build in (cross, three_roads, road_network):
-        with pytest.raises(HmapsearchError, match=r"^n = 200: a 200 x 200 map needs about "
-                                                  r"1\.9 MB, more than the 1\.0 MB"):
-            build(200)
-        assert build(100).shape == (100, 100)

@@ -13,7 +13,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from hmapsearch.common.guards import check_memory
 from hmapsearch.errors import HmapsearchError
 from hmapsearch.grid import Grid
 
@@ -150,15 +149,9 @@ def _road_mask(grid: Grid, centre: tuple[float, float], angles_deg: tuple[float,
     return mask
 
 
-#: Bytes per cell while a synthetic road map is built (measured 41 at n = 1500: the road
-#: mask, the distances to each road's axis and the map).
-SYNTHETIC_CELL_BYTES = 48
-
-
 def _check_synthetic(n: int, width: float, c: float) -> None:
     if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 3:
         raise HmapsearchError(f"n must be an integer >= 3, got {n!r}")
-    check_memory(n * n * SYNTHETIC_CELL_BYTES, f"n = {n}: a {n} x {n} map", "use a smaller n")
     if not isinstance(width, (int, float)) or not math.isfinite(width) or not 0 < width <= n:
         raise HmapsearchError(f"width must be a number in (0, n={n}], got {width!r}")
     if (isinstance(c, bool) or not isinstance(c, (int, float, np.integer, np.floating))

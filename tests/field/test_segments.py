@@ -177,30 +177,28 @@ def test_bad_segments_are_one_line(tmp_path, segments, message):
         segments_of(plan.mission, plan.fmap)
 
 
-def test_a_name_given_twice_is_refused(tmp_path):
-    POLYS["features"][1]["properties"]["name"] = "junction"
+def _segments_naming_polygon_2(tmp_path, name):
+    """The test mission's segments with polygon 2 named ``name`` (put back after)."""
+    from hmapsearch.field.geomap import field_map
+
+    POLYS["features"][1]["properties"]["name"] = name
     try:
         m = load_mission(_mission(tmp_path))
-        from hmapsearch.field.geomap import field_map
-
-        with pytest.raises(HmapsearchError, match=r"'junction' .* is given to two polygons"):
-            segments_of(m, field_map(m))
+        return segments_of(m, field_map(m))
     finally:
         POLYS["features"][1]["properties"]["name"] = "east"
+
+
+def test_a_name_given_twice_is_refused(tmp_path):
+    with pytest.raises(HmapsearchError, match=r"'junction' .* is given to two polygons"):
+        _segments_naming_polygon_2(tmp_path, "junction")
 
 
 @pytest.mark.parametrize("name", [None, "", "  "])
 def test_a_polygon_without_a_name_is_refused(tmp_path, name):
     """A missing name is not written as "nan" or an empty segment in segments.csv."""
-    POLYS["features"][1]["properties"]["name"] = name
-    try:
-        m = load_mission(_mission(tmp_path))
-        from hmapsearch.field.geomap import field_map
-
-        with pytest.raises(HmapsearchError, match=r"polygon 2 has no name in its field 'name'"):
-            segments_of(m, field_map(m))
-    finally:
-        POLYS["features"][1]["properties"]["name"] = "east"
+    with pytest.raises(HmapsearchError, match=r"polygon 2 has no name in its field 'name'"):
+        _segments_naming_polygon_2(tmp_path, name)
 
 
 def test_roads_split_the_map_into_the_areas_they_bound():

@@ -56,10 +56,9 @@ def clean_text(text: str, *, keep: str = "") -> str:
 def clean_name(text: str, key: str = "name") -> str:
     """:func:`clean_text` of a scenario's or mission's name, refused in one line when it is
     empty or blank (it names the output folder, ``out/<name>/...``)."""
-    name = clean_text(text)
-    if not name.strip() or (isinstance(text, str) and not text.strip()):
+    if not str(text).strip():  # blank before cleaning: a tab would be U+FFFD after it
         raise HmapsearchError(f"{key} must be a non-empty string, got {text!r}")
-    return name
+    return clean_text(text)
 
 
 def file_name(text: str, fallback: str = "unnamed") -> str:
